@@ -1,0 +1,1 @@
+//! Image output and input (being filled in).

@@ -1,0 +1,1 @@
+//! The C preprocessor pass (being filled in).

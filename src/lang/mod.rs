@@ -1,0 +1,4 @@
+//! The scene language front end.
+
+pub mod cpp;
+pub mod expr;

@@ -1,0 +1,4 @@
+//! The parsed scene.
+
+pub mod surface;
+pub mod xform;
