@@ -1,4 +1,5 @@
 //! The scene language front end.
 
 pub mod cpp;
+pub mod diag;
 pub mod expr;

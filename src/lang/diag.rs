@@ -1,0 +1,107 @@
+//! Diagnostics: errors and warnings that point into the scene text.
+//!
+//! Every message carries the original file and line (after undoing the
+//! preprocessor's includes and line markers), the column when known, and the
+//! text of that line so it can be shown with a caret under the culprit.
+
+use std::fmt;
+use std::sync::Arc;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Severity {
+    Error,
+    Warning,
+}
+
+/// A place in an input file. Lines and columns count from 1; column 0 means
+/// "the whole line".
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    pub file: Arc<str>,
+    pub line: u32,
+    pub col: u32,
+    /// Width of the culprit in characters, for the caret line (at least 1).
+    pub len: u32,
+    /// The source line, when it is available.
+    pub text: Option<Arc<str>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostic {
+    pub severity: Severity,
+    pub message: String,
+    pub loc: Option<Location>,
+}
+
+impl Diagnostic {
+    pub fn error(message: impl Into<String>, loc: Option<Location>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Error,
+            message: message.into(),
+            loc,
+        }
+    }
+    pub fn warning(message: impl Into<String>, loc: Option<Location>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Warning,
+            message: message.into(),
+            loc,
+        }
+    }
+}
+
+impl fmt::Display for Diagnostic {
+    /// `file:line:col: error: message`, then the line and a caret.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let kind = match self.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        };
+        let Some(loc) = &self.loc else {
+            return write!(f, "{kind}: {}", self.message);
+        };
+        if loc.col > 0 {
+            write!(f, "{}:{}:{}: {kind}: {}", loc.file, loc.line, loc.col, self.message)?;
+        } else {
+            write!(f, "{}:{}: {kind}: {}", loc.file, loc.line, self.message)?;
+        }
+        if let Some(text) = &loc.text {
+            let text = text.trim_end_matches(['\n', '\r']);
+            write!(f, "\n{:>5} | {}", loc.line, text)?;
+            if loc.col > 0 {
+                // Tabs in the prefix are kept so the caret lines up.
+                let prefix: String = text
+                    .chars()
+                    .take(loc.col as usize - 1)
+                    .map(|c| if c == '\t' { '\t' } else { ' ' })
+                    .collect();
+                write!(f, "\n      | {prefix}{}", "^".repeat(loc.len.max(1) as usize))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Diagnostic {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shows_line_and_caret() {
+        let d = Diagnostic::error(
+            "expected a number after `sphere`, found `eyep`",
+            Some(Location {
+                file: "a.ray".into(),
+                line: 3,
+                col: 8,
+                len: 4,
+                text: Some("sphere eyep 1 2 3".into()),
+            }),
+        );
+        let s = d.to_string();
+        assert!(s.starts_with("a.ray:3:8: error: expected a number"));
+        assert!(s.ends_with("      |        ^^^^"), "{s}");
+    }
+}
