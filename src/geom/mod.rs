@@ -15,11 +15,35 @@
 //! - `enter` tells CSG whether the ray, at distance `hitdist`, enters (true)
 //!   or leaves the solid.
 
+pub mod aabox;
+pub mod blob;
+mod canon;
+pub mod cone;
+pub mod cylinder;
+pub mod disc;
+pub mod hf;
+pub mod plane;
+pub mod poly;
+pub mod roots;
 pub mod sphere;
+pub mod torus;
+pub mod triangle;
+mod util;
 
 use crate::math::{Bounds, Ray, Vec2, Vec3, vec3};
+use std::path::Path;
 
+pub use aabox::Aabox;
+pub use blob::{Blob, MetaBall};
+pub use cone::Cone;
+pub use cylinder::Cylinder;
+pub use disc::Disc;
+pub use hf::HeightField;
+pub use plane::Plane;
+pub use poly::Polygon;
 pub use sphere::Sphere;
+pub use torus::Torus;
+pub use triangle::Triangle;
 
 /// Normal information at a hit point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,52 +94,215 @@ pub enum BuildError {
     Fatal(String),
 }
 
+/// Dispatches each method to the primitive's own type, by `match`.
+macro_rules! each {
+    ($self:expr, $p:ident => $e:expr) => {
+        match $self {
+            Prim::Sphere($p) => $e,
+            Prim::Box($p) => $e,
+            Prim::Plane($p) => $e,
+            Prim::Disc($p) => $e,
+            Prim::Cylinder($p) => $e,
+            Prim::Cone($p) => $e,
+            Prim::Torus($p) => $e,
+            Prim::Blob($p) => $e,
+            Prim::Triangle($p) => $e,
+            Prim::Polygon($p) => $e,
+            Prim::HeightField($p) => $e,
+        }
+    };
+}
+
 #[derive(Clone, Debug)]
 pub enum Prim {
     Sphere(Sphere),
+    Box(Aabox),
+    Plane(Plane),
+    Disc(Disc),
+    Cylinder(Cylinder),
+    Cone(Cone),
+    Torus(Torus),
+    Blob(Blob),
+    Triangle(Triangle),
+    Polygon(Polygon),
+    HeightField(HeightField),
+}
+
+/// Constructors taking the values in the order the scene language writes
+/// them. `flip` is rayshade's `-f` option (flip triangle/polygon normals).
+impl Prim {
+    pub fn sphere(radius: f64, center: Vec3) -> Result<Prim, BuildError> {
+        Sphere::new(radius, center).map(Prim::Sphere)
+    }
+    pub fn aabox(corner1: Vec3, corner2: Vec3) -> Result<Prim, BuildError> {
+        Aabox::new(corner1, corner2).map(Prim::Box)
+    }
+    pub fn plane(pos: Vec3, norm: Vec3) -> Result<Prim, BuildError> {
+        Plane::new(pos, norm).map(Prim::Plane)
+    }
+    pub fn disc(radius: f64, pos: Vec3, norm: Vec3) -> Result<Prim, BuildError> {
+        Disc::new(radius, pos, norm).map(Prim::Disc)
+    }
+    pub fn cylinder(radius: f64, base: Vec3, apex: Vec3) -> Result<Prim, BuildError> {
+        Cylinder::new(radius, base, apex).map(Prim::Cylinder)
+    }
+    /// Like rayshade's parser: radii equal within EPSILON make a cylinder
+    /// of the base radius.
+    pub fn cone(
+        base_radius: f64,
+        base: Vec3,
+        apex_radius: f64,
+        apex: Vec3,
+    ) -> Result<Prim, BuildError> {
+        if util::equal(base_radius, apex_radius) {
+            Prim::cylinder(base_radius, base, apex)
+        } else {
+            Cone::new(base_radius, base, apex_radius, apex).map(Prim::Cone)
+        }
+    }
+    pub fn torus(swept: f64, tube: f64, pos: Vec3, norm: Vec3) -> Result<Prim, BuildError> {
+        Torus::new(swept, tube, pos, norm).map(Prim::Torus)
+    }
+    /// Balls in scene-file order.
+    pub fn blob(threshold: f64, balls: &[MetaBall]) -> Result<Prim, BuildError> {
+        Blob::new(threshold, balls).map(Prim::Blob)
+    }
+    pub fn triangle(p: [Vec3; 3], flip: bool) -> Result<Prim, BuildError> {
+        Triangle::flat(p[0], p[1], p[2], flip).map(Prim::Triangle)
+    }
+    /// `triangle p1 n1 p2 n2 p3 n3`: points and normals given apart.
+    pub fn phong_triangle(p: [Vec3; 3], n: [Vec3; 3], flip: bool) -> Result<Prim, BuildError> {
+        Triangle::phong(p, n, flip).map(Prim::Triangle)
+    }
+    /// `triangleuv p1 n1 uv1 p2 n2 uv2 p3 n3 uv3`.
+    pub fn triangle_uv(
+        p: [Vec3; 3],
+        n: [Vec3; 3],
+        uv: [Vec2; 3],
+        flip: bool,
+    ) -> Result<Prim, BuildError> {
+        Triangle::phong_uv(p, n, uv, flip).map(Prim::Triangle)
+    }
+    pub fn polygon(points: &[Vec3], flip: bool) -> Result<Prim, BuildError> {
+        Polygon::new(points, flip).map(Prim::Polygon)
+    }
+    /// Reads the file now (relative names resolve against the current
+    /// directory, as rayshade's `fopen` does).
+    pub fn height_field(path: &Path) -> Result<Prim, BuildError> {
+        HeightField::from_file(path).map(Prim::HeightField)
+    }
 }
 
 impl Prim {
+    /// Rayshade's name for the primitive type.
     pub fn name(&self) -> &'static str {
         match self {
             Prim::Sphere(_) => "sphere",
+            Prim::Box(_) => "box",
+            Prim::Plane(_) => "plane",
+            Prim::Disc(_) => "disc",
+            Prim::Cylinder(_) => "cylinder",
+            Prim::Cone(_) => "cone",
+            Prim::Torus(_) => "torus",
+            Prim::Blob(_) => "blob",
+            Prim::Triangle(_) => "triangle",
+            Prim::Polygon(_) => "polygon",
+            // sic: rayshade's spelling
+            Prim::HeightField(_) => "heighfield",
         }
     }
 
+    #[inline]
     pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-        match self {
-            Prim::Sphere(s) => s.intersect(ray, mindist, maxdist),
-        }
+        each!(self, p => p.intersect(ray, mindist, maxdist))
     }
 
+    /// `pos` should be `ray.at(t)` of the ray and distance `intersect`
+    /// returned: triangles and height fields find their hit again from it.
     pub fn normal(&self, pos: Vec3) -> Normal {
-        match self {
-            Prim::Sphere(s) => s.normal(pos),
-        }
+        each!(self, p => p.normal(pos))
     }
 
     pub fn uv(&self, pos: Vec3, norm: Vec3) -> UvInfo {
-        match self {
-            Prim::Sphere(s) => s.uv(pos, norm),
-        }
+        each!(self, p => p.uv(pos, norm))
     }
 
+    /// Planes return `Bounds::EMPTY`: test `is_unbounded` first.
     pub fn bounds(&self) -> Bounds {
-        match self {
-            Prim::Sphere(s) => s.bounds(),
-        }
+        each!(self, p => p.bounds())
     }
 
     pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
-        match self {
-            Prim::Sphere(s) => s.enter(ray, mindist, hitdist),
-        }
+        each!(self, p => p.enter(ray, mindist, hitdist))
     }
 
     /// Whether the primitive bounds a volume (CSG warns otherwise).
     pub fn is_closed(&self) -> bool {
-        match self {
-            Prim::Sphere(_) => true,
-        }
+        matches!(
+            self,
+            Prim::Sphere(_) | Prim::Box(_) | Prim::Torus(_) | Prim::Blob(_)
+        )
+    }
+
+    /// Only planes have no bounding box.
+    pub fn is_unbounded(&self) -> bool {
+        matches!(self, Prim::Plane(_))
+    }
+
+    /// Rayshade's `checkbounds` flag: whether the caller should test the
+    /// ray against `bounds()` before calling `intersect` (when the ray
+    /// starts outside them). Boxes, planes and discs are cheaper to test
+    /// directly; for the others rayshade's results (e.g. which spurious
+    /// quartic roots survive) assume the test was made.
+    pub fn check_bounds(&self) -> bool {
+        !matches!(self, Prim::Box(_) | Prim::Plane(_) | Prim::Disc(_))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::EPSILON;
+
+    #[test]
+    fn prim_is_send_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<Prim>();
+    }
+
+    #[test]
+    fn cone_with_equal_radii_is_a_cylinder() {
+        let p = Prim::cone(1.0, Vec3::ZERO, 1.000001, vec3(0.0, 0.0, 2.0)).unwrap();
+        assert_eq!(p.name(), "cylinder");
+        let r = Ray::new(vec3(-5.0, 0.0, 1.0), vec3(1.0, 0.0, 0.0), 0.0);
+        let t = p.intersect(&r, EPSILON, 100.0).unwrap();
+        assert!((t - 4.0).abs() < 1e-12);
+        assert_eq!(
+            Prim::cone(1.0, Vec3::ZERO, 2.0, vec3(0.0, 0.0, 2.0))
+                .unwrap()
+                .name(),
+            "cone"
+        );
+    }
+
+    #[test]
+    fn dispatch_and_flags() {
+        let plane = Prim::plane(Vec3::ZERO, vec3(0.0, 0.0, 1.0)).unwrap();
+        assert!(plane.is_unbounded() && !plane.is_closed() && !plane.check_bounds());
+        assert!(plane.bounds().is_empty());
+        let b = Prim::aabox(Vec3::ZERO, vec3(1.0, 1.0, 1.0)).unwrap();
+        assert!(b.is_closed() && !b.is_unbounded() && !b.check_bounds());
+        let t = Prim::triangle(
+            [Vec3::ZERO, vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)],
+            false,
+        )
+        .unwrap();
+        assert!(!t.is_closed() && t.check_bounds());
+        let r = Ray::new(vec3(0.2, 0.2, 1.0), vec3(0.0, 0.0, -1.0), 0.0);
+        assert_eq!(t.intersect(&r, EPSILON, 10.0), Some(1.0));
+        assert_eq!(t.normal(r.at(1.0)).geometric, vec3(0.0, 0.0, 1.0));
+        assert!(t.enter(&r, EPSILON, 1.0));
+        // Prims without an inverse mapping give rayshade's default.
+        assert_eq!(b.uv(Vec3::ZERO, Vec3::ZERO), UvInfo::default());
     }
 }

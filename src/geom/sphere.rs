@@ -125,6 +125,9 @@ mod tests {
 
     #[test]
     fn zero_radius_is_degenerate() {
-        assert!(matches!(Sphere::new(0.0, Vec3::ZERO), Err(BuildError::Degenerate(_))));
+        assert!(matches!(
+            Sphere::new(0.0, Vec3::ZERO),
+            Err(BuildError::Degenerate(_))
+        ));
     }
 }

@@ -1,5 +1,11 @@
-//! The scene language front end.
+//! The scene language front end: preprocessor, lexer, parser, expressions
+//! and diagnostics.
 
+pub mod build;
 pub mod cpp;
 pub mod diag;
 pub mod expr;
+pub mod keywords;
+pub mod lexer;
+pub mod parser;
+pub mod spec;

@@ -1,0 +1,454 @@
+//! Command-line definition and the text the command prints.
+//!
+//! The short options are rayshade 4.0's, with its arguments and its habit of
+//! toggling a setting each time a flag is given; the long ones are new.
+
+use std::io::IsTerminal;
+use std::sync::Mutex;
+
+use clap::{Arg, ArgAction, Command, value_parser};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayshade::image::Format;
+use rayshade::lang::cpp::{CppOptions, parse_cpp_args};
+use rayshade::lang::parser::ParseOptions;
+use rayshade::math::{Color, rgb};
+use rayshade::render::RenderStats;
+use rayshade::render::settings::{Overrides, RenderSettings, Stereo};
+use rayshade::{Preprocessor, Scene};
+
+pub struct Options {
+    pub input: Option<String>,
+    pub output: Option<String>,
+    pub format: Option<Format>,
+    pub overrides: Overrides,
+    pub parse: ParseOptions,
+    pub preprocessor: Preprocessor,
+    pub quiet: bool,
+    pub verbose: bool,
+    pub stats_file: Option<String>,
+    pub alpha_toggles: u32,
+    pub threads: Option<usize>,
+}
+
+pub enum Parse {
+    Run(Box<Options>),
+    Exit(u8),
+}
+
+fn command() -> Command {
+    let flag = |id: &'static str, short: char, help: &'static str| {
+        Arg::new(id).short(short).action(ArgAction::Count).help(help)
+    };
+    let value = |id: &'static str, short: char, name: &'static str, help: &'static str| {
+        Arg::new(id)
+            .short(short)
+            .value_name(name)
+            .allow_negative_numbers(true)
+            .help(help)
+    };
+    Command::new("rayshade")
+        .about("Render scenes written in the Rayshade 4.0 language.")
+        .version(env!("CARGO_PKG_VERSION"))
+        .disable_version_flag(true)
+        .override_usage("rayshade [options] [scene.ray]   (the scene is read from standard input when no file is given)")
+        .arg(Arg::new("input").value_name("FILE").help("Scene file (default: standard input)"))
+        .arg(value("A", 'A', "frame", "Begin with the given frame number").value_parser(value_parser!(i32)))
+        .arg(flag("a", 'a', "Toggle writing of the alpha channel"))
+        .arg(
+            Arg::new("C")
+                .short('C')
+                .value_name("cutoff")
+                .help("Adaptive ray tree cutoff: one value or r g b")
+                .value_parser(parse_color),
+        )
+        .arg(flag("c", 'c', "Continue an interrupted rendering"))
+        .arg(value("D", 'D', "depth", "Maximum ray tree depth").value_parser(value_parser!(i32)))
+        .arg(value("E", 'E', "eye_sep", "Eye separation for stereo pairs").value_parser(value_parser!(f64)))
+        .arg(flag("e", 'e', "Write an exponential RLE file (accepted, written as ordinary RLE)"))
+        .arg(value("F", 'F', "freq", "Frequency of status reports, in lines").value_parser(value_parser!(i32)))
+        .arg(flag("f", 'f', "Flip all triangle and polygon normals"))
+        .arg(value("G", 'G', "gamma", "Gamma correction exponent").value_parser(value_parser!(f64)))
+        .arg(flag("g", 'g', "Toggle the Gaussian pixel filter"))
+        .arg(flag("j", 'j', "Toggle jittered sampling"))
+        .arg(flag("l", 'l', "Render the image for the left eye"))
+        .arg(flag("m", 'm', "Output the sample map in the alpha channel"))
+        .arg(value("N", 'N', "number", "Render the given number of frames").value_parser(value_parser!(i32)))
+        .arg(flag("n", 'n', "Toggle shadows off"))
+        .arg(value("O", 'O', "outfile", "Output file name (format from the extension)"))
+        .arg(flag("o", 'o', "Toggle the effect of opacity on shadows"))
+        .arg(value("P", 'P', "cpp-args", "Options for the C preprocessor (-D, -U, -I)"))
+        .arg(flag("p", 'p', "Preview quality: no shadows, depth 0, one sample"))
+        .arg(flag("q", 'q', "Run quietly (no warnings, no progress)"))
+        .arg(
+            Arg::new("R")
+                .short('R')
+                .num_args(2)
+                .value_names(["xres", "yres"])
+                .value_parser(value_parser!(i32))
+                .help("Render at the given resolution"),
+        )
+        .arg(flag("r", 'r', "Render the image for the right eye"))
+        .arg(value("S", 'S', "samples", "Maximum density of samples^2 samples per pixel").value_parser(value_parser!(i32)))
+        .arg(flag("s", 's', "Toggle shadow caching"))
+        .arg(
+            Arg::new("T")
+                .short('T')
+                .num_args(3)
+                .value_names(["r", "g", "b"])
+                .value_parser(value_parser!(f64))
+                .allow_negative_numbers(true)
+                .help("Contrast thresholds (0 - 1)"),
+        )
+        .arg(flag("u", 'u', "Toggle the C preprocessor off"))
+        .arg(value("V", 'V', "filename", "Write verbose output to the file"))
+        .arg(Arg::new("v").short('v').action(ArgAction::SetTrue).help("Verbose output"))
+        .arg(
+            Arg::new("W")
+                .short('W')
+                .num_args(4)
+                .value_names(["minx", "maxx", "miny", "maxy"])
+                .value_parser(value_parser!(i32))
+                .help("Render a sub-window (pixels)"),
+        )
+        .arg(
+            Arg::new("X")
+                .short('X')
+                .num_args(4)
+                .value_names(["l", "r", "b", "t"])
+                .value_parser(value_parser!(f64))
+                .allow_negative_numbers(true)
+                .help("Crop window (fractions)"),
+        )
+        .arg(
+            Arg::new("threads")
+                .long("threads")
+                .value_name("N")
+                .value_parser(value_parser!(usize))
+                .help("Number of threads (default: all cores)"),
+        )
+        .arg(
+            Arg::new("format")
+                .long("format")
+                .value_name("FORMAT")
+                .help("Image format: png, ppm, mtv, rle, exr (default: from the file name, else png)"),
+        )
+        .arg(
+            Arg::new("cpp")
+                .long("cpp")
+                .value_name("PROGRAM")
+                .help("Use an external C preprocessor instead of the built-in one"),
+        )
+        .arg(Arg::new("version").long("version").action(ArgAction::Version).help("Print the version"))
+}
+
+/// `-C` takes one value or three; clap sees it as one argument, so the
+/// three-value form is joined before parsing.
+fn join_cutoff(args: &[String]) -> Vec<String> {
+    let mut out = Vec::with_capacity(args.len());
+    let mut i = 0;
+    let is_num = |s: Option<&String>| s.is_some_and(|s| s.parse::<f64>().is_ok());
+    while i < args.len() {
+        if args[i] == "-C" && is_num(args.get(i + 1)) && is_num(args.get(i + 2)) && is_num(args.get(i + 3)) {
+            out.push("-C".to_string());
+            out.push(format!("{},{},{}", args[i + 1], args[i + 2], args[i + 3]));
+            i += 4;
+        } else {
+            out.push(args[i].clone());
+            i += 1;
+        }
+    }
+    out
+}
+
+fn parse_color(s: &str) -> Result<Color, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(str::parse::<f64>).collect();
+    match v.map_err(|e| e.to_string())?.as_slice() {
+        [g] => Ok(Color::gray(*g)),
+        [r, g, b] => Ok(rgb(*r, *g, *b)),
+        _ => Err("expected one value or three".into()),
+    }
+}
+
+pub fn parse(args: &[String]) -> Result<Parse, String> {
+    let m = match command().try_get_matches_from(join_cutoff(args)) {
+        Ok(m) => m,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return Ok(Parse::Exit(0));
+            }
+            return Err(e.render().to_string().trim_start_matches("error: ").trim().to_string());
+        }
+    };
+    let count = |id: &str| m.get_count(id) as u32;
+    let mut ov = Overrides {
+        start_frame: m.get_one::<i32>("A").copied(),
+        cutoff: m.get_one::<Color>("C").copied(),
+        maxdepth: m.get_one::<i32>("D").copied(),
+        eyesep: m.get_one::<f64>("E").copied(),
+        report_freq: m.get_one::<i32>("F").map(|f| (*f).max(1)),
+        gamma: m.get_one::<f64>("G").copied(),
+        gauss_toggles: count("g"),
+        jitter_toggles: count("j"),
+        frames: m.get_one::<i32>("N").copied(),
+        no_shadow_toggles: count("n"),
+        shadowtransp_toggles: count("o"),
+        preview: count("p") > 0,
+        samples: m.get_one::<i32>("S").map(|s| (*s).max(1)),
+        cache_toggles: count("s"),
+        ..Default::default()
+    };
+    if let Some(mut r) = m.get_many::<i32>("R") {
+        ov.resolution = Some((*r.next().unwrap_or(&0), *r.next().unwrap_or(&0)));
+    }
+    if let Some(t) = m.get_many::<f64>("T") {
+        let t: Vec<f64> = t.copied().collect();
+        ov.contrast = Some(rgb(t[0], t[1], t[2]));
+    }
+    if let Some(w) = m.get_many::<i32>("W") {
+        let w: Vec<i32> = w.copied().collect();
+        ov.window = Some([w[0], w[1], w[2], w[3]]);
+    }
+    if let Some(x) = m.get_many::<f64>("X") {
+        let x: Vec<f64> = x.copied().collect();
+        ov.crop = Some([x[0], x[1], x[2], x[3]]);
+    }
+    // The last of -l / -r wins, as in rayshade.
+    let last_index = |id: &str| {
+        if count(id) == 0 {
+            None
+        } else {
+            m.indices_of(id).and_then(|i| i.max())
+        }
+    };
+    let left = last_index("l");
+    let right = last_index("r");
+    ov.stereo = match (left, right) {
+        (Some(l), Some(r)) => Some(if l > r { Stereo::Left } else { Stereo::Right }),
+        (Some(_), None) => Some(Stereo::Left),
+        (None, Some(_)) => Some(Stereo::Right),
+        (None, None) => None,
+    };
+    if count("c") > 0 {
+        return Err("-c (continue an interrupted rendering) is not supported yet".into());
+    }
+    if count("m") > 0 {
+        return Err("-m (sample map) is not supported yet".into());
+    }
+    let cpp_opts = match m.get_one::<String>("P") {
+        Some(p) => parse_cpp_args(p).map_err(|e| format!("-P: {e}"))?,
+        None => CppOptions::default(),
+    };
+    let preprocessor = if count("u") % 2 == 1 {
+        Preprocessor::Off
+    } else if let Some(prog) = m.get_one::<String>("cpp") {
+        Preprocessor::External(prog.clone(), cpp_opts)
+    } else {
+        Preprocessor::Builtin(cpp_opts)
+    };
+    let format = match m.get_one::<String>("format") {
+        Some(f) => Some(Format::from_name(f).ok_or_else(|| format!("unknown image format `{f}` (png, ppm, mtv, rle, exr)"))?),
+        None => None,
+    };
+    let stats_file = m.get_one::<String>("V").cloned();
+    if let Some(v) = &stats_file {
+        if v.starts_with('-') {
+            return Err(format!("-V needs a file name, not `{v}`"));
+        }
+    }
+    Ok(Parse::Run(Box::new(Options {
+        input: m.get_one::<String>("input").cloned(),
+        output: m.get_one::<String>("O").cloned(),
+        format,
+        overrides: ov,
+        parse: ParseOptions {
+            flip_normals: count("f") % 2 == 1,
+        },
+        preprocessor,
+        quiet: count("q") > 0,
+        verbose: m.get_flag("v") || stats_file.is_some(),
+        stats_file,
+        alpha_toggles: count("a"),
+        threads: m.get_one::<usize>("threads").copied(),
+    })))
+}
+
+/// Rayshade writes alpha in its RLE files by default and `-a` toggles it;
+/// formats that are usually viewed directly (PNG, PPM, mtv) default to no
+/// alpha so the background shows as rendered.
+pub fn write_alpha(format: Format, toggles: u32) -> bool {
+    let default = matches!(format, Format::Rle | Format::Exr);
+    default ^ (toggles % 2 == 1)
+}
+
+/// The settings block of rayshade's verbose report.
+pub fn settings_report(s: &RenderSettings, scene: &Scene) -> String {
+    let mut out = String::new();
+    if s.frames > 1 {
+        out += &format!("Rendering frames {} through {}.\n", s.start_frame, s.start_frame + s.frames - 1);
+    } else {
+        out += &format!("Rendering frame {}.\n", s.start_frame);
+    }
+    out += &format!("Screen resolution: {} x {}\n", s.xres, s.yres);
+    out += &format!("Image window: ({} - {}), ({} - {}).\n", s.minx, s.maxx, s.miny, s.maxy);
+    if s.jitter {
+        out += "Using jittered sampling, ";
+    }
+    let n = s.samples * s.samples;
+    out += &format!("Max sampling rate {n} {}/pixel.\n", if n == 1 { "sample" } else { "samples" });
+    out += &format!(
+        "Maximum contrast: {} red, {} green, {} blue.\n",
+        s.contrast.r, s.contrast.g, s.contrast.b
+    );
+    out += &format!(
+        "Maximum ray depth: {}.  Cutoff thresh: {} {} {}.\n",
+        s.maxdepth, s.cutoff.r, s.cutoff.g, s.cutoff.b
+    );
+    match s.stereo {
+        Some(Stereo::Left) => out += "Rendering image for left eye.\n",
+        Some(Stereo::Right) => out += "Rendering image for right eye.\n",
+        None => {}
+    }
+    if s.no_shadows {
+        out += "No shadows are rendered.\n";
+    } else if s.shadowtransp {
+        out += "Object opacity affects depth of shadowing.\n";
+    }
+    if !s.cache {
+        out += "Shadow caching is disabled.\n";
+    }
+    out += &format!(
+        "World: {} primitives, {} lights.",
+        scene.world.prim_count(),
+        scene.lights.len()
+    );
+    out
+}
+
+/// The statistics block of rayshade's report.
+pub fn stats_report(t: &RenderStats, seconds: f64) -> String {
+    let s = &t.shade;
+    let total = s.eye_rays + s.shadow_rays + s.reflect_rays + s.refract_rays;
+    let hit = s.hit_rays + s.shadow_hits;
+    let pct = |a: u64, b: u64| if b == 0 { 0.0 } else { 100.0 * a as f64 / b as f64 };
+    let mut out = String::new();
+    out += &format!("Eye rays:\t\t\t{}\n", s.eye_rays);
+    out += &format!("Shadow rays:\t\t\t{}\n", s.shadow_rays);
+    out += &format!("Reflected rays:\t\t\t{}\n", s.reflect_rays);
+    out += &format!("Refracted rays:\t\t\t{}\n", s.refract_rays);
+    out += &format!("Total rays:\t\t\t{total}\n");
+    if total != 0 {
+        out += &format!("Intersecting rays:\t\t{hit} ({:.3}%)\n", pct(hit, total));
+    }
+    if s.shadow_rays != 0 {
+        out += &format!(
+            "Total shadow hits:\t\t{} ({:.3}%)\n",
+            s.shadow_hits,
+            pct(s.shadow_hits, s.shadow_rays)
+        );
+    }
+    out += &format!("Supersampled pixels:\t\t{}\n", t.supersampled);
+    out += &format!("B.V. intersection tests:\t{}\n", s.trace.bv_tests);
+    out += &format!(
+        "Total prim. intersection tests:\t{} ({} hit, {:.6}%)\n",
+        s.trace.prim_tests,
+        s.trace.prim_hits,
+        pct(s.trace.prim_hits, s.trace.prim_tests)
+    );
+    out += &format!("Total render time (sec):\t{seconds:.2}\n");
+    if total != 0 {
+        out += &format!("Rays / second:\t\t\t{:.0}", total as f64 / seconds.max(1e-9));
+    }
+    out
+}
+
+/// Progress on standard error: a bar on a terminal, rayshade-style
+/// "Finished line" lines otherwise, nothing with -q.
+pub struct Progress {
+    bar: Option<ProgressBar>,
+    lines: Option<Mutex<LineReport>>,
+    width: usize,
+    pixels: usize,
+}
+
+struct LineReport {
+    freq: usize,
+    next: usize,
+    miny: i32,
+}
+
+impl Progress {
+    pub fn new(quiet: bool, s: &RenderSettings) -> Progress {
+        let width = s.width();
+        let pixels = width * s.height();
+        if quiet {
+            return Progress {
+                bar: None,
+                lines: None,
+                width,
+                pixels,
+            };
+        }
+        if std::io::stderr().is_terminal() {
+            let bar = ProgressBar::new(pixels as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {per_sec} eta {eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            );
+            return Progress {
+                bar: Some(bar),
+                lines: None,
+                width,
+                pixels,
+            };
+        }
+        Progress {
+            bar: None,
+            lines: Some(Mutex::new(LineReport {
+                freq: s.report_freq.max(1) as usize,
+                next: 0,
+                miny: s.miny,
+            })),
+            width,
+            pixels,
+        }
+    }
+
+    pub fn start_frame(&self, frame: i32) {
+        if let Some(b) = &self.bar {
+            b.reset();
+            b.set_message(format!("frame {frame}"));
+        }
+        if let Some(l) = &self.lines {
+            if let Ok(mut l) = l.lock() {
+                l.next = 0;
+            }
+        }
+    }
+
+    /// `done` pixels of the first pass are finished.
+    pub fn update(&self, done: usize) {
+        if let Some(b) = &self.bar {
+            b.set_position(done.min(self.pixels) as u64);
+        }
+        if let Some(l) = &self.lines {
+            if let Ok(mut l) = l.lock() {
+                let line = done / self.width.max(1);
+                while l.next < line {
+                    if l.next % l.freq == 0 {
+                        eprintln!("Finished line {}", l.next as i32 + l.miny);
+                    }
+                    l.next += 1;
+                }
+            }
+        }
+    }
+
+    pub fn finish_frame(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}

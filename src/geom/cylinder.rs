@@ -1,0 +1,184 @@
+//! Open cylinder (no caps): radius, base point and apex point.
+//!
+//! Intersected in a canonical space where it is the unit-radius cylinder
+//! from z = 0 to z = 1.
+
+use super::canon::Canon;
+use super::util::{enter_by_normal, rs_normalize, rs_normalized};
+use super::{BuildError, Normal, UvInfo};
+use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
+use std::f64::consts::TAU;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cylinder {
+    canon: Canon,
+}
+
+impl Cylinder {
+    pub fn new(radius: f64, base: Vec3, apex: Vec3) -> Result<Cylinder, BuildError> {
+        if radius <= 0.0 {
+            return Err(BuildError::Degenerate("Invalid cylinder radius.".into()));
+        }
+        let mut axis = apex - base;
+        let len = rs_normalize(&mut axis);
+        if len < EPSILON {
+            return Err(BuildError::Degenerate("Degenerate cylinder.".into()));
+        }
+        Ok(Cylinder {
+            canon: Canon::new(base, axis, radius, len)?,
+        })
+    }
+
+    pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+        let (p, d, f) = self.canon.ray_in(ray);
+        let nmin = mindist * f;
+        let a = d.x * d.x + d.y * d.y;
+        if a < EPSILON * EPSILON {
+            // Ray parallel to the axis.
+            return None;
+        }
+        let b = d.x * p.x + d.y * p.y;
+        let c = p.x * p.x + p.y * p.y - 1.0;
+        let disc = b * b - a * c;
+        if disc < 0.0 {
+            return None;
+        }
+        let disc = disc.sqrt();
+        let t1 = (-b + disc) / a;
+        let t2 = (-b - disc) / a;
+        if t1 < nmin && t2 < nmin {
+            return None;
+        }
+        let z1 = p.z + t1 * d.z;
+        let z2 = p.z + t2 * d.z;
+        let ok1 = !(t1 < nmin || z1 < 0.0 || z1 > 1.0);
+        let ok2 = !(t2 < nmin || z2 < 0.0 || z2 > 1.0);
+        let t = match (ok1, ok2) {
+            (false, false) => return None,
+            (false, true) => t2 / f,
+            (true, false) => t1 / f,
+            (true, true) => t1.min(t2) / f,
+        };
+        (t < maxdist).then_some(t)
+    }
+
+    /// The radial direction in canonical space, taken back out.
+    pub fn normal(&self, pos: Vec3) -> Normal {
+        let mut n = self.canon.point_in(pos);
+        n.z = 0.0;
+        Normal::flat(self.canon.normal_out(n))
+    }
+
+    /// u = angle around the axis / 2pi, v = height along the axis in [0, 1].
+    pub fn uv(&self, pos: Vec3, _norm: Vec3) -> UvInfo {
+        let p = self.canon.point_in(pos);
+        let mut u = if p.x > 1.0 {
+            0.0
+        } else if p.x < -1.0 {
+            0.5
+        } else {
+            p.x.acos() / TAU
+        };
+        if p.y < 0.0 {
+            u = 1.0 - u;
+        }
+        UvInfo {
+            uv: Vec2 { u, v: p.z },
+            dpdu: rs_normalized(self.canon.vector_out(vec3(-p.y, p.x, 0.0))),
+            dpdv: rs_normalized(self.canon.vector_out(vec3(0.0, 0.0, 1.0))),
+        }
+    }
+
+    pub fn bounds(&self) -> Bounds {
+        self.canon
+            .bounds_out(Bounds::new(vec3(-1.0, -1.0, 0.0), vec3(1.0, 1.0, 1.0)))
+    }
+
+    pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {
+        enter_by_normal(ray, hitdist, |p| self.normal(p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-9
+    }
+    fn vclose(a: Vec3, b: Vec3) -> bool {
+        (a - b).length() < 1e-9
+    }
+
+    /// Radius 2, from (0,0,1) to (0,0,5).
+    fn cyl() -> Cylinder {
+        Cylinder::new(2.0, vec3(0.0, 0.0, 1.0), vec3(0.0, 0.0, 5.0)).unwrap()
+    }
+
+    #[test]
+    fn hit_miss_inside_grazing() {
+        let c = cyl();
+        let r = Ray::new(vec3(-10.0, 0.0, 3.0), vec3(1.0, 0.0, 0.0), 0.0);
+        assert!(close(c.intersect(&r, EPSILON, 100.0).unwrap(), 8.0));
+        // Above the top: no caps, and the side is out of range.
+        let above = Ray::new(vec3(-10.0, 0.0, 6.0), vec3(1.0, 0.0, 0.0), 0.0);
+        assert_eq!(c.intersect(&above, EPSILON, 100.0), None);
+        // From the axis the far wall is at the radius.
+        let inside = Ray::new(vec3(0.0, 0.0, 3.0), vec3(0.0, 1.0, 0.0), 0.0);
+        assert!(close(c.intersect(&inside, EPSILON, 100.0).unwrap(), 2.0));
+        // Along the axis: parallel, no hit.
+        let axial = Ray::new(vec3(0.0, 0.0, -3.0), vec3(0.0, 0.0, 1.0), 0.0);
+        assert_eq!(c.intersect(&axial, EPSILON, 100.0), None);
+        // Tangent at x = 2: double root at distance 10.
+        let graze = Ray::new(vec3(2.0, -10.0, 3.0), vec3(0.0, 1.0, 0.0), 0.0);
+        assert!(close(c.intersect(&graze, EPSILON, 100.0).unwrap(), 10.0));
+        // Through the open end, hitting the inside of the wall.
+        let d = vec3(1.0, 0.0, -1.0).normalized();
+        let slant = Ray::new(vec3(0.0, 0.0, 6.5), d, 0.0);
+        // Wall x = 2 reached at z = 4.5, distance 2*sqrt(2).
+        assert!(close(
+            c.intersect(&slant, EPSILON, 100.0).unwrap(),
+            2.0 * 2f64.sqrt()
+        ));
+    }
+
+    #[test]
+    fn normal_uv_bounds_enter() {
+        let c = cyl();
+        assert!(vclose(
+            c.normal(vec3(0.0, 2.0, 4.0)).shading,
+            vec3(0.0, 1.0, 0.0)
+        ));
+        assert!(vclose(
+            c.normal(vec3(-2.0, 0.0, 2.0)).geometric,
+            vec3(-1.0, 0.0, 0.0)
+        ));
+        let b = c.bounds();
+        assert!(vclose(b.min, vec3(-2.0, -2.0, 1.0)) && vclose(b.max, vec3(2.0, 2.0, 5.0)));
+        // Canonical frame for up = +z: axis (1,0,0) and zero rotation, so
+        // canonical x is world x. (2,0,3): u = acos(1)/2pi = 0, v = (3-1)/4.
+        let uv = c.uv(vec3(2.0, 0.0, 3.0), Vec3::ZERO);
+        assert!(close(uv.uv.u, 0.0) && close(uv.uv.v, 0.5));
+        assert!(vclose(uv.dpdu, vec3(0.0, 1.0, 0.0)) && vclose(uv.dpdv, vec3(0.0, 0.0, 1.0)));
+        // (0,-2,5): acos(0)/2pi = 1/4, mirrored to 3/4; top rim v = 1.
+        let uv = c.uv(vec3(0.0, -2.0, 5.0), Vec3::ZERO);
+        assert!(close(uv.uv.u, 0.75) && close(uv.uv.v, 1.0));
+        let r = Ray::new(vec3(-10.0, 0.0, 3.0), vec3(1.0, 0.0, 0.0), 0.0);
+        assert!(c.enter(&r, EPSILON, 8.0));
+        assert!(!c.enter(&r, EPSILON, 12.0));
+    }
+
+    #[test]
+    fn degenerate() {
+        let e = Cylinder::new(0.0, Vec3::ZERO, vec3(0.0, 0.0, 1.0));
+        assert_eq!(
+            e,
+            Err(BuildError::Degenerate("Invalid cylinder radius.".into()))
+        );
+        let e = Cylinder::new(1.0, Vec3::ZERO, vec3(0.0, 0.0, 1e-6));
+        assert_eq!(
+            e,
+            Err(BuildError::Degenerate("Degenerate cylinder.".into()))
+        );
+    }
+}

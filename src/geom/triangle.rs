@@ -1,0 +1,486 @@
+//! Triangles: flat, Phong-shaded (per-vertex normals), and Phong-shaded
+//! with per-vertex (u, v) (the `triangleuv` keyword).
+//!
+//! The intersection is Snyder & Barr's: the plane hit point is projected on
+//! the plane of the normal's dominant axis, and the three barycentric
+//! coordinates come from edge vectors pre-divided by that normal component.
+//! Rayshade keeps the barycentric coordinates of the last hit in the object
+//! for `normal` and `uv`; here they are recomputed from the hit point with
+//! the same expressions (the point the renderer passes is `ray.at(t)`,
+//! the very value `intersect` tested), so nothing is shared between threads.
+
+use super::util::{enter_by_normal, equal, rs_normalize, rs_normalized};
+use super::{BuildError, Normal, UvInfo};
+use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+/// Per-vertex data of Phong triangles, boxed to keep flat triangles small.
+#[derive(Clone, Debug, PartialEq)]
+struct Smooth {
+    vnorm: [Vec3; 3],
+    /// Vertex (u, v) with the derived surface directions.
+    uv: Option<([Vec2; 3], Vec3, Vec3)>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Triangle {
+    /// Unit geometric normal.
+    pub nrm: Vec3,
+    pub p: [Vec3; 3],
+    d: f64,
+    axis: Axis,
+    /// Per vertex i: the projected coordinates of the next vertex and the
+    /// projected edge leaving it (edges divided by the dominant normal
+    /// component, signs folded in so that one formula serves every axis):
+    /// weight_i = eu[i] (q2 - pv[i]) - ev[i] (q1 - pu[i]).
+    pu: [f64; 3],
+    pv: [f64; 3],
+    eu: [f64; 3],
+    ev: [f64; 3],
+    /// First scaled edge, rayshade's default dpdu.
+    e0: Vec3,
+    smooth: Option<Box<Smooth>>,
+}
+
+impl Triangle {
+    /// `triangle p1 p2 p3`. `flip` is rayshade's -f option (flip normals).
+    pub fn flat(p1: Vec3, p2: Vec3, p3: Vec3, flip: bool) -> Result<Triangle, BuildError> {
+        Triangle::build([p1, p2, p3], None, None, flip)
+    }
+
+    /// `triangle p1 n1 p2 n2 p3 n3`.
+    pub fn phong(p: [Vec3; 3], n: [Vec3; 3], flip: bool) -> Result<Triangle, BuildError> {
+        Triangle::build(p, Some(n), None, flip)
+    }
+
+    /// `triangleuv p1 n1 uv1 p2 n2 uv2 p3 n3 uv3`.
+    pub fn phong_uv(
+        p: [Vec3; 3],
+        n: [Vec3; 3],
+        uv: [Vec2; 3],
+        flip: bool,
+    ) -> Result<Triangle, BuildError> {
+        Triangle::build(p, Some(n), Some(uv), flip)
+    }
+
+    fn build(
+        p: [Vec3; 3],
+        vnorm: Option<[Vec3; 3]>,
+        uv: Option<[Vec2; 3]>,
+        flip: bool,
+    ) -> Result<Triangle, BuildError> {
+        let mut e = [p[1] - p[0], p[2] - p[1], p[0] - p[2]];
+        let mut ptmp = e[0].cross(e[1]);
+        let mut nrm = ptmp;
+        if rs_normalize(&mut nrm) == 0.0 {
+            return Err(BuildError::Degenerate("Degenerate triangle.".into()));
+        }
+        if flip {
+            nrm = nrm * -1.0;
+        }
+        let mut d = nrm.dot(p[0]);
+
+        let smooth = match vnorm {
+            None => None,
+            Some(mut vn) => {
+                for n in &mut vn {
+                    if rs_normalize(n) == 0.0 {
+                        return Err(BuildError::Degenerate("Degenerate vertex normal.".into()));
+                    }
+                }
+                if flip {
+                    for n in &mut vn {
+                        *n = *n * -1.0;
+                    }
+                } else if vn[0].dot(nrm) < 0.0 {
+                    // Rayshade trusts the vertex normals over the vertex
+                    // order ("Inconsistant triangle normals"): turn the
+                    // triangle around.
+                    nrm = nrm * -1.0;
+                    ptmp = ptmp * -1.0;
+                    d = -d;
+                    for x in &mut e {
+                        *x = *x * -1.0;
+                    }
+                }
+                let uv = uv.map(|t| {
+                    let (du, dv) = uv_axes(&p, &t);
+                    (t, du, dv)
+                });
+                Some(Box::new(Smooth { vnorm: vn, uv }))
+            }
+        };
+
+        // Dominant normal component (ties go to the later axis, as in rayshade).
+        let a = Vec3 {
+            x: ptmp.x.abs(),
+            y: ptmp.y.abs(),
+            z: ptmp.z.abs(),
+        };
+        let (axis, k) = if a.x > a.y && a.x > a.z {
+            (Axis::X, 1.0 / ptmp.x)
+        } else if a.y > a.z {
+            (Axis::Y, 1.0 / ptmp.y)
+        } else {
+            (Axis::Z, 1.0 / ptmp.z)
+        };
+        for x in &mut e {
+            *x = *x * k;
+        }
+        let mut tri = Triangle {
+            nrm,
+            p,
+            d,
+            axis,
+            pu: [0.0; 3],
+            pv: [0.0; 3],
+            eu: [0.0; 3],
+            ev: [0.0; 3],
+            e0: e[0],
+            smooth,
+        };
+        for i in 0..3 {
+            let (j, ej) = (p[(i + 1) % 3], e[(i + 1) % 3]);
+            (tri.pu[i], tri.pv[i]) = tri.project(j);
+            // The Y-axis formula is the negation of the X/Z one: negated
+            // factors give bit-identical results (IEEE negation is exact).
+            (tri.eu[i], tri.ev[i]) = match axis {
+                Axis::X => (ej.y, ej.z),
+                Axis::Y => (-ej.x, -ej.z),
+                Axis::Z => (ej.x, ej.y),
+            };
+        }
+        Ok(tri)
+    }
+
+    /// Barycentric weight of vertex `i` at projected point (q1, q2), not
+    /// normalized: the three sum to 1 only up to rounding.
+    #[inline(always)]
+    fn bary_at(&self, q1: f64, q2: f64, i: usize) -> f64 {
+        self.eu[i] * (q2 - self.pv[i]) - self.ev[i] * (q1 - self.pu[i])
+    }
+
+    #[inline(always)]
+    fn project(&self, v: Vec3) -> (f64, f64) {
+        match self.axis {
+            Axis::X => (v.y, v.z),
+            Axis::Y => (v.x, v.z),
+            Axis::Z => (v.x, v.y),
+        }
+    }
+
+    fn bary(&self, pos: Vec3) -> [f64; 3] {
+        let (q1, q2) = self.project(pos);
+        [
+            self.bary_at(q1, q2, 0),
+            self.bary_at(q1, q2, 1),
+            self.bary_at(q1, q2, 2),
+        ]
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+        let k = self.nrm.dot(ray.dir);
+        if k.abs() < EPSILON {
+            return None;
+        }
+        let s = (self.d - self.nrm.dot(ray.pos)) / k;
+        if s < mindist || s > maxdist {
+            return None;
+        }
+        let (o1, o2) = self.project(ray.pos);
+        let (d1, d2) = self.project(ray.dir);
+        let (q1, q2) = (o1 + s * d1, o2 + s * d2);
+        for i in 0..3 {
+            let b = self.bary_at(q1, q2, i);
+            if b < 0.0 || b > 1.0 {
+                return None;
+            }
+        }
+        Some(s)
+    }
+
+    pub fn normal(&self, pos: Vec3) -> Normal {
+        match &self.smooth {
+            None => Normal::flat(self.nrm),
+            Some(sm) => {
+                let b = self.bary(pos);
+                let v = &sm.vnorm;
+                let n = Vec3 {
+                    x: b[0] * v[0].x + b[1] * v[1].x + b[2] * v[2].x,
+                    y: b[0] * v[0].y + b[1] * v[1].y + b[2] * v[2].y,
+                    z: b[0] * v[0].z + b[1] * v[1].z + b[2] * v[2].z,
+                };
+                Normal {
+                    shading: rs_normalized(n),
+                    geometric: self.nrm,
+                    smooth: true,
+                }
+            }
+        }
+    }
+
+    /// With vertex (u, v): their barycentric blend. Without: v is the
+    /// weight of the third vertex and u the share of the second among the
+    /// first two (so the first vertex is (0, 0), the second (1, 0), the
+    /// third (0, 1)).
+    pub fn uv(&self, pos: Vec3, _norm: Vec3) -> UvInfo {
+        let mut b = self.bary(pos);
+        let sum = b[0] + b[1] + b[2];
+        for x in &mut b {
+            *x /= sum;
+        }
+        match self.smooth.as_deref().and_then(|s| s.uv.as_ref()) {
+            Some((t, du, dv)) => UvInfo {
+                uv: Vec2 {
+                    u: b[0] * t[0].u + b[1] * t[1].u + b[2] * t[2].u,
+                    v: b[0] * t[0].v + b[1] * t[1].v + b[2] * t[2].v,
+                },
+                dpdu: *du,
+                dpdv: *dv,
+            },
+            None => {
+                let v = b[2];
+                let u = if equal(v, 1.0) {
+                    0.0
+                } else {
+                    b[1] / (b[0] + b[1])
+                };
+                UvInfo {
+                    uv: Vec2 { u, v },
+                    dpdu: rs_normalized(self.e0),
+                    dpdv: rs_normalized(self.p[0] - pos),
+                }
+            }
+        }
+    }
+
+    pub fn bounds(&self) -> Bounds {
+        let mut b = Bounds::new(self.p[0], self.p[0]);
+        b.include(self.p[1]);
+        b.include(self.p[2]);
+        b
+    }
+
+    pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {
+        enter_by_normal(ray, hitdist, |p| self.normal(p))
+    }
+
+    pub fn is_smooth(&self) -> bool {
+        self.smooth.is_some()
+    }
+}
+
+/// Surface directions of increasing u and v from the vertex (u, v), as
+/// rayshade's `TriangleSetdPdUV` finds them: for each coordinate, split the
+/// edge between the extreme vertices at the middle vertex's value; the other
+/// axis runs from that split point toward the middle vertex.
+fn uv_axes(p: &[Vec3; 3], t: &[Vec2; 3]) -> (Vec3, Vec3) {
+    let order = |k: [f64; 3]| -> (usize, usize, usize) {
+        if k[2] > k[1] {
+            if k[1] > k[0] {
+                (2, 1, 0)
+            } else if k[2] > k[0] {
+                (2, 0, 1)
+            } else {
+                (0, 2, 1)
+            }
+        } else if k[2] > k[0] {
+            (1, 2, 0)
+        } else if k[1] > k[0] {
+            (1, 0, 2)
+        } else {
+            (0, 1, 2)
+        }
+    };
+    // Sorted on `key`; the resulting axis measures `other`.
+    let axis = |key: [f64; 3], other: [f64; 3]| -> Vec3 {
+        let (hi, mid, lo) = order(key);
+        if (key[hi] - key[lo]).abs() < EPSILON {
+            return Vec3::ZERO;
+        }
+        let scale = (key[mid] - key[lo]) / (key[hi] - key[lo]);
+        let base = p[lo] * (1.0 - scale) + p[hi] * scale;
+        let mut a = if other[mid] < (1.0 - scale) * other[lo] + scale * other[hi] {
+            base - p[mid]
+        } else {
+            p[mid] - base
+        };
+        rs_normalize(&mut a);
+        a
+    };
+    let us = [t[0].u, t[1].u, t[2].u];
+    let vs = [t[0].v, t[1].v, t[2].v];
+    let dpdv = axis(us, vs);
+    let dpdu = axis(vs, us);
+    (dpdu, dpdv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::vec3;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-12
+    }
+    fn vclose(a: Vec3, b: Vec3) -> bool {
+        (a - b).length() < 1e-12
+    }
+    fn uv2(u: f64, v: f64) -> Vec2 {
+        Vec2 { u, v }
+    }
+
+    const P: [Vec3; 3] = [
+        vec3(0.0, 0.0, 0.0),
+        vec3(1.0, 0.0, 0.0),
+        vec3(0.0, 1.0, 0.0),
+    ];
+
+    fn flat() -> Triangle {
+        Triangle::flat(P[0], P[1], P[2], false).unwrap()
+    }
+
+    fn down(x: f64, y: f64) -> Ray {
+        Ray::new(vec3(x, y, 5.0), vec3(0.0, 0.0, -1.0), 0.0)
+    }
+
+    #[test]
+    fn hit_miss_edge_grazing() {
+        let t = flat();
+        assert_eq!(t.intersect(&down(0.25, 0.25), EPSILON, 100.0), Some(5.0));
+        assert_eq!(t.intersect(&down(0.75, 0.75), EPSILON, 100.0), None);
+        assert_eq!(t.intersect(&down(-0.1, 0.5), EPSILON, 100.0), None);
+        // On the hypotenuse the first weight is exactly 0: still a hit.
+        assert_eq!(t.intersect(&down(0.5, 0.5), EPSILON, 100.0), Some(5.0));
+        // In the plane: parallel, no hit.
+        let graze = Ray::new(vec3(-1.0, 0.2, 0.0), vec3(1.0, 0.0, 0.0), 0.0);
+        assert_eq!(t.intersect(&graze, EPSILON, 100.0), None);
+        // From below (one-sided only in its normal, not in hits).
+        let up = Ray::new(vec3(0.25, 0.25, -1.0), vec3(0.0, 0.0, 1.0), 0.0);
+        assert_eq!(t.intersect(&up, EPSILON, 100.0), Some(1.0));
+        assert_eq!(t.intersect(&down(0.25, 0.25), EPSILON, 4.0), None);
+    }
+
+    #[test]
+    fn flat_normal_uv_bounds_enter() {
+        let t = flat();
+        // Counter-clockwise seen from +z: normal +z.
+        let n = t.normal(vec3(0.25, 0.25, 0.0));
+        assert_eq!(n, Normal::flat(vec3(0.0, 0.0, 1.0)));
+        // Weights at (1/4, 1/4) are (1/2, 1/4, 1/4): v = 1/4, u = 1/4 / 3/4.
+        let uv = t.uv(vec3(0.25, 0.25, 0.0), n.shading).uv;
+        assert!(close(uv.u, 1.0 / 3.0) && close(uv.v, 0.25));
+        assert_eq!(t.uv(P[1], n.shading).uv, uv2(1.0, 0.0));
+        // At the third vertex v == 1 and u is forced to 0.
+        assert_eq!(t.uv(P[2], n.shading).uv, uv2(0.0, 1.0));
+        assert_eq!(
+            t.bounds(),
+            Bounds::new(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 0.0))
+        );
+        assert!(t.enter(&down(0.25, 0.25), EPSILON, 5.0));
+        let up = Ray::new(vec3(0.25, 0.25, -1.0), vec3(0.0, 0.0, 1.0), 0.0);
+        assert!(!t.enter(&up, EPSILON, 1.0));
+    }
+
+    #[test]
+    fn y_dominant_triangle() {
+        // In the plane y = 0, normal +y: exercises the folded-sign formula.
+        let t =
+            Triangle::flat(Vec3::ZERO, vec3(0.0, 0.0, 1.0), vec3(1.0, 0.0, 0.0), false).unwrap();
+        assert_eq!(t.nrm, vec3(0.0, 1.0, 0.0));
+        let r = Ray::new(vec3(0.25, 5.0, 0.25), vec3(0.0, -1.0, 0.0), 0.0);
+        assert_eq!(t.intersect(&r, EPSILON, 100.0), Some(5.0));
+        let miss = Ray::new(vec3(0.75, 5.0, 0.75), vec3(0.0, -1.0, 0.0), 0.0);
+        assert_eq!(t.intersect(&miss, EPSILON, 100.0), None);
+        // Weights: vertex 1 is (0,0,1) -> 1/4 (from z), vertex 2 -> 1/4.
+        let uv = t.uv(vec3(0.25, 0.0, 0.25), t.nrm).uv;
+        assert!(close(uv.u, 1.0 / 3.0) && close(uv.v, 0.25));
+    }
+
+    #[test]
+    fn flip_reverses_normal() {
+        let t = Triangle::flat(P[0], P[1], P[2], true).unwrap();
+        assert_eq!(t.normal(Vec3::ZERO).geometric, vec3(0.0, 0.0, -1.0));
+        assert_eq!(t.intersect(&down(0.25, 0.25), EPSILON, 100.0), Some(5.0));
+    }
+
+    fn vnorms() -> [Vec3; 3] {
+        [
+            vec3(0.0, 0.0, 1.0),
+            vec3(1.0, 0.0, 1.0),
+            vec3(0.0, 1.0, 1.0),
+        ]
+    }
+
+    #[test]
+    fn phong_interpolates_recomputed_weights() {
+        let t = Triangle::phong(P, vnorms(), false).unwrap();
+        let r = down(0.25, 0.25);
+        let d = t.intersect(&r, EPSILON, 100.0).unwrap();
+        let n = t.normal(r.at(d));
+        // 1/2 n0 + 1/4 n1/|n1| + 1/4 n2/|n2|, normalized.
+        let s = 0.25 / 2f64.sqrt();
+        let want = vec3(s, s, 0.5 + 2.0 * s).normalized();
+        assert!(vclose(n.shading, want));
+        assert_eq!(n.geometric, vec3(0.0, 0.0, 1.0));
+        assert!(n.smooth);
+        // At a vertex the shading normal is that vertex's.
+        assert!(vclose(
+            t.normal(P[1]).shading,
+            vec3(1.0, 0.0, 1.0).normalized()
+        ));
+    }
+
+    #[test]
+    fn phong_trusts_vertex_normals_and_flips() {
+        // Vertex normals facing -z although the vertices wind around +z.
+        let down_n = [vec3(0.0, 0.0, -1.0); 3];
+        let t = Triangle::phong(P, down_n, false).unwrap();
+        assert_eq!(t.nrm, vec3(0.0, 0.0, -1.0));
+        assert_eq!(t.intersect(&down(0.25, 0.25), EPSILON, 100.0), Some(5.0));
+        let uv = t.uv(vec3(0.25, 0.25, 0.0), t.nrm).uv;
+        assert!(close(uv.u, 1.0 / 3.0) && close(uv.v, 0.25));
+        // With the flip flag the vertex normals are reversed instead.
+        let f = Triangle::phong(P, vnorms(), true).unwrap();
+        assert_eq!(f.nrm, vec3(0.0, 0.0, -1.0));
+        assert!(vclose(f.normal(P[0]).shading, vec3(0.0, 0.0, -1.0)));
+    }
+
+    #[test]
+    fn triangleuv_blends_and_derives_axes() {
+        let uvs = [uv2(0.0, 0.0), uv2(1.0, 0.0), uv2(0.0, 1.0)];
+        let t = Triangle::phong_uv(P, vnorms(), uvs, false).unwrap();
+        let info = t.uv(vec3(0.25, 0.25, 0.0), t.nrm);
+        assert!(close(info.uv.u, 0.25) && close(info.uv.v, 0.25));
+        // u grows along +x, v along +y for this layout.
+        assert!(vclose(info.dpdu, vec3(1.0, 0.0, 0.0)));
+        assert!(vclose(info.dpdv, vec3(0.0, 1.0, 0.0)));
+        // Equal u everywhere: the v axis is degenerate (zero).
+        let same_u = [uv2(0.5, 0.0), uv2(0.5, 0.5), uv2(0.5, 1.0)];
+        let t = Triangle::phong_uv(P, vnorms(), same_u, false).unwrap();
+        assert_eq!(t.uv(P[0], t.nrm).dpdv, Vec3::ZERO);
+    }
+
+    #[test]
+    fn degenerate() {
+        let e = Triangle::flat(P[0], P[1], vec3(2.0, 0.0, 0.0), false);
+        assert_eq!(
+            e,
+            Err(BuildError::Degenerate("Degenerate triangle.".into()))
+        );
+        let mut n = vnorms();
+        n[2] = Vec3::ZERO;
+        let e = Triangle::phong(P, n, false);
+        assert_eq!(
+            e,
+            Err(BuildError::Degenerate("Degenerate vertex normal.".into()))
+        );
+    }
+}

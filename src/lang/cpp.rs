@@ -1,1 +1,0 @@
-//! The C preprocessor pass (being filled in).

@@ -1,0 +1,393 @@
+//! Turning a file's text into logical lines of tokens.
+//!
+//! Two steps, mirroring C's translation phases 1–3: first comments are
+//! blanked out (each character becomes a space, newlines are kept) so the
+//! physical line structure and the columns of everything else stay as they
+//! were; then physical lines are joined into logical lines where a backslash
+//! splice or a newline inside a comment says they belong together, and each
+//! logical line is cut into preprocessing tokens.
+
+use std::borrow::Cow;
+
+/// Why physical line `i` does not end the logical line.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(super) enum Join {
+    None,
+    /// Backslash-newline: the backslash and newline vanish.
+    Splice,
+    /// The newline is inside a comment, which is whitespace.
+    Comment,
+}
+
+/// A file with its comments blanked.
+pub(super) struct Cleaned {
+    pub text: String,
+    /// Byte offset of each physical line's start in `text`.
+    pub starts: Vec<usize>,
+    pub joins: Vec<Join>,
+}
+
+/// An unterminated block comment: 0-based line and 1-based char column.
+pub(super) struct OpenComment {
+    pub line: u32,
+    pub col: u32,
+}
+
+impl Cleaned {
+    pub fn lines(&self) -> usize {
+        self.starts.len()
+    }
+
+    /// Physical line `i` (0-based) without its newline.
+    pub fn line(&self, i: usize) -> &str {
+        let start = self.starts[i];
+        let end = self
+            .starts
+            .get(i + 1)
+            .map(|&s| s - 1)
+            .unwrap_or(self.text.len());
+        &self.text[start..end]
+    }
+}
+
+/// Byte offsets of line starts; a final line without newline counts, an
+/// empty remainder after the last newline does not.
+pub(super) fn line_starts(text: &str) -> Vec<usize> {
+    let mut starts = Vec::new();
+    if !text.is_empty() {
+        starts.push(0);
+    }
+    for (i, b) in text.bytes().enumerate() {
+        if b == b'\n' && i + 1 < text.len() {
+            starts.push(i + 1);
+        }
+    }
+    starts
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum State {
+    Code,
+    Literal(u8),
+    Block,
+    LineComment,
+}
+
+/// Length of the line ending at byte `i` (`\n` or `\r\n`), if there is one.
+fn newline_at(b: &[u8], i: usize) -> Option<usize> {
+    match b.get(i) {
+        Some(b'\n') => Some(1),
+        Some(b'\r') if b.get(i + 1) == Some(&b'\n') => Some(2),
+        _ => None,
+    }
+}
+
+/// Blank out comments. `\r\n` becomes `\n`. Errors with the place where an
+/// unterminated block comment began.
+pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
+    let b = raw.as_bytes();
+    let mut out = String::with_capacity(raw.len());
+    let mut joins = Vec::new();
+    let mut join = Join::None;
+    let mut state = State::Code;
+    let (mut line, mut col) = (0u32, 1u32);
+    let mut open = OpenComment { line: 0, col: 0 };
+    let mut i = 0;
+    while i < b.len() {
+        if let Some(n) = newline_at(b, i) {
+            out.push('\n');
+            i += n;
+            match state {
+                State::Block => join = Join::Comment,
+                // A spliced `//` comment runs on; otherwise it ends here.
+                State::LineComment if join == Join::Comment => {}
+                _ if join == Join::Splice => {}
+                // An unterminated literal ends with its line; the lexer
+                // reports it.
+                _ => state = State::Code,
+            }
+            joins.push(join);
+            join = Join::None;
+            line += 1;
+            col = 1;
+            continue;
+        }
+        let c = b[i];
+        let spliced = c == b'\\' && newline_at(b, i + 1).is_some();
+        match state {
+            State::Code if c == b'/' && b.get(i + 1) == Some(&b'*') => {
+                open = OpenComment { line, col };
+                out.push_str("  ");
+                state = State::Block;
+                i += 2;
+                col += 2;
+                continue;
+            }
+            State::Code if c == b'/' && b.get(i + 1) == Some(&b'/') => {
+                out.push_str("  ");
+                state = State::LineComment;
+                i += 2;
+                col += 2;
+                continue;
+            }
+            State::Code | State::Literal(_) => {
+                if spliced {
+                    join = Join::Splice;
+                } else if state == State::Code && (c == b'"' || c == b'\'') {
+                    state = State::Literal(c);
+                } else if state == State::Literal(c) {
+                    state = State::Code;
+                } else if c == b'\\' && matches!(state, State::Literal(_)) {
+                    // An escaped character never ends the literal.
+                    if let Some(&n) = b.get(i + 1).filter(|&&n| n.is_ascii() && n != b'\r') {
+                        out.push('\\');
+                        out.push(n as char);
+                        i += 2;
+                        col += 2;
+                        continue;
+                    }
+                }
+                let ch = raw[i..].chars().next().unwrap_or(' ');
+                out.push(ch);
+                i += ch.len_utf8();
+                col += 1;
+                continue;
+            }
+            State::Block if c == b'*' && b.get(i + 1) == Some(&b'/') => {
+                out.push_str("  ");
+                state = State::Code;
+                i += 2;
+                col += 2;
+                continue;
+            }
+            State::Block | State::LineComment => {
+                if spliced && state == State::LineComment {
+                    join = Join::Comment;
+                }
+                out.push(' ');
+                let ch = raw[i..].chars().next().unwrap_or(' ');
+                i += ch.len_utf8();
+                col += 1;
+            }
+        }
+    }
+    if state == State::Block {
+        return Err(open);
+    }
+    joins.push(join);
+    let starts = line_starts(&out);
+    joins.resize(starts.len(), Join::None);
+    Ok(Cleaned {
+        text: out,
+        starts,
+        joins,
+    })
+}
+
+/// One logical line: physical lines `first..=last` (0-based) joined.
+pub(super) struct Logical<'a> {
+    pub first: u32,
+    pub last: u32,
+    pub text: Cow<'a, str>,
+    /// For joined lines: (offset in `text`, physical line, offset in that
+    /// line) at the start of each piece.
+    segs: Vec<(usize, u32, usize)>,
+}
+
+impl Logical<'_> {
+    /// Physical line and byte offset in it of byte `at` of `text`.
+    pub fn place(&self, at: usize) -> (u32, usize) {
+        match self.segs.iter().rev().find(|s| s.0 <= at) {
+            Some(&(start, line, off)) => (line, off + at - start),
+            None => (self.first, at),
+        }
+    }
+}
+
+/// Group the physical lines of `c` into logical lines.
+pub(super) fn logical_lines(c: &Cleaned) -> Vec<Logical<'_>> {
+    let n = c.lines();
+    let mut out = Vec::with_capacity(n);
+    let mut i = 0;
+    while i < n {
+        if c.joins[i] == Join::None || i + 1 == n {
+            let mut text = c.line(i);
+            if c.joins[i] == Join::Splice {
+                text = &text[..text.len() - 1];
+            }
+            out.push(Logical {
+                first: i as u32,
+                last: i as u32,
+                text: Cow::Borrowed(text),
+                segs: Vec::new(),
+            });
+            i += 1;
+            continue;
+        }
+        let first = i;
+        let mut text = String::new();
+        let mut segs = Vec::new();
+        loop {
+            let mut piece = c.line(i);
+            if c.joins[i] == Join::Splice {
+                piece = &piece[..piece.len() - 1];
+            }
+            segs.push((text.len(), i as u32, 0));
+            text.push_str(piece);
+            if c.joins[i] == Join::None || i + 1 == n {
+                break;
+            }
+            i += 1;
+        }
+        out.push(Logical {
+            first: first as u32,
+            last: i as u32,
+            text: Cow::Owned(text),
+            segs,
+        });
+        i += 1;
+    }
+    out
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(super) enum Kind {
+    Ident,
+    Number,
+    Str,
+    Char,
+    Punct,
+    Other,
+    /// Internal to macro substitution: an empty argument next to `##`.
+    Placemarker,
+    /// Internal to macro substitution: the `##` operator.
+    Paste,
+}
+
+/// A token as a byte range of a logical line.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Span {
+    pub kind: Kind,
+    pub start: usize,
+    pub end: usize,
+    /// Whitespace comes before it.
+    pub space: bool,
+    /// A string or character literal without its closing quote.
+    pub open: bool,
+}
+
+const PUNCTS: [&str; 23] = [
+    "...", "<<=", ">>=", "->", "++", "--", "<<", ">>", "<=", ">=", "==", "!=", "&&", "||", "*=",
+    "/=", "%=", "+=", "-=", "&=", "^=", "|=", "##",
+];
+
+pub(super) fn is_space(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\x0b' | b'\x0c' | b'\r')
+}
+
+fn is_ident_start(b: u8) -> bool {
+    b.is_ascii_alphabetic() || b == b'_' || b == b'$'
+}
+
+fn is_ident_char(b: u8) -> bool {
+    b.is_ascii_alphanumeric() || b == b'_' || b == b'$'
+}
+
+/// End of a literal whose opening quote is at `i`; the flag says it was
+/// closed.
+fn literal_end(b: &[u8], i: usize) -> (usize, bool) {
+    let q = b[i];
+    let mut j = i + 1;
+    while j < b.len() {
+        if b[j] == b'\\' {
+            j += 2;
+        } else if b[j] == q {
+            return (j + 1, true);
+        } else {
+            j += 1;
+        }
+    }
+    (b.len(), false)
+}
+
+/// The token starting at byte `i` of `s` (not whitespace): kind, end, open.
+pub(super) fn token_at(s: &str, i: usize) -> (Kind, usize, bool) {
+    let b = s.as_bytes();
+    let c = b[i];
+    if c.is_ascii_digit() || (c == b'.' && b.get(i + 1).is_some_and(u8::is_ascii_digit)) {
+        let mut j = i + 1;
+        while j < b.len() {
+            let d = b[j];
+            if matches!(d, b'+' | b'-') && matches!(b[j - 1], b'e' | b'E' | b'p' | b'P') {
+                j += 1;
+            } else if d.is_ascii_alphanumeric() || d == b'_' || d == b'.' {
+                j += 1;
+            } else {
+                break;
+            }
+        }
+        return (Kind::Number, j, false);
+    }
+    if is_ident_start(c) {
+        let mut j = i + 1;
+        while j < b.len() && is_ident_char(b[j]) {
+            j += 1;
+        }
+        // Encoding prefixes glue onto a following literal: L'x', u8"s".
+        if matches!(&s[i..j], "L" | "u" | "U" | "u8") && matches!(b.get(j), Some(b'"' | b'\'')) {
+            let kind = if b[j] == b'"' { Kind::Str } else { Kind::Char };
+            let (end, closed) = literal_end(b, j);
+            return (kind, end, !closed);
+        }
+        return (Kind::Ident, j, false);
+    }
+    if c == b'"' || c == b'\'' {
+        let kind = if c == b'"' { Kind::Str } else { Kind::Char };
+        let (end, closed) = literal_end(b, i);
+        return (kind, end.min(b.len()), !closed);
+    }
+    if let Some(p) = PUNCTS.iter().find(|p| s[i..].starts_with(**p)) {
+        return (Kind::Punct, i + p.len(), false);
+    }
+    if b"[](){}.&*+-~!/%<>^|?:;=,#".contains(&c) {
+        return (Kind::Punct, i + 1, false);
+    }
+    let len = s[i..].chars().next().map_or(1, char::len_utf8);
+    (Kind::Other, i + len, false)
+}
+
+/// Cut a logical line into tokens.
+pub(super) fn lex(s: &str) -> Vec<Span> {
+    let b = s.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    let mut space = false;
+    while i < b.len() {
+        if is_space(b[i]) {
+            space = true;
+            i += 1;
+            continue;
+        }
+        let (kind, end, open) = token_at(s, i);
+        out.push(Span {
+            kind,
+            start: i,
+            end,
+            space,
+            open,
+        });
+        space = false;
+        i = end;
+    }
+    out
+}
+
+/// Number of characters in `s[..byte]`, plus one: a 1-based column.
+pub(super) fn column(s: &str, byte: usize) -> u32 {
+    let head = &s.as_bytes()[..byte.min(s.len())];
+    if head.is_ascii() {
+        head.len() as u32 + 1
+    } else {
+        String::from_utf8_lossy(head).chars().count() as u32 + 1
+    }
+}

@@ -1,0 +1,1370 @@
+//! The parser: tokens to a `Scene`, following rayshade's grammar (yacc.y)
+//! production by production, with its binding rules for surfaces (an object
+//! without a surface takes the one `applysurf` made current in its
+//! aggregate, an aggregate takes the one current where it is defined) and
+//! its precedence of command-line options over the file (applied later, in
+//! `render::settings`).
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use super::build;
+use super::diag::{Diagnostic, Location};
+use super::expr::{BinOp, Expr, Func};
+use super::keywords::Keyword as K;
+use super::lexer::{Lexer, Pos, SourceMap, Tok, Token};
+use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, TextureSpec};
+use crate::light::Light;
+use crate::math::{Color, Vec2, Vec3, rgb, vec3};
+use crate::object::csg::{Csg, CsgOp};
+use crate::object::{Aggregate, MAX_MODEL_DEPTH, ObjKind, Object};
+use crate::scene::surface::Surface;
+use crate::scene::xform::{Xform, XformStep};
+use crate::scene::{CameraSpec, FileSettings, FilterKind, Scene};
+use crate::shade::atmosphere::{Atmosphere, Effect};
+use crate::texture::TextureInstance;
+
+/// Options of the command line that change how the scene is built.
+#[derive(Clone, Debug, Default)]
+pub struct ParseOptions {
+    /// `-f`: flip triangle and polygon normals.
+    pub flip_normals: bool,
+}
+
+/// The result of parsing: the scene, warnings, and the values of `print`.
+#[derive(Debug)]
+pub struct Parsed {
+    pub scene: Scene,
+    pub warnings: Vec<Diagnostic>,
+    pub prints: Vec<f64>,
+}
+
+type PResult<T> = Result<T, Diagnostic>;
+
+/// Parses preprocessed scene text. `map` turns positions in `text` into
+/// locations in the original files.
+pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Parsed> {
+    let toks = Lexer::new(text, map).tokenize()?;
+    let mut p = Parser::new(toks, map, opts.clone());
+    p.items()?;
+    p.finish()
+}
+
+struct Parser<'a> {
+    toks: Vec<Token>,
+    i: usize,
+    map: &'a dyn SourceMap,
+    opts: ParseOptions,
+    symbols: HashMap<String, Expr>,
+    surfaces: HashMap<String, Arc<Surface>>,
+    objects: HashMap<String, Arc<Object>>,
+    /// The surface `applysurf` made current, one entry per open aggregate.
+    cursurf: Vec<Option<Arc<Surface>>>,
+    camera: CameraSpec,
+    settings: FileSettings,
+    lights: Vec<Light>,
+    ambient: Color,
+    background: Color,
+    atmosphere: Atmosphere,
+    world: Vec<Object>,
+    warnings: Vec<Diagnostic>,
+    prints: Vec<f64>,
+}
+
+fn predefined_symbols() -> HashMap<String, Expr> {
+    // Rayshade's symbol table holds these rounded values, and scenes' pictures
+    // depend on them, so they are not the exact constants.
+    let mut m = HashMap::new();
+    m.insert("pi".to_string(), Expr::Num(3.141592));
+    m.insert("dtor".to_string(), Expr::Num(0.017453));
+    m.insert("rtod".to_string(), Expr::Num(57.29578));
+    m.insert("time".to_string(), Expr::Time);
+    m.insert("frame".to_string(), Expr::Frame);
+    m
+}
+
+fn starts_expr(t: &Tok) -> bool {
+    matches!(t, Tok::Num(_) | Tok::Punct('-' | '+' | '('))
+}
+
+fn is_surf_component(t: &Tok) -> bool {
+    matches!(
+        t,
+        Tok::Kw(
+            K::Ambient
+                | K::Diffuse
+                | K::Specular
+                | K::Specpow
+                | K::Body
+                | K::Reflect
+                | K::Transp
+                | K::Extinct
+                | K::Index
+                | K::Translu
+                | K::Noshadow
+        )
+    )
+}
+
+impl<'a> Parser<'a> {
+    fn new(toks: Vec<Token>, map: &'a dyn SourceMap, opts: ParseOptions) -> Parser<'a> {
+        Parser {
+            toks,
+            i: 0,
+            map,
+            opts,
+            symbols: predefined_symbols(),
+            surfaces: HashMap::new(),
+            objects: HashMap::new(),
+            cursurf: vec![None],
+            camera: CameraSpec::default(),
+            settings: FileSettings::default(),
+            lights: Vec::new(),
+            ambient: Color::WHITE,
+            background: Color::BLACK,
+            atmosphere: Atmosphere::default(),
+            world: Vec::new(),
+            warnings: Vec::new(),
+            prints: Vec::new(),
+        }
+    }
+
+    // ---- token access and diagnostics ----
+
+    fn peek(&self) -> &Tok {
+        &self.toks[self.i].tok
+    }
+    fn peek2(&self) -> &Tok {
+        &self.toks[(self.i + 1).min(self.toks.len() - 1)].tok
+    }
+    fn pos(&self) -> Pos {
+        self.toks[self.i].pos
+    }
+    fn bump(&mut self) -> Token {
+        let t = self.toks[self.i].clone();
+        if self.i + 1 < self.toks.len() {
+            self.i += 1;
+        }
+        t
+    }
+    fn loc(&self, pos: Pos) -> Location {
+        self.map.location(pos)
+    }
+    fn err_at(&self, pos: Pos, msg: impl Into<String>) -> Diagnostic {
+        Diagnostic::error(msg, Some(self.loc(pos)))
+    }
+    fn warn_at(&mut self, pos: Pos, msg: impl Into<String>) {
+        let d = Diagnostic::warning(msg, Some(self.loc(pos)));
+        self.warnings.push(d);
+    }
+    /// "expected X after `kw`, found Y" at the current token.
+    fn expected(&self, what: &str, after: &str) -> Diagnostic {
+        let found = self.peek().describe();
+        let msg = if after.is_empty() {
+            format!("expected {what}, found {found}")
+        } else {
+            format!("expected {what} after `{after}`, found {found}")
+        };
+        let mut d = self.err_at(self.pos(), msg);
+        if let Tok::Name(n) = self.peek() {
+            if self.symbols.contains_key(n) {
+                d.message
+                    .push_str(&format!(" (a defined name must be written in parentheses: `({n})`)"));
+            }
+        }
+        d
+    }
+    fn eat_kw(&mut self, k: K) -> bool {
+        if *self.peek() == Tok::Kw(k) {
+            self.bump();
+            true
+        } else {
+            false
+        }
+    }
+    fn eat_punct(&mut self, c: char) -> bool {
+        if *self.peek() == Tok::Punct(c) {
+            self.bump();
+            true
+        } else {
+            false
+        }
+    }
+    fn expect_punct(&mut self, c: char, ctx: &str) -> PResult<()> {
+        if self.eat_punct(c) {
+            Ok(())
+        } else {
+            Err(self.expected(&format!("`{c}`"), ctx))
+        }
+    }
+
+    // ---- expressions ----
+
+    /// An `AnimExpr`: a number, or a parenthesized expression that may
+    /// depend on time.
+    fn anim_expr(&mut self, ctx: &str) -> PResult<Expr> {
+        match self.peek().clone() {
+            Tok::Num(v) => {
+                self.bump();
+                Ok(Expr::Num(v))
+            }
+            Tok::Punct(s @ ('-' | '+')) => {
+                let pos = self.pos();
+                self.bump();
+                let e = match self.peek().clone() {
+                    Tok::Num(v) => {
+                        self.bump();
+                        Expr::Num(v)
+                    }
+                    Tok::Punct('(') => self.paren_expr()?,
+                    _ => return Err(self.err_at(pos, format!("expected a number after `{s}`"))),
+                };
+                Ok(if s == '-' { Expr::Neg(Box::new(e)).folded() } else { e })
+            }
+            Tok::Punct('(') => self.paren_expr(),
+            _ => Err(self.expected("a number", ctx)),
+        }
+    }
+
+    /// An `Expr`: like `anim_expr` but it must be constant.
+    fn expr(&mut self, ctx: &str) -> PResult<f64> {
+        let pos = self.pos();
+        let e = self.anim_expr(ctx)?;
+        let v = e.constant().ok_or_else(|| {
+            self.err_at(
+                pos,
+                "this value cannot depend on `time` or `frame` (only transformations can be animated)",
+            )
+        })?;
+        if !v.is_finite() {
+            return Err(self.err_at(pos, format!("the expression's value is not a finite number ({v})")));
+        }
+        Ok(v)
+    }
+
+    /// An `IExpr`: a constant truncated toward zero, as rayshade's `(int)`.
+    fn iexpr(&mut self, ctx: &str) -> PResult<i32> {
+        let pos = self.pos();
+        let v = self.expr(ctx)?;
+        if v.abs() > i32::MAX as f64 {
+            return Err(self.err_at(pos, format!("{v} is too large for a whole number")));
+        }
+        Ok(v as i32)
+    }
+
+    fn vector(&mut self, ctx: &str) -> PResult<Vec3> {
+        Ok(vec3(self.expr(ctx)?, self.expr(ctx)?, self.expr(ctx)?))
+    }
+    fn color(&mut self, ctx: &str) -> PResult<Color> {
+        Ok(rgb(self.expr(ctx)?, self.expr(ctx)?, self.expr(ctx)?))
+    }
+    fn vec2(&mut self, ctx: &str) -> PResult<Vec2> {
+        Ok(Vec2 {
+            u: self.expr(ctx)?,
+            v: self.expr(ctx)?,
+        })
+    }
+    /// One value for all three channels, or three.
+    fn intensity(&mut self, ctx: &str) -> PResult<Color> {
+        let r = self.expr(ctx)?;
+        if starts_expr(self.peek()) {
+            Ok(rgb(r, self.expr(ctx)?, self.expr(ctx)?))
+        } else {
+            Ok(Color::gray(r))
+        }
+    }
+
+    fn paren_expr(&mut self) -> PResult<Expr> {
+        self.expect_punct('(', "")?;
+        let e = self.m_expr(0)?;
+        self.expect_punct(')', "the expression")?;
+        Ok(e.folded())
+    }
+
+    /// Expression inside parentheses, by precedence climbing:
+    /// `+ -` < `* / %` < unary `- +` < `^` (right associative).
+    fn m_expr(&mut self, depth: usize) -> PResult<Expr> {
+        if depth > 200 {
+            return Err(self.err_at(self.pos(), "expression nested too deeply"));
+        }
+        let mut lhs = self.m_term(depth)?;
+        loop {
+            let op = match self.peek() {
+                Tok::Punct('+') => BinOp::Add,
+                Tok::Punct('-') => BinOp::Sub,
+                _ => return Ok(lhs),
+            };
+            self.bump();
+            let rhs = self.m_term(depth)?;
+            lhs = Expr::Binary(op, Box::new(lhs), Box::new(rhs));
+        }
+    }
+    fn m_term(&mut self, depth: usize) -> PResult<Expr> {
+        let mut lhs = self.m_unary(depth)?;
+        loop {
+            let op = match self.peek() {
+                Tok::Punct('*') => BinOp::Mul,
+                Tok::Punct('/') => BinOp::Div,
+                Tok::Punct('%') => BinOp::Mod,
+                _ => return Ok(lhs),
+            };
+            self.bump();
+            let rhs = self.m_unary(depth)?;
+            lhs = Expr::Binary(op, Box::new(lhs), Box::new(rhs));
+        }
+    }
+    fn m_unary(&mut self, depth: usize) -> PResult<Expr> {
+        if depth > 200 {
+            return Err(self.err_at(self.pos(), "expression nested too deeply"));
+        }
+        if self.eat_punct('-') {
+            return Ok(Expr::Neg(Box::new(self.m_unary(depth + 1)?)));
+        }
+        if self.eat_punct('+') {
+            return self.m_unary(depth + 1);
+        }
+        let base = self.m_primary(depth)?;
+        if self.eat_punct('^') {
+            let exp = self.m_unary(depth + 1)?;
+            return Ok(Expr::Binary(BinOp::Pow, Box::new(base), Box::new(exp)));
+        }
+        Ok(base)
+    }
+    fn m_primary(&mut self, depth: usize) -> PResult<Expr> {
+        let pos = self.pos();
+        match self.peek().clone() {
+            Tok::Num(v) => {
+                self.bump();
+                Ok(Expr::Num(v))
+            }
+            Tok::Punct('(') => {
+                self.bump();
+                let e = self.m_expr(depth + 1)?;
+                self.expect_punct(')', "the expression")?;
+                Ok(e)
+            }
+            Tok::Name(name) => {
+                self.bump();
+                if *self.peek() == Tok::Punct('(') {
+                    let f = Func::by_name(&name)
+                        .ok_or_else(|| self.err_at(pos, format!("`{name}` is not a built-in function")))?;
+                    self.bump();
+                    let mut args = vec![self.m_expr(depth + 1)?];
+                    while self.eat_punct(',') {
+                        args.push(self.m_expr(depth + 1)?);
+                    }
+                    self.expect_punct(')', "the function's arguments")?;
+                    if args.len() != f.arity() {
+                        return Err(self.err_at(
+                            pos,
+                            format!("`{name}` takes {} argument(s), {} given", f.arity(), args.len()),
+                        ));
+                    }
+                    return Ok(Expr::Call(f, args));
+                }
+                if let Some(e) = self.symbols.get(&name) {
+                    return Ok(e.clone());
+                }
+                if Func::by_name(&name).is_some() {
+                    return Err(self.err_at(pos, format!("`{name}` is a function: write `{name}(...)`")));
+                }
+                Err(self.err_at(pos, format!("symbol `{name}` is not defined")))
+            }
+            Tok::Kw(k) => {
+                // Keywords are never symbols, but say so clearly.
+                Err(self.err_at(pos, format!("`{}` is a keyword, not a value", k.text())))
+            }
+            _ => Err(self.expected("a number, a name or `(`", "")),
+        }
+    }
+
+    fn filename(&mut self, ctx: &str) -> PResult<String> {
+        match self.peek().clone() {
+            Tok::Name(s) | Tok::FileName(s) => {
+                self.bump();
+                Ok(s)
+            }
+            _ => Err(self.expected("a file name", ctx)),
+        }
+    }
+    fn name(&mut self, ctx: &str) -> PResult<String> {
+        match self.peek().clone() {
+            Tok::Name(s) => {
+                self.bump();
+                Ok(s)
+            }
+            _ => Err(self.expected("a name", ctx)),
+        }
+    }
+
+    // ---- surfaces ----
+
+    fn current_surf(&self) -> Option<Arc<Surface>> {
+        self.cursurf.last().cloned().flatten()
+    }
+
+    fn named_surface(&self, name: &str, pos: Pos) -> PResult<Arc<Surface>> {
+        self.surfaces
+            .get(name)
+            .cloned()
+            .ok_or_else(|| self.err_at(pos, format!("undefined surface `{name}`")))
+    }
+
+    /// A `Surface` if one starts here (a name, `cursurf`, or components),
+    /// else `None`.
+    fn opt_surface(&mut self) -> PResult<Option<Arc<Surface>>> {
+        let pos = self.pos();
+        let base = match self.peek().clone() {
+            Tok::Name(n) => {
+                self.bump();
+                self.named_surface(&n, pos)?
+            }
+            Tok::Kw(K::Cursurf) => {
+                self.bump();
+                self.current_surf().unwrap_or_else(|| Arc::new(Surface::fallback()))
+            }
+            t if is_surf_component(&t) => Arc::new(Surface::default()),
+            _ => return Ok(None),
+        };
+        if !is_surf_component(self.peek()) {
+            return Ok(Some(base));
+        }
+        let mut s = (*base).clone();
+        while is_surf_component(self.peek()) {
+            self.surf_component(&mut s)?;
+        }
+        Ok(Some(Arc::new(s)))
+    }
+
+    fn surface(&mut self, ctx: &str) -> PResult<Arc<Surface>> {
+        match self.opt_surface()? {
+            Some(s) => Ok(s),
+            None => Err(self.expected("a surface", ctx)),
+        }
+    }
+
+    fn surf_component(&mut self, s: &mut Surface) -> PResult<()> {
+        let t = self.bump();
+        let Tok::Kw(k) = t.tok else { unreachable!("checked by is_surf_component") };
+        let ctx = k.text();
+        match k {
+            K::Ambient => s.amb = self.color(ctx)?,
+            K::Diffuse => s.diff = self.color(ctx)?,
+            K::Specular => s.spec = self.color(ctx)?,
+            K::Body => s.body = self.color(ctx)?,
+            K::Specpow => s.srexp = self.expr(ctx)?,
+            K::Reflect => s.reflect = self.expr(ctx)?,
+            K::Transp => s.transp = self.expr(ctx)?,
+            K::Extinct => s.statten = self.expr(ctx)?,
+            K::Index => s.index = self.expr(ctx)?,
+            K::Translu => {
+                s.translucency = self.expr(ctx)?;
+                s.translu = self.color(ctx)?;
+                s.stexp = self.expr(ctx)?;
+            }
+            K::Noshadow => s.noshadow = true,
+            _ => unreachable!("checked by is_surf_component"),
+        }
+        Ok(())
+    }
+
+    // ---- items ----
+
+    fn items(&mut self) -> PResult<()> {
+        loop {
+            let pos = self.pos();
+            let t = self.peek().clone();
+            match t {
+                Tok::Eof => return Ok(()),
+                Tok::Kw(k) => {
+                    if !self.top_item(k)? && !self.agg_item(k, true)? {
+                        return Err(self.err_at(
+                            pos,
+                            format!("`{}` cannot start a statement here", k.text()),
+                        ));
+                    }
+                }
+                _ => return Err(self.expected("a keyword (an object, a light, a setting...)", "")),
+            }
+        }
+    }
+
+    /// Items allowed at top level only. Returns false if `k` is not one.
+    fn top_item(&mut self, k: K) -> PResult<bool> {
+        let ctx = k.text();
+        let pos = self.pos();
+        match k {
+            K::Eyep => {
+                self.bump();
+                self.camera.eyep = self.vector(ctx)?;
+                // Rayshade's grammar accepts transformations here and ignores them.
+                let _ = self.transforms()?;
+            }
+            K::Lookp => {
+                self.bump();
+                self.camera.lookp = self.vector(ctx)?;
+            }
+            K::Up => {
+                self.bump();
+                self.camera.up = self.vector(ctx)?;
+            }
+            K::Fov => {
+                self.bump();
+                self.camera.hfov = self.expr(ctx)?;
+                self.camera.vfov = if starts_expr(self.peek()) { Some(self.expr(ctx)?) } else { None };
+            }
+            K::Screen => {
+                self.bump();
+                let x = self.iexpr(ctx)?;
+                let y = self.iexpr(ctx)?;
+                self.settings.resolution = Some((x, y));
+            }
+            K::Window => {
+                self.bump();
+                let mut w = [0; 4];
+                for v in &mut w {
+                    *v = self.iexpr(ctx)?;
+                }
+                self.settings.window = Some(w);
+            }
+            K::Crop => {
+                self.bump();
+                let mut c = [0.0; 4];
+                for v in &mut c {
+                    *v = self.expr(ctx)?;
+                }
+                self.settings.crop = Some(c);
+            }
+            K::Report => {
+                self.bump();
+                if self.eat_kw(K::Verbose) {
+                    self.settings.report.verbose = true;
+                }
+                if self.eat_kw(K::Quiet) {
+                    self.settings.report.quiet = true;
+                }
+                if starts_expr(self.peek()) {
+                    self.settings.report.freq = Some(self.iexpr(ctx)?);
+                }
+                if matches!(self.peek(), Tok::Name(_) | Tok::FileName(_)) {
+                    let f = self.filename(ctx)?;
+                    self.settings.report.file.get_or_insert(f);
+                }
+            }
+            K::Aperture => {
+                self.bump();
+                self.camera.aperture = self.expr(ctx)?;
+            }
+            K::Focaldist => {
+                self.bump();
+                self.camera.focaldist = Some(self.expr(ctx)?);
+            }
+            K::Eyesep => {
+                self.bump();
+                self.settings.eyesep = Some(self.expr(ctx)?);
+            }
+            K::Maxdepth => {
+                self.bump();
+                self.settings.maxdepth = Some(self.iexpr(ctx)?);
+            }
+            K::Sample => {
+                self.bump();
+                self.settings.samples = Some(self.iexpr(ctx)?);
+                if self.eat_kw(K::Jitter) {
+                    self.settings.jitter = Some(true);
+                } else if self.eat_kw(K::Nojitter) {
+                    self.settings.jitter = Some(false);
+                }
+            }
+            K::Filter => {
+                self.bump();
+                let kind = if self.eat_kw(K::Box) {
+                    FilterKind::Box
+                } else if self.eat_kw(K::Gauss) {
+                    FilterKind::Gauss
+                } else {
+                    return Err(self.expected("`box` or `gauss`", ctx));
+                };
+                let width = if starts_expr(self.peek()) { Some(self.expr(ctx)?) } else { None };
+                self.settings.filter = Some((kind, width));
+            }
+            K::Contrast => {
+                self.bump();
+                self.settings.contrast = Some(self.color(ctx)?);
+            }
+            K::Cutoff => {
+                self.bump();
+                self.settings.cutoff = Some(self.intensity(ctx)?);
+            }
+            K::Background => {
+                self.bump();
+                self.background = self.color(ctx)?;
+            }
+            K::Shadowtransp => {
+                self.bump();
+                self.settings.shadowtransp_toggles += 1;
+            }
+            K::Light => {
+                self.bump();
+                self.light(pos)?;
+            }
+            K::Outfile => {
+                self.bump();
+                self.settings.outfile = Some(self.filename(ctx)?);
+            }
+            K::Atmosphere => {
+                self.bump();
+                self.atmosphere_def(pos)?;
+            }
+            K::Define => {
+                self.bump();
+                let npos = self.pos();
+                let name = self.name(ctx)?;
+                let e = self.anim_expr(ctx)?;
+                if self.symbols.contains_key(&name) || Func::by_name(&name).is_some() {
+                    return Err(self.err_at(npos, format!("symbol `{name}` redefined")));
+                }
+                self.symbols.insert(name, e);
+            }
+            K::Frames => {
+                self.bump();
+                self.settings.frames = Some(self.iexpr(ctx)?);
+            }
+            K::Starttime => {
+                self.bump();
+                self.settings.starttime = Some(self.expr(ctx)?);
+            }
+            K::Shutter => {
+                self.bump();
+                self.settings.shutter = Some(self.expr(ctx)?);
+            }
+            K::Framelength => {
+                self.bump();
+                self.settings.framelength = Some(self.expr(ctx)?);
+            }
+            K::Print => {
+                self.bump();
+                let v = self.expr(ctx)?;
+                self.prints.push(v);
+            }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// Items allowed both at top level and inside aggregates: objects,
+    /// `surface`, `applysurf`, `name`. Returns false if `k` is not one.
+    fn agg_item(&mut self, k: K, top: bool) -> PResult<bool> {
+        let ctx = k.text();
+        match k {
+            K::Surface => {
+                self.bump();
+                let npos = self.pos();
+                let name = self.name(ctx)?;
+                let s = match self.opt_surface()? {
+                    Some(s) => (*s).clone(),
+                    None => Surface::default(),
+                };
+                if s.transp > crate::math::EPSILON && s.index <= 0.0 {
+                    return Err(self.err_at(npos, "index of refraction must be positive"));
+                }
+                self.surfaces.insert(name, Arc::new(s));
+            }
+            K::Applysurf => {
+                self.bump();
+                let s = self.surface(ctx)?;
+                if let Some(top) = self.cursurf.last_mut() {
+                    *top = Some(s);
+                }
+            }
+            K::Name => {
+                self.bump();
+                let name = self.name(ctx)?;
+                if let Some(mut obj) = self.trans_text_obj()? {
+                    obj.name = Some(name.as_str().into());
+                    self.objects.insert(name, Arc::new(obj));
+                }
+            }
+            _ => {
+                if !Self::starts_object(k) {
+                    return Ok(false);
+                }
+                if let Some(obj) = self.trans_text_obj()? {
+                    if top {
+                        self.world.push(obj);
+                    } else {
+                        return Err(self.err_at(self.pos(), "internal: object outside an aggregate"));
+                    }
+                }
+            }
+        }
+        Ok(true)
+    }
+
+    fn starts_object(k: K) -> bool {
+        matches!(
+            k,
+            K::Plane
+                | K::Sphere
+                | K::Box
+                | K::Triangle
+                | K::Triangleuv
+                | K::Cylinder
+                | K::Cone
+                | K::Poly
+                | K::Heightfield
+                | K::Disc
+                | K::Torus
+                | K::Blob
+                | K::List
+                | K::Grid
+                | K::Union
+                | K::Intersect
+                | K::Difference
+                | K::Object
+        )
+    }
+
+    // ---- objects ----
+
+    /// `Object Transforms Textures`. `None` when the object was dropped
+    /// (degenerate, empty aggregate), with a warning already issued.
+    fn trans_text_obj(&mut self) -> PResult<Option<Object>> {
+        let obj = self.object()?;
+        let xform = self.transforms()?;
+        let textures = self.textures()?;
+        let Some(mut obj) = obj else {
+            return Ok(None);
+        };
+        if let Some(x) = xform {
+            obj.xform = Some(match obj.xform.take() {
+                Some(prev) => prev.then(&x).map_err(|_| self.err_at(self.pos(), "singular transformation"))?,
+                None => x,
+            });
+        }
+        obj.textures.extend(textures);
+        obj.update_bounds();
+        Ok(Some(obj))
+    }
+
+    /// The transformations written after an object, texture or `eyep`.
+    fn transforms(&mut self) -> PResult<Option<Xform>> {
+        let start = self.pos();
+        let mut steps = Vec::new();
+        loop {
+            let t = self.peek().clone();
+            let Tok::Kw(k @ (K::Translate | K::Scale | K::Rotate | K::Transform)) = t else {
+                break;
+            };
+            self.bump();
+            let ctx = k.text();
+            let step = match k {
+                K::Translate => XformStep::Translate([self.anim_expr(ctx)?, self.anim_expr(ctx)?, self.anim_expr(ctx)?]),
+                K::Scale => XformStep::Scale([self.anim_expr(ctx)?, self.anim_expr(ctx)?, self.anim_expr(ctx)?]),
+                K::Rotate => XformStep::Rotate(
+                    [self.anim_expr(ctx)?, self.anim_expr(ctx)?, self.anim_expr(ctx)?],
+                    self.anim_expr(ctx)?,
+                ),
+                _ => {
+                    let mut m: Vec<Expr> = Vec::with_capacity(12);
+                    for _ in 0..9 {
+                        m.push(self.anim_expr(ctx)?);
+                    }
+                    if starts_expr(self.peek()) {
+                        for _ in 0..3 {
+                            m.push(self.anim_expr(ctx)?);
+                        }
+                    } else {
+                        m.extend([Expr::Num(0.0), Expr::Num(0.0), Expr::Num(0.0)]);
+                    }
+                    let arr: [Expr; 12] = m.try_into().expect("twelve entries");
+                    XformStep::General(Box::new(arr))
+                }
+            };
+            steps.push(step);
+        }
+        if steps.is_empty() {
+            return Ok(None);
+        }
+        Xform::new(steps)
+            .map(Some)
+            .map_err(|_| self.err_at(start, "this transformation cannot be inverted (a zero scale?)"))
+    }
+
+    fn textures(&mut self) -> PResult<Vec<TextureInstance>> {
+        let mut out = Vec::new();
+        while *self.peek() == Tok::Kw(K::Texture) {
+            let pos = self.pos();
+            self.bump();
+            let spec = self.texture_type()?;
+            let xform = self.transforms()?;
+            let texture = build::texture(spec).map_err(|m| self.err_at(pos, m))?;
+            out.push(TextureInstance { texture, xform });
+        }
+        Ok(out)
+    }
+
+    fn object(&mut self) -> PResult<Option<Object>> {
+        let pos = self.pos();
+        let Tok::Kw(k) = self.peek().clone() else {
+            return Err(self.expected("an object", ""));
+        };
+        match k {
+            K::List | K::Grid | K::Union | K::Intersect | K::Difference => self.aggregate(k, pos),
+            K::Object => {
+                self.bump();
+                self.instance(pos)
+            }
+            _ => self.primitive(k, pos),
+        }
+    }
+
+    fn instance(&mut self, pos: Pos) -> PResult<Option<Object>> {
+        // `object NAME` or `object SURFACE NAME`.
+        let single = matches!(self.peek(), Tok::Name(_)) && !matches!(self.peek2(), Tok::Name(_)) && !is_surf_component(self.peek2());
+        let surf = if single { self.current_surf() } else { Some(self.surface("object")?) };
+        let npos = self.pos();
+        let name = self.name("object")?;
+        let target = self
+            .objects
+            .get(&name)
+            .cloned()
+            .ok_or_else(|| self.err_at(npos, format!("there is no object named `{name}`")))?;
+        let _ = pos;
+        let mut o = Object::new(ObjKind::Instance(target));
+        o.surf = surf;
+        Ok(Some(o))
+    }
+
+    fn aggregate(&mut self, k: K, pos: Pos) -> PResult<Option<Object>> {
+        self.bump();
+        let ctx = k.text();
+        if k == K::Grid {
+            let gpos = self.pos();
+            let (x, y, z) = (self.iexpr(ctx)?, self.iexpr(ctx)?, self.iexpr(ctx)?);
+            if x < 1 || y < 1 || z < 1 {
+                return Err(self.err_at(gpos, format!("invalid grid specification {x} {y} {z} (each count must be at least 1)")));
+            }
+        }
+        self.cursurf.push(None);
+        let mut children = Vec::new();
+        loop {
+            let ipos = self.pos();
+            match self.peek().clone() {
+                Tok::Kw(K::End) => {
+                    self.bump();
+                    break;
+                }
+                Tok::Kw(K::Surface | K::Applysurf | K::Name) => {
+                    let kk = match self.peek() {
+                        Tok::Kw(kk) => *kk,
+                        _ => unreachable!(),
+                    };
+                    self.agg_item(kk, false)?;
+                }
+                Tok::Kw(kk) if Self::starts_object(kk) => {
+                    if let Some(o) = self.trans_text_obj()? {
+                        children.push(o);
+                    }
+                }
+                Tok::Eof => {
+                    return Err(self.err_at(pos, format!("`{ctx}` is never closed by `end`")));
+                }
+                _ => {
+                    return Err(self.err_at(
+                        ipos,
+                        format!("expected an object, `surface`, `applysurf`, `name` or `end` inside `{ctx}`, found {}", self.peek().describe()),
+                    ));
+                }
+            }
+        }
+        self.cursurf.pop();
+        let enclosing = self.current_surf();
+        if children.is_empty() {
+            self.warn_at(pos, "null object defined (empty aggregate ignored)");
+            return Ok(None);
+        }
+        let kind = match k {
+            K::List | K::Grid => ObjKind::Aggregate(Aggregate::new(children)),
+            _ => {
+                let op = match k {
+                    K::Union => CsgOp::Union,
+                    K::Intersect => CsgOp::Intersect,
+                    _ => CsgOp::Difference,
+                };
+                if children.len() < 2 {
+                    self.warn_at(pos, "CSG needs at least two objects (ignored)");
+                    return Ok(None);
+                }
+                // More than two operands fold left.
+                let mut it = children.into_iter();
+                let first = it.next().expect("two operands");
+                let second = it.next().expect("two operands");
+                let mut acc = Csg::new(op, first, second);
+                for next in it {
+                    let inner = Object::new(ObjKind::Csg(Box::new(acc)));
+                    acc = Csg::new(op, inner, next);
+                }
+                ObjKind::Csg(Box::new(acc))
+            }
+        };
+        let mut o = Object::new(kind);
+        o.surf = enclosing;
+        Ok(Some(o))
+    }
+
+    fn primitive(&mut self, k: K, pos: Pos) -> PResult<Option<Object>> {
+        self.bump();
+        let ctx = k.text();
+        let spec;
+        let surf;
+        match k {
+            K::Heightfield => {
+                // `heightfield [SURFACE] FILE`: a lone name is the file.
+                let has_surf = match (self.peek(), self.peek2()) {
+                    (Tok::Name(_), Tok::Name(_) | Tok::FileName(_)) => true,
+                    (Tok::Name(_), t) if is_surf_component(t) => true,
+                    (Tok::Kw(K::Cursurf), _) => true,
+                    (t, _) if is_surf_component(t) => true,
+                    _ => false,
+                };
+                surf = if has_surf { self.opt_surface()? } else { None };
+                spec = PrimSpec::HeightField { file: self.filename(ctx)? };
+            }
+            _ => {
+                surf = self.opt_surface()?;
+                spec = match k {
+                    K::Sphere => PrimSpec::Sphere {
+                        radius: self.expr(ctx)?,
+                        center: self.vector(ctx)?,
+                    },
+                    K::Box => PrimSpec::Box {
+                        a: self.vector(ctx)?,
+                        b: self.vector(ctx)?,
+                    },
+                    K::Plane => PrimSpec::Plane {
+                        point: self.vector(ctx)?,
+                        normal: self.vector(ctx)?,
+                    },
+                    K::Disc => PrimSpec::Disc {
+                        radius: self.expr(ctx)?,
+                        center: self.vector(ctx)?,
+                        normal: self.vector(ctx)?,
+                    },
+                    K::Cylinder => PrimSpec::Cylinder {
+                        radius: self.expr(ctx)?,
+                        base: self.vector(ctx)?,
+                        apex: self.vector(ctx)?,
+                    },
+                    K::Cone => PrimSpec::Cone {
+                        base_radius: self.expr(ctx)?,
+                        base: self.vector(ctx)?,
+                        apex_radius: self.expr(ctx)?,
+                        apex: self.vector(ctx)?,
+                    },
+                    K::Torus => PrimSpec::Torus {
+                        major: self.expr(ctx)?,
+                        minor: self.expr(ctx)?,
+                        center: self.vector(ctx)?,
+                        normal: self.vector(ctx)?,
+                    },
+                    K::Blob => {
+                        let threshold = self.expr(ctx)?;
+                        let mut balls = Vec::new();
+                        while starts_expr(self.peek()) {
+                            let strength = self.expr(ctx)?;
+                            let radius = self.expr(ctx)?;
+                            balls.push((strength, radius, self.vector(ctx)?));
+                        }
+                        PrimSpec::Blob { threshold, balls }
+                    }
+                    K::Triangle => {
+                        let a = self.vector(ctx)?;
+                        let b = self.vector(ctx)?;
+                        let c = self.vector(ctx)?;
+                        if starts_expr(self.peek()) {
+                            // p1 n1 p2 n2 p3 n3
+                            let d = self.vector(ctx)?;
+                            let e = self.vector(ctx)?;
+                            let f = self.vector(ctx)?;
+                            PrimSpec::PhongTriangle { p: [a, c, e], n: [b, d, f] }
+                        } else {
+                            PrimSpec::Triangle { p: [a, b, c] }
+                        }
+                    }
+                    K::Triangleuv => {
+                        let mut p = [Vec3::ZERO; 3];
+                        let mut n = [Vec3::ZERO; 3];
+                        let mut uv = [Vec2::default(); 3];
+                        for i in 0..3 {
+                            p[i] = self.vector(ctx)?;
+                            n[i] = self.vector(ctx)?;
+                            uv[i] = self.vec2(ctx)?;
+                        }
+                        PrimSpec::TriangleUv { p, n, uv }
+                    }
+                    K::Poly => {
+                        let mut points = Vec::new();
+                        while starts_expr(self.peek()) {
+                            points.push(self.vector(ctx)?);
+                        }
+                        PrimSpec::Polygon { points }
+                    }
+                    _ => return Err(self.err_at(pos, format!("`{ctx}` is not an object"))),
+                };
+            }
+        }
+        let surf = surf.or_else(|| self.current_surf());
+        match build::prim(spec, self.opts.flip_normals) {
+            Ok(prim) => {
+                let mut o = Object::new(ObjKind::Prim(prim));
+                o.surf = surf;
+                Ok(Some(o))
+            }
+            Err(build::BuildFailure::Degenerate(msg)) => {
+                self.warn_at(pos, format!("{msg} (object ignored)"));
+                Ok(None)
+            }
+            Err(build::BuildFailure::Fatal(msg)) => Err(self.err_at(pos, msg)),
+        }
+    }
+
+    // ---- textures ----
+
+    fn texture_type(&mut self) -> PResult<TextureSpec> {
+        let Tok::Kw(k) = self.peek().clone() else {
+            return Err(self.expected("a texture name (checker, marble, wood...)", "texture"));
+        };
+        self.bump();
+        let ctx = k.text();
+        Ok(match k {
+            K::Checker => TextureSpec::Checker((*self.surface(ctx)?).clone()),
+            K::Blotch => TextureSpec::Blotch {
+                mix: self.expr(ctx)?,
+                surf: (*self.surface(ctx)?).clone(),
+            },
+            K::Bump => TextureSpec::Bump { scale: self.expr(ctx)? },
+            K::Marble => TextureSpec::Marble {
+                colormap: self.opt_filename(),
+            },
+            K::Fbm => TextureSpec::Fbm {
+                offset: self.expr(ctx)?,
+                scale: self.expr(ctx)?,
+                h: self.expr(ctx)?,
+                lambda: self.expr(ctx)?,
+                octaves: self.iexpr(ctx)?,
+                thresh: self.expr(ctx)?,
+                colormap: self.opt_filename(),
+            },
+            K::Fbmbump => TextureSpec::FbmBump {
+                offset: self.expr(ctx)?,
+                scale: self.expr(ctx)?,
+                h: self.expr(ctx)?,
+                lambda: self.expr(ctx)?,
+                octaves: self.iexpr(ctx)?,
+            },
+            K::Wood => TextureSpec::Wood,
+            K::Gloss => TextureSpec::Gloss {
+                glossiness: self.expr(ctx)?,
+            },
+            K::Cloud => TextureSpec::Cloud {
+                scale: self.expr(ctx)?,
+                h: self.expr(ctx)?,
+                lambda: self.expr(ctx)?,
+                octaves: self.iexpr(ctx)?,
+                cthresh: self.expr(ctx)?,
+                lthresh: self.expr(ctx)?,
+                tscale: self.expr(ctx)?,
+            },
+            K::Sky => TextureSpec::Sky {
+                scale: self.expr(ctx)?,
+                h: self.expr(ctx)?,
+                lambda: self.expr(ctx)?,
+                octaves: self.iexpr(ctx)?,
+                cthresh: self.expr(ctx)?,
+                othresh: self.expr(ctx)?,
+            },
+            K::Stripe => {
+                let surf = (*self.surface(ctx)?).clone();
+                let width = self.expr(ctx)?;
+                let bump = self.expr(ctx)?;
+                let mapping = self.opt_mapping()?.unwrap_or(MappingSpec::Uv);
+                TextureSpec::Stripe {
+                    surf,
+                    width,
+                    bump,
+                    mapping,
+                }
+            }
+            K::Windy => TextureSpec::Windy {
+                scale: self.expr(ctx)?,
+                wscale: self.expr(ctx)?,
+                cscale: self.expr(ctx)?,
+                bscale: self.expr(ctx)?,
+                octaves: self.iexpr(ctx)?,
+                tscale: self.expr(ctx)?,
+                hscale: self.expr(ctx)?,
+                offset: self.expr(ctx)?,
+            },
+            K::Mount => TextureSpec::Mount {
+                colormap: self.filename(ctx)?,
+                turb: self.expr(ctx)?,
+                slope: self.expr(ctx)?,
+            },
+            K::Image => self.image_texture()?,
+            _ => {
+                self.i -= 1;
+                return Err(self.expected("a texture name (checker, marble, wood...)", "texture"));
+            }
+        })
+    }
+
+    fn opt_filename(&mut self) -> Option<String> {
+        match self.peek().clone() {
+            Tok::Name(s) | Tok::FileName(s) => {
+                self.bump();
+                Some(s)
+            }
+            _ => None,
+        }
+    }
+
+    fn image_texture(&mut self) -> PResult<TextureSpec> {
+        let mut spec = ImageTextureSpec {
+            file: self.filename("image")?,
+            ..Default::default()
+        };
+        loop {
+            let t = self.peek().clone();
+            match t {
+                Tok::Kw(K::Component) => {
+                    self.bump();
+                    let c = match self.peek() {
+                        Tok::Kw(K::Ambient) => SurfComponent::Ambient,
+                        Tok::Kw(K::Diffuse) => SurfComponent::Diffuse,
+                        Tok::Kw(K::Body) => SurfComponent::Body,
+                        Tok::Kw(K::Specular) => SurfComponent::Specular,
+                        Tok::Kw(K::Reflect) => SurfComponent::Reflect,
+                        Tok::Kw(K::Transp) => SurfComponent::Transp,
+                        Tok::Kw(K::Specpow) => SurfComponent::Specpow,
+                        Tok::Kw(K::Bump) => SurfComponent::Bump,
+                        Tok::Kw(K::Index) => SurfComponent::Index,
+                        _ => return Err(self.expected("a surface component name", "component")),
+                    };
+                    self.bump();
+                    spec.components.push(c);
+                }
+                Tok::Kw(K::Tile) => {
+                    self.bump();
+                    spec.tile = Some((self.expr("tile")?, self.expr("tile")?));
+                }
+                Tok::Kw(K::Textsurf) => {
+                    self.bump();
+                    spec.textsurf = Some((*self.surface("textsurf")?).clone());
+                }
+                Tok::Kw(K::Range) => {
+                    self.bump();
+                    spec.range = Some((self.expr("range")?, self.expr("range")?));
+                }
+                Tok::Kw(K::Smooth) => {
+                    self.bump();
+                    spec.smooth = true;
+                }
+                Tok::Kw(K::Map) => {
+                    spec.mapping = self.opt_mapping()?;
+                }
+                _ => break,
+            }
+        }
+        Ok(TextureSpec::Image(Box::new(spec)))
+    }
+
+    fn opt_mapping(&mut self) -> PResult<Option<MappingSpec>> {
+        if !self.eat_kw(K::Map) {
+            return Ok(None);
+        }
+        let Tok::Kw(k) = self.peek().clone() else {
+            return Err(self.expected("`uv`, `planar`, `cylindrical` or `spherical`", "map"));
+        };
+        let axes = |p: &mut Self, ctx: &str| -> PResult<Option<(Vec3, Vec3, Vec3)>> {
+            if starts_expr(p.peek()) {
+                Ok(Some((p.vector(ctx)?, p.vector(ctx)?, p.vector(ctx)?)))
+            } else {
+                Ok(None)
+            }
+        };
+        let m = match k {
+            K::Uv => {
+                self.bump();
+                MappingSpec::Uv
+            }
+            K::Spherical => {
+                self.bump();
+                MappingSpec::Spherical(axes(self, "spherical")?)
+            }
+            K::Cylindrical => {
+                self.bump();
+                MappingSpec::Cylindrical(axes(self, "cylindrical")?)
+            }
+            K::Planar => {
+                self.bump();
+                MappingSpec::Planar(axes(self, "planar")?)
+            }
+            _ => return Err(self.expected("`uv`, `planar`, `cylindrical` or `spherical`", "map")),
+        };
+        Ok(Some(m))
+    }
+
+    // ---- lights and atmosphere ----
+
+    fn light(&mut self, pos: Pos) -> PResult<()> {
+        let color = self.intensity("light")?;
+        let kpos = self.pos();
+        let Tok::Kw(k) = self.peek().clone() else {
+            return Err(self.expected("a light type (point, directional, spot, extended, area, ambient)", "light"));
+        };
+        self.bump();
+        let ctx = k.text();
+        let bad = |p: &Self, e: crate::light::LightError| p.err_at(kpos, e.0);
+        let light = match k {
+            K::Ambient => {
+                self.ambient = color;
+                return Ok(());
+            }
+            K::Point => Light::point(color, self.vector(ctx)?),
+            K::Directional => {
+                let d = self.vector(ctx)?;
+                Light::directional(color, d).map_err(|e| bad(self, e))?
+            }
+            K::Extended => {
+                let r = self.expr(ctx)?;
+                Light::extended(color, r, self.vector(ctx)?)
+            }
+            K::Spot => {
+                let from = self.vector(ctx)?;
+                let to = self.vector(ctx)?;
+                let coef = self.expr(ctx)?;
+                let (inner, outer) = if starts_expr(self.peek()) {
+                    (self.expr(ctx)?, self.expr(ctx)?)
+                } else {
+                    (0.0, 0.0)
+                };
+                Light::spot(color, from, to, coef, inner, outer).map_err(|e| bad(self, e))?
+            }
+            K::Area => {
+                let corner = self.vector(ctx)?;
+                let u = self.vector(ctx)?;
+                let usamp = self.iexpr(ctx)?;
+                let v = self.vector(ctx)?;
+                let vsamp = self.iexpr(ctx)?;
+                let shadow = !self.eat_kw(K::Noshadow);
+                if (usamp as i64) * (vsamp as i64) > 1 << 20 {
+                    return Err(self.err_at(
+                        kpos,
+                        format!("area light with {usamp} x {vsamp} samples is too many (at most 1048576 in all)"),
+                    ));
+                }
+                let cells = Light::area(color, corner, u, usamp, v, vsamp, shadow).map_err(|e| bad(self, e))?;
+                self.lights.extend(cells);
+                return Ok(());
+            }
+            _ => {
+                self.i -= 1;
+                let _ = pos;
+                return Err(self.expected("a light type (point, directional, spot, extended, area, ambient)", "light"));
+            }
+        };
+        let mut light = light;
+        if self.eat_kw(K::Noshadow) {
+            light.shadow = false;
+        }
+        self.lights.push(light);
+        Ok(())
+    }
+
+    fn atmosphere_def(&mut self, pos: Pos) -> PResult<()> {
+        if starts_expr(self.peek()) {
+            // Rayshade reads the index as a whole number (IExpr).
+            let ipos = self.pos();
+            let index = self.iexpr("atmosphere")?;
+            if index <= 0 {
+                return Err(self.err_at(ipos, "index of refraction must be positive"));
+            }
+            self.atmosphere.index = index as f64;
+        }
+        let _ = pos;
+        let mut effects = Vec::new();
+        loop {
+            let Tok::Kw(k) = self.peek().clone() else { break };
+            let ctx = k.text();
+            let e = match k {
+                K::Fog => {
+                    self.bump();
+                    Effect::fog(self.color(ctx)?, self.color(ctx)?)
+                }
+                K::Mist => {
+                    self.bump();
+                    let c = self.color(ctx)?;
+                    let t = self.color(ctx)?;
+                    let zero = self.expr(ctx)?;
+                    let scale = self.expr(ctx)?;
+                    Effect::mist(c, t, zero, scale)
+                }
+                K::Fogdeck => {
+                    self.bump();
+                    Effect::Fogdeck {
+                        alt: self.expr(ctx)?,
+                        offset: self.expr(ctx)?,
+                        scale: self.vector(ctx)?,
+                        chaoscale: self.expr(ctx)?,
+                        octaves: self.iexpr(ctx)?,
+                        color: self.color(ctx)?,
+                        trans: self.color(ctx)?,
+                    }
+                }
+                _ => break,
+            };
+            effects.push(e);
+        }
+        // Rayshade links each new effect in front of the others.
+        effects.reverse();
+        self.atmosphere.effects = effects;
+        Ok(())
+    }
+
+    // ---- the end ----
+
+    fn finish(mut self) -> PResult<Parsed> {
+        let world_children = std::mem::take(&mut self.world);
+        let world = Object {
+            name: Some("World".into()),
+            ..Object::new(ObjKind::Aggregate(Aggregate::new(world_children)))
+        };
+        let depth = world.depth();
+        if depth > MAX_MODEL_DEPTH {
+            return Err(Diagnostic::error(
+                format!("objects are nested {depth} deep; at most {MAX_MODEL_DEPTH} levels are supported"),
+                None,
+            ));
+        }
+        // Rayshade links each new light in front of the others, and shades
+        // with them in that order.
+        self.lights.reverse();
+        if self.lights.is_empty() {
+            self.lights.push(Light::directional(Color::WHITE, vec3(1.0, -1.0, 1.0)).expect("valid direction"));
+        }
+        Ok(Parsed {
+            scene: Scene {
+                camera: self.camera,
+                settings: self.settings,
+                lights: self.lights,
+                ambient: self.ambient,
+                background: self.background,
+                atmosphere: self.atmosphere,
+                world,
+            },
+            warnings: self.warnings,
+            prints: self.prints,
+        })
+    }
+}

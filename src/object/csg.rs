@@ -1,0 +1,204 @@
+//! Constructive solid geometry on two operands, as rayshade's csg.c
+//! classifies hits: each operand's nearest hit is found, and the ray walks
+//! forward through the operands' surfaces until it reaches a point on the
+//! boundary of the combined solid. The enter/exit flag that CSG decides is
+//! stored in the hit list, since the primitive alone cannot know it.
+//!
+//! The scene language allows more than two operands; they fold left
+//! (`difference A B C` is `(A - B) - C`), see `lang::parser`.
+
+use super::{Enter, HitList, Object, TraceStats, intersect};
+use crate::math::{Bounds, EPSILON, FAR_AWAY, Ray};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CsgOp {
+    Union,
+    Intersect,
+    Difference,
+}
+
+#[derive(Debug)]
+pub struct Csg {
+    pub op: CsgOp,
+    pub a: Object,
+    pub b: Object,
+}
+
+fn set_enter(h: &mut HitList, entering: bool) {
+    h.enter = if entering {
+        Enter::Entering
+    } else {
+        Enter::Exiting
+    };
+}
+
+impl Csg {
+    pub fn new(op: CsgOp, a: Object, b: Object) -> Csg {
+        Csg { op, a, b }
+    }
+
+    pub fn bounds(&self) -> Option<Bounds> {
+        match self.op {
+            CsgOp::Union => Some(self.a.bounds?.union(&self.b.bounds?)),
+            CsgOp::Intersect => match (self.a.bounds, self.b.bounds) {
+                (Some(x), Some(y)) => Some(x.intersection(&y)),
+                (x, y) => x.or(y),
+            },
+            CsgOp::Difference => self.a.bounds,
+        }
+    }
+
+    pub fn depth(&self) -> usize {
+        self.a.depth().max(self.b.depth())
+    }
+
+    pub fn prim_count(&self) -> u64 {
+        self.a.prim_count() + self.b.prim_count()
+    }
+
+    pub(super) fn intersect<'a>(
+        &'a self,
+        ray: &Ray,
+        hits: &mut HitList<'a>,
+        mindist: f64,
+        maxdist: &mut f64,
+        stats: &mut TraceStats,
+    ) -> bool {
+        let mut h1 = HitList::new();
+        let mut h2 = HitList::new();
+        let mut d1 = FAR_AWAY;
+        let mut d2 = FAR_AWAY;
+        let hit1 = intersect(&self.a, ray, &mut h1, mindist, &mut d1, stats);
+        if !hit1 && self.op != CsgOp::Union {
+            return false;
+        }
+        let hit2 = intersect(&self.b, ray, &mut h2, mindist, &mut d2, stats);
+        if !hit2 && (self.op == CsgOp::Intersect || (h1.is_empty() && self.op == CsgOp::Union)) {
+            return false;
+        }
+        if d1 > d2 && self.op != CsgOp::Difference {
+            std::mem::swap(&mut h1, &mut h2);
+            std::mem::swap(&mut d1, &mut d2);
+        }
+        let found = match self.op {
+            CsgOp::Union => union(ray, h1, h2, d1, d2, stats),
+            CsgOp::Intersect => intersection(ray, h1, h2, d1, d2, stats),
+            CsgOp::Difference => difference(ray, h1, h2, d1, d2, stats),
+        };
+        let Some((h, d)) = found else {
+            return false;
+        };
+        if d < mindist || d > *maxdist {
+            return false;
+        }
+        *hits = h;
+        *maxdist = d;
+        true
+    }
+}
+
+/// The operand's next hit beyond `from`, as a fresh hit list.
+fn next_hit<'a>(
+    operand: &'a Object,
+    ray: &Ray,
+    from: f64,
+    stats: &mut TraceStats,
+) -> Option<(HitList<'a>, f64)> {
+    let mut h = HitList::new();
+    let mut d = FAR_AWAY;
+    intersect(operand, ray, &mut h, from + EPSILON, &mut d, stats).then_some((h, d))
+}
+
+fn union<'a>(
+    ray: &Ray,
+    mut h1: HitList<'a>,
+    mut h2: HitList<'a>,
+    mut d1: f64,
+    mut d2: f64,
+    stats: &mut TraceStats,
+) -> Option<(HitList<'a>, f64)> {
+    loop {
+        if h2.is_empty() || h2.entering() {
+            let e = h1.entering();
+            set_enter(&mut h1, e);
+            return Some((h1, d1));
+        }
+        match next_hit(h1.top(), ray, d2, stats) {
+            None => {
+                set_enter(&mut h2, false);
+                return Some((h2, d2));
+            }
+            Some((hn, dn)) => {
+                // The old second hit becomes the nearer one.
+                h1 = h2;
+                d1 = d2;
+                h2 = hn;
+                d2 = dn;
+            }
+        }
+    }
+}
+
+fn intersection<'a>(
+    ray: &Ray,
+    mut h1: HitList<'a>,
+    mut h2: HitList<'a>,
+    mut d1: f64,
+    mut d2: f64,
+    stats: &mut TraceStats,
+) -> Option<(HitList<'a>, f64)> {
+    loop {
+        if !h2.entering() {
+            let e = h1.entering();
+            set_enter(&mut h1, e);
+            return Some((h1, d1));
+        }
+        let (hn, dn) = next_hit(h1.top(), ray, d2, stats)?;
+        h1 = h2;
+        d1 = d2;
+        h2 = hn;
+        d2 = dn;
+    }
+}
+
+fn difference<'a>(
+    ray: &Ray,
+    mut h1: HitList<'a>,
+    mut h2: HitList<'a>,
+    mut d1: f64,
+    mut d2: f64,
+    stats: &mut TraceStats,
+) -> Option<(HitList<'a>, f64)> {
+    loop {
+        if d1 < d2 {
+            if h2.is_empty() || h2.entering() {
+                let e = h1.entering();
+                set_enter(&mut h1, e);
+                return Some((h1, d1));
+            }
+            let (hn, dn) = next_hit(h1.top(), ray, d2, stats)?;
+            h1 = hn;
+            d1 = dn;
+        } else {
+            if h1.is_empty() {
+                return None;
+            }
+            if !h1.entering() {
+                // Inside A, leaving B: the surface is B's, seen from inside.
+                let e = !h2.entering();
+                set_enter(&mut h2, e);
+                return Some((h2, d2));
+            }
+            match next_hit(h2.top(), ray, d1, stats) {
+                None => {
+                    set_enter(&mut h1, true);
+                    return Some((h1, d1));
+                }
+                Some((hn, dn)) => {
+                    h2 = hn;
+                    d2 = dn;
+                }
+            }
+        }
+    }
+}

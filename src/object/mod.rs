@@ -1,0 +1,327 @@
+//! The object tree: primitives, aggregates (lists and grids), CSG and
+//! instances, each with its own surface, transformation and textures, and
+//! ray intersection through the whole tree.
+//!
+//! Intersection follows rayshade's `intersect()`: a ray is carried into each
+//! object's space (its direction renormalized, distances rescaled), and the
+//! path of objects from the primitive hit up to the World is recorded in a
+//! `HitList` for shading.
+
+pub mod bvh;
+pub mod csg;
+
+use std::sync::Arc;
+
+use crate::geom::Prim;
+use crate::lang::expr::Instant;
+use crate::math::{Bounds, Ray, Transform};
+use crate::scene::surface::Surface;
+use crate::scene::xform::Xform;
+use crate::texture::TextureInstance;
+use bvh::Bvh;
+use csg::Csg;
+
+/// Deepest object nesting rayshade allows (MAXMODELDEPTH).
+pub const MAX_MODEL_DEPTH: usize = 32;
+
+#[derive(Debug)]
+pub struct Object {
+    pub name: Option<Arc<str>>,
+    pub kind: ObjKind,
+    pub surf: Option<Arc<Surface>>,
+    pub xform: Option<Xform>,
+    pub textures: Vec<TextureInstance>,
+    /// Bounds in the parent's space (after `xform`); `None` when unbounded
+    /// (planes, or anything animated, whose extent changes with time).
+    pub bounds: Option<Bounds>,
+}
+
+#[derive(Debug)]
+pub enum ObjKind {
+    Prim(Prim),
+    /// `list` and `grid`: both get a bounding volume hierarchy.
+    Aggregate(Aggregate),
+    Csg(Box<Csg>),
+    /// An instance of a named object, sharing its geometry.
+    Instance(Arc<Object>),
+}
+
+#[derive(Debug)]
+pub struct Aggregate {
+    pub children: Vec<Object>,
+    /// Children with bounds, organized for fast traversal.
+    bvh: Bvh,
+    /// Children without bounds, always tested.
+    unbounded: Vec<usize>,
+}
+
+impl Aggregate {
+    pub fn new(children: Vec<Object>) -> Aggregate {
+        let mut bounded = Vec::new();
+        let mut unbounded = Vec::new();
+        for (i, c) in children.iter().enumerate() {
+            match c.bounds {
+                Some(b) if b.is_finite() => bounded.push((i, b)),
+                _ => unbounded.push(i),
+            }
+        }
+        Aggregate {
+            bvh: Bvh::build(&bounded),
+            children,
+            unbounded,
+        }
+    }
+
+    /// Bounds of all children, or `None` if any child is unbounded.
+    pub fn bounds(&self) -> Option<Bounds> {
+        if !self.unbounded.is_empty() {
+            return None;
+        }
+        Some(self.bvh.bounds())
+    }
+
+    fn intersect<'a>(
+        &'a self,
+        ray: &Ray,
+        hits: &mut HitList<'a>,
+        mindist: f64,
+        maxdist: &mut f64,
+        stats: &mut TraceStats,
+    ) -> bool {
+        let mut hit = false;
+        for &i in &self.unbounded {
+            hit |= intersect(&self.children[i], ray, hits, mindist, maxdist, stats);
+        }
+        let children = &self.children;
+        hit |= self.bvh.traverse(ray, mindist, maxdist, stats, |i, maxdist, stats| {
+            intersect(&children[i], ray, hits, mindist, maxdist, stats)
+        });
+        hit
+    }
+}
+
+/// Whether the ray enters or leaves the solid at the hit, as CSG decided it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Enter {
+    /// Not decided: ask the primitive.
+    Unknown,
+    Exiting,
+    Entering,
+}
+
+/// The path from the primitive hit (index 0) up to the outermost object
+/// tested, plus the primitive-space ray and distance.
+#[derive(Clone, Copy, Debug)]
+pub struct HitList<'a> {
+    path: [Option<&'a Object>; MAX_MODEL_DEPTH + 1],
+    len: usize,
+    /// The ray in the primitive's space (unit direction).
+    pub ray: Ray,
+    pub mindist: f64,
+    /// Distance to the hit in primitive space.
+    pub dist: f64,
+    pub enter: Enter,
+}
+
+impl<'a> HitList<'a> {
+    pub fn new() -> HitList<'a> {
+        HitList {
+            path: [None; MAX_MODEL_DEPTH + 1],
+            len: 0,
+            ray: Ray::new(Default::default(), Default::default(), 0.0),
+            mindist: 0.0,
+            dist: 0.0,
+            enter: Enter::Unknown,
+        }
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Object `i` on the path; 0 is the primitive.
+    pub fn node(&self, i: usize) -> &'a Object {
+        self.path[i].expect("hit path index in range")
+    }
+    pub fn nodes(&self) -> impl Iterator<Item = &'a Object> + '_ {
+        self.path[..self.len].iter().map(|o| o.expect("filled"))
+    }
+    /// The outermost object of the path.
+    pub fn top(&self) -> &'a Object {
+        self.node(self.len - 1)
+    }
+    pub fn prim(&self) -> &'a Prim {
+        match &self.node(0).kind {
+            ObjKind::Prim(p) => p,
+            _ => unreachable!("hit paths start at a primitive"),
+        }
+    }
+    fn push(&mut self, obj: &'a Object) {
+        // Nesting depth is checked when the scene is built, so this only
+        // guards against a logic error.
+        if self.len < self.path.len() {
+            self.path[self.len] = Some(obj);
+            self.len += 1;
+        }
+    }
+    /// Whether the ray enters the solid at the hit (CSG's decision, else the
+    /// primitive's).
+    pub fn entering(&self) -> bool {
+        match self.enter {
+            Enter::Entering => true,
+            Enter::Exiting => false,
+            Enter::Unknown => self.prim().enter(&self.ray, self.mindist, self.dist),
+        }
+    }
+}
+
+impl Default for HitList<'_> {
+    fn default() -> Self {
+        HitList::new()
+    }
+}
+
+/// Counters for the statistics report.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TraceStats {
+    pub prim_tests: u64,
+    pub prim_hits: u64,
+    pub bv_tests: u64,
+}
+
+impl TraceStats {
+    pub fn add(&mut self, o: &TraceStats) {
+        self.prim_tests += o.prim_tests;
+        self.prim_hits += o.prim_hits;
+        self.bv_tests += o.bv_tests;
+    }
+}
+
+impl Object {
+    pub fn new(kind: ObjKind) -> Object {
+        let mut o = Object {
+            name: None,
+            kind,
+            surf: None,
+            xform: None,
+            textures: Vec::new(),
+            bounds: None,
+        };
+        o.update_bounds();
+        o
+    }
+
+    /// The bounds of the object's contents in its own space.
+    pub fn local_bounds(&self) -> Option<Bounds> {
+        match &self.kind {
+            ObjKind::Prim(p) => {
+                if p.is_unbounded() {
+                    None
+                } else {
+                    Some(p.bounds())
+                }
+            }
+            ObjKind::Aggregate(a) => a.bounds(),
+            ObjKind::Csg(c) => c.bounds(),
+            ObjKind::Instance(o) => o.bounds,
+        }
+    }
+
+    /// Recomputes `bounds` from the contents and the transformation.
+    pub fn update_bounds(&mut self) {
+        let local = self.local_bounds();
+        self.bounds = match (&self.xform, local) {
+            (_, None) => None,
+            (None, Some(b)) => Some(b),
+            (Some(x), Some(b)) if !x.is_animated() => {
+                Some(b.transformed(&x.at(Instant::default()).fwd))
+            }
+            _ => None,
+        };
+    }
+
+    /// How deep the tree below this object goes (1 for a primitive).
+    pub fn depth(&self) -> usize {
+        1 + match &self.kind {
+            ObjKind::Prim(_) => 0,
+            ObjKind::Aggregate(a) => a.children.iter().map(Object::depth).max().unwrap_or(0),
+            ObjKind::Csg(c) => c.depth(),
+            ObjKind::Instance(o) => o.depth(),
+        }
+    }
+
+    /// The transformation at the ray's time, if any.
+    pub fn transform_at(&self, time: f64) -> Option<Transform> {
+        self.xform.as_ref().map(|x| x.at(Instant { time, frame: 0.0 }))
+    }
+
+    /// Number of primitives below this object (instances count their
+    /// object's primitives again, as rayshade reports).
+    pub fn prim_count(&self) -> u64 {
+        match &self.kind {
+            ObjKind::Prim(_) => 1,
+            ObjKind::Aggregate(a) => a.children.iter().map(Object::prim_count).sum(),
+            ObjKind::Csg(c) => c.prim_count(),
+            ObjKind::Instance(o) => o.prim_count(),
+        }
+    }
+}
+
+/// Intersects `ray` (in the parent's space) with `obj`, like rayshade's
+/// `intersect()`: on a hit closer than `*maxdist`, fills `hits` with the
+/// path, sets `*maxdist` to the distance in the parent's space and returns
+/// true.
+pub fn intersect<'a>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    maxdist: &mut f64,
+    stats: &mut TraceStats,
+) -> bool {
+    let mut newray = *ray;
+    let mut nmin = mindist;
+    let mut nmax = *maxdist;
+    let mut distfact = 1.0;
+    if let Some(x) = &obj.xform {
+        let t = x.at(Instant {
+            time: ray.time,
+            frame: 0.0,
+        });
+        newray = t.ray_to_object(ray);
+        distfact = newray.dir.normalize();
+        if distfact == 0.0 {
+            return false;
+        }
+        nmin *= distfact;
+        nmax *= distfact;
+    }
+    let hit = match &obj.kind {
+        ObjKind::Prim(p) => {
+            stats.prim_tests += 1;
+            match p.intersect(&newray, nmin, nmax) {
+                Some(d) => {
+                    stats.prim_hits += 1;
+                    nmax = d;
+                    hits.len = 0;
+                    hits.ray = newray;
+                    hits.mindist = nmin;
+                    hits.dist = d;
+                    hits.enter = Enter::Unknown;
+                    true
+                }
+                None => false,
+            }
+        }
+        ObjKind::Aggregate(a) => a.intersect(&newray, hits, nmin, &mut nmax, stats),
+        ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
+        ObjKind::Instance(o) => intersect(o, &newray, hits, nmin, &mut nmax, stats),
+    };
+    if !hit {
+        return false;
+    }
+    hits.push(obj);
+    *maxdist = nmax / distfact;
+    true
+}

@@ -1,0 +1,449 @@
+//! Rendering a frame: rayshade's adaptive supersampling (raytrace.c),
+//! spread over all cores.
+//!
+//! Every pixel first gets one sample (its sample slot chosen at random, as
+//! rayshade does); the border pixels are fully sampled. Then, while any
+//! interior pixel differs from its four neighbours by more than the contrast
+//! threshold (per channel, (max-min)/(max+min)), those five pixels are fully
+//! sampled (samples x samples jittered positions, the first sample reused).
+//! Rayshade does this scanline by scanline; here each pass covers the whole
+//! image, which gives the same pixels the same treatment except at the rare
+//! places where refining one line would have changed the decision for the
+//! line above after it was already written.
+//!
+//! Each pixel draws its random numbers from its own stream, seeded from
+//! (frame, x, y), so the picture does not depend on the thread count.
+
+pub mod camera;
+pub mod settings;
+
+use rayon::prelude::*;
+
+use crate::math::{Color, EPSILON};
+use crate::random::Drand48;
+use crate::scene::Scene;
+use crate::shade::{RayInfo, ShadeCtx, ShadeOptions, ShadeStats, Shader};
+use camera::Camera;
+use settings::RenderSettings;
+
+/// Rayshade's sample orderings: slot i of the sample grid (row-major) gets
+/// sample number TABLE[i], which decides its time in the shutter interval,
+/// its lens position and its extended-light position.
+const SAMPLE_NUMBERS: [&[i32]; 8] = [
+    &[0],
+    &[0, 2, 3, 1],
+    &[0, 2, 7, 6, 5, 1, 3, 8, 4],
+    &[0, 8, 2, 10, 12, 4, 14, 6, 3, 11, 1, 9, 15, 7, 13, 5],
+    &[
+        0, 8, 23, 17, 2, 19, 12, 4, 20, 15, 3, 21, 16, 9, 6, 14, 10, 24, 1, 13, 22, 7, 18, 11, 5,
+    ],
+    &[
+        6, 32, 3, 34, 35, 1, 7, 11, 27, 28, 8, 30, 24, 14, 16, 15, 23, 19, 13, 20, 22, 21, 17, 18, 25, 29, 10, 9,
+        26, 12, 36, 5, 33, 4, 2, 31,
+    ],
+    &[
+        22, 47, 16, 41, 10, 35, 4, 5, 23, 48, 17, 42, 11, 29, 30, 6, 24, 49, 18, 36, 12, 13, 31, 7, 25, 43, 19, 37,
+        38, 14, 32, 1, 26, 44, 20, 21, 39, 8, 33, 2, 27, 45, 46, 15, 40, 9, 34, 3, 28,
+    ],
+    &[
+        8, 58, 59, 5, 4, 62, 63, 1, 49, 15, 14, 52, 53, 11, 10, 56, 41, 23, 22, 44, 45, 19, 18, 48, 32, 34, 35, 29,
+        28, 38, 39, 25, 40, 26, 27, 37, 36, 30, 31, 33, 17, 47, 46, 20, 21, 43, 42, 24, 9, 55, 54, 12, 13, 51, 50,
+        16, 64, 2, 3, 61, 60, 6, 7, 57,
+    ],
+];
+
+/// A rendered pixel: colour and coverage (1 where something was hit).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Pixel {
+    pub color: Color,
+    pub alpha: f64,
+}
+
+/// A rendered frame, row 0 at the top.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub width: usize,
+    pub height: usize,
+    pub pixels: Vec<Pixel>,
+}
+
+/// Statistics of a render.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RenderStats {
+    pub shade: ShadeStats,
+    pub supersampled: u64,
+}
+
+/// How sampling is set up for one run (rayshade's `Sampling`).
+#[derive(Clone, Debug)]
+pub struct Sampling {
+    pub side: usize,
+    pub total: usize,
+    pub filterwidth: f64,
+    pub filterdelta: f64,
+    /// Filter weight of each sample slot, indexed [x][y].
+    pub filter: Vec<Vec<f64>>,
+    pub numbers: Vec<i32>,
+}
+
+impl Sampling {
+    pub fn new(side: usize, gaussian: bool, width: f64) -> Sampling {
+        let side = side.max(1);
+        let total = side * side;
+        let spacing = 1.0 / side as f64;
+        let mut filter = vec![vec![1.0 / total as f64; side]; side];
+        if gaussian {
+            let start = -0.5 * width + 0.5 * width * spacing;
+            let mut norm = 0.0;
+            let mut u = start;
+            for col in filter.iter_mut() {
+                let mut v = start;
+                for w in col.iter_mut() {
+                    *w = (-0.5 * (u * u + v * v)).exp();
+                    norm += *w;
+                    v += spacing * width;
+                }
+                u += spacing * width;
+            }
+            for w in filter.iter_mut().flatten() {
+                *w /= norm;
+            }
+        }
+        Sampling {
+            side,
+            total,
+            filterwidth: width,
+            filterdelta: width * spacing,
+            filter,
+            numbers: SAMPLE_NUMBERS[side - 1].to_vec(),
+        }
+    }
+}
+
+/// Everything needed to render frames of one scene.
+pub struct Renderer<'s> {
+    pub scene: &'s Scene,
+    pub settings: &'s RenderSettings,
+    pub camera: Camera,
+    pub sampling: Sampling,
+    shade_opts: ShadeOptions,
+}
+
+/// Per-pixel sampling state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PixState {
+    /// One sample taken, in this slot.
+    Single(usize),
+    Super,
+}
+
+struct FrameTiming {
+    frame: i32,
+    start: f64,
+}
+
+impl<'s> Renderer<'s> {
+    pub fn new(scene: &'s Scene, settings: &'s RenderSettings) -> Result<Renderer<'s>, String> {
+        let camera = Camera::new(&scene.camera, settings)?;
+        let sampling = Sampling::new(settings.samples as usize, settings.gaussian, settings.filterwidth);
+        Ok(Renderer {
+            scene,
+            settings,
+            camera,
+            shade_opts: ShadeOptions {
+                maxdepth: settings.maxdepth,
+                cutoff: settings.cutoff,
+                no_shadows: settings.no_shadows,
+                shadowtransp: settings.shadowtransp,
+                sidesamples: sampling.side as i32,
+            },
+            sampling,
+        })
+    }
+
+    /// Renders frame number `frame`; `progress` is called with the number of
+    /// pixels finished so far in the current pass (from any thread).
+    pub fn render_frame(&self, frame: i32, progress: &(dyn Fn(usize) + Sync)) -> (Frame, RenderStats) {
+        let s = self.settings;
+        let timing = FrameTiming {
+            frame,
+            start: s.starttime + frame as f64 * s.framelength,
+        };
+        let (w, h) = (s.width(), s.height());
+        let shader = Shader {
+            scene: self.scene,
+            opts: &self.shade_opts,
+        };
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        // First pass: one sample per pixel, full sampling on the border.
+        let first: Vec<(Pixel, PixState, RenderStats)> = (0..w * h)
+            .into_par_iter()
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                let mut stats = RenderStats::default();
+                let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+                let (mut pix, mut state) = self.single_sample(&shader, &timing, x, y, &mut stats);
+                if border {
+                    // Rayshade samples the first line from scratch and reuses
+                    // the single sample elsewhere on the border.
+                    let prev = if y == 0 { None } else { Some((pix, state)) };
+                    pix = self.full_sample(&shader, &timing, x, y, prev, &mut stats);
+                    state = PixState::Super;
+                }
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if n % 1024 == 0 {
+                    progress(n);
+                }
+                (pix, state, stats)
+            })
+            .collect();
+        let mut stats = RenderStats::default();
+        let mut pixels: Vec<Pixel> = Vec::with_capacity(w * h);
+        let mut states: Vec<PixState> = Vec::with_capacity(w * h);
+        for (p, st, ps) in first {
+            pixels.push(p);
+            states.push(st);
+            stats.shade.add(&ps.shade);
+            stats.supersampled += ps.supersampled;
+        }
+        if self.sampling.side > 1 {
+            self.refine(&shader, &timing, w, h, &mut pixels, &mut states, &mut stats);
+        }
+        (
+            Frame {
+                width: w,
+                height: h,
+                pixels,
+            },
+            stats,
+        )
+    }
+
+    /// Repeats contrast passes until no new pixel needs supersampling.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &self,
+        shader: &Shader,
+        timing: &FrameTiming,
+        w: usize,
+        h: usize,
+        pixels: &mut [Pixel],
+        states: &mut [PixState],
+        stats: &mut RenderStats,
+    ) {
+        let contrast = self.settings.contrast;
+        loop {
+            let mut todo = vec![false; w * h];
+            let mut any = false;
+            for y in 1..h.saturating_sub(1) {
+                for x in 1..w - 1 {
+                    let i = y * w + x;
+                    let around = [i - w, i - 1, i, i + 1, i + w];
+                    if !excessive_contrast(&around.map(|j| pixels[j].color), contrast) {
+                        continue;
+                    }
+                    for j in around {
+                        if states[j] != PixState::Super && !todo[j] {
+                            todo[j] = true;
+                            any = true;
+                        }
+                    }
+                }
+            }
+            if !any {
+                return;
+            }
+            let work: Vec<usize> = (0..w * h).filter(|&i| todo[i]).collect();
+            let results: Vec<(usize, Pixel, RenderStats)> = work
+                .par_iter()
+                .map(|&i| {
+                    let mut st = RenderStats::default();
+                    let prev = Some((pixels[i], states[i]));
+                    let p = self.full_sample(shader, timing, i % w, i / w, prev, &mut st);
+                    (i, p, st)
+                })
+                .collect();
+            for (i, p, st) in results {
+                pixels[i] = p;
+                states[i] = PixState::Super;
+                stats.shade.add(&st.shade);
+                stats.supersampled += st.supersampled;
+            }
+        }
+    }
+
+    fn sample_time(&self, timing: &FrameTiming, number: i32, rng: &mut Drand48) -> f64 {
+        let s = self.settings;
+        if s.shutter <= 0.0 {
+            return timing.start;
+        }
+        let jitter = if s.jitter { rng.next_f64() } else { 0.0 };
+        timing.start + s.shutter / self.sampling.total as f64 * (number as f64 + jitter)
+    }
+
+    /// One eye ray through screen position (u, v) with sample `number`.
+    fn sample_screen(
+        &self,
+        shader: &Shader,
+        u: f64,
+        v: f64,
+        time: f64,
+        number: i32,
+        rng: &mut Drand48,
+        stats: &mut RenderStats,
+    ) -> Pixel {
+        let lens = if self.camera.has_aperture() {
+            let side = self.sampling.side as i32;
+            let jit = 2.0 / side as f64;
+            (
+                rng.next_f64() * jit - 1.0 + (number % side) as f64 * jit,
+                rng.next_f64() * jit - 1.0 + (number / side) as f64 * jit,
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        let ray = self.camera.ray(u, v, time, lens);
+        stats.shade.eye_rays += 1;
+        let info = RayInfo {
+            depth: 0,
+            sample: number,
+            media: None,
+        };
+        let mut ctx = ShadeCtx {
+            rng,
+            stats: &mut stats.shade,
+        };
+        let (color, hit) = shader.ray_color(&ray, info, Color::WHITE, &mut ctx);
+        Pixel {
+            color,
+            alpha: if hit { 1.0 } else { 0.0 },
+        }
+    }
+
+    fn single_sample(
+        &self,
+        shader: &Shader,
+        timing: &FrameTiming,
+        x: usize,
+        y: usize,
+        stats: &mut RenderStats,
+    ) -> (Pixel, PixState) {
+        let s = self.settings;
+        let sm = &self.sampling;
+        let mut rng = Drand48::for_pixel(timing.frame as u32, x as u32, y as u32, 0);
+        let slot = ((rng.next_f64() * sm.total as f64) as usize).min(sm.total - 1);
+        let (us, vs) = (slot % sm.side, slot / sm.side);
+        let mut v = (y as i32 + s.miny) as f64 - 0.5 * sm.filterwidth + vs as f64 * sm.filterdelta;
+        let mut u = (x as i32 + s.minx) as f64 - 0.5 * sm.filterwidth + us as f64 * sm.filterdelta;
+        if s.jitter {
+            v += rng.next_f64() * sm.filterdelta;
+            u += rng.next_f64() * sm.filterdelta;
+        }
+        let number = sm.numbers[slot];
+        let time = self.sample_time(timing, number, &mut rng);
+        let p = self.sample_screen(shader, u, v, time, number, &mut rng, stats);
+        (p, PixState::Single(slot))
+    }
+
+    /// All samples of a pixel, reusing the single sample already taken.
+    fn full_sample(
+        &self,
+        shader: &Shader,
+        timing: &FrameTiming,
+        x: usize,
+        y: usize,
+        prev: Option<(Pixel, PixState)>,
+        stats: &mut RenderStats,
+    ) -> Pixel {
+        let s = self.settings;
+        let sm = &self.sampling;
+        stats.supersampled += 1;
+        let (mut acc, skip) = match prev {
+            Some((_, PixState::Super)) => return prev.map(|p| p.0).unwrap_or_default(),
+            Some((p, PixState::Single(slot))) => {
+                if sm.side == 1 {
+                    return p;
+                }
+                let wgt = sm.filter[slot % sm.side][slot / sm.side];
+                (
+                    Pixel {
+                        color: p.color.scale(wgt),
+                        alpha: p.alpha * wgt,
+                    },
+                    Some(slot),
+                )
+            }
+            None => (Pixel::default(), None),
+        };
+        let mut rng = Drand48::for_pixel(timing.frame as u32, x as u32, y as u32, 1);
+        let xp = (x as i32 + s.minx) as f64;
+        let mut v = (s.miny + y as i32) as f64 - 0.5 * sm.filterwidth;
+        let mut slot = 0;
+        for ys in 0..sm.side {
+            let mut u = xp - 0.5 * sm.filterwidth;
+            for xs in 0..sm.side {
+                if Some(slot) != skip {
+                    let (su, sv) = if s.jitter {
+                        (u + rng.next_f64() * sm.filterdelta, v + rng.next_f64() * sm.filterdelta)
+                    } else {
+                        (u, v)
+                    };
+                    let number = sm.numbers[slot];
+                    let time = self.sample_time(timing, number, &mut rng);
+                    let p = self.sample_screen(shader, su, sv, time, number, &mut rng, stats);
+                    let wgt = sm.filter[xs][ys];
+                    acc.color += p.color.scale(wgt);
+                    acc.alpha += p.alpha * wgt;
+                }
+                slot += 1;
+                u += sm.filterdelta;
+            }
+            v += sm.filterdelta;
+        }
+        acc
+    }
+}
+
+/// Rayshade's contrast test over a pixel and its four neighbours.
+fn excessive_contrast(c: &[Color; 5], contrast: Color) -> bool {
+    let test = |get: fn(&Color) -> f64, limit: f64| {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for col in c {
+            let v = get(col);
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        let sum = hi + lo;
+        sum > EPSILON && (hi - lo) / sum > limit
+    };
+    test(|c| c.r, contrast.r) || test(|c| c.g, contrast.g) || test(|c| c.b, contrast.b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::rgb;
+
+    #[test]
+    fn contrast_test_per_channel() {
+        let flat = [Color::gray(0.5); 5];
+        assert!(!excessive_contrast(&flat, rgb(0.2, 0.15, 0.3)));
+        let mut edge = flat;
+        edge[4] = rgb(0.5, 0.8, 0.5);
+        // Green: (0.8-0.5)/(1.3) = 0.23 > 0.15.
+        assert!(excessive_contrast(&edge, rgb(0.2, 0.15, 0.3)));
+        assert!(!excessive_contrast(&edge, rgb(0.2, 0.25, 0.3)));
+        assert!(!excessive_contrast(&[Color::BLACK; 5], Color::BLACK));
+    }
+
+    #[test]
+    fn gaussian_filter_is_normalized_and_peaks_in_the_middle() {
+        let s = Sampling::new(3, true, 1.8);
+        let sum: f64 = s.filter.iter().flatten().sum();
+        assert!((sum - 1.0).abs() < 1e-12);
+        assert!(s.filter[1][1] > s.filter[0][0]);
+        let b = Sampling::new(2, false, 1.0);
+        assert_eq!(b.filter[1][0], 0.25);
+        assert_eq!(b.filterdelta, 0.5);
+    }
+}

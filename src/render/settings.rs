@@ -1,0 +1,278 @@
+//! Render settings: the command line over the scene file over rayshade's
+//! defaults, resolved as rayshade's options.c, setup.c and the grammar's
+//! "if not set on the command line" rules do.
+
+use crate::math::{Color, EPSILON, FAR_AWAY, rgb};
+use crate::scene::{FileSettings, FilterKind};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stereo {
+    Left,
+    Right,
+}
+
+/// What the command line said. Toggles count how often the flag was given,
+/// since rayshade's flags flip a value each time.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    pub resolution: Option<(i32, i32)>,
+    pub samples: Option<i32>,
+    pub jitter_toggles: u32,
+    pub contrast: Option<Color>,
+    pub cutoff: Option<Color>,
+    pub maxdepth: Option<i32>,
+    pub eyesep: Option<f64>,
+    pub frames: Option<i32>,
+    pub start_frame: Option<i32>,
+    pub window: Option<[i32; 4]>,
+    pub crop: Option<[f64; 4]>,
+    pub gamma: Option<f64>,
+    pub gauss_toggles: u32,
+    pub no_shadow_toggles: u32,
+    pub shadowtransp_toggles: u32,
+    pub cache_toggles: u32,
+    pub stereo: Option<Stereo>,
+    pub report_freq: Option<i32>,
+    /// `-p`: no shadows, depth 0, one jittered sample.
+    pub preview: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub xres: i32,
+    pub yres: i32,
+    /// Rendered region, inclusive pixel bounds (window then crop).
+    pub minx: i32,
+    pub maxx: i32,
+    pub miny: i32,
+    pub maxy: i32,
+    pub samples: i32,
+    pub jitter: bool,
+    pub gaussian: bool,
+    pub filterwidth: f64,
+    pub contrast: Color,
+    pub cutoff: Color,
+    pub maxdepth: i32,
+    pub no_shadows: bool,
+    pub shadowtransp: bool,
+    pub cache: bool,
+    /// Exponent applied to pixel values (1 / the gamma given).
+    pub gamma_exponent: f64,
+    pub frames: i32,
+    pub start_frame: i32,
+    pub starttime: f64,
+    pub framelength: f64,
+    pub shutter: f64,
+    pub eyesep: Option<f64>,
+    pub stereo: Option<Stereo>,
+    pub report_freq: i32,
+}
+
+/// The largest image we agree to allocate, in pixels.
+pub const MAX_PIXELS: i64 = 1 << 28;
+/// Rayshade's sample tables stop at 8x8 per pixel.
+pub const MAX_SAMPLES: i32 = 8;
+/// Frames in one run.
+pub const MAX_FRAMES: i32 = 1_000_000;
+
+fn odd(n: u32) -> bool {
+    n % 2 == 1
+}
+
+impl RenderSettings {
+    pub fn resolve(file: &FileSettings, cli: &Overrides) -> Result<RenderSettings, String> {
+        let (xres, yres) = cli.resolution.or(file.resolution).unwrap_or((512, 512));
+        if xres < 1 || yres < 1 {
+            return Err(format!("invalid resolution {xres} x {yres} (both must be at least 1)"));
+        }
+        let pixels = xres as i64 * yres as i64;
+        if pixels > MAX_PIXELS {
+            let bytes = pixels as f64 * 16.0;
+            return Err(format!(
+                "resolution {xres} x {yres} needs {} of image memory; at most {MAX_PIXELS} pixels are supported",
+                human_bytes(bytes)
+            ));
+        }
+        let samples = if cli.preview { Some(1) } else { cli.samples }
+            .or(file.samples)
+            .unwrap_or(3)
+            .max(1);
+        if samples > MAX_SAMPLES {
+            return Err(format!(
+                "{samples} x {samples} samples per pixel are not supported (at most {MAX_SAMPLES})"
+            ));
+        }
+        // Jitter: default on; -j flips it and then the file cannot change it.
+        let jitter = if cli.preview {
+            true
+        } else if cli.jitter_toggles > 0 {
+            !odd(cli.jitter_toggles)
+        } else {
+            file.jitter.unwrap_or(true)
+        };
+        let mut gaussian = odd(cli.gauss_toggles);
+        let mut filterwidth = None;
+        if let Some((kind, width)) = file.filter {
+            // The file's `filter` is read after the command line and wins.
+            gaussian = kind == FilterKind::Gauss;
+            filterwidth = width;
+        }
+        let filterwidth = filterwidth.unwrap_or(if gaussian { 1.8 } else { 1.0 });
+        let maxdepth = if cli.preview { Some(0) } else { cli.maxdepth }
+            .or(file.maxdepth)
+            .unwrap_or(5)
+            .max(0);
+        let no_shadows = cli.preview || odd(cli.no_shadow_toggles);
+        // Rayshade starts with transparent shadows on; `-o` and the file's
+        // `shadowtransp` each flip it.
+        let shadowtransp = !odd(cli.shadowtransp_toggles + file.shadowtransp_toggles);
+        let gamma = cli.gamma.unwrap_or(1.0);
+        let gamma_exponent = if gamma.abs() > EPSILON { 1.0 / gamma } else { FAR_AWAY };
+        let frames = cli.frames.or(file.frames).unwrap_or(1);
+        if !(1..=MAX_FRAMES).contains(&frames) {
+            return Err(format!("{frames} frames requested; the number of frames must be 1 to {MAX_FRAMES}"));
+        }
+        let start_frame = cli.start_frame.unwrap_or(0);
+        let (minx, maxx, miny, maxy) = window(xres, yres, cli.window.or(file.window), cli.crop.or(file.crop))?;
+        Ok(RenderSettings {
+            xres,
+            yres,
+            minx,
+            maxx,
+            miny,
+            maxy,
+            samples,
+            jitter,
+            gaussian,
+            filterwidth,
+            contrast: cli.contrast.or(file.contrast).unwrap_or(rgb(0.2, 0.15, 0.3)),
+            cutoff: cli.cutoff.or(file.cutoff).unwrap_or(Color::gray(0.002)),
+            maxdepth,
+            no_shadows,
+            shadowtransp,
+            cache: !odd(cli.cache_toggles),
+            gamma_exponent,
+            frames,
+            start_frame,
+            starttime: file.starttime.unwrap_or(0.0),
+            framelength: file.framelength.unwrap_or(1.0),
+            shutter: file.shutter.unwrap_or(0.0),
+            eyesep: cli.eyesep.or(file.eyesep),
+            stereo: cli.stereo,
+            report_freq: cli.report_freq.or(file.report.freq).unwrap_or(10).max(1),
+        })
+    }
+
+    pub fn width(&self) -> usize {
+        (self.maxx - self.minx + 1) as usize
+    }
+    pub fn height(&self) -> usize {
+        (self.maxy - self.miny + 1) as usize
+    }
+}
+
+/// The rendered region: the sub-window (pixels), then the crop window
+/// (fractions of the sub-window), as rayshade's ViewingSetup computes it.
+fn window(xres: i32, yres: i32, win: Option<[i32; 4]>, crop: Option<[f64; 4]>) -> Result<(i32, i32, i32, i32), String> {
+    let [wx0, wx1, wy0, wy1] = win.unwrap_or([0, xres - 1, 0, yres - 1]);
+    let [mut cx0, mut cx1, mut cy0, mut cy1] = crop.unwrap_or([0.0, 1.0, 0.0, 1.0]);
+    if cx0 > cx1 {
+        std::mem::swap(&mut cx0, &mut cx1);
+    }
+    if cy0 > cy1 {
+        std::mem::swap(&mut cy0, &mut cy1);
+    }
+    let cx0 = cx0.max(0.0);
+    let cy0 = cy0.max(0.0);
+    let cx1 = cx1.min(1.0);
+    let cy1 = cy1.min(1.0);
+    let xw = (wx1 - wx0) as f64;
+    let yw = (wy1 - wy0) as f64;
+    let minx = (wx0 as f64 + cx0 * xw) as i32;
+    let maxx = (wx0 as f64 + cx1 * xw) as i32;
+    let miny = (wy0 as f64 + cy0 * yw) as i32;
+    let maxy = (wy0 as f64 + cy1 * yw) as i32;
+    if minx < 0 || miny < 0 || maxx >= xres || maxy >= yres || minx > maxx || miny > maxy {
+        return Err(format!(
+            "invalid window specification: pixels {minx}..{maxx} x {miny}..{maxy} of a {xres} x {yres} image"
+        ));
+    }
+    Ok((minx, maxx, miny, maxy))
+}
+
+fn human_bytes(b: f64) -> String {
+    let units = ["B", "KB", "MB", "GB", "TB", "PB", "EB", "ZB"];
+    let mut v = b;
+    let mut i = 0;
+    while v >= 1000.0 && i < units.len() - 1 {
+        v /= 1000.0;
+        i += 1;
+    }
+    format!("{v:.0} {}", units[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_rayshades() {
+        let s = RenderSettings::resolve(&FileSettings::default(), &Overrides::default()).unwrap();
+        assert_eq!((s.xres, s.yres, s.samples, s.maxdepth), (512, 512, 3, 5));
+        assert_eq!(s.contrast, rgb(0.2, 0.15, 0.3));
+        assert_eq!(s.cutoff, Color::gray(0.002));
+        assert!(s.jitter && s.shadowtransp && s.cache && !s.no_shadows);
+        assert_eq!((s.minx, s.maxx, s.miny, s.maxy), (0, 511, 0, 511));
+        assert_eq!(s.filterwidth, 1.0);
+    }
+
+    #[test]
+    fn command_line_beats_file_and_toggles_flip() {
+        let file = FileSettings {
+            resolution: Some((100, 50)),
+            samples: Some(2),
+            jitter: Some(true),
+            shadowtransp_toggles: 1,
+            ..Default::default()
+        };
+        let cli = Overrides {
+            resolution: Some((20, 10)),
+            jitter_toggles: 1,
+            shadowtransp_toggles: 1,
+            ..Default::default()
+        };
+        let s = RenderSettings::resolve(&file, &cli).unwrap();
+        assert_eq!((s.xres, s.yres, s.samples), (20, 10, 2));
+        assert!(!s.jitter);
+        assert!(s.shadowtransp, "two flips cancel");
+    }
+
+    #[test]
+    fn preview_and_window_and_crop() {
+        let cli = Overrides {
+            preview: true,
+            window: Some([10, 19, 0, 9]),
+            crop: Some([0.5, 1.0, 0.0, 0.5]),
+            ..Default::default()
+        };
+        let s = RenderSettings::resolve(&FileSettings::default(), &cli).unwrap();
+        assert_eq!((s.samples, s.maxdepth, s.no_shadows, s.jitter), (1, 0, true, true));
+        // Crop halves of a 10-pixel-wide window: rayshade truncates 14.5.
+        assert_eq!((s.minx, s.maxx, s.miny, s.maxy), (14, 19, 0, 4));
+    }
+
+    #[test]
+    fn absurd_sizes_are_refused() {
+        let cli = Overrides {
+            resolution: Some((1_000_000_000, 1_000_000_000)),
+            ..Default::default()
+        };
+        let e = RenderSettings::resolve(&FileSettings::default(), &cli).unwrap_err();
+        assert!(e.contains("16 EB"), "{e}");
+        let bad_window = Overrides {
+            window: Some([0, 600, 0, 10]),
+            ..Default::default()
+        };
+        assert!(RenderSettings::resolve(&FileSettings::default(), &bad_window).is_err());
+    }
+}

@@ -1,0 +1,149 @@
+//! Surface properties at a hit: the point, the normals turned toward the
+//! viewer, whether the ray enters the object, and the textured surface
+//! (rayshade's ComputeSurfProps and GetShadingSurf).
+
+use std::sync::LazyLock;
+
+use crate::lang::expr::Instant;
+use crate::math::{Matrix, Ray, Transform, Vec3};
+use crate::object::{Enter, HitList};
+use crate::random::Drand48;
+use crate::scene::surface::Surface;
+use crate::texture::{self, ShadePoint};
+
+static FALLBACK: LazyLock<Surface> = LazyLock::new(Surface::fallback);
+
+/// The surface of the innermost object on the hit path that has one
+/// (the World itself never has one), else rayshade's default surface.
+pub fn shading_surface<'a>(hits: &HitList<'a>) -> &'a Surface {
+    for i in 0..hits.len().saturating_sub(1) {
+        if let Some(s) = &hits.node(i).surf {
+            return s;
+        }
+    }
+    &FALLBACK
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct SurfPoint {
+    /// Hit point in world space.
+    pub pos: Vec3,
+    /// Shading normal, world space, facing the incoming ray.
+    pub norm: Vec3,
+    /// Geometric normal (see `compute_surf_props` for its space).
+    pub gnorm: Vec3,
+    /// The shading normal is interpolated.
+    pub smooth: bool,
+    /// The ray enters the object here.
+    pub entering: bool,
+}
+
+fn normal_through(n: Vec3, m: &Matrix) -> Vec3 {
+    // Rayshade's NormalTransform multiplies by the transpose of the matrix it
+    // is given, then normalizes.
+    m.transpose_vector(n).normalized()
+}
+
+/// Computes the hit point and normals and applies the textures on the hit
+/// path to `surf`. `ray` and `dist` are the world-space ray and distance.
+pub fn compute_surf_props(hits: &HitList, ray: &Ray, dist: f64, surf: &mut Surface, rng: &mut Drand48) -> SurfPoint {
+    let prim = hits.prim();
+    let mut pos = hits.ray.at(hits.dist);
+    let n = prim.normal(pos);
+    let (mut norm, mut gnorm, smooth) = (n.shading, n.geometric, n.smooth);
+    let time = ray.time;
+    // The path minus the World node, with each level's transformation.
+    let levels = hits.len().saturating_sub(1);
+    let mut transforms: [Option<Transform>; crate::object::MAX_MODEL_DEPTH + 1] = [None; crate::object::MAX_MODEL_DEPTH + 1];
+    let mut texturing = false;
+    let mut prim2world: Option<Transform> = None;
+    for (i, slot) in transforms.iter_mut().enumerate().take(levels) {
+        let obj = hits.node(i);
+        texturing |= !obj.textures.is_empty();
+        if let Some(t) = obj.transform_at(time) {
+            *slot = Some(t);
+            prim2world = Some(match prim2world {
+                Some(p) => p.then(&t),
+                None => t,
+            });
+        }
+    }
+
+    // Turn the normals toward the incoming ray (in primitive space).
+    let mut k = hits.ray.dir.dot(norm);
+    if smooth {
+        // Where the interpolated and the true normal disagree on the side,
+        // follow the true one (Snyder and Barr).
+        let kp = hits.ray.dir.dot(gnorm);
+        if (k <= 0.0 && kp > 0.0) || (k >= 0.0 && kp < 0.0) {
+            k = kp;
+        }
+    }
+    let entering = if k > 0.0 {
+        gnorm = -gnorm;
+        norm = -norm;
+        hits.enter == Enter::Entering
+    } else {
+        hits.enter != Enter::Exiting
+    };
+
+    if !texturing {
+        if let Some(p2w) = prim2world {
+            norm = normal_through(norm, &p2w.inv);
+            gnorm = normal_through(gnorm, &p2w.inv);
+            pos = ray.at(dist);
+        }
+        return SurfPoint {
+            pos,
+            norm,
+            gnorm,
+            smooth,
+            entering,
+        };
+    }
+
+    // Walk up from the primitive, carrying point, ray and normal into each
+    // object's parent space and applying that object's textures there.
+    let mut world2model = prim2world.map_or(Transform::IDENTITY, |p| p.inverted());
+    let mut prim2model = Transform::IDENTITY;
+    let mut model_ray = hits.ray;
+    for (i, t) in transforms.iter().enumerate().take(levels) {
+        let obj = hits.node(i);
+        if let Some(t) = t {
+            norm = normal_through(norm, &t.inv);
+            prim2model = prim2model.then(t);
+            world2model = world2model.then(t);
+            pos = t.fwd.point(pos);
+            model_ray = Ray::new(t.fwd.point(model_ray.pos), t.fwd.vector(model_ray.dir).normalized(), time);
+        }
+        if !obj.textures.is_empty() {
+            let mut pt = ShadePoint {
+                prim,
+                ray: model_ray,
+                pos,
+                norm,
+                gnorm,
+                surf: surf.clone(),
+                prim2model,
+                world2model,
+                now: Instant { time, frame: 0.0 },
+                rng,
+            };
+            texture::apply(&obj.textures, &mut pt);
+            norm = pt.norm;
+            gnorm = pt.gnorm;
+            *surf = pt.surf;
+        }
+    }
+    // Rayshade transforms the geometric normal by what is left of
+    // world-to-model after the walk, which is the identity once every level
+    // has been composed: the geometric normal stays as the primitive gave it.
+    gnorm = normal_through(gnorm, &world2model.fwd);
+    SurfPoint {
+        pos,
+        norm,
+        gnorm,
+        smooth,
+        entering,
+    }
+}

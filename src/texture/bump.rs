@@ -1,0 +1,23 @@
+//! `bump`: perturbs the normal by vector noise.
+
+use super::{ShadePoint, noise::dnoise3, normalize};
+use crate::math::Vec3;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bump {
+    size: f64,
+}
+
+impl Bump {
+    pub fn new(size: f64) -> Bump {
+        Bump { size }
+    }
+
+    pub(super) fn apply(&self, pt: &mut ShadePoint, pos: Vec3) {
+        let d = dnoise3(pos);
+        pt.norm.x += d.x * self.size;
+        pt.norm.y += d.y * self.size;
+        pt.norm.z += d.z * self.size;
+        normalize(&mut pt.norm);
+    }
+}

@@ -1,0 +1,39 @@
+//! `marble`: veins from the marble function, scaling or colouring the
+//! ambient and diffuse colours.
+
+use std::path::Path;
+
+use super::{ShadePoint, colormap::Colormap, noise};
+use crate::math::Vec3;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Marble {
+    colormap: Option<Colormap>,
+}
+
+impl Marble {
+    pub fn new(colormap: Option<Colormap>) -> Marble {
+        Marble { colormap }
+    }
+
+    /// `marble [colormap-file]`.
+    pub fn from_file(path: Option<&Path>) -> Result<Marble, String> {
+        Ok(Marble::new(path.map(Colormap::read).transpose()?))
+    }
+
+    pub(super) fn apply(&self, pt: &mut ShadePoint, pos: Vec3) {
+        let val = noise::marble(pos);
+        let s = &mut pt.surf;
+        match &self.colormap {
+            Some(map) => {
+                let c = map.get((255.0 * val) as i64);
+                s.diff = s.diff * c;
+                s.amb = s.amb * c;
+            }
+            None => {
+                s.amb = s.amb.scale(val);
+                s.diff = s.diff.scale(val);
+            }
+        }
+    }
+}
