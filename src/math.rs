@@ -210,11 +210,22 @@ pub struct Ray {
     pub dir: Vec3,
     /// The instant this ray samples, for animation and motion blur.
     pub time: f64,
+    /// The frame being rendered (the scene language's `frame`).
+    pub frame: f64,
 }
 
 impl Ray {
     pub fn new(pos: Vec3, dir: Vec3, time: f64) -> Ray {
-        Ray { pos, dir, time }
+        Ray {
+            pos,
+            dir,
+            time,
+            frame: 0.0,
+        }
+    }
+    /// A new ray at the same instant and frame as this one.
+    pub fn spawn(&self, pos: Vec3, dir: Vec3) -> Ray {
+        Ray { pos, dir, ..*self }
     }
     pub fn at(&self, t: f64) -> Vec3 {
         self.pos + self.dir * t
@@ -483,11 +494,7 @@ impl Transform {
     /// Ray from parent space into object space. The direction is not
     /// renormalized, so distances along it stay the parent's distances.
     pub fn ray_to_object(&self, r: &Ray) -> Ray {
-        Ray {
-            pos: self.inv.point(r.pos),
-            dir: self.inv.vector(r.dir),
-            time: r.time,
-        }
+        r.spawn(self.inv.point(r.pos), self.inv.vector(r.dir))
     }
 }
 

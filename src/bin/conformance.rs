@@ -123,10 +123,11 @@ fn default_rayshade() -> PathBuf {
         Ok(exe) => {
             let dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
             // Under `cargo test` the executable sits in target/debug/deps.
-            if dir.ends_with("deps") && !dir.join(&name).exists() {
-                if let Some(up) = dir.parent() {
-                    return up.join(name);
-                }
+            if dir.ends_with("deps")
+                && !dir.join(&name).exists()
+                && let Some(up) = dir.parent()
+            {
+                return up.join(name);
             }
             dir.join(name)
         }

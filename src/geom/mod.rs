@@ -29,6 +29,8 @@ pub mod sphere;
 pub mod torus;
 pub mod triangle;
 mod util;
+#[cfg(test)]
+mod xcheck;
 
 use crate::math::{Bounds, Ray, Vec2, Vec3, vec3};
 use std::path::Path;

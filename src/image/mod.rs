@@ -391,11 +391,11 @@ mod tests {
                 for x in 0..9 {
                     // Raster y = 0 is the bottom row of the picture.
                     let px = pic.get(x, 6 - y);
-                    for c in 0..3 {
+                    for (c, &v) in px[..3].iter().enumerate() {
                         let want = if f == Format::Exr {
-                            px[c] as f32
+                            v as f32
                         } else {
-                            f32::from(q.color(px[c])) / 255.0
+                            f32::from(q.color(v)) / 255.0
                         };
                         assert_eq!(r.get(x, y, c), want, "{f:?} {x},{y},{c}");
                     }

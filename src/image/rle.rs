@@ -458,10 +458,11 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, String> {
     let mut x = 0usize;
     let mut chan = slot(0);
     let put = |data: &mut Vec<u8>, chan: Option<usize>, x: usize, y: usize, v: u8| {
-        if let Some(c) = chan {
-            if x < width && y < height {
-                data[(y * width + x) * nchan + c] = v;
-            }
+        if let Some(c) = chan
+            && x < width
+            && y < height
+        {
+            data[(y * width + x) * nchan + c] = v;
         }
     };
     // An image that simply stops (no EOF instruction) is what an interrupted

@@ -1,8 +1,16 @@
 //! Turns what the parser read (`spec`) into geometry and textures.
 
-use super::spec::{PrimSpec, TextureSpec};
-use crate::geom::{BuildError, Prim, Sphere};
-use crate::texture::Texture;
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::Arc;
+
+use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, TextureSpec};
+use crate::geom::{BuildError, MetaBall, Prim};
+use crate::image::{Raster, read_raster};
+use crate::texture::{
+    Blotch, Bump, Checker, Cloud, Component, Fbm, FbmBump, Gloss, ImageOptions, ImageTexture, Marble, Mapping,
+    Mount, Sky, Stripe, Texture, Windy, Wood,
+};
 
 /// Why an object could not be built.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,21 +30,161 @@ impl From<BuildError> for BuildFailure {
     }
 }
 
-pub fn prim(spec: PrimSpec, _flip_normals: bool) -> Result<Prim, BuildFailure> {
+pub fn prim(spec: PrimSpec, flip: bool) -> Result<Prim, BuildFailure> {
     Ok(match spec {
-        PrimSpec::Sphere { radius, center } => Prim::Sphere(Sphere::new(radius, center)?),
-        other => {
-            return Err(BuildFailure::Fatal(format!(
-                "{} is not supported yet",
-                format!("{other:?}").split([' ', '{']).next().unwrap_or("object")
-            )));
+        PrimSpec::Sphere { radius, center } => Prim::sphere(radius, center)?,
+        PrimSpec::Box { a, b } => Prim::aabox(a, b)?,
+        PrimSpec::Plane { point, normal } => Prim::plane(point, normal)?,
+        PrimSpec::Disc { radius, center, normal } => Prim::disc(radius, center, normal)?,
+        PrimSpec::Cylinder { radius, base, apex } => Prim::cylinder(radius, base, apex)?,
+        PrimSpec::Cone {
+            base_radius,
+            base,
+            apex_radius,
+            apex,
+        } => Prim::cone(base_radius, base, apex_radius, apex)?,
+        PrimSpec::Torus {
+            major,
+            minor,
+            center,
+            normal,
+        } => Prim::torus(major, minor, center, normal)?,
+        PrimSpec::Blob { threshold, balls } => {
+            let balls: Vec<MetaBall> = balls
+                .into_iter()
+                .map(|(strength, radius, center)| MetaBall {
+                    strength,
+                    radius,
+                    center,
+                })
+                .collect();
+            Prim::blob(threshold, &balls)?
         }
+        PrimSpec::Triangle { p } => Prim::triangle(p, flip)?,
+        PrimSpec::PhongTriangle { p, n } => Prim::phong_triangle(p, n, flip)?,
+        PrimSpec::TriangleUv { p, n, uv } => Prim::triangle_uv(p, n, uv, flip)?,
+        PrimSpec::Polygon { points } => Prim::polygon(&points, flip)?,
+        PrimSpec::HeightField { file } => Prim::height_field(Path::new(&file))?,
     })
 }
 
-pub fn texture(spec: TextureSpec) -> Result<Texture, String> {
-    Err(format!(
-        "texture {} is not supported yet",
-        format!("{spec:?}").split([' ', '{', '(']).next().unwrap_or("")
-    ))
+/// Images read so far, by file name: rayshade reads each image once even
+/// when several textures use it.
+#[derive(Default)]
+pub struct ImageCache {
+    images: HashMap<String, Arc<Raster>>,
+}
+
+fn mapping(m: MappingSpec) -> Result<Mapping, String> {
+    match m {
+        MappingSpec::Uv => Ok(Mapping::uv()),
+        MappingSpec::Spherical(a) => Mapping::spherical(a.map(|t| t.0), a.map(|t| (t.1, t.2))),
+        MappingSpec::Cylindrical(a) => Mapping::cylindrical(a.map(|t| t.0), a.map(|t| (t.1, t.2))),
+        MappingSpec::Planar(a) => Mapping::planar(a.map(|t| t.0), a.map(|t| (t.1, t.2))),
+    }
+}
+
+fn image_texture(spec: ImageTextureSpec, cache: &mut ImageCache) -> Result<ImageTexture, String> {
+    let raster = match cache.images.get(&spec.file) {
+        Some(r) => r.clone(),
+        None => {
+            let r = Arc::new(read_raster(Path::new(&spec.file))?);
+            cache.images.insert(spec.file.clone(), r.clone());
+            r
+        }
+    };
+    let mut opts = ImageOptions::default();
+    // Rayshade keeps the last `component` given.
+    if let Some(c) = spec.components.last() {
+        opts.component = Some(match c {
+            SurfComponent::Ambient => Component::Ambient,
+            SurfComponent::Diffuse => Component::Diffuse,
+            SurfComponent::Specular => Component::Specular,
+            SurfComponent::Body => Component::Body,
+            SurfComponent::Reflect => Component::Reflect,
+            SurfComponent::Transp => Component::Transp,
+            SurfComponent::Specpow => Component::Specpow,
+            SurfComponent::Bump => Component::Bump,
+            SurfComponent::Index => Component::Index,
+        });
+    }
+    if let Some((u, v)) = spec.tile {
+        opts.tileu = u;
+        opts.tilev = v;
+    }
+    opts.surf = spec.textsurf;
+    if let Some((hi, lo)) = spec.range {
+        opts.hi = hi;
+        opts.lo = lo;
+    }
+    opts.smooth = spec.smooth;
+    if let Some(m) = spec.mapping {
+        opts.mapping = mapping(m)?;
+    }
+    ImageTexture::from_raster(raster, spec.file, opts)
+}
+
+pub fn texture(spec: TextureSpec, cache: &mut ImageCache) -> Result<Texture, String> {
+    let file = |f: &Option<String>| f.as_ref().map(|s| Path::new(s.as_str()).to_path_buf());
+    Ok(match spec {
+        TextureSpec::Checker(s) => Texture::Checker(Checker::new(s)),
+        TextureSpec::Blotch { mix, surf } => Texture::Blotch(Blotch::new(mix, surf)),
+        TextureSpec::Bump { scale } => Texture::Bump(Bump::new(scale)),
+        TextureSpec::Marble { colormap } => Texture::Marble(Marble::from_file(file(&colormap).as_deref())?),
+        TextureSpec::Fbm {
+            offset,
+            scale,
+            h,
+            lambda,
+            octaves,
+            thresh,
+            colormap,
+        } => Texture::Fbm(Fbm::from_file(offset, scale, h, lambda, octaves, thresh, file(&colormap).as_deref())?),
+        TextureSpec::FbmBump {
+            offset,
+            scale,
+            h,
+            lambda,
+            octaves,
+        } => Texture::FbmBump(FbmBump::new(offset, scale, h, lambda, octaves)),
+        TextureSpec::Wood => Texture::Wood(Wood::new()),
+        TextureSpec::Gloss { glossiness } => Texture::Gloss(Gloss::new(glossiness)),
+        TextureSpec::Cloud {
+            scale,
+            h,
+            lambda,
+            octaves,
+            cthresh,
+            lthresh,
+            tscale,
+        } => Texture::Cloud(Cloud::new(scale, h, lambda, octaves, cthresh, lthresh, tscale)),
+        TextureSpec::Sky {
+            scale,
+            h,
+            lambda,
+            octaves,
+            cthresh,
+            othresh,
+        } => Texture::Sky(Sky::new(scale, h, lambda, octaves, cthresh, othresh)),
+        TextureSpec::Stripe {
+            surf,
+            width,
+            bump,
+            mapping: m,
+        } => Texture::Stripe(Stripe::new(surf, width, bump, mapping(m)?)),
+        TextureSpec::Windy {
+            scale,
+            wscale,
+            cscale,
+            bscale,
+            octaves,
+            tscale,
+            hscale,
+            offset,
+        } => Texture::Windy(Windy::new(scale, wscale, cscale, bscale, octaves, tscale, hscale, offset)),
+        TextureSpec::Mount { colormap, turb, slope } => {
+            Texture::Mount(Mount::from_file(Path::new(&colormap), turb, slope)?)
+        }
+        TextureSpec::Image(spec) => Texture::Image(image_texture(*spec, cache)?),
+    })
 }

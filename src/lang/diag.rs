@@ -50,6 +50,9 @@ impl Diagnostic {
     }
 }
 
+/// How many characters of a source line a message shows at most.
+const SHOWN: usize = 100;
+
 impl fmt::Display for Diagnostic {
     /// `file:line:col: error: message`, then the line and a caret.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -67,15 +70,26 @@ impl fmt::Display for Diagnostic {
         }
         if let Some(text) = &loc.text {
             let text = text.trim_end_matches(['\n', '\r']);
-            write!(f, "\n{:>5} | {}", loc.line, text)?;
+            // Long lines (generated scenes, binary garbage) are cut to a
+            // window around the culprit so the message stays readable.
+            let chars: Vec<char> = text.chars().collect();
+            let col = (loc.col as usize).saturating_sub(1).min(chars.len());
+            let start = col.saturating_sub(SHOWN / 2);
+            let end = (start + SHOWN).min(chars.len());
+            let shown: String = chars[start..end]
+                .iter()
+                .map(|&c| if c.is_control() && c != '\t' { '?' } else { c })
+                .collect();
+            let lead = if start > 0 { "..." } else { "" };
+            let tail = if end < chars.len() { "..." } else { "" };
+            write!(f, "\n{:>5} | {lead}{shown}{tail}", loc.line)?;
             if loc.col > 0 {
                 // Tabs in the prefix are kept so the caret lines up.
-                let prefix: String = text
-                    .chars()
-                    .take(loc.col as usize - 1)
-                    .map(|c| if c == '\t' { '\t' } else { ' ' })
+                let prefix: String = std::iter::repeat_n(' ', lead.len())
+                    .chain(chars[start..col].iter().map(|&c| if c == '\t' { '\t' } else { ' ' }))
                     .collect();
-                write!(f, "\n      | {prefix}{}", "^".repeat(loc.len.max(1) as usize))?;
+                let width = (loc.len.max(1) as usize).min(end.saturating_sub(col).max(1));
+                write!(f, "\n      | {prefix}{}", "^".repeat(width))?;
             }
         }
         Ok(())
@@ -103,5 +117,27 @@ mod tests {
         let s = d.to_string();
         assert!(s.starts_with("a.ray:3:8: error: expected a number"));
         assert!(s.ends_with("      |        ^^^^"), "{s}");
+    }
+
+    #[test]
+    fn long_lines_are_cut_around_the_column() {
+        let line = format!("{}BAD{}", "x".repeat(500), "y".repeat(500));
+        let d = Diagnostic::error(
+            "bad",
+            Some(Location {
+                file: "g.ray".into(),
+                line: 1,
+                col: 501,
+                len: 3,
+                text: Some(line.into()),
+            }),
+        );
+        let s = d.to_string();
+        let shown = s.lines().nth(1).unwrap();
+        assert!(shown.len() < 130, "{shown}");
+        assert!(shown.contains("BAD"));
+        let caret = s.lines().nth(2).unwrap();
+        let at = caret.find('^').unwrap();
+        assert_eq!(&shown[at..at + 3], "BAD");
     }
 }

@@ -69,6 +69,7 @@ struct Parser<'a> {
     world: Vec<Object>,
     warnings: Vec<Diagnostic>,
     prints: Vec<f64>,
+    images: build::ImageCache,
 }
 
 fn predefined_symbols() -> HashMap<String, Expr> {
@@ -126,6 +127,7 @@ impl<'a> Parser<'a> {
             world: Vec::new(),
             warnings: Vec::new(),
             prints: Vec::new(),
+            images: build::ImageCache::default(),
         }
     }
 
@@ -798,7 +800,7 @@ impl<'a> Parser<'a> {
             self.bump();
             let spec = self.texture_type()?;
             let xform = self.transforms()?;
-            let texture = build::texture(spec).map_err(|m| self.err_at(pos, m))?;
+            let texture = build::texture(spec, &mut self.images).map_err(|m| self.err_at(pos, m))?;
             out.push(TextureInstance { texture, xform });
         }
         Ok(out)

@@ -251,9 +251,14 @@ impl Object {
         }
     }
 
-    /// The transformation at the ray's time, if any.
-    pub fn transform_at(&self, time: f64) -> Option<Transform> {
-        self.xform.as_ref().map(|x| x.at(Instant { time, frame: 0.0 }))
+    /// The transformation at the ray's instant, if any.
+    pub fn transform_at(&self, ray: &Ray) -> Option<Transform> {
+        self.xform.as_ref().map(|x| {
+            x.at(Instant {
+                time: ray.time,
+                frame: ray.frame,
+            })
+        })
     }
 
     /// Number of primitives below this object (instances count their
@@ -284,11 +289,7 @@ pub fn intersect<'a>(
     let mut nmin = mindist;
     let mut nmax = *maxdist;
     let mut distfact = 1.0;
-    if let Some(x) = &obj.xform {
-        let t = x.at(Instant {
-            time: ray.time,
-            frame: 0.0,
-        });
+    if let Some(t) = obj.transform_at(ray) {
         newray = t.ray_to_object(ray);
         distfact = newray.dir.normalize();
         if distfact == 0.0 {

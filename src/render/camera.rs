@@ -71,16 +71,20 @@ impl Camera {
 
     /// The eye ray through screen position (x, y) in pixels. `lens` is a
     /// point of the unit square [-1, 1]^2 (used only with an aperture).
-    pub fn ray(&self, x: f64, y: f64, time: f64, lens: (f64, f64)) -> Ray {
+    pub fn ray(&self, x: f64, y: f64, time: f64, frame: f64, lens: (f64, f64)) -> Ray {
         let dir = (self.firstray + self.scrnx * x + self.scrny * y).normalized();
+        let base = Ray {
+            frame,
+            ..Ray::new(self.pos, dir, time)
+        };
         if self.aperture <= 0.0 {
-            return Ray::new(self.pos, dir, time);
+            return base;
         }
         // Offset the origin on the lens and aim at the point of the ray at
         // the focal distance, which stays sharp.
         let inc = self.scrni * (self.aperture * lens.0) + self.scrnj * (self.aperture * lens.1);
         let d = (dir * self.focaldist - inc).normalized();
-        Ray::new(self.pos + inc, d, time)
+        base.spawn(self.pos + inc, d)
     }
 }
 
@@ -101,11 +105,11 @@ mod tests {
             ..Default::default()
         });
         let cam = Camera::new(&CameraSpec::default(), &s).unwrap();
-        let r = cam.ray(50.0, 50.0, 0.0, (0.0, 0.0));
+        let r = cam.ray(50.0, 50.0, 0.0, 0.0, (0.0, 0.0));
         assert!((r.dir - crate::math::vec3(0.0, 1.0, 0.0)).length() < 1e-12);
         // Line 0 is the top of the picture: +z with the default up vector.
-        assert!(cam.ray(50.0, 0.0, 0.0, (0.0, 0.0)).dir.z > 0.0);
-        assert!(cam.ray(0.0, 50.0, 0.0, (0.0, 0.0)).dir.x < 0.0);
+        assert!(cam.ray(50.0, 0.0, 0.0, 0.0, (0.0, 0.0)).dir.z > 0.0);
+        assert!(cam.ray(0.0, 50.0, 0.0, 0.0, (0.0, 0.0)).dir.x < 0.0);
     }
 
     #[test]

@@ -288,6 +288,7 @@ impl<'s> Renderer<'s> {
         u: f64,
         v: f64,
         time: f64,
+        frame: i32,
         number: i32,
         rng: &mut Drand48,
         stats: &mut RenderStats,
@@ -302,7 +303,7 @@ impl<'s> Renderer<'s> {
         } else {
             (0.0, 0.0)
         };
-        let ray = self.camera.ray(u, v, time, lens);
+        let ray = self.camera.ray(u, v, time, frame as f64, lens);
         stats.shade.eye_rays += 1;
         let info = RayInfo {
             depth: 0,
@@ -341,7 +342,7 @@ impl<'s> Renderer<'s> {
         }
         let number = sm.numbers[slot];
         let time = self.sample_time(timing, number, &mut rng);
-        let p = self.sample_screen(shader, u, v, time, number, &mut rng, stats);
+        let p = self.sample_screen(shader, u, v, time, timing.frame, number, &mut rng, stats);
         (p, PixState::Single(slot))
     }
 
@@ -390,7 +391,7 @@ impl<'s> Renderer<'s> {
                     };
                     let number = sm.numbers[slot];
                     let time = self.sample_time(timing, number, &mut rng);
-                    let p = self.sample_screen(shader, su, sv, time, number, &mut rng, stats);
+                    let p = self.sample_screen(shader, su, sv, time, timing.frame, number, &mut rng, stats);
                     let wgt = sm.filter[xs][ys];
                     acc.color += p.color.scale(wgt);
                     acc.alpha += p.alpha * wgt;

@@ -19,6 +19,7 @@ use crate::object::{HitList, TraceStats, intersect};
 use crate::random::Drand48;
 use crate::scene::Scene;
 use crate::scene::surface::Surface;
+use crate::texture::SampleIndex;
 pub use surfprops::{SurfPoint, compute_surf_props, shading_surface};
 
 /// Rayshade's SHADOW_EPSILON: shadow rays ignore hits closer than this.
@@ -90,6 +91,13 @@ pub struct ShadeCtx<'c> {
 }
 
 impl<'s> Shader<'s> {
+    fn sample_index(&self, sample: i32) -> SampleIndex {
+        SampleIndex {
+            sample,
+            sidesamples: self.opts.sidesamples,
+        }
+    }
+
     /// Nearest hit of `ray` in the world beyond `mindist`.
     pub fn trace(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut ShadeStats) -> Option<(HitList<'s>, f64)> {
         let mut hits = HitList::new();
@@ -116,7 +124,7 @@ impl<'s> Shader<'s> {
         };
         let base = shading_surface(&hits);
         let mut surf = base.clone();
-        let sp = compute_surf_props(&hits, ray, dist, &mut surf, ctx.rng);
+        let sp = compute_surf_props(&hits, ray, dist, &mut surf, ctx.rng, self.sample_index(info.sample));
         ctx.stats.hit_rays += 1;
         let mut color = self.shade(&sp, ray, info, &surf, contrib, ctx);
         if info.media.is_none() {
@@ -130,7 +138,7 @@ impl<'s> Shader<'s> {
         let k = -ray.dir.dot(sp.norm);
         let refl = ray.dir + sp.norm * (2.0 * k);
         for light in &self.scene.lights {
-            self.light_ray(light, sp, &refl, surf, ray.time, info.sample, &mut color, ctx);
+            self.light_ray(light, sp, &refl, surf, ray, info.sample, &mut color, ctx);
         }
         if info.depth >= self.opts.maxdepth {
             return color;
@@ -153,7 +161,7 @@ impl<'s> Shader<'s> {
             let newcontrib = reflectivity * contrib;
             if above_cutoff(newcontrib) {
                 ctx.stats.reflect_rays += 1;
-                let newray = Ray::new(sp.pos, refl, ray.time);
+                let newray = ray.spawn(sp.pos, refl);
                 let newinfo = RayInfo {
                     depth: info.depth + 1,
                     ..info
@@ -173,7 +181,7 @@ impl<'s> Shader<'s> {
         sp: &SurfPoint,
         refl: &Vec3,
         surf: &Surface,
-        time: f64,
+        eye: &Ray,
         sample: i32,
         color: &mut Color,
         ctx: &mut ShadeCtx,
@@ -188,7 +196,7 @@ impl<'s> Shader<'s> {
                 costheta = cosalpha;
             }
         }
-        let ray = Ray::new(sp.pos, ld.dir, time);
+        let ray = eye.spawn(sp.pos, ld.dir);
         if costheta <= 0.0 {
             if surf.translucency < EPSILON {
                 return;
@@ -226,7 +234,7 @@ impl<'s> Shader<'s> {
                 if atten == 0.0 {
                     return None;
                 }
-                self.shadowed(light.color, ray, dist, noshadow, ctx).map(|c| c.scale(atten))
+                self.shadowed(light.color, ray, dist, noshadow, sample, ctx).map(|c| c.scale(atten))
             }
             LightKind::Extended { pos, radius } => {
                 if noshadow {
@@ -244,16 +252,16 @@ impl<'s> Shader<'s> {
                 upos += ctx.rng.next_f64() * jit;
                 let mut dir = u_axis * upos + v_axis * vpos + ldir;
                 let ldist = dir.normalize();
-                let r = Ray::new(ray.pos, dir, ray.time);
-                self.shadowed(light.color, &r, ldist, noshadow, ctx)
+                let r = ray.spawn(ray.pos, dir);
+                self.shadowed(light.color, &r, ldist, noshadow, sample, ctx)
             }
-            _ => self.shadowed(light.color, ray, dist, noshadow, ctx),
+            _ => self.shadowed(light.color, ray, dist, noshadow, sample, ctx),
         }
     }
 
     /// Rayshade's `Shadowed`: the light's colour as it reaches the point
     /// through transparent objects, or `None` when something opaque blocks it.
-    fn shadowed(&self, color: Color, ray: &Ray, dist: f64, noshadow: bool, ctx: &mut ShadeCtx) -> Option<Color> {
+    fn shadowed(&self, color: Color, ray: &Ray, dist: f64, noshadow: bool, sample: i32, ctx: &mut ShadeCtx) -> Option<Color> {
         if noshadow || self.opts.no_shadows {
             return Some(color);
         }
@@ -280,7 +288,7 @@ impl<'s> Shader<'s> {
                 }
             }
             let mut surf = base.clone();
-            let sp = compute_surf_props(&hits, ray, s, &mut surf, ctx.rng);
+            let sp = compute_surf_props(&hits, ray, s, &mut surf, ctx.rng, self.sample_index(sample));
             prev_statten = sp.entering.then_some(surf.statten);
             res = res.scale(surf.transp) * surf.body;
             if res.r < EPSILON && res.g < EPSILON && res.b < EPSILON {
@@ -333,7 +341,7 @@ impl<'s> Shader<'s> {
             (dir, outer)
         };
         ctx.stats.refract_rays += 1;
-        let newray = Ray::new(sp.pos, dir, ray.time);
+        let newray = ray.spawn(sp.pos, dir);
         let newinfo = RayInfo {
             depth: info.depth + 1,
             sample: info.sample,

@@ -9,7 +9,7 @@ use crate::math::{Matrix, Ray, Transform, Vec3};
 use crate::object::{Enter, HitList};
 use crate::random::Drand48;
 use crate::scene::surface::Surface;
-use crate::texture::{self, ShadePoint};
+use crate::texture::{self, SampleIndex, ShadePoint};
 
 static FALLBACK: LazyLock<Surface> = LazyLock::new(Surface::fallback);
 
@@ -46,13 +46,19 @@ fn normal_through(n: Vec3, m: &Matrix) -> Vec3 {
 
 /// Computes the hit point and normals and applies the textures on the hit
 /// path to `surf`. `ray` and `dist` are the world-space ray and distance.
-pub fn compute_surf_props(hits: &HitList, ray: &Ray, dist: f64, surf: &mut Surface, rng: &mut Drand48) -> SurfPoint {
+pub fn compute_surf_props(
+    hits: &HitList,
+    ray: &Ray,
+    dist: f64,
+    surf: &mut Surface,
+    rng: &mut Drand48,
+    sample: SampleIndex,
+) -> SurfPoint {
     let prim = hits.prim();
     let mut pos = hits.ray.at(hits.dist);
     let n = prim.normal(pos);
     let (mut norm, mut gnorm, smooth) = (n.shading, n.geometric, n.smooth);
-    let time = ray.time;
-    // The path minus the World node, with each level's transformation.
+        // The path minus the World node, with each level's transformation.
     let levels = hits.len().saturating_sub(1);
     let mut transforms: [Option<Transform>; crate::object::MAX_MODEL_DEPTH + 1] = [None; crate::object::MAX_MODEL_DEPTH + 1];
     let mut texturing = false;
@@ -60,7 +66,7 @@ pub fn compute_surf_props(hits: &HitList, ray: &Ray, dist: f64, surf: &mut Surfa
     for (i, slot) in transforms.iter_mut().enumerate().take(levels) {
         let obj = hits.node(i);
         texturing |= !obj.textures.is_empty();
-        if let Some(t) = obj.transform_at(time) {
+        if let Some(t) = obj.transform_at(ray) {
             *slot = Some(t);
             prim2world = Some(match prim2world {
                 Some(p) => p.then(&t),
@@ -114,7 +120,7 @@ pub fn compute_surf_props(hits: &HitList, ray: &Ray, dist: f64, surf: &mut Surfa
             prim2model = prim2model.then(t);
             world2model = world2model.then(t);
             pos = t.fwd.point(pos);
-            model_ray = Ray::new(t.fwd.point(model_ray.pos), t.fwd.vector(model_ray.dir).normalized(), time);
+            model_ray = model_ray.spawn(t.fwd.point(model_ray.pos), t.fwd.vector(model_ray.dir).normalized());
         }
         if !obj.textures.is_empty() {
             let mut pt = ShadePoint {
@@ -126,10 +132,13 @@ pub fn compute_surf_props(hits: &HitList, ray: &Ray, dist: f64, surf: &mut Surfa
                 surf: surf.clone(),
                 prim2model,
                 world2model,
-                now: Instant { time, frame: 0.0 },
+                now: Instant {
+                    time: ray.time,
+                    frame: ray.frame,
+                },
                 rng,
             };
-            texture::apply(&obj.textures, &mut pt);
+            texture::apply_sampled(&obj.textures, &mut pt, sample);
             norm = pt.norm;
             gnorm = pt.gnorm;
             *surf = pt.surf;

@@ -304,6 +304,200 @@ impl ImageTexture {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::Sphere;
+    use crate::lang::expr::Instant;
+    use crate::math::{Color, Ray, Transform, rgb, vec3};
+    use crate::random::Drand48;
+    use crate::texture::{Texture, TextureInstance, apply};
+
+    /// A raster from rows listed bottom (y = 0) first, channels interleaved.
+    fn raster(width: usize, height: usize, channels: usize, data: &[f32]) -> Arc<Raster> {
+        assert_eq!(data.len(), width * height * channels);
+        Arc::new(Raster {
+            width,
+            height,
+            channels,
+            data: data.to_vec(),
+        })
+    }
+
+    fn planar(opts: ImageOptions) -> ImageOptions {
+        ImageOptions {
+            mapping: Mapping::planar(None, None).unwrap(),
+            ..opts
+        }
+    }
+
+    /// Shades model point (x, y, 0) with normal +z on a white surface.
+    fn shade(tex: ImageTexture, x: f64, y: f64) -> (Surface, Vec3) {
+        let prim = crate::geom::Prim::Sphere(Sphere::new(1.0, Vec3::ZERO).unwrap());
+        let mut rng = Drand48::new(1);
+        let mut pt = ShadePoint {
+            prim: &prim,
+            ray: Ray::new(vec3(0.0, 0.0, 5.0), vec3(0.0, 0.0, -1.0), 0.0),
+            pos: vec3(x, y, 0.0),
+            norm: vec3(0.0, 0.0, 1.0),
+            gnorm: vec3(0.0, 0.0, 1.0),
+            surf: Surface {
+                amb: Color::WHITE,
+                diff: Color::WHITE,
+                spec: Color::WHITE,
+                ..Surface::default()
+            },
+            prim2model: Transform::IDENTITY,
+            world2model: Transform::IDENTITY,
+            now: Instant::default(),
+            rng: &mut rng,
+        };
+        let list = vec![TextureInstance {
+            texture: Texture::Image(tex),
+            xform: None,
+        }];
+        apply(&list, &mut pt);
+        (pt.surf, pt.norm)
+    }
+
+    /// 2x2 RGB: bottom row red, green; top row blue, white.
+    fn rgb_2x2() -> Arc<Raster> {
+        raster(
+            2,
+            2,
+            3,
+            &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0],
+        )
+    }
+
+    #[test]
+    fn color_component_picks_the_pixel() {
+        let tex = ImageTexture::from_raster(rgb_2x2(), "t".into(), planar(ImageOptions::default()))
+            .unwrap();
+        // u = .25 -> ix 0, v = .75 -> iy 1: blue. Whole units wrap.
+        let (s, _) = shade(tex.clone(), 0.25, 0.75);
+        assert_eq!(
+            (s.diff, s.amb, s.spec),
+            (rgb(0.0, 0.0, 1.0), rgb(0.0, 0.0, 1.0), rgb(0.0, 0.0, 1.0))
+        );
+        let (s, _) = shade(tex, 3.75, -1.75);
+        assert_eq!(s.diff, rgb(0.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn smooth_blends_four_pixels() {
+        let opts = planar(ImageOptions {
+            smooth: true,
+            ..ImageOptions::default()
+        });
+        let tex = ImageTexture::from_raster(rgb_2x2(), "t".into(), opts).unwrap();
+        // u = v = .25: ix = iy = 0, fx = fy = .5: the mean of all four.
+        let (s, _) = shade(tex.clone(), 0.25, 0.25);
+        assert_eq!(s.diff, rgb(0.5, 0.5, 0.5));
+        // u = .75: ix = 1 wraps to column 0 for its neighbour.
+        let (s, _) = shade(tex, 0.875, 0.0);
+        // fx = .75: green * .25 + red * .75 (row 0 only, fy = 0).
+        assert_eq!(s.diff, rgb(0.75, 0.25, 0.0));
+    }
+
+    #[test]
+    fn tiling_leaves_points_outside_alone() {
+        let opts = planar(ImageOptions {
+            tileu: 1.0,
+            tilev: 1.0,
+            ..ImageOptions::default()
+        });
+        let tex = ImageTexture::from_raster(rgb_2x2(), "t".into(), opts).unwrap();
+        assert_eq!(shade(tex.clone(), 1.5, 0.25).0.diff, Color::WHITE);
+        assert_eq!(shade(tex, 0.25, 0.25).0.diff, rgb(1.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn range_and_textsurf() {
+        // Grey image; diffuse scaled by lo + v (hi - lo) with hi 2, lo 1.
+        let grey = raster(1, 1, 1, &[0.4]);
+        let opts = planar(ImageOptions {
+            component: Some(Component::Diffuse),
+            hi: 2.0,
+            lo: 1.0,
+            ..ImageOptions::default()
+        });
+        let tex = ImageTexture::from_raster(grey.clone(), "g".into(), opts).unwrap();
+        let (s, _) = shade(tex, 0.5, 0.5);
+        assert_eq!(s.diff, Color::gray(1.0 + 0.4 * (2.0 - 1.0)));
+        assert_eq!(s.amb, Color::WHITE);
+        // textsurf replaces the base surface for the colour component.
+        let base = Surface {
+            diff: rgb(0.5, 0.5, 0.5),
+            ..Surface::default()
+        };
+        let opts = planar(ImageOptions {
+            surf: Some(base),
+            ..ImageOptions::default()
+        });
+        let tex = ImageTexture::from_raster(grey, "g".into(), opts).unwrap();
+        let (s, _) = shade(tex, 0.5, 0.5);
+        assert_eq!(s.diff, Color::gray(0.5 * 0.4));
+        assert_eq!(s.amb, Color::BLACK);
+    }
+
+    #[test]
+    fn alpha_blends_partial_coverage() {
+        // RGBA red at half coverage over white: white * .5 + red * .5.
+        let img = raster(1, 1, 4, &[1.0, 0.0, 0.0, 0.5]);
+        let tex =
+            ImageTexture::from_raster(img, "a".into(), planar(ImageOptions::default())).unwrap();
+        let (s, _) = shade(tex, 0.5, 0.5);
+        assert_eq!(s.diff, rgb(1.0, 0.5, 0.5));
+        // Zero alpha: nothing changes.
+        let img = raster(1, 1, 4, &[1.0, 0.0, 0.0, 0.0]);
+        let tex =
+            ImageTexture::from_raster(img, "a".into(), planar(ImageOptions::default())).unwrap();
+        assert_eq!(shade(tex, 0.5, 0.5).0.diff, Color::WHITE);
+    }
+
+    #[test]
+    fn bump_component_tilts_the_normal() {
+        // Grey 2x2: (0,0) = 0, (1,0) = .4, (0,1) = .2, (1,1) = 0. At u = v =
+        // .25: fu = .4 - 0, fv = .2 - 0; with dpdu = x, dpdv = y, normal z:
+        // z + .4 (z cross y) - .2 (z cross x) = (-.4, -.2, 1), normalized.
+        let img = raster(2, 2, 1, &[0.0, 0.4, 0.2, 0.0]);
+        let opts = planar(ImageOptions {
+            component: Some(Component::Bump),
+            ..ImageOptions::default()
+        });
+        let tex = ImageTexture::from_raster(img, "b".into(), opts).unwrap();
+        let (s, n) = shade(tex, 0.25, 0.25);
+        assert!(
+            (n - vec3(-0.4, -0.2, 1.0).normalized()).length() < 1e-12,
+            "{n:?}"
+        );
+        assert_eq!(s.diff, Color::WHITE);
+    }
+
+    #[test]
+    fn components_check_channels() {
+        let e = ImageTexture::from_raster(
+            rgb_2x2(),
+            "pic.mtv".into(),
+            ImageOptions {
+                component: Some(Component::Reflect),
+                ..ImageOptions::default()
+            },
+        )
+        .unwrap_err();
+        assert!(e.contains("pic.mtv") && e.contains("1 channel"), "{e}");
+        assert!(
+            ImageTexture::from_raster(
+                rgb_2x2(),
+                "pic".into(),
+                ImageOptions {
+                    component: Some(Component::Specular),
+                    ..ImageOptions::default()
+                },
+            )
+            .is_ok()
+        );
+        let missing = ImageTexture::new(Path::new("/nonexistent/pic.mtv"), ImageOptions::default());
+        assert!(missing.unwrap_err().contains("pic.mtv"));
+    }
 
     #[test]
     fn tiling_follows_rayshades_table() {

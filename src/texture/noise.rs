@@ -198,7 +198,7 @@ pub fn fbm(p: Vec3, omega: f64, lambda: f64, octaves: i32) -> f64 {
     let mut tp = p;
     for _ in 0..octave_count(octaves) {
         a += o * noise3(tp);
-        tp = tp * lambda;
+        tp *= lambda;
         o *= omega;
     }
     a
@@ -218,7 +218,7 @@ pub fn vfbm(p: Vec3, omega: f64, lambda: f64, octaves: i32) -> Vec3 {
         if o < EPSILON {
             break;
         }
-        tp = tp * lambda;
+        tp *= lambda;
     }
     ans
 }
@@ -231,7 +231,7 @@ pub fn chaos(p: Vec3, octaves: i32) -> f64 {
     for _ in 0..octave_count(octaves) {
         t += noise3(tp) * s;
         s *= 0.5;
-        tp = tp * 2.0;
+        tp *= 2.0;
     }
     t
 }
@@ -244,7 +244,7 @@ pub fn pa_chaos(p: Vec3, octaves: i32) -> f64 {
     for _ in 0..octave_count(octaves) {
         t += (noise3(tp) * s).abs();
         s *= 0.5;
-        tp = tp * 2.0;
+        tp *= 2.0;
     }
     t
 }
@@ -262,7 +262,7 @@ pub fn wrinkled(p: Vec3, lambda: f64, omega: f64, octaves: i32) -> Vec3 {
     let mut point = p;
     for _ in 0..octave_count(octaves) {
         let tmp = dnoise3(point);
-        point = point * lambda;
+        point *= lambda;
         res.x += tmp.x * s;
         res.y += tmp.y * s;
         res.z += tmp.z * s;
@@ -272,6 +272,7 @@ pub fn wrinkled(p: Vec3, lambda: f64, omega: f64, octaves: i32) -> Vec3 {
 }
 
 #[cfg(test)]
+#[allow(clippy::excessive_precision)]
 mod tests {
     use super::*;
     use crate::math::vec3;

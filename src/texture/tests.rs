@@ -2,6 +2,8 @@
 //! worked by hand (comments show the steps) or printed by rayshade's own
 //! noise.c compiled with drand48 and the texture formulas pasted around it.
 
+#![allow(clippy::excessive_precision)]
+
 use super::*;
 use crate::geom::Sphere;
 use crate::lang::expr::Expr;
@@ -429,7 +431,8 @@ fn gloss_jitters_the_normal() {
     assert_eq!(n, vec3(0.0, 0.0, 1.0));
     assert_eq!(next, r.next_f64());
     // Glossiness .5, sample 3 of 2x2: jit = 1, x = r0 - 1 + 1, y = r1 - 1 + 1;
-    // with normal z the frame is u = y, v = z cross y = -x.
+    // with normal z, (-n.y, n.x, 0) vanishes so the frame is u = (n.z, 0,
+    // -n.x) = x, v = z cross x = y.
     let tex = plain(Texture::Gloss(Gloss::new(0.5)));
     let n = at(vec3(0.0, 0.0, 1.0), |pt| {
         let s = SampleIndex {
@@ -441,7 +444,7 @@ fn gloss_jitters_the_normal() {
     });
     let mut r = Drand48::new(7);
     let (x, y) = (r.next_f64(), r.next_f64());
-    let expect = vec3(-0.5 * y, 0.5 * x, 1.0).normalized();
+    let expect = vec3(0.5 * x, 0.5 * y, 1.0).normalized();
     assert!(close_v(n, expect), "{n:?} vs {expect:?}");
 }
 

@@ -64,11 +64,11 @@ pub fn run_case(case: &Case, setup: &Setup) -> Outcome {
     let ours = setup.out.join(&ours_rel);
     let ref_copy = setup.out.join(&ref_rel);
     let diff = setup.out.join(&diff_rel);
-    if let Some(dir) = ours.parent() {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            out.reason = Some(format!("cannot create {}: {e}", dir.display()));
-            return out;
-        }
+    if let Some(dir) = ours.parent()
+        && let Err(e) = std::fs::create_dir_all(dir)
+    {
+        out.reason = Some(format!("cannot create {}: {e}", dir.display()));
+        return out;
     }
     // Stale files from an earlier run must not pass for this one's.
     for f in [&ours, &ref_copy, &diff] {
@@ -209,12 +209,7 @@ pub fn run_with_timeout(exe: &Path, args: &[String], dir: &Path, timeout: Durati
     let status = match status {
         Ok(s) if s.success() => Ok(()),
         Ok(s) => {
-            let last = stderr
-                .lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("")
-                .trim();
+            let last = failure_line(&stderr);
             let how = match s.code() {
                 Some(c) => format!("exit status {c}"),
                 None => format!("killed ({s})"),
@@ -232,6 +227,17 @@ pub fn run_with_timeout(exe: &Path, args: &[String], dir: &Path, timeout: Durati
         stderr,
         seconds,
     }
+}
+
+/// The line of standard error that best says why a render failed: the
+/// first mentioning an error (diagnostics put source excerpts and carets
+/// after it), else the last line with any word in it.
+pub fn failure_line(stderr: &str) -> &str {
+    let lines = || stderr.lines().map(str::trim);
+    lines()
+        .find(|l| l.to_ascii_lowercase().contains("error"))
+        .or_else(|| lines().rev().find(|l| l.chars().any(char::is_alphanumeric)))
+        .unwrap_or("")
 }
 
 #[cfg(test)]
@@ -267,6 +273,21 @@ mod tests {
             r.status,
             Err("rayshade failed: exit status 3: syntax error".to_string())
         );
+    }
+
+    #[test]
+    fn failure_line_skips_source_excerpts() {
+        let diag =
+            "rayshade: a.ray:7:1: error: Plane is not supported\n    7 | plane\n      | ^^^^^\n";
+        assert_eq!(
+            failure_line(diag),
+            "rayshade: a.ray:7:1: error: Plane is not supported"
+        );
+        assert_eq!(
+            failure_line("starting\nsegmentation fault\n  ---\n"),
+            "segmentation fault"
+        );
+        assert_eq!(failure_line(" \n"), "");
     }
 
     #[test]

@@ -488,8 +488,10 @@ impl Engine {
         line: &Logical,
         at: &Span,
         toks: Vec<Tok>,
+        in_if: bool,
     ) -> Result<Vec<Tok>, Diagnostic> {
         let mut exp = Expander::new(&self.macros, f.name.clone(), f.presumed(line.first), f.delta);
+        exp.in_if = in_if;
         let mut out = Vec::new();
         let r = exp.expand(toks, None, &mut out);
         let warnings = std::mem::take(&mut exp.warnings);
@@ -740,7 +742,7 @@ impl Engine {
         let toks = self
             .replace_defined(toks)
             .map_err(|p| self.problem(f, line, Some(d), p))?;
-        let toks = self.expand_operand(f, line, d, toks)?;
+        let toks = self.expand_operand(f, line, d, toks, true)?;
         // `defined` produced by a macro is honoured too, as GCC does.
         let toks = self
             .replace_defined(toks)
@@ -765,7 +767,7 @@ impl Engine {
     ) -> Result<(), Diagnostic> {
         let mut toks = to_toks(line, args, f.clean);
         if what == "#line" {
-            toks = self.expand_operand(f, line, d, toks)?;
+            toks = self.expand_operand(f, line, d, toks, false)?;
         }
         let bad = |e: &Engine, t: Option<&Tok>, msg: String| {
             let loc = match t.and_then(|t| t.pos) {
@@ -844,7 +846,7 @@ impl Engine {
         }
         // A computed include: expand, then read a string or <...>.
         let toks = to_toks(line, args, f.clean);
-        let toks = self.expand_operand(f, line, d, toks)?;
+        let toks = self.expand_operand(f, line, d, toks, false)?;
         match toks.first() {
             Some(t) if t.kind == Kind::Str && t.text.starts_with('"') && t.text.len() >= 2 => {
                 Ok((t.text[1..t.text.len() - 1].to_string(), false))

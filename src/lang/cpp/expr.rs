@@ -55,6 +55,10 @@ pub(super) fn eval(toks: &[Tok]) -> Result<Value, Problem> {
         None => Ok(v),
         Some(t) if t.is(")") => err("missing '(' in expression", Some(t)),
         Some(t) if t.is(":") => err("':' without preceding '?'", Some(t)),
+        Some(t) if t.kind == Kind::Punct && !t.is("(") => err(
+            format!("token \"{}\" is not valid in preprocessor expressions", t.text),
+            Some(t),
+        ),
         Some(t) => err(
             format!("missing binary operator before token \"{}\"", t.text),
             Some(t),

@@ -30,9 +30,55 @@ pub(super) struct Pos {
     pub col: u32,
 }
 
-/// Names of the macros a token must not expand again. Sets are tiny
-/// (bounded by the nesting of expansions), so a plain vector does.
-pub(super) type Hide = Option<Rc<Vec<Rc<str>>>>;
+/// Names of the macros a token must not expand again, as a shared list:
+/// adding a name (once per expansion) is then O(1), and the sets stay
+/// short (bounded by the nesting of expansions).
+pub(super) type Hide = Option<Rc<HideNode>>;
+
+#[derive(Debug)]
+pub(super) struct HideNode {
+    name: Rc<str>,
+    next: Hide,
+}
+
+fn hide_iter(h: &Hide) -> impl Iterator<Item = &Rc<str>> {
+    std::iter::successors(h.as_deref(), |n| n.next.as_deref()).map(|n| &n.name)
+}
+
+fn hide_has(h: &Hide, name: &str) -> bool {
+    let mut at = h.as_deref();
+    while let Some(n) = at {
+        if &*n.name == name {
+            return true;
+        }
+        at = n.next.as_deref();
+    }
+    false
+}
+
+fn hide_add(h: &Hide, name: &Rc<str>) -> Hide {
+    if hide_has(h, name) {
+        return h.clone();
+    }
+    Some(Rc::new(HideNode {
+        name: name.clone(),
+        next: h.clone(),
+    }))
+}
+
+fn hide_union(a: &Hide, b: &Hide) -> Hide {
+    match (a, b) {
+        (None, x) | (x, None) => x.clone(),
+        (Some(x), Some(y)) if Rc::ptr_eq(x, y) => a.clone(),
+        _ => hide_iter(a).fold(b.clone(), |acc, n| hide_add(&acc, n)),
+    }
+}
+
+fn hide_inter(a: &Hide, b: &Hide) -> Hide {
+    hide_iter(a)
+        .filter(|n| hide_has(b, n))
+        .fold(None, |acc, n| hide_add(&acc, n))
+}
 
 #[derive(Clone, Debug)]
 pub(super) struct Tok {
@@ -59,40 +105,6 @@ impl Tok {
     pub fn is(&self, punct: &str) -> bool {
         self.kind == Kind::Punct && &*self.text == punct
     }
-}
-
-fn hide_has(h: &Hide, name: &str) -> bool {
-    h.as_ref().is_some_and(|v| v.iter().any(|n| &**n == name))
-}
-
-fn hide_union(a: &Hide, b: &Hide) -> Hide {
-    match (a, b) {
-        (None, x) | (x, None) => x.clone(),
-        (Some(x), Some(y)) if Rc::ptr_eq(x, y) => a.clone(),
-        (Some(x), Some(y)) => {
-            let mut v = (**x).clone();
-            for n in y.iter() {
-                if !v.contains(n) {
-                    v.push(n.clone());
-                }
-            }
-            Some(Rc::new(v))
-        }
-    }
-}
-
-fn hide_inter(a: &Hide, b: &Hide) -> Hide {
-    match (a, b) {
-        (Some(x), Some(y)) => {
-            let v: Vec<Rc<str>> = x.iter().filter(|n| y.contains(n)).cloned().collect();
-            (!v.is_empty()).then(|| Rc::new(v))
-        }
-        _ => None,
-    }
-}
-
-fn hide_add(h: &Hide, name: &Rc<str>) -> Hide {
-    hide_union(h, &Some(Rc::new(vec![name.clone()])))
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -322,6 +334,9 @@ pub(super) struct Expander<'m> {
     /// Presumed line = physical (0-based) line + 1 + delta.
     pub delta: i64,
     pub warnings: Vec<Problem>,
+    /// Expanding an `#if` expression: the operand of `defined` is left
+    /// alone, even when `defined` comes out of a macro.
+    pub in_if: bool,
     work: u64,
     depth: u32,
 }
@@ -334,6 +349,7 @@ impl<'m> Expander<'m> {
             line,
             delta,
             warnings: Vec::new(),
+            in_if: false,
             work: 0,
             depth: 0,
         }
@@ -350,12 +366,27 @@ impl<'m> Expander<'m> {
         let macros = self.macros;
         let mut pending: Vec<Tok> = input;
         pending.reverse();
+        // Tokens after `defined` still to pass unexpanded: 1 for a name,
+        // 2 when a `(` may come first.
+        let mut defined_operand = 0u8;
         while let Some(t) = pending.pop() {
             if let Some(p) = t.pos {
                 self.line = (p.line as i64 + 1 + self.delta).clamp(0, u32::MAX as i64) as u32;
             }
+            if defined_operand > 0 {
+                defined_operand = if t.is("(") && defined_operand == 2 { 1 } else { 0 };
+                sink.put(t)?;
+                continue;
+            }
+            if self.in_if && t.kind == Kind::Ident && &*t.text == "defined" {
+                defined_operand = 2;
+                sink.put(t)?;
+                continue;
+            }
             let m = match t.kind {
-                Kind::Ident if !hide_has(&t.hide, &t.text) => macros.get_key_value(&*t.text),
+                Kind::Ident => macros
+                    .get_key_value(&*t.text)
+                    .filter(|_| !hide_has(&t.hide, &t.text)),
                 _ => None,
             };
             let Some((name, m)) = m else {

@@ -41,12 +41,8 @@ impl Cleaned {
     /// Physical line `i` (0-based) without its newline.
     pub fn line(&self, i: usize) -> &str {
         let start = self.starts[i];
-        let end = self
-            .starts
-            .get(i + 1)
-            .map(|&s| s - 1)
-            .unwrap_or(self.text.len());
-        &self.text[start..end]
+        let end = self.starts.get(i + 1).copied().unwrap_or(self.text.len());
+        self.text[start..end].strip_suffix('\n').unwrap_or(&self.text[start..end])
     }
 }
 

@@ -1,0 +1,140 @@
+//! The `rayshade` command end to end: tiny renders, standard input and
+//! output, and bad inputs that must fail cleanly.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rayshade"))
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rayshade-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn renders_a_sphere_to_png_with_defaults() {
+    let dir = scratch("sphere");
+    let scene = dir.join("s.ray");
+    std::fs::write(&scene, "sphere 2 0 0 0\n").unwrap();
+    let out = dir.join("s.png");
+    let o = bin().args(["-q", "-R", "32", "24", "-O"]).arg(&out).arg(&scene).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (32, 24));
+    // The default camera looks at the sphere: the centre is lit grey, the
+    // corner is the black background.
+    let c = img.get_pixel(16, 12);
+    assert!(c[0] > 40 && c[0] == c[1] && c[1] == c[2], "centre {c:?}");
+    assert_eq!(img.get_pixel(0, 0).0, [0, 0, 0]);
+}
+
+#[test]
+fn reads_standard_input_and_writes_standard_output() {
+    let mut child = bin()
+        .args(["-q", "-R", "8", "8"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    child.stdin.take().unwrap().write_all(b"sphere 2 0 0 0\n").unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&o.stdout[..8], b"\x89PNG\r\n\x1a\n");
+    let img = image::load_from_memory(&o.stdout).unwrap();
+    assert_eq!((img.width(), img.height()), (8, 8));
+}
+
+/// Runs a scene from tests/bad and checks the failure is clean: non-zero
+/// exit, the message, no panic, no output file.
+fn check_bad(file: &str, expect: &[&str]) {
+    let dir = scratch(&format!("bad-{file}"));
+    let out = dir.join("out.png");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
+    let o = bin().current_dir(&src).args(["-R", "16", "16", "-O"]).arg(&out).arg(file).output().unwrap();
+    let err = stderr(&o);
+    assert!(!o.status.success(), "{file} should fail");
+    assert!(!err.contains("panicked"), "{file} panicked: {err}");
+    for e in expect {
+        assert!(err.contains(e), "{file}: expected `{e}` in:\n{err}");
+    }
+    assert!(!out.exists(), "{file} left an output file");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert!(leftovers.is_empty(), "{file} left files: {leftovers:?}");
+}
+
+#[test]
+fn syntax_error_names_file_line_column_and_expectation() {
+    check_bad(
+        "syntax.ray",
+        &["syntax.ray:2:8: error: expected a number after `sphere`, found `eyep`", "^^^^"],
+    );
+}
+
+#[test]
+fn unknown_names_are_errors() {
+    check_bad("unknown_surface.ray", &["unknown_surface.ray:1:8", "undefined surface `nosuch`"]);
+    check_bad("unknown_object.ray", &["unknown_object.ray:1:8", "no object named `nosuch`"]);
+}
+
+#[test]
+fn preprocessor_failures_point_at_the_right_file() {
+    check_bad("missing_include.ray", &["missing_include.ray:1", "missing.h"]);
+    check_bad("include_error.ray", &["inc_bad.h:"]);
+    check_bad("macro_bomb.ray", &["macro_bomb.ray:41", "too large"]);
+}
+
+#[test]
+fn unterminated_and_unclosed_constructs() {
+    check_bad("unterminated_comment.ray", &["unterminated_comment.ray:2:1", "unterminated comment"]);
+    check_bad("unclosed_list.ray", &["unclosed_list.ray:1:1", "never closed"]);
+}
+
+#[test]
+fn binary_garbage_and_bad_numbers() {
+    check_bad("garbage.ray", &["garbage.ray:"]);
+    check_bad("nan.ray", &["nan.ray:1:8", "not a finite number"]);
+    check_bad("inf.ray", &["inf.ray:1:8", "not a finite number"]);
+}
+
+#[test]
+fn absurd_resolution_is_refused_before_allocating() {
+    check_bad("absurd_screen.ray", &["1000000000 x 1000000000", "EB"]);
+}
+
+#[test]
+fn missing_input_file() {
+    let o = bin().arg("/nonexistent/scene.ray").output().unwrap();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("cannot read /nonexistent/scene.ray"));
+}
+
+#[test]
+fn unknown_option_is_a_usage_error() {
+    let o = bin().arg("-Z").output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("-Z"));
+}
+
+#[test]
+fn help_lists_every_rayshade_option() {
+    let o = bin().arg("-h").output().unwrap();
+    assert!(o.status.success());
+    let help = String::from_utf8_lossy(&o.stdout);
+    for opt in [
+        "-A", "-a", "-C", "-c", "-D", "-E", "-e", "-F", "-f", "-G", "-g", "-h", "-j", "-l", "-m", "-N", "-n",
+        "-O", "-o", "-P", "-p", "-q", "-R", "-r", "-S", "-s", "-T", "-u", "-V", "-v", "-W", "-X",
+        "--threads", "--format", "--cpp", "--version",
+    ] {
+        assert!(help.contains(&format!("{opt} ")) || help.contains(&format!("{opt},")), "help lacks {opt}:\n{help}");
+    }
+}
