@@ -266,11 +266,14 @@ mod tests {
         assert!((a - 0.5 * (ci + co) / 2.0).abs() < 1e-9);
     }
 
+    /// Without angles rayshade still ramps between cos(0) and cos(0), which
+    /// leaves no light off the axis: the green spot of the conformance
+    /// scene features/spot is dark in the reference picture.
     #[test]
-    fn spot_without_angles_is_a_cosine_power() {
+    fn spot_without_angles_lights_only_its_axis() {
         let s = Light::spot(Color::WHITE, vec3(0.0, 0.0, 10.0), Vec3::ZERO, 4.0, 0.0, 0.0).unwrap();
-        let a = s.spot_attenuation(dir_at(30.0));
-        assert!((a - 30f64.to_radians().cos().powi(4)).abs() < 1e-12);
+        assert_eq!(s.spot_attenuation(dir_at(30.0)), 0.0);
+        assert_eq!(s.spot_attenuation(dir_at(0.5)), 0.0);
         assert_eq!(s.spot_attenuation(vec3(0.0, 0.0, -1.0)), 0.0);
     }
 

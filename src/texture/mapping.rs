@@ -240,6 +240,13 @@ fn cylindrical(f: &Frame, pos: Vec3) -> Mapped {
 /// without an inverse mapping.
 const DEFAULT_DERIVS: (Vec3, Vec3) = (vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0));
 
+/// What the derivatives are taken to be where rayshade leaves them
+/// uninitialized (spherical mapping, cylindrical on its axis): zero, so a
+/// bump along them leaves the normal as it is. The reference pictures
+/// (features/textures2) show no bump there, which is what zeroed stack
+/// memory gives.
+const UNDEFINED_DERIVS: (Vec3, Vec3) = (Vec3::ZERO, Vec3::ZERO);
+
 /// Texture coordinates of a texture-space point, carried back to model or
 /// primitive space for the mapping and then through the texture's own
 /// transformation. With `want_derivs`, also returns the surface derivatives
@@ -268,7 +275,7 @@ pub fn text_to_uv(
     if !want_derivs {
         return (uv, DEFAULT_DERIVS);
     }
-    let (dpdu, dpdv) = mapped.derivs.unwrap_or(DEFAULT_DERIVS);
+    let (dpdu, dpdv) = mapped.derivs.unwrap_or(UNDEFINED_DERIVS);
     let uvn = Matrix::from_rows(dpdu, dpdv, norm, Vec3::ZERO);
     let m = space.model2text.inv.then(&uvn.then(&space.prim2model.fwd));
     let mut du = vec3(m.m[0][0], m.m[0][1], m.m[0][2]);

@@ -58,6 +58,29 @@ pub fn file_names(case: &Case) -> (String, String, String) {
     )
 }
 
+/// Files `stem.NNNN.png` beside `path = stem.png`, in frame order.
+fn numbered_frames(path: &std::path::Path) -> Vec<PathBuf> {
+    let (Some(dir), Some(stem)) = (path.parent(), path.file_stem()) else {
+        return Vec::new();
+    };
+    let prefix = format!("{}.", stem.to_string_lossy());
+    let mut frames: Vec<(u64, PathBuf)> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let number = name.strip_prefix(&prefix)?.strip_suffix(".png")?;
+            if number.is_empty() || !number.bytes().all(|b| b.is_ascii_digit()) {
+                return None;
+            }
+            Some((number.parse().ok()?, e.path()))
+        })
+        .collect();
+    frames.sort();
+    frames.into_iter().map(|(_, p)| p).collect()
+}
+
 pub fn run_case(case: &Case, setup: &Setup) -> Outcome {
     let mut out = Outcome::default();
     let (ours_rel, ref_rel, diff_rel) = file_names(case);
@@ -72,6 +95,9 @@ pub fn run_case(case: &Case, setup: &Setup) -> Outcome {
     }
     // Stale files from an earlier run must not pass for this one's.
     for f in [&ours, &ref_copy, &diff] {
+        let _ = std::fs::remove_file(f);
+    }
+    for f in numbered_frames(&ours) {
         let _ = std::fs::remove_file(f);
     }
     if std::fs::copy(&case.reference, &ref_copy).is_ok() {
@@ -99,6 +125,16 @@ pub fn run_case(case: &Case, setup: &Setup) -> Outcome {
         if ours.exists() {
             out.images.ours = Some(ours_rel);
         }
+        return out;
+    }
+    // An animation writes one numbered file per frame. Rayshade's generic
+    // output rewrote its one file every frame, so the reference picture is
+    // the last frame.
+    if !ours.exists()
+        && let Some(last) = numbered_frames(&ours).last()
+        && let Err(e) = std::fs::rename(last, &ours)
+    {
+        out.reason = Some(format!("cannot move {} into place: {e}", last.display()));
         return out;
     }
     if !ours.exists() {

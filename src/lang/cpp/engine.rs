@@ -224,8 +224,8 @@ struct LineFeed<'l, 'a> {
     lines: &'l [Logical<'a>],
     next: usize,
     clean: &'a Cleaned,
-    /// Unterminated literals met, to warn about.
-    open: Vec<Pos>,
+    /// Unterminated literals met (with their quote), to warn about.
+    open: Vec<(Pos, char)>,
 }
 
 impl Feed for LineFeed<'_, '_> {
@@ -244,13 +244,12 @@ impl Feed for LineFeed<'_, '_> {
             self.next = j + 1;
             let mut toks = to_toks(line, &spans, self.clean);
             toks[0].space = true;
-            self.open.extend(
-                spans
-                    .iter()
-                    .zip(&toks)
-                    .filter(|(s, _)| s.open)
-                    .filter_map(|(_, t)| t.pos),
-            );
+            for (s, t) in spans.iter().zip(&toks).filter(|(s, _)| s.open) {
+                if let Some(p) = t.pos {
+                    self.open
+                        .push((p, if s.kind == Kind::Str { '"' } else { '\'' }));
+                }
+            }
             return Some(toks);
         }
         None
@@ -285,6 +284,12 @@ impl Engine {
             include_dirs,
             once: HashSet::new(),
         }
+    }
+
+    /// Lower the output limit, to test it without writing 256 MB.
+    #[cfg(test)]
+    pub fn set_output_limit(&mut self, bytes: usize) {
+        self.out.limit = bytes;
     }
 
     /// Apply `-D` and `-U`, in that order.
@@ -413,7 +418,10 @@ impl Engine {
         }
         if let Some(c) = conds.last() {
             let loc = self.loc(&f, c.line, c.col, 1);
-            return Err(Diagnostic::error(format!("unterminated #{}", c.what), Some(loc)));
+            return Err(Diagnostic::error(
+                format!("unterminated #{}", c.what),
+                Some(loc),
+            ));
         }
         if cleaned.lines() > 0 {
             self.out.goto(&mut f, cleaned.lines() as u32 - 1);
@@ -450,10 +458,7 @@ impl Engine {
                 self.out.goto(f, j);
                 self.out.push(f.clean.line(j as usize).trim_end());
             }
-            return self
-                .out
-                .check()
-                .map_err(|p| self.problem(f, line, None, p));
+            return self.out.check().map_err(|p| self.problem(f, line, None, p));
         }
         let toks = to_toks(line, spans, f.clean);
         let mut feed = LineFeed {
@@ -462,7 +467,12 @@ impl Engine {
             clean: f.clean,
             open: Vec::new(),
         };
-        let mut exp = Expander::new(&self.macros, f.name.clone(), f.presumed(line.first), f.delta);
+        let mut exp = Expander::new(
+            &self.macros,
+            f.name.clone(),
+            f.presumed(line.first),
+            f.delta,
+        );
         let mut sink = OutSink {
             out: &mut self.out,
             file: f,
@@ -472,10 +482,12 @@ impl Engine {
         *i = feed.next;
         let open = feed.open;
         self.take_warnings(f, line, None, warnings);
-        for pos in open {
+        for (pos, q) in open {
             let loc = self.loc(f, pos.line, pos.col, 1);
-            self.warnings
-                .push(Diagnostic::warning("missing terminating character", Some(loc)));
+            self.warnings.push(Diagnostic::warning(
+                format!("missing terminating {q} character"),
+                Some(loc),
+            ));
         }
         r.map_err(|p| self.problem(f, line, None, p))
     }
@@ -490,7 +502,12 @@ impl Engine {
         toks: Vec<Tok>,
         in_if: bool,
     ) -> Result<Vec<Tok>, Diagnostic> {
-        let mut exp = Expander::new(&self.macros, f.name.clone(), f.presumed(line.first), f.delta);
+        let mut exp = Expander::new(
+            &self.macros,
+            f.name.clone(),
+            f.presumed(line.first),
+            f.delta,
+        );
         exp.in_if = in_if;
         let mut out = Vec::new();
         let r = exp.expand(toks, None, &mut out);
@@ -606,8 +623,10 @@ impl Engine {
                     Some(MacroKind::File | MacroKind::Line)
                 ) {
                     let loc = self.span_loc(f, line, &args[0]);
-                    self.warnings
-                        .push(Diagnostic::warning(format!("undefining \"{name}\""), Some(loc)));
+                    self.warnings.push(Diagnostic::warning(
+                        format!("undefining \"{name}\""),
+                        Some(loc),
+                    ));
                 }
                 self.macros.remove(name);
             }
@@ -664,7 +683,10 @@ impl Engine {
         };
         if a.kind != Kind::Ident {
             let loc = self.span_loc(f, line, a);
-            return Err(Diagnostic::error("macro names must be identifiers", Some(loc)));
+            return Err(Diagnostic::error(
+                "macro names must be identifiers",
+                Some(loc),
+            ));
         }
         if let Some(extra) = args.get(1) {
             self.extra_tokens(f, line, extra, word);
@@ -672,7 +694,13 @@ impl Engine {
         Ok(&line.text[a.start..a.end])
     }
 
-    fn define(&mut self, f: &File, line: &Logical, d: &Span, args: &[Span]) -> Result<(), Diagnostic> {
+    fn define(
+        &mut self,
+        f: &File,
+        line: &Logical,
+        d: &Span,
+        args: &[Span],
+    ) -> Result<(), Diagnostic> {
         let toks = to_toks(line, args, f.clean);
         let (name, m, no_space) = match parse_define(&toks) {
             Ok(r) => r,
@@ -693,7 +721,9 @@ impl Engine {
         }
         if let Some(old) = self.macros.get(&name) {
             let msg = match old.kind {
-                MacroKind::File | MacroKind::Line => Some(format!("redefining builtin macro \"{name}\"")),
+                MacroKind::File | MacroKind::Line => {
+                    Some(format!("redefining builtin macro \"{name}\""))
+                }
                 _ if !old.same_as(&m) => Some(format!("\"{name}\" redefined")),
                 _ => None,
             };
@@ -737,7 +767,13 @@ impl Engine {
         Ok(out)
     }
 
-    fn eval_if(&mut self, f: &File, line: &Logical, d: &Span, args: &[Span]) -> Result<bool, Diagnostic> {
+    fn eval_if(
+        &mut self,
+        f: &File,
+        line: &Logical,
+        d: &Span,
+        args: &[Span],
+    ) -> Result<bool, Diagnostic> {
         let toks = to_toks(line, args, f.clean);
         let toks = self
             .replace_defined(toks)
@@ -771,7 +807,12 @@ impl Engine {
         }
         let bad = |e: &Engine, t: Option<&Tok>, msg: String| {
             let loc = match t.and_then(|t| t.pos) {
-                Some(p) => e.loc(f, p.line, p.col, t.map_or(1, |t| t.text.chars().count() as u32)),
+                Some(p) => e.loc(
+                    f,
+                    p.line,
+                    p.col,
+                    t.map_or(1, |t| t.text.chars().count() as u32),
+                ),
                 None => e.span_loc(f, line, d),
             };
             Err(Diagnostic::error(msg, Some(loc)))
@@ -779,10 +820,19 @@ impl Engine {
         let Some(n) = toks.first() else {
             return bad(self, None, format!("{what} requires a line number"));
         };
-        let number = (n.kind == Kind::Number && n.text.bytes().all(|b| b.is_ascii_digit()))
-            .then(|| n.text.parse::<u64>().unwrap_or(u64::MAX).min(u32::MAX as u64));
+        let number =
+            (n.kind == Kind::Number && n.text.bytes().all(|b| b.is_ascii_digit())).then(|| {
+                n.text
+                    .parse::<u64>()
+                    .unwrap_or(u64::MAX)
+                    .min(u32::MAX as u64)
+            });
         let Some(number) = number else {
-            return bad(self, Some(n), format!("\"{}\" after {what} is not a positive integer", n.text));
+            return bad(
+                self,
+                Some(n),
+                format!("\"{}\" after {what} is not a positive integer", n.text),
+            );
         };
         let mut name = None;
         if let Some(s) = toks.get(1) {
@@ -791,7 +841,10 @@ impl Engine {
             }
             name = Some(unescape(&s.text[1..s.text.len() - 1]));
         }
-        let extra = toks.iter().skip(2).find(|t| what == "#line" || t.kind != Kind::Number);
+        let extra = toks
+            .iter()
+            .skip(2)
+            .find(|t| what == "#line" || t.kind != Kind::Number);
         if let Some(t) = extra {
             let loc = t.pos.map(|p| self.loc(f, p.line, p.col, 1));
             self.warnings.push(Diagnostic::warning(
@@ -823,7 +876,10 @@ impl Engine {
         if rest.starts_with('"') {
             if first.open {
                 let loc = self.span_loc(f, line, first);
-                return Err(Diagnostic::error("missing terminating \" character", Some(loc)));
+                return Err(Diagnostic::error(
+                    "missing terminating \" character",
+                    Some(loc),
+                ));
             }
             if let Some(extra) = args.get(1) {
                 self.extra_tokens(f, line, extra, "include");
@@ -833,7 +889,10 @@ impl Engine {
         if let Some(inner) = rest.strip_prefix('<') {
             let Some(close) = inner.find('>') else {
                 let loc = self.span_loc(f, line, first);
-                return Err(Diagnostic::error("missing terminating > character", Some(loc)));
+                return Err(Diagnostic::error(
+                    "missing terminating > character",
+                    Some(loc),
+                ));
             };
             if !inner[close + 1..].trim().is_empty() {
                 let loc = self.span_loc(f, line, first);
@@ -863,9 +922,15 @@ impl Engine {
                     name.push_str(&t.text);
                 }
                 let loc = self.span_loc(f, line, first);
-                Err(Diagnostic::error("missing terminating > character", Some(loc)))
+                Err(Diagnostic::error(
+                    "missing terminating > character",
+                    Some(loc),
+                ))
             }
-            _ => Err(Diagnostic::error(expects, Some(self.span_loc(f, line, first)))),
+            _ => Err(Diagnostic::error(
+                expects,
+                Some(self.span_loc(f, line, first)),
+            )),
         }
     }
 

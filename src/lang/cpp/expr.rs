@@ -56,7 +56,10 @@ pub(super) fn eval(toks: &[Tok]) -> Result<Value, Problem> {
         Some(t) if t.is(")") => err("missing '(' in expression", Some(t)),
         Some(t) if t.is(":") => err("':' without preceding '?'", Some(t)),
         Some(t) if t.kind == Kind::Punct && !t.is("(") => err(
-            format!("token \"{}\" is not valid in preprocessor expressions", t.text),
+            format!(
+                "token \"{}\" is not valid in preprocessor expressions",
+                t.text
+            ),
             Some(t),
         ),
         Some(t) => err(
@@ -174,7 +177,10 @@ impl<'a> Parser<'a> {
             Kind::Punct => {}
             _ => {
                 return err(
-                    format!("token \"{}\" is not valid in preprocessor expressions", t.text),
+                    format!(
+                        "token \"{}\" is not valid in preprocessor expressions",
+                        t.text
+                    ),
                     Some(t),
                 );
             }
@@ -204,10 +210,16 @@ impl<'a> Parser<'a> {
             "!" => Value::int(!self.unary(live)?.truth() as i64),
             _ => {
                 return if precedence(t).is_some() || t.is("?") || t.is(":") {
-                    err(format!("operator '{}' has no left operand", t.text), Some(t))
+                    err(
+                        format!("operator '{}' has no left operand", t.text),
+                        Some(t),
+                    )
                 } else {
                     err(
-                        format!("token \"{}\" is not valid in preprocessor expressions", t.text),
+                        format!(
+                            "token \"{}\" is not valid in preprocessor expressions",
+                            t.text
+                        ),
                         Some(t),
                     )
                 };
@@ -295,7 +307,13 @@ fn number(t: &Tok) -> Result<Value, Problem> {
     let body = &s[digits_from..];
     let len = body
         .bytes()
-        .take_while(|b| if radix == 16 { b.is_ascii_hexdigit() } else { b.is_ascii_digit() })
+        .take_while(|b| {
+            if radix == 16 {
+                b.is_ascii_hexdigit()
+            } else {
+                b.is_ascii_digit()
+            }
+        })
         .count();
     let (digits, suffix) = body.split_at(len);
     let float = suffix.contains('.')
@@ -306,7 +324,10 @@ fn number(t: &Tok) -> Result<Value, Problem> {
     }
     if !matches!(suffix, "" | "u" | "l" | "ul" | "lu" | "ll" | "ull" | "llu") {
         return err(
-            format!("invalid suffix \"{}\" on integer constant", &t.text[digits_from + len..]),
+            format!(
+                "invalid suffix \"{}\" on integer constant",
+                &t.text[digits_from + len..]
+            ),
             Some(t),
         );
     }

@@ -73,7 +73,10 @@ fn marker(line: &str) -> Option<(u32, Option<String>)> {
     if digits == 0 {
         return None;
     }
-    let n = rest[..digits].parse::<u64>().unwrap_or(u64::MAX).min(u32::MAX as u64) as u32;
+    let n = rest[..digits]
+        .parse::<u64>()
+        .unwrap_or(u64::MAX)
+        .min(u32::MAX as u64) as u32;
     let after = rest[digits..].trim_start();
     let name = after.strip_prefix('"').and_then(|s| {
         // The name ends at the first quote not escaped by a backslash.

@@ -18,6 +18,9 @@ use super::source::{Kind, token_at};
 /// runaway (exponential) definition chain stops here instead of eating
 /// the machine.
 pub(super) const MAX_EXPANSION_TOKENS: u64 = 4_000_000;
+/// Bytes of a pasted or stringized token that weigh as much as one token
+/// against that limit.
+const BYTES_PER_TOKEN: u64 = 8;
 /// Nesting of macro invocations inside arguments (each level recurses).
 pub(super) const MAX_ARG_NESTING: u32 = 100;
 
@@ -45,10 +48,12 @@ fn hide_iter(h: &Hide) -> impl Iterator<Item = &Rc<str>> {
     std::iter::successors(h.as_deref(), |n| n.next.as_deref()).map(|n| &n.name)
 }
 
-fn hide_has(h: &Hide, name: &str) -> bool {
+/// Names in hide sets are always the macro table's own keys, and the table
+/// does not change while a line is expanded, so identity is enough.
+fn hide_has(h: &Hide, name: &Rc<str>) -> bool {
     let mut at = h.as_deref();
     while let Some(n) = at {
-        if &*n.name == name {
+        if Rc::ptr_eq(&n.name, name) {
             return true;
         }
         at = n.next.as_deref();
@@ -60,6 +65,11 @@ fn hide_add(h: &Hide, name: &Rc<str>) -> Hide {
     if hide_has(h, name) {
         return h.clone();
     }
+    hide_push(h, name)
+}
+
+/// Add a name known not to be in the set.
+fn hide_push(h: &Hide, name: &Rc<str>) -> Hide {
     Some(Rc::new(HideNode {
         name: name.clone(),
         next: h.clone(),
@@ -374,7 +384,11 @@ impl<'m> Expander<'m> {
                 self.line = (p.line as i64 + 1 + self.delta).clamp(0, u32::MAX as i64) as u32;
             }
             if defined_operand > 0 {
-                defined_operand = if t.is("(") && defined_operand == 2 { 1 } else { 0 };
+                defined_operand = if t.is("(") && defined_operand == 2 {
+                    1
+                } else {
+                    0
+                };
                 sink.put(t)?;
                 continue;
             }
@@ -386,7 +400,7 @@ impl<'m> Expander<'m> {
             let m = match t.kind {
                 Kind::Ident => macros
                     .get_key_value(&*t.text)
-                    .filter(|_| !hide_has(&t.hide, &t.text)),
+                    .filter(|(name, _)| !hide_has(&t.hide, name)),
                 _ => None,
             };
             let Some((name, m)) = m else {
@@ -396,7 +410,7 @@ impl<'m> Expander<'m> {
             let mut result = match m.kind {
                 MacroKind::File => vec![Tok::new(Kind::Str, &quote(&self.file))],
                 MacroKind::Line => vec![Tok::new(Kind::Number, &self.line.to_string())],
-                MacroKind::Object => self.subst(m, &[], &hide_add(&t.hide, name))?,
+                MacroKind::Object => self.subst(m, &[], &hide_push(&t.hide, name))?,
                 MacroKind::Function { .. } => {
                     let paren = match pending.last() {
                         Some(n) => n.is("("),
@@ -414,7 +428,7 @@ impl<'m> Expander<'m> {
                     }
                     pending.pop();
                     let (args, close) = self.collect(&mut pending, feed.as_deref_mut(), m, &t)?;
-                    let hide = hide_add(&hide_inter(&t.hide, &close.hide), name);
+                    let hide = hide_push(&hide_inter(&t.hide, &close.hide), name);
                     self.subst(m, &args, &hide)?
                 }
             };
@@ -451,7 +465,10 @@ impl<'m> Expander<'m> {
                     }
                     None => {
                         return Err(problem(
-                            format!("unterminated argument list invoking macro \"{}\"", name.text),
+                            format!(
+                                "unterminated argument list invoking macro \"{}\"",
+                                name.text
+                            ),
                             name.pos,
                         ));
                     }
@@ -501,7 +518,9 @@ impl<'m> Expander<'m> {
     fn expand_arg(&mut self, arg: &[Tok]) -> Result<Vec<Tok>, Problem> {
         if self.depth >= MAX_ARG_NESTING {
             return Err(problem(
-                format!("macro invocations nested too deeply in arguments (limit {MAX_ARG_NESTING})"),
+                format!(
+                    "macro invocations nested too deeply in arguments (limit {MAX_ARG_NESTING})"
+                ),
                 None,
             ));
         }
@@ -523,7 +542,11 @@ impl<'m> Expander<'m> {
                 Body::Tok(t) => out.push(t.clone()),
                 Body::Paste => out.push(Tok::new(Kind::Paste, "##")),
                 Body::Stringize(p, space) => {
-                    let mut t = Tok::new(Kind::Str, &stringize(&args[*p]));
+                    let text = stringize(&args[*p]);
+                    // Long made-up tokens count too: nested stringizing or
+                    // pasting can double their length at every level.
+                    self.count(text.len() as u64 / BYTES_PER_TOKEN)?;
+                    let mut t = Tok::new(Kind::Str, &text);
                     t.space = *space;
                     out.push(t);
                 }
@@ -554,7 +577,7 @@ impl<'m> Expander<'m> {
             self.count((out.len() - before) as u64)?;
         }
         if m.has_paste {
-            out = self.paste_all(out);
+            out = self.paste_all(out)?;
         }
         // Arguments share hide sets, so remember the last union made.
         let mut memo: Option<(Hide, Hide)> = None;
@@ -588,7 +611,7 @@ impl<'m> Expander<'m> {
         Ok(())
     }
 
-    fn paste_all(&mut self, toks: Vec<Tok>) -> Vec<Tok> {
+    fn paste_all(&mut self, toks: Vec<Tok>) -> Result<Vec<Tok>, Problem> {
         let mut res: Vec<Tok> = Vec::with_capacity(toks.len());
         let mut it = toks.into_iter();
         while let Some(t) = it.next() {
@@ -607,6 +630,7 @@ impl<'m> Expander<'m> {
                 (_, Kind::Placemarker) => res.push(lhs),
                 _ => {
                     let text = format!("{}{}", lhs.text, rhs.text);
+                    self.count(text.len() as u64 / BYTES_PER_TOKEN)?;
                     match token_at(&text, 0) {
                         (kind, end, false) if end == text.len() => res.push(Tok {
                             kind,
@@ -635,7 +659,7 @@ impl<'m> Expander<'m> {
             }
         }
         res.retain(|t| t.kind != Kind::Placemarker);
-        res
+        Ok(res)
     }
 }
 

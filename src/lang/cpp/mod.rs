@@ -238,7 +238,10 @@ pub fn preprocess(
     let dir = if name == "-" || name == "<stdin>" {
         PathBuf::new()
     } else {
-        Path::new(name).parent().map(Path::to_path_buf).unwrap_or_default()
+        Path::new(name)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
     };
     e.run_main(name, dir, text.to_string())?;
     let (text, lines, warnings) = e.finish();

@@ -42,7 +42,9 @@ impl Cleaned {
     pub fn line(&self, i: usize) -> &str {
         let start = self.starts[i];
         let end = self.starts.get(i + 1).copied().unwrap_or(self.text.len());
-        self.text[start..end].strip_suffix('\n').unwrap_or(&self.text[start..end])
+        self.text[start..end]
+            .strip_suffix('\n')
+            .unwrap_or(&self.text[start..end])
     }
 }
 
@@ -193,8 +195,9 @@ pub(super) struct Logical<'a> {
 impl Logical<'_> {
     /// Physical line and byte offset in it of byte `at` of `text`.
     pub fn place(&self, at: usize) -> (u32, usize) {
-        match self.segs.iter().rev().find(|s| s.0 <= at) {
-            Some(&(start, line, off)) => (line, off + at - start),
+        let i = self.segs.partition_point(|s| s.0 <= at);
+        match i.checked_sub(1).map(|i| self.segs[i]) {
+            Some((start, line, off)) => (line, off + at - start),
             None => (self.first, at),
         }
     }
@@ -314,13 +317,11 @@ pub(super) fn token_at(s: &str, i: usize) -> (Kind, usize, bool) {
         let mut j = i + 1;
         while j < b.len() {
             let d = b[j];
-            if matches!(d, b'+' | b'-') && matches!(b[j - 1], b'e' | b'E' | b'p' | b'P') {
-                j += 1;
-            } else if d.is_ascii_alphanumeric() || d == b'_' || d == b'.' {
-                j += 1;
-            } else {
+            let sign = matches!(d, b'+' | b'-') && matches!(b[j - 1], b'e' | b'E' | b'p' | b'P');
+            if !(sign || d.is_ascii_alphanumeric() || d == b'_' || d == b'.') {
                 break;
             }
+            j += 1;
         }
         return (Kind::Number, j, false);
     }

@@ -148,7 +148,10 @@ fn identity_maps_one_to_one() {
 
 #[test]
 fn object_like_macros_rescan() {
-    assert_eq!(squeeze(&pp("#define A B C\n#define B 1\n#define C 2\nA\n")), "1 2");
+    assert_eq!(
+        squeeze(&pp("#define A B C\n#define B 1\n#define C 2\nA\n")),
+        "1 2"
+    );
 }
 
 #[test]
@@ -178,10 +181,16 @@ fn arguments_across_lines() {
 #[test]
 fn argument_count_is_checked() {
     let e = fails("#define F(a,b) a\nF(1)\n");
-    assert!(e.message.contains("requires 2 arguments, but only 1 given"), "{e}");
+    assert!(
+        e.message.contains("requires 2 arguments, but only 1 given"),
+        "{e}"
+    );
     assert_eq!(e.loc.as_ref().map(|l| (l.line, l.col)), Some((2, 1)));
     let e = fails("#define F(a) a\nF(1,2)\n");
-    assert!(e.message.contains("passed 2 arguments, but takes just 1"), "{e}");
+    assert!(
+        e.message.contains("passed 2 arguments, but takes just 1"),
+        "{e}"
+    );
     let e = fails("#define F(a) a\nF(1,\n");
     assert!(e.message.contains("unterminated argument list"), "{e}");
 }
@@ -196,7 +205,11 @@ fn stringize_and_paste() {
 #[test]
 fn bad_paste_is_a_warning() {
     let w = warnings("#define C(a,b) a##b\nC(x,.5)\n");
-    assert!(w.iter().any(|d| d.message.contains("pasting \"x\" and \".5\"")), "{w:?}");
+    assert!(
+        w.iter()
+            .any(|d| d.message.contains("pasting \"x\" and \".5\"")),
+        "{w:?}"
+    );
 }
 
 #[test]
@@ -247,7 +260,8 @@ xglue(HIGH, LOW)
 
 #[test]
 fn variadic_macros() {
-    let src = "#define V(f, ...) f(__VA_ARGS__)\n#define N(args...) [args]\nV(g, 1, 2) V(h) N(a, b)\n";
+    let src =
+        "#define V(f, ...) f(__VA_ARGS__)\n#define N(args...) [args]\nV(g, 1, 2) V(h) N(a, b)\n";
     assert_eq!(squeeze(&pp(src)), "g(1, 2) h() [a, b]");
 }
 
@@ -265,7 +279,11 @@ fn define_errors() {
     assert!(fails("#define\n").message.contains("no macro name"));
     assert!(fails("#define 3 x\n").message.contains("identifiers"));
     assert!(fails("#define defined 1\n").message.contains("defined"));
-    assert!(fails("#define F(x) #y\n").message.contains("'#' is not followed"));
+    assert!(
+        fails("#define F(x) #y\n")
+            .message
+            .contains("'#' is not followed")
+    );
     assert!(fails("#define F(x) ## x\n").message.contains("either end"));
     assert!(fails("#define F(x,x) x\n").message.contains("duplicate"));
     assert!(fails("#define F(x x\n").message.contains("parameter list"));
@@ -295,7 +313,10 @@ fn command_line_options() {
         ]
     );
     assert_eq!(opts.undefines, vec!["C".to_string()]);
-    assert_eq!(opts.include_dirs, vec![PathBuf::from("inc"), PathBuf::from("other")]);
+    assert_eq!(
+        opts.include_dirs,
+        vec![PathBuf::from("inc"), PathBuf::from("other")]
+    );
     let (p, _) = preprocess("t.ray", "A B F(3)\n", &opts).unwrap();
     assert_eq!(squeeze(&p.text), "1 2 3+1");
     assert!(parse_cpp_args("-traditional").is_err());
@@ -329,9 +350,12 @@ fn if_arithmetic() {
         ("-1 < 0", true),
         ("-1 < 0u", false), // -1 converts to UINTMAX_MAX
         ("0x10 == 16 && 010 == 8 && 0b101 == 5", true),
-        ("'a' == 97 && '\\n' == 10 && '\\x41' == 65 && '\\101' == 65", true),
-        ("'\\377' < 0", true), // plain char is signed
-        ("'ab' == 24930", true),   // 'a'*256 + 'b'
+        (
+            "'a' == 97 && '\\n' == 10 && '\\x41' == 65 && '\\101' == 65",
+            true,
+        ),
+        ("'\\377' < 0", true),   // plain char is signed
+        ("'ab' == 24930", true), // 'a'*256 + 'b'
         ("~0 == -1 && !0 == 1 && !5 == 0", true),
         ("1 << 4 == 16 && -16 >> 2 == -4", true),
         ("5 % 3 == 2 && -5 / 2 == -2 && -5 % 2 == -1", true),
@@ -427,8 +451,16 @@ fn conditional_structure_errors() {
     assert!(fails("#endif\n").message.contains("#endif without #if"));
     assert!(fails("#else\n").message.contains("#else without #if"));
     assert!(fails("#elif 1\n").message.contains("#elif without #if"));
-    assert!(fails("#if 1\n#else\n#else\n#endif\n").message.contains("#else after #else"));
-    assert!(fails("#if 1\n#else\n#elif 1\n#endif\n").message.contains("#elif after #else"));
+    assert!(
+        fails("#if 1\n#else\n#else\n#endif\n")
+            .message
+            .contains("#else after #else")
+    );
+    assert!(
+        fails("#if 1\n#else\n#elif 1\n#endif\n")
+            .message
+            .contains("#elif after #else")
+    );
     let e = fails("#ifdef\n#endif\n");
     assert!(e.message.contains("no macro name given in #ifdef"), "{e}");
 }
@@ -459,7 +491,10 @@ fn error_and_warning() {
 fn pragma_null_and_unknown() {
     assert_eq!(squeeze(&pp("#pragma whatever\n#\n# \nx\n")), "x");
     let e = fails("#frobnicate\n");
-    assert!(e.message.contains("invalid preprocessing directive #frobnicate"));
+    assert!(
+        e.message
+            .contains("invalid preprocessing directive #frobnicate")
+    );
 }
 
 #[test]
@@ -467,7 +502,12 @@ fn line_directives_move_locations() {
     let src = "a\n#line 100 \"other.ray\"\nb\n__LINE__ __FILE__\n# 7 \"x.h\" 1 3\nc\n#line 20\nd\n";
     let (p, _) = run(src).unwrap();
     let line_of = |word: &str| {
-        let n = p.text.lines().position(|l| l.trim_start().starts_with(word)).unwrap() + 1;
+        let n = p
+            .text
+            .lines()
+            .position(|l| l.trim_start().starts_with(word))
+            .unwrap()
+            + 1;
         p.origin(n as u32)
     };
     assert_eq!(line_of("a"), ("t.ray".into(), 1));
@@ -478,7 +518,11 @@ fn line_directives_move_locations() {
     assert_eq!(line_of("d"), ("x.h".into(), 20));
     // The caret text is still the line that was read.
     assert_eq!(p.source_line(3).as_deref(), Some("b"));
-    assert!(fails("#line x\n").message.contains("not a positive integer"));
+    assert!(
+        fails("#line x\n")
+            .message
+            .contains("not a positive integer")
+    );
 }
 
 // ---- includes ----
@@ -490,11 +534,18 @@ fn nested_includes_map_lines() {
     write(&d, "sub/mid.h", "mid1\n#include \"../inner.h\"\nmid3\n");
     let main = write(&d, "main.ray", "top1\n#include \"sub/mid.h\"\ntop3\n");
     let (p, _) = run_file(&main, &CppOptions::default()).unwrap();
-    assert_eq!(squeeze(&p.text), "top1 | mid1 | inner1 | inner2 | mid3 | top3");
+    assert_eq!(
+        squeeze(&p.text),
+        "top1 | mid1 | inner1 | inner2 | mid3 | top3"
+    );
     let find = |w: &str| {
         let n = p.text.lines().position(|l| l == w).unwrap() as u32 + 1;
         let (f, l) = p.origin(n);
-        let f = Path::new(&*f).file_name().unwrap().to_string_lossy().into_owned();
+        let f = Path::new(&*f)
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
         (f, l, p.source_line(n).unwrap().to_string())
     };
     assert_eq!(find("top1"), ("main.ray".into(), 1, "top1".into()));
@@ -530,7 +581,11 @@ fn include_search_order() {
     write(&d, "inc1/x.h", "from inc1\n");
     write(&d, "inc1/y.h", "y from inc1\n");
     write(&d, "inc2/y.h", "y from inc2\n");
-    let main = write(&d, "here/main.ray", "#include \"x.h\"\n#include <x.h>\n#include \"y.h\"\n");
+    let main = write(
+        &d,
+        "here/main.ray",
+        "#include \"x.h\"\n#include <x.h>\n#include \"y.h\"\n",
+    );
     let opts = CppOptions {
         include_dirs: vec![d.join("inc1"), d.join("inc2")],
         ..Default::default()
@@ -625,8 +680,47 @@ fn macro_bomb_is_an_error() {
 fn argument_bomb_is_an_error() {
     let src = format!("#define f(x) x x\n{}1{}\n", "f(".repeat(40), ")".repeat(40));
     assert!(fails(&src).message.contains("too large"));
-    let src = format!("#define g(x) x\n{}1{}\n", "g(".repeat(5000), ")".repeat(5000));
+    let src = format!(
+        "#define g(x) x\n{}1{}\n",
+        "g(".repeat(5000),
+        ")".repeat(5000)
+    );
     assert!(fails(&src).message.contains("nested too deeply"));
+}
+
+#[test]
+fn growing_tokens_are_stopped() {
+    // Each level doubles the pasted name, or the escapes of the string.
+    let paste = format!(
+        "#define P(x) x ## x\n#define Q(x) P(x)\n{}a{}\n",
+        "Q(".repeat(60),
+        ")".repeat(60)
+    );
+    assert!(fails(&paste).message.contains("too large"));
+    let string = format!(
+        "#define S(x) #x\n#define X(x) S(x)\n{}a{}\n",
+        "X(".repeat(60),
+        ")".repeat(60)
+    );
+    assert!(fails(&string).message.contains("too large"));
+}
+
+#[test]
+fn output_growth_is_limited() {
+    // Each line stays under the expansion limit but together they grow
+    // past the (lowered) output limit.
+    let mut e = engine::Engine::new(Vec::new());
+    let base = 1 << 20;
+    e.set_output_limit(base);
+    let src = "#define A x x x x x x x x x x\n#define B A A A A A A A A A A\n\
+               #define C B B B B B B B B B B\n#define D C C C C C C C C C C\n"
+        .to_string()
+        + &"D\n".repeat(200);
+    let err = e.run_main("t.ray", PathBuf::new(), src.clone()).unwrap_err();
+    assert!(err.message.contains("output too large"), "{err}");
+    // The limit is the base plus four times the input.
+    let line = err.loc.unwrap().line as usize;
+    assert!((base + 4 * src.len()) / 20_000 <= line - 4 && line - 4 <= (base + 4 * src.len()) / 20_000 + 1, "{line}");
 }
 
 #[test]
@@ -650,8 +744,8 @@ fn random_bytes_do_not_panic() {
     let mut r = crate::random::Drand48::new(7);
     let pieces = [
         "#", "define", "if", "elif", "endif", "include", "(", ")", ",", "##", "\"", "'", "/*",
-        "*/", "//", "\\", "\n", " ", "x", "f", "1", "defined", "line", "<", ">", "...", "?",
-        ":", "__LINE__", "\u{fffd}", "\0", "é",
+        "*/", "//", "\\", "\n", " ", "x", "f", "1", "defined", "line", "<", ">", "...", "?", ":",
+        "__LINE__", "\u{fffd}", "\0", "é",
     ];
     for round in 0..300 {
         let text: String = if round % 2 == 0 {
@@ -664,6 +758,11 @@ fn random_bytes_do_not_panic() {
         };
         // Either result is fine; it must simply return.
         let _ = run(&text);
+        let _ = parse_cpp_args(&text);
+        let p = external::from_marked("r", &text, &mut |_| Some(text.as_bytes().to_vec()));
+        for l in 0..=p.line_count() + 1 {
+            let _ = p.location(l, 1, 1);
+        }
         let _ = run(&format!("#define f(x) x f(x) #x\n#define x f\n{text}"));
     }
 }
@@ -681,7 +780,11 @@ fn conformance_scenes_preprocess() {
         eprintln!("conformance scenes missing; skipped");
         return;
     };
-    for f in ["features/cpp.ray", "examples/planet.ray", "examples/glass.ray"] {
+    for f in [
+        "features/cpp.ray",
+        "examples/planet.ray",
+        "examples/glass.ray",
+    ] {
         let (p, w) = run_file(&d.join(f), &CppOptions::default()).unwrap_or_else(|e| panic!("{e}"));
         assert!(w.is_empty(), "{f}: {w:?}");
         assert!(!p.text.contains('#'), "{f}");
@@ -691,14 +794,22 @@ fn conformance_scenes_preprocess() {
     // the LEVEL > 1 ball and the #ifndef ball are kept.
     let s = squeeze(&p.text);
     assert!(s.contains("sphere shiny .5 -1 0 .5 | sphere matte .5 1 0 .5 | sphere matte .5 0 1.5 .5 | sphere shiny .5 0 -1.5 .5"), "{s}");
-    let n = p.text.lines().position(|l| l.contains("sphere matte .5 0 1.5")).unwrap() as u32 + 1;
+    let n = p
+        .text
+        .lines()
+        .position(|l| l.contains("sphere matte .5 0 1.5"))
+        .unwrap() as u32
+        + 1;
     assert_eq!(p.origin(n).1, 11);
     let (p, _) = run_file(&d.join("examples/planet.ray"), &CppOptions::default()).unwrap();
     assert!(squeeze(&p.text).contains("2. | 6 | -.2 | planet.map | scale 0.7 0.7 0.7"));
     let (p, _) = run_file(&d.join("examples/glass.ray"), &CppOptions::default()).unwrap();
     let n = p.text.lines().position(|l| l.contains("torus")).unwrap() as u32 + 1;
     let (file, line) = p.origin(n);
-    assert!(file.ends_with("glass.def.ray") && line == 7, "{file}:{line}");
+    assert!(
+        file.ends_with("glass.def.ray") && line == 7,
+        "{file}:{line}"
+    );
 }
 
 fn have_cpp() -> bool {
@@ -716,7 +827,11 @@ fn matches_gcc_cpp_on_cpp_ray() {
         return;
     }
     let path = d.join("features/cpp.ray");
-    let out = std::process::Command::new("cpp").arg("-P").arg(&path).output().unwrap();
+    let out = std::process::Command::new("cpp")
+        .arg("-P")
+        .arg(&path)
+        .output()
+        .unwrap();
     let theirs = String::from_utf8_lossy(&out.stdout).into_owned();
     let (ours, _) = run_file(&path, &CppOptions::default()).unwrap();
     let toks = |s: &str| s.split_whitespace().map(str::to_string).collect::<Vec<_>>();
@@ -731,7 +846,12 @@ fn external_cpp_line_markers() {
     }
     let path = d.join("features/cpp.ray");
     let p = preprocess_external("cpp", &path, &CppOptions::default()).unwrap();
-    let n = p.text.lines().position(|l| l.contains("sphere matte .5 0 1.5")).unwrap() as u32 + 1;
+    let n = p
+        .text
+        .lines()
+        .position(|l| l.contains("sphere matte .5 0 1.5"))
+        .unwrap() as u32
+        + 1;
     let (file, line) = p.origin(n);
     assert!(file.ends_with("cpp.ray"), "{file}");
     assert_eq!(line, 11);
