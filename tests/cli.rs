@@ -76,7 +76,7 @@ fn check_bad(file: &str, expect: &[&str]) {
 fn syntax_error_names_file_line_column_and_expectation() {
     check_bad(
         "syntax.ray",
-        &["syntax.ray:2:8: error: expected a number after `sphere`, found `eyep`", "^^^^"],
+        &["syntax.ray:2:8: error: expected a number after `sphere`, found the keyword `eyep`", "^^^^"],
     );
 }
 

@@ -29,7 +29,7 @@ impl Tok {
             Tok::Num(v) => format!("the number `{v}`"),
             Tok::Name(s) => format!("`{s}`"),
             Tok::FileName(s) => format!("`{s}`"),
-            Tok::Kw(k) => format!("`{}`", k.text()),
+            Tok::Kw(k) => format!("the keyword `{}`", k.text()),
             Tok::Punct(c) => format!("`{c}`"),
             Tok::Eof => "the end of the input".to_string(),
         }

@@ -46,7 +46,7 @@ pub struct CppOptions {
 }
 
 /// Preprocessed text and where each of its lines came from.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Preprocessed {
     /// Every line ends with `\n`.
     pub text: String,

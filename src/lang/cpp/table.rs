@@ -9,7 +9,7 @@ use std::sync::Arc;
 pub(super) const NO_SOURCE: u32 = u32::MAX;
 
 /// The text of one input file, kept to show the culprit line of a message.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct SourceText {
     text: String,
     starts: Vec<usize>,
@@ -27,7 +27,7 @@ struct Run {
     phys: u32,
 }
 
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub(super) struct LineTable {
     runs: Vec<Run>,
     count: u32,

@@ -716,11 +716,17 @@ fn output_growth_is_limited() {
                #define C B B B B B B B B B B\n#define D C C C C C C C C C C\n"
         .to_string()
         + &"D\n".repeat(200);
-    let err = e.run_main("t.ray", PathBuf::new(), src.clone()).unwrap_err();
+    let err = e
+        .run_main("t.ray", PathBuf::new(), src.clone())
+        .unwrap_err();
     assert!(err.message.contains("output too large"), "{err}");
     // The limit is the base plus four times the input.
     let line = err.loc.unwrap().line as usize;
-    assert!((base + 4 * src.len()) / 20_000 <= line - 4 && line - 4 <= (base + 4 * src.len()) / 20_000 + 1, "{line}");
+    assert!(
+        (base + 4 * src.len()) / 20_000 <= line - 4
+            && line - 4 <= (base + 4 * src.len()) / 20_000 + 1,
+        "{line}"
+    );
 }
 
 #[test]

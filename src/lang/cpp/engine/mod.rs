@@ -1,0 +1,388 @@
+//! Reading files: the line loop, text lines with their macro expansion,
+//! and the state shared by the directives.
+
+mod directive;
+mod output;
+
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::rc::Rc;
+use std::sync::Arc;
+
+use super::super::diag::{Diagnostic, Location};
+use super::macros::{Expander, Feed, Macro, MacroKind, Macros, Pos, Problem, Tok, parse_define};
+use super::source::{Cleaned, Join, Kind, Logical, Span, clean, column, lex, logical_lines};
+use super::table::LineTable;
+use output::{Out, OutSink};
+
+/// Deepest nesting of `#include` (a file including itself ends here).
+pub(super) const MAX_INCLUDE_DEPTH: u32 = 64;
+/// Output allowed beyond four times the input read: enough for any honest
+/// use of macros, small enough to stop a runaway definition in time.
+const BASE_OUTPUT_LIMIT: usize = 256 << 20;
+
+/// The file being read.
+struct File<'a> {
+    /// Presumed name (changed by `#line`).
+    name: Arc<str>,
+    /// Folder searched first for `#include "..."`.
+    dir: PathBuf,
+    /// Canonical path, for `#pragma once`.
+    path: Option<PathBuf>,
+    src: u32,
+    clean: &'a Cleaned,
+    /// Presumed line = physical (1-based) line + delta.
+    delta: i64,
+    /// Physical lines that already have an output line.
+    done: u32,
+}
+
+impl File<'_> {
+    fn presumed(&self, phys0: u32) -> u32 {
+        (phys0 as i64 + 1 + self.delta).clamp(0, u32::MAX as i64) as u32
+    }
+}
+
+/// One open `#if` group.
+struct Cond {
+    /// The current branch is being read.
+    active: bool,
+    /// A branch was taken already (or the whole group is skipped).
+    taken: bool,
+    /// The group itself is in text being read.
+    parent: bool,
+    else_seen: bool,
+    what: &'static str,
+    line: u32,
+    col: u32,
+}
+
+/// Tokens of a logical line, with their source positions.
+fn to_toks(line: &Logical, spans: &[Span], clean: &Cleaned) -> Vec<Tok> {
+    let mut out = Vec::with_capacity(spans.len());
+    // Columns are counted incrementally so long lines stay linear.
+    let (mut at_line, mut at_off, mut at_col) = (u32::MAX, 0usize, 1u32);
+    for s in spans {
+        let (pl, off) = line.place(s.start);
+        if pl != at_line || off < at_off {
+            at_line = pl;
+            at_off = 0;
+            at_col = 1;
+        }
+        let text = clean.line(pl as usize);
+        let off = off.min(text.len());
+        at_col += column(&text[at_off..], off - at_off) - 1;
+        at_off = off;
+        out.push(Tok {
+            kind: s.kind,
+            text: Rc::from(&line.text[s.start..s.end]),
+            space: s.space,
+            pos: Some(Pos {
+                line: pl,
+                off: off as u32,
+                col: at_col,
+            }),
+            hide: None,
+        });
+    }
+    out
+}
+
+/// Lines after a text line, for a macro invocation that runs on.
+struct LineFeed<'l, 'a> {
+    lines: &'l [Logical<'a>],
+    next: usize,
+    clean: &'a Cleaned,
+    /// Unterminated literals met (with their quote), to warn about.
+    open: Vec<(Pos, char)>,
+}
+
+impl Feed for LineFeed<'_, '_> {
+    fn more(&mut self, need_paren: bool) -> Option<Vec<Tok>> {
+        let mut j = self.next;
+        while let Some(line) = self.lines.get(j) {
+            let spans = lex(&line.text);
+            let Some(first) = spans.first() else {
+                j += 1;
+                continue;
+            };
+            let start = &line.text[first.start..first.end];
+            if first.kind == Kind::Punct && start == "#" || (need_paren && start != "(") {
+                return None;
+            }
+            self.next = j + 1;
+            let mut toks = to_toks(line, &spans, self.clean);
+            toks[0].space = true;
+            for (s, t) in spans.iter().zip(&toks).filter(|(s, _)| s.open) {
+                if let Some(p) = t.pos {
+                    self.open
+                        .push((p, if s.kind == Kind::Str { '"' } else { '\'' }));
+                }
+            }
+            return Some(toks);
+        }
+        None
+    }
+}
+
+pub(super) struct Engine {
+    macros: Macros,
+    out: Out,
+    warnings: Vec<Diagnostic>,
+    include_dirs: Vec<PathBuf>,
+    once: HashSet<PathBuf>,
+}
+
+impl Engine {
+    pub fn new(include_dirs: Vec<PathBuf>) -> Engine {
+        let mut macros = Macros::default();
+        macros.insert("__FILE__".into(), Macro::builtin(MacroKind::File));
+        macros.insert("__LINE__".into(), Macro::builtin(MacroKind::Line));
+        Engine {
+            macros,
+            out: Out {
+                text: String::new(),
+                table: LineTable::default(),
+                col: 1,
+                cur: (u32::MAX, 0),
+                prev: String::new(),
+                scratch: String::new(),
+                limit: BASE_OUTPUT_LIMIT,
+            },
+            warnings: Vec::new(),
+            include_dirs,
+            once: HashSet::new(),
+        }
+    }
+
+    /// Lower the output limit, to test it without writing 256 MB.
+    #[cfg(test)]
+    pub fn set_output_limit(&mut self, bytes: usize) {
+        self.out.limit = bytes;
+    }
+
+    /// Apply `-D` and `-U`, in that order.
+    pub fn command_line(&mut self, opts: &super::CppOptions) -> Result<(), Diagnostic> {
+        for (name, value) in &opts.defines {
+            let text = format!("{name} {value}");
+            let toks: Vec<Tok> = lex(&text)
+                .iter()
+                .map(|s| Tok {
+                    space: s.space,
+                    ..Tok::new(s.kind, &text[s.start..s.end])
+                })
+                .collect();
+            match parse_define(&toks) {
+                Ok((n, m, _)) => {
+                    self.macros.insert(n, m);
+                }
+                Err((msg, _)) => {
+                    return Err(Diagnostic::error(format!("-D{name}={value}: {msg}"), None));
+                }
+            }
+        }
+        for name in &opts.undefines {
+            self.macros.remove(name.as_str());
+        }
+        Ok(())
+    }
+
+    pub fn run_main(&mut self, name: &str, dir: PathBuf, text: String) -> Result<(), Diagnostic> {
+        self.run_file(name.into(), dir, None, text, 0)
+    }
+
+    /// The text (each line ending in a newline), its table, the warnings.
+    pub fn finish(mut self) -> (String, LineTable, Vec<Diagnostic>) {
+        if self.out.table.count() > 0 {
+            self.out.text.push('\n');
+        }
+        (self.out.text, self.out.table, self.warnings)
+    }
+
+    fn loc(&self, f: &File, phys0: u32, col: u32, len: u32) -> Location {
+        Location {
+            file: f.name.clone(),
+            line: f.presumed(phys0),
+            col,
+            len: len.max(1),
+            text: self.out.table.source_text(f.src, phys0 + 1),
+        }
+    }
+
+    /// Location of a token of a logical line.
+    fn span_loc(&self, f: &File, line: &Logical, s: &Span) -> Location {
+        let (pl, off) = line.place(s.start);
+        let col = column(f.clean.line(pl as usize), off);
+        let len = line.text[s.start..s.end].chars().count() as u32;
+        self.loc(f, pl, col, len)
+    }
+
+    /// A problem met while expanding `line`, as an error there.
+    fn problem(&self, f: &File, line: &Logical, at: Option<&Span>, p: Problem) -> Diagnostic {
+        let loc = match (p.pos, at) {
+            (Some(pos), _) => self.loc(f, pos.line, pos.col, 1),
+            (None, Some(s)) => self.span_loc(f, line, s),
+            (None, None) => self.loc(f, line.first, 0, 1),
+        };
+        Diagnostic::error(p.msg, Some(loc))
+    }
+
+    fn take_warnings(&mut self, f: &File, line: &Logical, at: Option<&Span>, ps: Vec<Problem>) {
+        for p in ps {
+            let mut d = self.problem(f, line, at, p);
+            d.severity = super::super::diag::Severity::Warning;
+            self.warnings.push(d);
+        }
+    }
+
+    fn run_file(
+        &mut self,
+        name: Arc<str>,
+        dir: PathBuf,
+        path: Option<PathBuf>,
+        text: String,
+        depth: u32,
+    ) -> Result<(), Diagnostic> {
+        self.out.limit = self.out.limit.saturating_add(text.len().saturating_mul(4));
+        let cleaned = clean(&text);
+        let src = self.out.table.add_source(text);
+        let cleaned = match cleaned {
+            Ok(c) => c,
+            Err(open) => {
+                let text = self.out.table.source_text(src, open.line + 1);
+                let loc = Location {
+                    file: name,
+                    line: open.line + 1,
+                    col: open.col,
+                    len: 2,
+                    text,
+                };
+                return Err(Diagnostic::error("unterminated comment", Some(loc)));
+            }
+        };
+        let lines = logical_lines(&cleaned);
+        let mut f = File {
+            name,
+            dir,
+            path,
+            src,
+            clean: &cleaned,
+            delta: 0,
+            done: 0,
+        };
+        let mut conds: Vec<Cond> = Vec::new();
+        let mut i = 0;
+        while let Some(line) = lines.get(i) {
+            i += 1;
+            let spans = lex(&line.text);
+            let Some(first) = spans.first() else {
+                continue;
+            };
+            if first.kind == Kind::Punct && &line.text[first.start..first.end] == "#" {
+                self.out.goto(&mut f, line.last);
+                self.directive(&mut f, line, &spans, &mut conds, depth)?;
+            } else if conds.last().is_none_or(|c| c.active) {
+                self.text_line(&mut f, &lines, &mut i, &spans)?;
+            }
+        }
+        if let Some(c) = conds.last() {
+            let loc = self.loc(&f, c.line, c.col, 1);
+            return Err(Diagnostic::error(
+                format!("unterminated #{}", c.what),
+                Some(loc),
+            ));
+        }
+        if cleaned.lines() > 0 {
+            self.out.goto(&mut f, cleaned.lines() as u32 - 1);
+        }
+        Ok(())
+    }
+
+    /// Text outside directives, in a part being read.
+    fn text_line(
+        &mut self,
+        f: &mut File,
+        lines: &[Logical],
+        i: &mut usize,
+        spans: &[Span],
+    ) -> Result<(), Diagnostic> {
+        let line = &lines[*i - 1];
+        let text = &*line.text;
+        for s in spans.iter().filter(|s| s.open) {
+            let q = if s.kind == Kind::Str { '"' } else { '\'' };
+            let loc = self.span_loc(f, line, s);
+            self.warnings.push(Diagnostic::warning(
+                format!("missing terminating {q} character"),
+                Some(loc),
+            ));
+        }
+        let macros = &self.macros;
+        let has_macro = spans
+            .iter()
+            .any(|s| s.kind == Kind::Ident && macros.contains_key(&text[s.start..s.end]));
+        let spliced = (line.first..line.last).any(|j| f.clean.joins[j as usize] == Join::Splice);
+        if !has_macro && !spliced {
+            // Untouched text: copied as it is (comments already blanked).
+            for j in line.first..=line.last {
+                self.out.goto(f, j);
+                self.out.push(f.clean.line(j as usize).trim_end());
+            }
+            return self.out.check().map_err(|p| self.problem(f, line, None, p));
+        }
+        let toks = to_toks(line, spans, f.clean);
+        let mut feed = LineFeed {
+            lines,
+            next: *i,
+            clean: f.clean,
+            open: Vec::new(),
+        };
+        let mut exp = Expander::new(
+            &self.macros,
+            f.name.clone(),
+            f.presumed(line.first),
+            f.delta,
+        );
+        let mut sink = OutSink {
+            out: &mut self.out,
+            file: f,
+        };
+        let r = exp.expand(toks, Some(&mut feed), &mut sink);
+        let warnings = std::mem::take(&mut exp.warnings);
+        *i = feed.next;
+        let open = feed.open;
+        self.take_warnings(f, line, None, warnings);
+        for (pos, q) in open {
+            let loc = self.loc(f, pos.line, pos.col, 1);
+            self.warnings.push(Diagnostic::warning(
+                format!("missing terminating {q} character"),
+                Some(loc),
+            ));
+        }
+        r.map_err(|p| self.problem(f, line, None, p))
+    }
+
+    /// Expand the tokens of a directive's operand (for `#if`, `#line`,
+    /// computed `#include`).
+    fn expand_operand(
+        &mut self,
+        f: &File,
+        line: &Logical,
+        at: &Span,
+        toks: Vec<Tok>,
+        in_if: bool,
+    ) -> Result<Vec<Tok>, Diagnostic> {
+        let mut exp = Expander::new(
+            &self.macros,
+            f.name.clone(),
+            f.presumed(line.first),
+            f.delta,
+        );
+        exp.in_if = in_if;
+        let mut out = Vec::new();
+        let r = exp.expand(toks, None, &mut out);
+        let warnings = std::mem::take(&mut exp.warnings);
+        self.take_warnings(f, line, Some(at), warnings);
+        r.map_err(|p| self.problem(f, line, Some(at), p))?;
+        Ok(out)
+    }
+}

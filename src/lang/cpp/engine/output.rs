@@ -1,0 +1,139 @@
+//! The output text with its line table, and where tokens go in it.
+
+use std::sync::Arc;
+
+use super::File;
+use crate::lang::cpp::macros::{Problem, Sink, Tok};
+use crate::lang::cpp::source::{is_space, token_at};
+use crate::lang::cpp::table::LineTable;
+
+/// The output text and its line table, built line by line.
+pub(super) struct Out {
+    pub(super) text: String,
+    pub(super) table: LineTable,
+    /// Column (1-based, in characters) where the next character goes.
+    pub(super) col: u32,
+    /// The current output line's source and physical line.
+    pub(super) cur: (u32, u32),
+    /// The last token written on the current line, to avoid gluing the next
+    /// one onto it.
+    pub(super) prev: String,
+    pub(super) scratch: String,
+    pub(super) limit: usize,
+}
+
+fn output_too_large(limit: usize) -> Problem {
+    Problem {
+        msg: format!(
+            "preprocessed output too large (over {} MB); runaway macro expansion?",
+            limit >> 20
+        ),
+        pos: None,
+    }
+}
+
+impl Out {
+    pub(super) fn new_line(&mut self, name: &Arc<str>, line: u32, src: u32, phys: u32) {
+        if self.table.count() > 0 {
+            self.text.push('\n');
+        }
+        self.table.push(name, line, src, phys);
+        self.col = 1;
+        self.cur = (src, phys);
+        self.prev.clear();
+    }
+
+    /// Give output lines to the file's physical lines up to `phys0`.
+    pub(super) fn goto(&mut self, f: &mut File, phys0: u32) {
+        while f.done <= phys0 {
+            f.done += 1;
+            let presumed = (f.done as i64 + f.delta).clamp(0, u32::MAX as i64) as u32;
+            self.new_line(&f.name, presumed, f.src, f.done);
+        }
+    }
+
+    pub(super) fn push(&mut self, s: &str) {
+        self.text.push_str(s);
+        self.col += if s.is_ascii() {
+            s.len() as u32
+        } else {
+            s.chars().count() as u32
+        };
+    }
+
+    pub(super) fn check(&self) -> Result<(), Problem> {
+        if self.text.len() > self.limit {
+            return Err(output_too_large(self.limit));
+        }
+        Ok(())
+    }
+
+    /// Would `next` written right after the previous token read as
+    /// something else?
+    pub(super) fn glues(&mut self, next: &str) -> bool {
+        let prev = &self.prev;
+        if prev.is_empty() || next.is_empty() {
+            return false;
+        }
+        if prev.ends_with('/') && (next.starts_with('/') || next.starts_with('*')) {
+            return true;
+        }
+        if token_at(prev, 0).1 != prev.len() {
+            return false;
+        }
+        self.scratch.clear();
+        self.scratch.push_str(prev);
+        self.scratch.push_str(next);
+        token_at(&self.scratch, 0).1 > prev.len()
+    }
+
+    /// Write a token: source tokens go back to their line and, when space
+    /// precedes them, their column; others follow with the spacing they
+    /// had.
+    pub(super) fn put(&mut self, f: &mut File, t: &Tok) -> Result<(), Problem> {
+        let mut padded = false;
+        if let Some(p) = t.pos {
+            if p.line >= f.done {
+                self.goto(f, p.line);
+            }
+            if self.col < p.col && (t.space || self.col == 1) && self.cur == (f.src, p.line + 1) {
+                // Copy the blanked source gap (it may hold tabs) when
+                // nothing else took its place, else pad with spaces.
+                let line = f.clean.line(p.line as usize);
+                let want = (p.col - self.col) as usize;
+                let head = &line[..(p.off as usize).min(line.len())];
+                let gap = head
+                    .char_indices()
+                    .rev()
+                    .nth(want - 1)
+                    .map(|(b, _)| &head[b..])
+                    .filter(|g| g.bytes().all(is_space));
+                match gap {
+                    Some(g) => self.text.push_str(g),
+                    None => self.text.extend(std::iter::repeat_n(' ', want)),
+                }
+                self.col = p.col;
+                padded = true;
+            }
+        }
+        if !padded && self.col > 1 && (t.space || self.glues(&t.text)) {
+            self.push(" ");
+        }
+        self.push(&t.text);
+        self.prev.clear();
+        self.prev.push_str(&t.text);
+        self.check()
+    }
+}
+
+/// The expansion of a text line goes straight to the output.
+pub(super) struct OutSink<'o, 'f, 'a> {
+    pub(super) out: &'o mut Out,
+    pub(super) file: &'f mut File<'a>,
+}
+
+impl Sink for OutSink<'_, '_, '_> {
+    fn put(&mut self, t: Tok) -> Result<(), Problem> {
+        self.out.put(self.file, &t)
+    }
+}
