@@ -37,6 +37,8 @@ pub struct Parsed {
     pub scene: Scene,
     pub warnings: Vec<Diagnostic>,
     pub prints: Vec<f64>,
+    /// Time spent building bounding volume hierarchies (part of parsing).
+    pub build_time: std::time::Duration,
 }
 
 type PResult<T> = Result<T, Diagnostic>;
@@ -70,6 +72,7 @@ struct Parser<'a> {
     warnings: Vec<Diagnostic>,
     prints: Vec<f64>,
     images: build::ImageCache,
+    build_time: std::time::Duration,
 }
 
 fn predefined_symbols() -> HashMap<String, Expr> {
@@ -128,6 +131,7 @@ impl<'a> Parser<'a> {
             warnings: Vec::new(),
             prints: Vec::new(),
             images: build::ImageCache::default(),
+            build_time: std::time::Duration::ZERO,
         }
     }
 
@@ -406,10 +410,14 @@ impl<'a> Parser<'a> {
     }
 
     fn named_surface(&self, name: &str, pos: Pos) -> PResult<Arc<Surface>> {
-        self.surfaces
-            .get(name)
-            .cloned()
-            .ok_or_else(|| self.err_at(pos, format!("undefined surface `{name}`")))
+        self.surfaces.get(name).cloned().ok_or_else(|| {
+            let hint = if self.symbols.contains_key(name) {
+                format!(" (`{name}` is a defined value: write `({name})` to use it as a number)")
+            } else {
+                String::new()
+            };
+            self.err_at(pos, format!("undefined surface `{name}`{hint}"))
+        })
     }
 
     /// A `Surface` if one starts here (a name, `cursurf`, or components),
@@ -887,7 +895,7 @@ impl<'a> Parser<'a> {
             return Ok(None);
         }
         let kind = match k {
-            K::List | K::Grid => ObjKind::Aggregate(Aggregate::new(children)),
+            K::List | K::Grid => ObjKind::Aggregate(self.aggregate_of(children)),
             _ => {
                 let op = match k {
                     K::Union => CsgOp::Union,
@@ -1334,13 +1342,21 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
+    /// An aggregate with its hierarchy, timing the build for reports.
+    fn aggregate_of(&mut self, children: Vec<Object>) -> Aggregate {
+        let t = std::time::Instant::now();
+        let a = Aggregate::new(children);
+        self.build_time += t.elapsed();
+        a
+    }
+
     // ---- the end ----
 
     fn finish(mut self) -> PResult<Parsed> {
         let world_children = std::mem::take(&mut self.world);
         let world = Object {
             name: Some("World".into()),
-            ..Object::new(ObjKind::Aggregate(Aggregate::new(world_children)))
+            ..Object::new(ObjKind::Aggregate(self.aggregate_of(world_children)))
         };
         let depth = world.depth();
         if depth > MAX_MODEL_DEPTH {
@@ -1367,6 +1383,150 @@ impl<'a> Parser<'a> {
             },
             warnings: self.warnings,
             prints: self.prints,
+            build_time: self.build_time,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lang::cpp::Preprocessed;
+    use crate::light::LightKind;
+
+    fn parse_text(text: &str) -> PResult<Parsed> {
+        let pre = Preprocessed::identity("t.ray", text.to_string());
+        parse(&pre.text, &pre, &ParseOptions::default())
+    }
+
+    fn value_of(expr: &str) -> f64 {
+        let p = parse_text(&format!("define x {expr}\nsphere 1 (x) 0 0\n")).unwrap();
+        let ObjKind::Prim(prim) = &p.scene.world_children()[0].kind else { panic!() };
+        prim.bounds().max.x - 1.0
+    }
+
+    #[test]
+    fn expression_precedence_is_rayshades() {
+        assert_eq!(value_of("(1 + 2 * 3)"), 7.0);
+        assert_eq!(value_of("((1 + 2) * 3)"), 9.0);
+        // Power binds tighter than unary minus and is right associative.
+        assert_eq!(value_of("(0 - -2^2 + 5)"), 9.0);
+        assert_eq!(value_of("(2^3^2 / 256)"), 2.0);
+        assert_eq!(value_of("(7 % 4)"), 3.0);
+        assert_eq!(value_of("(hypot(3, 4))"), 5.0);
+        // Rayshade's rounded constants.
+        assert_eq!(value_of("(pi)"), 3.141592);
+        assert_eq!(value_of("(90 * dtor)"), 90.0 * 0.017453);
+        assert_eq!(value_of("-1.5e1 "), -15.0);
+    }
+
+    #[test]
+    fn defined_names_compose() {
+        let p = parse_text("define r 2\ndefine d (r * 2)\nsphere (d + r) 0 0 0\n").unwrap();
+        let ObjKind::Prim(prim) = &p.scene.world_children()[0].kind else { panic!() };
+        assert_eq!(prim.bounds().max.x, 6.0);
+        let e = parse_text("define r 2\ndefine r 3\n").unwrap_err();
+        assert!(e.message.contains("redefined"));
+        let e = parse_text("sphere (q) 0 0 0\n").unwrap_err();
+        assert!(e.message.contains("`q` is not defined"));
+    }
+
+    #[test]
+    fn time_only_allowed_in_transformations() {
+        let e = parse_text("sphere (time) 0 0 0\n").unwrap_err();
+        assert!(e.message.contains("cannot depend on `time`"), "{}", e.message);
+        let p = parse_text("sphere 1 0 0 0 translate (time) 0 0\n").unwrap();
+        assert!(p.scene.world_children()[0].xform.as_ref().unwrap().is_animated());
+    }
+
+    #[test]
+    fn integer_contexts_truncate() {
+        let p = parse_text("screen 100.9 50.2\nsample 2.7\nsphere 1 0 0 0\n").unwrap();
+        assert_eq!(p.scene.settings.resolution, Some((100, 50)));
+        assert_eq!(p.scene.settings.samples, Some(2));
+        // The atmosphere's index is read as an integer, as rayshade does.
+        let p = parse_text("atmosphere 1.9 fog 1 1 1 1 1 1\n").unwrap();
+        assert_eq!(p.scene.atmosphere.index, 1.0);
+    }
+
+    #[test]
+    fn surfaces_bind_as_in_rayshade() {
+        let text = "surface red diffuse 1 0 0\nsurface blue diffuse 0 0 1\n\
+                    applysurf red\nsphere 1 0 0 0\n\
+                    list\n sphere 1 2 0 0\n applysurf blue\n sphere 1 4 0 0\nend\n\
+                    sphere blue ambient .5 .5 .5 1 6 0 0\n";
+        let p = parse_text(text).unwrap();
+        let w = p.scene.world_children();
+        let diff = |o: &Object| o.surf.as_ref().map(|s| s.diff);
+        assert_eq!(diff(&w[0]), Some(rgb(1.0, 0.0, 0.0)), "applysurf at top level");
+        // The list takes the surface current where it is defined...
+        assert_eq!(diff(&w[1]), Some(rgb(1.0, 0.0, 0.0)));
+        let ObjKind::Aggregate(a) = &w[1].kind else { panic!() };
+        // ...its first member has none of its own (inherits at shading)...
+        assert!(a.children[0].surf.is_none());
+        // ...and applysurf inside applies to what follows.
+        assert_eq!(diff(&a.children[1]), Some(rgb(0.0, 0.0, 1.0)));
+        // A modified copy keeps the rest of the named surface.
+        let s = w[2].surf.as_ref().unwrap();
+        assert_eq!((s.diff, s.amb), (rgb(0.0, 0.0, 1.0), Color::gray(0.5)));
+    }
+
+    #[test]
+    fn named_objects_and_instances() {
+        let p = parse_text("name ball sphere 1 0 0 0\nobject ball translate 1 0 0\nobject ball\n").unwrap();
+        let w = p.scene.world_children();
+        assert_eq!(w.len(), 2, "the named object itself is not in the world");
+        let (ObjKind::Instance(a), ObjKind::Instance(b)) = (&w[0].kind, &w[1].kind) else { panic!() };
+        assert!(Arc::ptr_eq(a, b), "instances share the geometry");
+        assert!(parse_text("object nothing\n").is_err());
+    }
+
+    #[test]
+    fn lights_in_rayshade_order_with_default() {
+        let p = parse_text("sphere 1 0 0 0\n").unwrap();
+        assert!(matches!(p.scene.lights[0].kind, LightKind::Directional { .. }));
+        let p = parse_text("light 1 point 0 0 1\nlight .5 .5 .5 directional 0 0 1 noshadow\nlight .3 ambient\n").unwrap();
+        assert_eq!(p.scene.lights.len(), 2);
+        assert!(!p.scene.lights[0].shadow, "the last defined comes first");
+        assert_eq!(p.scene.ambient, Color::gray(0.3));
+    }
+
+    #[test]
+    fn empty_aggregates_and_degenerate_objects_warn() {
+        let p = parse_text("list end\nsphere 0 0 0 0\nsphere 1 0 0 0\n").unwrap();
+        assert_eq!(p.scene.world_children().len(), 1);
+        assert_eq!(p.warnings.len(), 2);
+        assert!(p.warnings[0].message.contains("null object"));
+    }
+
+    #[test]
+    fn csg_with_three_operands_folds_left() {
+        let p = parse_text("difference sphere 2 0 0 0 sphere 1 1 0 0 sphere 1 -1 0 0 end\n").unwrap();
+        let ObjKind::Csg(c) = &p.scene.world_children()[0].kind else { panic!() };
+        assert!(matches!(c.a.kind, ObjKind::Csg(_)));
+        assert!(matches!(c.b.kind, ObjKind::Prim(_)));
+    }
+
+    #[test]
+    fn errors_say_what_was_expected_where() {
+        let e = parse_text("eyep 0 0\nsphere 1 0 0 0\n").unwrap_err();
+        let loc = e.loc.clone().unwrap();
+        assert_eq!((loc.line, loc.col), (2, 1));
+        assert!(e.message.contains("expected a number after `eyep`, found the keyword `sphere`"), "{}", e.message);
+        let e = parse_text("define r 1\nbox 0 0 0 r 1 1\n").unwrap_err();
+        assert!(e.message.contains("in parentheses"), "{}", e.message);
+        // Where a surface may stand, a bare name is a surface name.
+        let e = parse_text("define r 1\nsphere r 0 0 0\n").unwrap_err();
+        assert!(e.message.contains("undefined surface `r`") && e.message.contains("`(r)`"), "{}", e.message);
+    }
+
+    #[test]
+    fn samples_synonym_and_options() {
+        let p = parse_text("samples 4 nojitter\nfilter gauss 2\ncontrast .1 .2 .3\ncutoff .5\nshadowtransp\n").unwrap();
+        let s = &p.scene.settings;
+        assert_eq!((s.samples, s.jitter), (Some(4), Some(false)));
+        assert_eq!(s.filter, Some((FilterKind::Gauss, Some(2.0))));
+        assert_eq!(s.cutoff, Some(Color::gray(0.5)));
+        assert_eq!(s.shadowtransp_toggles, 1);
     }
 }

@@ -89,3 +89,13 @@ pub struct Scene {
     /// The World object: a list of everything instantiated at top level.
     pub world: Object,
 }
+
+impl Scene {
+    /// The objects instantiated at top level.
+    pub fn world_children(&self) -> &[Object] {
+        match &self.world.kind {
+            crate::object::ObjKind::Aggregate(a) => &a.children,
+            _ => &[],
+        }
+    }
+}
