@@ -152,7 +152,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     }
 
     let wopts = WriteOptions {
-        gamma: opts.overrides.gamma.unwrap_or(1.0),
+        gamma: settings.gamma,
         alpha: cli::write_alpha(format, opts.alpha_toggles),
         command_line: args.to_vec(),
         origin: (settings.minx, settings.yres - 1 - settings.maxy),

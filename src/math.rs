@@ -8,7 +8,7 @@ use std::ops::{Add, AddAssign, Div, Index, IndexMut, Mul, MulAssign, Neg, Sub, S
 /// Rayshade's EPSILON: distances below it count as self-intersection.
 pub const EPSILON: f64 = 0.00001;
 /// Rayshade's FAR_AWAY: "no hit" distance.
-pub const FAR_AWAY: f64 = 1.0e17;
+pub const FAR_AWAY: f64 = 1.0e14;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Vec3 {
@@ -38,12 +38,14 @@ impl Vec3 {
         self.dot(self).sqrt()
     }
     /// Normalizes in place and returns the former length, like rayshade's
-    /// `VecNormalize` (a zero vector is left alone and 0 returned).
+    /// `VecNormalize`: a vector shorter than EPSILON is left alone and 0
+    /// returned.
     pub fn normalize(&mut self) -> f64 {
         let len = self.length();
-        if len > 0.0 {
-            *self = *self / len;
+        if len.abs() < EPSILON {
+            return 0.0;
         }
+        *self = *self / len;
         len
     }
     pub fn normalized(self) -> Vec3 {
@@ -355,14 +357,14 @@ impl Matrix {
     /// rayshade's `RotationMatrix` builds it.
     pub fn rotation(axis: Vec3, theta: f64) -> Matrix {
         let n = axis.normalized();
-        let (s, c) = theta.sin_cos();
+        let (s, c) = (theta.sin(), theta.cos());
         let (x, y, z) = (n.x, n.y, n.z);
-        let t = 1.0 - c;
+        // Written term for term as rayshade does, so it rounds the same.
         Matrix {
             m: [
-                [x * x * t + c, x * y * t + s * z, x * z * t - s * y],
-                [x * y * t - s * z, y * y * t + c, y * z * t + s * x],
-                [x * z * t + s * y, y * z * t - s * x, z * z * t + c],
+                [x * x + (1.0 - x * x) * c, x * y * (1.0 - c) + z * s, x * z * (1.0 - c) - y * s],
+                [x * y * (1.0 - c) - z * s, y * y + (1.0 - y * y) * c, y * z * (1.0 - c) + x * s],
+                [x * z * (1.0 - c) + y * s, y * z * (1.0 - c) - x * s, z * z + (1.0 - z * z) * c],
             ],
             t: Vec3::ZERO,
         }

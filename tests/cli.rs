@@ -60,7 +60,7 @@ fn check_bad(file: &str, expect: &[&str]) {
     let dir = scratch(&format!("bad-{file}"));
     let out = dir.join("out.png");
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
-    let o = bin().current_dir(&src).args(["-R", "16", "16", "-O"]).arg(&out).arg(file).output().unwrap();
+    let o = bin().current_dir(&src).arg("-O").arg(&out).arg(file).output().unwrap();
     let err = stderr(&o);
     assert!(!o.status.success(), "{file} should fail");
     assert!(!err.contains("panicked"), "{file} panicked: {err}");
@@ -135,6 +135,8 @@ fn help_lists_every_rayshade_option() {
         "-O", "-o", "-P", "-p", "-q", "-R", "-r", "-S", "-s", "-T", "-u", "-V", "-v", "-W", "-X",
         "--threads", "--format", "--cpp", "--version",
     ] {
-        assert!(help.contains(&format!("{opt} ")) || help.contains(&format!("{opt},")), "help lacks {opt}:\n{help}");
+        // Flags that toggle are shown as `-a...` (they may be repeated).
+        let shown = [" ", ",", "..."].iter().any(|end| help.contains(&format!("{opt}{end}")));
+        assert!(shown, "help lacks {opt}:\n{help}");
     }
 }

@@ -145,7 +145,7 @@ impl Blob {
                     inside += 1;
                     let c = self.coefficients(x.ball, ray);
                     let mut k = is;
-                    while k < n && !(xs[k].ball == x.ball && !xs[k].start) {
+                    while k < n && (xs[k].ball != x.ball || xs[k].start) {
                         for (acc, ci) in xs[k].c.iter_mut().zip(c) {
                             *acc += ci;
                         }

@@ -51,7 +51,10 @@ impl Cylinder {
         }
         let z1 = p.z + t1 * d.z;
         let z2 = p.z + t2 * d.z;
+        // Written as rayshade tests it: a NaN height is not rejected.
+        #[allow(clippy::manual_range_contains)]
         let ok1 = !(t1 < nmin || z1 < 0.0 || z1 > 1.0);
+        #[allow(clippy::manual_range_contains)]
         let ok2 = !(t2 < nmin || z2 < 0.0 || z2 > 1.0);
         let t = match (ok1, ok2) {
             (false, false) => return None,

@@ -26,8 +26,9 @@ use std::sync::Arc;
 const HF_UNSET: f32 = -1000.0;
 /// Cells of one level per cell of the next coarser level.
 const BEST_SIZE: i32 = 16;
-/// Largest grid accepted (over a gigabyte of altitudes beyond this).
-const MAX_SIZE: i64 = 16384;
+/// Largest grid accepted: 8192^2 altitudes are 256 MiB, plus twice that for
+/// the bounding pyramid; anything larger is taken for a corrupt header.
+const MAX_SIZE: i64 = 8192;
 /// Rayshade's FAR_AWAY, used as its "no hit" marker inside cell tests.
 const NO_HIT: f64 = 1.0e14;
 
@@ -409,8 +410,8 @@ impl HeightField {
                     } else {
                         BEST_SIZE * (y + 1)
                     };
-                    sub.p_dx = sub.p_dx * ibf;
-                    sub.p_dy = sub.p_dy * ibf;
+                    sub.p_dx *= ibf;
+                    sub.p_dy *= ibf;
                     self.dda(ray, level - 1, &mut sub, maxdist)
                 } else {
                     self.check_cell(x, y, ray, maxdist)
@@ -592,14 +593,20 @@ fn containment_miss(x: f64, y: f64, t: &HfTri) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::PathBuf;
+    use std::sync::atomic::{AtomicUsize, Ordering};
 
-    fn tmp_file(name: &str, bytes: &[u8]) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("rayshade-hf-test-{}", std::process::id()));
+    /// Writes `bytes` to a fresh temporary file, loads it and removes it.
+    /// The path ends with `name` so error messages can be checked for it.
+    fn load(name: &str, bytes: &[u8]) -> Result<HeightField, BuildError> {
+        static SEQ: AtomicUsize = AtomicUsize::new(0);
+        let n = SEQ.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("rayshade-hf-{}-{n}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join(name);
         std::fs::write(&p, bytes).unwrap();
-        p
+        let r = HeightField::from_file(&p);
+        let _ = std::fs::remove_dir_all(&dir);
+        r
     }
 
     fn encode(size: i32, data: &[f32]) -> Vec<u8> {
@@ -625,7 +632,7 @@ mod tests {
             d.extend_from_slice(&[0.0f32, 0.5, 1.0]);
         }
         d[8] = -2000.0;
-        HeightField::from_file(&tmp_file("ramp.hf", &encode(3, &d))).unwrap()
+        load("ramp.hf", &encode(3, &d)).unwrap()
     }
 
     #[test]
@@ -782,23 +789,30 @@ mod tests {
             }
             other => panic!("{other:?}"),
         };
-        let trunc = tmp_file("trunc.hf", &encode(3, &[0.0; 5]));
-        is_fatal_about(HeightField::from_file(&trunc), "trunc.hf", "not enough");
-        let short = tmp_file("short.hf", &[3, 0]);
-        is_fatal_about(HeightField::from_file(&short), "short.hf", "size");
+        is_fatal_about(
+            load("trunc.hf", &encode(3, &[0.0; 5])),
+            "trunc.hf",
+            "not enough",
+        );
+        is_fatal_about(load("short.hf", &[3, 0]), "short.hf", "size");
         let missing = std::env::temp_dir().join("rayshade-no-such-file.hf");
         is_fatal_about(
             HeightField::from_file(&missing),
             "rayshade-no-such-file.hf",
             "cannot open",
         );
-        let neg = tmp_file("neg.hf", &encode(-5, &[]));
-        is_fatal_about(HeightField::from_file(&neg), "neg.hf", "invalid size");
+        is_fatal_about(load("neg.hf", &encode(-5, &[])), "neg.hf", "invalid size");
         // Absurd size: rejected before anything is allocated.
-        let huge = tmp_file("huge.hf", &encode(i32::MAX, &[0.0; 4]));
-        is_fatal_about(HeightField::from_file(&huge), "huge.hf", "too large");
-        let nan = tmp_file("nan.hf", &encode(2, &[0.0, f32::NAN, 0.0, 0.0]));
-        is_fatal_about(HeightField::from_file(&nan), "nan.hf", "not a number");
+        is_fatal_about(
+            load("huge.hf", &encode(i32::MAX, &[0.0; 4])),
+            "huge.hf",
+            "too large",
+        );
+        is_fatal_about(
+            load("nan.hf", &encode(2, &[0.0, f32::NAN, 0.0, 0.0])),
+            "nan.hf",
+            "not a number",
+        );
     }
 
     #[test]

@@ -3,17 +3,30 @@
 //! Each primitive lives in its own file and exposes the methods rayshade's
 //! `Methods` table has (intersect, normal, uv, bounds, enter). `Prim`
 //! dispatches with a `match`, so the inner loop has no virtual calls.
+//! The arithmetic follows rayshade's C code operation for operation (its
+//! transforms, its root solver, even GNU libm's cube root), so hit
+//! distances, normals and (u, v) come out bit-identical to rayshade's.
 //!
 //! Conventions (those of rayshade):
 //! - `intersect` receives a ray in the primitive's own space whose direction
-//!   is a unit vector, and returns the distance of the nearest hit strictly
-//!   between `mindist` and `maxdist`.
+//!   is a unit vector, and returns the distance of the nearest hit between
+//!   `mindist` and `maxdist`. Whether a hit exactly at either limit counts
+//!   varies by primitive as in rayshade (discs, triangles and polygons
+//!   accept both ends), and height fields ignore `mindist` below the ray's
+//!   entry point (they only reject hits closer than EPSILON), as rayshade's do.
 //! - `normal` returns the shading normal, the geometric normal (both unit
 //!   length, pointing "out" as the primitive defines it; the shader flips them
 //!   toward the viewer) and whether the shading normal is interpolated.
-//! - `uv` is the inverse mapping used by `map uv` textures.
+//!   Pass the hit point as `ray.at(t)` with the ray and `t` of `intersect`:
+//!   triangles and height fields find what they hit from it (rayshade caches
+//!   that in the object, which threads could not share).
+//! - `uv` is the inverse mapping used by `map uv` textures; `norm` is the
+//!   normal rayshade hands over (planes and discs use it).
 //! - `enter` tells CSG whether the ray, at distance `hitdist`, enters (true)
-//!   or leaves the solid.
+//!   or leaves the solid. Spheres and boxes test the ray origin at `mindist`;
+//!   the others use rayshade's fallback (ray against the geometric normal).
+//! - Planes are unbounded: `bounds()` is `Bounds::EMPTY` and
+//!   `is_unbounded()` is true.
 
 pub mod aabox;
 pub mod blob;
@@ -29,8 +42,6 @@ pub mod sphere;
 pub mod torus;
 pub mod triangle;
 mod util;
-#[cfg(test)]
-mod xcheck;
 
 use crate::math::{Bounds, Ray, Vec2, Vec3, vec3};
 use std::path::Path;

@@ -46,7 +46,7 @@ impl Polygon {
             return Err(degenerate());
         }
         if flip {
-            n = n * -1.0;
+            n *= -1.0;
         }
         let (ax, ay, az) = (n.x.abs(), n.y.abs(), n.z.abs());
         let m = ax.max(ay.max(az));

@@ -82,7 +82,7 @@ impl Triangle {
             return Err(BuildError::Degenerate("Degenerate triangle.".into()));
         }
         if flip {
-            nrm = nrm * -1.0;
+            nrm *= -1.0;
         }
         let mut d = nrm.dot(p[0]);
 
@@ -96,17 +96,17 @@ impl Triangle {
                 }
                 if flip {
                     for n in &mut vn {
-                        *n = *n * -1.0;
+                        *n *= -1.0;
                     }
                 } else if vn[0].dot(nrm) < 0.0 {
                     // Rayshade trusts the vertex normals over the vertex
                     // order ("Inconsistant triangle normals"): turn the
                     // triangle around.
-                    nrm = nrm * -1.0;
-                    ptmp = ptmp * -1.0;
+                    nrm *= -1.0;
+                    ptmp *= -1.0;
                     d = -d;
                     for x in &mut e {
-                        *x = *x * -1.0;
+                        *x *= -1.0;
                     }
                 }
                 let uv = uv.map(|t| {
@@ -131,7 +131,7 @@ impl Triangle {
             (Axis::Z, 1.0 / ptmp.z)
         };
         for x in &mut e {
-            *x = *x * k;
+            *x *= k;
         }
         let mut tri = Triangle {
             nrm,
@@ -199,6 +199,8 @@ impl Triangle {
         let (q1, q2) = (o1 + s * d1, o2 + s * d2);
         for i in 0..3 {
             let b = self.bary_at(q1, q2, i);
+            // Not `contains`: like rayshade, a NaN weight does not reject.
+            #[allow(clippy::manual_range_contains)]
             if b < 0.0 || b > 1.0 {
                 return None;
             }

@@ -1354,10 +1354,8 @@ impl<'a> Parser<'a> {
 
     fn finish(mut self) -> PResult<Parsed> {
         let world_children = std::mem::take(&mut self.world);
-        let world = Object {
-            name: Some("World".into()),
-            ..Object::new(ObjKind::Aggregate(self.aggregate_of(world_children)))
-        };
+        let mut world = Object::new(ObjKind::Aggregate(self.aggregate_of(world_children)));
+        world.name = Some("World".into());
         let depth = world.depth();
         if depth > MAX_MODEL_DEPTH {
             return Err(Diagnostic::error(

@@ -200,7 +200,8 @@ impl Bvh {
             z: 1.0 / ray.dir.z,
         };
         let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
-        let mut stack = [0u32; STACK_SIZE];
+        // Left uninitialized: zeroing it would cost more than a short traversal.
+        let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); STACK_SIZE];
         let mut sp = 0usize;
         let mut hit = false;
         let mut current = 0usize;
@@ -226,7 +227,7 @@ impl Bvh {
                 match (ta, tb) {
                     (Some(x), Some(y)) => {
                         let (near, far) = if y < x { (b, a) } else { (a, b) };
-                        stack[sp] = far as u32;
+                        stack[sp] = std::mem::MaybeUninit::new(far as u32);
                         sp += 1;
                         current = near;
                         continue;
@@ -248,7 +249,8 @@ impl Bvh {
                     return hit;
                 }
                 sp -= 1;
-                let c = stack[sp] as usize;
+                // SAFETY: entries below `sp` were written before being pushed.
+                let c = unsafe { stack[sp].assume_init() } as usize;
                 if slab(&self.nodes[c].bounds, ray, &inv, mindist, *maxdist).is_some() {
                     current = c;
                     break;

@@ -10,6 +10,7 @@
 pub mod bvh;
 pub mod csg;
 
+use std::mem::MaybeUninit;
 use std::sync::Arc;
 
 use crate::geom::Prim;
@@ -34,6 +35,10 @@ pub struct Object {
     /// Bounds in the parent's space (after `xform`); `None` when unbounded
     /// (planes, or anything animated, whose extent changes with time).
     pub bounds: Option<Bounds>,
+    /// Test `bounds` before anything else: worth it where the contents
+    /// cost more than a box test (transformed objects, CSG, instances and
+    /// the costlier primitives), as rayshade's `checkbounds` does.
+    check_bounds: bool,
 }
 
 #[derive(Debug)]
@@ -111,9 +116,11 @@ pub enum Enter {
 
 /// The path from the primitive hit (index 0) up to the outermost object
 /// tested, plus the primitive-space ray and distance.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 pub struct HitList<'a> {
-    path: [Option<&'a Object>; MAX_MODEL_DEPTH + 1],
+    /// Entries `..len` are initialized. Left uninitialized beyond, since a
+    /// hit list is made for every ray and rarely holds more than a few.
+    path: [MaybeUninit<&'a Object>; MAX_MODEL_DEPTH + 1],
     len: usize,
     /// The ray in the primitive's space (unit direction).
     pub ray: Ray,
@@ -126,7 +133,7 @@ pub struct HitList<'a> {
 impl<'a> HitList<'a> {
     pub fn new() -> HitList<'a> {
         HitList {
-            path: [None; MAX_MODEL_DEPTH + 1],
+            path: [MaybeUninit::uninit(); MAX_MODEL_DEPTH + 1],
             len: 0,
             ray: Ray::new(Default::default(), Default::default(), 0.0),
             mindist: 0.0,
@@ -142,10 +149,12 @@ impl<'a> HitList<'a> {
     }
     /// Object `i` on the path; 0 is the primitive.
     pub fn node(&self, i: usize) -> &'a Object {
-        self.path[i].expect("hit path index in range")
+        assert!(i < self.len, "hit path index {i} out of range {}", self.len);
+        // SAFETY: entries below `len` were written by `push`.
+        unsafe { self.path[i].assume_init() }
     }
     pub fn nodes(&self) -> impl Iterator<Item = &'a Object> + '_ {
-        self.path[..self.len].iter().map(|o| o.expect("filled"))
+        (0..self.len).map(|i| self.node(i))
     }
     /// The outermost object of the path.
     pub fn top(&self) -> &'a Object {
@@ -161,7 +170,7 @@ impl<'a> HitList<'a> {
         // Nesting depth is checked when the scene is built, so this only
         // guards against a logic error.
         if self.len < self.path.len() {
-            self.path[self.len] = Some(obj);
+            self.path[self.len] = MaybeUninit::new(obj);
             self.len += 1;
         }
     }
@@ -173,6 +182,16 @@ impl<'a> HitList<'a> {
             Enter::Exiting => false,
             Enter::Unknown => self.prim().enter(&self.ray, self.mindist, self.dist),
         }
+    }
+}
+
+impl std::fmt::Debug for HitList<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HitList")
+            .field("len", &self.len)
+            .field("dist", &self.dist)
+            .field("enter", &self.enter)
+            .finish()
     }
 }
 
@@ -207,6 +226,7 @@ impl Object {
             xform: None,
             textures: Vec::new(),
             bounds: None,
+            check_bounds: false,
         };
         o.update_bounds();
         o
@@ -239,6 +259,18 @@ impl Object {
             }
             _ => None,
         };
+        // Skipped for primitives as cheap as the box test itself, and for
+        // untransformed aggregates, whose hierarchy starts with that test.
+        let worth_it = self.xform.is_some()
+            || match &self.kind {
+                ObjKind::Prim(p) => !matches!(
+                    p,
+                    Prim::Sphere(_) | Prim::Triangle(_) | Prim::Box(_) | Prim::Polygon(_) | Prim::Disc(_)
+                ),
+                ObjKind::Aggregate(_) => false,
+                ObjKind::Csg(_) | ObjKind::Instance(_) => true,
+            };
+        self.check_bounds = self.bounds.is_some() && worth_it;
     }
 
     /// How deep the tree below this object goes (1 for a primitive).
@@ -285,6 +317,14 @@ pub fn intersect<'a>(
     maxdist: &mut f64,
     stats: &mut TraceStats,
 ) -> bool {
+    if obj.check_bounds
+        && let Some(b) = &obj.bounds
+    {
+        stats.bv_tests += 1;
+        if b.ray_interval(ray, mindist, *maxdist).is_none() {
+            return false;
+        }
+    }
     let mut newray = *ray;
     let mut nmin = mindist;
     let mut nmax = *maxdist;

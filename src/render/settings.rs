@@ -2,7 +2,7 @@
 //! defaults, resolved as rayshade's options.c, setup.c and the grammar's
 //! "if not set on the command line" rules do.
 
-use crate::math::{Color, EPSILON, FAR_AWAY, rgb};
+use crate::math::{Color, rgb};
 use crate::scene::{FileSettings, FilterKind};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,8 +56,9 @@ pub struct RenderSettings {
     pub no_shadows: bool,
     pub shadowtransp: bool,
     pub cache: bool,
-    /// Exponent applied to pixel values (1 / the gamma given).
-    pub gamma_exponent: f64,
+    /// Display gamma as given with -G (pixel values are raised to 1/gamma
+    /// when written).
+    pub gamma: f64,
     pub frames: i32,
     pub start_frame: i32,
     pub starttime: f64,
@@ -127,7 +128,6 @@ impl RenderSettings {
         // `shadowtransp` each flip it.
         let shadowtransp = !odd(cli.shadowtransp_toggles + file.shadowtransp_toggles);
         let gamma = cli.gamma.unwrap_or(1.0);
-        let gamma_exponent = if gamma.abs() > EPSILON { 1.0 / gamma } else { FAR_AWAY };
         let frames = cli.frames.or(file.frames).unwrap_or(1);
         if !(1..=MAX_FRAMES).contains(&frames) {
             return Err(format!("{frames} frames requested; the number of frames must be 1 to {MAX_FRAMES}"));
@@ -151,7 +151,7 @@ impl RenderSettings {
             no_shadows,
             shadowtransp,
             cache: !odd(cli.cache_toggles),
-            gamma_exponent,
+            gamma,
             frames,
             start_frame,
             starttime: file.starttime.unwrap_or(0.0),

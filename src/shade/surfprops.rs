@@ -58,16 +58,13 @@ pub fn compute_surf_props(
     let mut pos = hits.ray.at(hits.dist);
     let n = prim.normal(pos);
     let (mut norm, mut gnorm, smooth) = (n.shading, n.geometric, n.smooth);
-        // The path minus the World node, with each level's transformation.
+        // The path minus the World node.
     let levels = hits.len().saturating_sub(1);
-    let mut transforms: [Option<Transform>; crate::object::MAX_MODEL_DEPTH + 1] = [None; crate::object::MAX_MODEL_DEPTH + 1];
     let mut texturing = false;
     let mut prim2world: Option<Transform> = None;
-    for (i, slot) in transforms.iter_mut().enumerate().take(levels) {
-        let obj = hits.node(i);
+    for obj in hits.nodes().take(levels) {
         texturing |= !obj.textures.is_empty();
         if let Some(t) = obj.transform_at(ray) {
-            *slot = Some(t);
             prim2world = Some(match prim2world {
                 Some(p) => p.then(&t),
                 None => t,
@@ -113,9 +110,8 @@ pub fn compute_surf_props(
     let mut world2model = prim2world.map_or(Transform::IDENTITY, |p| p.inverted());
     let mut prim2model = Transform::IDENTITY;
     let mut model_ray = hits.ray;
-    for (i, t) in transforms.iter().enumerate().take(levels) {
-        let obj = hits.node(i);
-        if let Some(t) = t {
+    for obj in hits.nodes().take(levels) {
+        if let Some(t) = &obj.transform_at(ray) {
             norm = normal_through(norm, &t.inv);
             prim2model = prim2model.then(t);
             world2model = world2model.then(t);

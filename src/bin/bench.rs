@@ -1,0 +1,283 @@
+//! Benchmarks: generates the benchmark scenes (SPD-style databases and two
+//! large flat lists), renders each with every requested thread count in a
+//! child process of its own, and prints parse, build, render, write and
+//! total times, rays per second by kind and peak memory; then times the
+//! intersection kernels.
+//!
+//! Usage: bench [--scene NAME[,NAME...]] [--threads LIST] [--size N]
+//!              [--out DIR] [--no-micro | --micro-only] [--micro-scale X]
+//!
+//! Build in release mode (`cargo run --release --bin bench`): debug
+//! timings mean nothing. Nothing here asserts on times.
+
+#[path = "bench/child.rs"]
+mod child;
+#[path = "bench/micro.rs"]
+mod micro;
+#[path = "bench/scenes.rs"]
+mod scenes;
+#[path = "bench/table.rs"]
+mod table;
+#[path = "bench/teapot.rs"]
+mod teapot;
+#[path = "bench/writer.rs"]
+mod writer;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+use clap::{Arg, ArgAction, ArgMatches, value_parser};
+
+use child::Measured;
+use table::Row;
+
+const CRATE_ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn cli() -> clap::Command {
+    clap::Command::new("bench")
+        .about("Renders the benchmark scenes and times the intersection kernels")
+        .arg(
+            Arg::new("scene")
+                .long("scene")
+                .value_name("NAME")
+                .value_delimiter(',')
+                .action(ArgAction::Append)
+                .help(format!("Scenes to run (default: all): {}", scenes::NAMES.join(", "))),
+        )
+        .arg(
+            Arg::new("threads")
+                .long("threads")
+                .value_name("LIST")
+                .value_delimiter(',')
+                .value_parser(value_parser!(u32).range(1..=1024))
+                .help("Thread counts, comma-separated [default: 1,2]"),
+        )
+        .arg(
+            Arg::new("size")
+                .long("size")
+                .value_name("N")
+                .value_parser(value_parser!(u32).range(1..=16384))
+                .help("Render every scene at N x N (default: 512 for SPD scenes, 256 for the flat lists)"),
+        )
+        .arg(
+            Arg::new("out")
+                .long("out")
+                .value_name("DIR")
+                .value_parser(value_parser!(PathBuf))
+                .help("Where the .ray files and pictures go [default: target/bench]"),
+        )
+        .arg(Arg::new("no-micro").long("no-micro").action(ArgAction::SetTrue).help("Skip the micro-benchmarks"))
+        .arg(
+            Arg::new("micro-only")
+                .long("micro-only")
+                .action(ArgAction::SetTrue)
+                .conflicts_with_all(["no-micro", "scene"])
+                .help("Run only the micro-benchmarks"),
+        )
+        .arg(
+            Arg::new("micro-scale")
+                .long("micro-scale")
+                .value_name("X")
+                .value_parser(value_parser!(f64))
+                .default_value("1")
+                .help("Work of the micro-benchmarks, in millions of operations per kernel (x4 for primitives)"),
+        )
+        .arg(
+            Arg::new("run-one")
+                .long("run-one")
+                .value_name("FILE")
+                .value_parser(value_parser!(PathBuf))
+                .hide(true)
+                .requires("png"),
+        )
+        .arg(Arg::new("png").long("png").value_name("FILE").value_parser(value_parser!(PathBuf)).hide(true))
+}
+
+fn main() -> ExitCode {
+    let m = cli().get_matches();
+    let threads: Vec<usize> = m
+        .get_many::<u32>("threads")
+        .map(|t| t.map(|&n| n as usize).collect())
+        .unwrap_or_else(|| vec![1, 2]);
+
+    if let Some(scene) = m.get_one::<PathBuf>("run-one") {
+        let png = m.get_one::<PathBuf>("png").expect("required by clap");
+        return match child::run_one(scene, threads[0], png) {
+            Ok(r) => {
+                println!("{}", r.to_line());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("bench: {}: {e}", scene.display());
+                ExitCode::FAILURE
+            }
+        };
+    }
+
+    let micro_scale = *m.get_one::<f64>("micro-scale").expect("has a default");
+    if !(micro_scale > 0.0 && micro_scale.is_finite()) {
+        eprintln!("bench: --micro-scale must be a positive number");
+        return ExitCode::from(2);
+    }
+    let mut ok = true;
+    if !m.get_flag("micro-only") {
+        match run_scenes(&m, &threads) {
+            Ok(all_ok) => ok &= all_ok,
+            Err(e) => {
+                eprintln!("bench: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    if !m.get_flag("no-micro") {
+        if cfg!(debug_assertions) {
+            eprintln!("bench: warning: a debug build; build with --release for meaningful numbers");
+        }
+        micro::print(&micro::run(micro_scale));
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+/// Generates, writes and renders the selected scenes. Returns whether every
+/// render succeeded.
+fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
+    let names: Vec<String> = match m.get_many::<String>("scene") {
+        Some(n) => n.cloned().collect(),
+        None => scenes::NAMES.iter().map(|s| s.to_string()).collect(),
+    };
+    let out = m
+        .get_one::<PathBuf>("out")
+        .cloned()
+        .unwrap_or_else(|| Path::new(CRATE_ROOT).join("target/bench"));
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this program: {e}"))?;
+    let size = m.get_one::<u32>("size").copied();
+
+    let mut generated = Vec::new();
+    for name in &names {
+        let g = scenes::generate(name, size).ok_or_else(|| {
+            format!(
+                "unknown scene `{name}` (known: {})",
+                scenes::NAMES.join(", ")
+            )
+        })?;
+        let path = out.join(format!("{}.ray", g.name));
+        std::fs::write(&path, &g.text)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        generated.push((g.name, path, g.prims));
+    }
+    if cfg!(debug_assertions) {
+        eprintln!("bench: warning: a debug build; build with --release for meaningful numbers");
+    }
+    let list: Vec<String> = generated
+        .iter()
+        .map(|(n, _, p)| format!("{n} ({p} prims)"))
+        .collect();
+    println!("scenes written to {}: {}", out.display(), list.join(", "));
+    table::print_header();
+    let mut rows = Vec::new();
+    let mut all_ok = true;
+    for (name, path, _) in &generated {
+        let mut first: Option<Measured> = None;
+        for &n in threads {
+            let png = out.join(format!("{name}-t{n}.png"));
+            match run_child(&exe, path, n, &png) {
+                Ok((measured, process)) => {
+                    let row = Row {
+                        scene: name.to_string(),
+                        process,
+                        base: first.clone(),
+                        m: measured.clone(),
+                    };
+                    table::print_row(&row);
+                    first.get_or_insert(measured);
+                    rows.push(row);
+                }
+                Err(e) => {
+                    all_ok = false;
+                    println!("{name:<11} {n:>3} threads: FAILED: {e}");
+                }
+            }
+        }
+    }
+    table::print_summary(&rows);
+    Ok(all_ok)
+}
+
+/// Runs `bench --run-one` on a scene; returns its measurements and the wall
+/// time of the whole child process.
+fn run_child(
+    exe: &Path,
+    scene: &Path,
+    threads: usize,
+    png: &Path,
+) -> Result<(Measured, f64), String> {
+    let start = Instant::now();
+    let output = Command::new(exe)
+        .arg("--run-one")
+        .arg(scene)
+        .arg("--threads")
+        .arg(threads.to_string())
+        .arg("--png")
+        .arg(png)
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+    let process = start.elapsed().as_secs_f64();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    if !output.status.success() {
+        let tail: Vec<&str> = stderr.lines().rev().take(5).collect();
+        return Err(tail.into_iter().rev().collect::<Vec<_>>().join(" | "));
+    }
+    if !stderr.trim().is_empty() {
+        eprint!("{stderr}");
+    }
+    let m = Measured::from_output(&String::from_utf8_lossy(&output.stdout))?;
+    Ok((m, process))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_line() {
+        let m = cli().try_get_matches_from([
+            "bench",
+            "--scene",
+            "balls,tetra",
+            "--threads",
+            "1,2,4",
+            "--size",
+            "64",
+        ]);
+        let m = m.expect("valid");
+        let scenes: Vec<&String> = m.get_many::<String>("scene").expect("given").collect();
+        assert_eq!(scenes, ["balls", "tetra"]);
+        let t: Vec<u32> = m
+            .get_many::<u32>("threads")
+            .expect("given")
+            .copied()
+            .collect();
+        assert_eq!(t, [1, 2, 4]);
+        assert!(
+            cli()
+                .try_get_matches_from(["bench", "--threads", "0"])
+                .is_err()
+        );
+        assert!(
+            cli()
+                .try_get_matches_from(["bench", "--micro-only", "--no-micro"])
+                .is_err()
+        );
+        assert!(
+            cli()
+                .try_get_matches_from(["bench", "--run-one", "x.ray"])
+                .is_err()
+        );
+    }
+}

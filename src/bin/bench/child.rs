@@ -1,0 +1,181 @@
+//! One measured render, run in a process of its own so that its peak
+//! memory is its own: load, resolve settings, render on a pool of N
+//! threads, write the PNG, then print one machine-readable line.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use rayshade::image::{Format, WriteOptions, write_picture};
+use rayshade::{LoadOptions, Overrides, RenderSettings, Renderer, frame_to_picture, load_scene};
+
+/// Marks the result line among anything else the child prints.
+pub const TAG: &str = "BENCH-RESULT";
+
+/// What one run measured. Times in seconds.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Measured {
+    pub prims: u64,
+    pub threads: usize,
+    /// Reading, preprocessing and parsing, less the hierarchy build.
+    pub parse: f64,
+    /// Building bounding volume hierarchies (done while parsing).
+    pub build: f64,
+    pub render: f64,
+    /// Conversion and PNG writing.
+    pub write: f64,
+    /// From the start of reading to the PNG written.
+    pub total: f64,
+    pub eye: u64,
+    pub shadow: u64,
+    pub reflect: u64,
+    pub refract: u64,
+    /// Peak resident memory of the process (VmHWM), if the system says.
+    pub peak_kb: Option<u64>,
+}
+
+impl Measured {
+    pub fn to_line(&self) -> String {
+        format!(
+            "{TAG} prims={} threads={} parse={:.6} build={:.6} render={:.6} write={:.6} total={:.6} \
+             eye={} shadow={} reflect={} refract={} peak_kb={}",
+            self.prims,
+            self.threads,
+            self.parse,
+            self.build,
+            self.render,
+            self.write,
+            self.total,
+            self.eye,
+            self.shadow,
+            self.reflect,
+            self.refract,
+            self.peak_kb.map_or("-".to_string(), |k| k.to_string())
+        )
+    }
+
+    /// Finds and reads the result line in a child's output.
+    pub fn from_output(out: &str) -> Result<Measured, String> {
+        let line = out
+            .lines()
+            .find_map(|l| l.strip_prefix(TAG))
+            .ok_or_else(|| "no result line in the output".to_string())?;
+        let fields: HashMap<&str, &str> = line
+            .split_whitespace()
+            .filter_map(|kv| kv.split_once('='))
+            .collect();
+        let get = |k: &str| {
+            fields
+                .get(k)
+                .copied()
+                .ok_or_else(|| format!("result line lacks `{k}`"))
+        };
+        let float = |k: &str| get(k)?.parse::<f64>().map_err(|e| format!("{k}: {e}"));
+        let int = |k: &str| get(k)?.parse::<u64>().map_err(|e| format!("{k}: {e}"));
+        Ok(Measured {
+            prims: int("prims")?,
+            threads: int("threads")? as usize,
+            parse: float("parse")?,
+            build: float("build")?,
+            render: float("render")?,
+            write: float("write")?,
+            total: float("total")?,
+            eye: int("eye")?,
+            shadow: int("shadow")?,
+            reflect: int("reflect")?,
+            refract: int("refract")?,
+            peak_kb: get("peak_kb")?.parse().ok(),
+        })
+    }
+}
+
+/// Peak resident set size from /proc/self/status (Linux).
+pub fn peak_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// Renders `scene` with `threads` threads, writes `png`, and returns what
+/// was measured.
+pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, String> {
+    let start = Instant::now();
+    let text = std::fs::read_to_string(scene)
+        .map_err(|e| format!("cannot read {}: {e}", scene.display()))?;
+    let name = scene.to_string_lossy();
+    let parsed = load_scene(&name, &text, &LoadOptions::default()).map_err(|d| d.to_string())?;
+    let loaded = start.elapsed();
+    for w in &parsed.warnings {
+        eprintln!("bench: {w}");
+    }
+    let settings = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default())?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+
+    let render_start = Instant::now();
+    let renderer = Renderer::new(&parsed.scene, &settings)?;
+    let (frame, stats) = pool.install(|| renderer.render_frame(settings.start_frame, &|_| {}));
+    let render = render_start.elapsed();
+
+    let write_start = Instant::now();
+    let picture = frame_to_picture(&frame)?;
+    write_picture(png, Format::Png, &picture, &WriteOptions::default())?;
+    let write = write_start.elapsed();
+    let total = start.elapsed();
+
+    let build = parsed.build_time.min(loaded);
+    let secs = Duration::as_secs_f64;
+    let s = &stats.shade;
+    Ok(Measured {
+        prims: parsed.scene.world.prim_count(),
+        threads,
+        parse: secs(&(loaded - build)),
+        build: secs(&build),
+        render: secs(&render),
+        write: secs(&write),
+        total: secs(&total),
+        eye: s.eye_rays,
+        shadow: s.shadow_rays,
+        reflect: s.reflect_rays,
+        refract: s.refract_rays,
+        peak_kb: peak_kb(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn result_line_round_trips() {
+        let m = Measured {
+            prims: 7382,
+            threads: 2,
+            parse: 0.125,
+            build: 0.0625,
+            render: 1.5,
+            write: 0.03125,
+            total: 1.75,
+            eye: 262_144,
+            shadow: 1_000_000,
+            reflect: 5,
+            refract: 0,
+            peak_kb: Some(51_200),
+        };
+        let out = format!("noise\n{}\nmore noise\n", m.to_line());
+        assert_eq!(Measured::from_output(&out), Ok(m.clone()));
+        let none = Measured { peak_kb: None, ..m };
+        assert_eq!(Measured::from_output(&none.to_line()), Ok(none));
+        assert!(Measured::from_output("nothing here").is_err());
+    }
+
+    #[test]
+    fn peak_memory_is_read_on_linux() {
+        if cfg!(target_os = "linux") {
+            // A running test process has touched at least a megabyte.
+            assert!(peak_kb().is_some_and(|k| k > 1024));
+        }
+    }
+}
