@@ -5,7 +5,8 @@
 //! intersection kernels.
 //!
 //! Usage: bench [--scene NAME[,NAME...]] [--threads LIST] [--size N]
-//!              [--out DIR] [--no-micro | --micro-only] [--micro-scale X]
+//!              [--repeat N] [--out DIR] [--no-micro | --micro-only]
+//!              [--micro-scale X]
 //!
 //! Build in release mode (`cargo run --release --bin bench`): debug
 //! timings mean nothing. Nothing here asserts on times.
@@ -59,6 +60,14 @@ fn cli() -> clap::Command {
                 .value_name("N")
                 .value_parser(value_parser!(u32).range(1..=16384))
                 .help("Render every scene at N x N (default: 512 for SPD scenes, 256 for the flat lists)"),
+        )
+        .arg(
+            Arg::new("repeat")
+                .long("repeat")
+                .value_name("N")
+                .value_parser(value_parser!(u32).range(1..=100))
+                .default_value("1")
+                .help("Run each render N times and keep the fastest (for busy machines)"),
         )
         .arg(
             Arg::new("out")
@@ -157,6 +166,7 @@ fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this program: {e}"))?;
     let size = m.get_one::<u32>("size").copied();
+    let repeat = *m.get_one::<u32>("repeat").expect("has a default");
 
     let mut generated = Vec::new();
     for name in &names {
@@ -186,7 +196,7 @@ fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
         let mut first: Option<Measured> = None;
         for &n in threads {
             let png = out.join(format!("{name}-t{n}.png"));
-            match run_child(&exe, path, n, &png) {
+            match fastest_of(repeat, || run_child(&exe, path, n, &png)) {
                 Ok((measured, process)) => {
                     let row = Row {
                         scene: name.to_string(),
@@ -207,6 +217,21 @@ fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
     }
     table::print_summary(&rows);
     Ok(all_ok)
+}
+
+/// The run with the shortest total time of `n` runs; the first error stops.
+fn fastest_of(
+    n: u32,
+    mut run: impl FnMut() -> Result<(Measured, f64), String>,
+) -> Result<(Measured, f64), String> {
+    let mut best = run()?;
+    for _ in 1..n {
+        let r = run()?;
+        if r.0.total < best.0.total {
+            best = r;
+        }
+    }
+    Ok(best)
 }
 
 /// Runs `bench --run-one` on a scene; returns its measurements and the wall

@@ -1377,6 +1377,7 @@ impl<'a> Parser<'a> {
                 ambient: self.ambient,
                 background: self.background,
                 atmosphere: self.atmosphere,
+                all_opaque: !crate::object::any_transparent(&world),
                 world,
             },
             warnings: self.warnings,

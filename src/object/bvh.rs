@@ -182,8 +182,9 @@ impl Bvh {
 
     /// Calls `test(child, maxdist, stats)` for every child whose box the ray
     /// crosses before `*maxdist`, nearest boxes first. Returns whether any
-    /// test reported a hit.
-    pub fn traverse(
+    /// test reported a hit; with `ANY`, stops at the first one (shadow rays
+    /// that only ask whether something is in the way).
+    pub fn traverse<const ANY: bool>(
         &self,
         ray: &Ray,
         mindist: f64,
@@ -200,8 +201,10 @@ impl Bvh {
             z: 1.0 / ray.dir.z,
         };
         let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
-        // Left uninitialized: zeroing it would cost more than a short traversal.
-        let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); STACK_SIZE];
+        // Nodes still to visit with the distance at which the ray enters
+        // them; left uninitialized, as zeroing would cost more than a short
+        // traversal.
+        let mut stack = [std::mem::MaybeUninit::<(u32, f64)>::uninit(); STACK_SIZE];
         let mut sp = 0usize;
         let mut hit = false;
         let mut current = 0usize;
@@ -210,11 +213,16 @@ impl Bvh {
             return false;
         }
         loop {
-            let n = self.nodes[current];
+            let n = &self.nodes[current];
             if n.count > 0 {
                 let s = n.start as usize;
                 for &item in &self.items[s..s + n.count as usize] {
-                    hit |= test(item as usize, maxdist, stats);
+                    if test(item as usize, maxdist, stats) {
+                        if ANY {
+                            return true;
+                        }
+                        hit = true;
+                    }
                 }
             } else {
                 let (mut a, mut b) = (n.start as usize, n.start as usize + 1);
@@ -226,8 +234,8 @@ impl Bvh {
                 let tb = slab(&self.nodes[b].bounds, ray, &inv, mindist, *maxdist);
                 match (ta, tb) {
                     (Some(x), Some(y)) => {
-                        let (near, far) = if y < x { (b, a) } else { (a, b) };
-                        stack[sp] = std::mem::MaybeUninit::new(far as u32);
+                        let ((near, _), (far, tfar)) = if y < x { ((b, y), (a, x)) } else { ((a, x), (b, y)) };
+                        stack[sp] = std::mem::MaybeUninit::new((far as u32, tfar));
                         sp += 1;
                         current = near;
                         continue;
@@ -243,16 +251,16 @@ impl Bvh {
                     (None, None) => {}
                 }
             }
-            // Pop, skipping nodes that now lie beyond the closest hit.
+            // Pop, skipping nodes that now start beyond the closest hit.
             loop {
                 if sp == 0 {
                     return hit;
                 }
                 sp -= 1;
                 // SAFETY: entries below `sp` were written before being pushed.
-                let c = unsafe { stack[sp].assume_init() } as usize;
-                if slab(&self.nodes[c].bounds, ray, &inv, mindist, *maxdist).is_some() {
-                    current = c;
+                let (c, tnear) = unsafe { stack[sp].assume_init() };
+                if tnear <= *maxdist {
+                    current = c as usize;
                     break;
                 }
             }
@@ -261,25 +269,18 @@ impl Bvh {
 }
 
 /// Entry distance of the ray into the box within [tmin, tmax], if any.
-#[inline]
+#[inline(always)]
 fn slab(b: &Bounds, ray: &Ray, inv: &Vec3, tmin: f64, tmax: f64) -> Option<f64> {
-    let mut t0 = tmin;
-    let mut t1 = tmax;
-    for a in 0..3 {
-        let mut near = (b.min[a] - ray.pos[a]) * inv[a];
-        let mut far = (b.max[a] - ray.pos[a]) * inv[a];
-        if near > far {
-            std::mem::swap(&mut near, &mut far);
-        }
-        // Written so that NaN (a zero direction component on a slab
-        // boundary) keeps the interval unchanged.
-        if near > t0 {
-            t0 = near;
-        }
-        if far < t1 {
-            t1 = far;
-        }
-    }
+    let tx0 = (b.min.x - ray.pos.x) * inv.x;
+    let tx1 = (b.max.x - ray.pos.x) * inv.x;
+    let ty0 = (b.min.y - ray.pos.y) * inv.y;
+    let ty1 = (b.max.y - ray.pos.y) * inv.y;
+    let tz0 = (b.min.z - ray.pos.z) * inv.z;
+    let tz1 = (b.max.z - ray.pos.z) * inv.z;
+    // `max`/`min` return the other operand when one is NaN (a zero direction
+    // component on a slab boundary), which keeps the interval unchanged.
+    let t0 = tmin.max(tx0.min(tx1)).max(ty0.min(ty1)).max(tz0.min(tz1));
+    let t1 = tmax.min(tx0.max(tx1)).min(ty0.max(ty1)).min(tz0.max(tz1));
     // Boxes are padded by a relative epsilon so that flat boxes (a triangle
     // in a coordinate plane) are not missed through rounding.
     let pad = 1e-9 * (1.0 + t1.abs());
@@ -304,7 +305,7 @@ mod tests {
         let mut maxdist = 1e9;
         let mut stats = TraceStats::default();
         let mut tested = Vec::new();
-        let hit = bvh.traverse(&ray, 0.0, &mut maxdist, &mut stats, |i, maxd, _| {
+        let hit = bvh.traverse::<false>(&ray, 0.0, &mut maxdist, &mut stats, |i, maxd, _| {
             tested.push(i);
             let (t, _) = entries[i].1.ray_interval(&ray, 0.0, *maxd).unwrap_or((f64::INFINITY, 0.0));
             if t < *maxd {
@@ -325,12 +326,12 @@ mod tests {
         let bvh = Bvh::build(&[]);
         let ray = Ray::new(Vec3::ZERO, vec3(1.0, 0.0, 0.0), 0.0);
         let mut m = 1e9;
-        assert!(!bvh.traverse(&ray, 0.0, &mut m, &mut TraceStats::default(), |_, _, _| true));
+        assert!(!bvh.traverse::<false>(&ray, 0.0, &mut m, &mut TraceStats::default(), |_, _, _| true));
         let same: Vec<(usize, Bounds)> = (0..50).map(|i| (i, unit_box_at(0.0))).collect();
         let bvh = Bvh::build(&same);
         let mut count = 0;
         let ray = Ray::new(vec3(-5.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0), 0.0);
-        bvh.traverse(&ray, 0.0, &mut m, &mut TraceStats::default(), |_, _, _| {
+        bvh.traverse::<false>(&ray, 0.0, &mut m, &mut TraceStats::default(), |_, _, _| {
             count += 1;
             false
         });

@@ -98,10 +98,39 @@ impl Aggregate {
             hit |= intersect(&self.children[i], ray, hits, mindist, maxdist, stats);
         }
         let children = &self.children;
-        hit |= self.bvh.traverse(ray, mindist, maxdist, stats, |i, maxdist, stats| {
-            intersect(&children[i], ray, hits, mindist, maxdist, stats)
+        hit |= self.bvh.traverse::<false>(ray, mindist, maxdist, stats, |i, maxdist, stats| {
+            let child = &children[i];
+            // Fast path for the common case of a plain primitive in a list.
+            if let (None, ObjKind::Prim(p), false) = (&child.xform, &child.kind, child.check_bounds) {
+                stats.prim_tests += 1;
+                let Some(d) = p.intersect(ray, mindist, *maxdist) else {
+                    return false;
+                };
+                stats.prim_hits += 1;
+                *maxdist = d;
+                hits.len = 0;
+                hits.ray = *ray;
+                hits.mindist = mindist;
+                hits.dist = d;
+                hits.enter = Enter::Unknown;
+                hits.push(child);
+                return true;
+            }
+            intersect(child, ray, hits, mindist, maxdist, stats)
         });
         hit
+    }
+
+    fn occluded(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> bool {
+        if self.unbounded.iter().any(|&i| occluded(&self.children[i], ray, mindist, maxdist, stats)) {
+            return true;
+        }
+        let mut m = maxdist;
+        let children = &self.children;
+        self.bvh
+            .traverse::<true>(ray, mindist, &mut m, stats, |i, maxdist, stats| {
+                occluded(&children[i], ray, mindist, *maxdist, stats)
+            })
     }
 }
 
@@ -303,6 +332,61 @@ impl Object {
             ObjKind::Instance(o) => o.prim_count(),
         }
     }
+}
+
+/// Whether anything of `obj` lies on `ray` strictly between `mindist` and
+/// `maxdist` (in the parent's space). Stops at the first hit found, which
+/// is all an opaque shadow needs.
+pub fn occluded(obj: &Object, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> bool {
+    if obj.check_bounds
+        && let Some(b) = &obj.bounds
+    {
+        stats.bv_tests += 1;
+        if b.ray_interval(ray, mindist, maxdist).is_none() {
+            return false;
+        }
+    }
+    let mut newray = *ray;
+    let (mut nmin, mut nmax) = (mindist, maxdist);
+    if let Some(t) = obj.transform_at(ray) {
+        newray = t.ray_to_object(ray);
+        let distfact = newray.dir.normalize();
+        if distfact == 0.0 {
+            return false;
+        }
+        nmin *= distfact;
+        nmax *= distfact;
+    }
+    match &obj.kind {
+        ObjKind::Prim(p) => {
+            stats.prim_tests += 1;
+            let hit = p.intersect(&newray, nmin, nmax).is_some();
+            stats.prim_hits += hit as u64;
+            hit
+        }
+        ObjKind::Aggregate(a) => a.occluded(&newray, nmin, nmax, stats),
+        // Whether a CSG solid is there takes its full classification.
+        ObjKind::Csg(c) => c.intersect(&newray, &mut HitList::new(), nmin, &mut nmax, stats),
+        ObjKind::Instance(o) => occluded(o, &newray, nmin, nmax, stats),
+    }
+}
+
+/// Whether any object of the tree has a surface that lets light through
+/// (checked before texturing, as rayshade's shadows do). When none does,
+/// shadow rays can stop at the first hit.
+pub fn any_transparent(obj: &Object) -> bool {
+    fn walk(o: &Object, seen: &mut std::collections::HashSet<*const Object>) -> bool {
+        if o.surf.as_ref().is_some_and(|s| s.transp >= crate::math::EPSILON) {
+            return true;
+        }
+        match &o.kind {
+            ObjKind::Prim(_) => false,
+            ObjKind::Aggregate(a) => a.children.iter().any(|c| walk(c, seen)),
+            ObjKind::Csg(c) => walk(&c.a, seen) || walk(&c.b, seen),
+            ObjKind::Instance(inner) => seen.insert(Arc::as_ptr(inner)) && walk(inner, seen),
+        }
+    }
+    walk(obj, &mut std::collections::HashSet::new())
 }
 
 /// Intersects `ray` (in the parent's space) with `obj`, like rayshade's

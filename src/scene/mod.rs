@@ -88,6 +88,9 @@ pub struct Scene {
     pub atmosphere: Atmosphere,
     /// The World object: a list of everything instantiated at top level.
     pub world: Object,
+    /// No object's surface is transparent, so shadow rays can stop at the
+    /// first hit.
+    pub all_opaque: bool,
 }
 
 impl Scene {

@@ -15,7 +15,7 @@ mod surfprops;
 
 use crate::light::{Light, LightKind, coord_sys};
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
-use crate::object::{HitList, TraceStats, intersect};
+use crate::object::{HitList, TraceStats, intersect, occluded};
 use crate::random::Drand48;
 use crate::scene::Scene;
 use crate::scene::surface::Surface;
@@ -266,6 +266,14 @@ impl<'s> Shader<'s> {
             return Some(color);
         }
         ctx.stats.shadow_rays += 1;
+        if !self.opts.shadowtransp || self.scene.all_opaque {
+            // Any hit blocks the light: no need to find the nearest.
+            if occluded(&self.scene.world, ray, SHADOW_EPSILON, dist, &mut ctx.stats.trace) {
+                ctx.stats.shadow_hits += 1;
+                return None;
+            }
+            return Some(color);
+        }
         let Some((mut hits, mut s)) = self.trace(ray, SHADOW_EPSILON, dist, ctx.stats) else {
             return Some(color);
         };

@@ -9,7 +9,7 @@ use std::time::Instant;
 use rayshade::geom::{Aabox, Prim, Sphere, Triangle};
 use rayshade::math::{Bounds, EPSILON, FAR_AWAY, Ray, Vec3, vec3};
 use rayshade::object::bvh::Bvh;
-use rayshade::object::{Aggregate, HitList, ObjKind, Object, TraceStats, intersect};
+use rayshade::object::{Aggregate, HitList, ObjKind, Object, TraceStats, intersect, occluded};
 use rayshade::random::Drand48;
 
 /// Size of the primitive and ray sets of the primitive kernels: small
@@ -191,7 +191,7 @@ pub fn run(millions: f64) -> Vec<MicroResult> {
         query_count,
         |r| {
             let mut maxdist = FAR_AWAY;
-            bvh.traverse(
+            bvh.traverse::<false>(
                 r,
                 EPSILON,
                 &mut maxdist,
@@ -223,6 +223,33 @@ pub fn run(millions: f64) -> Vec<MicroResult> {
             let mut hits = HitList::new();
             let mut maxdist = FAR_AWAY;
             intersect(&world, r, &mut hits, EPSILON, &mut maxdist, &mut stats)
+        },
+    ));
+
+    // Shadow rays: from points inside the cloud to a light outside it,
+    // stopping at the first hit.
+    let light = vec3(10.0, -10.0, 20.0);
+    let mut rng = Rng::new(8);
+    let shadow: Vec<(Ray, f64)> = (0..BVH_RAYS)
+        .map(|_| {
+            let from = rng.in_cube();
+            let to_light = light - from;
+            (
+                Ray::new(from, to_light.normalized(), 0.0),
+                to_light.length(),
+            )
+        })
+        .collect();
+    let shadow_rays: Vec<Ray> = shadow.iter().map(|s| s.0).collect();
+    let mut k = 0;
+    out.push(queries(
+        "world occluded (10k spheres, shadow)",
+        &shadow_rays,
+        query_count,
+        |r| {
+            let maxdist = shadow[k % shadow.len()].1;
+            k += 1;
+            occluded(&world, r, EPSILON, maxdist, &mut stats)
         },
     ));
     out
@@ -286,7 +313,7 @@ mod tests {
                 .filter_map(|s| s.intersect(&r, EPSILON, FAR_AWAY))
                 .fold(FAR_AWAY, f64::min);
             let mut maxdist = FAR_AWAY;
-            bvh.traverse(
+            bvh.traverse::<false>(
                 &r,
                 EPSILON,
                 &mut maxdist,
