@@ -28,6 +28,10 @@ pub struct Options {
     pub stats_file: Option<String>,
     pub alpha_toggles: u32,
     pub threads: Option<usize>,
+    /// `-c`: continue an interrupted render.
+    pub resume: bool,
+    /// `-m`: alpha shows which pixels were supersampled.
+    pub samplemap: bool,
 }
 
 pub enum Parse {
@@ -230,12 +234,6 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         (None, Some(_)) => Some(Stereo::Right),
         (None, None) => None,
     };
-    if count("c") > 0 {
-        return Err("-c (continue an interrupted rendering) is not supported yet".into());
-    }
-    if count("m") > 0 {
-        return Err("-m (sample map) is not supported yet".into());
-    }
     let cpp_opts = match m.get_one::<String>("P") {
         Some(p) => parse_cpp_args(p).map_err(|e| format!("-P: {e}"))?,
         None => CppOptions::default(),
@@ -271,6 +269,8 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         stats_file,
         alpha_toggles: count("a"),
         threads: m.get_one::<usize>("threads").copied(),
+        resume: count("c") > 0,
+        samplemap: count("m") % 2 == 1,
     })))
 }
 

@@ -4,17 +4,21 @@
 mod cli;
 
 use std::io::{IsTerminal, Read, Write};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::process::ExitCode;
 use std::time::Instant;
 
 use rayshade::image::{Format, FrameSink, WriteOptions};
-use rayshade::render::RenderStats;
+use rayshade::render::{Checkpoint, RenderStats, checkpoint};
 use rayshade::{Diagnostic, LoadOptions, RenderSettings, Renderer, frame_to_picture, load_scene};
 
 /// Exit statuses (documented in the README).
 const EXIT_SCENE_ERROR: u8 = 1;
 const EXIT_USAGE: u8 = 2;
 const EXIT_OUTPUT_ERROR: u8 = 3;
+/// Stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
+const EXIT_INTERRUPTED: u8 = 130;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
@@ -153,29 +157,142 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
 
     let wopts = WriteOptions {
         gamma: settings.gamma,
-        alpha: cli::write_alpha(format, opts.alpha_toggles),
+        alpha: opts.samplemap || cli::write_alpha(format, opts.alpha_toggles),
         command_line: args.to_vec(),
         origin: (settings.minx, settings.yres - 1 - settings.maxy),
     };
     let nframes = settings.frames as usize;
-    let mut sink = FrameSink::new(out_path.as_deref().map(std::path::Path::new), format, nframes, &wopts)
-        .map_err(Failure::output)?;
+    let out_file = out_path.as_deref().map(std::path::Path::new);
+    // A single RLE file holding an animation cannot be continued part-way.
+    let resumable = out_file.is_some() && !(format.holds_animation() && nframes > 1);
+    let fingerprint = checkpoint::fingerprint(&[text.as_bytes(), format!("{settings:?}").as_bytes()]);
+    let mut resume = if opts.resume {
+        Some(load_resume(out_file, resumable, fingerprint, &settings)?)
+    } else {
+        None
+    };
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // If a handler cannot be installed, Ctrl-C simply stops the program.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let mut sink = FrameSink::new(out_file, format, nframes, &wopts).map_err(Failure::output)?;
     let mut total = RenderStats::default();
     let progress = cli::Progress::new(quiet, &settings);
     let trace_start = Instant::now();
     for f in 0..settings.frames {
         let frame_no = settings.start_frame + f;
+        // Frames before the interrupted one were written by the first run.
+        if resume.as_ref().is_some_and(|ck| frame_no < ck.frame) {
+            continue;
+        }
+        let ck = resume.take();
         progress.start_frame(frame_no);
-        let (frame, stats) = pool.install(|| renderer.render_frame(frame_no, &|n| progress.update(n)));
+        let result = pool.install(|| {
+            renderer.render_frame_resumable(frame_no, &|n| progress.update(n), &interrupted, ck)
+        });
         progress.finish_frame();
+        let (frame, stats) = match result {
+            Ok(done) => done,
+            Err(ck) => return Err(save_interrupted(&ck, out_file, resumable, format, nframes, &wopts, fingerprint, opts)),
+        };
         total.shade.add(&stats.shade);
         total.supersampled += stats.supersampled;
-        let pic = frame_to_picture(&frame).map_err(Failure::output)?;
+        let pic = picture(&frame, opts.samplemap)?;
         sink.write_frame(frame_no as usize, &pic).map_err(Failure::output)?;
     }
     sink.finish().map_err(Failure::output)?;
+    if let Some(out) = out_file {
+        let _ = std::fs::remove_file(checkpoint::resume_path(out));
+    }
     if verbose {
         let _ = writeln!(report, "{}", cli::stats_report(&total, trace_start.elapsed().as_secs_f64()));
     }
     Ok(())
+}
+
+fn picture(frame: &rayshade::Frame, samplemap: bool) -> Result<rayshade::image::Picture, Failure> {
+    let mut pic = frame_to_picture(frame).map_err(Failure::output)?;
+    if samplemap {
+        // Rayshade's sample map: opaque where the pixel was supersampled.
+        for (p, s) in pic.pixels.iter_mut().zip(&frame.supersampled) {
+            p[3] = if *s { 1.0 } else { 0.0 };
+        }
+    }
+    Ok(pic)
+}
+
+/// The state an earlier, interrupted run left for `-c`.
+fn load_resume(
+    out: Option<&std::path::Path>,
+    resumable: bool,
+    fingerprint: u64,
+    settings: &RenderSettings,
+) -> Result<Checkpoint, Failure> {
+    let Some(out) = out.filter(|_| resumable) else {
+        return Err(Failure::usage(
+            "-c continues a render into an output file (-O); an animation in one RLE file cannot be continued",
+        ));
+    };
+    let path = checkpoint::resume_path(out);
+    let bytes = std::fs::read(&path).map_err(|e| {
+        Failure::usage(format!(
+            "nothing to continue for {}: cannot read {} ({e})",
+            out.display(),
+            path.display()
+        ))
+    })?;
+    checkpoint::decode(&bytes, fingerprint, settings.width(), settings.height())
+        .map_err(|e| Failure::usage(format!("cannot continue from {}: {e}", path.display())))
+}
+
+/// Saves what an interrupted frame has so far, and says how to go on.
+#[allow(clippy::too_many_arguments)]
+fn save_interrupted(
+    ck: &Checkpoint,
+    out: Option<&std::path::Path>,
+    resumable: bool,
+    format: Format,
+    nframes: usize,
+    wopts: &WriteOptions,
+    fingerprint: u64,
+    opts: &cli::Options,
+) -> Failure {
+    let done = if ck.round == 0 {
+        format!("{:.0}% of the first pass", 100.0 * ck.progress())
+    } else {
+        format!("the first pass and {} refinement pass(es)", ck.round - 1)
+    };
+    let Some(out) = out.filter(|_| resumable) else {
+        return Failure {
+            message: format!("rayshade: interrupted after {done} of frame {}; nothing was written", ck.frame),
+            code: EXIT_INTERRUPTED,
+        };
+    };
+    let frame_file = rayshade::image::frame_path(out, ck.frame as usize, nframes);
+    let saved = picture(&ck.partial_frame(), opts.samplemap)
+        .map_err(|f| f.message)
+        .and_then(|pic| rayshade::image::write_picture(&frame_file, format, &pic, wopts))
+        .and_then(|()| {
+            let state = checkpoint::encode(ck, fingerprint);
+            rayshade::image::write_atomically(&checkpoint::resume_path(out), |f| {
+                f.write_all(&state).map_err(|e| e.to_string())
+            })
+        });
+    match saved {
+        Ok(()) => Failure {
+            message: format!(
+                "rayshade: interrupted after {done} of frame {}; the finished part is in {}.\n\
+                 rayshade: run the same command with -c to continue",
+                ck.frame,
+                frame_file.display()
+            ),
+            code: EXIT_INTERRUPTED,
+        },
+        Err(e) => Failure {
+            message: format!("rayshade: interrupted, and the work done could not be saved: {e}"),
+            code: EXIT_INTERRUPTED,
+        },
+    }
 }

@@ -231,7 +231,7 @@ impl Default for HitList<'_> {
 }
 
 /// Counters for the statistics report.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TraceStats {
     pub prim_tests: u64,
     pub prim_hits: u64,

@@ -15,7 +15,10 @@
 //! (frame, x, y), so the picture does not depend on the thread count.
 
 pub mod camera;
+pub mod checkpoint;
 pub mod settings;
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
@@ -65,10 +68,12 @@ pub struct Frame {
     pub width: usize,
     pub height: usize,
     pub pixels: Vec<Pixel>,
+    /// Which pixels got full sampling (rayshade's sample map, `-m`).
+    pub supersampled: Vec<bool>,
 }
 
 /// Statistics of a render.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RenderStats {
     pub shade: ShadeStats,
     pub supersampled: u64,
@@ -131,11 +136,81 @@ pub struct Renderer<'s> {
 
 /// Per-pixel sampling state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum PixState {
+pub enum PixState {
+    /// Not rendered yet.
+    Todo,
     /// One sample taken, in this slot.
     Single(usize),
     Super,
 }
+
+/// A finished pixel: index, value, state and the work it took.
+type Done = (usize, Pixel, PixState, RenderStats);
+
+/// The state of a frame in progress: enough to finish it later exactly as
+/// an uninterrupted render would.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    pub frame: i32,
+    pub width: usize,
+    pub height: usize,
+    pub pixels: Vec<Pixel>,
+    pub states: Vec<PixState>,
+    /// 0 during the first pass, then the number of the refinement pass.
+    pub round: u32,
+    /// Pixels of the current refinement pass still to sample, in order.
+    pub todo: Vec<u32>,
+    pub stats: RenderStats,
+}
+
+impl Checkpoint {
+    pub fn new(frame: i32, width: usize, height: usize) -> Checkpoint {
+        Checkpoint {
+            frame,
+            width,
+            height,
+            pixels: vec![Pixel::default(); width * height],
+            states: vec![PixState::Todo; width * height],
+            round: 0,
+            todo: Vec::new(),
+            stats: RenderStats::default(),
+        }
+    }
+
+    /// Stores finished pixels; returns whether all of them were finished.
+    fn absorb(&mut self, results: Vec<Option<Done>>) -> bool {
+        let mut complete = true;
+        for r in results {
+            match r {
+                Some((i, p, st, ps)) => {
+                    self.pixels[i] = p;
+                    self.states[i] = st;
+                    self.stats.shade.add(&ps.shade);
+                    self.stats.supersampled += ps.supersampled;
+                }
+                None => complete = false,
+            }
+        }
+        complete
+    }
+
+    /// Share of the first pass done, for messages.
+    pub fn progress(&self) -> f64 {
+        let done = self.states.iter().filter(|s| **s != PixState::Todo).count();
+        done as f64 / self.states.len().max(1) as f64
+    }
+
+    /// The frame as far as it is rendered (black where nothing is yet).
+    pub fn partial_frame(&self) -> Frame {
+        Frame {
+            width: self.width,
+            height: self.height,
+            pixels: self.pixels.clone(),
+            supersampled: self.states.iter().map(|s| *s == PixState::Super).collect(),
+        }
+    }
+}
+
 
 struct FrameTiming {
     frame: i32,
@@ -164,6 +239,23 @@ impl<'s> Renderer<'s> {
     /// Renders frame number `frame`; `progress` is called with the number of
     /// pixels finished so far in the current pass (from any thread).
     pub fn render_frame(&self, frame: i32, progress: &(dyn Fn(usize) + Sync)) -> (Frame, RenderStats) {
+        let never = AtomicBool::new(false);
+        match self.render_frame_resumable(frame, progress, &never, None) {
+            Ok(done) => done,
+            Err(_) => unreachable!("a render that is never cancelled completes"),
+        }
+    }
+
+    /// Like `render_frame`, but stops soon after `cancel` is set, returning
+    /// the work done so far; handing that back as `resume` finishes the frame
+    /// with exactly the pixels an uninterrupted render gives.
+    pub fn render_frame_resumable(
+        &self,
+        frame: i32,
+        progress: &(dyn Fn(usize) + Sync),
+        cancel: &AtomicBool,
+        resume: Option<Checkpoint>,
+    ) -> Result<(Frame, RenderStats), Box<Checkpoint>> {
         let s = self.settings;
         let timing = FrameTiming {
             frame,
@@ -174,102 +266,111 @@ impl<'s> Renderer<'s> {
             scene: self.scene,
             opts: &self.shade_opts,
         };
-        let done = std::sync::atomic::AtomicUsize::new(0);
-        // First pass: one sample per pixel, full sampling on the border.
-        let first: Vec<(Pixel, PixState, RenderStats)> = (0..w * h)
-            .into_par_iter()
-            .map(|i| {
-                let (x, y) = (i % w, i / w);
-                let mut stats = RenderStats::default();
-                let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-                let (mut pix, mut state) = self.single_sample(&shader, &timing, x, y, &mut stats);
-                if border {
-                    // Rayshade samples the first line from scratch and reuses
-                    // the single sample elsewhere on the border.
-                    let prev = if y == 0 { None } else { Some((pix, state)) };
-                    pix = self.full_sample(&shader, &timing, x, y, prev, &mut stats);
-                    state = PixState::Super;
-                }
-                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                if n % 1024 == 0 {
-                    progress(n);
-                }
-                (pix, state, stats)
-            })
-            .collect();
-        let mut stats = RenderStats::default();
-        let mut pixels: Vec<Pixel> = Vec::with_capacity(w * h);
-        let mut states: Vec<PixState> = Vec::with_capacity(w * h);
-        for (p, st, ps) in first {
-            pixels.push(p);
-            states.push(st);
-            stats.shade.add(&ps.shade);
-            stats.supersampled += ps.supersampled;
+        let mut ck = match resume {
+            Some(c) if c.frame == frame && c.width == w && c.height == h => c,
+            _ => Checkpoint::new(frame, w, h),
+        };
+        if ck.round == 0 {
+            // First pass: one sample per pixel, full sampling on the border.
+            let done = AtomicUsize::new(ck.states.iter().filter(|s| **s != PixState::Todo).count());
+            let todo: Vec<usize> = (0..w * h).filter(|&i| ck.states[i] == PixState::Todo).collect();
+            let results: Vec<Option<Done>> = todo
+                .into_par_iter()
+                .map(|i| {
+                    if cancel.load(Ordering::Relaxed) {
+                        return None;
+                    }
+                    let (x, y) = (i % w, i / w);
+                    let mut stats = RenderStats::default();
+                    let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+                    let (mut pix, mut state) = self.single_sample(&shader, &timing, x, y, &mut stats);
+                    if border {
+                        // Rayshade samples the first line from scratch and
+                        // reuses the single sample elsewhere on the border.
+                        let prev = if y == 0 { None } else { Some((pix, state)) };
+                        pix = self.full_sample(&shader, &timing, x, y, prev, &mut stats);
+                        state = PixState::Super;
+                    }
+                    let n = done.fetch_add(1, Ordering::Relaxed);
+                    if n % 1024 == 0 {
+                        progress(n);
+                    }
+                    Some((i, pix, state, stats))
+                })
+                .collect();
+            if !ck.absorb(results) {
+                return Err(Box::new(ck));
+            }
+            ck.round = 1;
         }
         if self.sampling.side > 1 {
-            self.refine(&shader, &timing, w, h, &mut pixels, &mut states, &mut stats);
+            loop {
+                if ck.todo.is_empty() {
+                    ck.todo = self.contrast_pass(w, h, &ck.pixels, &ck.states);
+                    if ck.todo.is_empty() {
+                        break;
+                    }
+                }
+                let work = std::mem::take(&mut ck.todo);
+                let results: Vec<Option<Done>> = work
+                    .par_iter()
+                    .map(|&i| {
+                        let i = i as usize;
+                        if cancel.load(Ordering::Relaxed) {
+                            return None;
+                        }
+                        let mut st = RenderStats::default();
+                        let prev = Some((ck.pixels[i], ck.states[i]));
+                        let p = self.full_sample(&shader, &timing, i % w, i / w, prev, &mut st);
+                        Some((i, p, PixState::Super, st))
+                    })
+                    .collect();
+                // What was not done stays to do, in the same order.
+                ck.todo = work
+                    .iter()
+                    .zip(&results)
+                    .filter(|(_, r)| r.is_none())
+                    .map(|(&i, _)| i)
+                    .collect();
+                ck.absorb(results);
+                if !ck.todo.is_empty() {
+                    return Err(Box::new(ck));
+                }
+                ck.round += 1;
+            }
         }
-        (
+        let supersampled = ck.states.iter().map(|s| *s == PixState::Super).collect();
+        Ok((
             Frame {
                 width: w,
                 height: h,
-                pixels,
+                pixels: ck.pixels,
+                supersampled,
             },
-            stats,
-        )
+            ck.stats,
+        ))
     }
 
-    /// Repeats contrast passes until no new pixel needs supersampling.
-    #[allow(clippy::too_many_arguments)]
-    fn refine(
-        &self,
-        shader: &Shader,
-        timing: &FrameTiming,
-        w: usize,
-        h: usize,
-        pixels: &mut [Pixel],
-        states: &mut [PixState],
-        stats: &mut RenderStats,
-    ) {
+    /// The pixels a contrast pass sends to full sampling: each interior pixel
+    /// whose four-neighbourhood has excessive contrast, with its neighbours,
+    /// unless already supersampled. In pixel order.
+    fn contrast_pass(&self, w: usize, h: usize, pixels: &[Pixel], states: &[PixState]) -> Vec<u32> {
         let contrast = self.settings.contrast;
-        loop {
-            let mut todo = vec![false; w * h];
-            let mut any = false;
-            for y in 1..h.saturating_sub(1) {
-                for x in 1..w - 1 {
-                    let i = y * w + x;
-                    let around = [i - w, i - 1, i, i + 1, i + w];
-                    if !excessive_contrast(&around.map(|j| pixels[j].color), contrast) {
-                        continue;
-                    }
+        let mut todo = vec![false; w * h];
+        for y in 1..h.saturating_sub(1) {
+            for x in 1..w - 1 {
+                let i = y * w + x;
+                let around = [i - w, i - 1, i, i + 1, i + w];
+                if excessive_contrast(&around.map(|j| pixels[j].color), contrast) {
                     for j in around {
-                        if states[j] != PixState::Super && !todo[j] {
+                        if states[j] != PixState::Super {
                             todo[j] = true;
-                            any = true;
                         }
                     }
                 }
             }
-            if !any {
-                return;
-            }
-            let work: Vec<usize> = (0..w * h).filter(|&i| todo[i]).collect();
-            let results: Vec<(usize, Pixel, RenderStats)> = work
-                .par_iter()
-                .map(|&i| {
-                    let mut st = RenderStats::default();
-                    let prev = Some((pixels[i], states[i]));
-                    let p = self.full_sample(shader, timing, i % w, i / w, prev, &mut st);
-                    (i, p, st)
-                })
-                .collect();
-            for (i, p, st) in results {
-                pixels[i] = p;
-                states[i] = PixState::Super;
-                stats.shade.add(&st.shade);
-                stats.supersampled += st.supersampled;
-            }
         }
+        (0..w * h).filter(|&i| todo[i]).map(|i| i as u32).collect()
     }
 
     fn sample_time(&self, timing: &FrameTiming, number: i32, rng: &mut Drand48) -> f64 {
@@ -361,6 +462,7 @@ impl<'s> Renderer<'s> {
         stats.supersampled += 1;
         let (mut acc, skip) = match prev {
             Some((_, PixState::Super)) => return prev.map(|p| p.0).unwrap_or_default(),
+            Some((_, PixState::Todo)) | None => (Pixel::default(), None),
             Some((p, PixState::Single(slot))) => {
                 if sm.side == 1 {
                     return p;
@@ -374,7 +476,6 @@ impl<'s> Renderer<'s> {
                     Some(slot),
                 )
             }
-            None => (Pixel::default(), None),
         };
         let mut rng = Drand48::for_pixel(timing.frame as u32, x as u32, y as u32, 1);
         let xp = (x as i32 + s.minx) as f64;

@@ -38,7 +38,7 @@ pub struct ShadeOptions {
 }
 
 /// Counters for the statistics report, one set per thread.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ShadeStats {
     pub eye_rays: u64,
     pub shadow_rays: u64,

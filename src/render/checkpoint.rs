@@ -1,0 +1,173 @@
+//! Saving and loading an interrupted frame (`-c` continues from it).
+//!
+//! The file holds everything `Renderer::render_frame_resumable` needs to
+//! finish the frame exactly as an uninterrupted render would, plus a
+//! fingerprint of the scene and settings so a different scene is refused.
+
+use std::path::{Path, PathBuf};
+
+use super::{Checkpoint, PixState, Pixel};
+use crate::math::rgb;
+
+const MAGIC: &[u8; 16] = b"rayshade-resume\x01";
+
+/// Where the resume state for an output file is kept.
+pub fn resume_path(output: &Path) -> PathBuf {
+    let mut name = output.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".rayshade-resume");
+    output.with_file_name(name)
+}
+
+/// FNV-1a over the pieces that decide the picture.
+pub fn fingerprint(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in p.iter().chain(&[0xffu8]) {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+pub fn encode(ck: &Checkpoint, fingerprint: u64) -> Vec<u8> {
+    let n = ck.width * ck.height;
+    let mut out = Vec::with_capacity(64 + n * 34 + ck.todo.len() * 4);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&fingerprint.to_le_bytes());
+    out.extend_from_slice(&ck.frame.to_le_bytes());
+    out.extend_from_slice(&(ck.width as u64).to_le_bytes());
+    out.extend_from_slice(&(ck.height as u64).to_le_bytes());
+    out.extend_from_slice(&ck.round.to_le_bytes());
+    for p in &ck.pixels {
+        for v in [p.color.r, p.color.g, p.color.b, p.alpha] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for s in &ck.states {
+        let code: u16 = match s {
+            PixState::Todo => 0,
+            PixState::Super => 1,
+            PixState::Single(slot) => 2 + *slot as u16,
+        };
+        out.extend_from_slice(&code.to_le_bytes());
+    }
+    out.extend_from_slice(&(ck.todo.len() as u64).to_le_bytes());
+    for t in &ck.todo {
+        out.extend_from_slice(&t.to_le_bytes());
+    }
+    out
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.b.len()).ok_or("the file is truncated")?;
+        let s = &self.b[self.at..end];
+        self.at = end;
+        Ok(s)
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+    }
+    fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+    }
+}
+
+/// Decodes a resume file, checking it belongs to the same scene and
+/// settings (`fingerprint`) and to a frame of `width` x `height`.
+pub fn decode(bytes: &[u8], fingerprint: u64, width: usize, height: usize) -> Result<Checkpoint, String> {
+    let mut r = Reader { b: bytes, at: 0 };
+    if r.take(MAGIC.len())? != MAGIC {
+        return Err("this is not a rayshade resume file".into());
+    }
+    if r.u64()? != fingerprint {
+        return Err("the scene or the options differ from those of the interrupted render".into());
+    }
+    let frame = r.u32()? as i32;
+    let (w, h) = (r.u64()? as usize, r.u64()? as usize);
+    if (w, h) != (width, height) {
+        return Err(format!("the interrupted render is {w} x {h}, this one {width} x {height}"));
+    }
+    let round = r.u32()?;
+    let n = w * h;
+    // Sizes are checked against the file before anything is allocated.
+    if bytes.len() < r.at + n * 34 {
+        return Err("the file is truncated".into());
+    }
+    let mut pixels = Vec::with_capacity(n);
+    for _ in 0..n {
+        let (cr, cg, cb, a) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
+        pixels.push(Pixel {
+            color: rgb(cr, cg, cb),
+            alpha: a,
+        });
+    }
+    let mut states = Vec::with_capacity(n);
+    for _ in 0..n {
+        let c = u16::from_le_bytes(r.take(2)?.try_into().expect("2 bytes"));
+        states.push(match c {
+            0 => PixState::Todo,
+            1 => PixState::Super,
+            s => PixState::Single(s as usize - 2),
+        });
+    }
+    let len = r.u64()? as usize;
+    if len > n || bytes.len() < r.at + len * 4 {
+        return Err("the file is truncated".into());
+    }
+    let mut todo = Vec::with_capacity(len);
+    for _ in 0..len {
+        let t = r.u32()?;
+        if t as usize >= n {
+            return Err("the file is corrupt".into());
+        }
+        todo.push(t);
+    }
+    Ok(Checkpoint {
+        frame,
+        width: w,
+        height: h,
+        pixels,
+        states,
+        round,
+        todo,
+        stats: Default::default(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_refusals() {
+        let mut ck = Checkpoint::new(3, 4, 2);
+        ck.pixels[5].color = rgb(0.25, 0.5, 0.125);
+        ck.pixels[5].alpha = 1.0;
+        ck.states[5] = PixState::Single(7);
+        ck.states[6] = PixState::Super;
+        ck.round = 2;
+        ck.todo = vec![1, 2];
+        let bytes = encode(&ck, 42);
+        assert_eq!(decode(&bytes, 42, 4, 2).unwrap(), ck);
+        assert!(decode(&bytes, 43, 4, 2).unwrap_err().contains("differ"));
+        assert!(decode(&bytes, 42, 2, 4).is_err());
+        assert!(decode(&bytes[..bytes.len() - 3], 42, 4, 2).unwrap_err().contains("truncated"));
+        assert!(decode(b"garbage", 42, 4, 2).is_err());
+    }
+
+    #[test]
+    fn resume_file_sits_beside_the_output() {
+        assert_eq!(resume_path(Path::new("/a/b/out.png")), Path::new("/a/b/out.png.rayshade-resume"));
+        assert_ne!(fingerprint(&[b"a", b"bc"]), fingerprint(&[b"ab", b"c"]));
+    }
+}

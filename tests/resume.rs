@@ -1,0 +1,98 @@
+//! Interrupting a render with SIGINT saves the work done; `-c` finishes it
+//! with exactly the bytes an uninterrupted render writes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rayshade"))
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rayshade-resume-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const SCENE: &str = "
+sample 3 jitter
+light .7 area -4 -4 8  4 -4 8 4  -4 4 8 4
+plane ambient .1 .1 .1 diffuse .6 .6 .6 reflect .3 specular .5 .5 .5 0 0 0 0 0 1
+	texture checker diffuse .9 .2 .1
+sphere ambient .1 .1 .1 diffuse .2 .2 .6 specular .9 .9 .9 reflect .7 1.5 0 0 1.5
+sphere ambient .1 .1 .1 diffuse .7 .7 .2 1 2.5 1 1 texture marble
+";
+
+fn render(dir: &Path, res: u32, extra: &[&str]) -> std::process::Output {
+    bin()
+        .current_dir(dir)
+        .args(["-q", "-R", &res.to_string(), &res.to_string()])
+        .args(extra)
+        .args(["-O", "out.png", "s.ray"])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn interrupted_render_continues_to_identical_bytes() {
+    let dir = scratch("int");
+    std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    // Find a size and delay at which the signal arrives mid-render.
+    for (res, delay_ms) in [(300u32, 150u64), (500, 200), (800, 300), (1200, 400)] {
+        let reference = render(&dir, res, &[]);
+        assert!(reference.status.success());
+        let expected = std::fs::read(dir.join("out.png")).unwrap();
+        std::fs::remove_file(dir.join("out.png")).unwrap();
+
+        let child = bin()
+            .current_dir(&dir)
+            .args(["-q", "-R", &res.to_string(), &res.to_string(), "-O", "out.png", "s.ray"])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+        let o = child.wait_with_output().unwrap();
+        if o.status.success() {
+            // Finished before the signal: try a bigger render.
+            std::fs::remove_file(dir.join("out.png")).unwrap();
+            continue;
+        }
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(130), "{err}");
+        assert!(err.contains("interrupted") && err.contains("-c"), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        // The finished part is a valid picture of the right size.
+        let partial = image::open(dir.join("out.png")).unwrap();
+        assert_eq!(partial.width(), res);
+        assert!(dir.join("out.png.rayshade-resume").exists());
+
+        // A different scene is refused.
+        std::fs::write(dir.join("other.ray"), "sphere 1 0 0 0\n").unwrap();
+        let refused = bin()
+            .current_dir(&dir)
+            .args(["-q", "-c", "-R", &res.to_string(), &res.to_string(), "-O", "out.png", "other.ray"])
+            .output()
+            .unwrap();
+        assert!(!refused.status.success());
+        assert!(String::from_utf8_lossy(&refused.stderr).contains("differ"));
+
+        let resumed = render(&dir, res, &["-c"]);
+        assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+        assert!(std::fs::read(dir.join("out.png")).unwrap() == expected, "continued render differs");
+        assert!(!dir.join("out.png.rayshade-resume").exists(), "resume state left behind");
+        return;
+    }
+    panic!("every render finished before the signal arrived");
+}
+
+#[test]
+fn continue_without_an_interrupted_render_is_an_error() {
+    let dir = scratch("none");
+    std::fs::write(dir.join("s.ray"), "sphere 1 0 0 0\n").unwrap();
+    let o = render(&dir, 16, &["-c"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nothing to continue"));
+}
