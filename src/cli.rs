@@ -80,7 +80,7 @@ fn command() -> Command {
         .arg(flag("n", 'n', "Toggle shadows off"))
         .arg(value("O", 'O', "outfile", "Output file name (format from the extension)"))
         .arg(flag("o", 'o', "Toggle the effect of opacity on shadows"))
-        .arg(value("P", 'P', "cpp-args", "Options for the C preprocessor (-D, -U, -I)"))
+        .arg(value("P", 'P', "cpp-args", "Options for the C preprocessor (-D, -U, -I)").allow_hyphen_values(true))
         .arg(flag("p", 'p', "Preview quality: no shadows, depth 0, one sample"))
         .arg(flag("q", 'q', "Run quietly (no warnings, no progress)"))
         .arg(
@@ -437,6 +437,7 @@ impl Progress {
             if let Ok(mut l) = l.lock() {
                 let line = done / self.width.max(1);
                 while l.next < line {
+                    // Lines are numbered as rayshade numbers them.
                     if l.next % l.freq == 0 {
                         eprintln!("Finished line {}", l.next as i32 + l.miny);
                     }

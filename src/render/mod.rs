@@ -291,8 +291,8 @@ impl<'s> Renderer<'s> {
                         pix = self.full_sample(&shader, &timing, x, y, prev, &mut stats);
                         state = PixState::Super;
                     }
-                    let n = done.fetch_add(1, Ordering::Relaxed);
-                    if n % 1024 == 0 {
+                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    if n % w == 0 {
                         progress(n);
                     }
                     Some((i, pix, state, stats))
@@ -301,6 +301,7 @@ impl<'s> Renderer<'s> {
             if !ck.absorb(results) {
                 return Err(Box::new(ck));
             }
+            progress(w * h);
             ck.round = 1;
         }
         if self.sampling.side > 1 {

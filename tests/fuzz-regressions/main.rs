@@ -1,0 +1,147 @@
+//! Inputs found by the fuzz targets in fuzz/ (crashes, hangs, slow or
+//! memory-hungry inputs), kept as regression tests. Each subfolder is named
+//! after the target that found its inputs and runs them through the same
+//! library calls as that target (fuzz/fuzz_targets/TARGET.rs):
+//!
+//! - `cpp/`: the built-in preprocessor;
+//! - `parse/`: lexer and parser with the preprocessor off;
+//! - `render/`: the whole pipeline at 4x4, every output format in memory;
+//! - `raster/`: the image-texture decoders.
+//!
+//! An input passes when it gives a value or an error within the time limit,
+//! without a panic. Each runs on a thread with the main thread's 8 MiB
+//! stack, as in the `rayshade` command. Add a file by copying the fuzzer's
+//! artifact into the right folder (any name; `README.md` files are skipped)
+//! with the minimized input (`cargo fuzz tmin`) where possible.
+//!
+//! The data files scenes may name (hill.hf, planet.map, ...) are not at
+//! hand here, so inputs are run from a scratch folder; an input that needs
+//! one gets the "cannot open" error path, which must not panic either.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use rayshade::image::{Format, WriteOptions, write_to};
+use rayshade::lang::cpp::{CppOptions, decode_lossy, preprocess};
+use rayshade::{LoadOptions, Overrides, Preprocessor, RenderSettings, Renderer, frame_to_picture, load_scene};
+
+/// Longest any single input may take in a release build.
+const TIME_LIMIT: Duration = Duration::from_secs(20);
+
+fn cpp(data: &[u8]) {
+    let (text, _) = decode_lossy("fuzz.ray", data);
+    if let Ok((pre, _)) = preprocess("fuzz.ray", &text, &CppOptions::default()) {
+        let n = pre.line_count();
+        for line in 1..=n.saturating_add(1).min(10_000) {
+            let _ = pre.location(line, 1, 1);
+        }
+    }
+}
+
+fn parse(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    let opts = LoadOptions {
+        preprocessor: Preprocessor::Off,
+        ..Default::default()
+    };
+    match load_scene("fuzz.ray", &text, &opts) {
+        Ok(p) => p.warnings.iter().for_each(|w| drop(w.to_string())),
+        Err(d) => drop(d.to_string()),
+    }
+}
+
+fn render(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    let Ok(parsed) = load_scene("fuzz.ray", &text, &LoadOptions::default()) else {
+        return;
+    };
+    let overrides = Overrides {
+        resolution: Some((4, 4)),
+        samples: Some(2),
+        maxdepth: Some(3),
+        frames: Some(1),
+        ..Default::default()
+    };
+    let Ok(settings) = RenderSettings::resolve(&parsed.scene.settings, &overrides) else {
+        return;
+    };
+    let Ok(renderer) = Renderer::new(&parsed.scene, &settings) else {
+        return;
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let (frame, _) = pool.install(|| renderer.render_frame(settings.start_frame, &|_| {}));
+    assert_eq!(frame.pixels.len(), frame.width * frame.height);
+    let Ok(pic) = frame_to_picture(&frame) else {
+        return;
+    };
+    for format in [Format::Png, Format::Ppm, Format::Mtv, Format::Rle, Format::Exr] {
+        let _ = write_to(Vec::new(), format, &pic, &WriteOptions::default());
+    }
+}
+
+fn raster(data: &[u8]) {
+    if let Ok(r) = rayshade::image::read::decode(data) {
+        assert_eq!(r.data.len(), r.width * r.height * r.channels);
+        let _ = r.get(r.width, r.height, r.channels);
+    }
+}
+
+fn inputs(target: &str) -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz-regressions").join(target);
+    let mut v: Vec<PathBuf> = match std::fs::read_dir(&dir) {
+        Ok(rd) => rd.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect(),
+        Err(_) => Vec::new(),
+    };
+    v.retain(|p| p.file_name().is_some_and(|n| n != "README.md"));
+    v.sort();
+    v
+}
+
+/// Runs every input of `target` through `f`, each on its own 8 MiB thread,
+/// and reports all failures together.
+fn run_all(target: &str, f: fn(&[u8])) {
+    // Scenes name data files relative to the working folder: give them an
+    // empty one so nothing in the repository is read or written by accident.
+    // Only tests of this binary change it, and they all want the same one.
+    let work = std::env::temp_dir().join(format!("rayshade-fuzz-regressions-{}", std::process::id()));
+    std::fs::create_dir_all(&work).unwrap();
+    std::env::set_current_dir(&work).unwrap();
+    let mut failures = Vec::new();
+    for path in inputs(target) {
+        let data = std::fs::read(&path).unwrap();
+        let start = Instant::now();
+        let outcome = std::thread::Builder::new()
+            .stack_size(8 << 20)
+            .spawn(move || f(&data))
+            .unwrap()
+            .join();
+        let took = start.elapsed();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if outcome.is_err() {
+            failures.push(format!("{target}/{name}: panicked"));
+        } else if took > TIME_LIMIT {
+            failures.push(format!("{target}/{name}: took {took:?} (limit {TIME_LIMIT:?})"));
+        }
+    }
+    assert!(failures.is_empty(), "fuzz regressions failed:\n{}", failures.join("\n"));
+}
+
+#[test]
+fn cpp_inputs() {
+    run_all("cpp", cpp);
+}
+
+#[test]
+fn parse_inputs() {
+    run_all("parse", parse);
+}
+
+#[test]
+fn render_inputs() {
+    run_all("render", render);
+}
+
+#[test]
+fn raster_inputs() {
+    run_all("raster", raster);
+}
