@@ -371,3 +371,52 @@ fn non_finite_transformations_are_reported() {
         assert!(r.stderr.contains("scene.ray:2:"), "{tag}: exit {:?}, no diagnostic naming the line:\n{}", r.code, r.stderr);
     }
 }
+
+#[test]
+fn unusual_characters_give_clean_errors() {
+    for (tag, scene) in [
+        ("multibyte", "sphere 1 0 0 0 /* ééééé */ box é\n".to_string()),
+        ("wide-before-error", format!("/*{}*/ sphere eyep\n", "日本".repeat(200))),
+        ("wide-after-error", format!("sphere 1 0 0 0 {}\n", "日".repeat(500))),
+        ("nul", "sphere 1 0 0 0\0 box\n".to_string()),
+        ("bom", "\u{feff}sphere 1 0 0 0\n".to_string()),
+        ("long-name", format!("sphere {} 1 0 0 0\n", "a".repeat(100_000))),
+        ("long-number", format!("sphere {} 0 0 0\n", "9".repeat(100_000))),
+    ] {
+        let r = run(tag, &scene, &[], SHORT);
+        assert_refused(&r, 1, &["scene.ray:1:"]);
+    }
+}
+
+/// Reported: command-line values that make no sense are accepted and give
+/// a black, white or odd picture with exit status 0, where rayshade's
+/// settings errors are exit status 2 (README): gamma 0, negative or NaN
+/// (`-G`; all black / all white), a NaN eye separation (`-E nan -l`; black),
+/// 0 or negative samples (`-S 0`), a NaN crop window (`-X nan 1 0 1`), and
+/// a start frame whose frame numbers overflow (`-A 2147483647 -N 2` writes
+/// `out.18446744071562067968.png`: main.rs `settings.start_frame + f` wraps).
+/// (render/settings.rs `RenderSettings::resolve`, main.rs.) Also
+/// `--threads 100000` spends its time starting threads (5,000 threads take
+/// 25 s for an 8x8 picture; 100,000 run out of memory or pids) instead of
+/// being refused or capped (main.rs thread pool).
+#[test]
+#[ignore = "bug: absurd -G, -E, -S, -X, -A and --threads values are accepted (render/settings.rs, main.rs)"]
+fn absurd_command_line_values_are_refused() {
+    let scene = "screen 8 8\nsphere 1 0 0 0\n";
+    for args in [
+        &["-G", "0"][..],
+        &["-G", "-1"],
+        &["-G", "nan"],
+        &["-G", "inf"],
+        &["-E", "nan", "-l"],
+        &["-S", "0"],
+        &["-S", "-3"],
+        &["-X", "nan", "1", "0", "1"],
+        &["-A", "2147483647", "-N", "2"],
+        &["--threads", "100000"],
+    ] {
+        let r = run("cli", scene, args, SHORT);
+        assert_eq!(r.code, Some(2), "{args:?}: expected exit status 2 (None = killed after {:?}):\n{}", r.elapsed, r.stderr);
+        assert!(!r.stderr.contains("panicked"), "{args:?}: {}", r.stderr);
+    }
+}

@@ -121,16 +121,24 @@ impl Aggregate {
         hit
     }
 
-    fn occluded(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> bool {
-        if self.unbounded.iter().any(|&i| occluded(&self.children[i], ray, mindist, maxdist, stats)) {
-            return true;
+    fn occluded<'a>(
+        &'a self,
+        ray: &Ray,
+        hits: &mut HitList<'a>,
+        mindist: f64,
+        maxdist: f64,
+        stats: &mut TraceStats,
+    ) -> bool {
+        for &i in &self.unbounded {
+            if occluded(&self.children[i], ray, hits, mindist, maxdist, stats) {
+                return true;
+            }
         }
         let mut m = maxdist;
         let children = &self.children;
-        self.bvh
-            .traverse::<true>(ray, mindist, &mut m, stats, |i, maxdist, stats| {
-                occluded(&children[i], ray, mindist, *maxdist, stats)
-            })
+        self.bvh.traverse::<true>(ray, mindist, &mut m, stats, |i, maxdist, stats| {
+            occluded(&children[i], ray, hits, mindist, *maxdist, stats)
+        })
     }
 }
 
@@ -336,8 +344,16 @@ impl Object {
 
 /// Whether anything of `obj` lies on `ray` strictly between `mindist` and
 /// `maxdist` (in the parent's space). Stops at the first hit found, which
-/// is all an opaque shadow needs.
-pub fn occluded(obj: &Object, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> bool {
+/// is all an opaque shadow needs; `hits` then holds the path to it (its
+/// distances are not the nearest).
+pub fn occluded<'a>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    maxdist: f64,
+    stats: &mut TraceStats,
+) -> bool {
     if obj.check_bounds
         && let Some(b) = &obj.bounds
     {
@@ -357,18 +373,31 @@ pub fn occluded(obj: &Object, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut
         nmin *= distfact;
         nmax *= distfact;
     }
-    match &obj.kind {
+    let hit = match &obj.kind {
         ObjKind::Prim(p) => {
             stats.prim_tests += 1;
-            let hit = p.intersect(&newray, nmin, nmax).is_some();
-            stats.prim_hits += hit as u64;
-            hit
+            match p.intersect(&newray, nmin, nmax) {
+                Some(d) => {
+                    stats.prim_hits += 1;
+                    hits.len = 0;
+                    hits.ray = newray;
+                    hits.mindist = nmin;
+                    hits.dist = d;
+                    hits.enter = Enter::Unknown;
+                    true
+                }
+                None => false,
+            }
         }
-        ObjKind::Aggregate(a) => a.occluded(&newray, nmin, nmax, stats),
+        ObjKind::Aggregate(a) => a.occluded(&newray, hits, nmin, nmax, stats),
         // Whether a CSG solid is there takes its full classification.
-        ObjKind::Csg(c) => c.intersect(&newray, &mut HitList::new(), nmin, &mut nmax, stats),
-        ObjKind::Instance(o) => occluded(o, &newray, nmin, nmax, stats),
+        ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
+        ObjKind::Instance(o) => occluded(o, &newray, hits, nmin, nmax, stats),
+    };
+    if hit {
+        hits.push(obj);
     }
+    hit
 }
 
 /// Whether any object of the tree has a surface that lets light through

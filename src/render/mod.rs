@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use crate::math::{Color, EPSILON};
 use crate::random::Drand48;
 use crate::scene::Scene;
-use crate::shade::{RayInfo, ShadeCtx, ShadeOptions, ShadeStats, Shader};
+use crate::shade::{RayInfo, ShadeCtx, ShadeOptions, ShadeStats, Shader, ShadowCache};
 use camera::Camera;
 use settings::RenderSettings;
 
@@ -276,19 +276,19 @@ impl<'s> Renderer<'s> {
             let todo: Vec<usize> = (0..w * h).filter(|&i| ck.states[i] == PixState::Todo).collect();
             let results: Vec<Option<Done>> = todo
                 .into_par_iter()
-                .map(|i| {
+                .map_init(|| self.new_cache(), |cache, i| {
                     if cancel.load(Ordering::Relaxed) {
                         return None;
                     }
                     let (x, y) = (i % w, i / w);
                     let mut stats = RenderStats::default();
                     let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-                    let (mut pix, mut state) = self.single_sample(&shader, &timing, x, y, &mut stats);
+                    let (mut pix, mut state) = self.single_sample(&shader, &timing, x, y, cache, &mut stats);
                     if border {
                         // Rayshade samples the first line from scratch and
                         // reuses the single sample elsewhere on the border.
                         let prev = if y == 0 { None } else { Some((pix, state)) };
-                        pix = self.full_sample(&shader, &timing, x, y, prev, &mut stats);
+                        pix = self.full_sample(&shader, &timing, x, y, prev, cache, &mut stats);
                         state = PixState::Super;
                     }
                     let n = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -315,14 +315,14 @@ impl<'s> Renderer<'s> {
                 let work = std::mem::take(&mut ck.todo);
                 let results: Vec<Option<Done>> = work
                     .par_iter()
-                    .map(|&i| {
+                    .map_init(|| self.new_cache(), |cache, &i| {
                         let i = i as usize;
                         if cancel.load(Ordering::Relaxed) {
                             return None;
                         }
                         let mut st = RenderStats::default();
                         let prev = Some((ck.pixels[i], ck.states[i]));
-                        let p = self.full_sample(&shader, &timing, i % w, i / w, prev, &mut st);
+                        let p = self.full_sample(&shader, &timing, i % w, i / w, prev, cache, &mut st);
                         Some((i, p, PixState::Super, st))
                     })
                     .collect();
@@ -374,6 +374,12 @@ impl<'s> Renderer<'s> {
         (0..w * h).filter(|&i| todo[i]).map(|i| i as u32).collect()
     }
 
+    /// A shadow cache for one worker thread. Caching never changes the
+    /// picture, so it may be shared across pixels in any order.
+    fn new_cache(&self) -> ShadowCache<'s> {
+        ShadowCache::new(self.scene.lights.len(), self.settings.maxdepth, self.settings.cache)
+    }
+
     fn sample_time(&self, timing: &FrameTiming, number: i32, rng: &mut Drand48) -> f64 {
         let s = self.settings;
         if s.shutter <= 0.0 {
@@ -386,13 +392,14 @@ impl<'s> Renderer<'s> {
     /// One eye ray through screen position (u, v) with sample `number`.
     fn sample_screen(
         &self,
-        shader: &Shader,
+        shader: &Shader<'s>,
         u: f64,
         v: f64,
         time: f64,
         frame: i32,
         number: i32,
         rng: &mut Drand48,
+        cache: &mut ShadowCache<'s>,
         stats: &mut RenderStats,
     ) -> Pixel {
         let lens = if self.camera.has_aperture() {
@@ -415,6 +422,7 @@ impl<'s> Renderer<'s> {
         let mut ctx = ShadeCtx {
             rng,
             stats: &mut stats.shade,
+            cache,
         };
         let (color, hit) = shader.ray_color(&ray, info, Color::WHITE, &mut ctx);
         Pixel {
@@ -425,10 +433,11 @@ impl<'s> Renderer<'s> {
 
     fn single_sample(
         &self,
-        shader: &Shader,
+        shader: &Shader<'s>,
         timing: &FrameTiming,
         x: usize,
         y: usize,
+        cache: &mut ShadowCache<'s>,
         stats: &mut RenderStats,
     ) -> (Pixel, PixState) {
         let s = self.settings;
@@ -444,18 +453,19 @@ impl<'s> Renderer<'s> {
         }
         let number = sm.numbers[slot];
         let time = self.sample_time(timing, number, &mut rng);
-        let p = self.sample_screen(shader, u, v, time, timing.frame, number, &mut rng, stats);
+        let p = self.sample_screen(shader, u, v, time, timing.frame, number, &mut rng, cache, stats);
         (p, PixState::Single(slot))
     }
 
     /// All samples of a pixel, reusing the single sample already taken.
     fn full_sample(
         &self,
-        shader: &Shader,
+        shader: &Shader<'s>,
         timing: &FrameTiming,
         x: usize,
         y: usize,
         prev: Option<(Pixel, PixState)>,
+        cache: &mut ShadowCache<'s>,
         stats: &mut RenderStats,
     ) -> Pixel {
         let s = self.settings;
@@ -493,7 +503,7 @@ impl<'s> Renderer<'s> {
                     };
                     let number = sm.numbers[slot];
                     let time = self.sample_time(timing, number, &mut rng);
-                    let p = self.sample_screen(shader, su, sv, time, timing.frame, number, &mut rng, stats);
+                    let p = self.sample_screen(shader, su, sv, time, timing.frame, number, &mut rng, cache, stats);
                     let wgt = sm.filter[xs][ys];
                     acc.color += p.color.scale(wgt);
                     acc.alpha += p.alpha * wgt;

@@ -11,9 +11,11 @@
 //! above the cutoff. Atmospheric effects apply to rays outside every object.
 
 pub mod atmosphere;
+pub mod cache;
 mod surfprops;
 
 use crate::light::{Light, LightKind, coord_sys};
+pub use cache::{Occluder, ShadowCache};
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
 use crate::object::{HitList, TraceStats, intersect, occluded};
 use crate::random::Drand48;
@@ -24,6 +26,14 @@ pub use surfprops::{SurfPoint, compute_surf_props, shading_surface};
 
 /// Rayshade's SHADOW_EPSILON: shadow rays ignore hits closer than this.
 const SHADOW_EPSILON: f64 = 4.0 * EPSILON;
+
+/// A light and where its shadow-cache slot is.
+#[derive(Clone, Copy)]
+struct LightRef<'s> {
+    light: &'s Light,
+    index: usize,
+    depth: i32,
+}
 
 /// Shading options resolved from the command line, the file and defaults.
 #[derive(Clone, Debug)]
@@ -46,6 +56,8 @@ pub struct ShadeStats {
     pub reflect_rays: u64,
     pub refract_rays: u64,
     pub hit_rays: u64,
+    pub cache_hits: u64,
+    pub cache_misses: u64,
     pub trace: TraceStats,
 }
 
@@ -57,6 +69,8 @@ impl ShadeStats {
         self.reflect_rays += o.reflect_rays;
         self.refract_rays += o.refract_rays;
         self.hit_rays += o.hit_rays;
+        self.cache_hits += o.cache_hits;
+        self.cache_misses += o.cache_misses;
         self.trace.add(&o.trace);
     }
 }
@@ -85,9 +99,10 @@ pub struct Shader<'s> {
     pub opts: &'s ShadeOptions,
 }
 
-pub struct ShadeCtx<'c> {
+pub struct ShadeCtx<'c, 's> {
     pub rng: &'c mut Drand48,
     pub stats: &'c mut ShadeStats,
+    pub cache: &'c mut ShadowCache<'s>,
 }
 
 impl<'s> Shader<'s> {
@@ -107,13 +122,13 @@ impl<'s> Shader<'s> {
 
     /// The colour seen along `ray` (rayshade's TraceRay + ShadeRay), with
     /// whether anything was hit (for the alpha channel).
-    pub fn ray_color(&self, ray: &Ray, info: RayInfo, contrib: Color, ctx: &mut ShadeCtx) -> (Color, bool) {
+    pub fn ray_color(&self, ray: &Ray, info: RayInfo, contrib: Color, ctx: &mut ShadeCtx<'_, 's>) -> (Color, bool) {
         let hit = self.trace(ray, EPSILON, FAR_AWAY, ctx.stats);
         let hit_any = hit.is_some();
         (self.shade_ray(hit, ray, info, contrib, ctx), hit_any)
     }
 
-    fn shade_ray(&self, hit: Option<(HitList<'s>, f64)>, ray: &Ray, info: RayInfo, contrib: Color, ctx: &mut ShadeCtx) -> Color {
+    fn shade_ray(&self, hit: Option<(HitList<'s>, f64)>, ray: &Ray, info: RayInfo, contrib: Color, ctx: &mut ShadeCtx<'_, 's>) -> Color {
         let scene = self.scene;
         let Some((hits, dist)) = hit else {
             let mut color = scene.background;
@@ -133,12 +148,13 @@ impl<'s> Shader<'s> {
         color
     }
 
-    fn shade(&self, sp: &SurfPoint, ray: &Ray, info: RayInfo, surf: &Surface, contrib: Color, ctx: &mut ShadeCtx) -> Color {
+    fn shade(&self, sp: &SurfPoint, ray: &Ray, info: RayInfo, surf: &Surface, contrib: Color, ctx: &mut ShadeCtx<'_, 's>) -> Color {
         let mut color = surf.amb * self.scene.ambient;
         let k = -ray.dir.dot(sp.norm);
         let refl = ray.dir + sp.norm * (2.0 * k);
-        for light in &self.scene.lights {
-            self.light_ray(light, sp, &refl, surf, ray, info.sample, &mut color, ctx);
+        for (index, light) in self.scene.lights.iter().enumerate() {
+            let which = LightRef { light, index, depth: info.depth };
+            self.light_ray(which, sp, &refl, surf, ray, info.sample, &mut color, ctx);
         }
         if info.depth >= self.opts.maxdepth {
             return color;
@@ -177,15 +193,16 @@ impl<'s> Shader<'s> {
     #[allow(clippy::too_many_arguments)]
     fn light_ray(
         &self,
-        light: &Light,
+        which: LightRef,
         sp: &SurfPoint,
         refl: &Vec3,
         surf: &Surface,
         eye: &Ray,
         sample: i32,
         color: &mut Color,
-        ctx: &mut ShadeCtx,
+        ctx: &mut ShadeCtx<'_, 's>,
     ) {
+        let light = which.light;
         let ld = light.direction(sp.pos, ctx.rng);
         let mut costheta = ld.dir.dot(sp.norm);
         if sp.smooth {
@@ -201,7 +218,7 @@ impl<'s> Shader<'s> {
             if surf.translucency < EPSILON {
                 return;
             }
-            let Some(lcolor) = self.light_intens(light, &ray, ld.dist, surf.noshadow, sample, ctx) else {
+            let Some(lcolor) = self.light_intens(which, &ray, ld.dist, surf.noshadow, sample, ctx) else {
                 return;
             };
             let cosalpha = -refl.dot(ld.dir);
@@ -209,7 +226,7 @@ impl<'s> Shader<'s> {
             // Rayshade scales the whole colour so far, not just this term.
             *color = color.scale(surf.translucency);
         } else {
-            let Some(lcolor) = self.light_intens(light, &ray, ld.dist, surf.noshadow, sample, ctx) else {
+            let Some(lcolor) = self.light_intens(which, &ray, ld.dist, surf.noshadow, sample, ctx) else {
                 return;
             };
             let cosalpha = refl.dot(ld.dir);
@@ -220,13 +237,14 @@ impl<'s> Shader<'s> {
     /// Light arriving at `ray.pos` from `light`, or `None` in shadow.
     fn light_intens(
         &self,
-        light: &Light,
+        which: LightRef,
         ray: &Ray,
         dist: f64,
         noshadow: bool,
         sample: i32,
-        ctx: &mut ShadeCtx,
+        ctx: &mut ShadeCtx<'_, 's>,
     ) -> Option<Color> {
+        let light = which.light;
         let noshadow = noshadow || !light.shadow;
         match &light.kind {
             LightKind::Spot { .. } => {
@@ -234,7 +252,7 @@ impl<'s> Shader<'s> {
                 if atten == 0.0 {
                     return None;
                 }
-                self.shadowed(light.color, ray, dist, noshadow, sample, ctx).map(|c| c.scale(atten))
+                self.shadowed(which, light.color, ray, dist, noshadow, sample, ctx).map(|c| c.scale(atten))
             }
             LightKind::Extended { pos, radius } => {
                 if noshadow {
@@ -253,23 +271,44 @@ impl<'s> Shader<'s> {
                 let mut dir = u_axis * upos + v_axis * vpos + ldir;
                 let ldist = dir.normalize();
                 let r = ray.spawn(ray.pos, dir);
-                self.shadowed(light.color, &r, ldist, noshadow, sample, ctx)
+                self.shadowed(which, light.color, &r, ldist, noshadow, sample, ctx)
             }
-            _ => self.shadowed(light.color, ray, dist, noshadow, sample, ctx),
+            _ => self.shadowed(which, light.color, ray, dist, noshadow, sample, ctx),
         }
     }
 
     /// Rayshade's `Shadowed`: the light's colour as it reaches the point
     /// through transparent objects, or `None` when something opaque blocks it.
-    fn shadowed(&self, color: Color, ray: &Ray, dist: f64, noshadow: bool, sample: i32, ctx: &mut ShadeCtx) -> Option<Color> {
+    #[allow(clippy::too_many_arguments)]
+    fn shadowed(
+        &self,
+        which: LightRef,
+        color: Color,
+        ray: &Ray,
+        dist: f64,
+        noshadow: bool,
+        sample: i32,
+        ctx: &mut ShadeCtx<'_, 's>,
+    ) -> Option<Color> {
         if noshadow || self.opts.no_shadows {
             return Some(color);
         }
         ctx.stats.shadow_rays += 1;
+        if let Some(occ) = ctx.cache.get(which.index, which.depth) {
+            if occ.blocks(ray, SHADOW_EPSILON, dist, &mut ctx.stats.trace) {
+                ctx.stats.cache_hits += 1;
+                ctx.stats.shadow_hits += 1;
+                return None;
+            }
+            ctx.stats.cache_misses += 1;
+            ctx.cache.set(which.index, which.depth, None);
+        }
         if !self.opts.shadowtransp || self.scene.all_opaque {
             // Any hit blocks the light: no need to find the nearest.
-            if occluded(&self.scene.world, ray, SHADOW_EPSILON, dist, &mut ctx.stats.trace) {
+            let mut hits = HitList::new();
+            if occluded(&self.scene.world, ray, &mut hits, SHADOW_EPSILON, dist, &mut ctx.stats.trace) {
                 ctx.stats.shadow_hits += 1;
+                ctx.cache.set(which.index, which.depth, Occluder::from_hits(&hits));
                 return None;
             }
             return Some(color);
@@ -287,6 +326,7 @@ impl<'s> Shader<'s> {
         loop {
             let base = shading_surface(&hits);
             if base.transp < EPSILON {
+                ctx.cache.set(which.index, which.depth, Occluder::from_hits(&hits));
                 return None;
             }
             // Attenuation inside the object the ray has just crossed.
@@ -325,7 +365,7 @@ impl<'s> Shader<'s> {
         contrib: Color,
         intens: Color,
         color: &mut Color,
-        ctx: &mut ShadeCtx,
+        ctx: &mut ShadeCtx<'_, 's>,
     ) -> bool {
         let top_index = self.scene.atmosphere.index;
         let pushed;

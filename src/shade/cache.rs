@@ -1,0 +1,107 @@
+//! The shadow cache: for each light and ray depth, the object that last
+//! blocked a shadow ray is tried first. Neighbouring points are usually
+//! shadowed by the same object, so most shadow rays then cost one test
+//! instead of a walk through the hierarchy. Only opaque occluders are
+//! cached, so the answer is the same with or without the cache (`-s`).
+
+use crate::math::{Ray, Transform};
+use crate::object::{HitList, ObjKind, Object, TraceStats, intersect};
+
+/// An object that blocked light, with the transformation from world space
+/// into its space.
+#[derive(Clone, Copy, Debug)]
+pub struct Occluder<'s> {
+    pub obj: &'s Object,
+    pub world_to_obj: Option<Transform>,
+}
+
+impl<'s> Occluder<'s> {
+    /// The occluder at the bottom of a hit path: the primitive, or the
+    /// outermost CSG object above it (whose classification decides whether
+    /// the primitive's surface is really there). `None` when something on
+    /// the path is animated, since its transformation changes per ray.
+    pub fn from_hits(hits: &HitList<'s>) -> Option<Occluder<'s>> {
+        let levels = hits.len().saturating_sub(1);
+        let mut bottom = 0;
+        for i in 0..levels {
+            let o = hits.node(i);
+            if o.xform.as_ref().is_some_and(|x| x.is_animated()) {
+                return None;
+            }
+            if matches!(o.kind, ObjKind::Csg(_)) {
+                bottom = i;
+            }
+        }
+        // World-to-object: the inverses of the levels above `bottom`, from
+        // the top down; the occluder's own transformation is applied by
+        // `intersect` itself.
+        let mut to_obj: Option<Transform> = None;
+        for i in (bottom + 1..levels).rev() {
+            if let Some(x) = &hits.node(i).xform {
+                let inv = x.at(Default::default()).inverted();
+                to_obj = Some(match to_obj {
+                    Some(t) => t.then(&inv),
+                    None => inv,
+                });
+            }
+        }
+        Some(Occluder {
+            obj: hits.node(bottom),
+            world_to_obj: to_obj,
+        })
+    }
+
+    /// Whether the occluder lies on the world-space `ray` between `mindist`
+    /// and `maxdist`.
+    pub fn blocks(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> bool {
+        let (r, f) = match &self.world_to_obj {
+            Some(t) => {
+                let mut r = t.inverted().ray_to_object(ray);
+                let f = r.dir.normalize();
+                if f == 0.0 {
+                    return false;
+                }
+                (r, f)
+            }
+            None => (*ray, 1.0),
+        };
+        let mut d = maxdist * f;
+        intersect(self.obj, &r, &mut HitList::new(), mindist * f, &mut d, stats)
+    }
+}
+
+/// One slot per light and ray depth.
+#[derive(Debug, Default)]
+pub struct ShadowCache<'s> {
+    slots: Vec<Option<Occluder<'s>>>,
+    depths: usize,
+    pub enabled: bool,
+}
+
+impl<'s> ShadowCache<'s> {
+    pub fn new(lights: usize, maxdepth: i32, enabled: bool) -> ShadowCache<'s> {
+        let depths = maxdepth.max(0) as usize + 1;
+        ShadowCache {
+            slots: vec![None; if enabled { lights * depths } else { 0 }],
+            depths,
+            enabled,
+        }
+    }
+
+    fn slot(&mut self, light: usize, depth: i32) -> Option<&mut Option<Occluder<'s>>> {
+        if !self.enabled {
+            return None;
+        }
+        self.slots.get_mut(light * self.depths + (depth.max(0) as usize).min(self.depths - 1))
+    }
+
+    pub fn get(&mut self, light: usize, depth: i32) -> Option<Occluder<'s>> {
+        self.slot(light, depth).and_then(|s| *s)
+    }
+
+    pub fn set(&mut self, light: usize, depth: i32, occ: Option<Occluder<'s>>) {
+        if let Some(s) = self.slot(light, depth) {
+            *s = occ;
+        }
+    }
+}
