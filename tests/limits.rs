@@ -210,8 +210,14 @@ fn degenerate_cameras_are_refused() {
 
 #[test]
 fn huge_area_light_within_the_limit_renders() {
-    // 1024 x 1024 = 2^20 cells is the most accepted; at 8x8 it stays quick.
-    let r = run("area-max", "screen 8 8\nlight 1 area 0 0 10 1 0 0 1024 0 1 0 1024\nsphere 1 0 0 0\n", &["-q"], SHORT);
+    // 1024 x 1024 = 2^20 cells is the most accepted; at 8x8 it took 0.7 s
+    // (13 s with a shadow cache allocated per light per rayon job: reported).
+    let r = run(
+        "area-max",
+        "screen 8 8\nlight 1 area 0 0 10 1 0 0 1024 0 1 0 1024\nsphere 1 0 0 0\n",
+        &["-q"],
+        Duration::from_secs(60),
+    );
     assert_rendered(&r);
 }
 

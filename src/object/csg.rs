@@ -202,3 +202,84 @@ fn difference<'a>(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Prim;
+    use crate::math::{Vec3, vec3};
+    use crate::object::ObjKind;
+
+    fn ball(x: f64) -> Object {
+        Object::new(ObjKind::Prim(Prim::sphere(1.0, vec3(x, 0.0, 0.0)).unwrap()))
+    }
+
+    /// Two unit balls centred at x = 0 and x = 1, overlapping on [0, 1].
+    fn pair(op: CsgOp) -> Csg {
+        Csg::new(op, ball(0.0), ball(1.0))
+    }
+
+    /// First hit along the ray from `from` in direction `dir`: distance and
+    /// whether it is an entry.
+    fn first(c: &Csg, from: Vec3, dir: Vec3) -> Option<(f64, bool)> {
+        let ray = Ray::new(from, dir, 0.0);
+        let mut h = HitList::new();
+        let mut d = FAR_AWAY;
+        c.intersect(&ray, &mut h, EPSILON, &mut d, &mut TraceStats::default())
+            .then(|| (d, h.entering()))
+    }
+
+    const PLUS_X: Vec3 = vec3(1.0, 0.0, 0.0);
+
+    fn close(a: Option<(f64, bool)>, d: f64, enter: bool) -> bool {
+        a.is_some_and(|(x, e)| (x - d).abs() < 1e-9 && e == enter)
+    }
+
+    #[test]
+    fn union_inside_outside_table() {
+        let u = pair(CsgOp::Union);
+        // From outside: enter the first ball at x = -1.
+        assert!(close(first(&u, vec3(-5.0, 0.0, 0.0), PLUS_X), 4.0, true));
+        // From inside the overlap: the surface is where the second ball
+        // ends, x = 2 (the first ball's exit at x = 1 is inside the union).
+        assert!(close(first(&u, vec3(0.5, 0.0, 0.0), PLUS_X), 1.5, false));
+        // Missing both.
+        assert!(first(&u, vec3(-5.0, 3.0, 0.0), PLUS_X).is_none());
+    }
+
+    #[test]
+    fn intersection_inside_outside_table() {
+        let i = pair(CsgOp::Intersect);
+        // The lens spans x in [0, 1]: from outside, enter at x = 0.
+        assert!(close(first(&i, vec3(-5.0, 0.0, 0.0), PLUS_X), 5.0, true));
+        // From inside it, leave at x = 1.
+        assert!(close(first(&i, vec3(0.5, 0.0, 0.0), PLUS_X), 0.5, false));
+        // Through the first ball only (above the lens): no hit.
+        assert!(first(&i, vec3(-5.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)).is_none());
+        assert!(first(&i, vec3(-0.8, -5.0, 0.0), vec3(0.0, 1.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn difference_inside_outside_table() {
+        let d = pair(CsgOp::Difference);
+        // A minus B spans x in [-1, 0]: enter at -1, leave at 0 where the
+        // surface is B's, seen from inside A.
+        assert!(close(first(&d, vec3(-5.0, 0.0, 0.0), PLUS_X), 4.0, true));
+        assert!(close(first(&d, vec3(-0.5, 0.0, 0.0), PLUS_X), 0.5, false));
+        // Coming from the other side through B first: the surface is B's
+        // boundary at x = 0, entering the solid.
+        let back = vec3(-1.0, 0.0, 0.0);
+        assert!(close(first(&d, vec3(5.0, 0.0, 0.0), back), 5.0, true));
+        // Inside B but outside A: nothing ahead along +x.
+        assert!(first(&d, vec3(1.5, 0.0, 0.0), PLUS_X).is_none());
+    }
+
+    #[test]
+    fn bounds_follow_the_operation() {
+        let b = |op| pair(op).bounds().unwrap();
+        assert_eq!(b(CsgOp::Union).min.x, -1.0);
+        assert_eq!(b(CsgOp::Union).max.x, 2.0);
+        assert_eq!((b(CsgOp::Intersect).min.x, b(CsgOp::Intersect).max.x), (0.0, 1.0));
+        assert_eq!((b(CsgOp::Difference).min.x, b(CsgOp::Difference).max.x), (-1.0, 1.0));
+    }
+}
