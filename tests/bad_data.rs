@@ -48,16 +48,31 @@ fn check_fails(tag: &str, scene: &str, files: &[(&str, Vec<u8>)], expect: &[&str
         std::fs::write(dir.join(name), bytes).unwrap();
     }
     std::fs::write(dir.join("scene.ray"), scene).unwrap();
-    let o = bin().current_dir(&dir).args(["-R", "8", "8", "-O", "out.png", "scene.ray"]).output().unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-R", "8", "8", "-O", "out.png", "scene.ray"])
+        .output()
+        .unwrap();
     let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{tag}: expected exit status 1, got {:?}:\n{err}", o.status);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{tag}: expected exit status 1, got {:?}:\n{err}",
+        o.status
+    );
     assert!(!err.contains("panicked"), "{tag} panicked:\n{err}");
     let lower = err.to_lowercase();
     for e in expect {
-        assert!(lower.contains(&e.to_lowercase()), "{tag}: expected `{e}` in:\n{err}");
+        assert!(
+            lower.contains(&e.to_lowercase()),
+            "{tag}: expected `{e}` in:\n{err}"
+        );
     }
     // The error points at the scene line that named the file.
-    assert!(err.contains("scene.ray:"), "{tag}: no scene location in:\n{err}");
+    assert!(
+        err.contains("scene.ray:"),
+        "{tag}: no scene location in:\n{err}"
+    );
     let mut made: Vec<&str> = files.iter().map(|(n, _)| *n).collect();
     made.push("scene.ray");
     let extra = extra_files(&dir, &made);
@@ -92,18 +107,48 @@ fn height_field_truncated() {
 
 #[test]
 fn height_field_empty_and_short_header() {
-    check_fails("hf-empty", HF_SCENE, &[("hf.hf", Vec::new())], &["hf.hf", "size"]);
-    check_fails("hf-short-head", HF_SCENE, &[("hf.hf", vec![2, 0])], &["hf.hf", "size"]);
+    check_fails(
+        "hf-empty",
+        HF_SCENE,
+        &[("hf.hf", Vec::new())],
+        &["hf.hf", "size"],
+    );
+    check_fails(
+        "hf-short-head",
+        HF_SCENE,
+        &[("hf.hf", vec![2, 0])],
+        &["hf.hf", "size"],
+    );
 }
 
 #[test]
 fn height_field_bad_sizes() {
-    check_fails("hf-size1", HF_SCENE, &[("hf.hf", hf_bytes(1, &[0.0]))], &["hf.hf", "invalid size 1"]);
-    check_fails("hf-negative", HF_SCENE, &[("hf.hf", hf_bytes(-7, &[]))], &["hf.hf", "invalid size -7"]);
+    check_fails(
+        "hf-size1",
+        HF_SCENE,
+        &[("hf.hf", hf_bytes(1, &[0.0]))],
+        &["hf.hf", "invalid size 1"],
+    );
+    check_fails(
+        "hf-negative",
+        HF_SCENE,
+        &[("hf.hf", hf_bytes(-7, &[]))],
+        &["hf.hf", "invalid size -7"],
+    );
     // A size whose grid would need 4 GiB must be refused from the header,
     // before any allocation.
-    check_fails("hf-huge", HF_SCENE, &[("hf.hf", hf_bytes(1 << 15, &[0.0; 4]))], &["hf.hf", "too large"]);
-    check_fails("hf-i32max", HF_SCENE, &[("hf.hf", hf_bytes(i32::MAX, &[]))], &["hf.hf", "too large"]);
+    check_fails(
+        "hf-huge",
+        HF_SCENE,
+        &[("hf.hf", hf_bytes(1 << 15, &[0.0; 4]))],
+        &["hf.hf", "too large"],
+    );
+    check_fails(
+        "hf-i32max",
+        HF_SCENE,
+        &[("hf.hf", hf_bytes(i32::MAX, &[]))],
+        &["hf.hf", "too large"],
+    );
 }
 
 #[test]
@@ -124,11 +169,20 @@ fn height_field_nan_and_infinite_altitudes() {
 
 #[test]
 fn height_field_missing_or_a_folder() {
-    check_fails("hf-missing", "heightfield nosuch.hf\n", &[], &["nosuch.hf", "cannot open"]);
+    check_fails(
+        "hf-missing",
+        "heightfield nosuch.hf\n",
+        &[],
+        &["nosuch.hf", "cannot open"],
+    );
     let dir = scratch("hf-folder");
     std::fs::create_dir(dir.join("sub.hf")).unwrap();
     std::fs::write(dir.join("scene.ray"), "heightfield sub.hf\n").unwrap();
-    let o = bin().current_dir(&dir).args(["-R", "8", "8", "-O", "out.png", "scene.ray"]).output().unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-R", "8", "8", "-O", "out.png", "scene.ray"])
+        .output()
+        .unwrap();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("sub.hf") && !err.contains("panicked"), "{err}");
@@ -138,17 +192,28 @@ fn height_field_missing_or_a_folder() {
 // ---- colormaps: 256 lines of "r g b" ----
 
 fn colormap_lines(n: usize) -> Vec<u8> {
-    (0..n).map(|i| format!("{i} {i} {i}\n")).collect::<String>().into_bytes()
+    (0..n)
+        .map(|i| format!("{i} {i} {i}\n"))
+        .collect::<String>()
+        .into_bytes()
 }
 
 #[test]
 fn colormap_with_ten_lines() {
     for (tag, scene) in [
         ("cm-marble", "sphere 1 0 0 0 texture marble short.map\n"),
-        ("cm-fbm", "sphere 1 0 0 0 texture fbm 0 1 .5 2 6 0 short.map\n"),
+        (
+            "cm-fbm",
+            "sphere 1 0 0 0 texture fbm 0 1 .5 2 6 0 short.map\n",
+        ),
         ("cm-mount", "sphere 1 0 0 0 texture mount short.map 0.1 1\n"),
     ] {
-        let err = check_fails(tag, scene, &[("short.map", colormap_lines(10))], &["short.map", "10 lines", "256"]);
+        let err = check_fails(
+            tag,
+            scene,
+            &[("short.map", colormap_lines(10))],
+            &["short.map", "10 lines", "256"],
+        );
         assert!(err.contains("scene.ray:1:16"), "{tag}: {err}");
     }
 }
@@ -180,7 +245,12 @@ fn colormap_empty_binary_or_missing() {
         &[("bin.map", (0..=255u8).cycle().take(3000).collect())],
         &["bin.map", "line 1"],
     );
-    check_fails("cm-missing", "sphere 1 0 0 0 texture marble nosuch.map\n", &[], &["nosuch.map", "cannot open"]);
+    check_fails(
+        "cm-missing",
+        "sphere 1 0 0 0 texture marble nosuch.map\n",
+        &[],
+        &["nosuch.map", "cannot open"],
+    );
 }
 
 // ---- image textures ----
@@ -214,7 +284,11 @@ fn good_images_are_accepted() {
         let name = format!("good.{}", format.extension());
         std::fs::write(dir.join(&name), good_image(format)).unwrap();
         std::fs::write(dir.join("scene.ray"), image_scene(&name)).unwrap();
-        let o = bin().current_dir(&dir).args(["-q", "-R", "8", "8", "-O", "out.png", "scene.ray"]).output().unwrap();
+        let o = bin()
+            .current_dir(&dir)
+            .args(["-q", "-R", "8", "8", "-O", "out.png", "scene.ray"])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{name}: {}", stderr(&o));
         assert!(dir.join("out.png").exists());
         let _ = std::fs::remove_dir_all(&dir);
@@ -224,10 +298,23 @@ fn good_images_are_accepted() {
 #[test]
 fn rle_truncated() {
     let good = good_image(Format::Rle);
-    for (tag, cut) in [("rle-half", good.len() / 2), ("rle-head", 10), ("rle-magic-only", 2), ("rle-last-byte", good.len() - 1)] {
-        let err = check_fails(tag, &image_scene("bad.rle"), &[("bad.rle", good[..cut].to_vec())], &["bad.rle", "RLE"]);
+    for (tag, cut) in [
+        ("rle-half", good.len() / 2),
+        ("rle-head", 10),
+        ("rle-magic-only", 2),
+        ("rle-last-byte", good.len() - 1),
+    ] {
+        let err = check_fails(
+            tag,
+            &image_scene("bad.rle"),
+            &[("bad.rle", good[..cut].to_vec())],
+            &["bad.rle", "RLE"],
+        );
         let lower = err.to_lowercase();
-        assert!(lower.contains("truncated") || lower.contains("end"), "{tag}: {err}");
+        assert!(
+            lower.contains("truncated") || lower.contains("end"),
+            "{tag}: {err}"
+        );
     }
 }
 
@@ -235,7 +322,12 @@ fn rle_truncated() {
 fn rle_bad_magic() {
     let mut bytes = good_image(Format::Rle);
     bytes[1] ^= 0x01;
-    check_fails("rle-magic", &image_scene("bad.rle"), &[("bad.rle", bytes)], &["bad.rle", "unrecognised format"]);
+    check_fails(
+        "rle-magic",
+        &image_scene("bad.rle"),
+        &[("bad.rle", bytes)],
+        &["bad.rle", "unrecognised format"],
+    );
 }
 
 #[test]
@@ -244,7 +336,12 @@ fn rle_absurd_header() {
     // 65535x65535 image must be refused before allocating 12 GiB.
     let mut bytes = good_image(Format::Rle);
     bytes[6..10].copy_from_slice(&[0xff, 0xff, 0xff, 0xff]);
-    check_fails("rle-absurd", &image_scene("bad.rle"), &[("bad.rle", bytes)], &["bad.rle", "RLE"]);
+    check_fails(
+        "rle-absurd",
+        &image_scene("bad.rle"),
+        &[("bad.rle", bytes)],
+        &["bad.rle", "RLE"],
+    );
 }
 
 #[test]
@@ -256,7 +353,12 @@ fn mtv_truncated() {
         &[("bad.mtv", good[..good.len() / 2].to_vec())],
         &["bad.mtv", "truncated", "8x6"],
     );
-    check_fails("mtv-header-only", &image_scene("bad.mtv"), &[("bad.mtv", b"8 6\n".to_vec())], &["bad.mtv", "truncated"]);
+    check_fails(
+        "mtv-header-only",
+        &image_scene("bad.mtv"),
+        &[("bad.mtv", b"8 6\n".to_vec())],
+        &["bad.mtv", "truncated"],
+    );
 }
 
 #[test]
@@ -274,7 +376,12 @@ fn mtv_bad_header() {
         &[("bad.mtv", vec![b'7'; 300])],
         &["bad.mtv", "unrecognised format"],
     );
-    check_fails("mtv-zero", &image_scene("bad.mtv"), &[("bad.mtv", b"0 6\n".to_vec())], &["bad.mtv", "empty image"]);
+    check_fails(
+        "mtv-zero",
+        &image_scene("bad.mtv"),
+        &[("bad.mtv", b"0 6\n".to_vec())],
+        &["bad.mtv", "empty image"],
+    );
     check_fails(
         "mtv-absurd",
         &image_scene("bad.mtv"),
@@ -284,7 +391,10 @@ fn mtv_bad_header() {
     check_fails(
         "mtv-overflow",
         &image_scene("bad.mtv"),
-        &[("bad.mtv", b"18446744073709551615 18446744073709551615\n".to_vec())],
+        &[(
+            "bad.mtv",
+            b"18446744073709551615 18446744073709551615\n".to_vec(),
+        )],
         &["bad.mtv", "absurd size"],
     );
 }
@@ -292,8 +402,17 @@ fn mtv_bad_header() {
 #[test]
 fn png_truncated() {
     let good = good_image(Format::Png);
-    for (tag, cut) in [("png-half", good.len() / 2), ("png-signature", 8), ("png-no-iend", good.len() - 12)] {
-        check_fails(tag, &image_scene("bad.png"), &[("bad.png", good[..cut].to_vec())], &["bad.png", "png"]);
+    for (tag, cut) in [
+        ("png-half", good.len() / 2),
+        ("png-signature", 8),
+        ("png-no-iend", good.len() - 12),
+    ] {
+        check_fails(
+            tag,
+            &image_scene("bad.png"),
+            &[("bad.png", good[..cut].to_vec())],
+            &["bad.png", "png"],
+        );
     }
 }
 
@@ -302,28 +421,60 @@ fn png_bad_magic_and_bad_checksum() {
     let good = good_image(Format::Png);
     let mut magic = good.clone();
     magic[3] = b'X';
-    check_fails("png-magic", &image_scene("bad.png"), &[("bad.png", magic)], &["bad.png", "unrecognised format"]);
+    check_fails(
+        "png-magic",
+        &image_scene("bad.png"),
+        &[("bad.png", magic)],
+        &["bad.png", "unrecognised format"],
+    );
     // Flip a byte inside the IHDR chunk: its CRC no longer matches.
     let mut crc = good.clone();
     crc[20] ^= 0x55;
-    check_fails("png-crc", &image_scene("bad.png"), &[("bad.png", crc)], &["bad.png", "png"]);
+    check_fails(
+        "png-crc",
+        &image_scene("bad.png"),
+        &[("bad.png", crc)],
+        &["bad.png", "png"],
+    );
     // A header announcing a 2^31 x 2^31 image.
     let mut huge = good;
     huge[16..24].copy_from_slice(&[0x7f, 0xff, 0xff, 0xff, 0x7f, 0xff, 0xff, 0xff]);
-    check_fails("png-huge", &image_scene("bad.png"), &[("bad.png", huge)], &["bad.png"]);
+    check_fails(
+        "png-huge",
+        &image_scene("bad.png"),
+        &[("bad.png", huge)],
+        &["bad.png"],
+    );
 }
 
 #[test]
 fn image_empty_missing_or_a_folder() {
-    check_fails("img-empty", &image_scene("empty.png"), &[("empty.png", Vec::new())], &["empty.png", "empty"]);
-    check_fails("img-missing", &image_scene("nosuch.png"), &[], &["nosuch.png", "cannot read"]);
+    check_fails(
+        "img-empty",
+        &image_scene("empty.png"),
+        &[("empty.png", Vec::new())],
+        &["empty.png", "empty"],
+    );
+    check_fails(
+        "img-missing",
+        &image_scene("nosuch.png"),
+        &[],
+        &["nosuch.png", "cannot read"],
+    );
     let dir = scratch("img-folder");
     std::fs::create_dir(dir.join("sub.png")).unwrap();
     std::fs::write(dir.join("scene.ray"), image_scene("sub.png")).unwrap();
-    let o = bin().current_dir(&dir).args(["-R", "8", "8", "-O", "out.png", "scene.ray"]).output().unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-R", "8", "8", "-O", "out.png", "scene.ray"])
+        .output()
+        .unwrap();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("sub.png") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("sub.png") && !err.contains("panicked"),
+        "{err}"
+    );
     assert!(!dir.join("out.png").exists());
 }
 
@@ -351,12 +502,21 @@ fn run_limited(dir: &Path, scene: &str) -> Output {
 #[ignore = "bug: endless data files are read until memory runs out (colormap.rs / read.rs fs::read)"]
 fn endless_data_files_are_refused_without_reading_them_whole() {
     let dir = scratch("dev-zero");
-    for scene in ["sphere 1 0 0 0 texture marble /dev/zero\n", "sphere 1 0 0 0 texture image /dev/zero\n"] {
+    for scene in [
+        "sphere 1 0 0 0 texture marble /dev/zero\n",
+        "sphere 1 0 0 0 texture image /dev/zero\n",
+    ] {
         let o = run_limited(&dir, scene);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{scene}: {err}");
-        assert!(err.contains("/dev/zero") && !err.contains("panicked"), "{scene}: {err}");
-        assert!(!err.contains("out of memory"), "{scene}: read until memory ran out:\n{err}");
+        assert!(
+            err.contains("/dev/zero") && !err.contains("panicked"),
+            "{scene}: {err}"
+        );
+        assert!(
+            !err.contains("out of memory"),
+            "{scene}: read until memory ran out:\n{err}"
+        );
         assert!(!dir.join("out.png").exists());
     }
 }
@@ -369,5 +529,8 @@ fn height_field_from_an_endless_file_is_refused() {
     let o = run_limited(&dir, "heightfield /dev/zero\n");
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("/dev/zero") && err.contains("invalid size 0"), "{err}");
+    assert!(
+        err.contains("/dev/zero") && err.contains("invalid size 0"),
+        "{err}"
+    );
 }

@@ -81,8 +81,18 @@ const SHORT: Duration = Duration::from_secs(20);
 /// A clean refusal: the given exit status, every string of `expect` in the
 /// message, no panic, no image.
 fn assert_refused(r: &Run, code: i32, expect: &[&str]) {
-    assert_eq!(r.code, Some(code), "expected exit status {code} (None = killed after {:?}):\n{}", r.elapsed, r.stderr);
-    assert!(!r.stderr.contains("panicked") && !r.stderr.contains("overflowed"), "crashed:\n{}", r.stderr);
+    assert_eq!(
+        r.code,
+        Some(code),
+        "expected exit status {code} (None = killed after {:?}):\n{}",
+        r.elapsed,
+        r.stderr
+    );
+    assert!(
+        !r.stderr.contains("panicked") && !r.stderr.contains("overflowed"),
+        "crashed:\n{}",
+        r.stderr
+    );
     for e in expect {
         assert!(r.stderr.contains(e), "expected `{e}` in:\n{}", r.stderr);
     }
@@ -91,7 +101,13 @@ fn assert_refused(r: &Run, code: i32, expect: &[&str]) {
 
 /// A successful render in bounded time, without a crash.
 fn assert_rendered(r: &Run) {
-    assert_eq!(r.code, Some(0), "expected success (None = killed after {:?}):\n{}", r.elapsed, r.stderr);
+    assert_eq!(
+        r.code,
+        Some(0),
+        "expected success (None = killed after {:?}):\n{}",
+        r.elapsed,
+        r.stderr
+    );
     assert!(r.wrote_image, "no image written");
 }
 
@@ -99,20 +115,44 @@ fn assert_rendered(r: &Run) {
 
 #[test]
 fn huge_screen_is_refused_before_allocating() {
-    let r = run("screen", "screen 100000 100000\nsphere 1 0 0 0\n", &[], SHORT);
+    let r = run(
+        "screen",
+        "screen 100000 100000\nsphere 1 0 0 0\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 2, &["100000 x 100000", "at most"]);
-    let r = run("screen-cli", "sphere 1 0 0 0\n", &["-R", "100000", "100000"], SHORT);
+    let r = run(
+        "screen-cli",
+        "sphere 1 0 0 0\n",
+        &["-R", "100000", "100000"],
+        SHORT,
+    );
     assert_refused(&r, 2, &["100000 x 100000"]);
     let r = run("screen-zero", "screen 0 0\nsphere 1 0 0 0\n", &[], SHORT);
     assert!(matches!(r.code, Some(1 | 2)), "{}", r.stderr);
-    assert!(!r.stderr.contains("panicked") && !r.wrote_image, "{}", r.stderr);
+    assert!(
+        !r.stderr.contains("panicked") && !r.wrote_image,
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]
 fn thousand_samples_per_pixel_are_refused() {
-    let r = run("sample", "screen 8 8\nsample 1000\nsphere 1 0 0 0\n", &[], SHORT);
+    let r = run(
+        "sample",
+        "screen 8 8\nsample 1000\nsphere 1 0 0 0\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 2, &["1000 x 1000 samples", "at most 8"]);
-    let r = run("sample-cli", "sphere 1 0 0 0\n", &["-R", "8", "8", "-S", "1000"], SHORT);
+    let r = run(
+        "sample-cli",
+        "sphere 1 0 0 0\n",
+        &["-R", "8", "8", "-S", "1000"],
+        SHORT,
+    );
     assert_refused(&r, 2, &["at most 8"]);
 }
 
@@ -120,23 +160,52 @@ fn thousand_samples_per_pixel_are_refused() {
 fn huge_grid_counts_cost_nothing() {
     // The grid's voxel counts are a hint; the hierarchy ignores them, so
     // 10^15 voxels take no memory.
-    let r = run("grid", "screen 8 8\ngrid 100000 100000 100000\nsphere 1 0 0 0\nend\n", &["-q"], SHORT);
+    let r = run(
+        "grid",
+        "screen 8 8\ngrid 100000 100000 100000\nsphere 1 0 0 0\nend\n",
+        &["-q"],
+        SHORT,
+    );
     assert_rendered(&r);
-    let r = run("grid-zero", "screen 8 8\ngrid 0 1 1\nsphere 1 0 0 0\nend\n", &[], SHORT);
+    let r = run(
+        "grid-zero",
+        "screen 8 8\ngrid 0 1 1\nsphere 1 0 0 0\nend\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:2:6", "invalid grid"]);
-    let r = run("grid-i32", "screen 8 8\ngrid 1e12 1 1\nsphere 1 0 0 0\nend\n", &[], SHORT);
+    let r = run(
+        "grid-i32",
+        "screen 8 8\ngrid 1e12 1 1\nsphere 1 0 0 0\nend\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:2:6", "too large"]);
 }
 
 #[test]
 fn area_light_with_ten_billion_samples_is_refused() {
-    let r = run("area", "screen 8 8\nlight 1 area 0 0 10 1 0 0 100000 0 1 0 100000\nsphere 1 0 0 0\n", &[], SHORT);
-    assert_refused(&r, 1, &["scene.ray:2:9", "100000 x 100000 samples", "too many"]);
+    let r = run(
+        "area",
+        "screen 8 8\nlight 1 area 0 0 10 1 0 0 100000 0 1 0 100000\nsphere 1 0 0 0\n",
+        &[],
+        SHORT,
+    );
+    assert_refused(
+        &r,
+        1,
+        &["scene.ray:2:9", "100000 x 100000 samples", "too many"],
+    );
 }
 
 #[test]
 fn a_billion_frames_are_refused() {
-    let r = run("frames", "screen 4 4\nframes 1000000000\nsphere 1 0 0 0\n", &[], SHORT);
+    let r = run(
+        "frames",
+        "screen 4 4\nframes 1000000000\nsphere 1 0 0 0\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 2, &["1000000000 frames", "1 to"]);
 }
 
@@ -144,23 +213,47 @@ fn a_billion_frames_are_refused() {
 fn ten_thousand_nested_parentheses() {
     let n = 10_000;
     let expr = format!("{}1{}", "(".repeat(n), ")".repeat(n));
-    let r = run("paren", &format!("screen 8 8\nsphere {expr} 0 0 0\n"), &[], SHORT);
+    let r = run(
+        "paren",
+        &format!("screen 8 8\nsphere {expr} 0 0 0\n"),
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:2:", "nested too deeply"]);
     // The same in a transformation (an animated expression).
-    let r = run("paren-anim", &format!("screen 8 8\nsphere 1 0 0 0 translate {expr} 0 0\n"), &[], SHORT);
+    let r = run(
+        "paren-anim",
+        &format!("screen 8 8\nsphere 1 0 0 0 translate {expr} 0 0\n"),
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:2:", "nested too deeply"]);
     // And in a preprocessor conditional.
-    let r = run("paren-cpp", &format!("#if {expr}\nscreen 8 8\n#endif\nsphere 1 0 0 0\n"), &[], SHORT);
+    let r = run(
+        "paren-cpp",
+        &format!("#if {expr}\nscreen 8 8\n#endif\nsphere 1 0 0 0\n"),
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:1:", "nested too deeply"]);
     // A long chain of unary minus signs nests too.
-    let r = run("minus", &format!("screen 8 8\nsphere ({}1) 0 0 0\n", "-".repeat(n)), &[], SHORT);
+    let r = run(
+        "minus",
+        &format!("screen 8 8\nsphere ({}1) 0 0 0\n", "-".repeat(n)),
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:2:", "nested too deeply"]);
 }
 
 #[test]
 fn lists_nested_a_hundred_deep_are_refused() {
     let n = 100;
-    let scene = format!("screen 8 8\n{}sphere 1 0 0 0\n{}", "list\n".repeat(n), "end\n".repeat(n));
+    let scene = format!(
+        "screen 8 8\n{}sphere 1 0 0 0\n{}",
+        "list\n".repeat(n),
+        "end\n".repeat(n)
+    );
     let r = run("nest100", &scene, &[], SHORT);
     assert_refused(&r, 1, &["nested", "at most"]);
 }
@@ -194,17 +287,37 @@ fn blob_with_ten_thousand_balls() {
 fn constant_nan_outside_transformations_is_refused() {
     let r = run("sqrt", "screen 8 8\nsphere (sqrt(-1)) 0 0 0\n", &[], SHORT);
     assert_refused(&r, 1, &["scene.ray:2:8", "not a finite number"]);
-    let r = run("eyep-nan", "screen 8 8\neyep (sqrt(-1)) 0 0\nsphere 1 0 0 0\n", &[], SHORT);
+    let r = run(
+        "eyep-nan",
+        "screen 8 8\neyep (sqrt(-1)) 0 0\nsphere 1 0 0 0\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:2:6", "not a finite number"]);
-    let r = run("scale-inf", "screen 8 8\nsphere 1 0 0 0 scale (1/0) 1 1\n", &[], SHORT);
+    let r = run(
+        "scale-inf",
+        "screen 8 8\nsphere 1 0 0 0 scale (1/0) 1 1\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:2:16"]);
 }
 
 #[test]
 fn degenerate_cameras_are_refused() {
-    let r = run("eye-look", "screen 8 8\neyep 0 0 0\nlookp 0 0 0\nsphere 1 0 0 0\n", &[], SHORT);
+    let r = run(
+        "eye-look",
+        "screen 8 8\neyep 0 0 0\nlookp 0 0 0\nsphere 1 0 0 0\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 2, &["eye point and the look point are the same"]);
-    let r = run("up", "screen 8 8\neyep 0 -10 0\nlookp 0 0 0\nup 0 1 0\nsphere 1 0 0 0\n", &[], SHORT);
+    let r = run(
+        "up",
+        "screen 8 8\neyep 0 -10 0\nlookp 0 0 0\nup 0 1 0\nsphere 1 0 0 0\n",
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 2, &["view and up directions"]);
 }
 
@@ -232,7 +345,11 @@ fn huge_area_light_within_the_limit_renders() {
 #[ignore = "bug: 10,000 nested lists overflow the parser's stack (parser.rs aggregate)"]
 fn ten_thousand_nested_lists() {
     let n = 10_000;
-    let closed = format!("screen 8 8\n{}sphere 1 0 0 0\n{}", "list\n".repeat(n), "end\n".repeat(n));
+    let closed = format!(
+        "screen 8 8\n{}sphere 1 0 0 0\n{}",
+        "list\n".repeat(n),
+        "end\n".repeat(n)
+    );
     let r = run("nest10k", &closed, &[], SHORT);
     assert_refused(&r, 1, &["scene.ray:", "nested"]);
     let unclosed = format!("screen 8 8\n{}sphere 1 0 0 0\n", "list\n".repeat(n));
@@ -255,11 +372,30 @@ fn long_chain_of_named_objects() {
     }
     // Unused, it may be refused at its definition or accepted, but it must
     // not crash.
-    let r = run("chain-unused", &format!("{scene}sphere 1 0 0 0\n"), &["-q"], SHORT);
-    assert!(matches!(r.code, Some(0 | 1)), "crashed or hung ({:?}):\n{}", r.elapsed, r.stderr);
-    assert!(!r.stderr.contains("panicked") && !r.stderr.contains("overflowed"), "{}", r.stderr);
+    let r = run(
+        "chain-unused",
+        &format!("{scene}sphere 1 0 0 0\n"),
+        &["-q"],
+        SHORT,
+    );
+    assert!(
+        matches!(r.code, Some(0 | 1)),
+        "crashed or hung ({:?}):\n{}",
+        r.elapsed,
+        r.stderr
+    );
+    assert!(
+        !r.stderr.contains("panicked") && !r.stderr.contains("overflowed"),
+        "{}",
+        r.stderr
+    );
     // Used, it is far deeper than MAX_MODEL_DEPTH.
-    let r = run("chain-used", &format!("{scene}object a{}\n", n - 1), &[], SHORT);
+    let r = run(
+        "chain-used",
+        &format!("{scene}object a{}\n", n - 1),
+        &[],
+        SHORT,
+    );
     assert_refused(&r, 1, &["scene.ray:", "nested"]);
 }
 
@@ -272,12 +408,40 @@ fn long_chain_of_named_objects() {
 #[ignore = "bug: a CSG union of 1,000,000 objects overflows the stack (parser.rs CSG fold, Object::depth / drop)"]
 fn csg_with_a_million_operands() {
     let body = "sphere 1 0 0 0\n".repeat(1_000_000);
-    let r = run("csg1m", &format!("screen 8 8\nunion\n{body}end\n"), &[], SHORT);
-    assert!(matches!(r.code, Some(0 | 1)), "crashed or hung ({:?}):\n{}", r.elapsed, r.stderr);
-    assert!(!r.stderr.contains("panicked") && !r.stderr.contains("overflowed"), "{}", r.stderr);
-    let r = run("csg1m-named", &format!("screen 8 8\nname u union\n{body}end\nsphere 1 0 0 0\n"), &[], SHORT);
-    assert!(matches!(r.code, Some(0 | 1)), "crashed or hung ({:?}):\n{}", r.elapsed, r.stderr);
-    assert!(!r.stderr.contains("panicked") && !r.stderr.contains("overflowed"), "{}", r.stderr);
+    let r = run(
+        "csg1m",
+        &format!("screen 8 8\nunion\n{body}end\n"),
+        &[],
+        SHORT,
+    );
+    assert!(
+        matches!(r.code, Some(0 | 1)),
+        "crashed or hung ({:?}):\n{}",
+        r.elapsed,
+        r.stderr
+    );
+    assert!(
+        !r.stderr.contains("panicked") && !r.stderr.contains("overflowed"),
+        "{}",
+        r.stderr
+    );
+    let r = run(
+        "csg1m-named",
+        &format!("screen 8 8\nname u union\n{body}end\nsphere 1 0 0 0\n"),
+        &[],
+        SHORT,
+    );
+    assert!(
+        matches!(r.code, Some(0 | 1)),
+        "crashed or hung ({:?}):\n{}",
+        r.elapsed,
+        r.stderr
+    );
+    assert!(
+        !r.stderr.contains("panicked") && !r.stderr.contains("overflowed"),
+        "{}",
+        r.stderr
+    );
 }
 
 /// Reported: more than two CSG operands (this program's extension) fold
@@ -289,8 +453,15 @@ fn csg_with_a_million_operands() {
 #[test]
 #[ignore = "limit: a union of 40 objects is refused as nested 41 deep (parser.rs CSG fold vs MAX_MODEL_DEPTH)"]
 fn csg_with_forty_operands() {
-    let body: String = (0..40).map(|i| format!("sphere 0.2 {} 0 0\n", i as f64 * 0.1 - 2.0)).collect();
-    let r = run("csg40", &format!("screen 8 8\nunion\n{body}end\n"), &["-q"], SHORT);
+    let body: String = (0..40)
+        .map(|i| format!("sphere 0.2 {} 0 0\n", i as f64 * 0.1 - 2.0))
+        .collect();
+    let r = run(
+        "csg40",
+        &format!("screen 8 8\nunion\n{body}end\n"),
+        &["-q"],
+        SHORT,
+    );
     assert_rendered(&r);
 }
 
@@ -305,8 +476,17 @@ fn hall_of_mirrors_with_huge_maxdepth() {
     let scene = "screen 8 8\nmaxdepth 100000\ncutoff 0\nsurface m specular 1 1 1 reflect 1\n\
                  eyep 0 0 0\nlookp 0 1 0\nplane m 0 1 0 0 -1 0\nplane m 0 -1 0 0 1 0\n";
     let r = run("mirrors", scene, &["-q"], SHORT);
-    assert!(matches!(r.code, Some(0 | 1 | 2)), "crashed or hung ({:?}):\n{}", r.elapsed, r.stderr);
-    assert!(!r.stderr.contains("overflowed") && !r.stderr.contains("panicked"), "{}", r.stderr);
+    assert!(
+        matches!(r.code, Some(0 | 1 | 2)),
+        "crashed or hung ({:?}):\n{}",
+        r.elapsed,
+        r.stderr
+    );
+    assert!(
+        !r.stderr.contains("overflowed") && !r.stderr.contains("panicked"),
+        "{}",
+        r.stderr
+    );
 }
 
 /// Reported: noise textures loop once per octave with no bound
@@ -323,8 +503,17 @@ fn noise_with_a_billion_octaves() {
         ("sky", "sky 1 .5 2 1000000000 0 0"),
         ("windy", "windy 1 1 1 1 1000000000 1 1 0"),
     ] {
-        let r = run(tag, &format!("screen 8 8\nsphere 1 0 0 0 texture {tex}\n"), &["-q"], SHORT);
-        assert!(r.code.is_some(), "{tag}: still running after {:?}", r.elapsed);
+        let r = run(
+            tag,
+            &format!("screen 8 8\nsphere 1 0 0 0 texture {tex}\n"),
+            &["-q"],
+            SHORT,
+        );
+        assert!(
+            r.code.is_some(),
+            "{tag}: still running after {:?}",
+            r.elapsed
+        );
         assert!(matches!(r.code, Some(0 | 1)), "{tag}: {}", r.stderr);
         assert!(!r.stderr.contains("panicked"), "{tag}: {}", r.stderr);
     }
@@ -363,31 +552,72 @@ fn blob_with_a_million_balls() {
 #[ignore = "bug: NaN/inf transformations render silently (parser.rs anim_expr, scene/xform.rs Xform::at)"]
 fn non_finite_transformations_are_reported() {
     for (tag, scene) in [
-        ("inv-time", "screen 8 8\nsphere 1 0 0 0 translate (1/(time - 0)) 0 0\n"),
-        ("sqrt-time", "screen 8 8\nsphere 1 0 0 0 translate (sqrt(time - 1)) 0 0\n"),
-        ("sqrt-rotate", "screen 8 8\nsphere 1 0 0 0 rotate 0 0 1 (sqrt(time - 1))\n"),
-        ("sqrt-transform", "screen 8 8\nsphere 1 0 0 0 transform (sqrt(time - 1)) 0 0 0 1 0 0 0 1\n"),
-        ("const-nan", "screen 8 8\nsphere 1 0 0 0 translate (sqrt(-1)) 0 0\n"),
-        ("const-inf", "screen 8 8\nsphere 1 0 0 0 translate (1/0) 0 0\n"),
-        ("texture-nan", "screen 8 8\nsphere 1 0 0 0 texture marble translate (sqrt(-1)) 0 0\n"),
+        (
+            "inv-time",
+            "screen 8 8\nsphere 1 0 0 0 translate (1/(time - 0)) 0 0\n",
+        ),
+        (
+            "sqrt-time",
+            "screen 8 8\nsphere 1 0 0 0 translate (sqrt(time - 1)) 0 0\n",
+        ),
+        (
+            "sqrt-rotate",
+            "screen 8 8\nsphere 1 0 0 0 rotate 0 0 1 (sqrt(time - 1))\n",
+        ),
+        (
+            "sqrt-transform",
+            "screen 8 8\nsphere 1 0 0 0 transform (sqrt(time - 1)) 0 0 0 1 0 0 0 1\n",
+        ),
+        (
+            "const-nan",
+            "screen 8 8\nsphere 1 0 0 0 translate (sqrt(-1)) 0 0\n",
+        ),
+        (
+            "const-inf",
+            "screen 8 8\nsphere 1 0 0 0 translate (1/0) 0 0\n",
+        ),
+        (
+            "texture-nan",
+            "screen 8 8\nsphere 1 0 0 0 texture marble translate (sqrt(-1)) 0 0\n",
+        ),
     ] {
         let r = run(tag, scene, &[], SHORT);
         assert!(!r.stderr.contains("panicked"), "{tag}: {}", r.stderr);
         assert!(r.code.is_some(), "{tag}: hung");
-        assert!(r.stderr.contains("scene.ray:2:"), "{tag}: exit {:?}, no diagnostic naming the line:\n{}", r.code, r.stderr);
+        assert!(
+            r.stderr.contains("scene.ray:2:"),
+            "{tag}: exit {:?}, no diagnostic naming the line:\n{}",
+            r.code,
+            r.stderr
+        );
     }
 }
 
 #[test]
 fn unusual_characters_give_clean_errors() {
     for (tag, scene) in [
-        ("multibyte", "sphere 1 0 0 0 /* ééééé */ box é\n".to_string()),
-        ("wide-before-error", format!("/*{}*/ sphere eyep\n", "日本".repeat(200))),
-        ("wide-after-error", format!("sphere 1 0 0 0 {}\n", "日".repeat(500))),
+        (
+            "multibyte",
+            "sphere 1 0 0 0 /* ééééé */ box é\n".to_string(),
+        ),
+        (
+            "wide-before-error",
+            format!("/*{}*/ sphere eyep\n", "日本".repeat(200)),
+        ),
+        (
+            "wide-after-error",
+            format!("sphere 1 0 0 0 {}\n", "日".repeat(500)),
+        ),
         ("nul", "sphere 1 0 0 0\0 box\n".to_string()),
         ("bom", "\u{feff}sphere 1 0 0 0\n".to_string()),
-        ("long-name", format!("sphere {} 1 0 0 0\n", "a".repeat(100_000))),
-        ("long-number", format!("sphere {} 0 0 0\n", "9".repeat(100_000))),
+        (
+            "long-name",
+            format!("sphere {} 1 0 0 0\n", "a".repeat(100_000)),
+        ),
+        (
+            "long-number",
+            format!("sphere {} 0 0 0\n", "9".repeat(100_000)),
+        ),
     ] {
         let r = run(tag, &scene, &[], SHORT);
         assert_refused(&r, 1, &["scene.ray:1:"]);
@@ -422,7 +652,13 @@ fn absurd_command_line_values_are_refused() {
         &["--threads", "100000"],
     ] {
         let r = run("cli", scene, args, SHORT);
-        assert_eq!(r.code, Some(2), "{args:?}: expected exit status 2 (None = killed after {:?}):\n{}", r.elapsed, r.stderr);
+        assert_eq!(
+            r.code,
+            Some(2),
+            "{args:?}: expected exit status 2 (None = killed after {:?}):\n{}",
+            r.elapsed,
+            r.stderr
+        );
         assert!(!r.stderr.contains("panicked"), "{args:?}: {}", r.stderr);
     }
 }

@@ -39,8 +39,11 @@ fn scene_in(dir: &Path) -> PathBuf {
 
 /// Names in `dir`, sorted (hidden temporary files included).
 fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(dir).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }
@@ -48,10 +51,21 @@ fn names(dir: &Path) -> Vec<String> {
 /// Exit status 3, the target named in the message, no panic.
 fn assert_output_error(o: &Output, target: &str, problem: &str) {
     let err = stderr(o);
-    assert_eq!(o.status.code(), Some(3), "expected exit status 3 for {target}, got {:?}:\n{err}", o.status);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "expected exit status 3 for {target}, got {:?}:\n{err}",
+        o.status
+    );
     assert!(!err.contains("panicked"), "panicked:\n{err}");
-    assert!(err.contains(target), "message does not name {target}:\n{err}");
-    assert!(err.contains(problem), "message does not say `{problem}`:\n{err}");
+    assert!(
+        err.contains(target),
+        "message does not name {target}:\n{err}"
+    );
+    assert!(
+        err.contains(problem),
+        "message does not say `{problem}`:\n{err}"
+    );
 }
 
 #[test]
@@ -59,8 +73,17 @@ fn missing_folder() {
     let dir = scratch("missing");
     let scene = scene_in(&dir);
     let target = dir.join("no/such/folder/out.png");
-    let o = bin().args(["-q", "-R", "8", "8", "-O"]).arg(&target).arg(&scene).output().unwrap();
-    assert_output_error(&o, &target.display().to_string(), "No such file or directory");
+    let o = bin()
+        .args(["-q", "-R", "8", "8", "-O"])
+        .arg(&target)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert_output_error(
+        &o,
+        &target.display().to_string(),
+        "No such file or directory",
+    );
     assert!(!dir.join("no").exists());
     assert_eq!(names(&dir), ["scene.ray"]);
 }
@@ -68,8 +91,16 @@ fn missing_folder() {
 #[test]
 fn missing_folder_named_by_the_scene_outfile() {
     let dir = scratch("outfile");
-    std::fs::write(dir.join("scene.ray"), format!("outfile nosuch/out.png\n{SCENE}")).unwrap();
-    let o = bin().current_dir(&dir).args(["-q", "-R", "8", "8", "scene.ray"]).output().unwrap();
+    std::fs::write(
+        dir.join("scene.ray"),
+        format!("outfile nosuch/out.png\n{SCENE}"),
+    )
+    .unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-q", "-R", "8", "8", "scene.ray"])
+        .output()
+        .unwrap();
     assert_output_error(&o, "nosuch/out.png", "No such file or directory");
     assert_eq!(names(&dir), ["scene.ray"]);
 }
@@ -80,9 +111,17 @@ fn parent_is_a_regular_file() {
     let scene = scene_in(&dir);
     std::fs::write(dir.join("plain"), "not a folder").unwrap();
     let target = dir.join("plain/out.png");
-    let o = bin().args(["-q", "-R", "8", "8", "-O"]).arg(&target).arg(&scene).output().unwrap();
+    let o = bin()
+        .args(["-q", "-R", "8", "8", "-O"])
+        .arg(&target)
+        .arg(&scene)
+        .output()
+        .unwrap();
     assert_output_error(&o, &target.display().to_string(), "Not a directory");
-    assert_eq!(std::fs::read_to_string(dir.join("plain")).unwrap(), "not a folder");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("plain")).unwrap(),
+        "not a folder"
+    );
     assert_eq!(names(&dir), ["plain", "scene.ray"]);
 }
 
@@ -91,7 +130,11 @@ fn read_only_location() {
     // /proc accepts no new files, even from root.
     let dir = scratch("proc");
     let scene = scene_in(&dir);
-    let o = bin().args(["-q", "-R", "8", "8", "-O", "/proc/rayshade-test-out.png"]).arg(&scene).output().unwrap();
+    let o = bin()
+        .args(["-q", "-R", "8", "8", "-O", "/proc/rayshade-test-out.png"])
+        .arg(&scene)
+        .output()
+        .unwrap();
     assert_output_error(&o, "/proc/rayshade-test-out.png", "cannot");
     assert!(!Path::new("/proc/rayshade-test-out.png").exists());
 
@@ -104,7 +147,12 @@ fn read_only_location() {
     let probe = std::fs::write(ro.join("probe"), "x");
     if probe.is_err() {
         let target = ro.join("out.png");
-        let o = bin().args(["-q", "-R", "8", "8", "-O"]).arg(&target).arg(&scene).output().unwrap();
+        let o = bin()
+            .args(["-q", "-R", "8", "8", "-O"])
+            .arg(&target)
+            .arg(&scene)
+            .output()
+            .unwrap();
         assert_output_error(&o, &target.display().to_string(), "Permission denied");
         assert!(names(&ro).is_empty());
     }
@@ -118,7 +166,12 @@ fn target_is_a_folder() {
     let scene = scene_in(&dir);
     std::fs::create_dir(dir.join("pic.png")).unwrap();
     let target = dir.join("pic.png");
-    let o = bin().args(["-q", "-R", "8", "8", "-O"]).arg(&target).arg(&scene).output().unwrap();
+    let o = bin()
+        .args(["-q", "-R", "8", "8", "-O"])
+        .arg(&target)
+        .arg(&scene)
+        .output()
+        .unwrap();
     assert_output_error(&o, &target.display().to_string(), "cannot write");
     assert!(target.is_dir());
     assert_eq!(names(&dir), ["pic.png", "scene.ray"]);
@@ -129,7 +182,10 @@ fn full_device_as_standard_output() {
     let dir = scratch("stdout-full");
     let scene = scene_in(&dir);
     for format in ["png", "ppm", "mtv", "rle", "exr"] {
-        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
         let o = bin()
             .args(["-q", "-R", "16", "16", "--format", format])
             .arg(&scene)
@@ -161,15 +217,32 @@ fn failed_write_leaves_the_existing_image_intact() {
         scene_in(&dir);
         let name = format!("out.{format}");
         // A good, small (8x8, under 1 KiB) picture from an earlier run.
-        let o = bin().current_dir(&dir).args(["-q", "-R", "8", "8", "-O", &name, "scene.ray"]).output().unwrap();
+        let o = bin()
+            .current_dir(&dir)
+            .args(["-q", "-R", "8", "8", "-O", &name, "scene.ray"])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", stderr(&o));
         let good = std::fs::read(dir.join(&name)).unwrap();
-        assert!(good.len() < 1024, "{name}: the earlier picture must fit the limit ({} bytes)", good.len());
+        assert!(
+            good.len() < 1024,
+            "{name}: the earlier picture must fit the limit ({} bytes)",
+            good.len()
+        );
         // The new one (128x128) is larger than the limit allows.
-        let o = run_with_file_size_limit(&dir, &["-q", "-R", "128", "128", "-O", &name, "scene.ray"]);
+        let o =
+            run_with_file_size_limit(&dir, &["-q", "-R", "128", "128", "-O", &name, "scene.ray"]);
         assert_output_error(&o, &name, "File too large");
-        assert_eq!(std::fs::read(dir.join(&name)).unwrap(), good, "{name} was changed by the failed run");
-        assert_eq!(names(&dir), [name.as_str(), "scene.ray"], "temporary file left behind");
+        assert_eq!(
+            std::fs::read(dir.join(&name)).unwrap(),
+            good,
+            "{name} was changed by the failed run"
+        );
+        assert_eq!(
+            names(&dir),
+            [name.as_str(), "scene.ray"],
+            "temporary file left behind"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
@@ -178,7 +251,10 @@ fn failed_write_leaves_the_existing_image_intact() {
 fn failed_write_of_a_new_image_leaves_nothing() {
     let dir = scratch("nothing");
     scene_in(&dir);
-    let o = run_with_file_size_limit(&dir, &["-q", "-R", "128", "128", "-O", "new.ppm", "scene.ray"]);
+    let o = run_with_file_size_limit(
+        &dir,
+        &["-q", "-R", "128", "128", "-O", "new.ppm", "scene.ray"],
+    );
     assert_output_error(&o, "new.ppm", "File too large");
     assert_eq!(names(&dir), ["scene.ray"]);
 }
@@ -189,7 +265,10 @@ fn failed_animation_frame_is_an_output_error() {
     // fails, so the run stops with status 3 and writes no frame at all.
     let dir = scratch("frames");
     std::fs::write(dir.join("scene.ray"), format!("frames 3\n{SCENE}")).unwrap();
-    let o = run_with_file_size_limit(&dir, &["-q", "-R", "128", "128", "-O", "anim.ppm", "scene.ray"]);
+    let o = run_with_file_size_limit(
+        &dir,
+        &["-q", "-R", "128", "128", "-O", "anim.ppm", "scene.ray"],
+    );
     assert_output_error(&o, "anim", "File too large");
     assert_eq!(names(&dir), ["scene.ray"]);
 }
@@ -210,15 +289,28 @@ fn writing_to_a_full_device_fails_and_keeps_the_device() {
     let dir = scratch("mknod-full");
     let scene = scene_in(&dir);
     let dev = dir.join("full");
-    let made = Command::new("mknod").arg(&dev).args(["c", "1", "7"]).status();
+    let made = Command::new("mknod")
+        .arg(&dev)
+        .args(["c", "1", "7"])
+        .status();
     if !matches!(made, Ok(s) if s.success()) {
         eprintln!("mknod not permitted here (not root?): nothing to test");
         return;
     }
-    let o = bin().args(["-q", "-R", "16", "16", "--format", "png", "-O"]).arg(&dev).arg(&scene).output().unwrap();
-    let still_a_device = std::fs::symlink_metadata(&dev).map(|m| m.file_type().is_char_device()).unwrap_or(false);
+    let o = bin()
+        .args(["-q", "-R", "16", "16", "--format", "png", "-O"])
+        .arg(&dev)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    let still_a_device = std::fs::symlink_metadata(&dev)
+        .map(|m| m.file_type().is_char_device())
+        .unwrap_or(false);
     let _ = std::fs::remove_file(&dev);
-    assert!(still_a_device, "the device node was replaced by a regular file");
+    assert!(
+        still_a_device,
+        "the device node was replaced by a regular file"
+    );
     assert_output_error(&o, "full", "No space left on device");
 }
 
@@ -235,18 +327,106 @@ fn writing_through_symbolic_links() {
     // A link to standard output, as /dev/stdout is.
     let stdout_link = dir.join("stdout");
     std::os::unix::fs::symlink("/proc/self/fd/1", &stdout_link).unwrap();
-    let o = bin().args(["-q", "-R", "8", "8", "--format", "ppm", "-O"]).arg(&stdout_link).arg(&scene).output().unwrap();
+    let o = bin()
+        .args(["-q", "-R", "8", "8", "--format", "ppm", "-O"])
+        .arg(&stdout_link)
+        .arg(&scene)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(std::fs::symlink_metadata(&stdout_link).unwrap().file_type().is_symlink(), "the link was replaced");
-    assert!(o.stdout.starts_with(b"P6"), "nothing written to standard output");
+    assert!(
+        std::fs::symlink_metadata(&stdout_link)
+            .unwrap()
+            .file_type()
+            .is_symlink(),
+        "the link was replaced"
+    );
+    assert!(
+        o.stdout.starts_with(b"P6"),
+        "nothing written to standard output"
+    );
 
     // A link to a picture elsewhere: the picture is updated, the link kept.
     std::fs::create_dir(dir.join("real")).unwrap();
     std::fs::write(dir.join("real/pic.ppm"), "old").unwrap();
     let link = dir.join("pic.ppm");
     std::os::unix::fs::symlink("real/pic.ppm", &link).unwrap();
-    let o = bin().args(["-q", "-R", "8", "8", "-O"]).arg(&link).arg(&scene).output().unwrap();
+    let o = bin()
+        .args(["-q", "-R", "8", "8", "-O"])
+        .arg(&link)
+        .arg(&scene)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link was replaced");
-    assert!(std::fs::read(dir.join("real/pic.ppm")).unwrap().starts_with(b"P6"), "the linked picture was not written");
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink(),
+        "the link was replaced"
+    );
+    assert!(
+        std::fs::read(dir.join("real/pic.ppm"))
+            .unwrap()
+            .starts_with(b"P6"),
+        "the linked picture was not written"
+    );
+}
+
+/// Writes a good 3-frame RLE animation (8x8), then fails to write a larger
+/// one over it under the file size limit; returns the failed run.
+fn fail_over_rle_animation(tag: &str) -> (PathBuf, Vec<u8>, Output) {
+    let dir = scratch(tag);
+    std::fs::write(dir.join("scene.ray"), format!("frames 3\n{SCENE}")).unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-q", "-R", "8", "8", "-O", "anim.rle", "scene.ray"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let good = std::fs::read(dir.join("anim.rle")).unwrap();
+    assert!(
+        good.len() < 2048,
+        "the earlier animation must fit the limit ({} bytes)",
+        good.len()
+    );
+    let o = Command::new("sh")
+        .current_dir(&dir)
+        .arg("-c")
+        .arg("trap '' XFSZ; ulimit -f 2; exec \"$0\" -q -R 64 64 -O anim.rle scene.ray")
+        .arg(env!("CARGO_BIN_EXE_rayshade"))
+        .output()
+        .unwrap();
+    (dir, good, o)
+}
+
+#[test]
+fn failed_animation_in_one_file_leaves_the_old_one_intact() {
+    // RLE holds every frame in one file: it is committed only when all are
+    // written.
+    let (dir, good, o) = fail_over_rle_animation("rle-anim");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("File too large") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("anim.rle")).unwrap(),
+        good,
+        "anim.rle was changed by the failed run"
+    );
+    assert_eq!(
+        names(&dir),
+        ["anim.rle", "scene.ray"],
+        "temporary file left behind"
+    );
+}
+
+/// The message names the file (the one-file sink prefixes the path as
+/// `write_picture` does).
+#[test]
+fn failed_animation_in_one_file_names_the_file() {
+    let (_dir, _good, o) = fail_over_rle_animation("rle-anim-name");
+    assert_output_error(&o, "anim.rle", "File too large");
 }

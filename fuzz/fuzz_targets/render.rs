@@ -48,7 +48,13 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let wopts = WriteOptions::default();
-    for format in [Format::Png, Format::Ppm, Format::Mtv, Format::Rle, Format::Exr] {
+    for format in [
+        Format::Png,
+        Format::Ppm,
+        Format::Mtv,
+        Format::Rle,
+        Format::Exr,
+    ] {
         let mut out = Vec::new();
         let _ = write_to(&mut out, format, &pic, &wopts);
     }

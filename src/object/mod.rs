@@ -238,6 +238,15 @@ impl Default for HitList<'_> {
     }
 }
 
+/// A ray in an object's own space.
+struct Local {
+    ray: Ray,
+    mindist: f64,
+    maxdist: f64,
+    /// Object-space distance per parent-space distance.
+    distfact: f64,
+}
+
 /// Counters for the statistics report.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TraceStats {
@@ -320,6 +329,36 @@ impl Object {
         }
     }
 
+    /// The ray and distance range carried into this object's space, or
+    /// `None` when the ray misses the object's bounds (tested first where
+    /// that pays) or the transformation collapses it.
+    #[inline]
+    fn local_ray(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> Option<Local> {
+        if self.check_bounds
+            && let Some(b) = &self.bounds
+        {
+            stats.bv_tests += 1;
+            b.ray_interval(ray, mindist, maxdist)?;
+        }
+        let Some(t) = self.transform_at(ray) else {
+            return Some(Local {
+                ray: *ray,
+                mindist,
+                maxdist,
+                distfact: 1.0,
+            });
+        };
+        // The direction is renormalized, so distances scale by its length.
+        let mut r = t.ray_to_object(ray);
+        let distfact = r.dir.normalize();
+        (distfact != 0.0).then_some(Local {
+            ray: r,
+            mindist: mindist * distfact,
+            maxdist: maxdist * distfact,
+            distfact,
+        })
+    }
+
     /// The transformation at the ray's instant, if any.
     pub fn transform_at(&self, ray: &Ray) -> Option<Transform> {
         self.xform.as_ref().map(|x| {
@@ -354,25 +393,15 @@ pub fn occluded<'a>(
     maxdist: f64,
     stats: &mut TraceStats,
 ) -> bool {
-    if obj.check_bounds
-        && let Some(b) = &obj.bounds
-    {
-        stats.bv_tests += 1;
-        if b.ray_interval(ray, mindist, maxdist).is_none() {
-            return false;
-        }
-    }
-    let mut newray = *ray;
-    let (mut nmin, mut nmax) = (mindist, maxdist);
-    if let Some(t) = obj.transform_at(ray) {
-        newray = t.ray_to_object(ray);
-        let distfact = newray.dir.normalize();
-        if distfact == 0.0 {
-            return false;
-        }
-        nmin *= distfact;
-        nmax *= distfact;
-    }
+    let Some(Local {
+        ray: newray,
+        mindist: nmin,
+        maxdist: mut nmax,
+        ..
+    }) = obj.local_ray(ray, mindist, maxdist, stats)
+    else {
+        return false;
+    };
     let hit = match &obj.kind {
         ObjKind::Prim(p) => {
             stats.prim_tests += 1;
@@ -430,27 +459,15 @@ pub fn intersect<'a>(
     maxdist: &mut f64,
     stats: &mut TraceStats,
 ) -> bool {
-    if obj.check_bounds
-        && let Some(b) = &obj.bounds
-    {
-        stats.bv_tests += 1;
-        if b.ray_interval(ray, mindist, *maxdist).is_none() {
-            return false;
-        }
-    }
-    let mut newray = *ray;
-    let mut nmin = mindist;
-    let mut nmax = *maxdist;
-    let mut distfact = 1.0;
-    if let Some(t) = obj.transform_at(ray) {
-        newray = t.ray_to_object(ray);
-        distfact = newray.dir.normalize();
-        if distfact == 0.0 {
-            return false;
-        }
-        nmin *= distfact;
-        nmax *= distfact;
-    }
+    let Some(Local {
+        ray: newray,
+        mindist: nmin,
+        maxdist: mut nmax,
+        distfact,
+    }) = obj.local_ray(ray, mindist, *maxdist, stats)
+    else {
+        return false;
+    };
     let hit = match &obj.kind {
         ObjKind::Prim(p) => {
             stats.prim_tests += 1;

@@ -73,18 +73,25 @@ pub fn exp_atten(dist: f64, trans: f64) -> f64 {
     if a < -10.0 { 0.0 } else { a.exp() }
 }
 
-fn blend_channels(color: &mut Color, with: Color, dist: f64, trans: Color) {
-    if trans.r == trans.g && trans.r == trans.b {
-        let a = exp_atten(dist, trans.r);
-        *color = color.scale(a) + with.scale(1.0 - a);
-        return;
-    }
+/// Blends toward `with`, each channel by its own attenuation.
+fn blend_each(color: &mut Color, with: Color, dist: f64, trans: Color) {
     let a = exp_atten(dist, trans.r);
     color.r = a * color.r + (1.0 - a) * with.r;
     let a = exp_atten(dist, trans.g);
     color.g = a * color.g + (1.0 - a) * with.g;
     let a = exp_atten(dist, trans.b);
     color.b = a * color.b + (1.0 - a) * with.b;
+}
+
+/// Fog's blend: one attenuation when the channels agree, as rayshade
+/// computes it (same result, computed once).
+fn blend_channels(color: &mut Color, with: Color, dist: f64, trans: Color) {
+    if trans.r == trans.g && trans.r == trans.b {
+        let a = exp_atten(dist, trans.r);
+        *color = color.scale(a) + with.scale(1.0 - a);
+    } else {
+        blend_each(color, with, dist, trans);
+    }
 }
 
 impl Effect {
@@ -104,14 +111,8 @@ impl Effect {
                 } else {
                     (-pos.z * inv_scale + zero).exp()
                 };
-                let dist = dist * d;
                 // Mist blends each channel apart, whatever the trans values.
-                let a = exp_atten(dist, trans.r);
-                color.r = a * color.r + (1.0 - a) * mc.r;
-                let a = exp_atten(dist, trans.g);
-                color.g = a * color.g + (1.0 - a) * mc.g;
-                let a = exp_atten(dist, trans.b);
-                color.b = a * color.b + (1.0 - a) * mc.b;
+                blend_each(color, *mc, dist * d, *trans);
             }
             Effect::Fogdeck {
                 alt,

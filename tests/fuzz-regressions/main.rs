@@ -23,7 +23,9 @@ use std::time::{Duration, Instant};
 
 use rayshade::image::{Format, WriteOptions, write_to};
 use rayshade::lang::cpp::{CppOptions, decode_lossy, preprocess};
-use rayshade::{LoadOptions, Overrides, Preprocessor, RenderSettings, Renderer, frame_to_picture, load_scene};
+use rayshade::{
+    LoadOptions, Overrides, Preprocessor, RenderSettings, Renderer, frame_to_picture, load_scene,
+};
 
 /// Longest any single input may take in a release build.
 const TIME_LIMIT: Duration = Duration::from_secs(20);
@@ -68,13 +70,22 @@ fn render(data: &[u8]) {
     let Ok(renderer) = Renderer::new(&parsed.scene, &settings) else {
         return;
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let (frame, _) = pool.install(|| renderer.render_frame(settings.start_frame, &|_| {}));
     assert_eq!(frame.pixels.len(), frame.width * frame.height);
     let Ok(pic) = frame_to_picture(&frame) else {
         return;
     };
-    for format in [Format::Png, Format::Ppm, Format::Mtv, Format::Rle, Format::Exr] {
+    for format in [
+        Format::Png,
+        Format::Ppm,
+        Format::Mtv,
+        Format::Rle,
+        Format::Exr,
+    ] {
         let _ = write_to(Vec::new(), format, &pic, &WriteOptions::default());
     }
 }
@@ -87,9 +98,15 @@ fn raster(data: &[u8]) {
 }
 
 fn inputs(target: &str) -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz-regressions").join(target);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fuzz-regressions")
+        .join(target);
     let mut v: Vec<PathBuf> = match std::fs::read_dir(&dir) {
-        Ok(rd) => rd.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect(),
+        Ok(rd) => rd
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.is_file())
+            .collect(),
         Err(_) => Vec::new(),
     };
     v.retain(|p| p.file_name().is_some_and(|n| n != "README.md"));
@@ -103,7 +120,8 @@ fn run_all(target: &str, f: fn(&[u8])) {
     // Scenes name data files relative to the working folder: give them an
     // empty one so nothing in the repository is read or written by accident.
     // Only tests of this binary change it, and they all want the same one.
-    let work = std::env::temp_dir().join(format!("rayshade-fuzz-regressions-{}", std::process::id()));
+    let work =
+        std::env::temp_dir().join(format!("rayshade-fuzz-regressions-{}", std::process::id()));
     std::fs::create_dir_all(&work).unwrap();
     std::env::set_current_dir(&work).unwrap();
     let mut failures = Vec::new();
@@ -120,10 +138,16 @@ fn run_all(target: &str, f: fn(&[u8])) {
         if outcome.is_err() {
             failures.push(format!("{target}/{name}: panicked"));
         } else if took > TIME_LIMIT {
-            failures.push(format!("{target}/{name}: took {took:?} (limit {TIME_LIMIT:?})"));
+            failures.push(format!(
+                "{target}/{name}: took {took:?} (limit {TIME_LIMIT:?})"
+            ));
         }
     }
-    assert!(failures.is_empty(), "fuzz regressions failed:\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "fuzz regressions failed:\n{}",
+        failures.join("\n")
+    );
 }
 
 #[test]
