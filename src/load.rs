@@ -35,11 +35,28 @@ impl SourceMap for Preprocessed {
     }
 }
 
+fn nothing_to_preprocess(text: &str) -> bool {
+    // One pass over the bytes: scenes to which this applies can be large.
+    let b = text.as_bytes();
+    !b.iter().enumerate().any(|(i, &c)| match c {
+        b'#' => true,
+        b'/' | b'_' => b.get(i + 1) == Some(&c),
+        b'\\' => matches!(b.get(i + 1), Some(b'\n' | b'\r')),
+        _ => false,
+    })
+}
+
 /// Preprocesses and parses scene `text`; `name` is the file name used in
 /// messages and for resolving `#include` ("-" for standard input). Warnings
 /// of both stages are in the result.
 pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     let (pre, mut warnings) = match &opts.preprocessor {
+        // Text with nothing for the preprocessor to do (no directive, no
+        // `//` comment, no line splice, no predefined macro, no -D) is passed
+        // through as is: generated scenes are often large and plain.
+        Preprocessor::Builtin(c) if c.defines.is_empty() && nothing_to_preprocess(text) => {
+            (Preprocessed::identity(name, text.to_string()), Vec::new())
+        }
         Preprocessor::Builtin(c) => cpp::preprocess(name, text, c)?,
         Preprocessor::External(prog, c) => {
             if name == "-" {
@@ -56,4 +73,22 @@ pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, 
     warnings.append(&mut parsed.warnings);
     parsed.warnings = warnings;
     Ok(parsed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plain_text_skips_the_preprocessor_with_the_same_result() {
+        assert!(nothing_to_preprocess("sphere 1 0 0 0 /* c */\n"));
+        for busy in ["#define X 1\n", "sphere 1 0 0 0 // c\n", "sph\\\nere\n", "sphere (__LINE__) 0 0 0\n"] {
+            assert!(!nothing_to_preprocess(busy), "{busy:?}");
+        }
+        let opts = LoadOptions::default();
+        let a = load_scene("a.ray", "sphere 1 0 0 0 /* c */\nbox 0 0 0 1 1 1\n", &opts).unwrap();
+        assert_eq!(a.scene.world_children().len(), 2);
+        let e = load_scene("a.ray", "sphere 1 0 0 0\n\nbox 1 2\n", &opts).unwrap_err();
+        assert_eq!(e.loc.unwrap().line, 4, "positions still map to the file");
+    }
 }

@@ -165,9 +165,11 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     let out_file = out_path.as_deref().map(std::path::Path::new);
     // A single RLE file holding an animation cannot be continued part-way.
     let resumable = out_file.is_some() && !(format.holds_animation() && nframes > 1);
-    let fingerprint = checkpoint::fingerprint(&[text.as_bytes(), format!("{settings:?}").as_bytes()]);
+    // Only needed when continuing or interrupted; hashing a large scene is
+    // not free.
+    let fingerprint = || checkpoint::fingerprint(&[text.as_bytes(), format!("{settings:?}").as_bytes()]);
     let mut resume = if opts.resume {
-        Some(load_resume(out_file, resumable, fingerprint, &settings)?)
+        Some(load_resume(out_file, resumable, fingerprint(), &settings)?)
     } else {
         None
     };
@@ -195,7 +197,9 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         progress.finish_frame();
         let (frame, stats) = match result {
             Ok(done) => done,
-            Err(ck) => return Err(save_interrupted(&ck, out_file, resumable, format, nframes, &wopts, fingerprint, opts)),
+            Err(ck) => {
+                return Err(save_interrupted(&ck, out_file, resumable, format, nframes, &wopts, fingerprint(), opts));
+            }
         };
         total.shade.add(&stats.shade);
         total.supersampled += stats.supersampled;

@@ -304,5 +304,28 @@ mod tests {
                 .try_get_matches_from(["bench", "--run-one", "x.ray"])
                 .is_err()
         );
+        assert!(
+            cli()
+                .try_get_matches_from(["bench", "--repeat", "0"])
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn fastest_run_is_kept() {
+        let totals = [0.5, 0.25, 0.75];
+        let mut k = 0;
+        let best = fastest_of(3, || {
+            let m = Measured {
+                total: totals[k],
+                ..Measured::default()
+            };
+            k += 1;
+            Ok((m, k as f64))
+        });
+        // The second run (total 0.25) wins; all three ran.
+        assert_eq!(best.map(|b| b.1), Ok(2.0));
+        assert_eq!(k, 3);
+        assert!(fastest_of(2, || Err("boom".to_string())).is_err());
     }
 }

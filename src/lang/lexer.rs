@@ -56,6 +56,7 @@ pub trait SourceMap {
 }
 
 pub struct Lexer<'a> {
+    text: &'a str,
     src: &'a [u8],
     i: usize,
     line: u32,
@@ -74,6 +75,7 @@ fn is_name_char(c: u8) -> bool {
 impl<'a> Lexer<'a> {
     pub fn new(src: &'a str, map: &'a dyn SourceMap) -> Lexer<'a> {
         Lexer {
+            text: src,
             src: src.as_bytes(),
             i: 0,
             line: 1,
@@ -227,9 +229,9 @@ impl<'a> Lexer<'a> {
                 self.i = save;
             }
         }
-        let text = std::str::from_utf8(&self.src[start..self.i]).unwrap_or("0");
+        // Digits, `.`, `e` and signs only: a slice on character boundaries.
         // `1.` parses in Rust too; the forms above are all valid floats.
-        Tok::Num(text.parse().unwrap_or(0.0))
+        Tok::Num(self.text[start..self.i].parse().unwrap_or(0.0))
     }
 
     /// A name, or a file name when it contains `/`. Returns `None` when the

@@ -46,15 +46,29 @@ type PResult<T> = Result<T, Diagnostic>;
 /// Parses preprocessed scene text. `map` turns positions in `text` into
 /// locations in the original files.
 pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Parsed> {
-    let toks = Lexer::new(text, map).tokenize()?;
-    let mut p = Parser::new(toks, map, opts.clone());
-    p.items()?;
+    let mut p = Parser::new(Lexer::new(text, map), map, opts.clone());
+    let result = p.items();
+    // A token the lexer could not read ends the stream early; a parse
+    // error found there is really the lexer's.
+    if let Some(e) = p.lex_error.take()
+        && (result.is_ok() || p.look.len() == 1)
+    {
+        return Err(e);
+    }
+    result?;
     p.finish()
 }
 
+/// Tokens of lookahead the grammar needs.
+const LOOKAHEAD: usize = 2;
+
 struct Parser<'a> {
-    toks: Vec<Token>,
-    i: usize,
+    /// Tokens are read as parsing goes, never all at once: generated scenes
+    /// can hold tens of millions of them.
+    lexer: Lexer<'a>,
+    /// The current token and the next; ends with Eof once the input is done.
+    look: std::collections::VecDeque<Token>,
+    lex_error: Option<Diagnostic>,
     map: &'a dyn SourceMap,
     opts: ParseOptions,
     symbols: HashMap<String, Expr>,
@@ -111,10 +125,11 @@ fn is_surf_component(t: &Tok) -> bool {
 }
 
 impl<'a> Parser<'a> {
-    fn new(toks: Vec<Token>, map: &'a dyn SourceMap, opts: ParseOptions) -> Parser<'a> {
-        Parser {
-            toks,
-            i: 0,
+    fn new(lexer: Lexer<'a>, map: &'a dyn SourceMap, opts: ParseOptions) -> Parser<'a> {
+        let mut p = Parser {
+            lexer,
+            look: std::collections::VecDeque::with_capacity(LOOKAHEAD + 1),
+            lex_error: None,
             map,
             opts,
             symbols: predefined_symbols(),
@@ -132,25 +147,45 @@ impl<'a> Parser<'a> {
             prints: Vec::new(),
             images: build::ImageCache::default(),
             build_time: std::time::Duration::ZERO,
-        }
+        };
+        p.fill();
+        p
     }
 
     // ---- token access and diagnostics ----
 
+    /// Reads tokens until LOOKAHEAD are buffered or the input ends.
+    fn fill(&mut self) {
+        while self.look.len() < LOOKAHEAD && self.look.back().is_none_or(|t| t.tok != Tok::Eof) {
+            match self.lexer.next_token() {
+                Ok(t) => self.look.push_back(t),
+                Err(e) => {
+                    let pos = Pos {
+                        line: e.loc.as_ref().map_or(0, |l| l.line),
+                        ..Pos::default()
+                    };
+                    self.lex_error = Some(e);
+                    self.look.push_back(Token { tok: Tok::Eof, pos });
+                }
+            }
+        }
+    }
     fn peek(&self) -> &Tok {
-        &self.toks[self.i].tok
+        &self.look[0].tok
     }
     fn peek2(&self) -> &Tok {
-        &self.toks[(self.i + 1).min(self.toks.len() - 1)].tok
+        &self.look.get(1).unwrap_or(&self.look[0]).tok
     }
     fn pos(&self) -> Pos {
-        self.toks[self.i].pos
+        self.look[0].pos
     }
     fn bump(&mut self) -> Token {
-        let t = self.toks[self.i].clone();
-        if self.i + 1 < self.toks.len() {
-            self.i += 1;
+        // The final Eof stays, so the parser can look at it any number of times.
+        if self.look.len() == 1 && self.look[0].tok == Tok::Eof {
+            return self.look[0].clone();
         }
+        let t = self.look.pop_front().expect("lookahead is never empty");
+        self.fill();
         t
     }
     fn loc(&self, pos: Pos) -> Location {
@@ -502,7 +537,6 @@ impl<'a> Parser<'a> {
     /// Items allowed at top level only. Returns false if `k` is not one.
     fn top_item(&mut self, k: K) -> PResult<bool> {
         let ctx = k.text();
-        let pos = self.pos();
         match k {
             K::Eyep => {
                 self.bump();
@@ -616,7 +650,7 @@ impl<'a> Parser<'a> {
             }
             K::Light => {
                 self.bump();
-                self.light(pos)?;
+                self.light()?;
             }
             K::Outfile => {
                 self.bump();
@@ -624,7 +658,7 @@ impl<'a> Parser<'a> {
             }
             K::Atmosphere => {
                 self.bump();
-                self.atmosphere_def(pos)?;
+                self.atmosphere_def()?;
             }
             K::Define => {
                 self.bump();
@@ -747,10 +781,10 @@ impl<'a> Parser<'a> {
             return Ok(None);
         };
         if let Some(x) = xform {
-            obj.xform = Some(match obj.xform.take() {
+            obj.xform = Some(Box::new(match obj.xform.take() {
                 Some(prev) => prev.then(&x).map_err(|_| self.err_at(self.pos(), "singular transformation"))?,
                 None => x,
-            });
+            }));
         }
         obj.textures.extend(textures);
         obj.update_bounds();
@@ -1042,9 +1076,29 @@ impl<'a> Parser<'a> {
     // ---- textures ----
 
     fn texture_type(&mut self) -> PResult<TextureSpec> {
+        const WHAT: &str = "a texture name (checker, marble, wood...)";
         let Tok::Kw(k) = self.peek().clone() else {
-            return Err(self.expected("a texture name (checker, marble, wood...)", "texture"));
+            return Err(self.expected(WHAT, "texture"));
         };
+        if !matches!(
+            k,
+            K::Checker
+                | K::Blotch
+                | K::Bump
+                | K::Marble
+                | K::Fbm
+                | K::Fbmbump
+                | K::Wood
+                | K::Gloss
+                | K::Cloud
+                | K::Sky
+                | K::Stripe
+                | K::Windy
+                | K::Mount
+                | K::Image
+        ) {
+            return Err(self.expected(WHAT, "texture"));
+        }
         self.bump();
         let ctx = k.text();
         Ok(match k {
@@ -1122,10 +1176,7 @@ impl<'a> Parser<'a> {
                 slope: self.expr(ctx)?,
             },
             K::Image => self.image_texture()?,
-            _ => {
-                self.i -= 1;
-                return Err(self.expected("a texture name (checker, marble, wood...)", "texture"));
-            }
+            _ => unreachable!("texture keywords are checked above"),
         })
     }
 
@@ -1227,11 +1278,13 @@ impl<'a> Parser<'a> {
 
     // ---- lights and atmosphere ----
 
-    fn light(&mut self, pos: Pos) -> PResult<()> {
+    fn light(&mut self) -> PResult<()> {
         let color = self.intensity("light")?;
         let kpos = self.pos();
-        let Tok::Kw(k) = self.peek().clone() else {
-            return Err(self.expected("a light type (point, directional, spot, extended, area, ambient)", "light"));
+        const WHAT: &str = "a light type (point, directional, spot, extended, area, ambient)";
+        let Tok::Kw(k @ (K::Ambient | K::Point | K::Directional | K::Extended | K::Spot | K::Area)) = self.peek().clone()
+        else {
+            return Err(self.expected(WHAT, "light"));
         };
         self.bump();
         let ctx = k.text();
@@ -1278,11 +1331,7 @@ impl<'a> Parser<'a> {
                 self.lights.extend(cells);
                 return Ok(());
             }
-            _ => {
-                self.i -= 1;
-                let _ = pos;
-                return Err(self.expected("a light type (point, directional, spot, extended, area, ambient)", "light"));
-            }
+            _ => unreachable!("light types are checked above"),
         };
         let mut light = light;
         if self.eat_kw(K::Noshadow) {
@@ -1292,7 +1341,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn atmosphere_def(&mut self, pos: Pos) -> PResult<()> {
+    fn atmosphere_def(&mut self) -> PResult<()> {
         if starts_expr(self.peek()) {
             // Rayshade reads the index as a whole number (IExpr).
             let ipos = self.pos();
@@ -1302,7 +1351,6 @@ impl<'a> Parser<'a> {
             }
             self.atmosphere.index = index as f64;
         }
-        let _ = pos;
         let mut effects = Vec::new();
         loop {
             let Tok::Kw(k) = self.peek().clone() else { break };

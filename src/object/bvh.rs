@@ -59,13 +59,17 @@ impl Bvh {
         if items.is_empty() {
             return bvh;
         }
+        // The tree is built with the halves of large nodes in parallel, then
+        // laid out flat. Partitioning leaves the items in leaf order.
+        let tree = build_subtree(&mut items, 0, 0);
+        bvh.items.extend(items.iter().map(|it| it.index));
         bvh.nodes.push(Node {
             bounds: Bounds::EMPTY,
             start: 0,
             count: 0,
             axis: 0,
         });
-        bvh.build_node(0, &mut items, 0);
+        bvh.flatten(0, tree);
         bvh
     }
 
@@ -73,113 +77,39 @@ impl Bvh {
         self.nodes.first().map_or(Bounds::EMPTY, |n| n.bounds)
     }
 
-    fn build_node(&mut self, node: usize, items: &mut [BuildItem], depth: usize) {
-        let bounds = items.iter().fold(Bounds::EMPTY, |b, it| b.union(&it.bounds));
-        self.nodes[node].bounds = bounds;
-        if items.len() <= MAX_LEAF {
-            self.make_leaf(node, items);
-            return;
-        }
-        let cb = items.iter().fold(Bounds::EMPTY, |mut b, it| {
-            b.include(it.centroid);
-            b
-        });
-        let ext = cb.max - cb.min;
-        let axis = if ext.x >= ext.y && ext.x >= ext.z {
-            0
-        } else if ext.y >= ext.z {
-            1
-        } else {
-            2
-        };
-        if ext[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
-            // All centroids coincide, or SAH has produced a deep lopsided
-            // tree: halve the list, which bounds the depth (and so the
-            // traversal stack) by MEDIAN_DEPTH + log2(n).
-            let mid = items.len() / 2;
-            if ext[axis] > 0.0 {
-                items.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
+    /// Writes `tree` into node `at`, its children (side by side) after it.
+    fn flatten(&mut self, at: usize, tree: BuildNode) {
+        match tree {
+            BuildNode::Leaf { bounds, start, count } => {
+                self.nodes[at] = Node {
+                    bounds,
+                    start: start as u32,
+                    count: count as u32,
+                    axis: 0,
+                };
             }
-            self.split(node, axis, items, mid, depth);
-            return;
-        }
-        // Binned SAH along the widest centroid axis.
-        let mut bin_bounds = [Bounds::EMPTY; BINS];
-        let mut bin_count = [0usize; BINS];
-        let scale = BINS as f64 / ext[axis];
-        let bin_of = |c: Vec3| (((c[axis] - cb.min[axis]) * scale) as usize).min(BINS - 1);
-        for it in items.iter() {
-            let b = bin_of(it.centroid);
-            bin_count[b] += 1;
-            bin_bounds[b] = bin_bounds[b].union(&it.bounds);
-        }
-        let mut right_area = [0.0; BINS];
-        let mut right_count = [0usize; BINS];
-        let mut acc = Bounds::EMPTY;
-        let mut n = 0;
-        for i in (1..BINS).rev() {
-            acc = acc.union(&bin_bounds[i]);
-            n += bin_count[i];
-            right_area[i] = acc.surface_area();
-            right_count[i] = n;
-        }
-        let mut best = (f64::INFINITY, 0);
-        let mut acc = Bounds::EMPTY;
-        let mut n = 0;
-        for i in 0..BINS - 1 {
-            acc = acc.union(&bin_bounds[i]);
-            n += bin_count[i];
-            let cost = acc.surface_area() * n as f64 + right_area[i + 1] * right_count[i + 1] as f64;
-            if n > 0 && right_count[i + 1] > 0 && cost < best.0 {
-                best = (cost, i);
+            BuildNode::Split { bounds, axis, children } => {
+                let first = self.nodes.len();
+                let blank = Node {
+                    bounds: Bounds::EMPTY,
+                    start: 0,
+                    count: 0,
+                    axis: 0,
+                };
+                self.nodes.push(blank);
+                self.nodes.push(blank);
+                self.nodes[at] = Node {
+                    bounds,
+                    start: first as u32,
+                    count: 0,
+                    axis: axis as u8,
+                };
+                let [l, r] = *children;
+                self.flatten(first, l);
+                self.flatten(first + 1, r);
             }
         }
-        let leaf_cost = bounds.surface_area() * items.len() as f64;
-        if best.0.is_infinite() || (items.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost) {
-            if best.0.is_infinite() {
-                let mid = items.len() / 2;
-                items.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
-                self.split(node, axis, items, mid, depth);
-            } else {
-                self.make_leaf(node, items);
-            }
-            return;
-        }
-        let split_bin = best.1;
-        let mut left = 0;
-        for i in 0..items.len() {
-            if bin_of(items[i].centroid) <= split_bin {
-                items.swap(i, left);
-                left += 1;
-            }
-        }
-        self.split(node, axis, items, left, depth);
     }
-
-    fn split(&mut self, node: usize, axis: usize, items: &mut [BuildItem], mid: usize, depth: usize) {
-        let first = self.nodes.len();
-        let blank = Node {
-            bounds: Bounds::EMPTY,
-            start: 0,
-            count: 0,
-            axis: 0,
-        };
-        self.nodes.push(blank);
-        self.nodes.push(blank);
-        self.nodes[node].start = first as u32;
-        self.nodes[node].count = 0;
-        self.nodes[node].axis = axis as u8;
-        let (l, r) = items.split_at_mut(mid);
-        self.build_node(first, l, depth + 1);
-        self.build_node(first + 1, r, depth + 1);
-    }
-
-    fn make_leaf(&mut self, node: usize, items: &[BuildItem]) {
-        self.nodes[node].start = self.items.len() as u32;
-        self.nodes[node].count = items.len() as u32;
-        self.items.extend(items.iter().map(|it| it.index));
-    }
-
     /// Calls `test(child, maxdist, stats)` for every child whose box the ray
     /// crosses before `*maxdist`, nearest boxes first. Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
@@ -266,6 +196,119 @@ impl Bvh {
             }
         }
     }
+}
+
+/// A node of the hierarchy while it is built.
+enum BuildNode {
+    Leaf { bounds: Bounds, start: usize, count: usize },
+    Split { bounds: Bounds, axis: usize, children: Box<[BuildNode; 2]> },
+}
+
+/// Below this many items a subtree is built on the current thread.
+const PARALLEL_ITEMS: usize = 4096;
+
+/// Builds the subtree over `items`, which start at `offset` in the final
+/// item order.
+fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildNode {
+    let bounds = items.iter().fold(Bounds::EMPTY, |b, it| b.union(&it.bounds));
+    let leaf = BuildNode::Leaf {
+        bounds,
+        start: offset,
+        count: items.len(),
+    };
+    if items.len() <= MAX_LEAF {
+        return leaf;
+    }
+    let Some((axis, mid)) = choose_split(items, &bounds, depth) else {
+        return leaf;
+    };
+    let (l, r) = items.split_at_mut(mid);
+    let (left, right) = if l.len() + r.len() > PARALLEL_ITEMS {
+        rayon::join(|| build_subtree(l, offset, depth + 1), || build_subtree(r, offset + mid, depth + 1))
+    } else {
+        (build_subtree(l, offset, depth + 1), build_subtree(r, offset + mid, depth + 1))
+    };
+    BuildNode::Split {
+        bounds,
+        axis,
+        children: Box::new([left, right]),
+    }
+}
+
+/// Partitions `items` for a split and returns the axis and the size of the
+/// first part, or `None` when a leaf is cheaper.
+fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Option<(usize, usize)> {
+    let cb = items.iter().fold(Bounds::EMPTY, |mut b, it| {
+        b.include(it.centroid);
+        b
+    });
+    let ext = cb.max - cb.min;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let median = |items: &mut [BuildItem]| {
+        let mid = items.len() / 2;
+        if ext[axis] > 0.0 {
+            items.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
+        }
+        Some((axis, mid))
+    };
+    if ext[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
+        // All centroids coincide, or SAH has produced a deep lopsided tree:
+        // halve the list, which bounds the depth (and so the traversal
+        // stack) by MEDIAN_DEPTH + log2(n).
+        return median(items);
+    }
+    // Binned SAH along the widest centroid axis.
+    let mut bin_bounds = [Bounds::EMPTY; BINS];
+    let mut bin_count = [0usize; BINS];
+    let scale = BINS as f64 / ext[axis];
+    let bin_of = |c: Vec3| (((c[axis] - cb.min[axis]) * scale) as usize).min(BINS - 1);
+    for it in items.iter() {
+        let b = bin_of(it.centroid);
+        bin_count[b] += 1;
+        bin_bounds[b] = bin_bounds[b].union(&it.bounds);
+    }
+    let mut right_area = [0.0; BINS];
+    let mut right_count = [0usize; BINS];
+    let mut acc = Bounds::EMPTY;
+    let mut n = 0;
+    for i in (1..BINS).rev() {
+        acc = acc.union(&bin_bounds[i]);
+        n += bin_count[i];
+        right_area[i] = acc.surface_area();
+        right_count[i] = n;
+    }
+    let mut best = (f64::INFINITY, 0);
+    let mut acc = Bounds::EMPTY;
+    let mut n = 0;
+    for i in 0..BINS - 1 {
+        acc = acc.union(&bin_bounds[i]);
+        n += bin_count[i];
+        let cost = acc.surface_area() * n as f64 + right_area[i + 1] * right_count[i + 1] as f64;
+        if n > 0 && right_count[i + 1] > 0 && cost < best.0 {
+            best = (cost, i);
+        }
+    }
+    if best.0.is_infinite() {
+        return median(items);
+    }
+    let leaf_cost = bounds.surface_area() * items.len() as f64;
+    if items.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost {
+        return None;
+    }
+    let mut left = 0;
+    for i in 0..items.len() {
+        if bin_of(items[i].centroid) <= best.1 {
+            items.swap(i, left);
+            left += 1;
+        }
+    }
+    Some((axis, left))
 }
 
 /// Entry distance of the ray into the box within [tmin, tmax], if any.

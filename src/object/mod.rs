@@ -30,7 +30,9 @@ pub struct Object {
     pub name: Option<Arc<str>>,
     pub kind: ObjKind,
     pub surf: Option<Arc<Surface>>,
-    pub xform: Option<Xform>,
+    /// Boxed: most objects have none, and lists of millions of
+    /// primitives should not pay for the space.
+    pub xform: Option<Box<Xform>>,
     pub textures: Vec<TextureInstance>,
     /// Bounds in the parent's space (after `xform`); `None` when unbounded
     /// (planes, or anything animated, whose extent changes with time).
@@ -496,3 +498,4 @@ pub fn intersect<'a>(
     *maxdist = nmax / distfact;
     true
 }
+

@@ -249,7 +249,14 @@ pub fn run(millions: f64) -> Vec<MicroResult> {
         |r| {
             let maxdist = shadow[k % shadow.len()].1;
             k += 1;
-            occluded(&world, r, &mut rayshade::object::HitList::new(), EPSILON, maxdist, &mut stats)
+            occluded(
+                &world,
+                r,
+                &mut rayshade::object::HitList::new(),
+                EPSILON,
+                maxdist,
+                &mut stats,
+            )
         },
     ));
     out

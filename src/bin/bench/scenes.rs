@@ -48,7 +48,7 @@ pub fn generate(name: &str, res: Option<u32>) -> Option<Generated> {
     let flat = res.unwrap_or(FLAT_RES);
     let (name, (text, prims)) = match name {
         "balls" => ("balls", balls(spd, 4)),
-        "gears" => ("gears", gears(spd, 4, 80)),
+        "gears" => ("gears", gears(spd, 4, 4, 36)),
         "mount" => ("mount", mount(spd, 6)),
         "rings" => ("rings", rings(spd, 7)),
         "teapot" => ("teapot", teapot::teapot(spd, 6)),
@@ -305,28 +305,39 @@ fn sierpinski(w: &mut RayWriter, v: [Vec3; 4], depth: u32) {
     }
 }
 
-/// Gears: a `grid` x `grid` array of meshing gears of `teeth` teeth, each
-/// tooth seven polygons (top, bottom, four outer sides, the bore); some of
-/// glass.
-pub fn gears(res: u32, grid: usize, teeth: usize) -> (String, usize) {
-    const R_BORE: f64 = 0.3;
-    const R_ROOT: f64 = 0.9;
+/// Gears: `layers` layers of `grid` x `grid` meshing gears of `teeth`
+/// teeth. As in SPD, each face of a gear is one polygon of four vertices
+/// per tooth (so the polygon test meets many-sided polygons) and each
+/// side a quadrilateral; some gears are glass.
+pub fn gears(res: u32, grid: usize, layers: usize, teeth: usize) -> (String, usize) {
+    const R_ROOT: f64 = 0.85;
     const R_TIP: f64 = 1.0;
-    const THICK: f64 = 0.25;
+    const THICK: f64 = 0.3;
+    const LAYER: f64 = 0.75;
     let pitch = R_ROOT + R_TIP + 0.02;
     let extent = grid as f64 * pitch;
+    let height = layers as f64 * LAYER;
     let view = View {
-        eye: vec3(-0.6 * extent, -0.95 * extent, 1.0 * extent),
-        look: vec3(0.0, 0.0, -0.2),
+        eye: vec3(-0.6 * extent, -1.0 * extent, height + 1.0 * extent),
+        look: vec3(0.0, 0.0, 0.35 * height),
         up: Z_UP,
         fov: 45.0,
         res,
-        lights: vec![vec3(-20.0, -30.0, 40.0), vec3(30.0, -10.0, 25.0)],
+        lights: vec![
+            vec3(-20.0, -30.0, 40.0),
+            vec3(30.0, -10.0, 25.0),
+            vec3(-10.0, 25.0, 30.0),
+        ],
     };
     let mut w = RayWriter::new("gears", &view);
     w.surface("floor", &Surf::matte([0.5, 0.5, 0.5]));
-    w.ground("floor", 4.0 * extent, -0.5);
-    let metals = [[0.6, 0.45, 0.2], [0.5, 0.5, 0.55], [0.6, 0.3, 0.2]];
+    w.ground("floor", 4.0 * extent, -0.2);
+    let metals = [
+        [0.6, 0.45, 0.2],
+        [0.5, 0.5, 0.55],
+        [0.6, 0.3, 0.2],
+        [0.3, 0.5, 0.3],
+    ];
     for (k, c) in metals.iter().enumerate() {
         w.surface(&format!("metal{k}"), &Surf::shiny(*c, 0.5, 20.0, 0.3));
     }
@@ -341,31 +352,32 @@ pub fn gears(res: u32, grid: usize, teeth: usize) -> (String, usize) {
         },
     );
     let period = TAU / teeth as f64;
-    for j in 0..grid {
-        for i in 0..grid {
-            let off = (grid - 1) as f64 / 2.0;
-            let centre = vec3((i as f64 - off) * pitch, (j as f64 - off) * pitch, 0.0);
-            // Neighbours alternate between a tooth and a gap facing each
-            // other along both axes (teeth divisible by four).
-            let phase = if (i + j) % 2 == 0 {
-                -0.7 * period
-            } else {
-                -0.2 * period
-            };
-            let surf = if i == j {
-                "glass".to_string()
-            } else {
-                format!("metal{}", (i + 2 * j) % 3)
-            };
-            gear(
-                &mut w,
-                &surf,
-                centre,
-                teeth,
-                [R_BORE, R_ROOT, R_TIP],
-                THICK,
-                phase,
-            );
+    let off = (grid - 1) as f64 / 2.0;
+    let mut count = 0;
+    for layer in 0..layers {
+        for j in 0..grid {
+            for i in 0..grid {
+                let centre = vec3(
+                    (i as f64 - off) * pitch,
+                    (j as f64 - off) * pitch,
+                    layer as f64 * LAYER,
+                );
+                // Neighbours alternate between a tooth and a gap facing
+                // each other along both axes (teeth divisible by four).
+                let phase = if (i + j + layer) % 2 == 0 {
+                    -0.7 * period
+                } else {
+                    -0.2 * period
+                };
+                // About one gear in five is glass, as in SPD.
+                let surf = if count % 5 == 2 {
+                    "glass".to_string()
+                } else {
+                    format!("metal{}", (count + j + layer) % metals.len())
+                };
+                gear(&mut w, &surf, centre, teeth, [R_ROOT, R_TIP], THICK, phase);
+                count += 1;
+            }
         }
     }
     w.finish()
@@ -376,43 +388,28 @@ fn gear(
     surf: &str,
     c: Vec3,
     teeth: usize,
-    radii: [f64; 3],
+    radii: [f64; 2],
     thick: f64,
     phase: f64,
 ) {
-    let [bore, root, tip] = radii;
+    let [root, tip] = radii;
     let period = TAU / teeth as f64;
-    let at = |r: f64, a: f64, z: f64| c + vec3(r * a.cos(), r * a.sin(), z);
-    for t in 0..teeth {
-        let a0 = phase + t as f64 * period;
-        // Gap at the root, rising flank, tip, falling flank.
-        let [a1, a2, a3, a4] = [0.4, 0.5, 0.9, 1.0].map(|f| a0 + f * period);
-        let outline = |z: f64| {
-            vec![
-                at(bore, a0, z),
-                at(root, a0, z),
-                at(root, a1, z),
-                at(tip, a2, z),
-                at(tip, a3, z),
-                at(root, a4, z),
-                at(bore, a4, z),
-            ]
-        };
-        w.polygon(surf, &outline(thick));
-        let mut bottom = outline(0.0);
-        bottom.reverse();
-        w.polygon(surf, &bottom);
-        let profile = [(root, a0), (root, a1), (tip, a2), (tip, a3), (root, a4)];
-        for e in profile.windows(2) {
-            let (p, q) = (at(e[0].0, e[0].1, 0.0), at(e[1].0, e[1].1, 0.0));
-            let up = vec3(0.0, 0.0, thick);
-            w.polygon(surf, &[p, q, q + up, p + up]);
-        }
-        let (p, q) = (at(bore, a4, 0.0), at(bore, a0, 0.0));
-        w.polygon(
-            surf,
-            &[p, q, q + vec3(0.0, 0.0, thick), p + vec3(0.0, 0.0, thick)],
-        );
+    let at = |r: f64, a: f64| c + vec3(r * a.cos(), r * a.sin(), 0.0);
+    // Per tooth: gap at the root, rising flank, tip, falling flank.
+    let outline: Vec<Vec3> = (0..teeth)
+        .flat_map(|t| {
+            let a0 = phase + t as f64 * period;
+            [(root, 0.0), (root, 0.4), (tip, 0.5), (tip, 0.9)].map(|(r, f)| at(r, a0 + f * period))
+        })
+        .collect();
+    let up = vec3(0.0, 0.0, thick);
+    let top: Vec<Vec3> = outline.iter().map(|&p| p + up).collect();
+    w.polygon(surf, &top);
+    let bottom: Vec<Vec3> = outline.iter().rev().copied().collect();
+    w.polygon(surf, &bottom);
+    for k in 0..outline.len() {
+        let (p, q) = (outline[k], outline[(k + 1) % outline.len()]);
+        w.polygon(surf, &[p, q, q + up, p + up]);
     }
 }
 
@@ -582,8 +579,8 @@ mod tests {
     #[test]
     fn gears_count() {
         let g = gen_small("gears");
-        // 16 gears x 80 teeth x 7 polygons, plus the floor.
-        assert_eq!(g.prims, 16 * 80 * 7 + 1);
+        // 64 gears of two 144-sided faces and 144 sides, plus the floor.
+        assert_eq!(g.prims, 64 * (2 + 4 * 36) + 1);
         check_parses(&g);
     }
 
