@@ -201,8 +201,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
                 return Err(save_interrupted(&ck, out_file, resumable, format, nframes, &wopts, fingerprint(), opts));
             }
         };
-        total.shade.add(&stats.shade);
-        total.supersampled += stats.supersampled;
+        total.add(&stats);
         let pic = picture(&frame, opts.samplemap)?;
         sink.write_frame(frame_no as usize, &pic).map_err(Failure::output)?;
     }

@@ -79,6 +79,13 @@ pub struct RenderStats {
     pub supersampled: u64,
 }
 
+impl RenderStats {
+    pub fn add(&mut self, o: &RenderStats) {
+        self.shade.add(&o.shade);
+        self.supersampled += o.supersampled;
+    }
+}
+
 /// How sampling is set up for one run (rayshade's `Sampling`).
 #[derive(Clone, Debug)]
 pub struct Sampling {
@@ -144,8 +151,25 @@ pub enum PixState {
     Super,
 }
 
-/// A finished pixel: index, value, state and the work it took.
-type Done = (usize, Pixel, PixState, RenderStats);
+/// A finished pixel: index, value and state.
+type Done = (usize, Pixel, PixState);
+
+/// What a worker thread keeps between pixels: its shadow cache and its
+/// counters, added to the frame's total when the worker is done.
+struct Worker<'s, 't> {
+    cache: ShadowCache<'s>,
+    stats: RenderStats,
+    total: &'t std::sync::Mutex<RenderStats>,
+}
+
+impl Drop for Worker<'_, '_> {
+    fn drop(&mut self) {
+        // Sums of counts: the total does not depend on how work was split.
+        if let Ok(mut t) = self.total.lock() {
+            t.add(&self.stats);
+        }
+    }
+}
 
 /// The state of a frame in progress: enough to finish it later exactly as
 /// an uninterrupted render would.
@@ -182,11 +206,9 @@ impl Checkpoint {
         let mut complete = true;
         for r in results {
             match r {
-                Some((i, p, st, ps)) => {
+                Some((i, p, st)) => {
                     self.pixels[i] = p;
                     self.states[i] = st;
-                    self.stats.shade.add(&ps.shade);
-                    self.stats.supersampled += ps.supersampled;
                 }
                 None => complete = false,
             }
@@ -274,30 +296,35 @@ impl<'s> Renderer<'s> {
             // First pass: one sample per pixel, full sampling on the border.
             let done = AtomicUsize::new(ck.states.iter().filter(|s| **s != PixState::Todo).count());
             let todo: Vec<usize> = (0..w * h).filter(|&i| ck.states[i] == PixState::Todo).collect();
+            let total = std::sync::Mutex::new(RenderStats::default());
             let results: Vec<Option<Done>> = todo
                 .into_par_iter()
-                .map_init(|| self.new_cache(), |cache, i| {
-                    if cancel.load(Ordering::Relaxed) {
-                        return None;
-                    }
-                    let (x, y) = (i % w, i / w);
-                    let mut stats = RenderStats::default();
-                    let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-                    let (mut pix, mut state) = self.single_sample(&shader, &timing, x, y, cache, &mut stats);
-                    if border {
-                        // Rayshade samples the first line from scratch and
-                        // reuses the single sample elsewhere on the border.
-                        let prev = if y == 0 { None } else { Some((pix, state)) };
-                        pix = self.full_sample(&shader, &timing, x, y, prev, cache, &mut stats);
-                        state = PixState::Super;
-                    }
-                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    if n % w == 0 {
-                        progress(n);
-                    }
-                    Some((i, pix, state, stats))
-                })
+                .map_init(
+                    || self.worker(&total),
+                    |wk, i| {
+                        if cancel.load(Ordering::Relaxed) {
+                            return None;
+                        }
+                        let (x, y) = (i % w, i / w);
+                        let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+                        let (mut pix, mut state) =
+                            self.single_sample(&shader, &timing, x, y, &mut wk.cache, &mut wk.stats);
+                        if border {
+                            // Rayshade samples the first line from scratch and
+                            // reuses the single sample elsewhere on the border.
+                            let prev = if y == 0 { None } else { Some((pix, state)) };
+                            pix = self.full_sample(&shader, &timing, x, y, prev, &mut wk.cache, &mut wk.stats);
+                            state = PixState::Super;
+                        }
+                        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                        if n % w == 0 {
+                            progress(n);
+                        }
+                        Some((i, pix, state))
+                    },
+                )
                 .collect();
+            ck.stats.add(&total.into_inner().unwrap_or_default());
             if !ck.absorb(results) {
                 return Err(Box::new(ck));
             }
@@ -313,19 +340,23 @@ impl<'s> Renderer<'s> {
                     }
                 }
                 let work = std::mem::take(&mut ck.todo);
+                let total = std::sync::Mutex::new(RenderStats::default());
                 let results: Vec<Option<Done>> = work
                     .par_iter()
-                    .map_init(|| self.new_cache(), |cache, &i| {
-                        let i = i as usize;
-                        if cancel.load(Ordering::Relaxed) {
-                            return None;
-                        }
-                        let mut st = RenderStats::default();
-                        let prev = Some((ck.pixels[i], ck.states[i]));
-                        let p = self.full_sample(&shader, &timing, i % w, i / w, prev, cache, &mut st);
-                        Some((i, p, PixState::Super, st))
-                    })
+                    .map_init(
+                        || self.worker(&total),
+                        |wk, &i| {
+                            let i = i as usize;
+                            if cancel.load(Ordering::Relaxed) {
+                                return None;
+                            }
+                            let prev = Some((ck.pixels[i], ck.states[i]));
+                            let p = self.full_sample(&shader, &timing, i % w, i / w, prev, &mut wk.cache, &mut wk.stats);
+                            Some((i, p, PixState::Super))
+                        },
+                    )
                     .collect();
+                ck.stats.add(&total.into_inner().unwrap_or_default());
                 // What was not done stays to do, in the same order.
                 ck.todo = work
                     .iter()
@@ -374,10 +405,14 @@ impl<'s> Renderer<'s> {
         (0..w * h).filter(|&i| todo[i]).map(|i| i as u32).collect()
     }
 
-    /// A shadow cache for one worker thread. Caching never changes the
+    /// State for one worker thread. Its shadow cache never changes the
     /// picture, so it may be shared across pixels in any order.
-    fn new_cache(&self) -> ShadowCache<'s> {
-        ShadowCache::new(self.scene.lights.len(), self.settings.maxdepth, self.settings.cache)
+    fn worker<'t>(&self, total: &'t std::sync::Mutex<RenderStats>) -> Worker<'s, 't> {
+        Worker {
+            cache: ShadowCache::new(self.scene.lights.len(), self.settings.maxdepth, self.settings.cache),
+            stats: RenderStats::default(),
+            total,
+        }
     }
 
     fn sample_time(&self, timing: &FrameTiming, number: i32, rng: &mut Drand48) -> f64 {
