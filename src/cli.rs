@@ -173,6 +173,16 @@ fn parse_color(s: &str) -> Result<Color, String> {
     }
 }
 
+/// More threads than this is surely a typing error.
+const MAX_THREADS: usize = 1024;
+
+fn check_finite(opt: &str, v: Option<f64>) -> Result<(), String> {
+    match v {
+        Some(x) if !x.is_finite() => Err(format!("{opt} needs a finite number, not {x}")),
+        _ => Ok(()),
+    }
+}
+
 pub fn parse(args: &[String]) -> Result<Parse, String> {
     let m = match command().try_get_matches_from(join_cutoff(args)) {
         Ok(m) => m,
@@ -203,6 +213,14 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         cache_toggles: count("s"),
         ..Default::default()
     };
+    check_finite("-G", ov.gamma)?;
+    if ov.gamma.is_some_and(|g| g <= 0.0) {
+        return Err("-G needs a positive gamma".into());
+    }
+    check_finite("-E", ov.eyesep)?;
+    if ov.start_frame.is_some_and(|a| a < 0) {
+        return Err("-A needs a frame number of 0 or more".into());
+    }
     if let Some(mut r) = m.get_many::<i32>("R") {
         ov.resolution = Some((*r.next().unwrap_or(&0), *r.next().unwrap_or(&0)));
     }
@@ -216,6 +234,9 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
     }
     if let Some(x) = m.get_many::<f64>("X") {
         let x: Vec<f64> = x.copied().collect();
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err("-X needs four finite numbers".into());
+        }
         ov.crop = Some([x[0], x[1], x[2], x[3]]);
     }
     // The last of -l / -r wins, as in rayshade.
@@ -268,7 +289,12 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         verbose: m.get_flag("v") || stats_file.is_some(),
         stats_file,
         alpha_toggles: count("a"),
-        threads: m.get_one::<usize>("threads").copied(),
+        threads: match m.get_one::<usize>("threads").copied() {
+            Some(n) if !(1..=MAX_THREADS).contains(&n) => {
+                return Err(format!("--threads takes 1 to {MAX_THREADS}"));
+            }
+            t => t,
+        },
         resume: count("c") > 0,
         samplemap: count("m") % 2 == 1,
     })))

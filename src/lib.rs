@@ -4,6 +4,7 @@
 //! (`lang::lexer`) -> `scene::Scene` (`lang::parser`) -> rendered pixels
 //! (`render`) -> image file (`image`).
 
+pub mod fileio;
 pub mod geom;
 pub mod image;
 pub mod lang;

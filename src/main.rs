@@ -15,6 +15,9 @@ use rayshade::{Diagnostic, LoadOptions, RenderSettings, Renderer, frame_to_pictu
 
 /// Exit statuses (documented in the README).
 const EXIT_SCENE_ERROR: u8 = 1;
+/// Largest scene file read (generated scenes of millions of objects stay
+/// far below it).
+const MAX_SCENE_BYTES: u64 = 1 << 32;
 const EXIT_USAGE: u8 = 2;
 const EXIT_OUTPUT_ERROR: u8 = 3;
 /// Stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
@@ -69,7 +72,7 @@ impl Failure {
 fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
     let (name, bytes) = match &opts.input {
         Some(path) => {
-            let bytes = std::fs::read(path).map_err(|e| Failure {
+            let bytes = rayshade::fileio::read_bounded(std::path::Path::new(path), MAX_SCENE_BYTES).map_err(|e| Failure {
                 message: format!("rayshade: cannot read {path}: {e}"),
                 code: EXIT_SCENE_ERROR,
             })?;
@@ -80,7 +83,7 @@ fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
                 eprintln!("rayshade: reading the scene from standard input (end with Ctrl-D)");
             }
             let mut b = Vec::new();
-            std::io::stdin().read_to_end(&mut b).map_err(|e| Failure {
+            std::io::stdin().take(MAX_SCENE_BYTES).read_to_end(&mut b).map_err(|e| Failure {
                 message: format!("rayshade: cannot read standard input: {e}"),
                 code: EXIT_SCENE_ERROR,
             })?;
@@ -147,6 +150,8 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
+        // Room for MAX_DEPTH levels of reflected and refracted rays.
+        .stack_size(64 << 20)
         .build()
         .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
     let renderer = Renderer::new(scene, &settings).map_err(Failure::usage)?;

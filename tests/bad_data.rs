@@ -503,7 +503,6 @@ fn run_limited(dir: &Path, scene: &str) -> Output {
 /// or are larger than any valid colormap / image could be, before reading.
 /// (src/texture/colormap.rs `Colormap::read`, src/image/read.rs `read_raster`.)
 #[test]
-#[ignore = "bug: endless data files are read until memory runs out (colormap.rs / read.rs fs::read)"]
 fn endless_data_files_are_refused_without_reading_them_whole() {
     let dir = scratch("dev-zero");
     for scene in [

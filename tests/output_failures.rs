@@ -283,7 +283,6 @@ fn failed_animation_frame_is_an_output_error() {
 /// regular file should be written in place (no rename). Reproduced with a
 /// copy of /dev/full made by mknod in a scratch folder (root only).
 #[test]
-#[ignore = "bug: -O onto a device renames a temporary file over the device node (image/atomic.rs)"]
 fn writing_to_a_full_device_fails_and_keeps_the_device() {
     use std::os::unix::fs::FileTypeExt;
     let dir = scratch("mknod-full");

@@ -11,7 +11,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// Dropping it without committing removes the temporary file.
 pub struct AtomicFile {
     target: PathBuf,
-    temp: PathBuf,
+    /// `None` when writing straight to a device or pipe (see `create`).
+    temp: Option<PathBuf>,
     out: Option<BufWriter<File>>,
 }
 
@@ -19,6 +20,19 @@ impl AtomicFile {
     /// Start writing `target`. Fails if the folder does not exist or is not
     /// writable; nothing is created in that case.
     pub fn create(target: &Path) -> Result<AtomicFile, String> {
+        // A device or a pipe (/dev/null, /dev/stdout, a fifo) is written to
+        // directly: renaming a file over it would replace the device node.
+        if fs::metadata(target).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+            let file = File::options()
+                .write(true)
+                .open(target)
+                .map_err(|e| format!("cannot write {}: {e}", target.display()))?;
+            return Ok(AtomicFile {
+                target: target.to_path_buf(),
+                temp: None,
+                out: Some(BufWriter::new(file)),
+            });
+        }
         let temp = temp_name(target);
         let file = File::create(&temp).map_err(|e| {
             let folder = temp.parent().unwrap_or(Path::new("."));
@@ -30,7 +44,7 @@ impl AtomicFile {
         })?;
         Ok(AtomicFile {
             target: target.to_path_buf(),
-            temp,
+            temp: Some(temp),
             out: Some(BufWriter::new(file)),
         })
     }
@@ -48,9 +62,12 @@ impl AtomicFile {
             .take()
             .ok_or_else(|| what(io::Error::other("already closed")))?;
         let file = out.into_inner().map_err(|e| what(e.into_error()))?;
+        let Some(temp) = &self.temp else {
+            return Ok(());
+        };
         file.sync_all().map_err(what)?;
         drop(file);
-        fs::rename(&self.temp, &self.target).map_err(what)
+        fs::rename(temp, &self.target).map_err(what)
     }
 
     fn writer(&mut self) -> io::Result<&mut BufWriter<File>> {
@@ -71,9 +88,11 @@ impl Write for AtomicFile {
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
-        if self.out.take().is_some() || self.temp.exists() {
+        if let Some(temp) = &self.temp
+            && (self.out.take().is_some() || temp.exists())
+        {
             // Not committed (or the rename failed): leave no debris behind.
-            let _ = fs::remove_file(&self.temp);
+            let _ = fs::remove_file(temp);
         }
     }
 }
@@ -108,6 +127,7 @@ fn temp_name(target: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::os::unix::fs::FileTypeExt;
 
     fn scratch_dir(tag: &str) -> PathBuf {
         let dir =
@@ -124,6 +144,17 @@ mod tests {
             .collect();
         v.sort();
         v
+    }
+
+    #[test]
+    fn devices_are_written_in_place() {
+        write_atomically(Path::new("/dev/null"), |f| f.write_all(b"x").map_err(|e| e.to_string())).expect("write");
+        assert!(fs::metadata("/dev/null").expect("still there").file_type().is_char_device());
+        let e = write_atomically(Path::new("/dev/full"), |f| {
+            f.write_all(&[0u8; 1 << 16]).map_err(|e| e.to_string())
+        })
+        .unwrap_err();
+        assert!(e.contains("space") || e.contains("/dev/full"), "{e}");
     }
 
     #[test]

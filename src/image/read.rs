@@ -62,11 +62,14 @@ impl Raster {
     }
 }
 
+/// Largest image file read as a texture.
+const MAX_FILE_BYTES: u64 = 1 << 31;
+
 /// Read an image file for use as a texture. Errors name the file and say
 /// what is wrong with it.
 pub fn read_raster(path: &Path) -> Result<Raster, String> {
     let name = path.display();
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read image {name}: {e}"))?;
+    let bytes = crate::fileio::read_bounded(path, MAX_FILE_BYTES).map_err(|e| format!("cannot read image {name}: {e}"))?;
     decode(&bytes).map_err(|e| format!("image {name}: {e}"))
 }
 

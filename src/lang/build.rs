@@ -124,7 +124,26 @@ fn image_texture(spec: ImageTextureSpec, cache: &mut ImageCache) -> Result<Image
     ImageTexture::from_raster(raster, spec.file, opts)
 }
 
+/// Octaves of noise beyond this add nothing visible (each halves the
+/// detail again) and would only make the render crawl.
+const MAX_OCTAVES: i32 = 100;
+
+fn check_octaves(octaves: i32) -> Result<(), String> {
+    if octaves > MAX_OCTAVES {
+        return Err(format!("{octaves} octaves of noise are too many (at most {MAX_OCTAVES})"));
+    }
+    Ok(())
+}
+
 pub fn texture(spec: TextureSpec, cache: &mut ImageCache) -> Result<Texture, String> {
+    if let TextureSpec::Fbm { octaves, .. }
+    | TextureSpec::FbmBump { octaves, .. }
+    | TextureSpec::Cloud { octaves, .. }
+    | TextureSpec::Sky { octaves, .. }
+    | TextureSpec::Windy { octaves, .. } = &spec
+    {
+        check_octaves(*octaves)?;
+    }
     let file = |f: &Option<String>| f.as_ref().map(|s| Path::new(s.as_str()).to_path_buf());
     Ok(match spec {
         TextureSpec::Checker(s) => Texture::Checker(Checker::new(s)),

@@ -774,6 +774,7 @@ impl<'a> Parser<'a> {
     /// `Object Transforms Textures`. `None` when the object was dropped
     /// (degenerate, empty aggregate), with a warning already issued.
     fn trans_text_obj(&mut self) -> PResult<Option<Object>> {
+        let start = self.pos();
         let obj = self.object()?;
         let xform = self.transforms()?;
         let textures = self.textures()?;
@@ -788,6 +789,16 @@ impl<'a> Parser<'a> {
         }
         obj.textures.extend(textures);
         obj.update_bounds();
+        // The World adds one level above everything.
+        if obj.depth() + 1 > MAX_MODEL_DEPTH {
+            return Err(self.err_at(
+                start,
+                format!(
+                    "objects are nested {} deep here; at most {MAX_MODEL_DEPTH} levels are supported",
+                    obj.depth() + 1
+                ),
+            ));
+        }
         Ok(Some(obj))
     }
 
@@ -890,6 +901,14 @@ impl<'a> Parser<'a> {
                 return Err(self.err_at(gpos, format!("invalid grid specification {x} {y} {z} (each count must be at least 1)")));
             }
         }
+        // Each open aggregate is a level of the object tree; refusing
+        // deeper nesting here also keeps the parser's recursion bounded.
+        if self.cursurf.len() > MAX_MODEL_DEPTH {
+            return Err(self.err_at(
+                pos,
+                format!("objects are nested more than {MAX_MODEL_DEPTH} deep here; at most {MAX_MODEL_DEPTH} levels are supported"),
+            ));
+        }
         self.cursurf.push(None);
         let mut children = Vec::new();
         loop {
@@ -936,20 +955,11 @@ impl<'a> Parser<'a> {
                     K::Intersect => CsgOp::Intersect,
                     _ => CsgOp::Difference,
                 };
-                if children.len() < 2 {
+                let Some(csg) = Csg::of(op, children) else {
                     self.warn_at(pos, "CSG needs at least two objects (ignored)");
                     return Ok(None);
-                }
-                // More than two operands fold left.
-                let mut it = children.into_iter();
-                let first = it.next().expect("two operands");
-                let second = it.next().expect("two operands");
-                let mut acc = Csg::new(op, first, second);
-                for next in it {
-                    let inner = Object::new(ObjKind::Csg(Box::new(acc)));
-                    acc = Csg::new(op, inner, next);
-                }
-                ObjKind::Csg(Box::new(acc))
+                };
+                ObjKind::Csg(Box::new(csg))
             }
         };
         let mut o = Object::new(kind);
@@ -1370,12 +1380,19 @@ impl<'a> Parser<'a> {
                 }
                 K::Fogdeck => {
                     self.bump();
+                    let (alt, offset, scale, chaoscale) =
+                        (self.expr(ctx)?, self.expr(ctx)?, self.vector(ctx)?, self.expr(ctx)?);
+                    let opos = self.pos();
+                    let octaves = self.iexpr(ctx)?;
+                    if octaves > 100 {
+                        return Err(self.err_at(opos, format!("{octaves} octaves of noise are too many (at most 100)")));
+                    }
                     Effect::Fogdeck {
-                        alt: self.expr(ctx)?,
-                        offset: self.expr(ctx)?,
-                        scale: self.vector(ctx)?,
-                        chaoscale: self.expr(ctx)?,
-                        octaves: self.iexpr(ctx)?,
+                        alt,
+                        offset,
+                        scale,
+                        chaoscale,
+                        octaves,
                         color: self.color(ctx)?,
                         trans: self.color(ctx)?,
                     }
@@ -1547,11 +1564,30 @@ mod tests {
     }
 
     #[test]
-    fn csg_with_three_operands_folds_left() {
+    fn csg_with_many_operands_is_balanced() {
+        // A difference takes all the others from the first.
         let p = parse_text("difference sphere 2 0 0 0 sphere 1 1 0 0 sphere 1 -1 0 0 end\n").unwrap();
         let ObjKind::Csg(c) = &p.scene.world_children()[0].kind else { panic!() };
-        assert!(matches!(c.a.kind, ObjKind::Csg(_)));
-        assert!(matches!(c.b.kind, ObjKind::Prim(_)));
+        assert!(matches!(c.a.kind, ObjKind::Prim(_)));
+        let ObjKind::Csg(rest) = &c.b.kind else { panic!() };
+        assert_eq!(rest.op, CsgOp::Union);
+        // A union of 64 is 7 levels deep, not 64.
+        let body = "sphere .1 0 0 0\n".repeat(64);
+        let p = parse_text(&format!("union\n{body}end\n")).unwrap();
+        assert_eq!(p.scene.world_children()[0].depth(), 7);
+    }
+
+    #[test]
+    fn nesting_is_limited_where_it_happens() {
+        let deep = format!("{}sphere 1 0 0 0\n{}", "list\n".repeat(100), "end\n".repeat(100));
+        let e = parse_text(&deep).unwrap_err();
+        assert!(e.message.contains("nested"), "{}", e.message);
+        assert_eq!(e.loc.unwrap().line, 33);
+        let mut chain = String::from("name a0 sphere 1 0 0 0\n");
+        for i in 1..100 {
+            chain.push_str(&format!("name a{i} list object a{} end\n", i - 1));
+        }
+        assert!(parse_text(&chain).unwrap_err().message.contains("nested"));
     }
 
     #[test]

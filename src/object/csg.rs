@@ -4,8 +4,9 @@
 //! boundary of the combined solid. The enter/exit flag that CSG decides is
 //! stored in the hit list, since the primitive alone cannot know it.
 //!
-//! The scene language allows more than two operands; they fold left
-//! (`difference A B C` is `(A - B) - C`), see `lang::parser`.
+//! The scene language allows more than two operands: a union or an
+//! intersection of all of them, a difference of the first and all the
+//! others (see `Csg::of`).
 
 use super::{Enter, HitList, Object, TraceStats, intersect};
 use crate::math::{Bounds, EPSILON, FAR_AWAY, Ray};
@@ -37,6 +38,22 @@ impl Csg {
         Csg { op, a, b }
     }
 
+    /// The combination of two or more operands, as a balanced tree so that
+    /// many operands do not nest deeply: `A - B - C` is `A - (B u C)`,
+    /// which is the same solid as `(A - B) - C`.
+    pub fn of(op: CsgOp, mut operands: Vec<Object>) -> Option<Csg> {
+        if operands.len() < 2 {
+            return None;
+        }
+        if op == CsgOp::Difference {
+            let rest = operands.split_off(1);
+            let first = operands.pop().expect("one operand left");
+            return Some(Csg::new(op, first, balanced(CsgOp::Union, rest)));
+        }
+        let rest = operands.split_off(operands.len() / 2);
+        Some(Csg::new(op, balanced(op, operands), balanced(op, rest)))
+    }
+
     pub fn bounds(&self) -> Option<Bounds> {
         match self.op {
             CsgOp::Union => Some(self.a.bounds?.union(&self.b.bounds?)),
@@ -46,10 +63,6 @@ impl Csg {
             },
             CsgOp::Difference => self.a.bounds,
         }
-    }
-
-    pub fn depth(&self) -> usize {
-        self.a.depth().max(self.b.depth())
     }
 
     pub fn prim_count(&self) -> u64 {
@@ -95,6 +108,16 @@ impl Csg {
         *maxdist = d;
         true
     }
+}
+
+/// One object combining `operands` (at least one) with `op`.
+fn balanced(op: CsgOp, mut operands: Vec<Object>) -> Object {
+    if operands.len() == 1 {
+        return operands.pop().expect("one operand");
+    }
+    let rest = operands.split_off(operands.len() / 2);
+    let c = Csg::new(op, balanced(op, operands), balanced(op, rest));
+    Object::new(super::ObjKind::Csg(Box::new(c)))
 }
 
 /// The operand's next hit beyond `from`, as a fresh hit list.

@@ -37,6 +37,9 @@ pub struct Object {
     /// Bounds in the parent's space (after `xform`); `None` when unbounded
     /// (planes, or anything animated, whose extent changes with time).
     pub bounds: Option<Bounds>,
+    /// How deep the tree below this object goes (1 for a primitive), kept
+    /// so that checking it as objects are built costs nothing.
+    depth: u32,
     /// Test `bounds` before anything else: worth it where the contents
     /// cost more than a box test (transformed objects, CSG, instances and
     /// the costlier primitives), as rayshade's `checkbounds` does.
@@ -274,7 +277,14 @@ impl Object {
             xform: None,
             textures: Vec::new(),
             bounds: None,
+            depth: 0,
             check_bounds: false,
+        };
+        o.depth = 1 + match &o.kind {
+            ObjKind::Prim(_) => 0,
+            ObjKind::Aggregate(a) => a.children.iter().map(|c| c.depth).max().unwrap_or(0),
+            ObjKind::Csg(c) => c.a.depth.max(c.b.depth),
+            ObjKind::Instance(inner) => inner.depth,
         };
         o.update_bounds();
         o
@@ -323,12 +333,7 @@ impl Object {
 
     /// How deep the tree below this object goes (1 for a primitive).
     pub fn depth(&self) -> usize {
-        1 + match &self.kind {
-            ObjKind::Prim(_) => 0,
-            ObjKind::Aggregate(a) => a.children.iter().map(Object::depth).max().unwrap_or(0),
-            ObjKind::Csg(c) => c.depth(),
-            ObjKind::Instance(o) => o.depth(),
-        }
+        self.depth as usize
     }
 
     /// The ray and distance range carried into this object's space, or

@@ -75,6 +75,9 @@ pub const MAX_PIXELS: i64 = 1 << 28;
 pub const MAX_SAMPLES: i32 = 8;
 /// Frames in one run.
 pub const MAX_FRAMES: i32 = 1_000_000;
+/// Ray tree depth; each level takes stack space in the shading recursion
+/// (the render threads get enough for this many).
+pub const MAX_DEPTH: i32 = 1000;
 
 fn odd(n: u32) -> bool {
     n % 2 == 1
@@ -123,6 +126,11 @@ impl RenderSettings {
             .or(file.maxdepth)
             .unwrap_or(5)
             .max(0);
+        if maxdepth > MAX_DEPTH {
+            return Err(format!(
+                "maxdepth {maxdepth} is too deep; at most {MAX_DEPTH} levels of reflection and refraction are supported"
+            ));
+        }
         let no_shadows = cli.preview || odd(cli.no_shadow_toggles);
         // Rayshade starts with transparent shadows on; `-o` and the file's
         // `shadowtransp` each flip it.
@@ -133,6 +141,9 @@ impl RenderSettings {
             return Err(format!("{frames} frames requested; the number of frames must be 1 to {MAX_FRAMES}"));
         }
         let start_frame = cli.start_frame.unwrap_or(0);
+        if start_frame.checked_add(frames).is_none() {
+            return Err(format!("frames {start_frame} to {start_frame} + {frames} are past the largest frame number"));
+        }
         let (minx, maxx, miny, maxy) = window(xres, yres, cli.window.or(file.window), cli.crop.or(file.crop))?;
         Ok(RenderSettings {
             xres,

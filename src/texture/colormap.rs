@@ -18,7 +18,8 @@ impl Colormap {
     /// ignores them; a missing file, a line that does not start with three
     /// integers, or fewer than 256 lines is an error.
     pub fn read(path: &Path) -> Result<Colormap, String> {
-        let bytes = std::fs::read(path)
+        // 256 short lines: anything near this size is not a colormap.
+        let bytes = crate::fileio::read_bounded(path, 1 << 24)
             .map_err(|e| format!("Cannot open colormap file \"{}\": {e}.", path.display()))?;
         Colormap::parse(&bytes).map_err(|e| format!("{}, {e}", path.display()))
     }
