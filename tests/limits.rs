@@ -547,7 +547,6 @@ fn blob_with_a_million_balls() {
 /// constants refused like `sphere (sqrt(-1)) ...`, animated ones a warning
 /// naming the line (or an error) — never a panic or a silent black picture.
 #[test]
-#[ignore = "bug: NaN/inf transformations render silently (parser.rs anim_expr, scene/xform.rs Xform::at)"]
 fn non_finite_transformations_are_reported() {
     for (tag, scene) in [
         (

@@ -244,6 +244,24 @@ impl<'a> Parser<'a> {
     /// An `AnimExpr`: a number, or a parenthesized expression that may
     /// depend on time.
     fn anim_expr(&mut self, ctx: &str) -> PResult<Expr> {
+        let pos = self.pos();
+        let e = self.anim_expr_unchecked(ctx)?;
+        match e.constant() {
+            Some(v) if !v.is_finite() => {
+                return Err(self.err_at(pos, format!("the expression's value is not a finite number ({v})")));
+            }
+            Some(_) => {}
+            None => {
+                let v = e.eval(super::expr::Instant::default());
+                if !v.is_finite() {
+                    self.warn_at(pos, format!("this expression is not a finite number ({v}) at time 0, frame 0"));
+                }
+            }
+        }
+        Ok(e)
+    }
+
+    fn anim_expr_unchecked(&mut self, ctx: &str) -> PResult<Expr> {
         match self.peek().clone() {
             Tok::Num(v) => {
                 self.bump();
