@@ -41,7 +41,10 @@ pub enum Parse {
 
 fn command() -> Command {
     let flag = |id: &'static str, short: char, help: &'static str| {
-        Arg::new(id).short(short).action(ArgAction::Count).help(help)
+        Arg::new(id)
+            .short(short)
+            .action(ArgAction::Count)
+            .help(help)
     };
     let value = |id: &'static str, short: char, name: &'static str, help: &'static str| {
         Arg::new(id)
@@ -152,7 +155,11 @@ fn join_cutoff(args: &[String]) -> Vec<String> {
     let mut i = 0;
     let is_num = |s: Option<&String>| s.is_some_and(|s| s.parse::<f64>().is_ok());
     while i < args.len() {
-        if args[i] == "-C" && is_num(args.get(i + 1)) && is_num(args.get(i + 2)) && is_num(args.get(i + 3)) {
+        if args[i] == "-C"
+            && is_num(args.get(i + 1))
+            && is_num(args.get(i + 2))
+            && is_num(args.get(i + 3))
+        {
             out.push("-C".to_string());
             out.push(format!("{},{},{}", args[i + 1], args[i + 2], args[i + 3]));
             i += 4;
@@ -192,7 +199,12 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
                 let _ = e.print();
                 return Ok(Parse::Exit(0));
             }
-            return Err(e.render().to_string().trim_start_matches("error: ").trim().to_string());
+            return Err(e
+                .render()
+                .to_string()
+                .trim_start_matches("error: ")
+                .trim()
+                .to_string());
         }
     };
     let count = |id: &str| m.get_count(id) as u32;
@@ -267,14 +279,17 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         Preprocessor::Builtin(cpp_opts)
     };
     let format = match m.get_one::<String>("format") {
-        Some(f) => Some(Format::from_name(f).ok_or_else(|| format!("unknown image format `{f}` (png, ppm, mtv, rle, exr)"))?),
+        Some(f) => Some(
+            Format::from_name(f)
+                .ok_or_else(|| format!("unknown image format `{f}` (png, ppm, mtv, rle, exr)"))?,
+        ),
         None => None,
     };
     let stats_file = m.get_one::<String>("V").cloned();
-    if let Some(v) = &stats_file {
-        if v.starts_with('-') {
-            return Err(format!("-V needs a file name, not `{v}`"));
-        }
+    if let Some(v) = &stats_file
+        && v.starts_with('-')
+    {
+        return Err(format!("-V needs a file name, not `{v}`"));
     }
     Ok(Parse::Run(Box::new(Options {
         input: m.get_one::<String>("input").cloned(),
@@ -312,17 +327,27 @@ pub fn write_alpha(format: Format, toggles: u32) -> bool {
 pub fn settings_report(s: &RenderSettings, scene: &Scene) -> String {
     let mut out = String::new();
     if s.frames > 1 {
-        out += &format!("Rendering frames {} through {}.\n", s.start_frame, s.start_frame + s.frames - 1);
+        out += &format!(
+            "Rendering frames {} through {}.\n",
+            s.start_frame,
+            s.start_frame + s.frames - 1
+        );
     } else {
         out += &format!("Rendering frame {}.\n", s.start_frame);
     }
     out += &format!("Screen resolution: {} x {}\n", s.xres, s.yres);
-    out += &format!("Image window: ({} - {}), ({} - {}).\n", s.minx, s.maxx, s.miny, s.maxy);
+    out += &format!(
+        "Image window: ({} - {}), ({} - {}).\n",
+        s.minx, s.maxx, s.miny, s.maxy
+    );
     if s.jitter {
         out += "Using jittered sampling, ";
     }
     let n = s.samples * s.samples;
-    out += &format!("Max sampling rate {n} {}/pixel.\n", if n == 1 { "sample" } else { "samples" });
+    out += &format!(
+        "Max sampling rate {n} {}/pixel.\n",
+        if n == 1 { "sample" } else { "samples" }
+    );
     out += &format!(
         "Maximum contrast: {} red, {} green, {} blue.\n",
         s.contrast.r, s.contrast.g, s.contrast.b
@@ -357,7 +382,13 @@ pub fn stats_report(t: &RenderStats, seconds: f64) -> String {
     let s = &t.shade;
     let total = s.eye_rays + s.shadow_rays + s.reflect_rays + s.refract_rays;
     let hit = s.hit_rays + s.shadow_hits;
-    let pct = |a: u64, b: u64| if b == 0 { 0.0 } else { 100.0 * a as f64 / b as f64 };
+    let pct = |a: u64, b: u64| {
+        if b == 0 {
+            0.0
+        } else {
+            100.0 * a as f64 / b as f64
+        }
+    };
     let mut out = String::new();
     out += &format!("Eye rays:\t\t\t{}\n", s.eye_rays);
     out += &format!("Shadow rays:\t\t\t{}\n", s.shadow_rays);
@@ -384,7 +415,10 @@ pub fn stats_report(t: &RenderStats, seconds: f64) -> String {
     );
     out += &format!("Total render time (sec):\t{seconds:.2}\n");
     if total != 0 {
-        out += &format!("Rays / second:\t\t\t{:.0}", total as f64 / seconds.max(1e-9));
+        out += &format!(
+            "Rays / second:\t\t\t{:.0}",
+            total as f64 / seconds.max(1e-9)
+        );
     }
     out
 }
@@ -447,10 +481,10 @@ impl Progress {
             b.reset();
             b.set_message(format!("frame {frame}"));
         }
-        if let Some(l) = &self.lines {
-            if let Ok(mut l) = l.lock() {
-                l.next = 0;
-            }
+        if let Some(l) = &self.lines
+            && let Ok(mut l) = l.lock()
+        {
+            l.next = 0;
         }
     }
 
@@ -459,16 +493,16 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.set_position(done.min(self.pixels) as u64);
         }
-        if let Some(l) = &self.lines {
-            if let Ok(mut l) = l.lock() {
-                let line = done / self.width.max(1);
-                while l.next < line {
-                    // Lines are numbered as rayshade numbers them.
-                    if l.next % l.freq == 0 {
-                        eprintln!("Finished line {}", l.next as i32 + l.miny);
-                    }
-                    l.next += 1;
+        if let Some(l) = &self.lines
+            && let Ok(mut l) = l.lock()
+        {
+            let line = done / self.width.max(1);
+            while l.next < line {
+                // Lines are numbered as rayshade numbers them.
+                if l.next % l.freq == 0 {
+                    eprintln!("Finished line {}", l.next as i32 + l.miny);
                 }
+                l.next += 1;
             }
         }
     }

@@ -14,11 +14,21 @@ const STREAM_LIMIT: u64 = 64 << 20;
 pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
     let file = std::fs::File::open(path)?;
     let meta = file.metadata()?;
-    let limit = if meta.is_file() { limit } else { limit.min(STREAM_LIMIT) };
+    let limit = if meta.is_file() {
+        limit
+    } else {
+        limit.min(STREAM_LIMIT)
+    };
     if meta.is_file() && meta.len() > limit {
-        return Err(std::io::Error::other(format!("the file is larger than {limit} bytes")));
+        return Err(std::io::Error::other(format!(
+            "the file is larger than {limit} bytes"
+        )));
     }
-    let mut bytes = Vec::with_capacity(if meta.is_file() { meta.len() as usize } else { 0 });
+    let mut bytes = Vec::with_capacity(if meta.is_file() {
+        meta.len() as usize
+    } else {
+        0
+    });
     file.take(limit + 1).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > limit {
         return Err(std::io::Error::other(format!(

@@ -65,7 +65,10 @@ pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, 
                     None,
                 ));
             }
-            (cpp::preprocess_external(prog, std::path::Path::new(name), c)?, Vec::new())
+            (
+                cpp::preprocess_external(prog, std::path::Path::new(name), c)?,
+                Vec::new(),
+            )
         }
         Preprocessor::Off => (Preprocessed::identity(name, text.to_string()), Vec::new()),
     };
@@ -82,7 +85,12 @@ mod tests {
     #[test]
     fn plain_text_skips_the_preprocessor_with_the_same_result() {
         assert!(nothing_to_preprocess("sphere 1 0 0 0 /* c */\n"));
-        for busy in ["#define X 1\n", "sphere 1 0 0 0 // c\n", "sph\\\nere\n", "sphere (__LINE__) 0 0 0\n"] {
+        for busy in [
+            "#define X 1\n",
+            "sphere 1 0 0 0 // c\n",
+            "sph\\\nere\n",
+            "sphere (__LINE__) 0 0 0\n",
+        ] {
             assert!(!nothing_to_preprocess(busy), "{busy:?}");
         }
         let opts = LoadOptions::default();

@@ -4,9 +4,9 @@
 mod cli;
 
 use std::io::{IsTerminal, Read, Write};
+use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::process::ExitCode;
 use std::time::Instant;
 
 use rayshade::image::{Format, FrameSink, WriteOptions};
@@ -72,10 +72,11 @@ impl Failure {
 fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
     let (name, bytes) = match &opts.input {
         Some(path) => {
-            let bytes = rayshade::fileio::read_bounded(std::path::Path::new(path), MAX_SCENE_BYTES).map_err(|e| Failure {
-                message: format!("rayshade: cannot read {path}: {e}"),
-                code: EXIT_SCENE_ERROR,
-            })?;
+            let bytes = rayshade::fileio::read_bounded(std::path::Path::new(path), MAX_SCENE_BYTES)
+                .map_err(|e| Failure {
+                    message: format!("rayshade: cannot read {path}: {e}"),
+                    code: EXIT_SCENE_ERROR,
+                })?;
             (path.clone(), bytes)
         }
         None => {
@@ -83,10 +84,13 @@ fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
                 eprintln!("rayshade: reading the scene from standard input (end with Ctrl-D)");
             }
             let mut b = Vec::new();
-            std::io::stdin().take(MAX_SCENE_BYTES).read_to_end(&mut b).map_err(|e| Failure {
-                message: format!("rayshade: cannot read standard input: {e}"),
-                code: EXIT_SCENE_ERROR,
-            })?;
+            std::io::stdin()
+                .take(MAX_SCENE_BYTES)
+                .read_to_end(&mut b)
+                .map_err(|e| Failure {
+                    message: format!("rayshade: cannot read standard input: {e}"),
+                    code: EXIT_SCENE_ERROR,
+                })?;
             ("-".to_string(), b)
         }
     };
@@ -115,7 +119,8 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         eprintln!("{v:.6}");
     }
     let scene = &parsed.scene;
-    let settings = RenderSettings::resolve(&scene.settings, &opts.overrides).map_err(Failure::usage)?;
+    let settings =
+        RenderSettings::resolve(&scene.settings, &opts.overrides).map_err(Failure::usage)?;
 
     // Where the picture goes: -O, else the scene's `outfile`, else stdout.
     let out_path = match (&opts.output, &scene.settings.outfile) {
@@ -144,8 +149,16 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     }
 
     let verbose = opts.verbose || scene.settings.report.verbose;
-    let mut report: Box<dyn Write> = match opts.stats_file.as_ref().or(scene.settings.report.file.as_ref()) {
-        Some(f) => Box::new(std::fs::File::create(f).map_err(|e| Failure::output(format!("cannot create {f}: {e}")))?),
+    let mut report: Box<dyn Write> = match opts.stats_file.as_ref().or(scene
+        .settings
+        .report
+        .file
+        .as_ref())
+    {
+        Some(f) => Box::new(
+            std::fs::File::create(f)
+                .map_err(|e| Failure::output(format!("cannot create {f}: {e}")))?,
+        ),
         None => Box::new(std::io::stderr()),
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -157,7 +170,11 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     let renderer = Renderer::new(scene, &settings).map_err(Failure::usage)?;
     if verbose {
         let _ = writeln!(report, "{}", cli::settings_report(&settings, scene));
-        let _ = writeln!(report, "Preprocessing time:\t{:.2}s", started.elapsed().as_secs_f64());
+        let _ = writeln!(
+            report,
+            "Preprocessing time:\t{:.2}s",
+            started.elapsed().as_secs_f64()
+        );
     }
 
     let wopts = WriteOptions {
@@ -172,7 +189,8 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     let resumable = out_file.is_some() && !(format.holds_animation() && nframes > 1);
     // Only needed when continuing or interrupted; hashing a large scene is
     // not free.
-    let fingerprint = || checkpoint::fingerprint(&[text.as_bytes(), format!("{settings:?}").as_bytes()]);
+    let fingerprint =
+        || checkpoint::fingerprint(&[text.as_bytes(), format!("{settings:?}").as_bytes()]);
     let mut resume = if opts.resume {
         Some(load_resume(out_file, resumable, fingerprint(), &settings)?)
     } else {
@@ -203,19 +221,33 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         let (frame, stats) = match result {
             Ok(done) => done,
             Err(ck) => {
-                return Err(save_interrupted(&ck, out_file, resumable, format, nframes, &wopts, fingerprint(), opts));
+                return Err(save_interrupted(
+                    &ck,
+                    out_file,
+                    resumable,
+                    format,
+                    nframes,
+                    &wopts,
+                    fingerprint(),
+                    opts,
+                ));
             }
         };
         total.add(&stats);
         let pic = picture(&frame, opts.samplemap)?;
-        sink.write_frame(frame_no as usize, &pic).map_err(Failure::output)?;
+        sink.write_frame(frame_no as usize, &pic)
+            .map_err(Failure::output)?;
     }
     sink.finish().map_err(Failure::output)?;
     if let Some(out) = out_file {
         let _ = std::fs::remove_file(checkpoint::resume_path(out));
     }
     if verbose {
-        let _ = writeln!(report, "{}", cli::stats_report(&total, trace_start.elapsed().as_secs_f64()));
+        let _ = writeln!(
+            report,
+            "{}",
+            cli::stats_report(&total, trace_start.elapsed().as_secs_f64())
+        );
     }
     Ok(())
 }
@@ -274,7 +306,10 @@ fn save_interrupted(
     };
     let Some(out) = out.filter(|_| resumable) else {
         return Failure {
-            message: format!("rayshade: interrupted after {done} of frame {}; nothing was written", ck.frame),
+            message: format!(
+                "rayshade: interrupted after {done} of frame {}; nothing was written",
+                ck.frame
+            ),
             code: EXIT_INTERRUPTED,
         };
     };

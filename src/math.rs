@@ -362,9 +362,21 @@ impl Matrix {
         // Written term for term as rayshade does, so it rounds the same.
         Matrix {
             m: [
-                [x * x + (1.0 - x * x) * c, x * y * (1.0 - c) + z * s, x * z * (1.0 - c) - y * s],
-                [x * y * (1.0 - c) - z * s, y * y + (1.0 - y * y) * c, y * z * (1.0 - c) + x * s],
-                [x * z * (1.0 - c) + y * s, y * z * (1.0 - c) - x * s, z * z + (1.0 - z * z) * c],
+                [
+                    x * x + (1.0 - x * x) * c,
+                    x * y * (1.0 - c) + z * s,
+                    x * z * (1.0 - c) - y * s,
+                ],
+                [
+                    x * y * (1.0 - c) - z * s,
+                    y * y + (1.0 - y * y) * c,
+                    y * z * (1.0 - c) + x * s,
+                ],
+                [
+                    x * z * (1.0 - c) + y * s,
+                    y * z * (1.0 - c) - x * s,
+                    z * z + (1.0 - z * z) * c,
+                ],
             ],
             t: Vec3::ZERO,
         }

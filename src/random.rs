@@ -52,6 +52,7 @@ mod tests {
     fn matches_c_drand48_seeded_with_one() {
         // First values of drand48() after srand48(1), printed by the C
         // program (conformance/noise-values.tsv, header comment).
+        #[allow(clippy::excessive_precision)]
         let expected = [
             0.041630344771878214,
             0.45449244472862915,

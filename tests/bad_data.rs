@@ -20,7 +20,10 @@ fn scratch(tag: &str) -> PathBuf {
     // counter keeps their folders apart.
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("rayshade-bad-data-{tag}-{}-{n}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "rayshade-bad-data-{tag}-{}-{n}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

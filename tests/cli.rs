@@ -25,7 +25,12 @@ fn renders_a_sphere_to_png_with_defaults() {
     let scene = dir.join("s.ray");
     std::fs::write(&scene, "sphere 2 0 0 0\n").unwrap();
     let out = dir.join("s.png");
-    let o = bin().args(["-q", "-R", "32", "24", "-O"]).arg(&out).arg(&scene).output().unwrap();
+    let o = bin()
+        .args(["-q", "-R", "32", "24", "-O"])
+        .arg(&out)
+        .arg(&scene)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let img = image::open(&out).unwrap().to_rgb8();
     assert_eq!(img.dimensions(), (32, 24));
@@ -46,7 +51,12 @@ fn reads_standard_input_and_writes_standard_output() {
         .spawn()
         .unwrap();
     use std::io::Write;
-    child.stdin.take().unwrap().write_all(b"sphere 2 0 0 0\n").unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(b"sphere 2 0 0 0\n")
+        .unwrap();
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(&o.stdout[..8], b"\x89PNG\r\n\x1a\n");
@@ -60,7 +70,13 @@ fn check_bad(file: &str, expect: &[&str]) {
     let dir = scratch(&format!("bad-{file}"));
     let out = dir.join("out.png");
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
-    let o = bin().current_dir(&src).arg("-O").arg(&out).arg(file).output().unwrap();
+    let o = bin()
+        .current_dir(&src)
+        .arg("-O")
+        .arg(&out)
+        .arg(file)
+        .output()
+        .unwrap();
     let err = stderr(&o);
     assert!(!o.status.success(), "{file} should fail");
     assert!(!err.contains("panicked"), "{file} panicked: {err}");
@@ -76,27 +92,45 @@ fn check_bad(file: &str, expect: &[&str]) {
 fn syntax_error_names_file_line_column_and_expectation() {
     check_bad(
         "syntax.ray",
-        &["syntax.ray:2:8: error: expected a number after `sphere`, found the keyword `eyep`", "^^^^"],
+        &[
+            "syntax.ray:2:8: error: expected a number after `sphere`, found the keyword `eyep`",
+            "^^^^",
+        ],
     );
 }
 
 #[test]
 fn unknown_names_are_errors() {
-    check_bad("unknown_surface.ray", &["unknown_surface.ray:1:8", "undefined surface `nosuch`"]);
-    check_bad("unknown_object.ray", &["unknown_object.ray:1:8", "no object named `nosuch`"]);
+    check_bad(
+        "unknown_surface.ray",
+        &["unknown_surface.ray:1:8", "undefined surface `nosuch`"],
+    );
+    check_bad(
+        "unknown_object.ray",
+        &["unknown_object.ray:1:8", "no object named `nosuch`"],
+    );
 }
 
 #[test]
 fn preprocessor_failures_point_at_the_right_file() {
-    check_bad("missing_include.ray", &["missing_include.ray:1", "missing.h"]);
+    check_bad(
+        "missing_include.ray",
+        &["missing_include.ray:1", "missing.h"],
+    );
     check_bad("include_error.ray", &["inc_bad.h:"]);
     check_bad("macro_bomb.ray", &["macro_bomb.ray:41", "too large"]);
 }
 
 #[test]
 fn unterminated_and_unclosed_constructs() {
-    check_bad("unterminated_comment.ray", &["unterminated_comment.ray:2:1", "unterminated comment"]);
-    check_bad("unclosed_list.ray", &["unclosed_list.ray:1:1", "never closed"]);
+    check_bad(
+        "unterminated_comment.ray",
+        &["unterminated_comment.ray:2:1", "unterminated comment"],
+    );
+    check_bad(
+        "unclosed_list.ray",
+        &["unclosed_list.ray:1:1", "never closed"],
+    );
 }
 
 #[test]
@@ -131,12 +165,47 @@ fn help_lists_every_rayshade_option() {
     assert!(o.status.success());
     let help = String::from_utf8_lossy(&o.stdout);
     for opt in [
-        "-A", "-a", "-C", "-c", "-D", "-E", "-e", "-F", "-f", "-G", "-g", "-h", "-j", "-l", "-m", "-N", "-n",
-        "-O", "-o", "-P", "-p", "-q", "-R", "-r", "-S", "-s", "-T", "-u", "-V", "-v", "-W", "-X",
-        "--threads", "--format", "--cpp", "--version",
+        "-A",
+        "-a",
+        "-C",
+        "-c",
+        "-D",
+        "-E",
+        "-e",
+        "-F",
+        "-f",
+        "-G",
+        "-g",
+        "-h",
+        "-j",
+        "-l",
+        "-m",
+        "-N",
+        "-n",
+        "-O",
+        "-o",
+        "-P",
+        "-p",
+        "-q",
+        "-R",
+        "-r",
+        "-S",
+        "-s",
+        "-T",
+        "-u",
+        "-V",
+        "-v",
+        "-W",
+        "-X",
+        "--threads",
+        "--format",
+        "--cpp",
+        "--version",
     ] {
         // Flags that toggle are shown as `-a...` (they may be repeated).
-        let shown = [" ", ",", "..."].iter().any(|end| help.contains(&format!("{opt}{end}")));
+        let shown = [" ", ",", "..."]
+            .iter()
+            .any(|end| help.contains(&format!("{opt}{end}")));
         assert!(shown, "help lacks {opt}:\n{help}");
     }
 }

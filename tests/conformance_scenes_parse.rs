@@ -18,7 +18,11 @@ fn every_conformance_scene_parses() {
     // the working directory does not race with another test.
     let here = std::env::current_dir().unwrap();
     for suite in suites.flatten() {
-        let mut files: Vec<_> = std::fs::read_dir(suite.path()).unwrap().flatten().map(|e| e.path()).collect();
+        let mut files: Vec<_> = std::fs::read_dir(suite.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
         files.sort();
         for f in files {
             let name = f.file_name().unwrap().to_string_lossy().into_owned();
@@ -36,5 +40,10 @@ fn every_conformance_scene_parses() {
     }
     std::env::set_current_dir(here).unwrap();
     assert!(count >= 70, "only {count} scenes found");
-    assert!(failures.is_empty(), "{} scenes failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} scenes failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

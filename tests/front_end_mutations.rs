@@ -11,11 +11,17 @@ use rayshade::{LoadOptions, Preprocessor, load_scene};
 fn corpus() -> Vec<(String, Vec<u8>)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/conformance/scenes");
     let mut out = Vec::new();
-    for suite in std::fs::read_dir(&root).expect("conformance scenes").flatten() {
+    for suite in std::fs::read_dir(&root)
+        .expect("conformance scenes")
+        .flatten()
+    {
         for f in std::fs::read_dir(suite.path()).unwrap().flatten() {
             let p = f.path();
             if p.extension().is_some_and(|e| e == "ray") {
-                out.push((p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()));
+                out.push((
+                    p.file_name().unwrap().to_string_lossy().into_owned(),
+                    std::fs::read(&p).unwrap(),
+                ));
             }
         }
     }
@@ -29,8 +35,26 @@ fn mutate(src: &[u8], other: &[u8], rng: &mut Drand48) -> Vec<u8> {
     let mut v = src.to_vec();
     let pick = |rng: &mut Drand48, n: usize| (rng.next_f64() * n.max(1) as f64) as usize % n.max(1);
     const NASTY: &[&[u8]] = &[
-        b"(", b")", b"-", b"/*", b"*/", b"#define X X X\n", b"#if\n", b"end", b"list", b"1e309", b"^", b"\0",
-        b"\xff", b"\n#include \"\"\n", b"(((", b"object", b"name", b"texture", b"define", b"transform",
+        b"(",
+        b")",
+        b"-",
+        b"/*",
+        b"*/",
+        b"#define X X X\n",
+        b"#if\n",
+        b"end",
+        b"list",
+        b"1e309",
+        b"^",
+        b"\0",
+        b"\xff",
+        b"\n#include \"\"\n",
+        b"(((",
+        b"object",
+        b"name",
+        b"texture",
+        b"define",
+        b"transform",
     ];
     for _ in 0..1 + pick(rng, 4) {
         let at = pick(rng, v.len() + 1).min(v.len());
@@ -96,7 +120,10 @@ fn mutated_scenes_never_panic_the_front_end() {
     }
     // The mutations are mild enough that some scenes still parse and
     // strong enough that most do not; both paths are exercised.
-    assert!(parsed > 0 && rejected > 0, "parsed {parsed}, rejected {rejected}");
+    assert!(
+        parsed > 0 && rejected > 0,
+        "parsed {parsed}, rejected {rejected}"
+    );
 }
 
 #[test]
@@ -108,8 +135,35 @@ fn random_bytes_never_panic_the_front_end() {
             let (s, _) = rayshade::lang::cpp::decode_lossy("r.ray", &bytes);
             let _ = load_scene("r.ray", &s, &LoadOptions::default());
             // Token soup: valid words in random order.
-            let words = ["sphere", "1", "(", ")", "-", "list", "end", "box", "2", "name", "x", "object", "texture", "marble", "define", "translate", "+", "*", "^", "surface", "applysurf", "light", "point", "difference"];
-            let soup: Vec<&str> = (0..len / 4).map(|_| words[(rng.next_f64() * words.len() as f64) as usize]).collect();
+            let words = [
+                "sphere",
+                "1",
+                "(",
+                ")",
+                "-",
+                "list",
+                "end",
+                "box",
+                "2",
+                "name",
+                "x",
+                "object",
+                "texture",
+                "marble",
+                "define",
+                "translate",
+                "+",
+                "*",
+                "^",
+                "surface",
+                "applysurf",
+                "light",
+                "point",
+                "difference",
+            ];
+            let soup: Vec<&str> = (0..len / 4)
+                .map(|_| words[(rng.next_f64() * words.len() as f64) as usize])
+                .collect();
             let _ = load_scene("soup.ray", &soup.join(" "), &LoadOptions::default());
         }
     }

@@ -476,7 +476,7 @@ fn hall_of_mirrors_with_huge_maxdepth() {
                  eyep 0 0 0\nlookp 0 1 0\nplane m 0 1 0 0 -1 0\nplane m 0 -1 0 0 1 0\n";
     let r = run("mirrors", scene, &["-q"], SHORT);
     assert!(
-        matches!(r.code, Some(0 | 1 | 2)),
+        matches!(r.code, Some(0..=2)),
         "crashed or hung ({:?}):\n{}",
         r.elapsed,
         r.stderr

@@ -19,7 +19,12 @@ fn scratch(tag: &str) -> PathBuf {
 fn run(tag: &str, scene: &str, args: &[&str]) -> (Option<Vec<u8>>, Output, PathBuf) {
     let dir = scratch(tag);
     std::fs::write(dir.join("s.ray"), scene).unwrap();
-    let o = bin().current_dir(&dir).args(args).args(["-O", "out.png", "s.ray"]).output().unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(args)
+        .args(["-O", "out.png", "s.ray"])
+        .output()
+        .unwrap();
     (std::fs::read(dir.join("out.png")).ok(), o, dir)
 }
 
@@ -42,7 +47,10 @@ fn no_shadows_and_preview_light_the_shadowed_floor() {
     assert_eq!(png("n2", SHADOW, &["-q", "-n", "-n"]), shadowed);
     // Preview: no shadows either (one jittered sample, so allow a little).
     let preview = centre_floor(&png("p", SHADOW, &["-q", "-p"])) as i32;
-    assert!((preview - centre_floor(&lit) as i32).abs() <= 6, "{preview}");
+    assert!(
+        (preview - centre_floor(&lit) as i32).abs() <= 6,
+        "{preview}"
+    );
 }
 
 #[test]
@@ -72,7 +80,7 @@ fn depth_limit_stops_reflections() {
     let deep = png("d0", MIRROR, &["-q"]);
     let flat = png("d1", MIRROR, &["-q", "-D", "0"]);
     // Without reflected rays the mirror shows only its ambient red.
-    assert_eq!(flat.get_pixel(8, 8).0, [51, 0, 0, 255 * 0 + 255]);
+    assert_eq!(flat.get_pixel(8, 8).0, [51, 0, 0, 255]);
     assert!(deep.get_pixel(8, 8)[2] > 0);
     // A cutoff above the reflection's weight stops it as well.
     assert_eq!(png("d2", MIRROR, &["-q", "-C", "2"]), flat);
@@ -110,7 +118,10 @@ fn samples_and_jitter_change_the_sampling() {
     // always fully sampled border.
     let flat = png("T", scene, &["-q", "-j", "-S", "4", "-T", "1", "1", "1"]);
     assert_ne!(flat, four);
-    assert_eq!(flat.get_pixel(8, 8), png("T2", scene, &["-q", "-j", "-S", "4", "-T", "2", "2", "2"]).get_pixel(8, 8));
+    assert_eq!(
+        flat.get_pixel(8, 8),
+        png("T2", scene, &["-q", "-j", "-S", "4", "-T", "2", "2", "2"]).get_pixel(8, 8)
+    );
 }
 
 #[test]
@@ -128,7 +139,10 @@ fn flip_normals_changes_which_side_is_the_inside() {
                  plane ambient 1 1 1 0 0 -1 0 0 1 texture checker ambient 0 0 0 scale .3 .3 .3\n\
                  triangle ambient 0 0 0 diffuse 0 0 0 transp 1 index 1.8 -3 -1 -3  3 -1 -3  0 -1 3\n";
     assert_ne!(png("f0", scene, &["-q"]), png("f1", scene, &["-q", "-f"]));
-    assert_eq!(png("f2", scene, &["-q", "-f", "-f"]), png("f3", scene, &["-q"]));
+    assert_eq!(
+        png("f2", scene, &["-q", "-f", "-f"]),
+        png("f3", scene, &["-q"])
+    );
 }
 
 #[test]
@@ -149,34 +163,66 @@ fn verbose_report_to_a_file_and_progress_lines() {
     let (_, o, dir) = run("V", scene, &["-V", "stats.txt"]);
     assert!(o.status.success());
     let stats = std::fs::read_to_string(dir.join("stats.txt")).unwrap();
-    for line in ["Eye rays:", "Shadow rays:", "Total rays:", "Screen resolution: 20 x 20"] {
+    for line in [
+        "Eye rays:",
+        "Shadow rays:",
+        "Total rays:",
+        "Screen resolution: 20 x 20",
+    ] {
         assert!(stats.contains(line), "{line} missing from\n{stats}");
     }
     // Without a terminal, progress is reported as rayshade's lines, every
     // -F lines.
     let (_, o, _) = run("F", scene, &["-F", "5"]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("Finished line 5") && !err.contains("Finished line 6"), "{err}");
+    assert!(
+        err.contains("Finished line 5") && !err.contains("Finished line 6"),
+        "{err}"
+    );
     let (_, o, _) = run("q", scene, &["-q"]);
-    assert!(o.stderr.is_empty(), "-q prints nothing: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.stderr.is_empty(),
+        "-q prints nothing: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
 fn output_formats_follow_the_name_or_format() {
     let scene = "screen 8 8\nsphere 1 0 0 0\n";
-    for (name, magic) in [("o.ppm", &b"P6"[..]), ("o.rle", &[0x52, 0xcc][..]), ("o.exr", &[0x76, 0x2f, 0x31, 0x01][..])] {
+    for (name, magic) in [
+        ("o.ppm", &b"P6"[..]),
+        ("o.rle", &[0x52, 0xcc][..]),
+        ("o.exr", &[0x76, 0x2f, 0x31, 0x01][..]),
+    ] {
         let dir = scratch(name);
         std::fs::write(dir.join("s.ray"), scene).unwrap();
-        let o = bin().current_dir(&dir).args(["-q", "-O", name, "s.ray"]).output().unwrap();
-        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let o = bin()
+            .current_dir(&dir)
+            .args(["-q", "-O", name, "s.ray"])
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let b = std::fs::read(dir.join(name)).unwrap();
         assert_eq!(&b[..magic.len()], magic, "{name}");
     }
     let dir = scratch("fmt");
     std::fs::write(dir.join("s.ray"), scene).unwrap();
-    let o = bin().current_dir(&dir).args(["-q", "--format", "ppm", "s.ray"]).output().unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-q", "--format", "ppm", "s.ray"])
+        .output()
+        .unwrap();
     assert_eq!(&o.stdout[..2], b"P6");
-    let o = bin().current_dir(&dir).args(["-q", "-O", "x.weird", "s.ray"]).output().unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-q", "-O", "x.weird", "s.ray"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
 

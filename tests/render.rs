@@ -21,7 +21,14 @@ fn render(tag: &str, scene: &str, args: &[&str]) -> Vec<u8> {
     let file = dir.join("s.ray");
     std::fs::write(&file, scene).unwrap();
     let out = dir.join("out.png");
-    let o = bin().arg("-q").args(args).arg("-O").arg(&out).arg(&file).output().unwrap();
+    let o = bin()
+        .arg("-q")
+        .args(args)
+        .arg("-O")
+        .arg(&out)
+        .arg(&file)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::read(&out).unwrap()
 }
@@ -50,7 +57,10 @@ fn image_is_identical_whatever_the_thread_count() {
     let one = render("t1", STOCHASTIC, &["--threads", "1"]);
     let two = render("t2", STOCHASTIC, &["--threads", "2"]);
     let three = render("t3", STOCHASTIC, &["--threads", "3"]);
-    assert!(one == two && two == three, "renders differ between thread counts");
+    assert!(
+        one == two && two == three,
+        "renders differ between thread counts"
+    );
     // And the scene really is noisy: nojitter gives another picture.
     let fixed = render("t4", STOCHASTIC, &["--threads", "2", "-j"]);
     assert_ne!(one, fixed);
@@ -66,7 +76,11 @@ fn window_renders_only_the_window() {
     assert_eq!(win.dimensions(), (20, 10));
     for y in 0..10 {
         for x in 0..20 {
-            assert_eq!(win.get_pixel(x, y), full.get_pixel(x + 10, y + 5), "pixel {x},{y}");
+            assert_eq!(
+                win.get_pixel(x, y),
+                full.get_pixel(x + 10, y + 5),
+                "pixel {x},{y}"
+            );
         }
     }
     // The window is not blank: it shows part of the sphere.
@@ -75,7 +89,11 @@ fn window_renders_only_the_window() {
 
 #[test]
 fn crop_takes_fractions_of_the_window() {
-    let img = decode(&render("x1", "screen 40 30\nsphere 3 0 0 0\n", &["-X", "0", ".5", "0", "1"]));
+    let img = decode(&render(
+        "x1",
+        "screen 40 30\nsphere 3 0 0 0\n",
+        &["-X", "0", ".5", "0", "1"],
+    ));
     // (int)(0 + .5 * 39) = 19: columns 0..19.
     assert_eq!(img.dimensions(), (20, 30));
     let scene = "screen 40 30\nsample 1 nojitter\nsphere 3 0 0 0\n";
@@ -96,7 +114,12 @@ fn stereo_pairs_differ_and_need_a_separation() {
     let dir = scratch("stereo-bad");
     let f = dir.join("s.ray");
     std::fs::write(&f, "sphere 1 0 0 0\n").unwrap();
-    let o = bin().args(["-l", "-O"]).arg(dir.join("o.png")).arg(&f).output().unwrap();
+    let o = bin()
+        .args(["-l", "-O"])
+        .arg(dir.join("o.png"))
+        .arg(&f)
+        .output()
+        .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("eye separation"));
 }

@@ -48,12 +48,22 @@ fn interrupted_render_continues_to_identical_bytes() {
 
         let child = bin()
             .current_dir(&dir)
-            .args(["-q", "-R", &res.to_string(), &res.to_string(), "-O", "out.png", "s.ray"])
+            .args([
+                "-q",
+                "-R",
+                &res.to_string(),
+                &res.to_string(),
+                "-O",
+                "out.png",
+                "s.ray",
+            ])
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_millis(delay_ms));
-        let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+        let _ = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status();
         let o = child.wait_with_output().unwrap();
         if o.status.success() {
             // Finished before the signal: try a bigger render.
@@ -73,16 +83,35 @@ fn interrupted_render_continues_to_identical_bytes() {
         std::fs::write(dir.join("other.ray"), "sphere 1 0 0 0\n").unwrap();
         let refused = bin()
             .current_dir(&dir)
-            .args(["-q", "-c", "-R", &res.to_string(), &res.to_string(), "-O", "out.png", "other.ray"])
+            .args([
+                "-q",
+                "-c",
+                "-R",
+                &res.to_string(),
+                &res.to_string(),
+                "-O",
+                "out.png",
+                "other.ray",
+            ])
             .output()
             .unwrap();
         assert!(!refused.status.success());
         assert!(String::from_utf8_lossy(&refused.stderr).contains("differ"));
 
         let resumed = render(&dir, res, &["-c"]);
-        assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
-        assert!(std::fs::read(dir.join("out.png")).unwrap() == expected, "continued render differs");
-        assert!(!dir.join("out.png.rayshade-resume").exists(), "resume state left behind");
+        assert!(
+            resumed.status.success(),
+            "{}",
+            String::from_utf8_lossy(&resumed.stderr)
+        );
+        assert!(
+            std::fs::read(dir.join("out.png")).unwrap() == expected,
+            "continued render differs"
+        );
+        assert!(
+            !dir.join("out.png.rayshade-resume").exists(),
+            "resume state left behind"
+        );
         return;
     }
     panic!("every render finished before the signal arrived");

@@ -13,7 +13,8 @@ pub struct Sphere {
 
 impl Sphere {
     pub fn new(radius: f64, center: Vec3) -> Result<Sphere, BuildError> {
-        if !(radius >= EPSILON) {
+        // Written so that NaN is refused too.
+        if radius.is_nan() || radius < EPSILON {
             return Err(BuildError::Degenerate("degenerate sphere".into()));
         }
         Ok(Sphere {

@@ -148,8 +148,16 @@ mod tests {
 
     #[test]
     fn devices_are_written_in_place() {
-        write_atomically(Path::new("/dev/null"), |f| f.write_all(b"x").map_err(|e| e.to_string())).expect("write");
-        assert!(fs::metadata("/dev/null").expect("still there").file_type().is_char_device());
+        write_atomically(Path::new("/dev/null"), |f| {
+            f.write_all(b"x").map_err(|e| e.to_string())
+        })
+        .expect("write");
+        assert!(
+            fs::metadata("/dev/null")
+                .expect("still there")
+                .file_type()
+                .is_char_device()
+        );
         let e = write_atomically(Path::new("/dev/full"), |f| {
             f.write_all(&[0u8; 1 << 16]).map_err(|e| e.to_string())
         })

@@ -69,7 +69,8 @@ const MAX_FILE_BYTES: u64 = 1 << 31;
 /// what is wrong with it.
 pub fn read_raster(path: &Path) -> Result<Raster, String> {
     let name = path.display();
-    let bytes = crate::fileio::read_bounded(path, MAX_FILE_BYTES).map_err(|e| format!("cannot read image {name}: {e}"))?;
+    let bytes = crate::fileio::read_bounded(path, MAX_FILE_BYTES)
+        .map_err(|e| format!("cannot read image {name}: {e}"))?;
     decode(&bytes).map_err(|e| format!("image {name}: {e}"))
 }
 

@@ -8,8 +8,8 @@ use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, Textur
 use crate::geom::{BuildError, MetaBall, Prim};
 use crate::image::{Raster, read_raster};
 use crate::texture::{
-    Blotch, Bump, Checker, Cloud, Component, Fbm, FbmBump, Gloss, ImageOptions, ImageTexture, Marble, Mapping,
-    Mount, Sky, Stripe, Texture, Windy, Wood,
+    Blotch, Bump, Checker, Cloud, Component, Fbm, FbmBump, Gloss, ImageOptions, ImageTexture,
+    Mapping, Marble, Mount, Sky, Stripe, Texture, Windy, Wood,
 };
 
 /// Why an object could not be built.
@@ -35,7 +35,11 @@ pub fn prim(spec: PrimSpec, flip: bool) -> Result<Prim, BuildFailure> {
         PrimSpec::Sphere { radius, center } => Prim::sphere(radius, center)?,
         PrimSpec::Box { a, b } => Prim::aabox(a, b)?,
         PrimSpec::Plane { point, normal } => Prim::plane(point, normal)?,
-        PrimSpec::Disc { radius, center, normal } => Prim::disc(radius, center, normal)?,
+        PrimSpec::Disc {
+            radius,
+            center,
+            normal,
+        } => Prim::disc(radius, center, normal)?,
         PrimSpec::Cylinder { radius, base, apex } => Prim::cylinder(radius, base, apex)?,
         PrimSpec::Cone {
             base_radius,
@@ -130,7 +134,9 @@ const MAX_OCTAVES: i32 = 100;
 
 fn check_octaves(octaves: i32) -> Result<(), String> {
     if octaves > MAX_OCTAVES {
-        return Err(format!("{octaves} octaves of noise are too many (at most {MAX_OCTAVES})"));
+        return Err(format!(
+            "{octaves} octaves of noise are too many (at most {MAX_OCTAVES})"
+        ));
     }
     Ok(())
 }
@@ -149,7 +155,9 @@ pub fn texture(spec: TextureSpec, cache: &mut ImageCache) -> Result<Texture, Str
         TextureSpec::Checker(s) => Texture::Checker(Checker::new(s)),
         TextureSpec::Blotch { mix, surf } => Texture::Blotch(Blotch::new(mix, surf)),
         TextureSpec::Bump { scale } => Texture::Bump(Bump::new(scale)),
-        TextureSpec::Marble { colormap } => Texture::Marble(Marble::from_file(file(&colormap).as_deref())?),
+        TextureSpec::Marble { colormap } => {
+            Texture::Marble(Marble::from_file(file(&colormap).as_deref())?)
+        }
         TextureSpec::Fbm {
             offset,
             scale,
@@ -158,7 +166,15 @@ pub fn texture(spec: TextureSpec, cache: &mut ImageCache) -> Result<Texture, Str
             octaves,
             thresh,
             colormap,
-        } => Texture::Fbm(Fbm::from_file(offset, scale, h, lambda, octaves, thresh, file(&colormap).as_deref())?),
+        } => Texture::Fbm(Fbm::from_file(
+            offset,
+            scale,
+            h,
+            lambda,
+            octaves,
+            thresh,
+            file(&colormap).as_deref(),
+        )?),
         TextureSpec::FbmBump {
             offset,
             scale,
@@ -176,7 +192,9 @@ pub fn texture(spec: TextureSpec, cache: &mut ImageCache) -> Result<Texture, Str
             cthresh,
             lthresh,
             tscale,
-        } => Texture::Cloud(Cloud::new(scale, h, lambda, octaves, cthresh, lthresh, tscale)),
+        } => Texture::Cloud(Cloud::new(
+            scale, h, lambda, octaves, cthresh, lthresh, tscale,
+        )),
         TextureSpec::Sky {
             scale,
             h,
@@ -200,10 +218,14 @@ pub fn texture(spec: TextureSpec, cache: &mut ImageCache) -> Result<Texture, Str
             tscale,
             hscale,
             offset,
-        } => Texture::Windy(Windy::new(scale, wscale, cscale, bscale, octaves, tscale, hscale, offset)),
-        TextureSpec::Mount { colormap, turb, slope } => {
-            Texture::Mount(Mount::from_file(Path::new(&colormap), turb, slope)?)
-        }
+        } => Texture::Windy(Windy::new(
+            scale, wscale, cscale, bscale, octaves, tscale, hscale, offset,
+        )),
+        TextureSpec::Mount {
+            colormap,
+            turb,
+            slope,
+        } => Texture::Mount(Mount::from_file(Path::new(&colormap), turb, slope)?),
         TextureSpec::Image(spec) => Texture::Image(image_texture(*spec, cache)?),
     })
 }

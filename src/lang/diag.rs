@@ -64,7 +64,11 @@ impl fmt::Display for Diagnostic {
             return write!(f, "{kind}: {}", self.message);
         };
         if loc.col > 0 {
-            write!(f, "{}:{}:{}: {kind}: {}", loc.file, loc.line, loc.col, self.message)?;
+            write!(
+                f,
+                "{}:{}:{}: {kind}: {}",
+                loc.file, loc.line, loc.col, self.message
+            )?;
         } else {
             write!(f, "{}:{}: {kind}: {}", loc.file, loc.line, self.message)?;
         }
@@ -86,7 +90,11 @@ impl fmt::Display for Diagnostic {
             if loc.col > 0 {
                 // Tabs in the prefix are kept so the caret lines up.
                 let prefix: String = std::iter::repeat_n(' ', lead.len())
-                    .chain(chars[start..col].iter().map(|&c| if c == '\t' { '\t' } else { ' ' }))
+                    .chain(
+                        chars[start..col]
+                            .iter()
+                            .map(|&c| if c == '\t' { '\t' } else { ' ' }),
+                    )
                     .collect();
                 let width = (loc.len.max(1) as usize).min(end.saturating_sub(col).max(1));
                 write!(f, "\n      | {prefix}{}", "^".repeat(width))?;

@@ -187,10 +187,20 @@ mod tests {
     fn linear_ramps_between_times() {
         let e = Expr::Call(
             Func::Linear,
-            vec![Expr::Num(0.0), Expr::Num(10.0), Expr::Num(1.0), Expr::Num(20.0)],
+            vec![
+                Expr::Num(0.0),
+                Expr::Num(10.0),
+                Expr::Num(1.0),
+                Expr::Num(20.0),
+            ],
         );
         assert!(e.is_animated());
-        let at = |t| e.eval(Instant { time: t, frame: 0.0 });
+        let at = |t| {
+            e.eval(Instant {
+                time: t,
+                frame: 0.0,
+            })
+        };
         assert_eq!(at(-1.0), 10.0);
         assert_eq!(at(0.5), 15.0);
         assert_eq!(at(2.0), 20.0);
@@ -201,6 +211,12 @@ mod tests {
         let e = Expr::Binary(BinOp::Pow, num(2.0), num(10.0));
         assert_eq!(e.folded(), Expr::Num(1024.0));
         let t = Expr::Binary(BinOp::Mul, Box::new(Expr::Time), num(2.0));
-        assert_eq!(t.eval(Instant { time: 3.0, frame: 0.0 }), 6.0);
+        assert_eq!(
+            t.eval(Instant {
+                time: 3.0,
+                frame: 0.0
+            }),
+            6.0
+        );
     }
 }

@@ -177,7 +177,10 @@ impl<'a> Lexer<'a> {
         }
         let tok = if c.is_ascii_digit() || (c == b'.' && self.peek(1).is_ascii_digit()) {
             self.number()
-        } else if is_name_start(c) || c == b'/' || (c == b'.' && (self.peek(1) == b'/' || self.peek(1) == b'.')) {
+        } else if is_name_start(c)
+            || c == b'/'
+            || (c == b'.' && (self.peek(1) == b'/' || self.peek(1) == b'.'))
+        {
             match self.name_or_file() {
                 Some(t) => t,
                 None => {
@@ -267,7 +270,11 @@ impl<'a> Lexer<'a> {
             }
             let _ = seg_start;
             if self.src.get(j) == Some(&b'/')
-                && self.src.get(j + 1).copied().is_some_and(|c| is_name_start(c) || c == b'.')
+                && self
+                    .src
+                    .get(j + 1)
+                    .copied()
+                    .is_some_and(|c| is_name_start(c) || c == b'.')
             {
                 j += 1;
                 any_slash = true;
@@ -364,7 +371,9 @@ mod tests {
 
     #[test]
     fn comments_and_positions() {
-        let t = Lexer::new("/* a\n b */ sphere\n  (1)", &NoMap).tokenize().unwrap();
+        let t = Lexer::new("/* a\n b */ sphere\n  (1)", &NoMap)
+            .tokenize()
+            .unwrap();
         assert_eq!(t[0].tok, Tok::Kw(Keyword::Sphere));
         assert_eq!((t[0].pos.line, t[0].pos.col, t[0].pos.len), (2, 7, 6));
         assert_eq!(t[1].tok, Tok::Punct('('));
@@ -373,20 +382,35 @@ mod tests {
 
     #[test]
     fn unterminated_comment_is_an_error() {
-        let e = Lexer::new("sphere /* forever", &NoMap).tokenize().unwrap_err();
+        let e = Lexer::new("sphere /* forever", &NoMap)
+            .tokenize()
+            .unwrap_err();
         assert!(e.message.contains("unterminated comment"));
         assert_eq!(e.loc.unwrap().col, 8);
     }
 
     #[test]
     fn line_markers_are_skipped_and_other_hash_lines_rejected() {
-        assert_eq!(toks("# 3 \"a.ray\"\nbox"), vec![Tok::Kw(Keyword::Box), Tok::Eof]);
+        assert_eq!(
+            toks("# 3 \"a.ray\"\nbox"),
+            vec![Tok::Kw(Keyword::Box), Tok::Eof]
+        );
         assert!(Lexer::new("#include \"x\"\n", &NoMap).tokenize().is_err());
     }
 
     #[test]
     fn garbage_does_not_panic() {
-        for s in ["\u{1F600}", "/", ".", "..", "./", "a/", "\0\x01", "1e", "1e+"] {
+        for s in [
+            "\u{1F600}",
+            "/",
+            ".",
+            "..",
+            "./",
+            "a/",
+            "\0\x01",
+            "1e",
+            "1e+",
+        ] {
             let _ = Lexer::new(s, &NoMap).tokenize();
         }
     }

@@ -89,6 +89,7 @@ struct Parser<'a> {
     build_time: std::time::Duration,
 }
 
+#[allow(clippy::approx_constant)]
 fn predefined_symbols() -> HashMap<String, Expr> {
     // Rayshade's symbol table holds these rounded values, and scenes' pictures
     // depend on them, so they are not the exact constants.
@@ -207,11 +208,12 @@ impl<'a> Parser<'a> {
             format!("expected {what} after `{after}`, found {found}")
         };
         let mut d = self.err_at(self.pos(), msg);
-        if let Tok::Name(n) = self.peek() {
-            if self.symbols.contains_key(n) {
-                d.message
-                    .push_str(&format!(" (a defined name must be written in parentheses: `({n})`)"));
-            }
+        if let Tok::Name(n) = self.peek()
+            && self.symbols.contains_key(n)
+        {
+            d.message.push_str(&format!(
+                " (a defined name must be written in parentheses: `({n})`)"
+            ));
         }
         d
     }
@@ -248,13 +250,19 @@ impl<'a> Parser<'a> {
         let e = self.anim_expr_unchecked(ctx)?;
         match e.constant() {
             Some(v) if !v.is_finite() => {
-                return Err(self.err_at(pos, format!("the expression's value is not a finite number ({v})")));
+                return Err(self.err_at(
+                    pos,
+                    format!("the expression's value is not a finite number ({v})"),
+                ));
             }
             Some(_) => {}
             None => {
                 let v = e.eval(super::expr::Instant::default());
                 if !v.is_finite() {
-                    self.warn_at(pos, format!("this expression is not a finite number ({v}) at time 0, frame 0"));
+                    self.warn_at(
+                        pos,
+                        format!("this expression is not a finite number ({v}) at time 0, frame 0"),
+                    );
                 }
             }
         }
@@ -278,7 +286,11 @@ impl<'a> Parser<'a> {
                     Tok::Punct('(') => self.paren_expr()?,
                     _ => return Err(self.err_at(pos, format!("expected a number after `{s}`"))),
                 };
-                Ok(if s == '-' { Expr::Neg(Box::new(e)).folded() } else { e })
+                Ok(if s == '-' {
+                    Expr::Neg(Box::new(e)).folded()
+                } else {
+                    e
+                })
             }
             Tok::Punct('(') => self.paren_expr(),
             _ => Err(self.expected("a number", ctx)),
@@ -296,7 +308,10 @@ impl<'a> Parser<'a> {
             )
         })?;
         if !v.is_finite() {
-            return Err(self.err_at(pos, format!("the expression's value is not a finite number ({v})")));
+            return Err(self.err_at(
+                pos,
+                format!("the expression's value is not a finite number ({v})"),
+            ));
         }
         Ok(v)
     }
@@ -405,8 +420,9 @@ impl<'a> Parser<'a> {
             Tok::Name(name) => {
                 self.bump();
                 if *self.peek() == Tok::Punct('(') {
-                    let f = Func::by_name(&name)
-                        .ok_or_else(|| self.err_at(pos, format!("`{name}` is not a built-in function")))?;
+                    let f = Func::by_name(&name).ok_or_else(|| {
+                        self.err_at(pos, format!("`{name}` is not a built-in function"))
+                    })?;
                     self.bump();
                     let mut args = vec![self.m_expr(depth + 1)?];
                     while self.eat_punct(',') {
@@ -416,7 +432,11 @@ impl<'a> Parser<'a> {
                     if args.len() != f.arity() {
                         return Err(self.err_at(
                             pos,
-                            format!("`{name}` takes {} argument(s), {} given", f.arity(), args.len()),
+                            format!(
+                                "`{name}` takes {} argument(s), {} given",
+                                f.arity(),
+                                args.len()
+                            ),
                         ));
                     }
                     return Ok(Expr::Call(f, args));
@@ -425,7 +445,9 @@ impl<'a> Parser<'a> {
                     return Ok(e.clone());
                 }
                 if Func::by_name(&name).is_some() {
-                    return Err(self.err_at(pos, format!("`{name}` is a function: write `{name}(...)`")));
+                    return Err(
+                        self.err_at(pos, format!("`{name}` is a function: write `{name}(...)`"))
+                    );
                 }
                 Err(self.err_at(pos, format!("symbol `{name}` is not defined")))
             }
@@ -484,7 +506,8 @@ impl<'a> Parser<'a> {
             }
             Tok::Kw(K::Cursurf) => {
                 self.bump();
-                self.current_surf().unwrap_or_else(|| Arc::new(Surface::fallback()))
+                self.current_surf()
+                    .unwrap_or_else(|| Arc::new(Surface::fallback()))
             }
             t if is_surf_component(&t) => Arc::new(Surface::default()),
             _ => return Ok(None),
@@ -508,7 +531,9 @@ impl<'a> Parser<'a> {
 
     fn surf_component(&mut self, s: &mut Surface) -> PResult<()> {
         let t = self.bump();
-        let Tok::Kw(k) = t.tok else { unreachable!("checked by is_surf_component") };
+        let Tok::Kw(k) = t.tok else {
+            unreachable!("checked by is_surf_component")
+        };
         let ctx = k.text();
         match k {
             K::Ambient => s.amb = self.color(ctx)?,
@@ -541,10 +566,8 @@ impl<'a> Parser<'a> {
                 Tok::Eof => return Ok(()),
                 Tok::Kw(k) => {
                     if !self.top_item(k)? && !self.agg_item(k, true)? {
-                        return Err(self.err_at(
-                            pos,
-                            format!("`{}` cannot start a statement here", k.text()),
-                        ));
+                        return Err(self
+                            .err_at(pos, format!("`{}` cannot start a statement here", k.text())));
                     }
                 }
                 _ => return Err(self.expected("a keyword (an object, a light, a setting...)", "")),
@@ -573,7 +596,11 @@ impl<'a> Parser<'a> {
             K::Fov => {
                 self.bump();
                 self.camera.hfov = self.expr(ctx)?;
-                self.camera.vfov = if starts_expr(self.peek()) { Some(self.expr(ctx)?) } else { None };
+                self.camera.vfov = if starts_expr(self.peek()) {
+                    Some(self.expr(ctx)?)
+                } else {
+                    None
+                };
             }
             K::Screen => {
                 self.bump();
@@ -647,7 +674,11 @@ impl<'a> Parser<'a> {
                 } else {
                     return Err(self.expected("`box` or `gauss`", ctx));
                 };
-                let width = if starts_expr(self.peek()) { Some(self.expr(ctx)?) } else { None };
+                let width = if starts_expr(self.peek()) {
+                    Some(self.expr(ctx)?)
+                } else {
+                    None
+                };
                 self.settings.filter = Some((kind, width));
             }
             K::Contrast => {
@@ -755,7 +786,9 @@ impl<'a> Parser<'a> {
                     if top {
                         self.world.push(obj);
                     } else {
-                        return Err(self.err_at(self.pos(), "internal: object outside an aggregate"));
+                        return Err(
+                            self.err_at(self.pos(), "internal: object outside an aggregate")
+                        );
                     }
                 }
             }
@@ -801,7 +834,9 @@ impl<'a> Parser<'a> {
         };
         if let Some(x) = xform {
             obj.xform = Some(Box::new(match obj.xform.take() {
-                Some(prev) => prev.then(&x).map_err(|_| self.err_at(self.pos(), "singular transformation"))?,
+                Some(prev) => prev
+                    .then(&x)
+                    .map_err(|_| self.err_at(self.pos(), "singular transformation"))?,
                 None => x,
             }));
         }
@@ -832,10 +867,22 @@ impl<'a> Parser<'a> {
             self.bump();
             let ctx = k.text();
             let step = match k {
-                K::Translate => XformStep::Translate([self.anim_expr(ctx)?, self.anim_expr(ctx)?, self.anim_expr(ctx)?]),
-                K::Scale => XformStep::Scale([self.anim_expr(ctx)?, self.anim_expr(ctx)?, self.anim_expr(ctx)?]),
+                K::Translate => XformStep::Translate([
+                    self.anim_expr(ctx)?,
+                    self.anim_expr(ctx)?,
+                    self.anim_expr(ctx)?,
+                ]),
+                K::Scale => XformStep::Scale([
+                    self.anim_expr(ctx)?,
+                    self.anim_expr(ctx)?,
+                    self.anim_expr(ctx)?,
+                ]),
                 K::Rotate => XformStep::Rotate(
-                    [self.anim_expr(ctx)?, self.anim_expr(ctx)?, self.anim_expr(ctx)?],
+                    [
+                        self.anim_expr(ctx)?,
+                        self.anim_expr(ctx)?,
+                        self.anim_expr(ctx)?,
+                    ],
                     self.anim_expr(ctx)?,
                 ),
                 _ => {
@@ -859,9 +906,12 @@ impl<'a> Parser<'a> {
         if steps.is_empty() {
             return Ok(None);
         }
-        Xform::new(steps)
-            .map(Some)
-            .map_err(|_| self.err_at(start, "this transformation cannot be inverted (a zero scale?)"))
+        Xform::new(steps).map(Some).map_err(|_| {
+            self.err_at(
+                start,
+                "this transformation cannot be inverted (a zero scale?)",
+            )
+        })
     }
 
     fn textures(&mut self) -> PResult<Vec<TextureInstance>> {
@@ -871,7 +921,8 @@ impl<'a> Parser<'a> {
             self.bump();
             let spec = self.texture_type()?;
             let xform = self.transforms()?;
-            let texture = build::texture(spec, &mut self.images).map_err(|m| self.err_at(pos, m))?;
+            let texture =
+                build::texture(spec, &mut self.images).map_err(|m| self.err_at(pos, m))?;
             out.push(TextureInstance { texture, xform });
         }
         Ok(out)
@@ -894,8 +945,14 @@ impl<'a> Parser<'a> {
 
     fn instance(&mut self, pos: Pos) -> PResult<Option<Object>> {
         // `object NAME` or `object SURFACE NAME`.
-        let single = matches!(self.peek(), Tok::Name(_)) && !matches!(self.peek2(), Tok::Name(_)) && !is_surf_component(self.peek2());
-        let surf = if single { self.current_surf() } else { Some(self.surface("object")?) };
+        let single = matches!(self.peek(), Tok::Name(_))
+            && !matches!(self.peek2(), Tok::Name(_))
+            && !is_surf_component(self.peek2());
+        let surf = if single {
+            self.current_surf()
+        } else {
+            Some(self.surface("object")?)
+        };
         let npos = self.pos();
         let name = self.name("object")?;
         let target = self
@@ -916,7 +973,12 @@ impl<'a> Parser<'a> {
             let gpos = self.pos();
             let (x, y, z) = (self.iexpr(ctx)?, self.iexpr(ctx)?, self.iexpr(ctx)?);
             if x < 1 || y < 1 || z < 1 {
-                return Err(self.err_at(gpos, format!("invalid grid specification {x} {y} {z} (each count must be at least 1)")));
+                return Err(self.err_at(
+                    gpos,
+                    format!(
+                        "invalid grid specification {x} {y} {z} (each count must be at least 1)"
+                    ),
+                ));
             }
         }
         // Each open aggregate is a level of the object tree; refusing
@@ -1001,7 +1063,9 @@ impl<'a> Parser<'a> {
                     _ => false,
                 };
                 surf = if has_surf { self.opt_surface()? } else { None };
-                spec = PrimSpec::HeightField { file: self.filename(ctx)? };
+                spec = PrimSpec::HeightField {
+                    file: self.filename(ctx)?,
+                };
             }
             _ => {
                 surf = self.opt_surface()?;
@@ -1059,7 +1123,10 @@ impl<'a> Parser<'a> {
                             let d = self.vector(ctx)?;
                             let e = self.vector(ctx)?;
                             let f = self.vector(ctx)?;
-                            PrimSpec::PhongTriangle { p: [a, c, e], n: [b, d, f] }
+                            PrimSpec::PhongTriangle {
+                                p: [a, c, e],
+                                n: [b, d, f],
+                            }
                         } else {
                             PrimSpec::Triangle { p: [a, b, c] }
                         }
@@ -1135,7 +1202,9 @@ impl<'a> Parser<'a> {
                 mix: self.expr(ctx)?,
                 surf: (*self.surface(ctx)?).clone(),
             },
-            K::Bump => TextureSpec::Bump { scale: self.expr(ctx)? },
+            K::Bump => TextureSpec::Bump {
+                scale: self.expr(ctx)?,
+            },
             K::Marble => TextureSpec::Marble {
                 colormap: self.opt_filename(),
             },
@@ -1310,7 +1379,8 @@ impl<'a> Parser<'a> {
         let color = self.intensity("light")?;
         let kpos = self.pos();
         const WHAT: &str = "a light type (point, directional, spot, extended, area, ambient)";
-        let Tok::Kw(k @ (K::Ambient | K::Point | K::Directional | K::Extended | K::Spot | K::Area)) = self.peek().clone()
+        let Tok::Kw(k @ (K::Ambient | K::Point | K::Directional | K::Extended | K::Spot | K::Area)) =
+            self.peek().clone()
         else {
             return Err(self.expected(WHAT, "light"));
         };
@@ -1355,7 +1425,8 @@ impl<'a> Parser<'a> {
                         format!("area light with {usamp} x {vsamp} samples is too many (at most 1048576 in all)"),
                     ));
                 }
-                let cells = Light::area(color, corner, u, usamp, v, vsamp, shadow).map_err(|e| bad(self, e))?;
+                let cells = Light::area(color, corner, u, usamp, v, vsamp, shadow)
+                    .map_err(|e| bad(self, e))?;
                 self.lights.extend(cells);
                 return Ok(());
             }
@@ -1380,8 +1451,7 @@ impl<'a> Parser<'a> {
             self.atmosphere.index = index as f64;
         }
         let mut effects = Vec::new();
-        loop {
-            let Tok::Kw(k) = self.peek().clone() else { break };
+        while let Tok::Kw(k) = self.peek().clone() {
             let ctx = k.text();
             let e = match k {
                 K::Fog => {
@@ -1398,12 +1468,19 @@ impl<'a> Parser<'a> {
                 }
                 K::Fogdeck => {
                     self.bump();
-                    let (alt, offset, scale, chaoscale) =
-                        (self.expr(ctx)?, self.expr(ctx)?, self.vector(ctx)?, self.expr(ctx)?);
+                    let (alt, offset, scale, chaoscale) = (
+                        self.expr(ctx)?,
+                        self.expr(ctx)?,
+                        self.vector(ctx)?,
+                        self.expr(ctx)?,
+                    );
                     let opos = self.pos();
                     let octaves = self.iexpr(ctx)?;
                     if octaves > 100 {
-                        return Err(self.err_at(opos, format!("{octaves} octaves of noise are too many (at most 100)")));
+                        return Err(self.err_at(
+                            opos,
+                            format!("{octaves} octaves of noise are too many (at most 100)"),
+                        ));
                     }
                     Effect::Fogdeck {
                         alt,
@@ -1442,7 +1519,9 @@ impl<'a> Parser<'a> {
         let depth = world.depth();
         if depth > MAX_MODEL_DEPTH {
             return Err(Diagnostic::error(
-                format!("objects are nested {depth} deep; at most {MAX_MODEL_DEPTH} levels are supported"),
+                format!(
+                    "objects are nested {depth} deep; at most {MAX_MODEL_DEPTH} levels are supported"
+                ),
                 None,
             ));
         }
@@ -1450,7 +1529,9 @@ impl<'a> Parser<'a> {
         // with them in that order.
         self.lights.reverse();
         if self.lights.is_empty() {
-            self.lights.push(Light::directional(Color::WHITE, vec3(1.0, -1.0, 1.0)).expect("valid direction"));
+            self.lights.push(
+                Light::directional(Color::WHITE, vec3(1.0, -1.0, 1.0)).expect("valid direction"),
+            );
         }
         Ok(Parsed {
             scene: Scene {
@@ -1483,11 +1564,14 @@ mod tests {
 
     fn value_of(expr: &str) -> f64 {
         let p = parse_text(&format!("define x {expr}\nsphere 1 (x) 0 0\n")).unwrap();
-        let ObjKind::Prim(prim) = &p.scene.world_children()[0].kind else { panic!() };
+        let ObjKind::Prim(prim) = &p.scene.world_children()[0].kind else {
+            panic!()
+        };
         prim.bounds().max.x - 1.0
     }
 
     #[test]
+    #[allow(clippy::approx_constant)]
     fn expression_precedence_is_rayshades() {
         assert_eq!(value_of("(1 + 2 * 3)"), 7.0);
         assert_eq!(value_of("((1 + 2) * 3)"), 9.0);
@@ -1505,7 +1589,9 @@ mod tests {
     #[test]
     fn defined_names_compose() {
         let p = parse_text("define r 2\ndefine d (r * 2)\nsphere (d + r) 0 0 0\n").unwrap();
-        let ObjKind::Prim(prim) = &p.scene.world_children()[0].kind else { panic!() };
+        let ObjKind::Prim(prim) = &p.scene.world_children()[0].kind else {
+            panic!()
+        };
         assert_eq!(prim.bounds().max.x, 6.0);
         let e = parse_text("define r 2\ndefine r 3\n").unwrap_err();
         assert!(e.message.contains("redefined"));
@@ -1516,9 +1602,19 @@ mod tests {
     #[test]
     fn time_only_allowed_in_transformations() {
         let e = parse_text("sphere (time) 0 0 0\n").unwrap_err();
-        assert!(e.message.contains("cannot depend on `time`"), "{}", e.message);
+        assert!(
+            e.message.contains("cannot depend on `time`"),
+            "{}",
+            e.message
+        );
         let p = parse_text("sphere 1 0 0 0 translate (time) 0 0\n").unwrap();
-        assert!(p.scene.world_children()[0].xform.as_ref().unwrap().is_animated());
+        assert!(
+            p.scene.world_children()[0]
+                .xform
+                .as_ref()
+                .unwrap()
+                .is_animated()
+        );
     }
 
     #[test]
@@ -1540,10 +1636,16 @@ mod tests {
         let p = parse_text(text).unwrap();
         let w = p.scene.world_children();
         let diff = |o: &Object| o.surf.as_ref().map(|s| s.diff);
-        assert_eq!(diff(&w[0]), Some(rgb(1.0, 0.0, 0.0)), "applysurf at top level");
+        assert_eq!(
+            diff(&w[0]),
+            Some(rgb(1.0, 0.0, 0.0)),
+            "applysurf at top level"
+        );
         // The list takes the surface current where it is defined...
         assert_eq!(diff(&w[1]), Some(rgb(1.0, 0.0, 0.0)));
-        let ObjKind::Aggregate(a) = &w[1].kind else { panic!() };
+        let ObjKind::Aggregate(a) = &w[1].kind else {
+            panic!()
+        };
         // ...its first member has none of its own (inherits at shading)...
         assert!(a.children[0].surf.is_none());
         // ...and applysurf inside applies to what follows.
@@ -1555,10 +1657,13 @@ mod tests {
 
     #[test]
     fn named_objects_and_instances() {
-        let p = parse_text("name ball sphere 1 0 0 0\nobject ball translate 1 0 0\nobject ball\n").unwrap();
+        let p = parse_text("name ball sphere 1 0 0 0\nobject ball translate 1 0 0\nobject ball\n")
+            .unwrap();
         let w = p.scene.world_children();
         assert_eq!(w.len(), 2, "the named object itself is not in the world");
-        let (ObjKind::Instance(a), ObjKind::Instance(b)) = (&w[0].kind, &w[1].kind) else { panic!() };
+        let (ObjKind::Instance(a), ObjKind::Instance(b)) = (&w[0].kind, &w[1].kind) else {
+            panic!()
+        };
         assert!(Arc::ptr_eq(a, b), "instances share the geometry");
         assert!(parse_text("object nothing\n").is_err());
     }
@@ -1566,8 +1671,14 @@ mod tests {
     #[test]
     fn lights_in_rayshade_order_with_default() {
         let p = parse_text("sphere 1 0 0 0\n").unwrap();
-        assert!(matches!(p.scene.lights[0].kind, LightKind::Directional { .. }));
-        let p = parse_text("light 1 point 0 0 1\nlight .5 .5 .5 directional 0 0 1 noshadow\nlight .3 ambient\n").unwrap();
+        assert!(matches!(
+            p.scene.lights[0].kind,
+            LightKind::Directional { .. }
+        ));
+        let p = parse_text(
+            "light 1 point 0 0 1\nlight .5 .5 .5 directional 0 0 1 noshadow\nlight .3 ambient\n",
+        )
+        .unwrap();
         assert_eq!(p.scene.lights.len(), 2);
         assert!(!p.scene.lights[0].shadow, "the last defined comes first");
         assert_eq!(p.scene.ambient, Color::gray(0.3));
@@ -1584,10 +1695,15 @@ mod tests {
     #[test]
     fn csg_with_many_operands_is_balanced() {
         // A difference takes all the others from the first.
-        let p = parse_text("difference sphere 2 0 0 0 sphere 1 1 0 0 sphere 1 -1 0 0 end\n").unwrap();
-        let ObjKind::Csg(c) = &p.scene.world_children()[0].kind else { panic!() };
+        let p =
+            parse_text("difference sphere 2 0 0 0 sphere 1 1 0 0 sphere 1 -1 0 0 end\n").unwrap();
+        let ObjKind::Csg(c) = &p.scene.world_children()[0].kind else {
+            panic!()
+        };
         assert!(matches!(c.a.kind, ObjKind::Prim(_)));
-        let ObjKind::Csg(rest) = &c.b.kind else { panic!() };
+        let ObjKind::Csg(rest) = &c.b.kind else {
+            panic!()
+        };
         assert_eq!(rest.op, CsgOp::Union);
         // A union of 64 is 7 levels deep, not 64.
         let body = "sphere .1 0 0 0\n".repeat(64);
@@ -1597,7 +1713,11 @@ mod tests {
 
     #[test]
     fn nesting_is_limited_where_it_happens() {
-        let deep = format!("{}sphere 1 0 0 0\n{}", "list\n".repeat(100), "end\n".repeat(100));
+        let deep = format!(
+            "{}sphere 1 0 0 0\n{}",
+            "list\n".repeat(100),
+            "end\n".repeat(100)
+        );
         let e = parse_text(&deep).unwrap_err();
         assert!(e.message.contains("nested"), "{}", e.message);
         assert_eq!(e.loc.unwrap().line, 33);
@@ -1613,17 +1733,29 @@ mod tests {
         let e = parse_text("eyep 0 0\nsphere 1 0 0 0\n").unwrap_err();
         let loc = e.loc.clone().unwrap();
         assert_eq!((loc.line, loc.col), (2, 1));
-        assert!(e.message.contains("expected a number after `eyep`, found the keyword `sphere`"), "{}", e.message);
+        assert!(
+            e.message
+                .contains("expected a number after `eyep`, found the keyword `sphere`"),
+            "{}",
+            e.message
+        );
         let e = parse_text("define r 1\nbox 0 0 0 r 1 1\n").unwrap_err();
         assert!(e.message.contains("in parentheses"), "{}", e.message);
         // Where a surface may stand, a bare name is a surface name.
         let e = parse_text("define r 1\nsphere r 0 0 0\n").unwrap_err();
-        assert!(e.message.contains("undefined surface `r`") && e.message.contains("`(r)`"), "{}", e.message);
+        assert!(
+            e.message.contains("undefined surface `r`") && e.message.contains("`(r)`"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]
     fn samples_synonym_and_options() {
-        let p = parse_text("samples 4 nojitter\nfilter gauss 2\ncontrast .1 .2 .3\ncutoff .5\nshadowtransp\n").unwrap();
+        let p = parse_text(
+            "samples 4 nojitter\nfilter gauss 2\ncontrast .1 .2 .3\ncutoff .5\nshadowtransp\n",
+        )
+        .unwrap();
         let s = &p.scene.settings;
         assert_eq!((s.samples, s.jitter), (Some(4), Some(false)));
         assert_eq!(s.filter, Some((FilterKind::Gauss, Some(2.0))));

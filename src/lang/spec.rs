@@ -8,20 +8,63 @@ use crate::scene::surface::Surface;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum PrimSpec {
-    Sphere { radius: f64, center: Vec3 },
-    Box { a: Vec3, b: Vec3 },
-    Plane { point: Vec3, normal: Vec3 },
-    Disc { radius: f64, center: Vec3, normal: Vec3 },
-    Cylinder { radius: f64, base: Vec3, apex: Vec3 },
-    Cone { base_radius: f64, base: Vec3, apex_radius: f64, apex: Vec3 },
-    Torus { major: f64, minor: f64, center: Vec3, normal: Vec3 },
+    Sphere {
+        radius: f64,
+        center: Vec3,
+    },
+    Box {
+        a: Vec3,
+        b: Vec3,
+    },
+    Plane {
+        point: Vec3,
+        normal: Vec3,
+    },
+    Disc {
+        radius: f64,
+        center: Vec3,
+        normal: Vec3,
+    },
+    Cylinder {
+        radius: f64,
+        base: Vec3,
+        apex: Vec3,
+    },
+    Cone {
+        base_radius: f64,
+        base: Vec3,
+        apex_radius: f64,
+        apex: Vec3,
+    },
+    Torus {
+        major: f64,
+        minor: f64,
+        center: Vec3,
+        normal: Vec3,
+    },
     /// Threshold and (strength, radius, centre) of each metaball.
-    Blob { threshold: f64, balls: Vec<(f64, f64, Vec3)> },
-    Triangle { p: [Vec3; 3] },
-    PhongTriangle { p: [Vec3; 3], n: [Vec3; 3] },
-    TriangleUv { p: [Vec3; 3], n: [Vec3; 3], uv: [Vec2; 3] },
-    Polygon { points: Vec<Vec3> },
-    HeightField { file: String },
+    Blob {
+        threshold: f64,
+        balls: Vec<(f64, f64, Vec3)>,
+    },
+    Triangle {
+        p: [Vec3; 3],
+    },
+    PhongTriangle {
+        p: [Vec3; 3],
+        n: [Vec3; 3],
+    },
+    TriangleUv {
+        p: [Vec3; 3],
+        n: [Vec3; 3],
+        uv: [Vec2; 3],
+    },
+    Polygon {
+        points: Vec<Vec3>,
+    },
+    HeightField {
+        file: String,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -62,16 +105,59 @@ pub struct ImageTextureSpec {
 #[derive(Clone, Debug, PartialEq)]
 pub enum TextureSpec {
     Checker(Surface),
-    Blotch { mix: f64, surf: Surface },
-    Bump { scale: f64 },
-    Marble { colormap: Option<String> },
-    Fbm { offset: f64, scale: f64, h: f64, lambda: f64, octaves: i32, thresh: f64, colormap: Option<String> },
-    FbmBump { offset: f64, scale: f64, h: f64, lambda: f64, octaves: i32 },
+    Blotch {
+        mix: f64,
+        surf: Surface,
+    },
+    Bump {
+        scale: f64,
+    },
+    Marble {
+        colormap: Option<String>,
+    },
+    Fbm {
+        offset: f64,
+        scale: f64,
+        h: f64,
+        lambda: f64,
+        octaves: i32,
+        thresh: f64,
+        colormap: Option<String>,
+    },
+    FbmBump {
+        offset: f64,
+        scale: f64,
+        h: f64,
+        lambda: f64,
+        octaves: i32,
+    },
     Wood,
-    Gloss { glossiness: f64 },
-    Cloud { scale: f64, h: f64, lambda: f64, octaves: i32, cthresh: f64, lthresh: f64, tscale: f64 },
-    Sky { scale: f64, h: f64, lambda: f64, octaves: i32, cthresh: f64, othresh: f64 },
-    Stripe { surf: Surface, width: f64, bump: f64, mapping: MappingSpec },
+    Gloss {
+        glossiness: f64,
+    },
+    Cloud {
+        scale: f64,
+        h: f64,
+        lambda: f64,
+        octaves: i32,
+        cthresh: f64,
+        lthresh: f64,
+        tscale: f64,
+    },
+    Sky {
+        scale: f64,
+        h: f64,
+        lambda: f64,
+        octaves: i32,
+        cthresh: f64,
+        othresh: f64,
+    },
+    Stripe {
+        surf: Surface,
+        width: f64,
+        bump: f64,
+        mapping: MappingSpec,
+    },
     Windy {
         scale: f64,
         wscale: f64,
@@ -82,6 +168,10 @@ pub enum TextureSpec {
         hscale: f64,
         offset: f64,
     },
-    Mount { colormap: String, turb: f64, slope: f64 },
+    Mount {
+        colormap: String,
+        turb: f64,
+        slope: f64,
+    },
     Image(Box<ImageTextureSpec>),
 }

@@ -70,7 +70,9 @@ impl Light {
     pub fn directional(color: Color, dir: Vec3) -> Result<Light, LightError> {
         let mut d = dir;
         if d.normalize() == 0.0 {
-            return Err(LightError("invalid directional light (zero direction)".into()));
+            return Err(LightError(
+                "invalid directional light (zero direction)".into(),
+            ));
         }
         Ok(Light {
             color,
@@ -80,7 +82,14 @@ impl Light {
     }
 
     /// `spot from to coef [inner outer]`, angles in degrees.
-    pub fn spot(color: Color, from: Vec3, to: Vec3, coef: f64, inner: f64, outer: f64) -> Result<Light, LightError> {
+    pub fn spot(
+        color: Color,
+        from: Vec3,
+        to: Vec3,
+        coef: f64,
+        inner: f64,
+        outer: f64,
+    ) -> Result<Light, LightError> {
         let mut dir = to - from;
         if dir.normalize() == 0.0 || inner > outer {
             return Err(LightError("invalid spotlight specification".into()));
@@ -118,7 +127,9 @@ impl Light {
         shadow: bool,
     ) -> Result<Vec<Light>, LightError> {
         if usamp < 1 || vsamp < 1 {
-            return Err(LightError("invalid area light specification (samples must be at least 1)".into()));
+            return Err(LightError(
+                "invalid area light specification (samples must be at least 1)".into(),
+            ));
         }
         let n = usamp as f64 * vsamp as f64;
         let intens = color.scale(1.0 / n);
@@ -139,7 +150,11 @@ impl Light {
                 out.push(Light {
                     color: intens,
                     shadow,
-                    kind: LightKind::Jittered { corner: cur, e1, e2 },
+                    kind: LightKind::Jittered {
+                        corner: cur,
+                        e1,
+                        e2,
+                    },
                 });
                 cur += e1;
             }
@@ -158,9 +173,9 @@ impl Light {
             LightDir { dir, dist }
         };
         match &self.kind {
-            LightKind::Point { pos: p } | LightKind::Spot { pos: p, .. } | LightKind::Extended { pos: p, .. } => {
-                toward(*p)
-            }
+            LightKind::Point { pos: p }
+            | LightKind::Spot { pos: p, .. }
+            | LightKind::Extended { pos: p, .. } => toward(*p),
             LightKind::Directional { dir } => LightDir {
                 dir: *dir,
                 dist: FAR_AWAY,
@@ -238,7 +253,15 @@ mod tests {
     use crate::math::vec3;
 
     fn spot(inner: f64, outer: f64) -> Light {
-        Light::spot(Color::WHITE, vec3(0.0, 0.0, 10.0), Vec3::ZERO, 1.0, inner, outer).unwrap()
+        Light::spot(
+            Color::WHITE,
+            vec3(0.0, 0.0, 10.0),
+            Vec3::ZERO,
+            1.0,
+            inner,
+            outer,
+        )
+        .unwrap()
     }
 
     /// Direction from a surface point toward a light at (0,0,10), for a
@@ -271,7 +294,15 @@ mod tests {
     /// scene features/spot is dark in the reference picture.
     #[test]
     fn spot_without_angles_lights_only_its_axis() {
-        let s = Light::spot(Color::WHITE, vec3(0.0, 0.0, 10.0), Vec3::ZERO, 4.0, 0.0, 0.0).unwrap();
+        let s = Light::spot(
+            Color::WHITE,
+            vec3(0.0, 0.0, 10.0),
+            Vec3::ZERO,
+            4.0,
+            0.0,
+            0.0,
+        )
+        .unwrap();
         assert_eq!(s.spot_attenuation(dir_at(30.0)), 0.0);
         assert_eq!(s.spot_attenuation(dir_at(0.5)), 0.0);
         assert_eq!(s.spot_attenuation(vec3(0.0, 0.0, -1.0)), 0.0);
@@ -299,12 +330,27 @@ mod tests {
             }
             k => panic!("unexpected {k:?}"),
         }
-        assert!(Light::area(Color::WHITE, Vec3::ZERO, Vec3::ZERO, 1, vec3(0.0, 1.0, 0.0), 1, true).is_err());
+        assert!(
+            Light::area(
+                Color::WHITE,
+                Vec3::ZERO,
+                Vec3::ZERO,
+                1,
+                vec3(0.0, 1.0, 0.0),
+                1,
+                true
+            )
+            .is_err()
+        );
     }
 
     #[test]
     fn coord_sys_is_orthonormal() {
-        for v in [vec3(0.0, 0.0, 1.0), vec3(1.0, 2.0, 3.0), vec3(0.0, 0.0, -2.0)] {
+        for v in [
+            vec3(0.0, 0.0, 1.0),
+            vec3(1.0, 2.0, 3.0),
+            vec3(0.0, 0.0, -2.0),
+        ] {
             let (u, w) = coord_sys(v);
             assert!(u.dot(v).abs() < 1e-12 && w.dot(v).abs() < 1e-12 && u.dot(w).abs() < 1e-12);
             assert!((u.length() - 1.0).abs() < 1e-12 && (w.length() - 1.0).abs() < 1e-12);

@@ -80,7 +80,11 @@ impl Bvh {
     /// Writes `tree` into node `at`, its children (side by side) after it.
     fn flatten(&mut self, at: usize, tree: BuildNode) {
         match tree {
-            BuildNode::Leaf { bounds, start, count } => {
+            BuildNode::Leaf {
+                bounds,
+                start,
+                count,
+            } => {
                 self.nodes[at] = Node {
                     bounds,
                     start: start as u32,
@@ -88,7 +92,11 @@ impl Bvh {
                     axis: 0,
                 };
             }
-            BuildNode::Split { bounds, axis, children } => {
+            BuildNode::Split {
+                bounds,
+                axis,
+                children,
+            } => {
                 let first = self.nodes.len();
                 let blank = Node {
                     bounds: Bounds::EMPTY,
@@ -164,7 +172,11 @@ impl Bvh {
                 let tb = slab(&self.nodes[b].bounds, ray, &inv, mindist, *maxdist);
                 match (ta, tb) {
                     (Some(x), Some(y)) => {
-                        let ((near, _), (far, tfar)) = if y < x { ((b, y), (a, x)) } else { ((a, x), (b, y)) };
+                        let ((near, _), (far, tfar)) = if y < x {
+                            ((b, y), (a, x))
+                        } else {
+                            ((a, x), (b, y))
+                        };
                         stack[sp] = std::mem::MaybeUninit::new((far as u32, tfar));
                         sp += 1;
                         current = near;
@@ -200,8 +212,16 @@ impl Bvh {
 
 /// A node of the hierarchy while it is built.
 enum BuildNode {
-    Leaf { bounds: Bounds, start: usize, count: usize },
-    Split { bounds: Bounds, axis: usize, children: Box<[BuildNode; 2]> },
+    Leaf {
+        bounds: Bounds,
+        start: usize,
+        count: usize,
+    },
+    Split {
+        bounds: Bounds,
+        axis: usize,
+        children: Box<[BuildNode; 2]>,
+    },
 }
 
 /// Below this many items a subtree is built on the current thread.
@@ -210,7 +230,9 @@ const PARALLEL_ITEMS: usize = 4096;
 /// Builds the subtree over `items`, which start at `offset` in the final
 /// item order.
 fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildNode {
-    let bounds = items.iter().fold(Bounds::EMPTY, |b, it| b.union(&it.bounds));
+    let bounds = items
+        .iter()
+        .fold(Bounds::EMPTY, |b, it| b.union(&it.bounds));
     let leaf = BuildNode::Leaf {
         bounds,
         start: offset,
@@ -224,9 +246,15 @@ fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildN
     };
     let (l, r) = items.split_at_mut(mid);
     let (left, right) = if l.len() + r.len() > PARALLEL_ITEMS {
-        rayon::join(|| build_subtree(l, offset, depth + 1), || build_subtree(r, offset + mid, depth + 1))
+        rayon::join(
+            || build_subtree(l, offset, depth + 1),
+            || build_subtree(r, offset + mid, depth + 1),
+        )
     } else {
-        (build_subtree(l, offset, depth + 1), build_subtree(r, offset + mid, depth + 1))
+        (
+            build_subtree(l, offset, depth + 1),
+            build_subtree(r, offset + mid, depth + 1),
+        )
     };
     BuildNode::Split {
         bounds,
@@ -342,7 +370,8 @@ mod tests {
     /// Brute force over the same boxes gives the same nearest hit.
     #[test]
     fn finds_nearest_box_like_brute_force() {
-        let entries: Vec<(usize, Bounds)> = (0..100).map(|i| (i, unit_box_at(i as f64 * 2.0))).collect();
+        let entries: Vec<(usize, Bounds)> =
+            (0..100).map(|i| (i, unit_box_at(i as f64 * 2.0))).collect();
         let bvh = Bvh::build(&entries);
         let ray = Ray::new(vec3(-10.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0), 0.0);
         let mut maxdist = 1e9;
@@ -350,7 +379,10 @@ mod tests {
         let mut tested = Vec::new();
         let hit = bvh.traverse::<false>(&ray, 0.0, &mut maxdist, &mut stats, |i, maxd, _| {
             tested.push(i);
-            let (t, _) = entries[i].1.ray_interval(&ray, 0.0, *maxd).unwrap_or((f64::INFINITY, 0.0));
+            let (t, _) = entries[i]
+                .1
+                .ray_interval(&ray, 0.0, *maxd)
+                .unwrap_or((f64::INFINITY, 0.0));
             if t < *maxd {
                 *maxd = t;
                 true
@@ -369,7 +401,13 @@ mod tests {
         let bvh = Bvh::build(&[]);
         let ray = Ray::new(Vec3::ZERO, vec3(1.0, 0.0, 0.0), 0.0);
         let mut m = 1e9;
-        assert!(!bvh.traverse::<false>(&ray, 0.0, &mut m, &mut TraceStats::default(), |_, _, _| true));
+        assert!(!bvh.traverse::<false>(
+            &ray,
+            0.0,
+            &mut m,
+            &mut TraceStats::default(),
+            |_, _, _| true
+        ));
         let same: Vec<(usize, Bounds)> = (0..50).map(|i| (i, unit_box_at(0.0))).collect();
         let bvh = Bvh::build(&same);
         let mut count = 0;

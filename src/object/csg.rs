@@ -302,7 +302,13 @@ mod tests {
         let b = |op| pair(op).bounds().unwrap();
         assert_eq!(b(CsgOp::Union).min.x, -1.0);
         assert_eq!(b(CsgOp::Union).max.x, 2.0);
-        assert_eq!((b(CsgOp::Intersect).min.x, b(CsgOp::Intersect).max.x), (0.0, 1.0));
-        assert_eq!((b(CsgOp::Difference).min.x, b(CsgOp::Difference).max.x), (-1.0, 1.0));
+        assert_eq!(
+            (b(CsgOp::Intersect).min.x, b(CsgOp::Intersect).max.x),
+            (0.0, 1.0)
+        );
+        assert_eq!(
+            (b(CsgOp::Difference).min.x, b(CsgOp::Difference).max.x),
+            (-1.0, 1.0)
+        );
     }
 }

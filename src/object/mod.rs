@@ -103,26 +103,30 @@ impl Aggregate {
             hit |= intersect(&self.children[i], ray, hits, mindist, maxdist, stats);
         }
         let children = &self.children;
-        hit |= self.bvh.traverse::<false>(ray, mindist, maxdist, stats, |i, maxdist, stats| {
-            let child = &children[i];
-            // Fast path for the common case of a plain primitive in a list.
-            if let (None, ObjKind::Prim(p), false) = (&child.xform, &child.kind, child.check_bounds) {
-                stats.prim_tests += 1;
-                let Some(d) = p.intersect(ray, mindist, *maxdist) else {
-                    return false;
-                };
-                stats.prim_hits += 1;
-                *maxdist = d;
-                hits.len = 0;
-                hits.ray = *ray;
-                hits.mindist = mindist;
-                hits.dist = d;
-                hits.enter = Enter::Unknown;
-                hits.push(child);
-                return true;
-            }
-            intersect(child, ray, hits, mindist, maxdist, stats)
-        });
+        hit |= self
+            .bvh
+            .traverse::<false>(ray, mindist, maxdist, stats, |i, maxdist, stats| {
+                let child = &children[i];
+                // Fast path for the common case of a plain primitive in a list.
+                if let (None, ObjKind::Prim(p), false) =
+                    (&child.xform, &child.kind, child.check_bounds)
+                {
+                    stats.prim_tests += 1;
+                    let Some(d) = p.intersect(ray, mindist, *maxdist) else {
+                        return false;
+                    };
+                    stats.prim_hits += 1;
+                    *maxdist = d;
+                    hits.len = 0;
+                    hits.ray = *ray;
+                    hits.mindist = mindist;
+                    hits.dist = d;
+                    hits.enter = Enter::Unknown;
+                    hits.push(child);
+                    return true;
+                }
+                intersect(child, ray, hits, mindist, maxdist, stats)
+            });
         hit
     }
 
@@ -141,9 +145,10 @@ impl Aggregate {
         }
         let mut m = maxdist;
         let children = &self.children;
-        self.bvh.traverse::<true>(ray, mindist, &mut m, stats, |i, maxdist, stats| {
-            occluded(&children[i], ray, hits, mindist, *maxdist, stats)
-        })
+        self.bvh
+            .traverse::<true>(ray, mindist, &mut m, stats, |i, maxdist, stats| {
+                occluded(&children[i], ray, hits, mindist, *maxdist, stats)
+            })
     }
 }
 
@@ -323,7 +328,11 @@ impl Object {
             || match &self.kind {
                 ObjKind::Prim(p) => !matches!(
                     p,
-                    Prim::Sphere(_) | Prim::Triangle(_) | Prim::Box(_) | Prim::Polygon(_) | Prim::Disc(_)
+                    Prim::Sphere(_)
+                        | Prim::Triangle(_)
+                        | Prim::Box(_)
+                        | Prim::Polygon(_)
+                        | Prim::Disc(_)
                 ),
                 ObjKind::Aggregate(_) => false,
                 ObjKind::Csg(_) | ObjKind::Instance(_) => true,
@@ -340,7 +349,13 @@ impl Object {
     /// `None` when the ray misses the object's bounds (tested first where
     /// that pays) or the transformation collapses it.
     #[inline]
-    fn local_ray(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> Option<Local> {
+    fn local_ray(
+        &self,
+        ray: &Ray,
+        mindist: f64,
+        maxdist: f64,
+        stats: &mut TraceStats,
+    ) -> Option<Local> {
         if self.check_bounds
             && let Some(b) = &self.bounds
         {
@@ -441,7 +456,10 @@ pub fn occluded<'a>(
 /// shadow rays can stop at the first hit.
 pub fn any_transparent(obj: &Object) -> bool {
     fn walk(o: &Object, seen: &mut std::collections::HashSet<*const Object>) -> bool {
-        if o.surf.as_ref().is_some_and(|s| s.transp >= crate::math::EPSILON) {
+        if o.surf
+            .as_ref()
+            .is_some_and(|s| s.transp >= crate::math::EPSILON)
+        {
             return true;
         }
         match &o.kind {
@@ -503,4 +521,3 @@ pub fn intersect<'a>(
     *maxdist = nmax / distfact;
     true
 }
-

@@ -41,7 +41,11 @@ impl Camera {
             let sep = s
                 .eyesep
                 .ok_or("no eye separation given for stereo rendering (use `eyesep` or -E)")?;
-            let m = if side == Stereo::Left { -0.5 * sep } else { 0.5 * sep };
+            let m = if side == Stereo::Left {
+                -0.5 * sep
+            } else {
+                0.5 * sep
+            };
             pos += scrni * m;
             (dir, lookdist, scrni, scrnj) = basis(pos)?;
         }

@@ -13,7 +13,10 @@ const MAGIC: &[u8; 16] = b"rayshade-resume\x01";
 
 /// Where the resume state for an output file is kept.
 pub fn resume_path(output: &Path) -> PathBuf {
-    let mut name = output.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let mut name = output
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
     name.push(".rayshade-resume");
     output.with_file_name(name)
 }
@@ -66,25 +69,40 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn take(&mut self, n: usize) -> Result<&[u8], String> {
-        let end = self.at.checked_add(n).filter(|&e| e <= self.b.len()).ok_or("the file is truncated")?;
+        let end = self
+            .at
+            .checked_add(n)
+            .filter(|&e| e <= self.b.len())
+            .ok_or("the file is truncated")?;
         let s = &self.b[self.at..end];
         self.at = end;
         Ok(s)
     }
     fn u64(&mut self) -> Result<u64, String> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
     }
     fn u32(&mut self) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
     }
     fn f64(&mut self) -> Result<f64, String> {
-        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+        Ok(f64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
     }
 }
 
 /// Decodes a resume file, checking it belongs to the same scene and
 /// settings (`fingerprint`) and to a frame of `width` x `height`.
-pub fn decode(bytes: &[u8], fingerprint: u64, width: usize, height: usize) -> Result<Checkpoint, String> {
+pub fn decode(
+    bytes: &[u8],
+    fingerprint: u64,
+    width: usize,
+    height: usize,
+) -> Result<Checkpoint, String> {
     let mut r = Reader { b: bytes, at: 0 };
     if r.take(MAGIC.len())? != MAGIC {
         return Err("this is not a rayshade resume file".into());
@@ -95,7 +113,9 @@ pub fn decode(bytes: &[u8], fingerprint: u64, width: usize, height: usize) -> Re
     let frame = r.u32()? as i32;
     let (w, h) = (r.u64()? as usize, r.u64()? as usize);
     if (w, h) != (width, height) {
-        return Err(format!("the interrupted render is {w} x {h}, this one {width} x {height}"));
+        return Err(format!(
+            "the interrupted render is {w} x {h}, this one {width} x {height}"
+        ));
     }
     let round = r.u32()?;
     let n = w * h;
@@ -161,13 +181,20 @@ mod tests {
         assert_eq!(decode(&bytes, 42, 4, 2).unwrap(), ck);
         assert!(decode(&bytes, 43, 4, 2).unwrap_err().contains("differ"));
         assert!(decode(&bytes, 42, 2, 4).is_err());
-        assert!(decode(&bytes[..bytes.len() - 3], 42, 4, 2).unwrap_err().contains("truncated"));
+        assert!(
+            decode(&bytes[..bytes.len() - 3], 42, 4, 2)
+                .unwrap_err()
+                .contains("truncated")
+        );
         assert!(decode(b"garbage", 42, 4, 2).is_err());
     }
 
     #[test]
     fn resume_file_sits_beside_the_output() {
-        assert_eq!(resume_path(Path::new("/a/b/out.png")), Path::new("/a/b/out.png.rayshade-resume"));
+        assert_eq!(
+            resume_path(Path::new("/a/b/out.png")),
+            Path::new("/a/b/out.png.rayshade-resume")
+        );
         assert_ne!(fingerprint(&[b"a", b"bc"]), fingerprint(&[b"ab", b"c"]));
     }
 }

@@ -41,17 +41,18 @@ const SAMPLE_NUMBERS: [&[i32]; 8] = [
         0, 8, 23, 17, 2, 19, 12, 4, 20, 15, 3, 21, 16, 9, 6, 14, 10, 24, 1, 13, 22, 7, 18, 11, 5,
     ],
     &[
-        6, 32, 3, 34, 35, 1, 7, 11, 27, 28, 8, 30, 24, 14, 16, 15, 23, 19, 13, 20, 22, 21, 17, 18, 25, 29, 10, 9,
-        26, 12, 36, 5, 33, 4, 2, 31,
+        6, 32, 3, 34, 35, 1, 7, 11, 27, 28, 8, 30, 24, 14, 16, 15, 23, 19, 13, 20, 22, 21, 17, 18,
+        25, 29, 10, 9, 26, 12, 36, 5, 33, 4, 2, 31,
     ],
     &[
-        22, 47, 16, 41, 10, 35, 4, 5, 23, 48, 17, 42, 11, 29, 30, 6, 24, 49, 18, 36, 12, 13, 31, 7, 25, 43, 19, 37,
-        38, 14, 32, 1, 26, 44, 20, 21, 39, 8, 33, 2, 27, 45, 46, 15, 40, 9, 34, 3, 28,
+        22, 47, 16, 41, 10, 35, 4, 5, 23, 48, 17, 42, 11, 29, 30, 6, 24, 49, 18, 36, 12, 13, 31, 7,
+        25, 43, 19, 37, 38, 14, 32, 1, 26, 44, 20, 21, 39, 8, 33, 2, 27, 45, 46, 15, 40, 9, 34, 3,
+        28,
     ],
     &[
-        8, 58, 59, 5, 4, 62, 63, 1, 49, 15, 14, 52, 53, 11, 10, 56, 41, 23, 22, 44, 45, 19, 18, 48, 32, 34, 35, 29,
-        28, 38, 39, 25, 40, 26, 27, 37, 36, 30, 31, 33, 17, 47, 46, 20, 21, 43, 42, 24, 9, 55, 54, 12, 13, 51, 50,
-        16, 64, 2, 3, 61, 60, 6, 7, 57,
+        8, 58, 59, 5, 4, 62, 63, 1, 49, 15, 14, 52, 53, 11, 10, 56, 41, 23, 22, 44, 45, 19, 18, 48,
+        32, 34, 35, 29, 28, 38, 39, 25, 40, 26, 27, 37, 36, 30, 31, 33, 17, 47, 46, 20, 21, 43, 42,
+        24, 9, 55, 54, 12, 13, 51, 50, 16, 64, 2, 3, 61, 60, 6, 7, 57,
     ],
 ];
 
@@ -233,7 +234,6 @@ impl Checkpoint {
     }
 }
 
-
 struct FrameTiming {
     frame: i32,
     start: f64,
@@ -242,7 +242,11 @@ struct FrameTiming {
 impl<'s> Renderer<'s> {
     pub fn new(scene: &'s Scene, settings: &'s RenderSettings) -> Result<Renderer<'s>, String> {
         let camera = Camera::new(&scene.camera, settings)?;
-        let sampling = Sampling::new(settings.samples as usize, settings.gaussian, settings.filterwidth);
+        let sampling = Sampling::new(
+            settings.samples as usize,
+            settings.gaussian,
+            settings.filterwidth,
+        );
         Ok(Renderer {
             scene,
             settings,
@@ -260,7 +264,11 @@ impl<'s> Renderer<'s> {
 
     /// Renders frame number `frame`; `progress` is called with the number of
     /// pixels finished so far in the current pass (from any thread).
-    pub fn render_frame(&self, frame: i32, progress: &(dyn Fn(usize) + Sync)) -> (Frame, RenderStats) {
+    pub fn render_frame(
+        &self,
+        frame: i32,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> (Frame, RenderStats) {
         let never = AtomicBool::new(false);
         match self.render_frame_resumable(frame, progress, &never, None) {
             Ok(done) => done,
@@ -295,7 +303,9 @@ impl<'s> Renderer<'s> {
         if ck.round == 0 {
             // First pass: one sample per pixel, full sampling on the border.
             let done = AtomicUsize::new(ck.states.iter().filter(|s| **s != PixState::Todo).count());
-            let todo: Vec<usize> = (0..w * h).filter(|&i| ck.states[i] == PixState::Todo).collect();
+            let todo: Vec<usize> = (0..w * h)
+                .filter(|&i| ck.states[i] == PixState::Todo)
+                .collect();
             let total = std::sync::Mutex::new(RenderStats::default());
             let results: Vec<Option<Done>> = todo
                 .into_par_iter()
@@ -307,17 +317,31 @@ impl<'s> Renderer<'s> {
                         }
                         let (x, y) = (i % w, i / w);
                         let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-                        let (mut pix, mut state) =
-                            self.single_sample(&shader, &timing, x, y, &mut wk.cache, &mut wk.stats);
+                        let (mut pix, mut state) = self.single_sample(
+                            &shader,
+                            &timing,
+                            x,
+                            y,
+                            &mut wk.cache,
+                            &mut wk.stats,
+                        );
                         if border {
                             // Rayshade samples the first line from scratch and
                             // reuses the single sample elsewhere on the border.
                             let prev = if y == 0 { None } else { Some((pix, state)) };
-                            pix = self.full_sample(&shader, &timing, x, y, prev, &mut wk.cache, &mut wk.stats);
+                            pix = self.full_sample(
+                                &shader,
+                                &timing,
+                                x,
+                                y,
+                                prev,
+                                &mut wk.cache,
+                                &mut wk.stats,
+                            );
                             state = PixState::Super;
                         }
                         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                        if n % w == 0 {
+                        if n.is_multiple_of(w) {
                             progress(n);
                         }
                         Some((i, pix, state))
@@ -351,7 +375,15 @@ impl<'s> Renderer<'s> {
                                 return None;
                             }
                             let prev = Some((ck.pixels[i], ck.states[i]));
-                            let p = self.full_sample(&shader, &timing, i % w, i / w, prev, &mut wk.cache, &mut wk.stats);
+                            let p = self.full_sample(
+                                &shader,
+                                &timing,
+                                i % w,
+                                i / w,
+                                prev,
+                                &mut wk.cache,
+                                &mut wk.stats,
+                            );
                             Some((i, p, PixState::Super))
                         },
                     )
@@ -409,7 +441,11 @@ impl<'s> Renderer<'s> {
     /// picture, so it may be shared across pixels in any order.
     fn worker<'t>(&self, total: &'t std::sync::Mutex<RenderStats>) -> Worker<'s, 't> {
         Worker {
-            cache: ShadowCache::new(self.scene.lights.len(), self.settings.maxdepth, self.settings.cache),
+            cache: ShadowCache::new(
+                self.scene.lights.len(),
+                self.settings.maxdepth,
+                self.settings.cache,
+            ),
             stats: RenderStats::default(),
             total,
         }
@@ -425,6 +461,7 @@ impl<'s> Renderer<'s> {
     }
 
     /// One eye ray through screen position (u, v) with sample `number`.
+    #[allow(clippy::too_many_arguments)]
     fn sample_screen(
         &self,
         shader: &Shader<'s>,
@@ -488,11 +525,22 @@ impl<'s> Renderer<'s> {
         }
         let number = sm.numbers[slot];
         let time = self.sample_time(timing, number, &mut rng);
-        let p = self.sample_screen(shader, u, v, time, timing.frame, number, &mut rng, cache, stats);
+        let p = self.sample_screen(
+            shader,
+            u,
+            v,
+            time,
+            timing.frame,
+            number,
+            &mut rng,
+            cache,
+            stats,
+        );
         (p, PixState::Single(slot))
     }
 
     /// All samples of a pixel, reusing the single sample already taken.
+    #[allow(clippy::too_many_arguments)]
     fn full_sample(
         &self,
         shader: &Shader<'s>,
@@ -532,13 +580,26 @@ impl<'s> Renderer<'s> {
             for xs in 0..sm.side {
                 if Some(slot) != skip {
                     let (su, sv) = if s.jitter {
-                        (u + rng.next_f64() * sm.filterdelta, v + rng.next_f64() * sm.filterdelta)
+                        (
+                            u + rng.next_f64() * sm.filterdelta,
+                            v + rng.next_f64() * sm.filterdelta,
+                        )
                     } else {
                         (u, v)
                     };
                     let number = sm.numbers[slot];
                     let time = self.sample_time(timing, number, &mut rng);
-                    let p = self.sample_screen(shader, su, sv, time, timing.frame, number, &mut rng, cache, stats);
+                    let p = self.sample_screen(
+                        shader,
+                        su,
+                        sv,
+                        time,
+                        timing.frame,
+                        number,
+                        &mut rng,
+                        cache,
+                        stats,
+                    );
                     let wgt = sm.filter[xs][ys];
                     acc.color += p.color.scale(wgt);
                     acc.alpha += p.alpha * wgt;

@@ -87,7 +87,9 @@ impl RenderSettings {
     pub fn resolve(file: &FileSettings, cli: &Overrides) -> Result<RenderSettings, String> {
         let (xres, yres) = cli.resolution.or(file.resolution).unwrap_or((512, 512));
         if xres < 1 || yres < 1 {
-            return Err(format!("invalid resolution {xres} x {yres} (both must be at least 1)"));
+            return Err(format!(
+                "invalid resolution {xres} x {yres} (both must be at least 1)"
+            ));
         }
         let pixels = xres as i64 * yres as i64;
         if pixels > MAX_PIXELS {
@@ -138,13 +140,22 @@ impl RenderSettings {
         let gamma = cli.gamma.unwrap_or(1.0);
         let frames = cli.frames.or(file.frames).unwrap_or(1);
         if !(1..=MAX_FRAMES).contains(&frames) {
-            return Err(format!("{frames} frames requested; the number of frames must be 1 to {MAX_FRAMES}"));
+            return Err(format!(
+                "{frames} frames requested; the number of frames must be 1 to {MAX_FRAMES}"
+            ));
         }
         let start_frame = cli.start_frame.unwrap_or(0);
         if start_frame.checked_add(frames).is_none() {
-            return Err(format!("frames {start_frame} to {start_frame} + {frames} are past the largest frame number"));
+            return Err(format!(
+                "frames {start_frame} to {start_frame} + {frames} are past the largest frame number"
+            ));
         }
-        let (minx, maxx, miny, maxy) = window(xres, yres, cli.window.or(file.window), cli.crop.or(file.crop))?;
+        let (minx, maxx, miny, maxy) = window(
+            xres,
+            yres,
+            cli.window.or(file.window),
+            cli.crop.or(file.crop),
+        )?;
         Ok(RenderSettings {
             xres,
             yres,
@@ -156,7 +167,10 @@ impl RenderSettings {
             jitter,
             gaussian,
             filterwidth,
-            contrast: cli.contrast.or(file.contrast).unwrap_or(rgb(0.2, 0.15, 0.3)),
+            contrast: cli
+                .contrast
+                .or(file.contrast)
+                .unwrap_or(rgb(0.2, 0.15, 0.3)),
             cutoff: cli.cutoff.or(file.cutoff).unwrap_or(Color::gray(0.002)),
             maxdepth,
             no_shadows,
@@ -184,7 +198,12 @@ impl RenderSettings {
 
 /// The rendered region: the sub-window (pixels), then the crop window
 /// (fractions of the sub-window), as rayshade's ViewingSetup computes it.
-fn window(xres: i32, yres: i32, win: Option<[i32; 4]>, crop: Option<[f64; 4]>) -> Result<(i32, i32, i32, i32), String> {
+fn window(
+    xres: i32,
+    yres: i32,
+    win: Option<[i32; 4]>,
+    crop: Option<[f64; 4]>,
+) -> Result<(i32, i32, i32, i32), String> {
     let [wx0, wx1, wy0, wy1] = win.unwrap_or([0, xres - 1, 0, yres - 1]);
     let [mut cx0, mut cx1, mut cy0, mut cy1] = crop.unwrap_or([0.0, 1.0, 0.0, 1.0]);
     if cx0 > cx1 {
@@ -267,7 +286,10 @@ mod tests {
             ..Default::default()
         };
         let s = RenderSettings::resolve(&FileSettings::default(), &cli).unwrap();
-        assert_eq!((s.samples, s.maxdepth, s.no_shadows, s.jitter), (1, 0, true, true));
+        assert_eq!(
+            (s.samples, s.maxdepth, s.no_shadows, s.jitter),
+            (1, 0, true, true)
+        );
         // Crop halves of a 10-pixel-wide window: rayshade truncates 14.5.
         assert_eq!((s.minx, s.maxx, s.miny, s.maxy), (14, 19, 0, 4));
     }

@@ -152,10 +152,17 @@ mod tests {
 
     #[test]
     fn animated_translation_follows_time() {
-        let x = Xform::new(vec![XformStep::Translate([Expr::Time, Expr::Num(0.0), Expr::Num(0.0)])])
-            .unwrap();
+        let x = Xform::new(vec![XformStep::Translate([
+            Expr::Time,
+            Expr::Num(0.0),
+            Expr::Num(0.0),
+        ])])
+        .unwrap();
         assert!(x.is_animated());
-        let t = x.at(Instant { time: 2.5, frame: 0.0 });
+        let t = x.at(Instant {
+            time: 2.5,
+            frame: 0.0,
+        });
         assert_eq!(t.fwd.t, vec3(2.5, 0.0, 0.0));
     }
 

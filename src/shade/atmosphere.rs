@@ -5,6 +5,7 @@ use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
 use crate::texture::noise;
 
 /// ln(1/2), as rayshade writes it: attenuation halves every `thinness` units.
+#[allow(clippy::approx_constant)]
 const LN_HALF: f64 = -0.69314718;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -141,7 +142,11 @@ impl Effect {
                     z: e.z * scale.z,
                 };
                 let density = offset + chaoscale * noise::pa_chaos(p, *octaves);
-                let density = if density < EPSILON { f64::INFINITY } else { 1.0 / density };
+                let density = if density < EPSILON {
+                    f64::INFINITY
+                } else {
+                    1.0 / density
+                };
                 blend_channels(color, *fc, dist - hitdist, trans.scale(density));
             }
         }

@@ -66,7 +66,14 @@ impl<'s> Occluder<'s> {
             None => (*ray, 1.0),
         };
         let mut d = maxdist * f;
-        intersect(self.obj, &r, &mut HitList::new(), mindist * f, &mut d, stats)
+        intersect(
+            self.obj,
+            &r,
+            &mut HitList::new(),
+            mindist * f,
+            &mut d,
+            stats,
+        )
     }
 }
 
@@ -92,7 +99,8 @@ impl<'s> ShadowCache<'s> {
         if !self.enabled {
             return None;
         }
-        self.slots.get_mut(light * self.depths + (depth.max(0) as usize).min(self.depths - 1))
+        self.slots
+            .get_mut(light * self.depths + (depth.max(0) as usize).min(self.depths - 1))
     }
 
     pub fn get(&mut self, light: usize, depth: i32) -> Option<Occluder<'s>> {

@@ -15,13 +15,13 @@ pub mod cache;
 mod surfprops;
 
 use crate::light::{Light, LightKind, coord_sys};
-pub use cache::{Occluder, ShadowCache};
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
 use crate::object::{HitList, TraceStats, intersect, occluded};
 use crate::random::Drand48;
 use crate::scene::Scene;
 use crate::scene::surface::Surface;
 use crate::texture::SampleIndex;
+pub use cache::{Occluder, ShadowCache};
 pub use surfprops::{SurfPoint, compute_surf_props, shading_surface};
 
 /// Rayshade's SHADOW_EPSILON: shadow rays ignore hits closer than this.
@@ -114,21 +114,48 @@ impl<'s> Shader<'s> {
     }
 
     /// Nearest hit of `ray` in the world beyond `mindist`.
-    pub fn trace(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut ShadeStats) -> Option<(HitList<'s>, f64)> {
+    pub fn trace(
+        &self,
+        ray: &Ray,
+        mindist: f64,
+        maxdist: f64,
+        stats: &mut ShadeStats,
+    ) -> Option<(HitList<'s>, f64)> {
         let mut hits = HitList::new();
         let mut dist = maxdist;
-        intersect(&self.scene.world, ray, &mut hits, mindist, &mut dist, &mut stats.trace).then_some((hits, dist))
+        intersect(
+            &self.scene.world,
+            ray,
+            &mut hits,
+            mindist,
+            &mut dist,
+            &mut stats.trace,
+        )
+        .then_some((hits, dist))
     }
 
     /// The colour seen along `ray` (rayshade's TraceRay + ShadeRay), with
     /// whether anything was hit (for the alpha channel).
-    pub fn ray_color(&self, ray: &Ray, info: RayInfo, contrib: Color, ctx: &mut ShadeCtx<'_, 's>) -> (Color, bool) {
+    pub fn ray_color(
+        &self,
+        ray: &Ray,
+        info: RayInfo,
+        contrib: Color,
+        ctx: &mut ShadeCtx<'_, 's>,
+    ) -> (Color, bool) {
         let hit = self.trace(ray, EPSILON, FAR_AWAY, ctx.stats);
         let hit_any = hit.is_some();
         (self.shade_ray(hit, ray, info, contrib, ctx), hit_any)
     }
 
-    fn shade_ray(&self, hit: Option<(HitList<'s>, f64)>, ray: &Ray, info: RayInfo, contrib: Color, ctx: &mut ShadeCtx<'_, 's>) -> Color {
+    fn shade_ray(
+        &self,
+        hit: Option<(HitList<'s>, f64)>,
+        ray: &Ray,
+        info: RayInfo,
+        contrib: Color,
+        ctx: &mut ShadeCtx<'_, 's>,
+    ) -> Color {
         let scene = self.scene;
         let Some((hits, dist)) = hit else {
             let mut color = scene.background;
@@ -139,7 +166,14 @@ impl<'s> Shader<'s> {
         };
         let base = shading_surface(&hits);
         let mut surf = base.clone();
-        let sp = compute_surf_props(&hits, ray, dist, &mut surf, ctx.rng, self.sample_index(info.sample));
+        let sp = compute_surf_props(
+            &hits,
+            ray,
+            dist,
+            &mut surf,
+            ctx.rng,
+            self.sample_index(info.sample),
+        );
         ctx.stats.hit_rays += 1;
         let mut color = self.shade(&sp, ray, info, &surf, contrib, ctx);
         if info.media.is_none() {
@@ -148,12 +182,24 @@ impl<'s> Shader<'s> {
         color
     }
 
-    fn shade(&self, sp: &SurfPoint, ray: &Ray, info: RayInfo, surf: &Surface, contrib: Color, ctx: &mut ShadeCtx<'_, 's>) -> Color {
+    fn shade(
+        &self,
+        sp: &SurfPoint,
+        ray: &Ray,
+        info: RayInfo,
+        surf: &Surface,
+        contrib: Color,
+        ctx: &mut ShadeCtx<'_, 's>,
+    ) -> Color {
         let mut color = surf.amb * self.scene.ambient;
         let k = -ray.dir.dot(sp.norm);
         let refl = ray.dir + sp.norm * (2.0 * k);
         for (index, light) in self.scene.lights.iter().enumerate() {
-            let which = LightRef { light, index, depth: info.depth };
+            let which = LightRef {
+                light,
+                index,
+                depth: info.depth,
+            };
             self.light_ray(which, sp, &refl, surf, ray, info.sample, &mut color, ctx);
         }
         if info.depth >= self.opts.maxdepth {
@@ -218,19 +264,31 @@ impl<'s> Shader<'s> {
             if surf.translucency < EPSILON {
                 return;
             }
-            let Some(lcolor) = self.light_intens(which, &ray, ld.dist, surf.noshadow, sample, ctx) else {
+            let Some(lcolor) = self.light_intens(which, &ray, ld.dist, surf.noshadow, sample, ctx)
+            else {
                 return;
             };
             let cosalpha = -refl.dot(ld.dir);
-            lighting(-costheta, cosalpha, lcolor, surf.translu, surf.body, surf.stexp, color);
+            lighting(
+                -costheta,
+                cosalpha,
+                lcolor,
+                surf.translu,
+                surf.body,
+                surf.stexp,
+                color,
+            );
             // Rayshade scales the whole colour so far, not just this term.
             *color = color.scale(surf.translucency);
         } else {
-            let Some(lcolor) = self.light_intens(which, &ray, ld.dist, surf.noshadow, sample, ctx) else {
+            let Some(lcolor) = self.light_intens(which, &ray, ld.dist, surf.noshadow, sample, ctx)
+            else {
                 return;
             };
             let cosalpha = refl.dot(ld.dir);
-            lighting(costheta, cosalpha, lcolor, surf.diff, surf.spec, surf.srexp, color);
+            lighting(
+                costheta, cosalpha, lcolor, surf.diff, surf.spec, surf.srexp, color,
+            );
         }
     }
 
@@ -252,7 +310,8 @@ impl<'s> Shader<'s> {
                 if atten == 0.0 {
                     return None;
                 }
-                self.shadowed(which, light.color, ray, dist, noshadow, sample, ctx).map(|c| c.scale(atten))
+                self.shadowed(which, light.color, ray, dist, noshadow, sample, ctx)
+                    .map(|c| c.scale(atten))
             }
             LightKind::Extended { pos, radius } => {
                 if noshadow {
@@ -306,9 +365,17 @@ impl<'s> Shader<'s> {
         if !self.opts.shadowtransp || self.scene.all_opaque {
             // Any hit blocks the light: no need to find the nearest.
             let mut hits = HitList::new();
-            if occluded(&self.scene.world, ray, &mut hits, SHADOW_EPSILON, dist, &mut ctx.stats.trace) {
+            if occluded(
+                &self.scene.world,
+                ray,
+                &mut hits,
+                SHADOW_EPSILON,
+                dist,
+                &mut ctx.stats.trace,
+            ) {
                 ctx.stats.shadow_hits += 1;
-                ctx.cache.set(which.index, which.depth, Occluder::from_hits(&hits));
+                ctx.cache
+                    .set(which.index, which.depth, Occluder::from_hits(&hits));
                 return None;
             }
             return Some(color);
@@ -326,17 +393,19 @@ impl<'s> Shader<'s> {
         loop {
             let base = shading_surface(&hits);
             if base.transp < EPSILON {
-                ctx.cache.set(which.index, which.depth, Occluder::from_hits(&hits));
+                ctx.cache
+                    .set(which.index, which.depth, Occluder::from_hits(&hits));
                 return None;
             }
             // Attenuation inside the object the ray has just crossed.
-            if let Some(statten) = prev_statten {
-                if statten != 1.0 {
-                    res = res.scale(statten.powf(s - totaldist));
-                }
+            if let Some(statten) = prev_statten
+                && statten != 1.0
+            {
+                res = res.scale(statten.powf(s - totaldist));
             }
             let mut surf = base.clone();
-            let sp = compute_surf_props(&hits, ray, s, &mut surf, ctx.rng, self.sample_index(sample));
+            let sp =
+                compute_surf_props(&hits, ray, s, &mut surf, ctx.rng, self.sample_index(sample));
             prev_statten = sp.entering.then_some(surf.statten);
             res = res.scale(surf.transp) * surf.body;
             if res.r < EPSILON && res.g < EPSILON && res.b < EPSILON {
@@ -410,7 +479,15 @@ impl<'s> Shader<'s> {
 }
 
 /// Diffuse and specular terms for one light (rayshade's `Lighting`).
-fn lighting(costheta: f64, cosalpha: f64, lcolor: Color, diff: Color, spec: Color, coef: f64, color: &mut Color) {
+fn lighting(
+    costheta: f64,
+    cosalpha: f64,
+    lcolor: Color,
+    diff: Color,
+    spec: Color,
+    coef: f64,
+    color: &mut Color,
+) {
     *color += diff.scale(costheta) * lcolor;
     if coef < EPSILON || cosalpha <= 0.0 {
         return;
@@ -442,12 +519,28 @@ mod tests {
     fn lambert_and_phong_terms() {
         let mut c = Color::BLACK;
         // Light at 60 degrees from the normal: cos = 0.5.
-        lighting(0.5, 1.0, Color::WHITE, rgb(0.8, 0.4, 0.2), Color::gray(0.5), 10.0, &mut c);
+        lighting(
+            0.5,
+            1.0,
+            Color::WHITE,
+            rgb(0.8, 0.4, 0.2),
+            Color::gray(0.5),
+            10.0,
+            &mut c,
+        );
         assert!((c.r - (0.4 + 0.5)).abs() < 1e-12);
         assert!((c.b - (0.1 + 0.5)).abs() < 1e-12);
         // Highlight falls off as cos^specpow.
         let mut c = Color::BLACK;
-        lighting(0.0, 0.5, Color::WHITE, Color::BLACK, Color::WHITE, 2.0, &mut c);
+        lighting(
+            0.0,
+            0.5,
+            Color::WHITE,
+            Color::BLACK,
+            Color::WHITE,
+            2.0,
+            &mut c,
+        );
         assert!((c.g - 0.25).abs() < 1e-12);
     }
 

@@ -58,7 +58,7 @@ pub fn compute_surf_props(
     let mut pos = hits.ray.at(hits.dist);
     let n = prim.normal(pos);
     let (mut norm, mut gnorm, smooth) = (n.shading, n.geometric, n.smooth);
-        // The path minus the World node.
+    // The path minus the World node.
     let levels = hits.len().saturating_sub(1);
     let mut texturing = false;
     let mut prim2world: Option<Transform> = None;
@@ -116,7 +116,10 @@ pub fn compute_surf_props(
             prim2model = prim2model.then(t);
             world2model = world2model.then(t);
             pos = t.fwd.point(pos);
-            model_ray = model_ray.spawn(t.fwd.point(model_ray.pos), t.fwd.vector(model_ray.dir).normalized());
+            model_ray = model_ray.spawn(
+                t.fwd.point(model_ray.pos),
+                t.fwd.vector(model_ray.dir).normalized(),
+            );
         }
         if !obj.textures.is_empty() {
             let mut pt = ShadePoint {

@@ -183,7 +183,11 @@ pub fn midpoint_heights(n: usize, mut amp: f64, rough: f64, seed: u32) -> Vec<f6
             }
         }
         for y in (0..side).step_by(half) {
-            let start = if (y / half) % 2 == 0 { half } else { 0 };
+            let start = if (y / half).is_multiple_of(2) {
+                half
+            } else {
+                0
+            };
             for x in (start..side).step_by(step) {
                 let mut sum = 0.0;
                 let mut count = 0.0;
@@ -318,7 +322,7 @@ pub fn gears(res: u32, grid: usize, layers: usize, teeth: usize) -> (String, usi
     let extent = grid as f64 * pitch;
     let height = layers as f64 * LAYER;
     let view = View {
-        eye: vec3(-0.6 * extent, -1.0 * extent, height + 1.0 * extent),
+        eye: vec3(-0.6 * extent, -extent, height + extent),
         look: vec3(0.0, 0.0, 0.35 * height),
         up: Z_UP,
         fov: 45.0,
