@@ -300,7 +300,8 @@ fn constant_nan_outside_transformations_is_refused() {
         &[],
         SHORT,
     );
-    assert_refused(&r, 1, &["scene.ray:2:16"]);
+    // The culprit is the expression itself, after `scale`.
+    assert_refused(&r, 1, &["scene.ray:2:22", "not a finite number"]);
 }
 
 #[test]
