@@ -24,6 +24,87 @@ pub struct Polygon {
     points: Vec<Vec3>,
     /// The vertices projected on the dominant plane, for the inside test.
     proj: Vec<(f64, f64)>,
+    /// For polygons with many vertices, their edges sorted into bands.
+    bands: Option<Box<Bands>>,
+}
+
+/// Polygons with more vertices than this get an edge index: SPD's gears
+/// have faces of 144 vertices, and testing every edge for every ray that
+/// reaches the face dominates their render time.
+const BANDED_VERTICES: usize = 16;
+
+/// Edges sorted into horizontal bands of the projected polygon, so the
+/// winding number around a point needs only the edges of its band.
+#[derive(Clone, Debug, PartialEq)]
+struct Bands {
+    umin: f64,
+    umax: f64,
+    vmin: f64,
+    vmax: f64,
+    /// Bands per unit of v.
+    scale: f64,
+    /// For each band, the edges (index of their end vertex) whose v range
+    /// overlaps it.
+    edges: Vec<Vec<u32>>,
+}
+
+impl Bands {
+    fn new(proj: &[(f64, f64)]) -> Option<Bands> {
+        let (mut umin, mut umax, mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for &(u, v) in proj {
+            umin = umin.min(u);
+            umax = umax.max(u);
+            vmin = vmin.min(v);
+            vmax = vmax.max(v);
+        }
+        if !(vmax > vmin) || !(umax >= umin) {
+            return None;
+        }
+        let count = (proj.len() as f64).sqrt().ceil() as usize;
+        let scale = count as f64 / (vmax - vmin);
+        let band = |v: f64| (((v - vmin) * scale) as usize).min(count - 1);
+        let mut edges = vec![Vec::new(); count];
+        let mut last = proj[proj.len() - 1];
+        for (i, &cur) in proj.iter().enumerate() {
+            let (lo, hi) = (band(last.1.min(cur.1)), band(last.1.max(cur.1)));
+            for b in &mut edges[lo..=hi] {
+                b.push(i as u32);
+            }
+            last = cur;
+        }
+        Some(Bands {
+            umin,
+            umax,
+            vmin,
+            vmax,
+            scale,
+            edges,
+        })
+    }
+
+    /// Whether (cu, cv) is inside (non-zero winding), counting signed
+    /// crossings of the ray toward +u with the edges of its band.
+    fn inside(&self, proj: &[(f64, f64)], cu: f64, cv: f64) -> bool {
+        if cu < self.umin || cu > self.umax || cv < self.vmin || cv > self.vmax {
+            return false;
+        }
+        let b = (((cv - self.vmin) * self.scale) as usize).min(self.edges.len() - 1);
+        let mut winding = 0i32;
+        for &i in &self.edges[b] {
+            let i = i as usize;
+            let a = proj[if i == 0 { proj.len() - 1 } else { i - 1 }];
+            let e = proj[i];
+            let left = (e.0 - a.0) * (cv - a.1) - (cu - a.0) * (e.1 - a.1);
+            if a.1 <= cv {
+                if e.1 > cv && left > 0.0 {
+                    winding += 1;
+                }
+            } else if e.1 <= cv && left < 0.0 {
+                winding -= 1;
+            }
+        }
+        winding != 0
+    }
 }
 
 impl Polygon {
@@ -63,12 +144,17 @@ impl Polygon {
             Axis::Y => (p.x, p.z),
             Axis::Z => (p.x, p.y),
         };
+        let proj: Vec<(f64, f64)> = points.iter().map(|&p| project(p)).collect();
+        let bands = (proj.len() > BANDED_VERTICES)
+            .then(|| Bands::new(&proj).map(Box::new))
+            .flatten();
         Ok(Polygon {
             norm: n,
             d: n.dot(points[0]),
             axis,
             points: points.to_vec(),
-            proj: points.iter().map(|&p| project(p)).collect(),
+            proj,
+            bands,
         })
     }
 
@@ -91,6 +177,9 @@ impl Polygon {
             Axis::Y => (p.x + dist * d.x, p.z + dist * d.z),
             Axis::Z => (p.x + dist * d.x, p.y + dist * d.y),
         };
+        if let Some(b) = &self.bands {
+            return b.inside(&self.proj, cu, cv).then_some(dist);
+        }
         // Quadrants around the centre: 0 = (+,+), 1 = (-,+), 2 = (-,-), 3 = (+,-).
         let quadrant = |(u, v): (f64, f64)| -> i32 {
             if u < cu {
@@ -230,5 +319,39 @@ mod tests {
         let line = [Vec3::ZERO, vec3(1.0, 0.0, 0.0), vec3(2.0, 0.0, 0.0)];
         let e = Polygon::new(&line, false);
         assert_eq!(e, Err(BuildError::Degenerate("Degenerate polygon.".into())));
+    }
+}
+
+#[cfg(test)]
+mod banded_tests {
+    use super::*;
+
+    /// A star with many points, tested with and without the band index:
+    /// both inside tests agree away from the edges.
+    #[test]
+    fn banded_inside_test_agrees_with_the_quadrant_test() {
+        let n = 72;
+        let pts: Vec<Vec3> = (0..n)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / n as f64;
+                let r = if i % 2 == 0 { 2.0 } else { 0.7 };
+                vec3(r * a.cos(), r * a.sin(), 0.0)
+            })
+            .collect();
+        let banded = Polygon::new(&pts, false).unwrap();
+        assert!(banded.bands.is_some());
+        let mut plain = banded.clone();
+        plain.bands = None;
+        let mut rng = crate::random::Drand48::new(5);
+        let mut inside = 0;
+        for _ in 0..20000 {
+            let (x, y) = (rng.next_f64() * 5.0 - 2.5, rng.next_f64() * 5.0 - 2.5);
+            let ray = Ray::new(vec3(x, y, 5.0), vec3(0.0, 0.0, -1.0), 0.0);
+            let a = banded.intersect(&ray, EPSILON, 100.0);
+            let b = plain.intersect(&ray, EPSILON, 100.0);
+            assert_eq!(a, b, "at {x}, {y}");
+            inside += a.is_some() as u32;
+        }
+        assert!(inside > 2000 && inside < 18000, "{inside}");
     }
 }
