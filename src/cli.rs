@@ -400,6 +400,10 @@ pub fn stats_report(t: &RenderStats, seconds: f64) -> String {
     }
     if s.shadow_rays != 0 {
         out += &format!(
+            "Shadow cache hits:\t\t{} ({} misses)\n",
+            s.cache_hits, s.cache_misses
+        );
+        out += &format!(
             "Total shadow hits:\t\t{} ({:.3}%)\n",
             s.shadow_hits,
             pct(s.shadow_hits, s.shadow_rays)
