@@ -523,7 +523,6 @@ fn noise_with_a_billion_octaves() {
 /// 40 s; the default 512x512: hours). Parsing it is fast. Suggest refusing
 /// more balls than can be rendered in reasonable time (or a warning).
 #[test]
-#[ignore = "limit: a blob of 1,000,000 balls renders for hours (geom/blob.rs, no ball count limit)"]
 fn blob_with_a_million_balls() {
     let mut scene = String::with_capacity(40_000_000);
     scene.push_str("screen 16 16\nblob 0.5");
@@ -536,6 +535,7 @@ fn blob_with_a_million_balls() {
     let r = run("blob1m", &scene, &["-q"], SHORT);
     assert!(r.code.is_some(), "still running after {:?}", r.elapsed);
     assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    assert_refused(&r, 1, &["scene.ray:2:1", "blob of more than"]);
 }
 
 /// Reported: a transformation that is not finite at some instant renders

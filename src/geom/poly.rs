@@ -50,7 +50,12 @@ struct Bands {
 
 impl Bands {
     fn new(proj: &[(f64, f64)]) -> Option<Bands> {
-        let (mut umin, mut umax, mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut umin, mut umax, mut vmin, mut vmax) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for &(u, v) in proj {
             umin = umin.min(u);
             umax = umax.max(u);

@@ -59,6 +59,9 @@ pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Pa
     p.finish()
 }
 
+/// The most metaballs one blob may have.
+const MAX_BLOB_BALLS: usize = 100_000;
+
 /// Tokens of lookahead the grammar needs.
 const LOOKAHEAD: usize = 2;
 
@@ -1108,6 +1111,14 @@ impl<'a> Parser<'a> {
                         let threshold = self.expr(ctx)?;
                         let mut balls = Vec::new();
                         while starts_expr(self.peek()) {
+                            // Every ray that reaches a blob sums all its
+                            // balls: past this many, a render would take days.
+                            if balls.len() == MAX_BLOB_BALLS {
+                                return Err(self.err_at(
+                                    pos,
+                                    format!("a blob of more than {MAX_BLOB_BALLS} balls is too large to render"),
+                                ));
+                            }
                             let strength = self.expr(ctx)?;
                             let radius = self.expr(ctx)?;
                             balls.push((strength, radius, self.vector(ctx)?));
