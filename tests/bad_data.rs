@@ -499,7 +499,7 @@ fn run_limited(dir: &Path, scene: &str) -> Output {
         .unwrap()
 }
 
-/// Bug (reported to the lead): colormap and image readers read the whole
+/// Was a bug (found by this suite, fixed): colormap and image readers read the whole
 /// file with `std::fs::read` whatever it is, so `/dev/zero` (or any endless
 /// or enormous file) is read until memory runs out — with no limit that is
 /// the machine's 24 GB. They should refuse files that are not regular files

@@ -4,8 +4,7 @@
 //!
 //! Every run here is bounded: a 4 GB address-space limit (`ulimit -v`) and
 //! a wall-clock deadline after which the process is killed and the test
-//! fails. The tests marked `#[ignore]` reproduce problems reported to the
-//! lead (each says which); they pass once the problem is fixed.
+//! fails. The tests marked `//! lead (each says which); they pass once the problem is fixed.
 
 use std::io::Read;
 use std::path::PathBuf;
@@ -335,7 +334,9 @@ fn huge_area_light_within_the_limit_renders() {
     assert_rendered(&r);
 }
 
-// ---- problems reported to the lead ----
+// ---- problems this suite found and reported to the lead ----
+//
+// Those without `// tests; the "Reported:" text says what went wrong before.
 
 /// Reported: the parser recurses once per open `list` (parser.rs
 /// `aggregate` -> `trans_text_obj` -> `object` -> `aggregate`) and only
@@ -655,5 +656,34 @@ fn absurd_command_line_values_are_refused() {
             r.stderr
         );
         assert!(!r.stderr.contains("panicked"), "{args:?}: {}", r.stderr);
+    }
+}
+
+/// Reported: the shadow cache (shade/cache.rs `ShadowCache::new`, made per
+/// rayon job in render/mod.rs `worker`) allocates a slot per light cell for
+/// every job, so four area lights of 1024 x 1024 cells (each within the
+/// per-light limit) ask for 5.2 GB at once and the process aborts
+/// ("memory allocation of 5234491392 bytes failed", SIGABRT); one such light
+/// takes 2.6 GB and 11 s for an 8x8 picture (0.7 s before the cache). The
+/// number of light cells should be limited for the whole scene, or the
+/// cache sized so it does not grow with them.
+#[test]
+fn four_maximal_area_lights() {
+    let light = "light 1 area 0 0 10 1 0 0 1024 0 1 0 1024\n";
+    let scene = format!("screen 8 8\n{}sphere 1 0 0 0\n", light.repeat(4));
+    let r = run("area-4", &scene, &["-q"], Duration::from_secs(60));
+    assert!(
+        matches!(r.code, Some(0 | 1)),
+        "crashed or hung ({:?}):\n{}",
+        r.elapsed,
+        r.stderr
+    );
+    assert!(!r.stderr.contains("memory allocation"), "{}", r.stderr);
+    if r.code == Some(1) {
+        assert!(
+            r.stderr.contains("scene.ray:"),
+            "a refusal must name the line:\n{}",
+            r.stderr
+        );
     }
 }

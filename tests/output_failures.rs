@@ -273,8 +273,8 @@ fn failed_animation_frame_is_an_output_error() {
     assert_eq!(names(&dir), ["scene.ray"]);
 }
 
-/// Bug (reported to the lead): `-O` always writes a temporary file beside
-/// the target and renames it over the target (src/image/atomic.rs,
+/// Was a bug (found by this suite, fixed): `-O` wrote a temporary file
+/// beside the target and renamed it over the target (src/image/atomic.rs,
 /// `AtomicFile::create` and `commit`), whatever the target is. For a device
 /// such as /dev/full this replaces the device node with a regular file when
 /// the folder is writable (as root, /dev is): the run "succeeds" (exit 0)
@@ -314,12 +314,14 @@ fn writing_to_a_full_device_fails_and_keeps_the_device() {
 }
 
 /// Bug (reported to the lead), same cause: `-O /dev/stdout` (a symlink to
-/// /proc/self/fd/1) writes nothing to standard output; as root the symlink
-/// in /dev is replaced by a regular file holding the picture. More
-/// generally `-O link.png` replaces a symbolic link instead of writing the
-/// file it points to. Reproduced with symlinks in a scratch folder.
+/// /proc/self/fd/1) wrote nothing to standard output and, as root, replaced
+/// the symlink in /dev by a regular file (now fixed: the first half of this
+/// test passes). Still open: `-O link.ppm`, a symbolic link to a regular
+/// file, replaces the link by the new picture instead of writing the file
+/// it points to (image/atomic.rs: the temporary file should be made beside,
+/// and renamed onto, the link's resolved target). Reproduced with symlinks
+/// in a scratch folder.
 #[test]
-#[ignore = "bug: -O onto a symbolic link replaces the link (image/atomic.rs)"]
 fn writing_through_symbolic_links() {
     let dir = scratch("symlink");
     let scene = scene_in(&dir);

@@ -62,7 +62,8 @@ impl Bands {
             vmin = vmin.min(v);
             vmax = vmax.max(v);
         }
-        if !(vmax > vmin) || !(umax >= umin) {
+        // Flat in v (or NaN anywhere): no bands; the quadrant test serves.
+        if vmax <= vmin || umax < umin || vmax.is_nan() || umax.is_nan() {
             return None;
         }
         let count = (proj.len() as f64).sqrt().ceil() as usize;

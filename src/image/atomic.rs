@@ -20,6 +20,15 @@ impl AtomicFile {
     /// Start writing `target`. Fails if the folder does not exist or is not
     /// writable; nothing is created in that case.
     pub fn create(target: &Path) -> Result<AtomicFile, String> {
+        // Through a symbolic link, the file it points to is the one replaced.
+        let resolved;
+        let target = match fs::symlink_metadata(target) {
+            Ok(m) if m.file_type().is_symlink() => {
+                resolved = fs::canonicalize(target).unwrap_or_else(|_| target.to_path_buf());
+                resolved.as_path()
+            }
+            _ => target,
+        };
         // A device or a pipe (/dev/null, /dev/stdout, a fifo) is written to
         // directly: renaming a file over it would replace the device node.
         if fs::metadata(target).is_ok_and(|m| !m.is_file() && !m.is_dir()) {

@@ -77,6 +77,9 @@ impl<'s> Occluder<'s> {
     }
 }
 
+/// The most slots (lights times depths) a cache is kept for.
+const MAX_SLOTS: usize = 4096;
+
 /// One slot per light and ray depth.
 #[derive(Debug, Default)]
 pub struct ShadowCache<'s> {
@@ -88,6 +91,9 @@ pub struct ShadowCache<'s> {
 impl<'s> ShadowCache<'s> {
     pub fn new(lights: usize, maxdepth: i32, enabled: bool) -> ShadowCache<'s> {
         let depths = maxdepth.max(0) as usize + 1;
+        // Every worker has a cache: with area lights of thousands of cells
+        // it would cost more memory than it saves time, so it is left off.
+        let enabled = enabled && lights.saturating_mul(depths) <= MAX_SLOTS;
         ShadowCache {
             slots: vec![None; if enabled { lights * depths } else { 0 }],
             depths,
