@@ -50,6 +50,8 @@ fn nothing_to_preprocess(text: &str) -> bool {
 /// messages and for resolving `#include` ("-" for standard input). Warnings
 /// of both stages are in the result.
 pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    // Editors on some systems start UTF-8 files with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let (pre, mut warnings) = match &opts.preprocessor {
         // Text with nothing for the preprocessor to do (no directive, no
         // `//` comment, no line splice, no predefined macro, no -D) is passed
@@ -96,6 +98,8 @@ mod tests {
         let opts = LoadOptions::default();
         let a = load_scene("a.ray", "sphere 1 0 0 0 /* c */\nbox 0 0 0 1 1 1\n", &opts).unwrap();
         assert_eq!(a.scene.world_children().len(), 2);
+        let bom = load_scene("a.ray", "\u{feff}sphere 1 0 0 0\n", &opts).unwrap();
+        assert_eq!(bom.scene.world_children().len(), 1, "a byte-order mark is skipped");
         let e = load_scene("a.ray", "sphere 1 0 0 0\n\nbox 1 2\n", &opts).unwrap_err();
         assert_eq!(e.loc.unwrap().line, 4, "positions still map to the file");
     }
