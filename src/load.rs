@@ -99,7 +99,11 @@ mod tests {
         let a = load_scene("a.ray", "sphere 1 0 0 0 /* c */\nbox 0 0 0 1 1 1\n", &opts).unwrap();
         assert_eq!(a.scene.world_children().len(), 2);
         let bom = load_scene("a.ray", "\u{feff}sphere 1 0 0 0\n", &opts).unwrap();
-        assert_eq!(bom.scene.world_children().len(), 1, "a byte-order mark is skipped");
+        assert_eq!(
+            bom.scene.world_children().len(),
+            1,
+            "a byte-order mark is skipped"
+        );
         let e = load_scene("a.ray", "sphere 1 0 0 0\n\nbox 1 2\n", &opts).unwrap_err();
         assert_eq!(e.loc.unwrap().line, 4, "positions still map to the file");
     }

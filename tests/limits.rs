@@ -608,7 +608,6 @@ fn unusual_characters_give_clean_errors() {
             format!("sphere 1 0 0 0 {}\n", "日".repeat(500)),
         ),
         ("nul", "sphere 1 0 0 0\0 box\n".to_string()),
-        ("bom", "\u{feff}sphere 1 0 0 0\n".to_string()),
         (
             "long-name",
             format!("sphere {} 1 0 0 0\n", "a".repeat(100_000)),
@@ -621,6 +620,9 @@ fn unusual_characters_give_clean_errors() {
         let r = run(tag, &scene, &[], SHORT);
         assert_refused(&r, 1, &["scene.ray:1:"]);
     }
+    // A UTF-8 byte-order mark before the first line is skipped.
+    let r = run("bom", "\u{feff}sphere 1 0 0 0\n", &["-q"], SHORT);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
 }
 
 /// Reported: command-line values that make no sense are accepted and give
