@@ -19,35 +19,6 @@ pub(crate) struct Canon {
     pub itrans: Matrix,
 }
 
-/// Rayshade's `RotationMatrix`: right-handed rotation by `theta` radians
-/// about `axis`. Its formula differs in rounding from `Matrix::rotation`.
-fn rotation(axis: Vec3, theta: f64) -> Matrix {
-    let mut v = axis;
-    rs_normalize(&mut v);
-    let (s, c) = (theta.sin(), theta.cos());
-    let (n1, n2, n3) = (v.x, v.y, v.z);
-    Matrix {
-        m: [
-            [
-                n1 * n1 + (1.0 - n1 * n1) * c,
-                n1 * n2 * (1.0 - c) + n3 * s,
-                n1 * n3 * (1.0 - c) - n2 * s,
-            ],
-            [
-                n1 * n2 * (1.0 - c) - n3 * s,
-                n2 * n2 + (1.0 - n2 * n2) * c,
-                n2 * n3 * (1.0 - c) + n1 * s,
-            ],
-            [
-                n1 * n3 * (1.0 - c) + n2 * s,
-                n2 * n3 * (1.0 - c) - n1 * s,
-                n3 * n3 + (1.0 - n3 * n3) * c,
-            ],
-        ],
-        t: Vec3::ZERO,
-    }
-}
-
 impl Canon {
     /// Maps the canonical frame (unit radius in X/Y, unit length along Z) to
     /// the one with the given origin, unit `up` axis, radius and length.
@@ -59,7 +30,7 @@ impl Canon {
         };
         // The clamp only matters when rounding pushed |up.z| past 1, where
         // acos would return NaN.
-        let rot = rotation(axis, -up.z.clamp(-1.0, 1.0).acos());
+        let rot = Matrix::rotation(axis, -up.z.clamp(-1.0, 1.0).acos());
         let trans = Matrix::scale(vec3(r, r, len))
             .then(&rot)
             .then(&Matrix::translation(origin));

@@ -117,11 +117,7 @@ impl Aggregate {
                     };
                     stats.prim_hits += 1;
                     *maxdist = d;
-                    hits.len = 0;
-                    hits.ray = *ray;
-                    hits.mindist = mindist;
-                    hits.dist = d;
-                    hits.enter = Enter::Unknown;
+                    hits.start_at_prim(ray, mindist, d);
                     hits.push(child);
                     return true;
                 }
@@ -213,6 +209,17 @@ impl<'a> HitList<'a> {
             _ => unreachable!("hit paths start at a primitive"),
         }
     }
+    /// Starts a new path at a primitive hit at `dist` along `ray` (in the
+    /// primitive's space); the objects above it are pushed as the
+    /// intersection returns up the tree.
+    fn start_at_prim(&mut self, ray: &Ray, mindist: f64, dist: f64) {
+        self.len = 0;
+        self.ray = *ray;
+        self.mindist = mindist;
+        self.dist = dist;
+        self.enter = Enter::Unknown;
+    }
+
     fn push(&mut self, obj: &'a Object) {
         // Nesting depth is checked when the scene is built, so this only
         // guards against a logic error.
@@ -430,11 +437,7 @@ pub fn occluded<'a>(
             match p.intersect(&newray, nmin, nmax) {
                 Some(d) => {
                     stats.prim_hits += 1;
-                    hits.len = 0;
-                    hits.ray = newray;
-                    hits.mindist = nmin;
-                    hits.dist = d;
-                    hits.enter = Enter::Unknown;
+                    hits.start_at_prim(&newray, nmin, d);
                     true
                 }
                 None => false,
@@ -500,11 +503,7 @@ pub fn intersect<'a>(
                 Some(d) => {
                     stats.prim_hits += 1;
                     nmax = d;
-                    hits.len = 0;
-                    hits.ray = newray;
-                    hits.mindist = nmin;
-                    hits.dist = d;
-                    hits.enter = Enter::Unknown;
+                    hits.start_at_prim(&newray, nmin, d);
                     true
                 }
                 None => false,
