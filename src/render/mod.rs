@@ -147,8 +147,8 @@ pub struct Renderer<'s> {
 pub enum PixState {
     /// Not rendered yet.
     Todo,
-    /// One sample taken, in this slot.
-    Single(usize),
+    /// One sample taken, in this slot (at most 8 x 8 of them).
+    Single(u8),
     Super,
 }
 
@@ -297,59 +297,63 @@ impl<'s> Renderer<'s> {
             opts: &self.shade_opts,
         };
         let mut ck = match resume {
-            Some(c) if c.frame == frame && c.width == w && c.height == h => c,
+            Some(c) if c.frame == frame && c.width == w && c.height == h && self.fits(&c) => c,
             _ => Checkpoint::new(frame, w, h),
         };
         if ck.round == 0 {
             // First pass: one sample per pixel, full sampling on the border.
+            // Rows are handed to threads and written in place, so nothing
+            // the size of the picture is allocated besides the checkpoint.
             let done = AtomicUsize::new(ck.states.iter().filter(|s| **s != PixState::Todo).count());
-            let todo: Vec<usize> = (0..w * h)
-                .filter(|&i| ck.states[i] == PixState::Todo)
-                .collect();
             let total = std::sync::Mutex::new(RenderStats::default());
-            let results: Vec<Option<Done>> = todo
-                .into_par_iter()
-                .map_init(
+            ck.pixels
+                .par_chunks_mut(w)
+                .zip(ck.states.par_chunks_mut(w))
+                .enumerate()
+                .for_each_init(
                     || self.worker(&total),
-                    |wk, i| {
-                        if cancel.load(Ordering::Relaxed) {
-                            return None;
-                        }
-                        let (x, y) = (i % w, i / w);
-                        let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-                        let (mut pix, mut state) = self.single_sample(
-                            &shader,
-                            &timing,
-                            x,
-                            y,
-                            &mut wk.cache,
-                            &mut wk.stats,
-                        );
-                        if border {
-                            // Rayshade samples the first line from scratch and
-                            // reuses the single sample elsewhere on the border.
-                            let prev = if y == 0 { None } else { Some((pix, state)) };
-                            pix = self.full_sample(
+                    |wk, (y, (pixels, states))| {
+                        let mut finished = 0;
+                        for (x, (pix, state)) in pixels.iter_mut().zip(states.iter_mut()).enumerate() {
+                            if *state != PixState::Todo {
+                                continue;
+                            }
+                            if cancel.load(Ordering::Relaxed) {
+                                break;
+                            }
+                            let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+                            let (mut p, mut st) = self.single_sample(
                                 &shader,
                                 &timing,
                                 x,
                                 y,
-                                prev,
                                 &mut wk.cache,
                                 &mut wk.stats,
                             );
-                            state = PixState::Super;
+                            if border {
+                                // Rayshade samples the first line from scratch and
+                                // reuses the single sample elsewhere on the border.
+                                let prev = if y == 0 { None } else { Some((p, st)) };
+                                p = self.full_sample(
+                                    &shader,
+                                    &timing,
+                                    x,
+                                    y,
+                                    prev,
+                                    &mut wk.cache,
+                                    &mut wk.stats,
+                                );
+                                st = PixState::Super;
+                            }
+                            *pix = p;
+                            *state = st;
+                            finished += 1;
                         }
-                        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                        if n.is_multiple_of(w) {
-                            progress(n);
-                        }
-                        Some((i, pix, state))
+                        progress(done.fetch_add(finished, Ordering::Relaxed) + finished);
                     },
-                )
-                .collect();
+                );
             ck.stats.add(&total.into_inner().unwrap_or_default());
-            if !ck.absorb(results) {
+            if ck.states.contains(&PixState::Todo) {
                 return Err(Box::new(ck));
             }
             progress(w * h);
@@ -413,6 +417,14 @@ impl<'s> Renderer<'s> {
             },
             ck.stats,
         ))
+    }
+
+    /// Whether a checkpoint's sample slots exist in this sampling grid.
+    fn fits(&self, ck: &Checkpoint) -> bool {
+        ck.states.iter().all(|s| match s {
+            PixState::Single(slot) => (*slot as usize) < self.sampling.total,
+            _ => true,
+        })
     }
 
     /// The pixels a contrast pass sends to full sampling: each interior pixel
@@ -536,7 +548,7 @@ impl<'s> Renderer<'s> {
             cache,
             stats,
         );
-        (p, PixState::Single(slot))
+        (p, PixState::Single(slot as u8))
     }
 
     /// All samples of a pixel, reusing the single sample already taken.
@@ -558,6 +570,7 @@ impl<'s> Renderer<'s> {
             Some((_, PixState::Super)) => return prev.map(|p| p.0).unwrap_or_default(),
             Some((_, PixState::Todo)) | None => (Pixel::default(), None),
             Some((p, PixState::Single(slot))) => {
+                let slot = slot as usize;
                 if sm.side == 1 {
                     return p;
                 }
