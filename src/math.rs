@@ -232,6 +232,10 @@ impl Ray {
     pub fn at(&self, t: f64) -> Vec3 {
         self.pos + self.dir * t
     }
+    /// The reciprocal of each direction component, for box tests.
+    pub fn inv_dir(&self) -> [f64; 3] {
+        [1.0 / self.dir.x, 1.0 / self.dir.y, 1.0 / self.dir.z]
+    }
 }
 
 /// Axis-aligned box. An empty box has `min > max`.
@@ -302,12 +306,24 @@ impl Bounds {
     /// Slab test: the parametric interval of the ray inside the box, clipped
     /// to `[tmin, tmax]`, or `None` when they do not overlap.
     pub fn ray_interval(&self, ray: &Ray, tmin: f64, tmax: f64) -> Option<(f64, f64)> {
+        self.ray_interval_inv(ray, &ray.inv_dir(), tmin, tmax)
+    }
+
+    /// `ray_interval` with the reciprocal of the ray's direction already
+    /// computed, for many boxes tested against one ray.
+    #[inline]
+    pub fn ray_interval_inv(
+        &self,
+        ray: &Ray,
+        inv: &[f64; 3],
+        tmin: f64,
+        tmax: f64,
+    ) -> Option<(f64, f64)> {
         let mut t0 = tmin;
         let mut t1 = tmax;
         for a in 0..3 {
-            let inv = 1.0 / ray.dir[a];
-            let mut near = (self.min[a] - ray.pos[a]) * inv;
-            let mut far = (self.max[a] - ray.pos[a]) * inv;
+            let mut near = (self.min[a] - ray.pos[a]) * inv[a];
+            let mut far = (self.max[a] - ray.pos[a]) * inv[a];
             if near > far {
                 std::mem::swap(&mut near, &mut far);
             }

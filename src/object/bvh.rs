@@ -1,31 +1,62 @@
 //! Bounding volume hierarchy over the children of an aggregate.
 //!
-//! Built top-down with the surface area heuristic over binned centroids;
-//! nodes are stored flat, the two children of an interior node side by side,
-//! and traversal visits the nearer child first so that `maxdist` shrinks as
-//! early as possible. Rayshade's `grid` voxel counts are only a hint to it;
-//! any acceleration that returns the same hits is faithful.
+//! Built top-down as a binary tree with the surface area heuristic over
+//! binned centroids, then collapsed into nodes of four children whose boxes
+//! are stored side by side, so that one node visit tests four boxes at once
+//! (the compiler turns the lane loops into vector instructions) and a ray
+//! walks half as many levels. Traversal visits the nearer children first so
+//! that `maxdist` shrinks as early as possible. Rayshade's `grid` voxel
+//! counts are only a hint to it; any acceleration that returns the same hits
+//! is faithful.
+
+use std::mem::MaybeUninit;
 
 use super::TraceStats;
 use crate::math::{Bounds, Ray, Vec3};
 
 const BINS: usize = 16;
 const MAX_LEAF: usize = 4;
-/// Below this depth splits fall back to the median (see `build_node`).
+/// Children per node of the collapsed tree.
+const WIDTH: usize = 4;
+/// Below this depth splits fall back to the median (see `choose_split`).
 const MEDIAN_DEPTH: usize = 32;
-/// Enough for MEDIAN_DEPTH plus log2 of any child count that fits in memory.
-const STACK_SIZE: usize = MEDIAN_DEPTH + 66;
+/// Deepest the binary tree gets: MEDIAN_DEPTH plus log2 of any child count
+/// that fits in memory. Collapsing never makes it deeper.
+const MAX_DEPTH: usize = MEDIAN_DEPTH + 66;
+/// A visit pushes at most WIDTH - 1 entries more than it pops.
+const STACK_SIZE: usize = (WIDTH - 1) * MAX_DEPTH + 1;
 
+/// Four child boxes, per axis and lane, and what each child is.
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
 struct Node {
-    bounds: Bounds,
-    /// Interior: index of the first child node (the second follows it).
-    /// Leaf: first entry in `items`.
-    start: u32,
-    /// 0 for an interior node, else the number of items in the leaf.
-    count: u32,
-    /// Split axis of an interior node, for ordered traversal.
-    axis: u8,
+    lo: [[f64; WIDTH]; 3],
+    hi: [[f64; WIDTH]; 3],
+    /// A leaf lane: first entry in `items`. An interior lane: node index.
+    child: [u32; WIDTH],
+    /// Items in a leaf lane; 0 for an interior lane.
+    count: [u32; WIDTH],
+    /// Lanes in use (the rest hold empty boxes, which no ray enters).
+    lanes: u32,
+}
+
+impl Node {
+    const EMPTY: Node = Node {
+        lo: [[f64::INFINITY; WIDTH]; 3],
+        hi: [[f64::NEG_INFINITY; WIDTH]; 3],
+        child: [0; WIDTH],
+        count: [0; WIDTH],
+        lanes: 0,
+    };
+
+    fn set_lane(&mut self, lane: usize, b: &Bounds, child: u32, count: u32) {
+        for a in 0..3 {
+            self.lo[a][lane] = b.min[a];
+            self.hi[a][lane] = b.max[a];
+        }
+        self.child[lane] = child;
+        self.count[lane] = count;
+    }
 }
 
 #[derive(Clone, Debug, Default)]
@@ -33,12 +64,74 @@ pub struct Bvh {
     nodes: Vec<Node>,
     /// Child indices, leaves refer to ranges of this.
     items: Vec<u32>,
+    bounds: Option<Bounds>,
 }
 
 struct BuildItem {
     index: u32,
     bounds: Bounds,
     centroid: Vec3,
+}
+
+/// A ray set up for box tests: near and far planes chosen by the signs of
+/// its direction once, rather than per box.
+struct BoxRay {
+    org: [f64; 3],
+    inv: [f64; 3],
+    neg: [bool; 3],
+}
+
+impl BoxRay {
+    fn new(ray: &Ray) -> BoxRay {
+        let inv = ray.inv_dir();
+        BoxRay {
+            org: [ray.pos.x, ray.pos.y, ray.pos.z],
+            neg: inv.map(|i| i < 0.0),
+            inv,
+        }
+    }
+
+    /// Entry distance into each lane's box within [tmin, tmax], or
+    /// infinity where the ray misses it.
+    #[inline(always)]
+    fn enter(&self, n: &Node, tmin: f64, tmax: f64) -> [f64; WIDTH] {
+        let mut t0 = [tmin; WIDTH];
+        let mut t1 = [tmax; WIDTH];
+        for a in 0..3 {
+            let (near, far) = if self.neg[a] {
+                (&n.hi[a], &n.lo[a])
+            } else {
+                (&n.lo[a], &n.hi[a])
+            };
+            for l in 0..WIDTH {
+                let tn = (near[l] - self.org[a]) * self.inv[a];
+                let tf = (far[l] - self.org[a]) * self.inv[a];
+                // Written so that NaN (0 * inf: a ray parallel to and on a
+                // slab boundary) leaves the interval unchanged.
+                t0[l] = if tn > t0[l] { tn } else { t0[l] };
+                t1[l] = if tf < t1[l] { tf } else { t1[l] };
+            }
+        }
+        let mut out = [f64::INFINITY; WIDTH];
+        for l in 0..WIDTH {
+            // Boxes are padded by a relative epsilon so that flat boxes (a
+            // triangle in a coordinate plane) are not missed through
+            // rounding.
+            let pad = 1e-9 * (1.0 + t1[l].abs());
+            if t0[l] <= t1[l] + pad {
+                out[l] = t0[l];
+            }
+        }
+        out
+    }
+}
+
+/// A child waiting to be visited: a node (count 0) or a leaf's items.
+#[derive(Clone, Copy)]
+struct Pending {
+    child: u32,
+    count: u32,
+    tnear: f64,
 }
 
 impl Bvh {
@@ -53,8 +146,9 @@ impl Bvh {
             })
             .collect();
         let mut bvh = Bvh {
-            nodes: Vec::with_capacity(2 * items.len().max(1)),
+            nodes: Vec::with_capacity(items.len() / 2 + 1),
             items: Vec::with_capacity(items.len()),
+            bounds: None,
         };
         if items.is_empty() {
             return bvh;
@@ -63,61 +157,54 @@ impl Bvh {
         // laid out flat. Partitioning leaves the items in leaf order.
         let tree = build_subtree(&mut items, 0, 0);
         bvh.items.extend(items.iter().map(|it| it.index));
-        bvh.nodes.push(Node {
-            bounds: Bounds::EMPTY,
-            start: 0,
-            count: 0,
-            axis: 0,
-        });
-        bvh.flatten(0, tree);
+        bvh.bounds = Some(*tree.bounds());
+        bvh.nodes.push(Node::EMPTY);
+        bvh.flatten(0, &tree);
         bvh
     }
 
     pub fn bounds(&self) -> Bounds {
-        self.nodes.first().map_or(Bounds::EMPTY, |n| n.bounds)
+        self.bounds.unwrap_or(Bounds::EMPTY)
     }
 
-    /// Writes `tree` into node `at`, its children (side by side) after it.
-    fn flatten(&mut self, at: usize, tree: BuildNode) {
-        match tree {
-            BuildNode::Leaf {
-                bounds,
-                start,
-                count,
-            } => {
-                self.nodes[at] = Node {
+    /// Writes the children of `tree` (up to four of them, taken from as
+    /// many levels below it as fit) into node `at`, then their nodes after.
+    fn flatten(&mut self, at: usize, tree: &BuildNode) {
+        let mut lanes: Vec<&BuildNode> = vec![tree];
+        // Open the largest interior lane until four lanes are used; a leaf
+        // root stays a single lane.
+        while lanes.len() < WIDTH {
+            let widest = lanes
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| matches!(n, BuildNode::Split { .. }))
+                .max_by(|a, b| a.1.bounds().surface_area().total_cmp(&b.1.bounds().surface_area()))
+                .map(|(i, _)| i);
+            let Some(i) = widest else { break };
+            let BuildNode::Split { children, .. } = lanes[i] else {
+                unreachable!("only interior lanes are opened")
+            };
+            lanes[i] = &children[0];
+            lanes.insert(i + 1, &children[1]);
+        }
+        self.nodes[at].lanes = lanes.len() as u32;
+        for (lane, n) in lanes.into_iter().enumerate() {
+            match n {
+                BuildNode::Leaf {
                     bounds,
-                    start: start as u32,
-                    count: count as u32,
-                    axis: 0,
-                };
-            }
-            BuildNode::Split {
-                bounds,
-                axis,
-                children,
-            } => {
-                let first = self.nodes.len();
-                let blank = Node {
-                    bounds: Bounds::EMPTY,
-                    start: 0,
-                    count: 0,
-                    axis: 0,
-                };
-                self.nodes.push(blank);
-                self.nodes.push(blank);
-                self.nodes[at] = Node {
-                    bounds,
-                    start: first as u32,
-                    count: 0,
-                    axis: axis as u8,
-                };
-                let [l, r] = *children;
-                self.flatten(first, l);
-                self.flatten(first + 1, r);
+                    start,
+                    count,
+                } => self.nodes[at].set_lane(lane, bounds, *start as u32, *count as u32),
+                BuildNode::Split { bounds, .. } => {
+                    let index = self.nodes.len();
+                    self.nodes.push(Node::EMPTY);
+                    self.nodes[at].set_lane(lane, bounds, index as u32, 0);
+                    self.flatten(index, n);
+                }
             }
         }
     }
+
     /// Calls `test(child, maxdist, stats)` for every child whose box the ray
     /// crosses before `*maxdist`, nearest boxes first. Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
@@ -133,77 +220,64 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
-        let inv = Vec3 {
-            x: 1.0 / ray.dir.x,
-            y: 1.0 / ray.dir.y,
-            z: 1.0 / ray.dir.z,
-        };
-        let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
-        // Nodes still to visit with the distance at which the ray enters
-        // them; left uninitialized, as zeroing would cost more than a short
-        // traversal.
-        let mut stack = [std::mem::MaybeUninit::<(u32, f64)>::uninit(); STACK_SIZE];
+        let br = BoxRay::new(ray);
+        // Children still to visit, farthest at the bottom; left
+        // uninitialized, as zeroing would cost more than a short traversal.
+        let mut stack = [MaybeUninit::<Pending>::uninit(); STACK_SIZE];
         let mut sp = 0usize;
         let mut hit = false;
-        let mut current = 0usize;
-        stats.bv_tests += 1;
-        if slab(&self.nodes[0].bounds, ray, &inv, mindist, *maxdist).is_none() {
-            return false;
-        }
+        let mut node = 0usize;
         loop {
-            let n = &self.nodes[current];
-            if n.count > 0 {
-                let s = n.start as usize;
-                for &item in &self.items[s..s + n.count as usize] {
-                    if test(item as usize, maxdist, stats) {
-                        if ANY {
-                            return true;
-                        }
-                        hit = true;
+            let n = &self.nodes[node];
+            stats.bv_tests += n.lanes as u64;
+            let t = br.enter(n, mindist, *maxdist);
+            // The lanes entered, nearest last, pushed so that the nearest is
+            // popped first.
+            let mut order = [0usize; WIDTH];
+            let mut k = 0;
+            for l in 0..WIDTH {
+                if t[l] < f64::INFINITY {
+                    let mut j = k;
+                    while j > 0 && t[order[j - 1]] < t[l] {
+                        order[j] = order[j - 1];
+                        j -= 1;
                     }
-                }
-            } else {
-                let (mut a, mut b) = (n.start as usize, n.start as usize + 1);
-                if neg[n.axis as usize] {
-                    std::mem::swap(&mut a, &mut b);
-                }
-                stats.bv_tests += 2;
-                let ta = slab(&self.nodes[a].bounds, ray, &inv, mindist, *maxdist);
-                let tb = slab(&self.nodes[b].bounds, ray, &inv, mindist, *maxdist);
-                match (ta, tb) {
-                    (Some(x), Some(y)) => {
-                        let ((near, _), (far, tfar)) = if y < x {
-                            ((b, y), (a, x))
-                        } else {
-                            ((a, x), (b, y))
-                        };
-                        stack[sp] = std::mem::MaybeUninit::new((far as u32, tfar));
-                        sp += 1;
-                        current = near;
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        current = a;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        current = b;
-                        continue;
-                    }
-                    (None, None) => {}
+                    order[j] = l;
+                    k += 1;
                 }
             }
-            // Pop, skipping nodes that now start beyond the closest hit.
+            for &l in &order[..k] {
+                stack[sp] = MaybeUninit::new(Pending {
+                    child: n.child[l],
+                    count: n.count[l],
+                    tnear: t[l],
+                });
+                sp += 1;
+            }
+            // Pop, skipping children that now start beyond the closest hit
+            // and testing leaves' items, until a node is to be visited.
             loop {
                 if sp == 0 {
                     return hit;
                 }
                 sp -= 1;
                 // SAFETY: entries below `sp` were written before being pushed.
-                let (c, tnear) = unsafe { stack[sp].assume_init() };
-                if tnear <= *maxdist {
-                    current = c as usize;
+                let p = unsafe { stack[sp].assume_init() };
+                if p.tnear > *maxdist {
+                    continue;
+                }
+                if p.count == 0 {
+                    node = p.child as usize;
                     break;
+                }
+                let s = p.child as usize;
+                for &item in &self.items[s..s + p.count as usize] {
+                    if test(item as usize, maxdist, stats) {
+                        if ANY {
+                            return true;
+                        }
+                        hit = true;
+                    }
                 }
             }
         }
@@ -219,9 +293,16 @@ enum BuildNode {
     },
     Split {
         bounds: Bounds,
-        axis: usize,
         children: Box<[BuildNode; 2]>,
     },
+}
+
+impl BuildNode {
+    fn bounds(&self) -> &Bounds {
+        match self {
+            BuildNode::Leaf { bounds, .. } | BuildNode::Split { bounds, .. } => bounds,
+        }
+    }
 }
 
 /// Below this many items a subtree is built on the current thread.
@@ -241,7 +322,7 @@ fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildN
     if items.len() <= MAX_LEAF {
         return leaf;
     }
-    let Some((axis, mid)) = choose_split(items, &bounds, depth) else {
+    let Some(mid) = choose_split(items, &bounds, depth) else {
         return leaf;
     };
     let (l, r) = items.split_at_mut(mid);
@@ -258,14 +339,13 @@ fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildN
     };
     BuildNode::Split {
         bounds,
-        axis,
         children: Box::new([left, right]),
     }
 }
 
-/// Partitions `items` for a split and returns the axis and the size of the
-/// first part, or `None` when a leaf is cheaper.
-fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Option<(usize, usize)> {
+/// Partitions `items` for a split and returns the size of the first part,
+/// or `None` when a leaf is cheaper.
+fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Option<usize> {
     let cb = items.iter().fold(Bounds::EMPTY, |mut b, it| {
         b.include(it.centroid);
         b
@@ -283,7 +363,7 @@ fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Optio
         if ext[axis] > 0.0 {
             items.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
         }
-        Some((axis, mid))
+        Some(mid)
     };
     if ext[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
         // All centroids coincide, or SAH has produced a deep lopsided tree:
@@ -336,26 +416,7 @@ fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Optio
             left += 1;
         }
     }
-    Some((axis, left))
-}
-
-/// Entry distance of the ray into the box within [tmin, tmax], if any.
-#[inline(always)]
-fn slab(b: &Bounds, ray: &Ray, inv: &Vec3, tmin: f64, tmax: f64) -> Option<f64> {
-    let tx0 = (b.min.x - ray.pos.x) * inv.x;
-    let tx1 = (b.max.x - ray.pos.x) * inv.x;
-    let ty0 = (b.min.y - ray.pos.y) * inv.y;
-    let ty1 = (b.max.y - ray.pos.y) * inv.y;
-    let tz0 = (b.min.z - ray.pos.z) * inv.z;
-    let tz1 = (b.max.z - ray.pos.z) * inv.z;
-    // `max`/`min` return the other operand when one is NaN (a zero direction
-    // component on a slab boundary), which keeps the interval unchanged.
-    let t0 = tmin.max(tx0.min(tx1)).max(ty0.min(ty1)).max(tz0.min(tz1));
-    let t1 = tmax.min(tx0.max(tx1)).min(ty0.max(ty1)).min(tz0.max(tz1));
-    // Boxes are padded by a relative epsilon so that flat boxes (a triangle
-    // in a coordinate plane) are not missed through rounding.
-    let pad = 1e-9 * (1.0 + t1.abs());
-    (t0 <= t1 + pad).then_some(t0)
+    Some(left)
 }
 
 #[cfg(test)]

@@ -103,25 +103,26 @@ impl Aggregate {
             hit |= intersect(&self.children[i], ray, hits, mindist, maxdist, stats);
         }
         let children = &self.children;
+        let inv = ray.inv_dir();
         hit |= self
             .bvh
             .traverse::<false>(ray, mindist, maxdist, stats, |i, maxdist, stats| {
                 let child = &children[i];
-                // Fast path for the common case of a plain primitive in a list.
-                if let (None, ObjKind::Prim(p), false) =
-                    (&child.xform, &child.kind, child.check_bounds)
-                {
-                    stats.prim_tests += 1;
-                    let Some(d) = p.intersect(ray, mindist, *maxdist) else {
-                        return false;
-                    };
-                    stats.prim_hits += 1;
-                    *maxdist = d;
-                    hits.start_at_prim(ray, mindist, d);
-                    hits.push(child);
-                    return true;
+                match plain_prim(child, ray, &inv, mindist, *maxdist, stats) {
+                    PlainPrim::Missed => false,
+                    PlainPrim::Prim(p) => {
+                        stats.prim_tests += 1;
+                        let Some(d) = p.intersect(ray, mindist, *maxdist) else {
+                            return false;
+                        };
+                        stats.prim_hits += 1;
+                        *maxdist = d;
+                        hits.start_at_prim(ray, mindist, d);
+                        hits.push(child);
+                        true
+                    }
+                    PlainPrim::Other => intersect(child, ray, hits, mindist, maxdist, stats),
                 }
-                intersect(child, ray, hits, mindist, maxdist, stats)
             });
         hit
     }
@@ -141,11 +142,63 @@ impl Aggregate {
         }
         let mut m = maxdist;
         let children = &self.children;
+        let inv = ray.inv_dir();
         self.bvh
             .traverse::<true>(ray, mindist, &mut m, stats, |i, maxdist, stats| {
-                occluded(&children[i], ray, hits, mindist, *maxdist, stats)
+                let child = &children[i];
+                match plain_prim(child, ray, &inv, mindist, *maxdist, stats) {
+                    PlainPrim::Missed => false,
+                    PlainPrim::Prim(p) => {
+                        stats.prim_tests += 1;
+                        let Some(d) = p.intersect(ray, mindist, *maxdist) else {
+                            return false;
+                        };
+                        stats.prim_hits += 1;
+                        hits.start_at_prim(ray, mindist, d);
+                        hits.push(child);
+                        true
+                    }
+                    PlainPrim::Other => occluded(child, ray, hits, mindist, *maxdist, stats),
+                }
             })
     }
+}
+
+/// What an aggregate's child is to a ray, for the fast path of plain
+/// primitives in lists, the common case.
+enum PlainPrim<'c> {
+    /// An untransformed primitive whose own box the ray crosses (or that
+    /// is not worth testing its box).
+    Prim(&'c Prim),
+    /// An untransformed primitive whose box the ray misses.
+    Missed,
+    /// Anything else: take the general path.
+    Other,
+}
+
+/// Sorts `child` for the fast path, making the box test `local_ray` would
+/// make with the direction's reciprocal computed once per aggregate.
+#[inline(always)]
+fn plain_prim<'c>(
+    child: &'c Object,
+    ray: &Ray,
+    inv: &[f64; 3],
+    mindist: f64,
+    maxdist: f64,
+    stats: &mut TraceStats,
+) -> PlainPrim<'c> {
+    let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
+        return PlainPrim::Other;
+    };
+    if child.check_bounds
+        && let Some(b) = &child.bounds
+    {
+        stats.bv_tests += 1;
+        if b.ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
+            return PlainPrim::Missed;
+        }
+    }
+    PlainPrim::Prim(p)
 }
 
 /// Whether the ray enters or leaves the solid at the hit, as CSG decided it.
