@@ -24,11 +24,17 @@ pub use render::settings::{Overrides, RenderSettings};
 pub use render::{Frame, Renderer};
 pub use scene::Scene;
 
-/// Converts a rendered frame to a picture for the image writers.
-pub fn frame_to_picture(frame: &Frame) -> Result<image::Picture, String> {
-    let mut pic = image::Picture::new(frame.width, frame.height)?;
-    for (dst, p) in pic.pixels.iter_mut().zip(&frame.pixels) {
-        *dst = [p.color.r, p.color.g, p.color.b, p.alpha];
+/// Converts a rendered frame to a picture for the image writers. The two
+/// pixel types have the same layout, so the frame's memory is reused
+/// rather than a second picture-sized buffer allocated and filled.
+pub fn frame_to_picture(frame: Frame) -> image::Picture {
+    image::Picture {
+        width: frame.width,
+        height: frame.height,
+        pixels: frame
+            .pixels
+            .into_iter()
+            .map(|p| [p.color.r, p.color.g, p.color.b, p.alpha])
+            .collect(),
     }
-    Ok(pic)
 }

@@ -234,7 +234,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
             }
         };
         total.add(&stats);
-        let pic = picture(&frame, opts.samplemap)?;
+        let pic = picture(frame, opts.samplemap);
         sink.write_frame(frame_no as usize, &pic)
             .map_err(Failure::output)?;
     }
@@ -252,15 +252,16 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     Ok(())
 }
 
-fn picture(frame: &rayshade::Frame, samplemap: bool) -> Result<rayshade::image::Picture, Failure> {
-    let mut pic = frame_to_picture(frame).map_err(Failure::output)?;
+fn picture(mut frame: rayshade::Frame, samplemap: bool) -> rayshade::image::Picture {
+    let supersampled = std::mem::take(&mut frame.supersampled);
+    let mut pic = frame_to_picture(frame);
     if samplemap {
         // Rayshade's sample map: opaque where the pixel was supersampled.
-        for (p, s) in pic.pixels.iter_mut().zip(&frame.supersampled) {
+        for (p, s) in pic.pixels.iter_mut().zip(&supersampled) {
             p[3] = if *s { 1.0 } else { 0.0 };
         }
     }
-    Ok(pic)
+    pic
 }
 
 /// The state an earlier, interrupted run left for `-c`.
@@ -314,9 +315,8 @@ fn save_interrupted(
         };
     };
     let frame_file = rayshade::image::frame_path(out, ck.frame as usize, nframes);
-    let saved = picture(&ck.partial_frame(), opts.samplemap)
-        .map_err(|f| f.message)
-        .and_then(|pic| rayshade::image::write_picture(&frame_file, format, &pic, wopts))
+    let pic = picture(ck.partial_frame(), opts.samplemap);
+    let saved = rayshade::image::write_picture(&frame_file, format, &pic, wopts)
         .and_then(|()| {
             let state = checkpoint::encode(ck, fingerprint);
             rayshade::image::write_atomically(&checkpoint::resume_path(out), |f| {

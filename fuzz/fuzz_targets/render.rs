@@ -44,9 +44,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let (frame, _stats) = pool().install(|| renderer.render_frame(settings.start_frame, &|_| {}));
     assert_eq!(frame.pixels.len(), frame.width * frame.height);
-    let Ok(pic) = frame_to_picture(&frame) else {
-        return;
-    };
+    let pic = frame_to_picture(frame);
     let wopts = WriteOptions::default();
     for format in [
         Format::Png,

@@ -62,8 +62,9 @@ impl Node {
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
     nodes: Vec<Node>,
-    /// Child indices, leaves refer to ranges of this.
-    items: Vec<u32>,
+    /// The entries' child indices in leaf order: leaves refer to ranges of
+    /// positions in it. Emptied by `take_order`.
+    order: Vec<u32>,
     bounds: Option<Bounds>,
 }
 
@@ -147,7 +148,7 @@ impl Bvh {
             .collect();
         let mut bvh = Bvh {
             nodes: Vec::with_capacity(items.len() / 2 + 1),
-            items: Vec::with_capacity(items.len()),
+            order: Vec::with_capacity(items.len()),
             bounds: None,
         };
         if items.is_empty() {
@@ -156,7 +157,7 @@ impl Bvh {
         // The tree is built with the halves of large nodes in parallel, then
         // laid out flat. Partitioning leaves the items in leaf order.
         let tree = build_subtree(&mut items, 0, 0);
-        bvh.items.extend(items.iter().map(|it| it.index));
+        bvh.order.extend(items.iter().map(|it| it.index));
         bvh.bounds = Some(*tree.bounds());
         bvh.nodes.push(Node::EMPTY);
         bvh.flatten(0, &tree);
@@ -165,6 +166,18 @@ impl Bvh {
 
     pub fn bounds(&self) -> Bounds {
         self.bounds.unwrap_or(Bounds::EMPTY)
+    }
+
+    /// The child index of each leaf position: `traverse` reports
+    /// positions, and `order()[position]` is the index given to `build`.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Hands the order over to a caller that stores its children in it
+    /// (so that positions are its indices), freeing the memory here.
+    pub fn take_order(&mut self) -> Vec<u32> {
+        std::mem::take(&mut self.order)
     }
 
     /// Writes the children of `tree` (up to four of them, taken from as
@@ -205,8 +218,9 @@ impl Bvh {
         }
     }
 
-    /// Calls `test(child, maxdist, stats)` for every child whose box the ray
-    /// crosses before `*maxdist`, nearest boxes first. Returns whether any
+    /// Calls `test(position, maxdist, stats)` for every entry whose box the
+    /// ray crosses before `*maxdist`, nearest boxes first, with its position
+    /// in leaf order (see `order`). Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
     /// that only ask whether something is in the way).
     pub fn traverse<const ANY: bool>(
@@ -271,8 +285,8 @@ impl Bvh {
                     break;
                 }
                 let s = p.child as usize;
-                for &item in &self.items[s..s + p.count as usize] {
-                    if test(item as usize, maxdist, stats) {
+                for position in s..s + p.count as usize {
+                    if test(position, maxdist, stats) {
                         if ANY {
                             return true;
                         }
@@ -439,6 +453,7 @@ mod tests {
         let mut stats = TraceStats::default();
         let mut tested = Vec::new();
         let hit = bvh.traverse::<false>(&ray, 0.0, &mut maxdist, &mut stats, |i, maxd, _| {
+            let i = bvh.order()[i] as usize;
             tested.push(i);
             let (t, _) = entries[i]
                 .1

@@ -66,19 +66,27 @@ pub struct Aggregate {
 }
 
 impl Aggregate {
-    pub fn new(children: Vec<Object>) -> Aggregate {
+    pub fn new(mut children: Vec<Object>) -> Aggregate {
         let mut bounded = Vec::new();
         let mut unbounded = Vec::new();
         for (i, c) in children.iter().enumerate() {
             match c.bounds {
                 Some(b) if b.is_finite() => bounded.push((i, b)),
-                _ => unbounded.push(i),
+                _ => unbounded.push(i as u32),
             }
         }
+        let mut bvh = Bvh::build(&bounded);
+        // Children are stored in the order the hierarchy's leaves list them,
+        // so that a leaf's children sit side by side in memory (and the
+        // hierarchy needs no index table); the unbounded ones follow.
+        let mut order = bvh.take_order();
+        let first_unbounded = order.len();
+        order.extend(&unbounded);
+        permute(&mut children, order);
         Aggregate {
-            bvh: Bvh::build(&bounded),
+            bvh,
+            unbounded: (first_unbounded..children.len()).collect(),
             children,
-            unbounded,
         }
     }
 
@@ -199,6 +207,24 @@ fn plain_prim<'c>(
         }
     }
     PlainPrim::Prim(p)
+}
+
+/// Reorders `items` in place so that `items[j]` is what was at
+/// `order[j]`; `order` must be a permutation of the positions.
+fn permute<T>(items: &mut [T], mut order: Vec<u32>) {
+    for start in 0..items.len() {
+        // Follow the cycle through `start`, marking each place done.
+        let mut k = start;
+        loop {
+            let next = order[k] as usize;
+            order[k] = k as u32;
+            if next == start || next == k {
+                break;
+            }
+            items.swap(k, next);
+            k = next;
+        }
+    }
 }
 
 /// Whether the ray enters or leaves the solid at the hit, as CSG decided it.
@@ -572,4 +598,64 @@ pub fn intersect<'a>(
     hits.push(obj);
     *maxdist = nmax / distfact;
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::sphere::Sphere;
+    use crate::math::{EPSILON, FAR_AWAY, Vec3, vec3};
+
+    #[test]
+    fn permute_follows_every_cycle() {
+        let mut items = vec!['a', 'b', 'c', 'd', 'e', 'f'];
+        // Cycles (0 1 2), (3 4) and the fixed point 5.
+        permute(&mut items, vec![1, 2, 0, 4, 3, 5]);
+        assert_eq!(items, vec!['b', 'c', 'a', 'e', 'd', 'f']);
+    }
+
+    /// Children reordered for the hierarchy still give the nearest hit a
+    /// plain walk over all of them finds, with the path to that child.
+    #[test]
+    fn aggregate_in_leaf_order_finds_the_nearest_child() {
+        let centres: Vec<Vec3> = (0..200)
+            .map(|i| {
+                let f = i as f64;
+                vec3((f * 0.37).sin() * 5.0, (f * 0.71).cos() * 5.0, (f * 0.13).sin() * 5.0)
+            })
+            .collect();
+        let make = || {
+            centres
+                .iter()
+                .map(|&c| Object::new(ObjKind::Prim(Prim::Sphere(Sphere::new(0.3, c).unwrap()))))
+                .collect::<Vec<_>>()
+        };
+        let plain = make();
+        let world = Object::new(ObjKind::Aggregate(Aggregate::new(make())));
+        let mut stats = TraceStats::default();
+        for k in 0..300 {
+            let f = k as f64;
+            let from = vec3(20.0 * (f * 0.3).cos(), 20.0 * (f * 0.3).sin(), (f * 0.05).sin() * 4.0);
+            let ray = Ray::new(from, (vec3(0.0, 0.0, 0.0) - from).normalized(), 0.0);
+            let brute = plain
+                .iter()
+                .filter_map(|o| match &o.kind {
+                    ObjKind::Prim(p) => p.intersect(&ray, EPSILON, FAR_AWAY),
+                    _ => None,
+                })
+                .fold(FAR_AWAY, f64::min);
+            let mut hits = HitList::new();
+            let mut maxdist = FAR_AWAY;
+            let hit = intersect(&world, &ray, &mut hits, EPSILON, &mut maxdist, &mut stats);
+            assert_eq!(hit, brute < FAR_AWAY);
+            assert_eq!(maxdist, if hit { brute } else { FAR_AWAY });
+            if hit {
+                let p = ray.at(maxdist);
+                let ObjKind::Prim(Prim::Sphere(s)) = &hits.node(0).kind else {
+                    panic!("the path starts at the sphere hit")
+                };
+                assert!((s.bounds().centroid() - p).length() < 0.3 + 1e-9);
+            }
+        }
+    }
 }

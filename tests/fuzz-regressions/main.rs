@@ -76,9 +76,7 @@ fn render(data: &[u8]) {
         .unwrap();
     let (frame, _) = pool.install(|| renderer.render_frame(settings.start_frame, &|_| {}));
     assert_eq!(frame.pixels.len(), frame.width * frame.height);
-    let Ok(pic) = frame_to_picture(&frame) else {
-        return;
-    };
+    let pic = frame_to_picture(frame);
     for format in [
         Format::Png,
         Format::Ppm,

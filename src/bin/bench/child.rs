@@ -120,7 +120,7 @@ pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, Str
     let render = render_start.elapsed();
 
     let write_start = Instant::now();
-    let picture = frame_to_picture(&frame)?;
+    let picture = frame_to_picture(frame);
     write_picture(png, Format::Png, &picture, &WriteOptions::default())?;
     let write = write_start.elapsed();
     let total = start.elapsed();
