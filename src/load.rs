@@ -2,7 +2,9 @@
 //! library user calls first.
 
 use crate::lang::cpp::{self, CppOptions, Preprocessed};
-use crate::lang::diag::Diagnostic;
+use std::sync::{Arc, OnceLock};
+
+use crate::lang::diag::{Diagnostic, Location};
 use crate::lang::lexer::{Pos, SourceMap};
 use crate::lang::parser::{self, ParseOptions, Parsed};
 
@@ -30,8 +32,42 @@ pub struct LoadOptions {
 }
 
 impl SourceMap for Preprocessed {
-    fn location(&self, pos: Pos) -> crate::lang::diag::Location {
+    fn location(&self, pos: Pos) -> Location {
         Preprocessed::location(self, pos.line, pos.col, pos.len)
+    }
+}
+
+/// Text parsed as it is, its lines those of the file `name`: no copy of
+/// it is made, and where its lines start is only worked out for the first
+/// message.
+struct Plain<'t> {
+    name: Arc<str>,
+    text: &'t str,
+    line_starts: OnceLock<Vec<usize>>,
+}
+
+impl SourceMap for Plain<'_> {
+    fn location(&self, pos: Pos) -> Location {
+        let starts = self.line_starts.get_or_init(|| {
+            std::iter::once(0)
+                .chain(self.text.match_indices('\n').map(|(i, _)| i + 1))
+                .collect()
+        });
+        let text = (pos.line as usize)
+            .checked_sub(1)
+            .and_then(|i| {
+                let start = *starts.get(i)?;
+                let end = starts.get(i + 1).copied().unwrap_or(self.text.len());
+                self.text.get(start..end)
+            })
+            .map(|l| l.trim_end_matches(['\n', '\r']).into());
+        Location {
+            file: self.name.clone(),
+            line: pos.line,
+            col: pos.col,
+            len: pos.len.max(1),
+            text,
+        }
     }
 }
 
@@ -52,13 +88,23 @@ fn nothing_to_preprocess(text: &str) -> bool {
 pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     // Editors on some systems start UTF-8 files with a byte-order mark.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let (pre, mut warnings) = match &opts.preprocessor {
+    let plain = match &opts.preprocessor {
         // Text with nothing for the preprocessor to do (no directive, no
         // `//` comment, no line splice, no predefined macro, no -D) is passed
         // through as is: generated scenes are often large and plain.
-        Preprocessor::Builtin(c) if c.defines.is_empty() && nothing_to_preprocess(text) => {
-            (Preprocessed::identity(name, text.to_string()), Vec::new())
-        }
+        Preprocessor::Builtin(c) => c.defines.is_empty() && nothing_to_preprocess(text),
+        Preprocessor::External(..) => false,
+        Preprocessor::Off => true,
+    };
+    if plain {
+        let map = Plain {
+            name: name.into(),
+            text,
+            line_starts: OnceLock::new(),
+        };
+        return parser::parse(text, &map, &opts.parse);
+    }
+    let (pre, mut warnings) = match &opts.preprocessor {
         Preprocessor::Builtin(c) => cpp::preprocess(name, text, c)?,
         Preprocessor::External(prog, c) => {
             if name == "-" {
@@ -72,7 +118,7 @@ pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, 
                 Vec::new(),
             )
         }
-        Preprocessor::Off => (Preprocessed::identity(name, text.to_string()), Vec::new()),
+        Preprocessor::Off => unreachable!("plain text is parsed above"),
     };
     let mut parsed = parser::parse(&pre.text, &pre, &opts.parse)?;
     warnings.append(&mut parsed.warnings);

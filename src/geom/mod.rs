@@ -133,8 +133,10 @@ pub enum Prim {
     Plane(Plane),
     Disc(Disc),
     Cylinder(Cylinder),
-    Cone(Cone),
-    Torus(Torus),
+    /// Boxed, as the torus: the two largest primitives would otherwise set
+    /// the size of every primitive of a million-triangle mesh.
+    Cone(Box<Cone>),
+    Torus(Box<Torus>),
     Blob(Blob),
     Triangle(Triangle),
     Polygon(Polygon),
@@ -170,11 +172,11 @@ impl Prim {
         if util::equal(base_radius, apex_radius) {
             Prim::cylinder(base_radius, base, apex)
         } else {
-            Cone::new(base_radius, base, apex_radius, apex).map(Prim::Cone)
+            Cone::new(base_radius, base, apex_radius, apex).map(|c| Prim::Cone(Box::new(c)))
         }
     }
     pub fn torus(swept: f64, tube: f64, pos: Vec3, norm: Vec3) -> Result<Prim, BuildError> {
-        Torus::new(swept, tube, pos, norm).map(Prim::Torus)
+        Torus::new(swept, tube, pos, norm).map(|t| Prim::Torus(Box::new(t)))
     }
     /// Balls in scene-file order.
     pub fn blob(threshold: f64, balls: &[MetaBall]) -> Result<Prim, BuildError> {

@@ -35,12 +35,11 @@ pub struct Triangle {
     pub p: [Vec3; 3],
     d: f64,
     axis: Axis,
-    /// Per vertex i: the projected coordinates of the next vertex and the
-    /// projected edge leaving it (edges divided by the dominant normal
-    /// component, signs folded in so that one formula serves every axis):
-    /// weight_i = eu[i] (q2 - pv[i]) - ev[i] (q1 - pu[i]).
-    pu: [f64; 3],
-    pv: [f64; 3],
+    /// Per vertex i: the projected edge leaving the next vertex (edges
+    /// divided by the dominant normal component, signs folded in so that
+    /// one formula serves every axis), with (pu, pv) that vertex projected:
+    /// weight_i = eu[i] (q2 - pv) - ev[i] (q1 - pu). The projected
+    /// vertices are not stored: a million-triangle mesh is smaller without.
     eu: [f64; 3],
     ev: [f64; 3],
     /// First scaled edge, rayshade's default dpdu.
@@ -138,16 +137,13 @@ impl Triangle {
             p,
             d,
             axis,
-            pu: [0.0; 3],
-            pv: [0.0; 3],
             eu: [0.0; 3],
             ev: [0.0; 3],
             e0: e[0],
             smooth,
         };
         for i in 0..3 {
-            let (j, ej) = (p[(i + 1) % 3], e[(i + 1) % 3]);
-            (tri.pu[i], tri.pv[i]) = tri.project(j);
+            let ej = e[(i + 1) % 3];
             // The Y-axis formula is the negation of the X/Z one: negated
             // factors give bit-identical results (IEEE negation is exact).
             (tri.eu[i], tri.ev[i]) = match axis {
@@ -163,7 +159,8 @@ impl Triangle {
     /// normalized: the three sum to 1 only up to rounding.
     #[inline(always)]
     fn bary_at(&self, q1: f64, q2: f64, i: usize) -> f64 {
-        self.eu[i] * (q2 - self.pv[i]) - self.ev[i] * (q1 - self.pu[i])
+        let (pu, pv) = self.project(self.p[(i + 1) % 3]);
+        self.eu[i] * (q2 - pv) - self.ev[i] * (q1 - pu)
     }
 
     #[inline(always)]

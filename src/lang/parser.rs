@@ -843,7 +843,7 @@ impl<'a> Parser<'a> {
                 None => x,
             }));
         }
-        obj.textures.extend(textures);
+        obj.add_textures(textures);
         obj.update_bounds();
         // The World adds one level above everything.
         if obj.depth() + 1 > MAX_MODEL_DEPTH {

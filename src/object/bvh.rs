@@ -62,16 +62,23 @@ impl Node {
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
     nodes: Vec<Node>,
-    /// The entries' child indices in leaf order: leaves refer to ranges of
-    /// positions in it. Emptied by `take_order`.
-    order: Vec<u32>,
+    /// Child indices, leaves refer to ranges of this.
+    items: Vec<u32>,
     bounds: Option<Bounds>,
 }
 
 struct BuildItem {
     index: u32,
     bounds: Bounds,
-    centroid: Vec3,
+}
+
+impl BuildItem {
+    /// Worked out when needed rather than stored: a million items are
+    /// 24 MB smaller, and the sums are cheap next to the memory traffic.
+    #[inline]
+    fn centroid(&self) -> Vec3 {
+        self.bounds.centroid()
+    }
 }
 
 /// A ray set up for box tests: near and far planes chosen by the signs of
@@ -143,12 +150,11 @@ impl Bvh {
             .map(|&(i, b)| BuildItem {
                 index: i as u32,
                 bounds: b,
-                centroid: b.centroid(),
             })
             .collect();
         let mut bvh = Bvh {
             nodes: Vec::with_capacity(items.len() / 2 + 1),
-            order: Vec::with_capacity(items.len()),
+            items: Vec::with_capacity(items.len()),
             bounds: None,
         };
         if items.is_empty() {
@@ -157,7 +163,7 @@ impl Bvh {
         // The tree is built with the halves of large nodes in parallel, then
         // laid out flat. Partitioning leaves the items in leaf order.
         let tree = build_subtree(&mut items, 0, 0);
-        bvh.order.extend(items.iter().map(|it| it.index));
+        bvh.items.extend(items.iter().map(|it| it.index));
         bvh.bounds = Some(*tree.bounds());
         bvh.nodes.push(Node::EMPTY);
         bvh.flatten(0, &tree);
@@ -166,18 +172,6 @@ impl Bvh {
 
     pub fn bounds(&self) -> Bounds {
         self.bounds.unwrap_or(Bounds::EMPTY)
-    }
-
-    /// The child index of each leaf position: `traverse` reports
-    /// positions, and `order()[position]` is the index given to `build`.
-    pub fn order(&self) -> &[u32] {
-        &self.order
-    }
-
-    /// Hands the order over to a caller that stores its children in it
-    /// (so that positions are its indices), freeing the memory here.
-    pub fn take_order(&mut self) -> Vec<u32> {
-        std::mem::take(&mut self.order)
     }
 
     /// Writes the children of `tree` (up to four of them, taken from as
@@ -218,9 +212,8 @@ impl Bvh {
         }
     }
 
-    /// Calls `test(position, maxdist, stats)` for every entry whose box the
-    /// ray crosses before `*maxdist`, nearest boxes first, with its position
-    /// in leaf order (see `order`). Returns whether any
+    /// Calls `test(child, maxdist, stats)` for every child whose box the ray
+    /// crosses before `*maxdist`, nearest boxes first. Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
     /// that only ask whether something is in the way).
     pub fn traverse<const ANY: bool>(
@@ -285,8 +278,8 @@ impl Bvh {
                     break;
                 }
                 let s = p.child as usize;
-                for position in s..s + p.count as usize {
-                    if test(position, maxdist, stats) {
+                for &item in &self.items[s..s + p.count as usize] {
+                    if test(item as usize, maxdist, stats) {
                         if ANY {
                             return true;
                         }
@@ -325,9 +318,15 @@ const PARALLEL_ITEMS: usize = 4096;
 /// Builds the subtree over `items`, which start at `offset` in the final
 /// item order.
 fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildNode {
-    let bounds = items
-        .iter()
-        .fold(Bounds::EMPTY, |b, it| b.union(&it.bounds));
+    // The box of the items and the box of their centroids, in one pass.
+    let (bounds, centroids) = items.iter().fold(
+        (Bounds::EMPTY, Bounds::EMPTY),
+        |(mut b, mut c), it| {
+            b = b.union(&it.bounds);
+            c.include(it.centroid());
+            (b, c)
+        },
+    );
     let leaf = BuildNode::Leaf {
         bounds,
         start: offset,
@@ -336,7 +335,7 @@ fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildN
     if items.len() <= MAX_LEAF {
         return leaf;
     }
-    let Some(mid) = choose_split(items, &bounds, depth) else {
+    let Some(mid) = choose_split(items, &bounds, &centroids, depth) else {
         return leaf;
     };
     let (l, r) = items.split_at_mut(mid);
@@ -357,13 +356,15 @@ fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildN
     }
 }
 
-/// Partitions `items` for a split and returns the size of the first part,
-/// or `None` when a leaf is cheaper.
-fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Option<usize> {
-    let cb = items.iter().fold(Bounds::EMPTY, |mut b, it| {
-        b.include(it.centroid);
-        b
-    });
+/// Partitions `items` (whose box is `bounds`, their centroids' `cb`) for a
+/// split and returns the size of the first part, or `None` when a leaf is
+/// cheaper.
+fn choose_split(
+    items: &mut [BuildItem],
+    bounds: &Bounds,
+    cb: &Bounds,
+    depth: usize,
+) -> Option<usize> {
     let ext = cb.max - cb.min;
     let axis = if ext.x >= ext.y && ext.x >= ext.z {
         0
@@ -375,7 +376,7 @@ fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Optio
     let median = |items: &mut [BuildItem]| {
         let mid = items.len() / 2;
         if ext[axis] > 0.0 {
-            items.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
+            items.select_nth_unstable_by(mid, |a, b| a.centroid()[axis].total_cmp(&b.centroid()[axis]));
         }
         Some(mid)
     };
@@ -391,7 +392,7 @@ fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Optio
     let scale = BINS as f64 / ext[axis];
     let bin_of = |c: Vec3| (((c[axis] - cb.min[axis]) * scale) as usize).min(BINS - 1);
     for it in items.iter() {
-        let b = bin_of(it.centroid);
+        let b = bin_of(it.centroid());
         bin_count[b] += 1;
         bin_bounds[b] = bin_bounds[b].union(&it.bounds);
     }
@@ -425,7 +426,7 @@ fn choose_split(items: &mut [BuildItem], bounds: &Bounds, depth: usize) -> Optio
     }
     let mut left = 0;
     for i in 0..items.len() {
-        if bin_of(items[i].centroid) <= best.1 {
+        if bin_of(items[i].centroid()) <= best.1 {
             items.swap(i, left);
             left += 1;
         }
@@ -453,7 +454,6 @@ mod tests {
         let mut stats = TraceStats::default();
         let mut tested = Vec::new();
         let hit = bvh.traverse::<false>(&ray, 0.0, &mut maxdist, &mut stats, |i, maxd, _| {
-            let i = bvh.order()[i] as usize;
             tested.push(i);
             let (t, _) = entries[i]
                 .1

@@ -33,7 +33,8 @@ pub struct Object {
     /// Boxed: most objects have none, and lists of millions of
     /// primitives should not pay for the space.
     pub xform: Option<Box<Xform>>,
-    pub textures: Vec<TextureInstance>,
+    /// Boxed for the same reason as `xform`; `None` when there are none.
+    textures: Option<Box<Vec<TextureInstance>>>,
     /// Bounds in the parent's space (after `xform`); `None` when unbounded
     /// (planes, or anything animated, whose extent changes with time).
     pub bounds: Option<Bounds>,
@@ -66,27 +67,19 @@ pub struct Aggregate {
 }
 
 impl Aggregate {
-    pub fn new(mut children: Vec<Object>) -> Aggregate {
+    pub fn new(children: Vec<Object>) -> Aggregate {
         let mut bounded = Vec::new();
         let mut unbounded = Vec::new();
         for (i, c) in children.iter().enumerate() {
             match c.bounds {
                 Some(b) if b.is_finite() => bounded.push((i, b)),
-                _ => unbounded.push(i as u32),
+                _ => unbounded.push(i),
             }
         }
-        let mut bvh = Bvh::build(&bounded);
-        // Children are stored in the order the hierarchy's leaves list them,
-        // so that a leaf's children sit side by side in memory (and the
-        // hierarchy needs no index table); the unbounded ones follow.
-        let mut order = bvh.take_order();
-        let first_unbounded = order.len();
-        order.extend(&unbounded);
-        permute(&mut children, order);
         Aggregate {
-            bvh,
-            unbounded: (first_unbounded..children.len()).collect(),
+            bvh: Bvh::build(&bounded),
             children,
+            unbounded,
         }
     }
 
@@ -207,24 +200,6 @@ fn plain_prim<'c>(
         }
     }
     PlainPrim::Prim(p)
-}
-
-/// Reorders `items` in place so that `items[j]` is what was at
-/// `order[j]`; `order` must be a permutation of the positions.
-fn permute<T>(items: &mut [T], mut order: Vec<u32>) {
-    for start in 0..items.len() {
-        // Follow the cycle through `start`, marking each place done.
-        let mut k = start;
-        loop {
-            let next = order[k] as usize;
-            order[k] = k as u32;
-            if next == start || next == k {
-                break;
-            }
-            items.swap(k, next);
-            k = next;
-        }
-    }
 }
 
 /// Whether the ray enters or leaves the solid at the hit, as CSG decided it.
@@ -366,7 +341,7 @@ impl Object {
             kind,
             surf: None,
             xform: None,
-            textures: Vec::new(),
+            textures: None,
             bounds: None,
             depth: 0,
             check_bounds: false,
@@ -424,6 +399,22 @@ impl Object {
                 ObjKind::Csg(_) | ObjKind::Instance(_) => true,
             };
         self.check_bounds = self.bounds.is_some() && worth_it;
+    }
+
+    /// The object's textures, in the order they are applied.
+    pub fn textures(&self) -> &[TextureInstance] {
+        self.textures.as_deref().map_or(&[], |t| t.as_slice())
+    }
+
+    /// Appends textures, applied after those already there.
+    pub fn add_textures(&mut self, more: Vec<TextureInstance>) {
+        if more.is_empty() {
+            return;
+        }
+        match &mut self.textures {
+            Some(t) => t.extend(more),
+            None => self.textures = Some(Box::new(more)),
+        }
     }
 
     /// How deep the tree below this object goes (1 for a primitive).
@@ -606,18 +597,10 @@ mod tests {
     use crate::geom::sphere::Sphere;
     use crate::math::{EPSILON, FAR_AWAY, Vec3, vec3};
 
-    #[test]
-    fn permute_follows_every_cycle() {
-        let mut items = vec!['a', 'b', 'c', 'd', 'e', 'f'];
-        // Cycles (0 1 2), (3 4) and the fixed point 5.
-        permute(&mut items, vec![1, 2, 0, 4, 3, 5]);
-        assert_eq!(items, vec!['b', 'c', 'a', 'e', 'd', 'f']);
-    }
-
-    /// Children reordered for the hierarchy still give the nearest hit a
+    /// The hierarchy over an aggregate's children gives the nearest hit a
     /// plain walk over all of them finds, with the path to that child.
     #[test]
-    fn aggregate_in_leaf_order_finds_the_nearest_child() {
+    fn aggregate_finds_the_nearest_child() {
         let centres: Vec<Vec3> = (0..200)
             .map(|i| {
                 let f = i as f64;

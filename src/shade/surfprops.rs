@@ -63,7 +63,7 @@ pub fn compute_surf_props(
     let mut texturing = false;
     let mut prim2world: Option<Transform> = None;
     for obj in hits.nodes().take(levels) {
-        texturing |= !obj.textures.is_empty();
+        texturing |= !obj.textures().is_empty();
         if let Some(t) = obj.transform_at(ray) {
             prim2world = Some(match prim2world {
                 Some(p) => p.then(&t),
@@ -121,7 +121,7 @@ pub fn compute_surf_props(
                 t.fwd.vector(model_ray.dir).normalized(),
             );
         }
-        if !obj.textures.is_empty() {
+        if !obj.textures().is_empty() {
             let mut pt = ShadePoint {
                 prim,
                 ray: model_ray,
@@ -137,7 +137,7 @@ pub fn compute_surf_props(
                 },
                 rng,
             };
-            texture::apply_sampled(&obj.textures, &mut pt, sample);
+            texture::apply_sampled(obj.textures(), &mut pt, sample);
             norm = pt.norm;
             gnorm = pt.gnorm;
             *surf = pt.surf;

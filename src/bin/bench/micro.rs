@@ -196,7 +196,7 @@ pub fn run(millions: f64) -> Vec<MicroResult> {
                 EPSILON,
                 &mut maxdist,
                 &mut stats,
-                |i, maxdist, _| match many[bvh.order()[i] as usize].intersect(r, EPSILON, *maxdist) {
+                |i, maxdist, _| match many[i].intersect(r, EPSILON, *maxdist) {
                     Some(t) => {
                         *maxdist = t;
                         true
@@ -325,7 +325,7 @@ mod tests {
                 EPSILON,
                 &mut maxdist,
                 &mut stats,
-                |i, m, _| match many[bvh.order()[i] as usize].intersect(&r, EPSILON, *m) {
+                |i, m, _| match many[i].intersect(&r, EPSILON, *m) {
                     Some(t) => {
                         *m = t;
                         true

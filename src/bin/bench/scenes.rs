@@ -24,7 +24,7 @@ pub struct Generated {
 }
 
 /// Scene names in the order of a default run.
-pub const NAMES: [&str; 9] = [
+pub const NAMES: [&str; 10] = [
     "balls",
     "gears",
     "mount",
@@ -34,6 +34,7 @@ pub const NAMES: [&str; 9] = [
     "tree",
     "spheres10k",
     "tris100k",
+    "terrain1m",
 ];
 
 /// Resolution of the SPD scenes (SPD's `screen 512 512`).
@@ -56,6 +57,7 @@ pub fn generate(name: &str, res: Option<u32>) -> Option<Generated> {
         "tree" => ("tree", tree(spd, 12)),
         "spheres10k" => ("spheres10k", spheres(flat, 10_000)),
         "tris100k" => ("tris100k", torus_mesh(flat, 250, 200)),
+        "terrain1m" => ("terrain1m", terrain(flat, 708, 707)),
         _ => return None,
     };
     Some(Generated { name, text, prims })
@@ -540,6 +542,34 @@ pub fn torus_mesh(res: u32, around: usize, tube: usize) -> (String, usize) {
     w.finish()
 }
 
+/// A flat list of about a million triangles: a fractal terrain of
+/// `nx` x `ny` cells, two triangles each, ten units across (small enough
+/// cells would be dropped as degenerate, as rayshade drops them).
+pub fn terrain(res: u32, nx: usize, ny: usize) -> (String, usize) {
+    let view = View {
+        eye: vec3(-16.0, 16.0, 17.0),
+        look: Vec3::ZERO,
+        up: Z_UP,
+        fov: 45.0,
+        res,
+        lights: vec![vec3(-100.0, -100.0, 100.0)],
+    };
+    let mut w = RayWriter::new("terrain1m (flat list of triangles)", &view);
+    let n = nx.max(ny).next_power_of_two();
+    let h = midpoint_heights(n, 4.0, 0.5, 11);
+    let s = 20.0 / nx.max(ny) as f64;
+    let at = |i: usize, j: usize| vec3(-10.0 + i as f64 * s, -10.0 + j as f64 * s, h[j * (n + 1) + i]);
+    w.surface("rock", &Surf::matte([0.5, 0.45, 0.35]));
+    for j in 0..ny {
+        for i in 0..nx {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            w.triangle("rock", [a, b, c]);
+            w.triangle("rock", [a, c, d]);
+        }
+    }
+    w.finish()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -634,6 +664,18 @@ mod tests {
         let t = gen_small("tris100k");
         assert_eq!(t.prims, 100_000);
         check_parses(&t);
+    }
+
+    #[test]
+    fn terrain_has_a_million_triangles_none_degenerate() {
+        let (text, prims) = terrain(64, 708, 707);
+        assert_eq!(prims, 708 * 707 * 2);
+        assert!(prims >= 1_000_000);
+        check_parses(&Generated {
+            name: "terrain1m",
+            text,
+            prims,
+        });
     }
 
     #[test]
