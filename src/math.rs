@@ -321,6 +321,7 @@ impl Bounds {
     ) -> Option<(f64, f64)> {
         let mut t0 = tmin;
         let mut t1 = tmax;
+        #[allow(clippy::needless_range_loop)] // the axis indexes four things
         for a in 0..3 {
             let mut near = (self.min[a] - ray.pos[a]) * inv[a];
             let mut far = (self.max[a] - ray.pos[a]) * inv[a];

@@ -34,6 +34,7 @@ pub struct Object {
     /// primitives should not pay for the space.
     pub xform: Option<Box<Xform>>,
     /// Boxed for the same reason as `xform`; `None` when there are none.
+    #[allow(clippy::box_collection)] // one pointer, not a Vec's three words
     textures: Option<Box<Vec<TextureInstance>>>,
     /// Bounds in the parent's space (after `xform`); `None` when unbounded
     /// (planes, or anything animated, whose extent changes with time).
