@@ -72,14 +72,13 @@ impl SourceMap for Plain<'_> {
 }
 
 fn nothing_to_preprocess(text: &str) -> bool {
-    // One pass over the bytes: scenes to which this applies can be large.
-    let b = text.as_bytes();
-    !b.iter().enumerate().any(|(i, &c)| match c {
-        b'#' => true,
-        b'/' | b'_' => b.get(i + 1) == Some(&c),
-        b'\\' => matches!(b.get(i + 1), Some(b'\n' | b'\r')),
-        _ => false,
-    })
+    // Scenes to which this applies can be large: each search is a fast
+    // scan for one byte or a short pattern.
+    !(text.contains('#')
+        || text.contains("//")
+        || text.contains("__")
+        || text.contains("\\\n")
+        || text.contains("\\\r"))
 }
 
 /// Preprocesses and parses scene `text`; `name` is the file name used in

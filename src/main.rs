@@ -94,7 +94,7 @@ fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
             ("-".to_string(), b)
         }
     };
-    let (text, warning) = rayshade::lang::cpp::decode_lossy(&name, &bytes);
+    let (text, warning) = rayshade::lang::cpp::decode_lossy_owned(&name, bytes);
     if let (Some(w), false) = (warning, opts.quiet) {
         eprintln!("rayshade: {w}");
     }
@@ -108,7 +108,9 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         preprocessor: opts.preprocessor.clone(),
         parse: opts.parse.clone(),
     };
-    let parsed = load_scene(&name, &text, &load).map_err(Failure::scene)?;
+    // Never dropped: the process ends soon after the render, and freeing
+    // a million objects one by one would only delay that.
+    let parsed = std::mem::ManuallyDrop::new(load_scene(&name, &text, &load).map_err(Failure::scene)?);
     let quiet = opts.quiet || parsed.scene.settings.report.quiet;
     if !quiet {
         for w in &parsed.warnings {

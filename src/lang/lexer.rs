@@ -55,6 +55,46 @@ pub trait SourceMap {
     fn location(&self, pos: Pos) -> Location;
 }
 
+/// Exact powers of ten: every one up to 1e22 is a double.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// The value of a plain decimal (`123`, `0.49859`, `.5`) with at most 15
+/// significant digits and 22 after the point, or `None` for anything else
+/// (exponents, longer numbers). The digits as an integer and the power of
+/// ten are then both exact doubles, so one division rounds correctly, as
+/// the full parser would: this is the common case of generated scenes,
+/// several times faster.
+fn short_decimal(s: &[u8]) -> Option<f64> {
+    let mut mantissa: u64 = 0;
+    let mut digits = 0;
+    let mut significant = 0;
+    let mut point = None;
+    for (i, &c) in s.iter().enumerate() {
+        match c {
+            b'0'..=b'9' => {
+                mantissa = mantissa * 10 + u64::from(c - b'0');
+                digits += 1;
+                if mantissa != 0 {
+                    significant += 1;
+                    if significant > 15 {
+                        return None;
+                    }
+                }
+            }
+            b'.' if point.is_none() => point = Some(i),
+            _ => return None,
+        }
+    }
+    let fraction = point.map_or(0, |dot| s.len() - dot - 1);
+    if digits == 0 || fraction >= POW10.len() {
+        return None;
+    }
+    Some(mantissa as f64 / POW10[fraction])
+}
+
 pub struct Lexer<'a> {
     text: &'a str,
     src: &'a [u8],
@@ -234,7 +274,8 @@ impl<'a> Lexer<'a> {
         }
         // Digits, `.`, `e` and signs only: a slice on character boundaries.
         // `1.` parses in Rust too; the forms above are all valid floats.
-        Tok::Num(self.text[start..self.i].parse().unwrap_or(0.0))
+        let digits = &self.text[start..self.i];
+        Tok::Num(short_decimal(digits.as_bytes()).unwrap_or_else(|| digits.parse().unwrap_or(0.0)))
     }
 
     /// A name, or a file name when it contains `/`. Returns `None` when the
@@ -412,6 +453,50 @@ mod tests {
             "1e+",
         ] {
             let _ = Lexer::new(s, &NoMap).tokenize();
+        }
+    }
+}
+
+#[cfg(test)]
+mod number_tests {
+    use super::short_decimal;
+
+    /// The fast path gives exactly what the full parser gives.
+    #[test]
+    fn short_decimals_parse_as_the_standard_parser_does() {
+        let mut cases: Vec<String> = [
+            "0", "1", "12", "0.5", ".5", "5.", "0.49859", "3.14159265358979", "123456789012345",
+            "0.000000000000001", "1.7976931348623", "0.1", "0.2", "0.3", "9.99999999999999",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        // Pseudo-random decimals of every length and point position.
+        let mut x: u64 = 12345;
+        for _ in 0..20_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let len = 1 + (x >> 60) as usize % 15;
+            let digits: String = (0..len)
+                .map(|k| char::from(b'0' + ((x >> (k * 4 % 56)) % 10) as u8))
+                .collect();
+            let dot = (x >> 8) as usize % (len + 1);
+            cases.push(format!("{}.{}", &digits[..dot], &digits[dot..]));
+        }
+        for s in &cases {
+            let want: f64 = s.parse().unwrap();
+            assert_eq!(short_decimal(s.as_bytes()), Some(want), "{s}");
+        }
+        // Left to the full parser.
+        for s in [
+            "1e5",
+            "1234567890123456",
+            "123456789012345678901234567890",
+            "1.2.3",
+            "",
+            ".",
+            "0.00000000000000000000001",
+        ] {
+            assert_eq!(short_decimal(s.as_bytes()), None, "{s}");
         }
     }
 }

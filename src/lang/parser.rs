@@ -273,7 +273,7 @@ impl<'a> Parser<'a> {
     }
 
     fn anim_expr_unchecked(&mut self, ctx: &str) -> PResult<Expr> {
-        match self.peek().clone() {
+        match *self.peek() {
             Tok::Num(v) => {
                 self.bump();
                 Ok(Expr::Num(v))
@@ -281,10 +281,11 @@ impl<'a> Parser<'a> {
             Tok::Punct(s @ ('-' | '+')) => {
                 let pos = self.pos();
                 self.bump();
-                let e = match self.peek().clone() {
+                let e = match *self.peek() {
                     Tok::Num(v) => {
                         self.bump();
-                        Expr::Num(v)
+                        // A signed number, the common case, needs no tree.
+                        return Ok(Expr::Num(if s == '-' { -v } else { v }));
                     }
                     Tok::Punct('(') => self.paren_expr()?,
                     _ => return Err(self.err_at(pos, format!("expected a number after `{s}`"))),

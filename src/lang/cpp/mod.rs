@@ -195,6 +195,15 @@ pub fn parse_cpp_args(args: &str) -> Result<CppOptions, String> {
     Ok(opts)
 }
 
+/// `decode_lossy` taking the bytes: valid UTF-8, the usual case, becomes
+/// the text without a copy.
+pub fn decode_lossy_owned(name: &str, bytes: Vec<u8>) -> (String, Option<Diagnostic>) {
+    match String::from_utf8(bytes) {
+        Ok(text) => (text, None),
+        Err(e) => decode_lossy(name, e.as_bytes()),
+    }
+}
+
 /// Decode file bytes, replacing invalid UTF-8 by U+FFFD; the warning (if
 /// any) points at the first line that held invalid bytes.
 pub fn decode_lossy(name: &str, bytes: &[u8]) -> (String, Option<Diagnostic>) {
