@@ -110,7 +110,8 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     };
     // Never dropped: the process ends soon after the render, and freeing
     // a million objects one by one would only delay that.
-    let parsed = std::mem::ManuallyDrop::new(load_scene(&name, &text, &load).map_err(Failure::scene)?);
+    let parsed =
+        std::mem::ManuallyDrop::new(load_scene(&name, &text, &load).map_err(Failure::scene)?);
     let quiet = opts.quiet || parsed.scene.settings.report.quiet;
     if !quiet {
         for w in &parsed.warnings {
@@ -318,13 +319,12 @@ fn save_interrupted(
     };
     let frame_file = rayshade::image::frame_path(out, ck.frame as usize, nframes);
     let pic = picture(ck.partial_frame(), opts.samplemap);
-    let saved = rayshade::image::write_picture(&frame_file, format, &pic, wopts)
-        .and_then(|()| {
-            let state = checkpoint::encode(ck, fingerprint);
-            rayshade::image::write_atomically(&checkpoint::resume_path(out), |f| {
-                f.write_all(&state).map_err(|e| e.to_string())
-            })
-        });
+    let saved = rayshade::image::write_picture(&frame_file, format, &pic, wopts).and_then(|()| {
+        let state = checkpoint::encode(ck, fingerprint);
+        rayshade::image::write_atomically(&checkpoint::resume_path(out), |f| {
+            f.write_all(&state).map_err(|e| e.to_string())
+        })
+    });
     match saved {
         Ok(()) => Failure {
             message: format!(

@@ -28,12 +28,12 @@ fn io_err(e: std::io::Error) -> String {
 pub(crate) fn png(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Result<(), String> {
     let (w, h) = dims(pic)?;
     let q = Quantizer::new(opts.gamma);
-    let (bytes, color) = if opts.alpha {
-        let b: Vec<u8> = pic.pixels.iter().flat_map(|p| q.rgba(p)).collect();
-        (b, ExtendedColorType::Rgba8)
+    let mut bytes = Vec::new();
+    q.extend_bytes(&mut bytes, &pic.pixels, opts.alpha);
+    let color = if opts.alpha {
+        ExtendedColorType::Rgba8
     } else {
-        let b: Vec<u8> = pic.pixels.iter().flat_map(|p| q.rgb(p)).collect();
-        (b, ExtendedColorType::Rgb8)
+        ExtendedColorType::Rgb8
     };
     PngEncoder::new(out)
         .write_image(&bytes, w, h, color)
@@ -45,7 +45,7 @@ pub(crate) fn ppm(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Re
     dims(pic)?;
     let q = Quantizer::new(opts.gamma);
     let mut buf = format!("P6\n{} {}\n255\n", pic.width, pic.height).into_bytes();
-    buf.extend(pic.pixels.iter().flat_map(|p| q.rgb(p)));
+    q.extend_bytes(&mut buf, &pic.pixels, false);
     out.write_all(&buf).map_err(io_err)
 }
 
@@ -58,7 +58,7 @@ pub(crate) fn mtv(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Re
     let mut buf = format!("{} {}\n", pic.width, pic.height).into_bytes();
     buf.reserve(pic.width * pic.height * 3);
     for y in (0..pic.height).rev() {
-        buf.extend(pic.row(y).iter().flat_map(|p| q.rgb(p)));
+        q.extend_bytes(&mut buf, pic.row(y), false);
     }
     out.write_all(&buf).map_err(io_err)
 }

@@ -74,6 +74,20 @@ impl Quantizer {
         [self.color(px[0]), self.color(px[1]), self.color(px[2])]
     }
 
+    /// Appends the bytes of `pixels` to `out`: RGB, or RGBA with `alpha`.
+    /// Written as a plain loop into reserved space, which is several times
+    /// quicker than collecting a flattened iterator.
+    pub fn extend_bytes(&self, out: &mut Vec<u8>, pixels: &[[f64; 4]], alpha: bool) {
+        out.reserve(pixels.len() * if alpha { 4 } else { 3 });
+        for p in pixels {
+            if alpha {
+                out.extend_from_slice(&self.rgba(p));
+            } else {
+                out.extend_from_slice(&self.rgb(p));
+            }
+        }
+    }
+
     /// Colour bytes followed by the alpha byte.
     pub fn rgba(&self, px: &[f64; 4]) -> [u8; 4] {
         [

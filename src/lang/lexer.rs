@@ -465,8 +465,21 @@ mod number_tests {
     #[test]
     fn short_decimals_parse_as_the_standard_parser_does() {
         let mut cases: Vec<String> = [
-            "0", "1", "12", "0.5", ".5", "5.", "0.49859", "3.14159265358979", "123456789012345",
-            "0.000000000000001", "1.7976931348623", "0.1", "0.2", "0.3", "9.99999999999999",
+            "0",
+            "1",
+            "12",
+            "0.5",
+            ".5",
+            "5.",
+            "0.49859",
+            "3.14159265358979",
+            "123456789012345",
+            "0.000000000000001",
+            "1.7976931348623",
+            "0.1",
+            "0.2",
+            "0.3",
+            "9.99999999999999",
         ]
         .iter()
         .map(|s| s.to_string())
@@ -474,7 +487,9 @@ mod number_tests {
         // Pseudo-random decimals of every length and point position.
         let mut x: u64 = 12345;
         for _ in 0..20_000 {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let len = 1 + (x >> 60) as usize % 15;
             let digits: String = (0..len)
                 .map(|k| char::from(b'0' + ((x >> (k * 4 % 56)) % 10) as u8))

@@ -90,8 +90,7 @@ struct BoxRay {
 }
 
 impl BoxRay {
-    fn new(ray: &Ray) -> BoxRay {
-        let inv = ray.inv_dir();
+    fn new(ray: &Ray, inv: [f64; 3]) -> BoxRay {
         BoxRay {
             org: [ray.pos.x, ray.pos.y, ray.pos.z],
             neg: inv.map(|i| i < 0.0),
@@ -185,7 +184,11 @@ impl Bvh {
                 .iter()
                 .enumerate()
                 .filter(|(_, n)| matches!(n, BuildNode::Split { .. }))
-                .max_by(|a, b| a.1.bounds().surface_area().total_cmp(&b.1.bounds().surface_area()))
+                .max_by(|a, b| {
+                    a.1.bounds()
+                        .surface_area()
+                        .total_cmp(&b.1.bounds().surface_area())
+                })
                 .map(|(i, _)| i);
             let Some(i) = widest else { break };
             let BuildNode::Split { children, .. } = lanes[i] else {
@@ -213,12 +216,14 @@ impl Bvh {
     }
 
     /// Calls `test(child, maxdist, stats)` for every child whose box the ray
-    /// crosses before `*maxdist`, nearest boxes first. Returns whether any
+    /// crosses before `*maxdist`, nearest boxes first. `inv` is
+    /// `ray.inv_dir()`, which callers often need for their own tests too. Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
     /// that only ask whether something is in the way).
     pub fn traverse<const ANY: bool>(
         &self,
         ray: &Ray,
+        inv: [f64; 3],
         mindist: f64,
         maxdist: &mut f64,
         stats: &mut TraceStats,
@@ -227,7 +232,7 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
-        let br = BoxRay::new(ray);
+        let br = BoxRay::new(ray, inv);
         // Children still to visit, farthest at the bottom; left
         // uninitialized, as zeroing would cost more than a short traversal.
         let mut stack = [MaybeUninit::<Pending>::uninit(); STACK_SIZE];
@@ -319,14 +324,14 @@ const PARALLEL_ITEMS: usize = 4096;
 /// item order.
 fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildNode {
     // The box of the items and the box of their centroids, in one pass.
-    let (bounds, centroids) = items.iter().fold(
-        (Bounds::EMPTY, Bounds::EMPTY),
-        |(mut b, mut c), it| {
-            b = b.union(&it.bounds);
-            c.include(it.centroid());
-            (b, c)
-        },
-    );
+    let (bounds, centroids) =
+        items
+            .iter()
+            .fold((Bounds::EMPTY, Bounds::EMPTY), |(mut b, mut c), it| {
+                b = b.union(&it.bounds);
+                c.include(it.centroid());
+                (b, c)
+            });
     let leaf = BuildNode::Leaf {
         bounds,
         start: offset,
@@ -376,7 +381,9 @@ fn choose_split(
     let median = |items: &mut [BuildItem]| {
         let mid = items.len() / 2;
         if ext[axis] > 0.0 {
-            items.select_nth_unstable_by(mid, |a, b| a.centroid()[axis].total_cmp(&b.centroid()[axis]));
+            items.select_nth_unstable_by(mid, |a, b| {
+                a.centroid()[axis].total_cmp(&b.centroid()[axis])
+            });
         }
         Some(mid)
     };
@@ -453,19 +460,26 @@ mod tests {
         let mut maxdist = 1e9;
         let mut stats = TraceStats::default();
         let mut tested = Vec::new();
-        let hit = bvh.traverse::<false>(&ray, 0.0, &mut maxdist, &mut stats, |i, maxd, _| {
-            tested.push(i);
-            let (t, _) = entries[i]
-                .1
-                .ray_interval(&ray, 0.0, *maxd)
-                .unwrap_or((f64::INFINITY, 0.0));
-            if t < *maxd {
-                *maxd = t;
-                true
-            } else {
-                false
-            }
-        });
+        let hit = bvh.traverse::<false>(
+            &ray,
+            ray.inv_dir(),
+            0.0,
+            &mut maxdist,
+            &mut stats,
+            |i, maxd, _| {
+                tested.push(i);
+                let (t, _) = entries[i]
+                    .1
+                    .ray_interval(&ray, 0.0, *maxd)
+                    .unwrap_or((f64::INFINITY, 0.0));
+                if t < *maxd {
+                    *maxd = t;
+                    true
+                } else {
+                    false
+                }
+            },
+        );
         assert!(hit);
         assert_eq!(maxdist, 9.5);
         // Ordered traversal with early exit tests only a few leaves.
@@ -479,6 +493,7 @@ mod tests {
         let mut m = 1e9;
         assert!(!bvh.traverse::<false>(
             &ray,
+            ray.inv_dir(),
             0.0,
             &mut m,
             &mut TraceStats::default(),
@@ -488,10 +503,17 @@ mod tests {
         let bvh = Bvh::build(&same);
         let mut count = 0;
         let ray = Ray::new(vec3(-5.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0), 0.0);
-        bvh.traverse::<false>(&ray, 0.0, &mut m, &mut TraceStats::default(), |_, _, _| {
-            count += 1;
-            false
-        });
+        bvh.traverse::<false>(
+            &ray,
+            ray.inv_dir(),
+            0.0,
+            &mut m,
+            &mut TraceStats::default(),
+            |_, _, _| {
+                count += 1;
+                false
+            },
+        );
         assert_eq!(count, 50);
     }
 }

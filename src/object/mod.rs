@@ -106,26 +106,26 @@ impl Aggregate {
         }
         let children = &self.children;
         let inv = ray.inv_dir();
-        hit |= self
-            .bvh
-            .traverse::<false>(ray, mindist, maxdist, stats, |i, maxdist, stats| {
-                let child = &children[i];
-                match plain_prim(child, ray, &inv, mindist, *maxdist, stats) {
-                    PlainPrim::Missed => false,
-                    PlainPrim::Prim(p) => {
-                        stats.prim_tests += 1;
-                        let Some(d) = p.intersect(ray, mindist, *maxdist) else {
-                            return false;
-                        };
-                        stats.prim_hits += 1;
-                        *maxdist = d;
-                        hits.start_at_prim(ray, mindist, d);
-                        hits.push(child);
-                        true
+        hit |=
+            self.bvh
+                .traverse::<false>(ray, inv, mindist, maxdist, stats, |i, maxdist, stats| {
+                    let child = &children[i];
+                    match plain_prim(child, ray, &inv, mindist, *maxdist, stats) {
+                        PlainPrim::Missed => false,
+                        PlainPrim::Prim(p) => {
+                            stats.prim_tests += 1;
+                            let Some(d) = p.intersect(ray, mindist, *maxdist) else {
+                                return false;
+                            };
+                            stats.prim_hits += 1;
+                            *maxdist = d;
+                            hits.start_at_prim(ray, mindist, d);
+                            hits.push(child);
+                            true
+                        }
+                        PlainPrim::Other => intersect(child, ray, hits, mindist, maxdist, stats),
                     }
-                    PlainPrim::Other => intersect(child, ray, hits, mindist, maxdist, stats),
-                }
-            });
+                });
         hit
     }
 
@@ -146,7 +146,7 @@ impl Aggregate {
         let children = &self.children;
         let inv = ray.inv_dir();
         self.bvh
-            .traverse::<true>(ray, mindist, &mut m, stats, |i, maxdist, stats| {
+            .traverse::<true>(ray, inv, mindist, &mut m, stats, |i, maxdist, stats| {
                 let child = &children[i];
                 match plain_prim(child, ray, &inv, mindist, *maxdist, stats) {
                     PlainPrim::Missed => false,
@@ -605,7 +605,11 @@ mod tests {
         let centres: Vec<Vec3> = (0..200)
             .map(|i| {
                 let f = i as f64;
-                vec3((f * 0.37).sin() * 5.0, (f * 0.71).cos() * 5.0, (f * 0.13).sin() * 5.0)
+                vec3(
+                    (f * 0.37).sin() * 5.0,
+                    (f * 0.71).cos() * 5.0,
+                    (f * 0.13).sin() * 5.0,
+                )
             })
             .collect();
         let make = || {
@@ -619,7 +623,11 @@ mod tests {
         let mut stats = TraceStats::default();
         for k in 0..300 {
             let f = k as f64;
-            let from = vec3(20.0 * (f * 0.3).cos(), 20.0 * (f * 0.3).sin(), (f * 0.05).sin() * 4.0);
+            let from = vec3(
+                20.0 * (f * 0.3).cos(),
+                20.0 * (f * 0.3).sin(),
+                (f * 0.05).sin() * 4.0,
+            );
             let ray = Ray::new(from, (vec3(0.0, 0.0, 0.0) - from).normalized(), 0.0);
             let brute = plain
                 .iter()

@@ -137,7 +137,9 @@ pub fn decode(
         states.push(match c {
             0 => PixState::Todo,
             1 => PixState::Super,
-            s => PixState::Single(u8::try_from(s - 2).map_err(|_| "a pixel state is out of range")?),
+            s => {
+                PixState::Single(u8::try_from(s - 2).map_err(|_| "a pixel state is out of range")?)
+            }
         });
     }
     let len = r.u64()? as usize;

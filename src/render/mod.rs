@@ -314,7 +314,9 @@ impl<'s> Renderer<'s> {
                     || self.worker(&total),
                     |wk, (y, (pixels, states))| {
                         let mut finished = 0;
-                        for (x, (pix, state)) in pixels.iter_mut().zip(states.iter_mut()).enumerate() {
+                        for (x, (pix, state)) in
+                            pixels.iter_mut().zip(states.iter_mut()).enumerate()
+                        {
                             if *state != PixState::Todo {
                                 continue;
                             }

@@ -193,6 +193,7 @@ pub fn run(millions: f64) -> Vec<MicroResult> {
             let mut maxdist = FAR_AWAY;
             bvh.traverse::<false>(
                 r,
+                r.inv_dir(),
                 EPSILON,
                 &mut maxdist,
                 &mut stats,
@@ -322,6 +323,7 @@ mod tests {
             let mut maxdist = FAR_AWAY;
             bvh.traverse::<false>(
                 &r,
+                r.inv_dir(),
                 EPSILON,
                 &mut maxdist,
                 &mut stats,

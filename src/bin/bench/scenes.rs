@@ -558,7 +558,13 @@ pub fn terrain(res: u32, nx: usize, ny: usize) -> (String, usize) {
     let n = nx.max(ny).next_power_of_two();
     let h = midpoint_heights(n, 4.0, 0.5, 11);
     let s = 20.0 / nx.max(ny) as f64;
-    let at = |i: usize, j: usize| vec3(-10.0 + i as f64 * s, -10.0 + j as f64 * s, h[j * (n + 1) + i]);
+    let at = |i: usize, j: usize| {
+        vec3(
+            -10.0 + i as f64 * s,
+            -10.0 + j as f64 * s,
+            h[j * (n + 1) + i],
+        )
+    };
     w.surface("rock", &Surf::matte([0.5, 0.45, 0.35]));
     for j in 0..ny {
         for i in 0..nx {
