@@ -380,6 +380,28 @@ impl<'s> Shader<'s> {
             }
             return Some(color);
         }
+        // Some objects let light through, so the hits must in general be
+        // walked in order. But whatever lies in front of an opaque object,
+        // the light does not get past it; and with nothing on the way it
+        // arrives whole. So any hit settles both cases, and only a hit on a
+        // transparent object needs the walk.
+        let mut first = HitList::new();
+        if !occluded(
+            &self.scene.world,
+            ray,
+            &mut first,
+            SHADOW_EPSILON,
+            dist,
+            &mut ctx.stats.trace,
+        ) {
+            return Some(color);
+        }
+        if shading_surface(&first).transp < EPSILON {
+            ctx.stats.shadow_hits += 1;
+            ctx.cache
+                .set(which.index, which.depth, Occluder::from_hits(&first));
+            return None;
+        }
         let Some((mut hits, mut s)) = self.trace(ray, SHADOW_EPSILON, dist, ctx.stats) else {
             return Some(color);
         };
