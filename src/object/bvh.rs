@@ -102,6 +102,70 @@ impl BoxRay {
     /// infinity where the ray misses it.
     #[inline(always)]
     fn enter(&self, n: &Node, tmin: f64, tmax: f64) -> [f64; WIDTH] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.enter_sse2(n, tmin, tmax)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self.enter_scalar(n, tmin, tmax)
+        }
+    }
+
+    /// `enter_scalar` two lanes at a time with SSE2, which every x86-64
+    /// processor has (the compiler leaves most of the scalar loops
+    /// scalar). The instructions are chosen to give the very same results,
+    /// NaN included: `max`/`min` return their second operand when either is
+    /// NaN, which keeps the interval as the scalar comparisons do.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn enter_sse2(&self, n: &Node, tmin: f64, tmax: f64) -> [f64; WIDTH] {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64; the loads and stores stay within
+        // the four-element arrays they are made from.
+        unsafe {
+            let (mut t0a, mut t0b) = (_mm_set1_pd(tmin), _mm_set1_pd(tmin));
+            let (mut t1a, mut t1b) = (_mm_set1_pd(tmax), _mm_set1_pd(tmax));
+            for a in 0..3 {
+                let (near, far) = if self.neg[a] {
+                    (&n.hi[a], &n.lo[a])
+                } else {
+                    (&n.lo[a], &n.hi[a])
+                };
+                let o = _mm_set1_pd(self.org[a]);
+                let iv = _mm_set1_pd(self.inv[a]);
+                let tna = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr()), o), iv);
+                let tnb = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr().add(2)), o), iv);
+                let tfa = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(far.as_ptr()), o), iv);
+                let tfb = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(far.as_ptr().add(2)), o), iv);
+                t0a = _mm_max_pd(tna, t0a);
+                t0b = _mm_max_pd(tnb, t0b);
+                t1a = _mm_min_pd(tfa, t1a);
+                t1b = _mm_min_pd(tfb, t1b);
+            }
+            let abs = _mm_castsi128_pd(_mm_set1_epi64x(i64::MAX));
+            let (one, eps, inf) = (
+                _mm_set1_pd(1.0),
+                _mm_set1_pd(1e-9),
+                _mm_set1_pd(f64::INFINITY),
+            );
+            let hit = |t0: __m128d, t1: __m128d| {
+                let pad = _mm_mul_pd(eps, _mm_add_pd(one, _mm_and_pd(t1, abs)));
+                let inside = _mm_cmple_pd(t0, _mm_add_pd(t1, pad));
+                _mm_or_pd(_mm_and_pd(inside, t0), _mm_andnot_pd(inside, inf))
+            };
+            let mut out = [0.0; WIDTH];
+            _mm_storeu_pd(out.as_mut_ptr(), hit(t0a, t1a));
+            _mm_storeu_pd(out.as_mut_ptr().add(2), hit(t0b, t1b));
+            out
+        }
+    }
+
+    /// The box test written plainly, lane by lane: the definition the
+    /// vector version follows, and the one used elsewhere.
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+    #[inline(always)]
+    fn enter_scalar(&self, n: &Node, tmin: f64, tmax: f64) -> [f64; WIDTH] {
         let mut t0 = [tmin; WIDTH];
         let mut t1 = [tmax; WIDTH];
         for a in 0..3 {
@@ -484,6 +548,50 @@ mod tests {
         assert_eq!(maxdist, 9.5);
         // Ordered traversal with early exit tests only a few leaves.
         assert!(tested.len() <= 8, "tested {} children", tested.len());
+    }
+
+    /// The vector box test agrees bit for bit with the scalar one,
+    /// including rays along the axes (infinite reciprocals, NaN products),
+    /// rays starting on a face, and empty lanes.
+    #[test]
+    fn vector_box_test_matches_scalar() {
+        let mut node = Node::EMPTY;
+        let boxes = [
+            Bounds::new(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0)),
+            Bounds::new(vec3(-2.0, 0.5, -1.0), vec3(-1.0, 0.5, 3.0)),
+            Bounds::new(vec3(0.25, -3.0, 0.0), vec3(0.75, 3.0, 0.0)),
+        ];
+        for (lane, b) in boxes.iter().enumerate() {
+            node.set_lane(lane, b, lane as u32, 1);
+        }
+        let values = [-2.0, -1.0, -0.5, 0.0, 0.25, 0.5, 1.0, 3.0];
+        let dirs = [-1.0, -0.3, 0.0, -0.0, 0.7, 1.0];
+        let mut checked = 0;
+        for &x in &values {
+            for &y in &values {
+                for &z in &[0.0, 0.5, 4.0] {
+                    for &dx in &dirs {
+                        for &dy in &dirs {
+                            for &dz in &dirs {
+                                let dir = vec3(dx, dy, dz);
+                                if dir == Vec3::ZERO {
+                                    continue;
+                                }
+                                let ray = Ray::new(vec3(x, y, z), dir, 0.0);
+                                let br = BoxRay::new(&ray, ray.inv_dir());
+                                for (tmin, tmax) in [(0.0, 1e9), (1e-3, 2.0)] {
+                                    let v = br.enter(&node, tmin, tmax);
+                                    let s = br.enter_scalar(&node, tmin, tmax);
+                                    assert_eq!(v.map(f64::to_bits), s.map(f64::to_bits), "{ray:?}");
+                                    checked += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 10_000);
     }
 
     #[test]
