@@ -322,13 +322,21 @@ impl Bvh {
                     k += 1;
                 }
             }
-            for &l in &order[..k] {
+            // The nearest child, when it is a node, is visited next without
+            // a trip through the stack.
+            let direct = k > 0 && n.count[order[k - 1]] == 0;
+            let pushed = if direct { k - 1 } else { k };
+            for &l in &order[..pushed] {
                 stack[sp] = MaybeUninit::new(Pending {
                     child: n.child[l],
                     count: n.count[l],
                     tnear: t[l],
                 });
                 sp += 1;
+            }
+            if direct {
+                node = n.child[order[k - 1]] as usize;
+                continue;
             }
             // Pop, skipping children that now start beyond the closest hit
             // and testing leaves' items, until a node is to be visited.
