@@ -113,25 +113,27 @@ impl<'s> Shader<'s> {
         }
     }
 
-    /// Nearest hit of `ray` in the world beyond `mindist`.
+    /// Distance to the nearest hit of `ray` in the world beyond `mindist`,
+    /// with its path in `hits` (filled in place: a hit list is large, and
+    /// every ray makes one).
     pub fn trace(
         &self,
         ray: &Ray,
         mindist: f64,
         maxdist: f64,
         stats: &mut ShadeStats,
-    ) -> Option<(HitList<'s>, f64)> {
-        let mut hits = HitList::new();
+        hits: &mut HitList<'s>,
+    ) -> Option<f64> {
         let mut dist = maxdist;
         intersect(
             &self.scene.world,
             ray,
-            &mut hits,
+            hits,
             mindist,
             &mut dist,
             &mut stats.trace,
         )
-        .then_some((hits, dist))
+        .then_some(dist)
     }
 
     /// The colour seen along `ray` (rayshade's TraceRay + ShadeRay), with
@@ -143,31 +145,33 @@ impl<'s> Shader<'s> {
         contrib: Color,
         ctx: &mut ShadeCtx<'_, 's>,
     ) -> (Color, bool) {
-        let hit = self.trace(ray, EPSILON, FAR_AWAY, ctx.stats);
-        let hit_any = hit.is_some();
-        (self.shade_ray(hit, ray, info, contrib, ctx), hit_any)
+        let mut hits = HitList::new();
+        let hit = self.trace(ray, EPSILON, FAR_AWAY, ctx.stats, &mut hits);
+        (self.shade_ray(hit, &hits, ray, info, contrib, ctx), hit.is_some())
     }
 
+    /// Shades what `trace` found: `hit` is its distance, `hits` its path.
     fn shade_ray(
         &self,
-        hit: Option<(HitList<'s>, f64)>,
+        hit: Option<f64>,
+        hits: &HitList<'s>,
         ray: &Ray,
         info: RayInfo,
         contrib: Color,
         ctx: &mut ShadeCtx<'_, 's>,
     ) -> Color {
         let scene = self.scene;
-        let Some((hits, dist)) = hit else {
+        let Some(dist) = hit else {
             let mut color = scene.background;
             if info.media.is_none() {
                 scene.atmosphere.apply_background(ray, &mut color);
             }
             return color;
         };
-        let base = shading_surface(&hits);
+        let base = shading_surface(hits);
         let mut surf = base.clone();
         let sp = compute_surf_props(
-            &hits,
+            hits,
             ray,
             dist,
             &mut surf,
@@ -228,8 +232,9 @@ impl<'s> Shader<'s> {
                     depth: info.depth + 1,
                     ..info
                 };
-                let hit = self.trace(&newray, EPSILON, FAR_AWAY, ctx.stats);
-                let c = self.shade_ray(hit, &newray, newinfo, newcontrib, ctx);
+                let mut hits = HitList::new();
+                let hit = self.trace(&newray, EPSILON, FAR_AWAY, ctx.stats, &mut hits);
+                let c = self.shade_ray(hit, &hits, &newray, newinfo, newcontrib, ctx);
                 color += c * reflectivity;
             }
         }
@@ -402,7 +407,8 @@ impl<'s> Shader<'s> {
                 .set(which.index, which.depth, Occluder::from_hits(&first));
             return None;
         }
-        let Some((mut hits, mut s)) = self.trace(ray, SHADOW_EPSILON, dist, ctx.stats) else {
+        let mut hits = HitList::new();
+        let Some(mut s) = self.trace(ray, SHADOW_EPSILON, dist, ctx.stats, &mut hits) else {
             return Some(color);
         };
         ctx.stats.shadow_hits += 1;
@@ -434,11 +440,8 @@ impl<'s> Shader<'s> {
                 return None;
             }
             totaldist = s + EPSILON;
-            match self.trace(ray, totaldist, dist, ctx.stats) {
-                Some((h, d)) => {
-                    hits = h;
-                    s = d;
-                }
+            match self.trace(ray, totaldist, dist, ctx.stats, &mut hits) {
+                Some(d) => s = d,
                 None => return Some(res),
             }
         }
@@ -486,9 +489,10 @@ impl<'s> Shader<'s> {
             sample: info.sample,
             media,
         };
-        let hit = self.trace(&newray, EPSILON, FAR_AWAY, ctx.stats);
-        let dist = hit.as_ref().map_or(FAR_AWAY, |h| h.1);
-        let mut c = self.shade_ray(hit, &newray, newinfo, contrib, ctx) * intens;
+        let mut hits = HitList::new();
+        let hit = self.trace(&newray, EPSILON, FAR_AWAY, ctx.stats, &mut hits);
+        let dist = hit.unwrap_or(FAR_AWAY);
+        let mut c = self.shade_ray(hit, &hits, &newray, newinfo, contrib, ctx) * intens;
         // The medium the ray travelled through absorbs along its length,
         // also when it hit nothing.
         let statten = media.map_or(1.0, |m| m.statten);
