@@ -238,7 +238,8 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         };
         total.add(&stats);
         let pic = picture(frame, opts.samplemap);
-        sink.write_frame(frame_no as usize, &pic)
+        // In the pool: the conversion to bytes runs on its threads.
+        pool.install(|| sink.write_frame(frame_no as usize, &pic))
             .map_err(Failure::output)?;
     }
     sink.finish().map_err(Failure::output)?;

@@ -75,17 +75,26 @@ impl Quantizer {
     }
 
     /// Appends the bytes of `pixels` to `out`: RGB, or RGBA with `alpha`.
-    /// Written as a plain loop into reserved space, which is several times
-    /// quicker than collecting a flattened iterator.
+    /// Done in parallel (on the current rayon pool) in runs of pixels: a
+    /// large picture is megabytes of doubles to read.
     pub fn extend_bytes(&self, out: &mut Vec<u8>, pixels: &[[f64; 4]], alpha: bool) {
-        out.reserve(pixels.len() * if alpha { 4 } else { 3 });
-        for p in pixels {
-            if alpha {
-                out.extend_from_slice(&self.rgba(p));
-            } else {
-                out.extend_from_slice(&self.rgb(p));
-            }
-        }
+        use rayon::prelude::*;
+        const RUN: usize = 4096;
+        let n = if alpha { 4 } else { 3 };
+        let start = out.len();
+        out.resize(start + pixels.len() * n, 0);
+        out[start..]
+            .par_chunks_mut(RUN * n)
+            .zip(pixels.par_chunks(RUN))
+            .for_each(|(bytes, run)| {
+                for (b, p) in bytes.chunks_exact_mut(n).zip(run) {
+                    if alpha {
+                        b.copy_from_slice(&self.rgba(p));
+                    } else {
+                        b.copy_from_slice(&self.rgb(p));
+                    }
+                }
+            });
     }
 
     /// Colour bytes followed by the alpha byte.

@@ -194,7 +194,7 @@ impl Checkpoint {
             frame,
             width,
             height,
-            pixels: vec![Pixel::default(); width * height],
+            pixels: black_pixels(width * height),
             states: vec![PixState::Todo; width * height],
             round: 0,
             todo: Vec::new(),
@@ -231,6 +231,30 @@ impl Checkpoint {
             pixels: self.pixels.clone(),
             supersampled: self.states.iter().map(|s| *s == PixState::Super).collect(),
         }
+    }
+}
+
+/// `n` default (black, transparent) pixels, from memory the system hands
+/// over already zeroed: the pages are then first touched by the threads
+/// that render into them, in parallel, rather than filled here on one.
+fn black_pixels(n: usize) -> Vec<Pixel> {
+    const { assert!(std::mem::size_of::<Pixel>() == 4 * std::mem::size_of::<f64>()) };
+    let Ok(layout) = std::alloc::Layout::array::<Pixel>(n) else {
+        return vec![Pixel::default(); n];
+    };
+    if layout.size() == 0 {
+        return Vec::new();
+    }
+    // SAFETY: a Pixel is four f64s (checked above), and all-zero bytes
+    // are 0.0 in each, which is `Pixel::default()`; the allocation has
+    // the layout of `n` pixels, as `from_raw_parts` requires, and is
+    // checked for failure.
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout).cast::<Pixel>();
+        if p.is_null() {
+            std::alloc::handle_alloc_error(layout);
+        }
+        Vec::from_raw_parts(p, n, n)
     }
 }
 
@@ -647,6 +671,15 @@ fn excessive_contrast(c: &[Color; 5], contrast: Color) -> bool {
 mod tests {
     use super::*;
     use crate::math::rgb;
+
+    #[test]
+    fn a_new_checkpoint_is_black_and_untouched() {
+        let ck = Checkpoint::new(0, 7, 5);
+        assert_eq!(ck.pixels.len(), 35);
+        assert!(ck.pixels.iter().all(|p| *p == Pixel::default()));
+        assert!(ck.states.iter().all(|s| *s == PixState::Todo));
+        assert!(black_pixels(0).is_empty());
+    }
 
     #[test]
     fn contrast_test_per_channel() {
