@@ -110,17 +110,10 @@ impl Aggregate {
             self.bvh
                 .traverse::<false>(ray, inv, mindist, maxdist, stats, |i, maxdist, stats| {
                     let child = &children[i];
-                    match plain_prim(child, ray, &inv, mindist, *maxdist, stats) {
-                        PlainPrim::Missed => false,
-                        PlainPrim::Prim(p) => {
-                            stats.prim_tests += 1;
-                            let Some(d) = p.intersect(ray, mindist, *maxdist) else {
-                                return false;
-                            };
-                            stats.prim_hits += 1;
+                    match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
+                        PlainPrim::Miss => false,
+                        PlainPrim::Hit(d) => {
                             *maxdist = d;
-                            hits.start_at_prim(ray, mindist, d);
-                            hits.push(child);
                             true
                         }
                         PlainPrim::Other => intersect(child, ray, hits, mindist, maxdist, stats),
@@ -148,47 +141,39 @@ impl Aggregate {
         self.bvh
             .traverse::<true>(ray, inv, mindist, &mut m, stats, |i, maxdist, stats| {
                 let child = &children[i];
-                match plain_prim(child, ray, &inv, mindist, *maxdist, stats) {
-                    PlainPrim::Missed => false,
-                    PlainPrim::Prim(p) => {
-                        stats.prim_tests += 1;
-                        let Some(d) = p.intersect(ray, mindist, *maxdist) else {
-                            return false;
-                        };
-                        stats.prim_hits += 1;
-                        hits.start_at_prim(ray, mindist, d);
-                        hits.push(child);
-                        true
-                    }
+                match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
+                    PlainPrim::Miss => false,
+                    PlainPrim::Hit(_) => true,
                     PlainPrim::Other => occluded(child, ray, hits, mindist, *maxdist, stats),
                 }
             })
     }
 }
 
-/// What an aggregate's child is to a ray, for the fast path of plain
-/// primitives in lists, the common case.
-enum PlainPrim<'c> {
-    /// An untransformed primitive whose own box the ray crosses (or that
-    /// is not worth testing its box).
-    Prim(&'c Prim),
-    /// An untransformed primitive whose box the ray misses.
-    Missed,
+/// An aggregate's child as the fast path for plain primitives in lists,
+/// the common case, finds it.
+enum PlainPrim {
+    /// An untransformed primitive the ray misses.
+    Miss,
+    /// An untransformed primitive hit at this distance, its path recorded.
+    Hit(f64),
     /// Anything else: take the general path.
     Other,
 }
 
-/// Sorts `child` for the fast path, making the box test `local_ray` would
-/// make with the direction's reciprocal computed once per aggregate.
+/// The fast path: what `intersect` does for an untransformed primitive,
+/// with the box test `local_ray` would make (where it pays) using the
+/// direction's reciprocal computed once per aggregate.
 #[inline(always)]
-fn plain_prim<'c>(
-    child: &'c Object,
+fn plain_prim<'a>(
+    child: &'a Object,
     ray: &Ray,
     inv: &[f64; 3],
     mindist: f64,
     maxdist: f64,
+    hits: &mut HitList<'a>,
     stats: &mut TraceStats,
-) -> PlainPrim<'c> {
+) -> PlainPrim {
     let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
         return PlainPrim::Other;
     };
@@ -197,10 +182,17 @@ fn plain_prim<'c>(
     {
         stats.bv_tests += 1;
         if b.ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
-            return PlainPrim::Missed;
+            return PlainPrim::Miss;
         }
     }
-    PlainPrim::Prim(p)
+    stats.prim_tests += 1;
+    let Some(d) = p.intersect(ray, mindist, maxdist) else {
+        return PlainPrim::Miss;
+    };
+    stats.prim_hits += 1;
+    hits.start_at_prim(ray, mindist, d);
+    hits.push(child);
+    PlainPrim::Hit(d)
 }
 
 /// Whether the ray enters or leaves the solid at the hit, as CSG decided it.

@@ -147,7 +147,10 @@ impl<'s> Shader<'s> {
     ) -> (Color, bool) {
         let mut hits = HitList::new();
         let hit = self.trace(ray, EPSILON, FAR_AWAY, ctx.stats, &mut hits);
-        (self.shade_ray(hit, &hits, ray, info, contrib, ctx), hit.is_some())
+        (
+            self.shade_ray(hit, &hits, ray, info, contrib, ctx),
+            hit.is_some(),
+        )
     }
 
     /// Shades what `trace` found: `hit` is its distance, `hits` its path.
