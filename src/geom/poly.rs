@@ -113,6 +113,47 @@ impl Bands {
     }
 }
 
+/// Winding number of the projected polygon around (cu, cv), counted by
+/// quadrants around that point: 0 = (+,+), 1 = (-,+), 2 = (-,-), 3 = (+,-).
+#[inline(always)]
+fn winding_number(proj: &[(f64, f64)], cu: f64, cv: f64) -> i32 {
+    let quadrant = |(u, v): (f64, f64)| -> i32 {
+        if u < cu {
+            if v < cv { 2 } else { 1 }
+        } else if v < cv {
+            3
+        } else {
+            0
+        }
+    };
+    let mut winding = 0i32;
+    let mut last = proj[proj.len() - 1];
+    let mut lastq = quadrant(last);
+    for &cur in proj {
+        let q = quadrant(cur);
+        if q != lastq {
+            if (lastq + 1) & 3 == q {
+                winding += 1;
+            } else if (q + 1) & 3 == lastq {
+                winding -= 1;
+            } else {
+                // Diagonal jump: which side of the centre does the edge
+                // cross the horizontal line through it?
+                let right = last.0 - cur.0;
+                let left = (last.1 - cur.1) * (cu - last.0);
+                if left + last.1 * right > right * cv {
+                    winding += 2;
+                } else {
+                    winding -= 2;
+                }
+            }
+            lastq = q;
+        }
+        last = cur;
+    }
+    winding
+}
+
 impl Polygon {
     /// `points` in scene-file order. `flip` is rayshade's -f option.
     pub fn new(points: &[Vec3], flip: bool) -> Result<Polygon, BuildError> {
@@ -186,41 +227,12 @@ impl Polygon {
         if let Some(b) = &self.bands {
             return b.inside(&self.proj, cu, cv).then_some(dist);
         }
-        // Quadrants around the centre: 0 = (+,+), 1 = (-,+), 2 = (-,-), 3 = (+,-).
-        let quadrant = |(u, v): (f64, f64)| -> i32 {
-            if u < cu {
-                if v < cv { 2 } else { 1 }
-            } else if v < cv {
-                3
-            } else {
-                0
-            }
+        let winding = match self.proj.as_slice() {
+            // Meshes are mostly triangles: a known length lets the compiler
+            // unroll the walk (the same operations in the same order).
+            &[a, b, c] => winding_number(&[a, b, c], cu, cv),
+            proj => winding_number(proj, cu, cv),
         };
-        let mut winding = 0i32;
-        let mut last = self.proj[self.proj.len() - 1];
-        let mut lastq = quadrant(last);
-        for &cur in &self.proj {
-            let q = quadrant(cur);
-            if q != lastq {
-                if (lastq + 1) & 3 == q {
-                    winding += 1;
-                } else if (q + 1) & 3 == lastq {
-                    winding -= 1;
-                } else {
-                    // Diagonal jump: which side of the centre does the edge
-                    // cross the horizontal line through it?
-                    let right = last.0 - cur.0;
-                    let left = (last.1 - cur.1) * (cu - last.0);
-                    if left + last.1 * right > right * cv {
-                        winding += 2;
-                    } else {
-                        winding -= 2;
-                    }
-                }
-                lastq = q;
-            }
-            last = cur;
-        }
         (winding != 0).then_some(dist)
     }
 
