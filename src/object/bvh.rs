@@ -162,7 +162,7 @@ impl BoxRay {
     }
 
     /// The box test written plainly, lane by lane: the definition the
-    /// vector version follows, and the one used elsewhere.
+    /// vector version follows, and the one other targets use.
     #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     #[inline(always)]
     fn enter_scalar(&self, n: &Node, tmin: f64, tmax: f64) -> [f64; WIDTH] {
