@@ -102,6 +102,17 @@ pub struct Lexer<'a> {
     line: u32,
     line_start: usize,
     map: &'a dyn SourceMap,
+    /// Columns count characters, not bytes: the characters between a
+    /// line's start and a byte position, remembered as (line start, byte
+    /// position, characters) so that tokens along a long line are counted
+    /// once, not from the line's start each time.
+    columns: std::cell::Cell<(usize, usize, u32)>,
+}
+
+/// Characters in UTF-8 bytes (which may start or end inside one): the
+/// bytes that do not continue a character.
+fn char_count(bytes: &[u8]) -> u32 {
+    bytes.iter().filter(|&&b| b & 0xC0 != 0x80).count() as u32
 }
 
 fn is_name_start(c: u8) -> bool {
@@ -120,6 +131,7 @@ impl<'a> Lexer<'a> {
             i: 0,
             line: 1,
             line_start: 0,
+            columns: std::cell::Cell::new((0, 0, 0)),
             map,
         }
     }
@@ -129,10 +141,17 @@ impl<'a> Lexer<'a> {
     }
 
     fn pos_at(&self, start: usize, line: u32, line_start: usize) -> Pos {
+        let (cached_line, at, chars) = self.columns.get();
+        let before = if cached_line == line_start && at <= start {
+            chars + char_count(&self.src[at..start])
+        } else {
+            char_count(&self.src[line_start..start])
+        };
+        self.columns.set((line_start, start, before));
         Pos {
             line,
-            col: (start - line_start) as u32 + 1,
-            len: (self.i - start).max(1) as u32,
+            col: before + 1,
+            len: char_count(&self.src[start..self.i.max(start)]).max(1),
         }
     }
 
@@ -375,6 +394,24 @@ mod tests {
             .into_iter()
             .map(|t| t.tok)
             .collect()
+    }
+
+    /// Columns and widths count characters, so a caret under a line with
+    /// accented names or comments still points at the culprit.
+    #[test]
+    fn columns_count_characters() {
+        let toks = Lexer::new("/* é */ sphere épée 1\nab", &NoMap).tokenize();
+        let err = toks.expect_err("`é` cannot start a token");
+        let loc = err.loc.expect("a location");
+        assert_eq!((loc.line, loc.col, loc.len), (1, 16, 1));
+        let ok = Lexer::new("/* é */ sphere 12\n/*ü*/x", &NoMap)
+            .tokenize()
+            .unwrap();
+        let pos: Vec<(u32, u32, u32)> = ok
+            .iter()
+            .map(|t| (t.pos.line, t.pos.col, t.pos.len))
+            .collect();
+        assert_eq!(&pos[..3], &[(1, 9, 6), (1, 16, 2), (2, 6, 1)]);
     }
 
     #[test]
