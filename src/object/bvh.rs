@@ -225,7 +225,8 @@ impl Bvh {
         }
         // The tree is built with the halves of large nodes in parallel, then
         // laid out flat. Partitioning leaves the items in leaf order.
-        let tree = build_subtree(&mut items, 0, 0);
+        let all_axes = items.len() <= ALL_AXES_LIST;
+        let tree = build_subtree(&mut items, 0, 0, all_axes);
         bvh.items.extend(items.iter().map(|it| it.index));
         bvh.bounds = Some(*tree.bounds());
         bvh.nodes.push(Node::EMPTY);
@@ -389,12 +390,23 @@ impl BuildNode {
     }
 }
 
+/// Splits are sought along all three axes in hierarchies over at most this
+/// many items, along the widest one only beyond: the three-axis search
+/// renders 3-8% faster but builds a million-triangle list 25% slower and
+/// larger, and such lists are built for few rays.
+const ALL_AXES_LIST: usize = 1 << 18;
+
 /// Below this many items a subtree is built on the current thread.
 const PARALLEL_ITEMS: usize = 4096;
 
 /// Builds the subtree over `items`, which start at `offset` in the final
 /// item order.
-fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildNode {
+fn build_subtree(
+    items: &mut [BuildItem],
+    offset: usize,
+    depth: usize,
+    all_axes: bool,
+) -> BuildNode {
     // The box of the items and the box of their centroids, in one pass.
     let (bounds, centroids) =
         items
@@ -412,19 +424,19 @@ fn build_subtree(items: &mut [BuildItem], offset: usize, depth: usize) -> BuildN
     if items.len() <= MAX_LEAF {
         return leaf;
     }
-    let Some(mid) = choose_split(items, &bounds, &centroids, depth) else {
+    let Some(mid) = choose_split(items, &bounds, &centroids, depth, all_axes) else {
         return leaf;
     };
     let (l, r) = items.split_at_mut(mid);
     let (left, right) = if l.len() + r.len() > PARALLEL_ITEMS {
         rayon::join(
-            || build_subtree(l, offset, depth + 1),
-            || build_subtree(r, offset + mid, depth + 1),
+            || build_subtree(l, offset, depth + 1, all_axes),
+            || build_subtree(r, offset + mid, depth + 1, all_axes),
         )
     } else {
         (
-            build_subtree(l, offset, depth + 1),
-            build_subtree(r, offset + mid, depth + 1),
+            build_subtree(l, offset, depth + 1, all_axes),
+            build_subtree(r, offset + mid, depth + 1, all_axes),
         )
     };
     BuildNode::Split {
@@ -441,6 +453,7 @@ fn choose_split(
     bounds: &Bounds,
     cb: &Bounds,
     depth: usize,
+    all_axes: bool,
 ) -> Option<usize> {
     let ext = cb.max - cb.min;
     let axis = if ext.x >= ext.y && ext.x >= ext.z {
@@ -465,35 +478,46 @@ fn choose_split(
         // stack) by MEDIAN_DEPTH + log2(n).
         return median(items);
     }
-    // Binned SAH along the widest centroid axis.
-    let mut bin_bounds = [Bounds::EMPTY; BINS];
-    let mut bin_count = [0usize; BINS];
-    let scale = BINS as f64 / ext[axis];
-    let bin_of = |c: Vec3| (((c[axis] - cb.min[axis]) * scale) as usize).min(BINS - 1);
+    // Binned SAH on every axis along which the centroids spread (or the
+    // widest only, see ALL_AXES_LIST), binned in one pass over the items;
+    // the cheapest split wins.
+    let tried = |a: usize| ext[a] > 0.0 && (all_axes || a == axis);
+    let mut bin_bounds = [[Bounds::EMPTY; BINS]; 3];
+    let mut bin_count = [[0usize; BINS]; 3];
+    let scale = [0, 1, 2].map(|a| if tried(a) { BINS as f64 / ext[a] } else { 0.0 });
+    let bin_of = |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
     for it in items.iter() {
-        let b = bin_of(it.centroid());
-        bin_count[b] += 1;
-        bin_bounds[b] = bin_bounds[b].union(&it.bounds);
+        let c = it.centroid();
+        for a in (0..3).filter(|&a| tried(a)) {
+            let b = bin_of(c, a);
+            bin_count[a][b] += 1;
+            bin_bounds[a][b] = bin_bounds[a][b].union(&it.bounds);
+        }
     }
-    let mut right_area = [0.0; BINS];
-    let mut right_count = [0usize; BINS];
-    let mut acc = Bounds::EMPTY;
-    let mut n = 0;
-    for i in (1..BINS).rev() {
-        acc = acc.union(&bin_bounds[i]);
-        n += bin_count[i];
-        right_area[i] = acc.surface_area();
-        right_count[i] = n;
-    }
-    let mut best = (f64::INFINITY, 0);
-    let mut acc = Bounds::EMPTY;
-    let mut n = 0;
-    for i in 0..BINS - 1 {
-        acc = acc.union(&bin_bounds[i]);
-        n += bin_count[i];
-        let cost = acc.surface_area() * n as f64 + right_area[i + 1] * right_count[i + 1] as f64;
-        if n > 0 && right_count[i + 1] > 0 && cost < best.0 {
-            best = (cost, i);
+    // (cost, axis, last bin of the left part)
+    let mut best = (f64::INFINITY, axis, 0);
+    for a in (0..3).filter(|&a| tried(a)) {
+        let (bins, counts) = (&bin_bounds[a], &bin_count[a]);
+        let mut right_area = [0.0; BINS];
+        let mut right_count = [0usize; BINS];
+        let mut acc = Bounds::EMPTY;
+        let mut n = 0;
+        for i in (1..BINS).rev() {
+            acc = acc.union(&bins[i]);
+            n += counts[i];
+            right_area[i] = acc.surface_area();
+            right_count[i] = n;
+        }
+        let mut acc = Bounds::EMPTY;
+        let mut n = 0;
+        for i in 0..BINS - 1 {
+            acc = acc.union(&bins[i]);
+            n += counts[i];
+            let cost =
+                acc.surface_area() * n as f64 + right_area[i + 1] * right_count[i + 1] as f64;
+            if n > 0 && right_count[i + 1] > 0 && cost < best.0 {
+                best = (cost, a, i);
+            }
         }
     }
     if best.0.is_infinite() {
@@ -505,7 +529,7 @@ fn choose_split(
     }
     let mut left = 0;
     for i in 0..items.len() {
-        if bin_of(items[i].centroid()) <= best.1 {
+        if bin_of(items[i].centroid(), best.1) <= best.2 {
             items.swap(i, left);
             left += 1;
         }
