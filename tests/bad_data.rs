@@ -528,6 +528,19 @@ fn endless_data_files_are_refused_without_reading_them_whole() {
 }
 
 #[test]
+fn including_a_device_says_it_is_not_a_regular_file() {
+    let dir = scratch("include-dev-zero");
+    let o = run_limited(&dir, "#include \"/dev/zero\"\nsphere 1 0 0 0\n");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("/dev/zero") && err.contains("not a regular file"),
+        "{err}"
+    );
+    assert!(!dir.join("out.png").exists());
+}
+
+#[test]
 fn height_field_from_an_endless_file_is_refused() {
     // The height field reader checks the size in the header first; /dev/zero
     // says 0.

@@ -150,6 +150,20 @@ impl RenderSettings {
                 "frames {start_frame} to {start_frame} + {frames} are past the largest frame number"
             ));
         }
+        let starttime = file.starttime.unwrap_or(0.0);
+        let framelength = file.framelength.unwrap_or(1.0);
+        let shutter = file.shutter.unwrap_or(0.0);
+        // Each value is finite (the parser sees to that), but the times of
+        // the frames rendered may still overflow.
+        let last = start_frame as f64 + (frames - 1) as f64;
+        let end = starttime + last.max(0.0) * framelength + shutter;
+        let first = starttime + (start_frame as f64).min(0.0) * framelength;
+        if !end.is_finite() || !first.is_finite() {
+            return Err(format!(
+                "the frames' times are not finite numbers (starttime {starttime:?}, framelength {framelength:?}, shutter {shutter:?}, frames {start_frame} to {})",
+                start_frame as i64 + frames as i64 - 1
+            ));
+        }
         let (minx, maxx, miny, maxy) = window(
             xres,
             yres,
@@ -179,9 +193,9 @@ impl RenderSettings {
             gamma,
             frames,
             start_frame,
-            starttime: file.starttime.unwrap_or(0.0),
-            framelength: file.framelength.unwrap_or(1.0),
-            shutter: file.shutter.unwrap_or(0.0),
+            starttime,
+            framelength,
+            shutter,
             eyesep: cli.eyesep.or(file.eyesep),
             stereo: cli.stereo,
             report_freq: cli.report_freq.or(file.report.freq).unwrap_or(10).max(1),
@@ -292,6 +306,23 @@ mod tests {
         );
         // Crop halves of a 10-pixel-wide window: rayshade truncates 14.5.
         assert_eq!((s.minx, s.maxx, s.miny, s.maxy), (14, 19, 0, 4));
+    }
+
+    #[test]
+    fn frame_times_that_overflow_are_refused() {
+        let file = FileSettings {
+            framelength: Some(1e308),
+            frames: Some(3),
+            ..Default::default()
+        };
+        let e = RenderSettings::resolve(&file, &Overrides::default()).unwrap_err();
+        assert!(e.contains("not finite"), "{e}");
+        // One frame of the same length is fine: its time is the start time.
+        let one = FileSettings {
+            framelength: Some(1e308),
+            ..Default::default()
+        };
+        assert!(RenderSettings::resolve(&one, &Overrides::default()).is_ok());
     }
 
     #[test]

@@ -460,7 +460,9 @@ impl Engine {
             dirs.iter().map(|d| d.join(wanted)).find(|p| p.is_file())
         };
         let Some(path) = found else {
-            let searched = if wanted.is_absolute() {
+            let searched = if wanted.is_absolute() && wanted.exists() {
+                "it is not a regular file".to_string()
+            } else if wanted.is_absolute() {
                 "the file does not exist".to_string()
             } else if dirs.is_empty() {
                 "no folders to search: <...> looks only in -I folders".to_string()
