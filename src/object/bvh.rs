@@ -281,10 +281,10 @@ impl Bvh {
     }
 
     /// Calls `test(child, maxdist, stats)` for every child whose box the ray
-    /// crosses before `*maxdist`, nearest boxes first. `inv` is
-    /// `ray.inv_dir()`, which callers often need for their own tests too. Returns whether any
+    /// crosses before `*maxdist`, nearest boxes first. Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
-    /// that only ask whether something is in the way).
+    /// that only ask whether something is in the way). `inv` is
+    /// `ray.inv_dir()`, which callers often need for their own tests too.
     pub fn traverse<const ANY: bool>(
         &self,
         ray: &Ray,
