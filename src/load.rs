@@ -48,25 +48,13 @@ struct Plain<'t> {
 
 impl SourceMap for Plain<'_> {
     fn location(&self, pos: Pos) -> Location {
-        let starts = self.line_starts.get_or_init(|| {
-            std::iter::once(0)
-                .chain(self.text.match_indices('\n').map(|(i, _)| i + 1))
-                .collect()
-        });
-        let text = (pos.line as usize)
-            .checked_sub(1)
-            .and_then(|i| {
-                let start = *starts.get(i)?;
-                let end = starts.get(i + 1).copied().unwrap_or(self.text.len());
-                self.text.get(start..end)
-            })
-            .map(|l| l.trim_end_matches(['\n', '\r']).into());
+        let starts = self.line_starts.get_or_init(|| cpp::line_starts(self.text));
         Location {
             file: self.name.clone(),
             line: pos.line,
             col: pos.col,
             len: pos.len.max(1),
-            text,
+            text: cpp::line_text(self.text, starts, pos.line),
         }
     }
 }

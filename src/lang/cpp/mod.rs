@@ -33,6 +33,7 @@ use super::diag::{Diagnostic, Location};
 use table::LineTable;
 
 pub use external::preprocess_external;
+pub(crate) use source::{line_starts, line_text};
 
 /// What the `-P` argument string (or the command line) asks of the
 /// preprocessor.

@@ -8,6 +8,7 @@
 //! logical line is cut into preprocessing tokens.
 
 use std::borrow::Cow;
+use std::sync::Arc;
 
 /// Why physical line `i` does not end the logical line.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -50,7 +51,7 @@ impl Cleaned {
 
 /// Byte offsets of line starts; a final line without newline counts, an
 /// empty remainder after the last newline does not.
-pub(super) fn line_starts(text: &str) -> Vec<usize> {
+pub(crate) fn line_starts(text: &str) -> Vec<usize> {
     let mut starts = Vec::new();
     if !text.is_empty() {
         starts.push(0);
@@ -61,6 +62,15 @@ pub(super) fn line_starts(text: &str) -> Vec<usize> {
         }
     }
     starts
+}
+
+/// Line `phys` (1-based) of `text`, whose line starts are `starts`, without
+/// its line ending: the text a message shows under its location.
+pub(crate) fn line_text(text: &str, starts: &[usize], phys: u32) -> Option<Arc<str>> {
+    let i = (phys as usize).checked_sub(1)?;
+    let start = *starts.get(i)?;
+    let end = starts.get(i + 1).copied().unwrap_or(text.len());
+    Some(text.get(start..end)?.trim_end_matches(['\n', '\r']).into())
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]

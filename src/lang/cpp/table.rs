@@ -94,9 +94,6 @@ impl LineTable {
     /// Physical line `phys` (1-based) of source `src`.
     pub fn source_text(&self, src: u32, phys: u32) -> Option<Arc<str>> {
         let s = self.sources.get(src as usize)?;
-        let i = (phys as usize).checked_sub(1)?;
-        let start = *s.starts.get(i)?;
-        let end = s.starts.get(i + 1).copied().unwrap_or(s.text.len());
-        Some(s.text[start..end].trim_end_matches(['\n', '\r']).into())
+        super::source::line_text(&s.text, &s.starts, phys)
     }
 }
