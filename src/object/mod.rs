@@ -185,14 +185,29 @@ fn plain_prim<'a>(
             return PlainPrim::Miss;
         }
     }
-    stats.prim_tests += 1;
-    let Some(d) = p.intersect(ray, mindist, maxdist) else {
+    let Some(d) = prim_hit(p, ray, mindist, maxdist, hits, stats) else {
         return PlainPrim::Miss;
     };
-    stats.prim_hits += 1;
-    hits.start_at_prim(ray, mindist, d);
     hits.push(child);
     PlainPrim::Hit(d)
+}
+
+/// Tests primitive `p` (in its own space) and, on a hit, starts the hit
+/// path there; the caller pushes the objects above it.
+#[inline(always)]
+fn prim_hit(
+    p: &Prim,
+    ray: &Ray,
+    mindist: f64,
+    maxdist: f64,
+    hits: &mut HitList<'_>,
+    stats: &mut TraceStats,
+) -> Option<f64> {
+    stats.prim_tests += 1;
+    let d = p.intersect(ray, mindist, maxdist)?;
+    stats.prim_hits += 1;
+    hits.start_at_prim(ray, mindist, d);
+    Some(d)
 }
 
 /// Whether the ray enters or leaves the solid at the hit, as CSG decided it.
@@ -495,17 +510,7 @@ pub fn occluded<'a>(
         return false;
     };
     let hit = match &obj.kind {
-        ObjKind::Prim(p) => {
-            stats.prim_tests += 1;
-            match p.intersect(&newray, nmin, nmax) {
-                Some(d) => {
-                    stats.prim_hits += 1;
-                    hits.start_at_prim(&newray, nmin, d);
-                    true
-                }
-                None => false,
-            }
-        }
+        ObjKind::Prim(p) => prim_hit(p, &newray, nmin, nmax, hits, stats).is_some(),
         ObjKind::Aggregate(a) => a.occluded(&newray, hits, nmin, nmax, stats),
         // Whether a CSG solid is there takes its full classification.
         ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
@@ -560,18 +565,13 @@ pub fn intersect<'a>(
         return false;
     };
     let hit = match &obj.kind {
-        ObjKind::Prim(p) => {
-            stats.prim_tests += 1;
-            match p.intersect(&newray, nmin, nmax) {
-                Some(d) => {
-                    stats.prim_hits += 1;
-                    nmax = d;
-                    hits.start_at_prim(&newray, nmin, d);
-                    true
-                }
-                None => false,
+        ObjKind::Prim(p) => match prim_hit(p, &newray, nmin, nmax, hits, stats) {
+            Some(d) => {
+                nmax = d;
+                true
             }
-        }
+            None => false,
+        },
         ObjKind::Aggregate(a) => a.intersect(&newray, hits, nmin, &mut nmax, stats),
         ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
         ObjKind::Instance(o) => intersect(o, &newray, hits, nmin, &mut nmax, stats),
