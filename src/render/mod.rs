@@ -202,19 +202,12 @@ impl Checkpoint {
         }
     }
 
-    /// Stores finished pixels; returns whether all of them were finished.
-    fn absorb(&mut self, results: Vec<Option<Done>>) -> bool {
-        let mut complete = true;
-        for r in results {
-            match r {
-                Some((i, p, st)) => {
-                    self.pixels[i] = p;
-                    self.states[i] = st;
-                }
-                None => complete = false,
-            }
+    /// Stores the pixels that were finished (`None`: not done).
+    fn absorb(&mut self, results: Vec<Option<Done>>) {
+        for (i, p, st) in results.into_iter().flatten() {
+            self.pixels[i] = p;
+            self.states[i] = st;
         }
-        complete
     }
 
     /// Share of the first pass done, for messages.
@@ -498,20 +491,24 @@ impl<'s> Renderer<'s> {
         timing.start + s.shutter / self.sampling.total as f64 * (number as f64 + jitter)
     }
 
-    /// One eye ray through screen position (u, v) with sample `number`.
+    /// One eye ray through screen position (u, v) for sample slot `slot`:
+    /// the slot's sample number picks its time in the shutter interval and
+    /// its place on the lens (drawn from `rng` in that order).
     #[allow(clippy::too_many_arguments)]
     fn sample_screen(
         &self,
         shader: &Shader<'s>,
+        timing: &FrameTiming,
         u: f64,
         v: f64,
-        time: f64,
-        frame: i32,
-        number: i32,
+        slot: usize,
         rng: &mut Drand48,
         cache: &mut ShadowCache<'s>,
         stats: &mut RenderStats,
     ) -> Pixel {
+        let number = self.sampling.numbers[slot];
+        let time = self.sample_time(timing, number, rng);
+        let frame = timing.frame;
         let lens = if self.camera.has_aperture() {
             let side = self.sampling.side as i32;
             let jit = 2.0 / side as f64;
@@ -561,19 +558,7 @@ impl<'s> Renderer<'s> {
             v += rng.next_f64() * sm.filterdelta;
             u += rng.next_f64() * sm.filterdelta;
         }
-        let number = sm.numbers[slot];
-        let time = self.sample_time(timing, number, &mut rng);
-        let p = self.sample_screen(
-            shader,
-            u,
-            v,
-            time,
-            timing.frame,
-            number,
-            &mut rng,
-            cache,
-            stats,
-        );
+        let p = self.sample_screen(shader, timing, u, v, slot, &mut rng, cache, stats);
         (p, PixState::Single(slot as u8))
     }
 
@@ -626,19 +611,8 @@ impl<'s> Renderer<'s> {
                     } else {
                         (u, v)
                     };
-                    let number = sm.numbers[slot];
-                    let time = self.sample_time(timing, number, &mut rng);
-                    let p = self.sample_screen(
-                        shader,
-                        su,
-                        sv,
-                        time,
-                        timing.frame,
-                        number,
-                        &mut rng,
-                        cache,
-                        stats,
-                    );
+                    let p =
+                        self.sample_screen(shader, timing, su, sv, slot, &mut rng, cache, stats);
                     let wgt = sm.filter[xs][ys];
                     acc.color += p.color.scale(wgt);
                     acc.alpha += p.alpha * wgt;

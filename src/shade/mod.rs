@@ -370,29 +370,10 @@ impl<'s> Shader<'s> {
             ctx.stats.cache_misses += 1;
             ctx.cache.set(which.index, which.depth, None);
         }
-        if !self.opts.shadowtransp || self.scene.all_opaque {
-            // Any hit blocks the light: no need to find the nearest.
-            let mut hits = HitList::new();
-            if occluded(
-                &self.scene.world,
-                ray,
-                &mut hits,
-                SHADOW_EPSILON,
-                dist,
-                &mut ctx.stats.trace,
-            ) {
-                ctx.stats.shadow_hits += 1;
-                ctx.cache
-                    .set(which.index, which.depth, Occluder::from_hits(&hits));
-                return None;
-            }
-            return Some(color);
-        }
-        // Some objects let light through, so the hits must in general be
-        // walked in order. But whatever lies in front of an opaque object,
-        // the light does not get past it; and with nothing on the way it
-        // arrives whole. So any hit settles both cases, and only a hit on a
-        // transparent object needs the walk.
+        // Any hit settles the ray: with nothing on the way the light arrives
+        // whole, and whatever lies in front of an opaque object, the light
+        // does not get past it. Only a hit on an object that lets light
+        // through (when opacity counts) needs the hits walked in order.
         let mut first = HitList::new();
         if !occluded(
             &self.scene.world,
@@ -404,7 +385,10 @@ impl<'s> Shader<'s> {
         ) {
             return Some(color);
         }
-        if shading_surface(&first).transp < EPSILON {
+        let walk = self.opts.shadowtransp
+            && !self.scene.all_opaque
+            && shading_surface(&first).transp >= EPSILON;
+        if !walk {
             ctx.stats.shadow_hits += 1;
             ctx.cache
                 .set(which.index, which.depth, Occluder::from_hits(&first));
@@ -415,9 +399,6 @@ impl<'s> Shader<'s> {
             return Some(color);
         };
         ctx.stats.shadow_hits += 1;
-        if !self.opts.shadowtransp {
-            return None;
-        }
         let mut totaldist = 0.0;
         let mut prev_statten: Option<f64> = None;
         let mut res = color;
