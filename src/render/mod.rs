@@ -29,6 +29,12 @@ use crate::shade::{RayInfo, ShadeCtx, ShadeOptions, ShadeStats, Shader, ShadowCa
 use camera::Camera;
 use settings::RenderSettings;
 
+/// Pixels a thread takes at a time in a supersampling pass. Rayon stops
+/// splitting work once it has a few pieces per thread, and a piece that has
+/// started cannot be shared: with the default splitting, one thread could
+/// be left with a quarter of the pass while the other had nothing to do.
+const SUPERSAMPLED_RUN: usize = 16;
+
 /// Rayshade's sample orderings: slot i of the sample grid (row-major) gets
 /// sample number TABLE[i], which decides its time in the shutter interval,
 /// its lens position and its extended-light position.
@@ -327,6 +333,11 @@ impl<'s> Renderer<'s> {
                 .par_chunks_mut(w)
                 .zip(ck.states.par_chunks_mut(w))
                 .enumerate()
+                // One row at a time: rows differ widely in cost (sky and
+                // glass), and with rayon's default splitting a thread could
+                // end up idle while the other finished a quarter of the
+                // picture (SPD mount: 43 ms of 125 idle).
+                .with_max_len(1)
                 .for_each_init(
                     || self.worker(&total),
                     |wk, (y, (pixels, states))| {
@@ -390,6 +401,7 @@ impl<'s> Renderer<'s> {
                 let total = std::sync::Mutex::new(RenderStats::default());
                 let results: Vec<Option<Done>> = work
                     .par_iter()
+                    .with_max_len(SUPERSAMPLED_RUN)
                     .map_init(
                         || self.worker(&total),
                         |wk, &i| {
