@@ -87,11 +87,15 @@ impl Quantizer {
             .par_chunks_mut(RUN * n)
             .zip(pixels.par_chunks(RUN))
             .for_each(|(bytes, run)| {
-                for (b, p) in bytes.chunks_exact_mut(n).zip(run) {
-                    if alpha {
-                        b.copy_from_slice(&self.rgba(p));
-                    } else {
-                        b.copy_from_slice(&self.rgb(p));
+                // Fixed-size pixels, so that each is stored in place rather
+                // than copied through a call.
+                if alpha {
+                    for (b, p) in bytes.as_chunks_mut::<4>().0.iter_mut().zip(run) {
+                        *b = self.rgba(p);
+                    }
+                } else {
+                    for (b, p) in bytes.as_chunks_mut::<3>().0.iter_mut().zip(run) {
+                        *b = self.rgb(p);
                     }
                 }
             });
