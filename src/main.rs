@@ -104,14 +104,25 @@ fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
 fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     let started = Instant::now();
     let (name, text) = read_input(opts)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        // Room for MAX_DEPTH levels of reflected and refracted rays.
+        .stack_size(64 << 20)
+        .build()
+        .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
     let load = LoadOptions {
         preprocessor: opts.preprocessor.clone(),
         parse: opts.parse.clone(),
     };
     // Never dropped: the process ends soon after the render, and freeing
     // a million objects one by one would only delay that.
-    let parsed =
-        std::mem::ManuallyDrop::new(load_scene(&name, &text, &load).map_err(Failure::scene)?);
+    // In the pool, so that hierarchies are built on its threads (and as
+    // many as asked for) rather than on a second set of threads that would
+    // still be spinning down when rendering starts.
+    let parsed = std::mem::ManuallyDrop::new(
+        pool.install(|| load_scene(&name, &text, &load))
+            .map_err(Failure::scene)?,
+    );
     let quiet = opts.quiet || parsed.scene.settings.report.quiet;
     if !quiet {
         for w in &parsed.warnings {
@@ -164,12 +175,6 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         ),
         None => Box::new(std::io::stderr()),
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
-        // Room for MAX_DEPTH levels of reflected and refracted rays.
-        .stack_size(64 << 20)
-        .build()
-        .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
     let renderer = Renderer::new(scene, &settings).map_err(Failure::usage)?;
     if verbose {
         let _ = writeln!(report, "{}", cli::settings_report(&settings, scene));

@@ -397,7 +397,7 @@ impl BuildNode {
 const ALL_AXES_LIST: usize = 1 << 18;
 
 /// Below this many items a subtree is built on the current thread.
-const PARALLEL_ITEMS: usize = 4096;
+const PARALLEL_ITEMS: usize = 1024;
 
 /// A box and the number of items in it, while splits are sought. The
 /// build's coordinates are finite, so plain comparisons (one instruction
