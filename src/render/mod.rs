@@ -22,12 +22,25 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::math::{Color, EPSILON};
+use crate::math::{Color, EPSILON, Ray};
 use crate::random::Drand48;
 use crate::scene::Scene;
 use crate::shade::{RayInfo, ShadeCtx, ShadeOptions, ShadeStats, Shader, ShadowCache};
 use camera::Camera;
 use settings::RenderSettings;
+
+/// Eye rays made at a time in the first pass (see its loop).
+const EYE_BATCH: usize = 32;
+
+/// A pixel's first eye ray, made before it is traced: the pixel, its
+/// random numbers as they stand after the ray was made, and its sample.
+struct FirstRay {
+    x: usize,
+    rng: Drand48,
+    slot: usize,
+    ray: Ray,
+    number: i32,
+}
 
 /// Pixels a thread takes at a time in a supersampling pass. Rayon stops
 /// splitting work once it has a few pieces per thread, and a piece that has
@@ -342,42 +355,55 @@ impl<'s> Renderer<'s> {
                     || self.worker(&total),
                     |wk, (y, (pixels, states))| {
                         let mut finished = 0;
-                        for (x, (pix, state)) in
-                            pixels.iter_mut().zip(states.iter_mut()).enumerate()
-                        {
-                            if *state != PixState::Todo {
-                                continue;
-                            }
-                            if cancel.load(Ordering::Relaxed) {
-                                break;
-                            }
-                            let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-                            let (mut p, mut st) = self.single_sample(
-                                &shader,
-                                &timing,
-                                x,
-                                y,
-                                &mut wk.cache,
-                                &mut wk.stats,
+                        let mut batch = Vec::with_capacity(EYE_BATCH.min(w));
+                        'row: for run in (0..w).step_by(EYE_BATCH) {
+                            // The eye rays of a run of pixels are made before
+                            // any is traced: they do not depend on each other,
+                            // so their square roots and divisions overlap
+                            // instead of each waiting for the one before.
+                            batch.clear();
+                            batch.extend(
+                                (run..(run + EYE_BATCH).min(w))
+                                    .filter(|&x| states[x] == PixState::Todo)
+                                    .map(|x| self.first_ray(&timing, x, y)),
                             );
-                            if border {
-                                // Rayshade samples the first line from scratch and
-                                // reuses the single sample elsewhere on the border.
-                                let prev = if y == 0 { None } else { Some((p, st)) };
-                                p = self.full_sample(
+                            for first in batch.drain(..) {
+                                if cancel.load(Ordering::Relaxed) {
+                                    break 'row;
+                                }
+                                let x = first.x;
+                                let slot = first.slot;
+                                let mut rng = first.rng;
+                                let mut p = self.shade_eye(
                                     &shader,
-                                    &timing,
-                                    x,
-                                    y,
-                                    prev,
+                                    &first.ray,
+                                    first.number,
+                                    &mut rng,
                                     &mut wk.cache,
                                     &mut wk.stats,
                                 );
-                                st = PixState::Super;
+                                let mut st = PixState::Single(slot as u8);
+                                let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+                                if border {
+                                    // Rayshade samples the first line from scratch
+                                    // and reuses the single sample elsewhere on the
+                                    // border.
+                                    let prev = if y == 0 { None } else { Some((p, st)) };
+                                    p = self.full_sample(
+                                        &shader,
+                                        &timing,
+                                        x,
+                                        y,
+                                        prev,
+                                        &mut wk.cache,
+                                        &mut wk.stats,
+                                    );
+                                    st = PixState::Super;
+                                }
+                                pixels[x] = p;
+                                states[x] = st;
+                                finished += 1;
                             }
-                            *pix = p;
-                            *state = st;
-                            finished += 1;
                         }
                         progress(done.fetch_add(finished, Ordering::Relaxed) + finished);
                     },
@@ -503,9 +529,8 @@ impl<'s> Renderer<'s> {
         timing.start + s.shutter / self.sampling.total as f64 * (number as f64 + jitter)
     }
 
-    /// One eye ray through screen position (u, v) for sample slot `slot`:
-    /// the slot's sample number picks its time in the shutter interval and
-    /// its place on the lens (drawn from `rng` in that order).
+    /// One eye ray through screen position (u, v) for sample slot `slot`,
+    /// traced and shaded.
     #[allow(clippy::too_many_arguments)]
     fn sample_screen(
         &self,
@@ -518,9 +543,17 @@ impl<'s> Renderer<'s> {
         cache: &mut ShadowCache<'s>,
         stats: &mut RenderStats,
     ) -> Pixel {
+        let (ray, number) = self.eye_ray(timing, u, v, slot, rng);
+        self.shade_eye(shader, &ray, number, rng, cache, stats)
+    }
+
+    /// The eye ray through screen position (u, v) for sample slot `slot`,
+    /// and the slot's sample number, which picks the ray's time in the
+    /// shutter interval and its place on the lens (drawn from `rng` in that
+    /// order).
+    fn eye_ray(&self, timing: &FrameTiming, u: f64, v: f64, slot: usize, rng: &mut Drand48) -> (Ray, i32) {
         let number = self.sampling.numbers[slot];
         let time = self.sample_time(timing, number, rng);
-        let frame = timing.frame;
         let lens = if self.camera.has_aperture() {
             let side = self.sampling.side as i32;
             let jit = 2.0 / side as f64;
@@ -531,7 +564,19 @@ impl<'s> Renderer<'s> {
         } else {
             (0.0, 0.0)
         };
-        let ray = self.camera.ray(u, v, time, frame as f64, lens);
+        (self.camera.ray(u, v, time, timing.frame as f64, lens), number)
+    }
+
+    /// The colour an eye ray sees, as a pixel sample.
+    fn shade_eye(
+        &self,
+        shader: &Shader<'s>,
+        ray: &Ray,
+        number: i32,
+        rng: &mut Drand48,
+        cache: &mut ShadowCache<'s>,
+        stats: &mut RenderStats,
+    ) -> Pixel {
         stats.shade.eye_rays += 1;
         let info = RayInfo {
             depth: 0,
@@ -543,35 +588,40 @@ impl<'s> Renderer<'s> {
             stats: &mut stats.shade,
             cache,
         };
-        let (color, hit) = shader.ray_color(&ray, info, Color::WHITE, &mut ctx);
+        let (color, hit) = shader.ray_color(ray, info, Color::WHITE, &mut ctx);
         Pixel {
             color,
             alpha: if hit { 1.0 } else { 0.0 },
         }
     }
 
-    fn single_sample(
-        &self,
-        shader: &Shader<'s>,
-        timing: &FrameTiming,
-        x: usize,
-        y: usize,
-        cache: &mut ShadowCache<'s>,
-        stats: &mut RenderStats,
-    ) -> (Pixel, PixState) {
+    /// The first pass's eye ray for pixel (x, y): one sample slot drawn
+    /// from the pixel's own random numbers, which go on to shade it.
+    fn first_ray(&self, timing: &FrameTiming, x: usize, y: usize) -> FirstRay {
         let s = self.settings;
         let sm = &self.sampling;
         let mut rng = Drand48::for_pixel(timing.frame as u32, x as u32, y as u32, 0);
         let slot = ((rng.next_f64() * sm.total as f64) as usize).min(sm.total - 1);
-        let (us, vs) = (slot % sm.side, slot / sm.side);
+        // Spares the division of the common one-sample grid.
+        let (us, vs) = if sm.side == 1 {
+            (0, 0)
+        } else {
+            (slot % sm.side, slot / sm.side)
+        };
         let mut v = (y as i32 + s.miny) as f64 - 0.5 * sm.filterwidth + vs as f64 * sm.filterdelta;
         let mut u = (x as i32 + s.minx) as f64 - 0.5 * sm.filterwidth + us as f64 * sm.filterdelta;
         if s.jitter {
             v += rng.next_f64() * sm.filterdelta;
             u += rng.next_f64() * sm.filterdelta;
         }
-        let p = self.sample_screen(shader, timing, u, v, slot, &mut rng, cache, stats);
-        (p, PixState::Single(slot as u8))
+        let (ray, number) = self.eye_ray(timing, u, v, slot, &mut rng);
+        FirstRay {
+            x,
+            rng,
+            slot,
+            ray,
+            number,
+        }
     }
 
     /// All samples of a pixel, reusing the single sample already taken.
