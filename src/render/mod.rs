@@ -354,57 +354,8 @@ impl<'s> Renderer<'s> {
                 .for_each_init(
                     || self.worker(&total),
                     |wk, (y, (pixels, states))| {
-                        let mut finished = 0;
-                        let mut batch = Vec::with_capacity(EYE_BATCH.min(w));
-                        'row: for run in (0..w).step_by(EYE_BATCH) {
-                            // The eye rays of a run of pixels are made before
-                            // any is traced: they do not depend on each other,
-                            // so their square roots and divisions overlap
-                            // instead of each waiting for the one before.
-                            batch.clear();
-                            batch.extend(
-                                (run..(run + EYE_BATCH).min(w))
-                                    .filter(|&x| states[x] == PixState::Todo)
-                                    .map(|x| self.first_ray(&timing, x, y)),
-                            );
-                            for first in batch.drain(..) {
-                                if cancel.load(Ordering::Relaxed) {
-                                    break 'row;
-                                }
-                                let x = first.x;
-                                let slot = first.slot;
-                                let mut rng = first.rng;
-                                let mut p = self.shade_eye(
-                                    &shader,
-                                    &first.ray,
-                                    first.number,
-                                    &mut rng,
-                                    &mut wk.cache,
-                                    &mut wk.stats,
-                                );
-                                let mut st = PixState::Single(slot as u8);
-                                let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-                                if border {
-                                    // Rayshade samples the first line from scratch
-                                    // and reuses the single sample elsewhere on the
-                                    // border.
-                                    let prev = if y == 0 { None } else { Some((p, st)) };
-                                    p = self.full_sample(
-                                        &shader,
-                                        &timing,
-                                        x,
-                                        y,
-                                        prev,
-                                        &mut wk.cache,
-                                        &mut wk.stats,
-                                    );
-                                    st = PixState::Super;
-                                }
-                                pixels[x] = p;
-                                states[x] = st;
-                                finished += 1;
-                            }
-                        }
+                        let finished =
+                            self.first_pass_row(&shader, &timing, y, pixels, states, cancel, wk);
                         progress(done.fetch_add(finished, Ordering::Relaxed) + finished);
                     },
                 );
@@ -474,6 +425,74 @@ impl<'s> Renderer<'s> {
             },
             ck.stats,
         ))
+    }
+
+    /// The first pass over the pixels of row `y` still to do; returns how
+    /// many it did (fewer when cancelled).
+    #[allow(clippy::too_many_arguments)]
+    fn first_pass_row(
+        &self,
+        shader: &Shader<'s>,
+        timing: &FrameTiming,
+        y: usize,
+        pixels: &mut [Pixel],
+        states: &mut [PixState],
+        cancel: &AtomicBool,
+        wk: &mut Worker<'s, '_>,
+    ) -> usize {
+        let w = pixels.len();
+        let mut finished = 0;
+        let mut batch = Vec::with_capacity(EYE_BATCH.min(w));
+        for run in (0..w).step_by(EYE_BATCH) {
+            // The eye rays of a run of pixels are made before any is
+            // traced: they do not depend on each other, so their square
+            // roots and divisions overlap instead of each waiting for the
+            // one before.
+            batch.clear();
+            batch.extend(
+                (run..(run + EYE_BATCH).min(w))
+                    .filter(|&x| states[x] == PixState::Todo)
+                    .map(|x| self.first_ray(timing, x, y)),
+            );
+            for first in batch.drain(..) {
+                if cancel.load(Ordering::Relaxed) {
+                    return finished;
+                }
+                let x = first.x;
+                (pixels[x], states[x]) = self.first_sample(shader, timing, first, y, wk);
+                finished += 1;
+            }
+        }
+        finished
+    }
+
+    /// A pixel's first-pass sample: its eye ray traced, and on the border
+    /// of the picture full sampling (rayshade samples the first line from
+    /// scratch and reuses the single sample elsewhere on the border).
+    fn first_sample(
+        &self,
+        shader: &Shader<'s>,
+        timing: &FrameTiming,
+        first: FirstRay,
+        y: usize,
+        wk: &mut Worker<'s, '_>,
+    ) -> (Pixel, PixState) {
+        let (w, h) = (self.settings.width(), self.settings.height());
+        let FirstRay {
+            x,
+            mut rng,
+            slot,
+            ray,
+            number,
+        } = first;
+        let p = self.shade_eye(shader, &ray, number, &mut rng, &mut wk.cache, &mut wk.stats);
+        let st = PixState::Single(slot as u8);
+        if !(x == 0 || y == 0 || x + 1 == w || y + 1 == h) {
+            return (p, st);
+        }
+        let prev = if y == 0 { None } else { Some((p, st)) };
+        let p = self.full_sample(shader, timing, x, y, prev, &mut wk.cache, &mut wk.stats);
+        (p, PixState::Super)
     }
 
     /// Whether a checkpoint's sample slots exist in this sampling grid.
