@@ -22,6 +22,34 @@ pub fn correct(x: f64) -> u8 {
     }
 }
 
+/// `correct` of each of the four values, two at a time with SSE2 on
+/// x86-64: `max` with 0 turns NaN and -0 into 0 and `min` with 1 caps the
+/// rest, so truncating the scaled value gives `correct`'s byte without its
+/// branches, which cost more than the arithmetic on a picture's worth.
+#[inline(always)]
+fn correct4(px: &[f64; 4]) -> [u8; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64, and the loads read the four
+        // values of `px`.
+        unsafe {
+            let (zero, one, scale) = (_mm_setzero_pd(), _mm_set1_pd(1.0), _mm_set1_pd(255.0));
+            let byte = |v: __m128d| {
+                _mm_cvttpd_epi32(_mm_mul_pd(_mm_min_pd(_mm_max_pd(v, zero), one), scale))
+            };
+            let lo = byte(_mm_loadu_pd(px.as_ptr()));
+            let hi = byte(_mm_loadu_pd(px.as_ptr().add(2)));
+            let words = _mm_packs_epi32(_mm_unpacklo_epi64(lo, hi), _mm_setzero_si128());
+            (_mm_cvtsi128_si32(_mm_packus_epi16(words, words)) as u32).to_le_bytes()
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        px.map(correct)
+    }
+}
+
 /// Exponent applied to colours before quantisation for a display gamma `g`.
 ///
 /// A (near) zero gamma cannot be inverted; rayshade then uses its "very far"
@@ -89,7 +117,18 @@ impl Quantizer {
             .for_each(|(bytes, run)| {
                 // Fixed-size pixels, so that each is stored in place rather
                 // than copied through a call.
-                if alpha {
+                if self.exponent == 1.0 {
+                    if alpha {
+                        for (b, p) in bytes.as_chunks_mut::<4>().0.iter_mut().zip(run) {
+                            *b = correct4(p);
+                        }
+                    } else {
+                        for (b, p) in bytes.as_chunks_mut::<3>().0.iter_mut().zip(run) {
+                            let [r, g, bl, _] = correct4(p);
+                            *b = [r, g, bl];
+                        }
+                    }
+                } else if alpha {
                     for (b, p) in bytes.as_chunks_mut::<4>().0.iter_mut().zip(run) {
                         *b = self.rgba(p);
                     }
@@ -172,6 +211,39 @@ mod tests {
         assert_eq!(correct(0.2), 51);
         assert_eq!(correct(0.2 - 1e-12), 50);
         assert_eq!(correct(254.999 / 255.0), 254);
+    }
+
+    /// The four-at-a-time version agrees with `correct` everywhere,
+    /// special values included.
+    #[test]
+    fn correct4_is_correct_on_each_value() {
+        let mut values = vec![
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            1.0,
+            1.0 - f64::EPSILON,
+            1.0 + f64::EPSILON,
+            0.5,
+            254.0 / 255.0,
+            254.999_999 / 255.0,
+            1e300,
+            -1e300,
+        ];
+        let mut x: u64 = 0x1234_5678;
+        for _ in 0..10_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            values.push((x >> 11) as f64 / (1u64 << 53) as f64 * 1.4 - 0.2);
+        }
+        for w in values.windows(4) {
+            let px = [w[0], w[1], w[2], w[3]];
+            assert_eq!(correct4(&px), px.map(correct), "{px:?}");
+        }
     }
 
     #[test]
