@@ -503,9 +503,13 @@ impl<'a> Parser<'a> {
     /// else `None`.
     fn opt_surface(&mut self) -> PResult<Option<Arc<Surface>>> {
         let pos = self.pos();
-        let base = match self.peek().clone() {
-            Tok::Name(n) => {
-                self.bump();
+        // Matched by reference: most primitives name their surface, and a
+        // clone of the token would copy the name.
+        let base = match self.peek() {
+            Tok::Name(_) => {
+                let Tok::Name(n) = self.bump().tok else {
+                    unreachable!("just peeked")
+                };
                 self.named_surface(&n, pos)?
             }
             Tok::Kw(K::Cursurf) => {
@@ -513,7 +517,7 @@ impl<'a> Parser<'a> {
                 self.current_surf()
                     .unwrap_or_else(|| Arc::new(Surface::fallback()))
             }
-            t if is_surf_component(&t) => Arc::new(Surface::default()),
+            t if is_surf_component(t) => Arc::new(Surface::default()),
             _ => return Ok(None),
         };
         if !is_surf_component(self.peek()) {
