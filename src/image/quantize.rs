@@ -115,26 +115,23 @@ impl Quantizer {
             .par_chunks_mut(RUN * n)
             .zip(pixels.par_chunks(RUN))
             .for_each(|(bytes, run)| {
+                let bytes4 = |p: &[f64; 4]| {
+                    if self.exponent == 1.0 {
+                        correct4(p)
+                    } else {
+                        self.rgba(p)
+                    }
+                };
                 // Fixed-size pixels, so that each is stored in place rather
                 // than copied through a call.
-                if self.exponent == 1.0 {
-                    if alpha {
-                        for (b, p) in bytes.as_chunks_mut::<4>().0.iter_mut().zip(run) {
-                            *b = correct4(p);
-                        }
-                    } else {
-                        for (b, p) in bytes.as_chunks_mut::<3>().0.iter_mut().zip(run) {
-                            let [r, g, bl, _] = correct4(p);
-                            *b = [r, g, bl];
-                        }
-                    }
-                } else if alpha {
+                if alpha {
                     for (b, p) in bytes.as_chunks_mut::<4>().0.iter_mut().zip(run) {
-                        *b = self.rgba(p);
+                        *b = bytes4(p);
                     }
                 } else {
                     for (b, p) in bytes.as_chunks_mut::<3>().0.iter_mut().zip(run) {
-                        *b = self.rgb(p);
+                        let [r, g, bl, _] = bytes4(p);
+                        *b = [r, g, bl];
                     }
                 }
             });
