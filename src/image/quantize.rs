@@ -234,7 +234,9 @@ mod tests {
         ];
         let mut x: u64 = 0x1234_5678;
         for _ in 0..10_000 {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             values.push((x >> 11) as f64 / (1u64 << 53) as f64 * 1.4 - 0.2);
         }
         for w in values.windows(4) {

@@ -429,8 +429,16 @@ impl Bin {
     #[inline(always)]
     fn merge(&mut self, o: &Bin) {
         for k in 0..3 {
-            self.lo[k] = if o.lo[k] < self.lo[k] { o.lo[k] } else { self.lo[k] };
-            self.hi[k] = if o.hi[k] > self.hi[k] { o.hi[k] } else { self.hi[k] };
+            self.lo[k] = if o.lo[k] < self.lo[k] {
+                o.lo[k]
+            } else {
+                self.lo[k]
+            };
+            self.hi[k] = if o.hi[k] > self.hi[k] {
+                o.hi[k]
+            } else {
+                self.hi[k]
+            };
         }
         self.count += o.count;
     }

@@ -570,7 +570,14 @@ impl<'s> Renderer<'s> {
     /// and the slot's sample number, which picks the ray's time in the
     /// shutter interval and its place on the lens (drawn from `rng` in that
     /// order).
-    fn eye_ray(&self, timing: &FrameTiming, u: f64, v: f64, slot: usize, rng: &mut Drand48) -> (Ray, i32) {
+    fn eye_ray(
+        &self,
+        timing: &FrameTiming,
+        u: f64,
+        v: f64,
+        slot: usize,
+        rng: &mut Drand48,
+    ) -> (Ray, i32) {
         let number = self.sampling.numbers[slot];
         let time = self.sample_time(timing, number, rng);
         let lens = if self.camera.has_aperture() {
@@ -583,7 +590,10 @@ impl<'s> Renderer<'s> {
         } else {
             (0.0, 0.0)
         };
-        (self.camera.ray(u, v, time, timing.frame as f64, lens), number)
+        (
+            self.camera.ray(u, v, time, timing.frame as f64, lens),
+            number,
+        )
     }
 
     /// The colour an eye ray sees, as a pixel sample.
