@@ -847,9 +847,10 @@ impl<'a> Parser<'a> {
                     .map_err(|_| self.err_at(self.pos(), "singular transformation"))?,
                 None => x,
             }));
+            // `Object::new` found the bounds of the untransformed object.
+            obj.update_bounds();
         }
         obj.add_textures(textures);
-        obj.update_bounds();
         // The World adds one level above everything.
         if obj.depth() + 1 > MAX_MODEL_DEPTH {
             return Err(self.err_at(
