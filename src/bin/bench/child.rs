@@ -100,19 +100,23 @@ pub fn peak_kb() -> Option<u64> {
 /// was measured.
 pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, String> {
     let start = Instant::now();
+    // Everything runs in the pool, as in the CLI: the hierarchy is built
+    // and the picture's bytes made on as many threads as are measured.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
     let text = std::fs::read_to_string(scene)
         .map_err(|e| format!("cannot read {}: {e}", scene.display()))?;
     let name = scene.to_string_lossy();
-    let parsed = load_scene(&name, &text, &LoadOptions::default()).map_err(|d| d.to_string())?;
+    let parsed = pool
+        .install(|| load_scene(&name, &text, &LoadOptions::default()))
+        .map_err(|d| d.to_string())?;
     let loaded = start.elapsed();
     for w in &parsed.warnings {
         eprintln!("bench: {w}");
     }
     let settings = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default())?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
 
     let render_start = Instant::now();
     let renderer = Renderer::new(&parsed.scene, &settings)?;
@@ -121,7 +125,7 @@ pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, Str
 
     let write_start = Instant::now();
     let picture = frame_to_picture(frame);
-    write_picture(png, Format::Png, &picture, &WriteOptions::default())?;
+    pool.install(|| write_picture(png, Format::Png, &picture, &WriteOptions::default()))?;
     let write = write_start.elapsed();
     let total = start.elapsed();
 
