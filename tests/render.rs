@@ -66,6 +66,22 @@ fn image_is_identical_whatever_the_thread_count() {
     assert_ne!(one, fixed);
 }
 
+/// Shadow rays through a glass goblet to a table: a cached occluder can
+/// decide a grazing ray differently from the walk through the glass, so
+/// pixels must not depend on which pixels a thread rendered before them.
+const GOBLET: &str = include_str!("scenes/goblet.ray");
+
+#[test]
+fn shadow_caching_does_not_make_pictures_depend_on_threads() {
+    let one = render("g1", GOBLET, &["--threads", "1"]);
+    let two = render("g2", GOBLET, &["--threads", "2"]);
+    let three = render("g3", GOBLET, &["--threads", "3"]);
+    assert!(
+        one == two && two == three,
+        "renders differ between thread counts"
+    );
+}
+
 #[test]
 fn window_renders_only_the_window() {
     // One unjittered sample per pixel: every pixel is a pure function of

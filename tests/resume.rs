@@ -125,3 +125,48 @@ fn continue_without_an_interrupted_render_is_an_error() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("nothing to continue"));
 }
+
+/// A cancel can land in the middle of a row (two threads; the first to
+/// report enough progress cancels while the other is still working). What
+/// is continued must give exactly the uninterrupted frame, in a scene whose
+/// pixels depend on the shadow cache they were rendered with.
+#[test]
+fn cancelled_frame_continues_to_the_same_pixels() {
+    use rayshade::{Overrides, RenderSettings, Renderer};
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    let text = include_str!("scenes/goblet.ray");
+    let parsed = rayshade::load_scene("goblet.ray", text, &Default::default()).unwrap();
+    let settings = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default()).unwrap();
+    let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (whole, _) = pool.install(|| renderer.render_frame(0, &|_| {}));
+    let width = whole.width;
+    let mut cancelled = 0;
+    for rows in [1, 3, 7, 12, 20, 40, 70, 101, 130, 150] {
+        let cancel = AtomicBool::new(false);
+        let progress = |done: usize| {
+            if done >= rows * width {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        };
+        let ck = match pool.install(|| renderer.render_frame_resumable(0, &progress, &cancel, None))
+        {
+            Ok(_) => continue,
+            Err(ck) => ck,
+        };
+        cancelled += 1;
+        let never = AtomicBool::new(false);
+        let (resumed, _) = pool
+            .install(|| renderer.render_frame_resumable(0, &|_| {}, &never, Some(*ck)))
+            .expect("not cancelled");
+        assert!(
+            resumed.pixels == whole.pixels,
+            "stopped after {rows} rows: pixels differ"
+        );
+    }
+    assert!(cancelled >= 5, "only {cancelled} renders were cancelled");
+}

@@ -387,6 +387,7 @@ impl<'s> Renderer<'s> {
                                 return None;
                             }
                             let prev = Some((ck.pixels[i], ck.states[i]));
+                            wk.cache.clear();
                             let p = self.full_sample(
                                 &shader,
                                 &timing,
@@ -428,7 +429,10 @@ impl<'s> Renderer<'s> {
     }
 
     /// The first pass over the pixels of row `y` still to do; returns how
-    /// many it did (fewer when cancelled).
+    /// many it did. A row is done whole or not at all: its pixels share the
+    /// shadow cache, emptied when the row starts, and a row left half done
+    /// by a cancel would be finished with another cache (see
+    /// `shade::cache`), so its pixels go back to be done again.
     #[allow(clippy::too_many_arguments)]
     fn first_pass_row(
         &self,
@@ -443,6 +447,7 @@ impl<'s> Renderer<'s> {
         let w = pixels.len();
         let mut finished = 0;
         let mut batch = Vec::with_capacity(EYE_BATCH.min(w));
+        wk.cache.clear();
         for run in (0..w).step_by(EYE_BATCH) {
             // The eye rays of a run of pixels are made before any is
             // traced: they do not depend on each other, so their square
@@ -456,7 +461,10 @@ impl<'s> Renderer<'s> {
             );
             for first in batch.drain(..) {
                 if cancel.load(Ordering::Relaxed) {
-                    return finished;
+                    for st in states.iter_mut().filter(|st| **st != PixState::Todo) {
+                        *st = PixState::Todo;
+                    }
+                    return 0;
                 }
                 let x = first.x;
                 (pixels[x], states[x]) = self.first_sample(shader, timing, first, y, wk);
@@ -525,8 +533,9 @@ impl<'s> Renderer<'s> {
         (0..w * h).filter(|&i| todo[i]).map(|i| i as u32).collect()
     }
 
-    /// State for one worker thread. Its shadow cache never changes the
-    /// picture, so it may be shared across pixels in any order.
+    /// State for one worker thread. Its shadow cache is emptied at the
+    /// start of each row of the first pass and of each supersampled pixel
+    /// (see `shade::cache`).
     fn worker<'t>(&self, total: &'t std::sync::Mutex<RenderStats>) -> Worker<'s, 't> {
         Worker {
             cache: ShadowCache::new(

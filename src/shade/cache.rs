@@ -2,7 +2,15 @@
 //! blocked a shadow ray is tried first. Neighbouring points are usually
 //! shadowed by the same object, so most shadow rays then cost one test
 //! instead of a walk through the hierarchy. Only opaque occluders are
-//! cached, so the answer is the same with or without the cache (`-s`).
+//! cached, so the answer is the same with or without the cache (`-s`) but
+//! for rounding: the cached test carries the ray into the occluder's space
+//! in one step and stops at it, where a shadow ray walked through
+//! transparent objects is cut at each, so a ray that grazes the occluder
+//! at either end can come out either way. So that pictures do not depend
+//! on how pixels are shared between threads or on an interruption, the
+//! renderer empties the cache where the order of work is fixed: at the
+//! start of each row of the first pass (a row is done whole or again) and
+//! of each pixel of a supersampling pass.
 
 use crate::math::{Ray, Transform};
 use crate::object::{HitList, ObjKind, Object, TraceStats, intersect};
@@ -111,6 +119,11 @@ impl<'s> ShadowCache<'s> {
 
     pub fn get(&mut self, light: usize, depth: i32) -> Option<Occluder<'s>> {
         self.slot(light, depth).and_then(|s| *s)
+    }
+
+    /// Forgets every occluder.
+    pub fn clear(&mut self) {
+        self.slots.fill(None);
     }
 
     pub fn set(&mut self, light: usize, depth: i32, occ: Option<Occluder<'s>>) {
