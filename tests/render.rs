@@ -52,15 +52,22 @@ sphere 1 0 0 1 translate (time) 0 0
 sphere ambient .1 .1 .1 diffuse .5 .5 .5 specular .8 .8 .8 reflect .6 1 2 2 1 texture gloss .8
 ";
 
-#[test]
-fn image_is_identical_whatever_the_thread_count() {
-    let one = render("t1", STOCHASTIC, &["--threads", "1"]);
-    let two = render("t2", STOCHASTIC, &["--threads", "2"]);
-    let three = render("t3", STOCHASTIC, &["--threads", "3"]);
+/// Renders `scene` with 1, 2 and 3 threads, requires the same bytes from
+/// each, and returns them.
+fn same_on_every_thread_count(tag: &str, scene: &str) -> Vec<u8> {
+    let one = render(&format!("{tag}1"), scene, &["--threads", "1"]);
+    let two = render(&format!("{tag}2"), scene, &["--threads", "2"]);
+    let three = render(&format!("{tag}3"), scene, &["--threads", "3"]);
     assert!(
         one == two && two == three,
         "renders differ between thread counts"
     );
+    one
+}
+
+#[test]
+fn image_is_identical_whatever_the_thread_count() {
+    let one = same_on_every_thread_count("t", STOCHASTIC);
     // And the scene really is noisy: nojitter gives another picture.
     let fixed = render("t4", STOCHASTIC, &["--threads", "2", "-j"]);
     assert_ne!(one, fixed);
@@ -73,13 +80,7 @@ const GOBLET: &str = include_str!("scenes/goblet.ray");
 
 #[test]
 fn shadow_caching_does_not_make_pictures_depend_on_threads() {
-    let one = render("g1", GOBLET, &["--threads", "1"]);
-    let two = render("g2", GOBLET, &["--threads", "2"]);
-    let three = render("g3", GOBLET, &["--threads", "3"]);
-    assert!(
-        one == two && two == three,
-        "renders differ between thread counts"
-    );
+    same_on_every_thread_count("g", GOBLET);
 }
 
 #[test]
