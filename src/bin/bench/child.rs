@@ -99,13 +99,14 @@ pub fn peak_kb() -> Option<u64> {
 /// Renders `scene` with `threads` threads, writes `png`, and returns what
 /// was measured.
 pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, String> {
-    let start = Instant::now();
     // Everything runs in the pool, as in the CLI: the hierarchy is built
     // and the picture's bytes made on as many threads as are measured.
+    // Starting its threads is not parsing, so the clock starts after.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+    let start = Instant::now();
     let text = std::fs::read_to_string(scene)
         .map_err(|e| format!("cannot read {}: {e}", scene.display()))?;
     let name = scene.to_string_lossy();
