@@ -102,6 +102,11 @@ struct Cell {
     ix: i32,
     iy: i32,
     iz: i32,
+    /// The far corner: `ix + 1` and so on, wrapping where a coordinate too
+    /// large for an `i32` saturated (only the low bits reach the hash).
+    jx: i32,
+    jy: i32,
+    jz: i32,
     x: f64,
     y: f64,
     z: f64,
@@ -126,6 +131,9 @@ impl Cell {
             ix,
             iy,
             iz,
+            jx: ix.wrapping_add(1),
+            jy: iy.wrapping_add(1),
+            jz: iz.wrapping_add(1),
             x,
             y,
             z,
@@ -143,7 +151,7 @@ impl Cell {
 pub fn noise3(p: Vec3) -> f64 {
     let t = &*TABLES;
     let c = Cell::new(p);
-    let (jx, jy, jz) = (c.ix + 1, c.iy + 1, c.iz + 1);
+    let (jx, jy, jz) = (c.jx, c.jy, c.jz);
     let (fx0, fy0, fz0) = (c.x - c.ix as f64, c.y - c.iy as f64, c.z - c.iz as f64);
     let (fx1, fy1, fz1) = (c.x - jx as f64, c.y - jy as f64, c.z - jz as f64);
 
@@ -162,7 +170,7 @@ pub fn noise3(p: Vec3) -> f64 {
 pub fn dnoise3(p: Vec3) -> Vec3 {
     let t = &*TABLES;
     let c = Cell::new(p);
-    let (jx, jy, jz) = (c.ix + 1, c.iy + 1, c.iz + 1);
+    let (jx, jy, jz) = (c.jx, c.jy, c.jz);
     let (fx0, fy0, fz0) = (c.x - c.ix as f64, c.y - c.iy as f64, c.z - c.iz as f64);
     let (fx1, fy1, fz1) = (c.x - jx as f64, c.y - jy as f64, c.z - jz as f64);
 
@@ -276,6 +284,21 @@ pub fn wrinkled(p: Vec3, lambda: f64, omega: f64, octaves: i32) -> Vec3 {
 mod tests {
     use super::*;
     use crate::math::vec3;
+
+    /// A coordinate beyond the `i32` range saturates, and the far corner
+    /// wraps to the other end instead of overflowing (a texture scaled by
+    /// 2.5e47 reached it).
+    #[test]
+    fn far_corners_of_huge_coordinates_wrap() {
+        let c = Cell::new(vec3(1e47, -1e47, 0.5));
+        assert_eq!((c.ix, c.jx), (i32::MAX, i32::MIN));
+        assert_eq!((c.iy, c.jy), (i32::MIN, i32::MIN + 1));
+        assert_eq!(c.jz, c.iz + 1);
+        let _ = (
+            noise3(vec3(1e47, 1e47, 1e47)),
+            dnoise3(vec3(-1e300, 1e300, 0.0)),
+        );
+    }
 
     /// Rows of /work/shared/conformance/noise-values.tsv, printed by the C
     /// rayshade noise code: point, Noise3, DNoise3 (x, y, z), fBm(0.5, 2, 6),
