@@ -4,6 +4,8 @@
 //! (`lang::lexer`) -> `scene::Scene` (`lang::parser`) -> rendered pixels
 //! (`render`) -> image file (`image`).
 
+#[cfg(test)]
+mod corpus;
 pub mod fileio;
 pub mod geom;
 pub mod image;

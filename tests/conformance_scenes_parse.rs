@@ -1,16 +1,17 @@
 //! Every scene of the shared conformance corpus parses without error.
 //! (Rendering them and comparing pictures is the conformance runner's job.)
 
-use std::path::Path;
-
 use rayshade::{LoadOptions, load_scene};
+
+#[path = "../src/corpus.rs"]
+mod corpus;
 
 #[test]
 fn every_conformance_scene_parses() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/conformance/scenes");
-    let Ok(suites) = std::fs::read_dir(&root) else {
-        panic!("conformance scenes not found at {}", root.display());
+    let Some(root) = corpus::find("every_conformance_scene_parses", "scenes") else {
+        return;
     };
+    let suites = std::fs::read_dir(&root).unwrap();
     let mut count = 0;
     let mut failures = Vec::new();
     // Scenes name their data files relative to their folder, so each is

@@ -8,14 +8,20 @@ use std::path::Path;
 use rayshade::random::Drand48;
 use rayshade::{LoadOptions, Preprocessor, load_scene};
 
+#[path = "../src/corpus.rs"]
+mod corpus;
+
+/// The scenes to mutate: the project's own, and the shared corpus's when
+/// it is there.
 fn corpus() -> Vec<(String, Vec<u8>)> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/conformance/scenes");
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut folders = vec![here.join("examples"), here.join("tests/scenes/features")];
+    if let Some(scenes) = corpus::find("mutated_scenes_never_panic_the_front_end", "scenes") {
+        folders.extend(std::fs::read_dir(scenes).unwrap().flatten().map(|e| e.path()));
+    }
     let mut out = Vec::new();
-    for suite in std::fs::read_dir(&root)
-        .expect("conformance scenes")
-        .flatten()
-    {
-        for f in std::fs::read_dir(suite.path()).unwrap().flatten() {
+    for folder in folders {
+        for f in std::fs::read_dir(folder).unwrap().flatten() {
             let p = f.path();
             if p.extension().is_some_and(|e| e == "ray") {
                 out.push((
@@ -89,7 +95,7 @@ fn mutate(src: &[u8], other: &[u8], rng: &mut Drand48) -> Vec<u8> {
 #[test]
 fn mutated_scenes_never_panic_the_front_end() {
     let scenes = corpus();
-    assert!(scenes.len() > 50);
+    assert!(scenes.len() > 10);
     let mut rng = Drand48::new(2024);
     let builtin = LoadOptions::default();
     let raw = LoadOptions {

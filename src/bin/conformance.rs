@@ -12,6 +12,9 @@
 // The crate root resolves modules beside itself, so point into the folder.
 #[path = "conformance/cases.rs"]
 mod cases;
+#[cfg(test)]
+#[path = "../corpus.rs"]
+mod corpus;
 #[path = "conformance/metric.rs"]
 mod metric;
 #[path = "conformance/report.rs"]

@@ -818,11 +818,11 @@ mod tests {
     #[test]
     fn conformance_hill_loads() {
         // The corpus file, when present: 33x33 with holes.
-        let p = Path::new("/work/shared/conformance/scenes/features/hill.hf");
-        if !p.exists() {
+        let Some(p) = crate::corpus::find("conformance_hill_loads", "scenes/features/hill.hf")
+        else {
             return;
-        }
-        let h = HeightField::from_file(p).unwrap();
+        };
+        let h = HeightField::from_file(&p).unwrap();
         assert_eq!(h.size(), 33);
         assert!(h.bounds().max.z > 0.2 && h.bounds().min.z < 0.0);
         let t = h.intersect(&down(0.5, 0.5), EPSILON, 100.0);

@@ -207,13 +207,7 @@ fn flip_rows(mut r: Raster) -> Raster {
 mod tests {
     use super::*;
     use crate::image::{Format, Picture, WriteOptions, write_to};
-    use std::path::PathBuf;
 
-    fn conformance_file(name: &str) -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/conformance/scenes/features")
-            .join(name)
-    }
 
     fn byte(b: u8) -> f32 {
         f32::from(b) / 255.0
@@ -224,10 +218,11 @@ mod tests {
         // pattern.mtv: header "64 48"; its first row in the file starts with
         // (0,0,40) (4,0,40) and ends with (255,0,255); its last row starts
         // with (0,255,255) (bytes checked with a hex dump).
-        let path = conformance_file("pattern.mtv");
-        if !path.exists() {
+        let Some(path) =
+            crate::corpus::find("reads_the_conformance_pattern", "scenes/features/pattern.mtv")
+        else {
             return;
-        }
+        };
         let r = read_raster(&path).expect("pattern.mtv");
         assert_eq!((r.width, r.height, r.channels), (64, 48, 3));
         assert_eq!(

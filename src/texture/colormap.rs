@@ -198,10 +198,12 @@ mod tests {
     fn reads_the_conformance_colormaps() {
         // The scenes' own colormaps have exactly 256 valid lines.
         for name in ["examples/planet.map", "features/fire.map"] {
-            let path = Path::new("/work/shared/conformance/scenes").join(name);
-            if path.exists() {
-                assert!(Colormap::read(&path).is_ok(), "{name}");
-            }
+            let Some(path) =
+                crate::corpus::find("reads_the_conformance_colormaps", &format!("scenes/{name}"))
+            else {
+                return;
+            };
+            assert!(Colormap::read(&path).is_ok(), "{name}");
         }
     }
 }

@@ -300,7 +300,7 @@ mod tests {
         );
     }
 
-    /// Rows of /work/shared/conformance/noise-values.tsv, printed by the C
+    /// Rows of the conformance corpus's noise-values.tsv, printed by the C
     /// rayshade noise code: point, Noise3, DNoise3 (x, y, z), fBm(0.5, 2, 6),
     /// Marble, Chaos(6).
     const ROWS: [[f64; 10]; 8] = [

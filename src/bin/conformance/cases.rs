@@ -192,10 +192,10 @@ mod tests {
 
     #[test]
     fn the_real_case_list_parses() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/conformance/cases.tsv");
-        let Ok(text) = std::fs::read_to_string(&path) else {
+        let Some(path) = crate::corpus::find("the_real_case_list_parses", "cases.tsv") else {
             return;
         };
+        let text = std::fs::read_to_string(&path).unwrap();
         let corpus = path.parent().unwrap_or(Path::new("."));
         let cases = parse_cases(&text, corpus).expect("cases.tsv");
         assert_eq!(

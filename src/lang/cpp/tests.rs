@@ -776,14 +776,18 @@ fn random_bytes_do_not_panic() {
 // ---- real scenes ----
 
 fn scenes() -> Option<PathBuf> {
-    let d = PathBuf::from("/work/shared/conformance/scenes");
-    d.is_dir().then_some(d)
+    crate::corpus::find("conformance_scenes_preprocess", "scenes")
+}
+
+/// The project's own scene for the preprocessor (an include, macros with
+/// arguments, conditionals).
+fn own_cpp_scene() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/features/cpp.ray")
 }
 
 #[test]
 fn conformance_scenes_preprocess() {
     let Some(d) = scenes() else {
-        eprintln!("conformance scenes missing; skipped");
         return;
     };
     for f in [
@@ -827,12 +831,11 @@ fn have_cpp() -> bool {
 
 #[test]
 fn matches_gcc_cpp_on_cpp_ray() {
-    let Some(d) = scenes() else { return };
     if !have_cpp() {
         eprintln!("cpp not installed; skipped");
         return;
     }
-    let path = d.join("features/cpp.ray");
+    let path = own_cpp_scene();
     let out = std::process::Command::new("cpp")
         .arg("-P")
         .arg(&path)
@@ -846,26 +849,27 @@ fn matches_gcc_cpp_on_cpp_ray() {
 
 #[test]
 fn external_cpp_line_markers() {
-    let Some(d) = scenes() else { return };
     if !have_cpp() {
+        eprintln!("cpp not installed; skipped");
         return;
     }
-    let path = d.join("features/cpp.ray");
+    let path = own_cpp_scene();
     let p = preprocess_external("cpp", &path, &CppOptions::default()).unwrap();
     let n = p
         .text
         .lines()
-        .position(|l| l.contains("sphere matte .5 0 1.5"))
+        .position(|l| l.contains("sphere ball .7 -2 -2 .7"))
         .unwrap() as u32
         + 1;
     let (file, line) = p.origin(n);
     assert!(file.ends_with("cpp.ray"), "{file}");
-    assert_eq!(line, 11);
-    assert_eq!(p.source_line(n).as_deref(), Some("BALL(matte, 0, 1.5)"));
+    assert_eq!(line, 12);
+    assert_eq!(p.source_line(n).as_deref(), Some("ROW(-2)"));
     // -D reaches the program.
-    let opts = parse_cpp_args("-DWANT_BIG").unwrap();
+    assert!(!p.text.contains("sphere grey 3 0 0 3"));
+    let opts = parse_cpp_args("-DUNDEFINED").unwrap();
     let p = preprocess_external("cpp", &path, &opts).unwrap();
-    assert!(p.text.contains("sphere shiny 2 0 0 2"));
+    assert!(p.text.contains("sphere grey 3 0 0 3"));
     assert!(preprocess_external("no-such-program-xyz", &path, &opts).is_err());
     let e = preprocess_external("false", &path, &CppOptions::default()).unwrap_err();
     assert!(e.message.contains("failed"), "{e}");
