@@ -37,7 +37,9 @@ fn without_comments(text: &str) -> String {
     let mut rest = text;
     while let Some(start) = rest.find("/*") {
         out.push_str(&rest[..start]);
-        rest = rest[start..].find("*/").map_or("", |end| &rest[start + end + 2..]);
+        rest = rest[start..]
+            .find("*/")
+            .map_or("", |end| &rest[start + end + 2..]);
     }
     out.push_str(rest);
     out
@@ -59,7 +61,10 @@ fn the_feature_scenes_use_every_keyword() {
         .map(|k| k.text())
         .filter(|t| !used.contains(t))
         .collect();
-    assert!(missing.is_empty(), "keywords no feature scene uses: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "keywords no feature scene uses: {missing:?}"
+    );
 }
 
 /// Renders `scene` into `dir` and returns the pictures written (one per

@@ -17,7 +17,12 @@ fn corpus() -> Vec<(String, Vec<u8>)> {
     let here = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut folders = vec![here.join("examples"), here.join("tests/scenes/features")];
     if let Some(scenes) = corpus::find("mutated_scenes_never_panic_the_front_end", "scenes") {
-        folders.extend(std::fs::read_dir(scenes).unwrap().flatten().map(|e| e.path()));
+        folders.extend(
+            std::fs::read_dir(scenes)
+                .unwrap()
+                .flatten()
+                .map(|e| e.path()),
+        );
     }
     let mut out = Vec::new();
     for folder in folders {

@@ -208,7 +208,6 @@ mod tests {
     use super::*;
     use crate::image::{Format, Picture, WriteOptions, write_to};
 
-
     fn byte(b: u8) -> f32 {
         f32::from(b) / 255.0
     }
@@ -218,9 +217,10 @@ mod tests {
         // pattern.mtv: header "64 48"; its first row in the file starts with
         // (0,0,40) (4,0,40) and ends with (255,0,255); its last row starts
         // with (0,255,255) (bytes checked with a hex dump).
-        let Some(path) =
-            crate::corpus::find("reads_the_conformance_pattern", "scenes/features/pattern.mtv")
-        else {
+        let Some(path) = crate::corpus::find(
+            "reads_the_conformance_pattern",
+            "scenes/features/pattern.mtv",
+        ) else {
             return;
         };
         let r = read_raster(&path).expect("pattern.mtv");

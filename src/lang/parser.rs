@@ -1531,6 +1531,16 @@ impl<'a> Parser<'a> {
 
     fn finish(mut self) -> PResult<Parsed> {
         let world_children = std::mem::take(&mut self.world);
+        // Rayshade stops here too (WorldSetup): a picture of the background
+        // alone is almost always a scene that went wrong, or no scene at
+        // all (an empty file, Ctrl-D on standard input).
+        if world_children.is_empty() {
+            let end = self.pos();
+            return Err(self.err_at(
+                end,
+                "nothing to be rendered: the scene has no object outside `name` definitions",
+            ));
+        }
         let mut world = Object::new(ObjKind::Aggregate(self.aggregate_of(world_children)));
         world.name = Some("World".into());
         let depth = world.depth();
@@ -1640,7 +1650,7 @@ mod tests {
         assert_eq!(p.scene.settings.resolution, Some((100, 50)));
         assert_eq!(p.scene.settings.samples, Some(2));
         // The atmosphere's index is read as an integer, as rayshade does.
-        let p = parse_text("atmosphere 1.9 fog 1 1 1 1 1 1\n").unwrap();
+        let p = parse_text("atmosphere 1.9 fog 1 1 1 1 1 1\nsphere 1 0 0 0\n").unwrap();
         assert_eq!(p.scene.atmosphere.index, 1.0);
     }
 
@@ -1693,12 +1703,30 @@ mod tests {
             LightKind::Directional { .. }
         ));
         let p = parse_text(
-            "light 1 point 0 0 1\nlight .5 .5 .5 directional 0 0 1 noshadow\nlight .3 ambient\n",
+            "light 1 point 0 0 1\nlight .5 .5 .5 directional 0 0 1 noshadow\nlight .3 ambient\nsphere 1 0 0 0\n",
         )
         .unwrap();
         assert_eq!(p.scene.lights.len(), 2);
         assert!(!p.scene.lights[0].shadow, "the last defined comes first");
         assert_eq!(p.scene.ambient, Color::gray(0.3));
+    }
+
+    #[test]
+    fn a_scene_without_objects_is_refused() {
+        for text in [
+            "",
+            "light 1 point 0 0 5\n",
+            "list end\n",
+            "name ball sphere 1 0 0 0\neyep 0 -5 0\n",
+        ] {
+            let e = parse_text(text).map(|_| ()).unwrap_err();
+            assert!(
+                e.message.starts_with("nothing to be rendered"),
+                "{text:?}: {e}"
+            );
+            assert!(e.loc.is_some(), "{text:?}: names the file");
+        }
+        assert!(parse_text("name ball sphere 1 0 0 0\nobject ball\n").is_ok());
     }
 
     #[test]
@@ -1770,7 +1798,7 @@ mod tests {
     #[test]
     fn samples_synonym_and_options() {
         let p = parse_text(
-            "samples 4 nojitter\nfilter gauss 2\ncontrast .1 .2 .3\ncutoff .5\nshadowtransp\n",
+            "samples 4 nojitter\nfilter gauss 2\ncontrast .1 .2 .3\ncutoff .5\nshadowtransp\nsphere 1 0 0 0\n",
         )
         .unwrap();
         let s = &p.scene.settings;

@@ -2,6 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::metric::MAX_BAD_SHARE;
+
 /// One row of cases.tsv.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Case {
@@ -14,6 +16,12 @@ pub struct Case {
     pub reference: PathBuf,
     /// The C program's time, if given.
     pub c_seconds: Option<f64>,
+    /// The case passes when at most this share of blocks is bad
+    /// (`max_bad_blocks`; the metric's default when the column is absent
+    /// or empty).
+    pub max_bad_blocks: f64,
+    /// And, where given, when its PSNR is at least this (`min_psnr`).
+    pub min_psnr: Option<f64>,
 }
 
 impl Case {
@@ -51,7 +59,8 @@ pub fn parse_cases(text: &str, corpus: &Path) -> Result<Vec<Case>, String> {
         need("args")?,
         need("reference")?,
     );
-    let c_seconds = col("c_seconds");
+    let (c_seconds, max_bad_blocks, min_psnr) =
+        (col("c_seconds"), col("max_bad_blocks"), col("min_psnr"));
     let mut cases = Vec::new();
     for (i, line) in lines {
         let fields: Vec<&str> = line.split('\t').collect();
@@ -61,12 +70,15 @@ pub fn parse_cases(text: &str, corpus: &Path) -> Result<Vec<Case>, String> {
                 .map(|s| s.trim())
                 .ok_or_else(|| format!("line {}: only {} fields", i + 1, fields.len()))
         };
-        let c_seconds = match c_seconds.map(get).transpose()? {
-            None | Some("") => None,
-            Some(s) => Some(
-                s.parse::<f64>()
-                    .map_err(|_| format!("line {}: bad c_seconds {s:?}", i + 1))?,
-            ),
+        // An optional number: absent column or empty field give None.
+        let number = |k: Option<usize>, name: &str| -> Result<Option<f64>, String> {
+            match k.map(get).transpose()? {
+                None | Some("") => Ok(None),
+                Some(s) => match s.parse::<f64>() {
+                    Ok(v) if v.is_finite() && v >= 0.0 => Ok(Some(v)),
+                    _ => Err(format!("line {}: bad {name} {s:?}", i + 1)),
+                },
+            }
         };
         let case = Case {
             suite: get(suite)?.to_string(),
@@ -74,7 +86,9 @@ pub fn parse_cases(text: &str, corpus: &Path) -> Result<Vec<Case>, String> {
             mode: get(mode)?.to_string(),
             args: get(args)?.split_whitespace().map(String::from).collect(),
             reference: corpus.join(get(reference)?),
-            c_seconds,
+            c_seconds: number(c_seconds, "c_seconds")?,
+            max_bad_blocks: number(max_bad_blocks, "max_bad_blocks")?.unwrap_or(MAX_BAD_SHARE),
+            min_psnr: number(min_psnr, "min_psnr")?,
         };
         if case.suite.is_empty() || case.scene.is_empty() || case.mode.is_empty() {
             return Err(format!("line {}: empty suite, scene or mode", i + 1));
@@ -152,6 +166,8 @@ mod tests {
                 args: vec!["-R".into(), "200".into(), "200".into()],
                 reference: PathBuf::from("/corpus/ref/features/area.default.png"),
                 c_seconds: Some(0.32),
+                max_bad_blocks: MAX_BAD_SHARE,
+                min_psnr: None,
             }
         );
         assert_eq!(cases[1].args, ["-R", "200", "200", "-j"]);
@@ -191,6 +207,22 @@ mod tests {
     }
 
     #[test]
+    fn reads_each_cases_limits() {
+        let text = "suite\tscene\tmode\targs\treference\tmax_bad_blocks\tmin_psnr\n\
+            a\tb\tdefault\t\tr.png\t0.045\t\n\
+            a\tb\tnojitter\t-j\tr.png\t\t35\n";
+        let cases = parse_cases(text, Path::new("")).expect("parse");
+        assert_eq!((cases[0].max_bad_blocks, cases[0].min_psnr), (0.045, None));
+        assert_eq!(
+            (cases[1].max_bad_blocks, cases[1].min_psnr),
+            (MAX_BAD_SHARE, Some(35.0))
+        );
+        let bad = text.replace("35", "-1");
+        let e = parse_cases(&bad, Path::new("")).expect_err("negative");
+        assert!(e.contains("line 3") && e.contains("min_psnr"), "{e}");
+    }
+
+    #[test]
     fn the_real_case_list_parses() {
         let Some(path) = crate::corpus::find("the_real_case_list_parses", "cases.tsv") else {
             return;
@@ -207,6 +239,8 @@ mod tests {
                 .iter()
                 .all(|c| c.mode == "default" || c.mode == "nojitter")
         );
+        // The corpus sets a PSNR floor on its deterministic cases.
+        assert!(cases.iter().any(|c| c.min_psnr.is_some()));
     }
 
     #[test]
@@ -227,6 +261,8 @@ mod tests {
             args: vec![],
             reference: PathBuf::new(),
             c_seconds: None,
+            max_bad_blocks: MAX_BAD_SHARE,
+            min_psnr: None,
         };
         assert!(k[1].matches(&case("dof", "nojitter")));
         assert!(k[1].matches(&case("dof", "default")));

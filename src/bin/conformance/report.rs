@@ -267,6 +267,8 @@ mod tests {
                 args: vec!["-R".into(), "200".into(), "200".into()],
                 reference: PathBuf::from("ref/examples/balls.default.png"),
                 c_seconds: Some(0.08),
+                max_bad_blocks: 0.01,
+                min_psnr: None,
             },
             status,
             outcome: Outcome {

@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::cases::Case;
-use crate::metric::{self, MAX_BAD_SHARE};
+use crate::metric;
 
 /// Amplification of the difference images.
 pub const DIFF_GAIN: f64 = 8.0;
@@ -147,18 +147,30 @@ pub fn run_case(case: &Case, setup: &Setup) -> Outcome {
             out.psnr = Some(psnr);
             out.bad = Some(bad);
             out.images.diff = Some(diff_rel);
-            out.passed = bad <= MAX_BAD_SHARE;
-            if !out.passed {
-                out.reason = Some(format!(
-                    "{:.2}% bad blocks (limit {:.0}%)",
-                    bad * 100.0,
-                    MAX_BAD_SHARE * 100.0
-                ));
-            }
+            out.reason = verdict(case, psnr, bad);
+            out.passed = out.reason.is_none();
         }
         Err(e) => out.reason = Some(e),
     }
     out
+}
+
+/// Why a comparison fails the case's limits, or None when it passes.
+fn verdict(case: &Case, psnr: f64, bad: f64) -> Option<String> {
+    let mut why = Vec::new();
+    if bad > case.max_bad_blocks {
+        why.push(format!(
+            "{:.2}% bad blocks (limit {}%)",
+            bad * 100.0,
+            case.max_bad_blocks * 100.0
+        ));
+    }
+    if let Some(min) = case.min_psnr
+        && psnr < min
+    {
+        why.push(format!("PSNR {psnr:.2} dB (at least {min} dB needed)"));
+    }
+    (!why.is_empty()).then(|| why.join(", "))
 }
 
 /// PSNR and bad-block share of `ours` against `reference`; writes the
@@ -279,6 +291,22 @@ pub fn failure_line(stderr: &str) -> &str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_case_needs_both_of_its_limits() {
+        let text = "suite\tscene\tmode\targs\treference\tmax_bad_blocks\tmin_psnr\n\
+            a\tb\tnojitter\t\tr.png\t0.02\t35\n";
+        let case = &crate::cases::parse_cases(text, Path::new("")).unwrap()[0];
+        assert_eq!(verdict(case, 40.0, 0.02), None);
+        let psnr = verdict(case, 34.9, 0.0).expect("PSNR too low");
+        assert!(
+            psnr.contains("34.90 dB") && psnr.contains("35 dB"),
+            "{psnr}"
+        );
+        let bad = verdict(case, 99.0, 0.021).expect("too many bad blocks");
+        assert!(bad.contains("2.10% bad blocks (limit 2%)"), "{bad}");
+        assert!(verdict(case, 20.0, 0.5).unwrap().contains(", "));
+    }
 
     fn sh(script: &str, timeout: Duration) -> RunResult {
         let args = vec!["-c".to_string(), script.to_string()];
