@@ -3,11 +3,12 @@
 //! The short options are rayshade 4.0's, with its arguments and its habit of
 //! toggling a setting each time a flag is given; the long ones are new.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
+use std::time::Instant;
 use std::sync::Mutex;
 
 use clap::{Arg, ArgAction, Command, value_parser};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use rayshade::image::Format;
 use rayshade::lang::cpp::{CppOptions, parse_cpp_args};
 use rayshade::lang::parser::ParseOptions;
@@ -427,63 +428,138 @@ pub fn stats_report(t: &RenderStats, seconds: f64) -> String {
     out
 }
 
-/// Progress on standard error: a bar on a terminal, rayshade-style
-/// "Finished line" lines otherwise, nothing with -q.
+/// The closing line of a run: what was written, how long it took, and how
+/// many rays were traced (of every kind) at what rate.
+pub fn summary_line(what: &str, s: &RenderSettings, t: &RenderStats, seconds: f64) -> String {
+    let sh = &t.shade;
+    let rays = sh.eye_rays + sh.shadow_rays + sh.reflect_rays + sh.refract_rays;
+    let frames = if s.frames == 1 {
+        String::new()
+    } else {
+        format!(", {} frames", s.frames)
+    };
+    format!(
+        "rayshade: wrote {what} ({}x{}{frames}) in {seconds:.2} s: {} rays, {} rays/s",
+        s.width(),
+        s.height(),
+        si(rays as f64),
+        si(rays as f64 / seconds.max(1e-9))
+    )
+}
+
+/// Progress on standard error: on a terminal one bar per frame that
+/// covers all of its passes, counted in eye rays; otherwise rayshade's
+/// "Finished line" reports (every `-F` lines, with times under `-v`) and a
+/// line as each refinement pass starts; nothing with -q.
 pub struct Progress {
     bar: Option<ProgressBar>,
     lines: Option<Mutex<LineReport>>,
+    /// Where the bar stands, by pass (the bar's length grows as each
+    /// refinement pass is found to be needed).
+    passes: Mutex<PassTally>,
+    frames: i32,
+    first_frame: i32,
     width: usize,
-    pixels: usize,
+}
+
+#[derive(Default)]
+struct PassTally {
+    pass: Option<u32>,
+    /// Eye rays of the passes before the current one.
+    before: u64,
 }
 
 struct LineReport {
     freq: usize,
     next: usize,
     miny: i32,
+    verbose: bool,
+    started: Instant,
+    last: f64,
+    out: Box<dyn Write + Send>,
+}
+
+/// `1234567.0` as `1.23M`: three significant figures and an SI prefix.
+pub fn si(x: f64) -> String {
+    let (v, unit) = match x.abs() {
+        a if a >= 1e9 => (x / 1e9, "G"),
+        a if a >= 1e6 => (x / 1e6, "M"),
+        a if a >= 1e3 => (x / 1e3, "k"),
+        _ => (x, ""),
+    };
+    let digits = if v.abs() >= 100.0 || unit.is_empty() {
+        0
+    } else if v.abs() >= 10.0 {
+        1
+    } else {
+        2
+    };
+    format!("{v:.digits$}{unit}")
 }
 
 impl Progress {
-    pub fn new(quiet: bool, s: &RenderSettings) -> Progress {
-        let width = s.width();
-        let pixels = width * s.height();
+    /// `report` receives the line reports when standard error is not a
+    /// terminal (rayshade wrote them to its statistics file, `-V`).
+    pub fn new(
+        quiet: bool,
+        verbose: bool,
+        s: &RenderSettings,
+        report: Box<dyn Write + Send>,
+    ) -> Progress {
+        let mut p = Progress {
+            bar: None,
+            lines: None,
+            passes: Mutex::new(PassTally::default()),
+            frames: s.frames,
+            first_frame: s.start_frame,
+            width: s.width(),
+        };
         if quiet {
-            return Progress {
-                bar: None,
-                lines: None,
-                width,
-                pixels,
-            };
+            return p;
         }
         if std::io::stderr().is_terminal() {
-            let bar = ProgressBar::new(pixels as u64);
+            let bar = ProgressBar::new(0);
             bar.set_style(
-                ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {per_sec} eta {eta}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar())
-                    .progress_chars("=> "),
+                ProgressStyle::with_template(
+                    "{msg} [{bar:30}] {percent:>3}% {rate} eta {eta} ({elapsed})",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .with_key("rate", |st: &ProgressState, w: &mut dyn std::fmt::Write| {
+                    let _ = write!(w, "{} eye rays/s", si(st.per_sec()));
+                })
+                .progress_chars("=> "),
             );
-            return Progress {
-                bar: Some(bar),
-                lines: None,
-                width,
-                pixels,
-            };
-        }
-        Progress {
-            bar: None,
-            lines: Some(Mutex::new(LineReport {
+            p.bar = Some(bar);
+        } else {
+            p.lines = Some(Mutex::new(LineReport {
                 freq: s.report_freq.max(1) as usize,
                 next: 0,
                 miny: s.miny,
-            })),
-            width,
-            pixels,
+                verbose,
+                started: Instant::now(),
+                last: 0.0,
+                out: report,
+            }));
         }
+        p
     }
 
     pub fn start_frame(&self, frame: i32) {
+        if let Ok(mut t) = self.passes.lock() {
+            *t = PassTally::default();
+        }
         if let Some(b) = &self.bar {
             b.reset();
-            b.set_message(format!("frame {frame}"));
+            b.set_length(0);
+            if self.frames > 1 {
+                b.set_message(format!(
+                    "frame {frame} ({}/{})",
+                    frame - self.first_frame + 1,
+                    self.frames
+                ));
+            } else {
+                b.set_message(format!("frame {frame}"));
+            }
         }
         if let Some(l) = &self.lines
             && let Ok(mut l) = l.lock()
@@ -492,28 +568,80 @@ impl Progress {
         }
     }
 
-    /// `done` pixels of the first pass are finished.
-    pub fn update(&self, done: usize) {
-        if let Some(b) = &self.bar {
-            b.set_position(done.min(self.pixels) as u64);
+    /// Called by the renderer as passes start and pixels are finished.
+    pub fn update(&self, p: rayshade::render::Progress) {
+        if let Some(b) = &self.bar
+            && let Ok(mut t) = self.passes.lock()
+        {
+            let rays = |pixels: usize| (pixels * p.rays_per_pixel) as u64;
+            if t.pass != Some(p.pass) {
+                // A new pass: what it will take joins the bar.
+                if t.pass.is_some() {
+                    t.before = b.length().unwrap_or(0);
+                }
+                t.pass = Some(p.pass);
+                b.set_length(t.before + rays(p.total));
+                if p.pass > 0 {
+                    b.set_message(format!(
+                        "{} pass {}: {} pixels",
+                        self.frame_label(b),
+                        p.pass,
+                        p.total
+                    ));
+                }
+            }
+            b.set_position(t.before + rays(p.done));
         }
         if let Some(l) = &self.lines
             && let Ok(mut l) = l.lock()
         {
-            let line = done / self.width.max(1);
-            while l.next < line {
-                // Lines are numbered as rayshade numbers them.
-                if l.next % l.freq == 0 {
-                    eprintln!("Finished line {}", l.next as i32 + l.miny);
-                }
-                l.next += 1;
+            if p.pass == 0 {
+                l.finished_lines(p.done / self.width.max(1), p.done);
+            } else if p.done == 0 {
+                let _ = writeln!(
+                    l.out,
+                    "Refinement pass {}: supersampling {} pixels",
+                    p.pass, p.total
+                );
             }
         }
+    }
+
+    /// The frame part of the bar's message ("frame 3 (2/10)").
+    fn frame_label(&self, b: &ProgressBar) -> String {
+        let m = b.message();
+        m.split(" pass ").next().unwrap_or(&m).to_string()
     }
 
     pub fn finish_frame(&self) {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
+        }
+    }
+}
+
+impl LineReport {
+    /// Reports the lines of the first pass finished up to `line`, as
+    /// rayshade numbers them, every `freq` lines, with the pixels done so
+    /// far (rayshade counted eye rays here; its lines included their
+    /// supersampling, which comes in later passes here).
+    fn finished_lines(&mut self, line: usize, pixels: usize) {
+        while self.next < line {
+            if self.next % self.freq == 0 {
+                let n = self.next as i32 + self.miny;
+                let _ = if self.verbose {
+                    let t = self.started.elapsed().as_secs_f64();
+                    let split = t - self.last;
+                    self.last = t;
+                    writeln!(
+                        self.out,
+                        "Finished line {n} ({pixels} pixels, {t:.2} sec, {split:.2} split)"
+                    )
+                } else {
+                    writeln!(self.out, "Finished line {n} ({pixels} pixels)")
+                };
+            }
+            self.next += 1;
         }
     }
 }

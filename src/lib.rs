@@ -9,6 +9,7 @@ mod corpus;
 pub mod fileio;
 pub mod geom;
 pub mod image;
+pub mod job;
 pub mod lang;
 pub mod light;
 pub mod load;

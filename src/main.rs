@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayshade::image::{Format, FrameSink, WriteOptions};
+use rayshade::job::{Output, choose_output};
 use rayshade::render::{Checkpoint, RenderStats, checkpoint};
 use rayshade::{Diagnostic, LoadOptions, RenderSettings, Renderer, frame_to_picture, load_scene};
 
@@ -137,44 +138,33 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         RenderSettings::resolve(&scene.settings, &opts.overrides).map_err(Failure::usage)?;
 
     // Where the picture goes: -O, else the scene's `outfile`, else stdout.
-    let out_path = match (&opts.output, &scene.settings.outfile) {
-        (Some(o), Some(f)) => {
-            if !quiet {
-                eprintln!("rayshade: warning: ignoring output file name \"{f}\" (-O given)");
-            }
-            Some(o.clone())
-        }
-        (Some(o), None) => Some(o.clone()),
-        (None, f) => f.clone(),
-    };
-    let format = match (&opts.format, &out_path) {
-        (Some(f), _) => *f,
-        (None, Some(p)) => Format::from_path(std::path::Path::new(p)).ok_or_else(|| {
-            Failure::usage(format!(
-                "cannot tell the image format from the name `{p}` (use .png, .ppm, .mtv, .rle or .exr, or --format)"
-            ))
-        })?,
-        (None, None) => Format::Png,
-    };
-    if out_path.is_none() && std::io::stdout().is_terminal() {
-        return Err(Failure::usage(
-            "refusing to write image data to a terminal: give an output file with -O, or redirect standard output",
-        ));
+    if let (Some(_), Some(f), false) = (&opts.output, &scene.settings.outfile, quiet) {
+        eprintln!("rayshade: warning: ignoring output file name \"{f}\" (-O given)");
     }
+    let Output { file: out_path, format } = choose_output(
+        opts.output.as_deref(),
+        scene.settings.outfile.as_deref(),
+        opts.format,
+        settings.frames as usize,
+    )
+    .map_err(Failure::usage)?;
 
     let verbose = opts.verbose || scene.settings.report.verbose;
-    let mut report: Box<dyn Write> = match opts.stats_file.as_ref().or(scene
-        .settings
-        .report
-        .file
-        .as_ref())
-    {
-        Some(f) => Box::new(
+    let report_file = match opts.stats_file.as_ref().or(scene.settings.report.file.as_ref()) {
+        Some(f) => Some(
             std::fs::File::create(f)
                 .map_err(|e| Failure::output(format!("cannot create {f}: {e}")))?,
         ),
-        None => Box::new(std::io::stderr()),
+        None => None,
     };
+    // The report and the progress lines go to the same place.
+    let report_writer = || -> Box<dyn Write + Send> {
+        match report_file.as_ref().and_then(|f| f.try_clone().ok()) {
+            Some(f) => Box::new(f),
+            None => Box::new(std::io::stderr()),
+        }
+    };
+    let mut report = report_writer();
     let renderer = Renderer::new(scene, &settings).map_err(Failure::usage)?;
     if verbose {
         let _ = writeln!(report, "{}", cli::settings_report(&settings, scene));
@@ -192,7 +182,9 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         origin: (settings.minx, settings.yres - 1 - settings.maxy),
     };
     let nframes = settings.frames as usize;
-    let out_file = out_path.as_deref().map(std::path::Path::new);
+    let out_file = out_path.as_deref();
+    // Before anything is rendered: a missing or read-only folder is found now.
+    let mut sink = FrameSink::new(out_file, format, nframes, &wopts).map_err(Failure::output)?;
     // A single RLE file holding an animation cannot be continued part-way.
     let resumable = out_file.is_some() && !(format.holds_animation() && nframes > 1);
     // Only needed when continuing or interrupted; hashing a large scene is
@@ -210,9 +202,8 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         // If a handler cannot be installed, Ctrl-C simply stops the program.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     }
-    let mut sink = FrameSink::new(out_file, format, nframes, &wopts).map_err(Failure::output)?;
     let mut total = RenderStats::default();
-    let progress = cli::Progress::new(quiet, &settings);
+    let progress = cli::Progress::new(quiet, verbose, &settings, report_writer());
     let trace_start = Instant::now();
     for f in 0..settings.frames {
         let frame_no = settings.start_frame + f;
@@ -251,11 +242,24 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     if let Some(out) = out_file {
         let _ = std::fs::remove_file(checkpoint::resume_path(out));
     }
+    let seconds = trace_start.elapsed().as_secs_f64();
     if verbose {
-        let _ = writeln!(
-            report,
+        let _ = writeln!(report, "{}", cli::stats_report(&total, seconds));
+    }
+    if !quiet {
+        let what = match out_file {
+            Some(p) if nframes > 1 && !format.holds_animation() => format!(
+                "{} ... {}",
+                rayshade::image::frame_path(p, settings.start_frame as usize, nframes).display(),
+                rayshade::image::frame_path(p, (settings.start_frame + settings.frames - 1) as usize, nframes)
+                    .display()
+            ),
+            Some(p) => p.display().to_string(),
+            None => format!("standard output as {}", format.extension().to_uppercase()),
+        };
+        eprintln!(
             "{}",
-            cli::stats_report(&total, trace_start.elapsed().as_secs_f64())
+            cli::summary_line(&what, &settings, &total, started.elapsed().as_secs_f64())
         );
     }
     Ok(())

@@ -148,8 +148,8 @@ fn cancelled_frame_continues_to_the_same_pixels() {
     let mut cancelled = 0;
     for rows in [1, 3, 7, 12, 20, 40, 70, 101, 130, 150] {
         let cancel = AtomicBool::new(false);
-        let progress = |done: usize| {
-            if done >= rows * width {
+        let progress = |p: rayshade::render::Progress| {
+            if p.pass == 0 && p.done >= rows * width {
                 cancel.store(true, Ordering::Relaxed);
             }
         };

@@ -106,6 +106,16 @@ impl Drop for AtomicFile {
     }
 }
 
+/// Checks, before any work is done, that `target` can be written: it is
+/// not a folder, and its folder exists and takes a new file (one is made
+/// and removed again).
+pub fn check_writable(target: &Path) -> Result<(), String> {
+    if fs::metadata(target).is_ok_and(|m| m.is_dir()) {
+        return Err(format!("cannot write {}: it is a folder", target.display()));
+    }
+    AtomicFile::create(target).map(drop)
+}
+
 /// Write `target` atomically with `body`; on any error the target is left as
 /// it was and no temporary file remains.
 pub fn write_atomically<F>(target: &Path, body: F) -> Result<(), String>

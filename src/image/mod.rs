@@ -252,12 +252,24 @@ impl Write for RleOut {
 
 impl FrameSink {
     /// `path` None means standard output (frames are concatenated there).
+    /// Fails at once, before anything is rendered, when the file could not
+    /// be written.
     pub fn new(
         path: Option<&Path>,
         format: Format,
         nframes: usize,
         opts: &WriteOptions,
     ) -> Result<FrameSink, String> {
+        if let Some(p) = path {
+            // Numbered files for one-picture formats; the name itself is
+            // just as good for finding out whether the folder takes files.
+            let first = if format.holds_animation() {
+                p.to_path_buf()
+            } else {
+                frame_path(p, 0, nframes)
+            };
+            atomic::check_writable(&first)?;
+        }
         let rle = if format == Format::Rle {
             let out = match path {
                 Some(p) => RleOut::File(AtomicFile::create(p)?),

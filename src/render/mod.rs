@@ -75,6 +75,23 @@ const SAMPLE_NUMBERS: [&[i32]; 8] = [
     ],
 ];
 
+/// How far a frame has got, as the progress callback is told. A frame is
+/// a first pass of one sample per pixel, then refinement passes, each of
+/// which supersamples the pixels whose neighbourhood shows too much
+/// contrast; how many a refinement pass takes is known only when it starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Progress {
+    /// 0 for the first pass, then 1, 2... for the refinement passes.
+    pub pass: u32,
+    /// Pixels of this pass finished so far.
+    pub done: usize,
+    /// Pixels this pass renders in all.
+    pub total: usize,
+    /// Eye rays each pixel of this pass takes: 1 in the first pass,
+    /// samples x samples in a refinement pass.
+    pub rays_per_pixel: usize,
+}
+
 /// A rendered pixel: colour and coverage (1 where something was hit).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Pixel {
@@ -298,12 +315,12 @@ impl<'s> Renderer<'s> {
         })
     }
 
-    /// Renders frame number `frame`; `progress` is called with the number of
-    /// pixels finished so far in the current pass (from any thread).
+    /// Renders frame number `frame`; `progress` is called (from any thread)
+    /// as each pass starts and as its pixels are finished.
     pub fn render_frame(
         &self,
         frame: i32,
-        progress: &(dyn Fn(usize) + Sync),
+        progress: &(dyn Fn(Progress) + Sync),
     ) -> (Frame, RenderStats) {
         let never = AtomicBool::new(false);
         match self.render_frame_resumable(frame, progress, &never, None) {
@@ -318,7 +335,7 @@ impl<'s> Renderer<'s> {
     pub fn render_frame_resumable(
         &self,
         frame: i32,
-        progress: &(dyn Fn(usize) + Sync),
+        progress: &(dyn Fn(Progress) + Sync),
         cancel: &AtomicBool,
         resume: Option<Checkpoint>,
     ) -> Result<(Frame, RenderStats), Box<Checkpoint>> {
@@ -341,6 +358,13 @@ impl<'s> Renderer<'s> {
             // Rows are handed to threads and written in place, so nothing
             // the size of the picture is allocated besides the checkpoint.
             let done = AtomicUsize::new(ck.states.iter().filter(|s| **s != PixState::Todo).count());
+            let first = |done| Progress {
+                pass: 0,
+                done,
+                total: w * h,
+                rays_per_pixel: 1,
+            };
+            progress(first(done.load(Ordering::Relaxed)));
             let total = std::sync::Mutex::new(RenderStats::default());
             ck.pixels
                 .par_chunks_mut(w)
@@ -356,14 +380,14 @@ impl<'s> Renderer<'s> {
                     |wk, (y, (pixels, states))| {
                         let finished =
                             self.first_pass_row(&shader, &timing, y, pixels, states, cancel, wk);
-                        progress(done.fetch_add(finished, Ordering::Relaxed) + finished);
+                        progress(first(done.fetch_add(finished, Ordering::Relaxed) + finished));
                     },
                 );
             ck.stats.add(&total.into_inner().unwrap_or_default());
             if ck.states.contains(&PixState::Todo) {
                 return Err(Box::new(ck));
             }
-            progress(w * h);
+            progress(first(w * h));
             ck.round = 1;
         }
         if self.sampling.side > 1 {
@@ -375,6 +399,14 @@ impl<'s> Renderer<'s> {
                     }
                 }
                 let work = std::mem::take(&mut ck.todo);
+                let refine = |done| Progress {
+                    pass: ck.round,
+                    done,
+                    total: work.len(),
+                    rays_per_pixel: self.sampling.side * self.sampling.side,
+                };
+                progress(refine(0));
+                let done = AtomicUsize::new(0);
                 let total = std::sync::Mutex::new(RenderStats::default());
                 let results: Vec<Option<Done>> = work
                     .par_iter()
@@ -397,6 +429,7 @@ impl<'s> Renderer<'s> {
                                 &mut wk.cache,
                                 &mut wk.stats,
                             );
+                            progress(refine(done.fetch_add(1, Ordering::Relaxed) + 1));
                             Some((i, p, PixState::Super))
                         },
                     )
