@@ -4,8 +4,8 @@
 //! toggling a setting each time a flag is given; the long ones are new.
 
 use std::io::{IsTerminal, Write};
-use std::time::Instant;
 use std::sync::Mutex;
+use std::time::Instant;
 
 use clap::{Arg, ArgAction, Command, value_parser};
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
@@ -58,9 +58,16 @@ fn command() -> Command {
         .about("Render scenes written in the Rayshade 4.0 language.")
         .version(env!("CARGO_PKG_VERSION"))
         .disable_version_flag(true)
-        .override_usage("rayshade [options] [scene.ray]   (the scene is read from standard input when no file is given)")
-        .arg(Arg::new("input").value_name("FILE").help("Scene file (default: standard input)"))
-        .arg(value("A", 'A', "frame", "Begin with the given frame number").value_parser(value_parser!(i32)))
+        .override_usage("rayshade [OPTIONS] [SCENE]")
+        .arg(
+            Arg::new("input")
+                .value_name("SCENE")
+                .help("Scene file; standard input when it is `-` or not given"),
+        )
+        .arg(
+            value("A", 'A', "frame", "Begin with the given frame number")
+                .value_parser(value_parser!(i32)),
+        )
         .arg(flag("a", 'a', "Toggle writing of the alpha channel"))
         .arg(
             Arg::new("C")
@@ -71,21 +78,51 @@ fn command() -> Command {
         )
         .arg(flag("c", 'c', "Continue an interrupted rendering"))
         .arg(value("D", 'D', "depth", "Maximum ray tree depth").value_parser(value_parser!(i32)))
-        .arg(value("E", 'E', "eye_sep", "Eye separation for stereo pairs").value_parser(value_parser!(f64)))
-        .arg(flag("e", 'e', "Write an exponential RLE file (accepted, written as ordinary RLE)"))
-        .arg(value("F", 'F', "freq", "Frequency of status reports, in lines").value_parser(value_parser!(i32)))
+        .arg(
+            value("E", 'E', "eye_sep", "Eye separation for stereo pairs")
+                .value_parser(value_parser!(f64)),
+        )
+        .arg(flag(
+            "e",
+            'e',
+            "Write an exponential RLE file (accepted, written as ordinary RLE)",
+        ))
+        .arg(
+            value("F", 'F', "freq", "Frequency of status reports, in lines")
+                .value_parser(value_parser!(i32)),
+        )
         .arg(flag("f", 'f', "Flip all triangle and polygon normals"))
         .arg(value("G", 'G', "gamma", "Gamma correction exponent").value_parser(value_parser!(f64)))
         .arg(flag("g", 'g', "Toggle the Gaussian pixel filter"))
         .arg(flag("j", 'j', "Toggle jittered sampling"))
         .arg(flag("l", 'l', "Render the image for the left eye"))
         .arg(flag("m", 'm', "Output the sample map in the alpha channel"))
-        .arg(value("N", 'N', "number", "Render the given number of frames").value_parser(value_parser!(i32)))
+        .arg(
+            value("N", 'N', "number", "Render the given number of frames")
+                .value_parser(value_parser!(i32)),
+        )
         .arg(flag("n", 'n', "Toggle shadows off"))
-        .arg(value("O", 'O', "outfile", "Output file name (format from the extension)"))
+        .arg(value(
+            "O",
+            'O',
+            "outfile",
+            "Output file name (format from the extension)",
+        ))
         .arg(flag("o", 'o', "Toggle the effect of opacity on shadows"))
-        .arg(value("P", 'P', "cpp-args", "Options for the C preprocessor (-D, -U, -I)").allow_hyphen_values(true))
-        .arg(flag("p", 'p', "Preview quality: no shadows, depth 0, one sample"))
+        .arg(
+            value(
+                "P",
+                'P',
+                "cpp-args",
+                "Options for the C preprocessor (-D, -U, -I)",
+            )
+            .allow_hyphen_values(true),
+        )
+        .arg(flag(
+            "p",
+            'p',
+            "Preview quality: no shadows, depth 0, one sample",
+        ))
         .arg(flag("q", 'q', "Run quietly (no warnings, no progress)"))
         .arg(
             Arg::new("R")
@@ -93,10 +130,19 @@ fn command() -> Command {
                 .num_args(2)
                 .value_names(["xres", "yres"])
                 .value_parser(value_parser!(i32))
+                .allow_negative_numbers(true)
                 .help("Render at the given resolution"),
         )
         .arg(flag("r", 'r', "Render the image for the right eye"))
-        .arg(value("S", 'S', "samples", "Maximum density of samples^2 samples per pixel").value_parser(value_parser!(i32)))
+        .arg(
+            value(
+                "S",
+                'S',
+                "samples",
+                "Maximum density of samples^2 samples per pixel",
+            )
+            .value_parser(value_parser!(i32)),
+        )
         .arg(flag("s", 's', "Toggle shadow caching"))
         .arg(
             Arg::new("T")
@@ -108,14 +154,25 @@ fn command() -> Command {
                 .help("Contrast thresholds (0 - 1)"),
         )
         .arg(flag("u", 'u', "Toggle the C preprocessor off"))
-        .arg(value("V", 'V', "filename", "Write verbose output to the file"))
-        .arg(Arg::new("v").short('v').action(ArgAction::SetTrue).help("Verbose output"))
+        .arg(value(
+            "V",
+            'V',
+            "filename",
+            "Write verbose output to the file",
+        ))
+        .arg(
+            Arg::new("v")
+                .short('v')
+                .action(ArgAction::SetTrue)
+                .help("Verbose output"),
+        )
         .arg(
             Arg::new("W")
                 .short('W')
                 .num_args(4)
                 .value_names(["minx", "maxx", "miny", "maxy"])
                 .value_parser(value_parser!(i32))
+                .allow_negative_numbers(true)
                 .help("Render a sub-window (pixels)"),
         )
         .arg(
@@ -135,10 +192,9 @@ fn command() -> Command {
                 .help("Number of threads (default: all cores)"),
         )
         .arg(
-            Arg::new("format")
-                .long("format")
-                .value_name("FORMAT")
-                .help("Image format: png, ppm, mtv, rle, exr (default: from the file name, else png)"),
+            Arg::new("format").long("format").value_name("FORMAT").help(
+                "Image format: png, ppm, mtv, rle, exr (default: from the file name, else png)",
+            ),
         )
         .arg(
             Arg::new("cpp")
@@ -146,7 +202,31 @@ fn command() -> Command {
                 .value_name("PROGRAM")
                 .help("Use an external C preprocessor instead of the built-in one"),
         )
-        .arg(Arg::new("version").long("version").action(ArgAction::Version).help("Print the version"))
+        .arg(
+            Arg::new("version")
+                .long("version")
+                .action(ArgAction::Version)
+                .help("Print the version"),
+        )
+}
+
+/// The `-h` text. Rayshade's toggles may be given several times, which clap
+/// marks with `...` after the flag; that reads as if the flag took values,
+/// so the marks are blanked (keeping the columns aligned).
+fn help_text() -> String {
+    let help = command().render_help().to_string();
+    help.lines()
+        .map(|line| {
+            let flag = line.trim_start();
+            let indent = line.len() - flag.len();
+            match flag.as_bytes() {
+                [b'-', c, b'.', b'.', b'.', ..] if c.is_ascii_alphabetic() => {
+                    format!("{}{}   {}\n", &line[..indent], &flag[..2], &flag[5..])
+                }
+                _ => format!("{line}\n"),
+            }
+        })
+        .collect()
 }
 
 /// `-C` takes one value or three; clap sees it as one argument, so the
@@ -196,16 +276,22 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         Ok(m) => m,
         Err(e) => {
             use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                let _ = e.print();
-                return Ok(Parse::Exit(0));
+            match e.kind() {
+                ErrorKind::DisplayHelp => {
+                    print!("{}", help_text());
+                    return Ok(Parse::Exit(0));
+                }
+                ErrorKind::DisplayVersion => {
+                    let _ = e.print();
+                    return Ok(Parse::Exit(0));
+                }
+                _ => {}
             }
-            return Err(e
-                .render()
-                .to_string()
-                .trim_start_matches("error: ")
-                .trim()
-                .to_string());
+            // Only clap's first line: its tips and usage would make a
+            // second and third hint beside the one the caller prints.
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("bad command line");
+            return Err(first.trim_start_matches("error: ").trim().to_string());
         }
     };
     let count = |id: &str| m.get_count(id) as u32;
@@ -293,7 +379,7 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         return Err(format!("-V needs a file name, not `{v}`"));
     }
     Ok(Parse::Run(Box::new(Options {
-        input: m.get_one::<String>("input").cloned(),
+        input: m.get_one::<String>("input").filter(|f| *f != "-").cloned(),
         output: m.get_one::<String>("O").cloned(),
         format,
         overrides: ov,

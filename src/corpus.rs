@@ -47,7 +47,7 @@ pub fn find(test: &str, rel: &str) -> Option<PathBuf> {
     // the run.
     let _ = writeln!(
         std::io::stderr(),
-        "skipped {test}: needs the conformance corpus at {}",
+        "{test}: no conformance corpus at {}; what needs it is skipped",
         root.display()
     );
     None

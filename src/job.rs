@@ -116,7 +116,10 @@ mod tests {
     #[test]
     fn the_command_line_name_wins_and_dash_is_standard_output() {
         let o = choose_output(Some("a.ppm"), Some("b.png"), None, 1).unwrap();
-        assert_eq!((o.file.as_deref(), o.format), (Some(Path::new("a.ppm")), Format::Ppm));
+        assert_eq!(
+            (o.file.as_deref(), o.format),
+            (Some(Path::new("a.ppm")), Format::Ppm)
+        );
         let o = choose_output(None, Some("b.rle"), None, 1).unwrap();
         assert_eq!(o.format, Format::Rle);
         let o = choose_output(Some("x.png"), None, Some(Format::Mtv), 1).unwrap();

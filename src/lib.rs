@@ -21,6 +21,11 @@ pub mod scene;
 pub mod shade;
 pub mod texture;
 
+// The README's Rust examples are doctests, so that they keep compiling.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 pub use lang::diag::Diagnostic;
 pub use load::{LoadOptions, Preprocessor, load_scene};
 pub use render::settings::{Overrides, RenderSettings};

@@ -141,7 +141,10 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     if let (Some(_), Some(f), false) = (&opts.output, &scene.settings.outfile, quiet) {
         eprintln!("rayshade: warning: ignoring output file name \"{f}\" (-O given)");
     }
-    let Output { file: out_path, format } = choose_output(
+    let Output {
+        file: out_path,
+        format,
+    } = choose_output(
         opts.output.as_deref(),
         scene.settings.outfile.as_deref(),
         opts.format,
@@ -150,7 +153,11 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     .map_err(Failure::usage)?;
 
     let verbose = opts.verbose || scene.settings.report.verbose;
-    let report_file = match opts.stats_file.as_ref().or(scene.settings.report.file.as_ref()) {
+    let report_file = match opts
+        .stats_file
+        .as_ref()
+        .or(scene.settings.report.file.as_ref())
+    {
         Some(f) => Some(
             std::fs::File::create(f)
                 .map_err(|e| Failure::output(format!("cannot create {f}: {e}")))?,
@@ -251,8 +258,12 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
             Some(p) if nframes > 1 && !format.holds_animation() => format!(
                 "{} ... {}",
                 rayshade::image::frame_path(p, settings.start_frame as usize, nframes).display(),
-                rayshade::image::frame_path(p, (settings.start_frame + settings.frames - 1) as usize, nframes)
-                    .display()
+                rayshade::image::frame_path(
+                    p,
+                    (settings.start_frame + settings.frames - 1) as usize,
+                    nframes
+                )
+                .display()
             ),
             Some(p) => p.display().to_string(),
             None => format!("standard output as {}", format.extension().to_uppercase()),

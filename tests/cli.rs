@@ -202,10 +202,142 @@ fn help_lists_every_rayshade_option() {
         "--cpp",
         "--version",
     ] {
-        // Flags that toggle are shown as `-a...` (they may be repeated).
-        let shown = [" ", ",", "..."]
+        let shown = [" ", ","]
             .iter()
             .any(|end| help.contains(&format!("{opt}{end}")));
         assert!(shown, "help lacks {opt}:\n{help}");
     }
+    // Toggles may be repeated, but are not shown as if they took values,
+    // and the scene argument has one name.
+    assert!(!help.contains("..."), "{help}");
+    assert!(help.contains("Usage: rayshade [OPTIONS] [SCENE]"), "{help}");
+    assert!(help.contains("  [SCENE]"), "{help}");
+}
+
+#[test]
+fn a_usage_error_gives_one_hint() {
+    for args in [&["-Z"][..], &["--bogus"], &["-R", "10"], &["-G", "x"]] {
+        let o = bin().args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = stderr(&o);
+        assert_eq!(
+            err.matches("-h").count() + err.matches("--help").count(),
+            1,
+            "{args:?}: {err}"
+        );
+        assert_eq!(err.lines().count(), 2, "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_scene_with_nothing_to_render_fails() {
+    let dir = scratch("empty");
+    let out = dir.join("out.png");
+    for (name, text) in [("empty.ray", ""), ("lights.ray", "light 1 point 0 0 5\n")] {
+        let scene = dir.join(name);
+        std::fs::write(&scene, text).unwrap();
+        let o = bin().arg("-O").arg(&out).arg(&scene).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        let err = stderr(&o);
+        assert!(
+            err.contains(name) && err.contains("nothing to be rendered"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    // Standard input closed at once (Ctrl-D) is an empty scene too.
+    let o = bin()
+        .arg("-O")
+        .arg(&out)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("nothing to be rendered"));
+    assert!(!out.exists());
+}
+
+/// A scene that takes seconds: if an output check waited for the render,
+/// the test would notice the time (the check itself takes milliseconds).
+const SLOW: &str = "screen 2000 2000\nsample 4\nlight 1 point 0 -5 5\nsphere 1 0 0 0\n";
+
+#[test]
+fn an_output_that_cannot_be_written_fails_before_rendering() {
+    let dir = scratch("unwritable");
+    let scene = dir.join("s.ray");
+    std::fs::write(&scene, SLOW).unwrap();
+    // A folder in the way of the picture's name.
+    std::fs::create_dir(dir.join("taken.png")).unwrap();
+    for out in [dir.join("missing/x.png"), dir.join("taken.png")] {
+        let start = std::time::Instant::now();
+        let o = bin().arg("-O").arg(&out).arg(&scene).output().unwrap();
+        assert_eq!(o.status.code(), Some(3), "{}", out.display());
+        assert!(stderr(&o).contains("cannot write"), "{}", stderr(&o));
+        // Rendering this scene takes several seconds; failing took less,
+        // so it failed before rendering. (A bound, not a speed test.)
+        assert!(start.elapsed().as_secs_f64() < 2.0, "{:?}", start.elapsed());
+    }
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["s.ray", "taken.png"], "nothing left behind");
+    assert_eq!(std::fs::read_dir(dir.join("taken.png")).unwrap().count(), 0);
+}
+
+#[test]
+fn progress_and_the_closing_line_without_a_terminal() {
+    let dir = scratch("progress");
+    let scene = dir.join("s.ray");
+    std::fs::write(
+        &scene,
+        "screen 40 30\nsample 3\nlight 1 point 0 -5 5\nsphere 1 0 0 0\n",
+    )
+    .unwrap();
+    let out = dir.join("s.png");
+    let o = bin()
+        .args(["-F", "10", "-O"])
+        .arg(&out)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    let lines: Vec<&str> = err.lines().collect();
+    // No bar on a pipe; rayshade's line reports every -F lines instead.
+    assert!(!err.contains('\r') && !err.contains("eta"), "{err}");
+    assert_eq!(
+        lines
+            .iter()
+            .filter(|l| l.starts_with("Finished line"))
+            .count(),
+        3,
+        "{err}"
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("Refinement pass 1: supersampling")),
+        "{err}"
+    );
+    let last = lines.last().unwrap();
+    assert!(
+        last.starts_with(&format!("rayshade: wrote {} (40x30) in ", out.display())),
+        "{last}"
+    );
+    assert!(
+        last.contains(" rays, ") && last.ends_with(" rays/s"),
+        "{last}"
+    );
+    // -q: nothing at all.
+    let o = bin()
+        .args(["-q", "-O"])
+        .arg(&out)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(stderr(&o), "");
 }

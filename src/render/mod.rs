@@ -380,7 +380,9 @@ impl<'s> Renderer<'s> {
                     |wk, (y, (pixels, states))| {
                         let finished =
                             self.first_pass_row(&shader, &timing, y, pixels, states, cancel, wk);
-                        progress(first(done.fetch_add(finished, Ordering::Relaxed) + finished));
+                        progress(first(
+                            done.fetch_add(finished, Ordering::Relaxed) + finished,
+                        ));
                     },
                 );
             ck.stats.add(&total.into_inner().unwrap_or_default());
