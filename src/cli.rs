@@ -713,7 +713,7 @@ impl LineReport {
     /// supersampling, which comes in later passes here).
     fn finished_lines(&mut self, line: usize, pixels: usize) {
         while self.next < line {
-            if self.next % self.freq == 0 {
+            if self.next.is_multiple_of(self.freq) {
                 let n = self.next as i32 + self.miny;
                 let _ = if self.verbose {
                     let t = self.started.elapsed().as_secs_f64();
