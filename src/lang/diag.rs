@@ -31,6 +31,11 @@ pub struct Diagnostic {
     pub severity: Severity,
     pub message: String,
     pub loc: Option<Location>,
+    /// How many occurrences this stands for. Above one, the message sums
+    /// up a warning repeated over the scene and `loc` is the first of them.
+    pub count: u64,
+    /// Advice shown on a line of its own after the message.
+    pub note: Option<String>,
 }
 
 impl Diagnostic {
@@ -39,6 +44,8 @@ impl Diagnostic {
             severity: Severity::Error,
             message: message.into(),
             loc,
+            count: 1,
+            note: None,
         }
     }
     pub fn warning(message: impl Into<String>, loc: Option<Location>) -> Diagnostic {
@@ -46,6 +53,8 @@ impl Diagnostic {
             severity: Severity::Warning,
             message: message.into(),
             loc,
+            count: 1,
+            note: None,
         }
     }
 }
@@ -53,25 +62,42 @@ impl Diagnostic {
 /// How many characters of a source line a message shows at most.
 const SHOWN: usize = 100;
 
+impl fmt::Display for Location {
+    /// `file:line:col`, or `file:line` when the column is unknown.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.col > 0 {
+            write!(f, "{}:{}:{}", self.file, self.line, self.col)
+        } else {
+            write!(f, "{}:{}", self.file, self.line)
+        }
+    }
+}
+
 impl fmt::Display for Diagnostic {
-    /// `file:line:col: error: message`, then the line and a caret.
+    /// `file:line:col: error: message`, then the line and a caret, then the
+    /// note. A summary of repeated warnings is one line naming the first.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let kind = match self.severity {
             Severity::Error => "error",
             Severity::Warning => "warning",
         };
-        let Some(loc) = &self.loc else {
-            return write!(f, "{kind}: {}", self.message);
-        };
-        if loc.col > 0 {
-            write!(
-                f,
-                "{}:{}:{}: {kind}: {}",
-                loc.file, loc.line, loc.col, self.message
-            )?;
-        } else {
-            write!(f, "{}:{}: {kind}: {}", loc.file, loc.line, self.message)?;
+        match &self.loc {
+            None => write!(f, "{kind}: {}", self.message)?,
+            // One caret display stands for all of them: it would show only
+            // the first, which the summary already names.
+            Some(loc) if self.count > 1 => write!(f, "{kind}: {}; first at {loc}", self.message)?,
+            Some(loc) => self.write_located(f, kind, loc)?,
         }
+        if let Some(note) = &self.note {
+            write!(f, "\n      = note: {note}")?;
+        }
+        Ok(())
+    }
+}
+
+impl Diagnostic {
+    fn write_located(&self, f: &mut fmt::Formatter<'_>, kind: &str, loc: &Location) -> fmt::Result {
+        write!(f, "{loc}: {kind}: {}", self.message)?;
         if let Some(text) = &loc.text {
             let text = text.trim_end_matches(['\n', '\r']);
             // Long lines (generated scenes, binary garbage) are cut to a
