@@ -15,7 +15,7 @@ impl Sphere {
     pub fn new(radius: f64, center: Vec3) -> Result<Sphere, BuildError> {
         // Written so that NaN is refused too.
         if radius.is_nan() || radius < EPSILON {
-            return Err(BuildError::Degenerate("degenerate sphere".into()));
+            return Err(BuildError::Degenerate("Degenerate sphere.".into()));
         }
         Ok(Sphere {
             center,
