@@ -140,6 +140,43 @@ fn binary_garbage_and_bad_numbers() {
     check_bad("inf.ray", &["inf.ray:1:8", "not a finite number"]);
 }
 
+/// A warning repeated over a scene is one line with the count and the
+/// first place; `-q` silences it.
+#[test]
+fn repeated_warnings_are_summed_up_and_quiet_silences_them() {
+    let dir = scratch("repeats");
+    let mut scene = String::from("surface s1 diffuse 1 0 0\n");
+    for i in 0..20 {
+        // Vertex normals toward -z, vertices counter-clockwise about +z.
+        scene.push_str(&format!(
+            "surface s1 diffuse 1 0 0\ntriangle s1 {i} 0 0 0 0 -1  {} 0 0 0 0 -1  {i} 1 0 0 0 -1\n",
+            i + 1
+        ));
+    }
+    std::fs::write(dir.join("many.ray"), scene).unwrap();
+    let run = |quiet: bool| {
+        let mut c = bin();
+        c.current_dir(&dir).args(["-R", "4", "4", "-O", "out.png"]);
+        if quiet {
+            c.arg("-q");
+        }
+        let o = c.arg("many.ray").output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let err = run(false);
+    let lines: Vec<&str> = err.lines().filter(|l| l.contains("warning")).collect();
+    assert_eq!(
+        lines,
+        [
+            "rayshade: warning: surface `s1` redefined 20 times; first at many.ray:2:1",
+            "rayshade: warning: 20 triangles have inconsistent normals; first at many.ray:3:1",
+        ],
+        "{err}"
+    );
+    assert!(!run(true).contains("warning"));
+}
+
 #[test]
 fn absurd_resolution_is_refused_before_allocating() {
     check_bad("absurd_screen.ray", &["1000000000 x 1000000000", "EB"]);

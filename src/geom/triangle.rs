@@ -155,6 +155,15 @@ impl Triangle {
         Ok(tri)
     }
 
+    /// Whether the normal points against the one the vertex order gives by
+    /// the right-hand rule: after -f, or when the vertex normals of a Phong
+    /// triangle made rayshade turn it. Exact: the product is a sum of
+    /// squares when the normal was not turned.
+    pub fn against_winding(&self) -> bool {
+        let winding = (self.p[1] - self.p[0]).cross(self.p[2] - self.p[1]);
+        self.nrm.dot(winding) < 0.0
+    }
+
     /// Barycentric weight of vertex `i` at projected point (q1, q2), not
     /// normalized: the three sum to 1 only up to rounding.
     #[inline(always)]
@@ -450,6 +459,13 @@ mod tests {
         let f = Triangle::phong(P, vnorms(), true).unwrap();
         assert_eq!(f.nrm, vec3(0.0, 0.0, -1.0));
         assert!(vclose(f.normal(P[0]).shading, vec3(0.0, 0.0, -1.0)));
+        // Both face against the vertex order; the agreeing triangle does not.
+        assert!(t.against_winding() && f.against_winding());
+        assert!(
+            !Triangle::phong(P, vnorms(), false)
+                .unwrap()
+                .against_winding()
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, TextureSpec};
+use super::warnings::Warning;
 use crate::geom::{BuildError, MetaBall, Prim};
 use crate::image::{Raster, read_raster};
 use crate::texture::{
@@ -30,8 +31,16 @@ impl From<BuildError> for BuildFailure {
     }
 }
 
-pub fn prim(spec: PrimSpec, flip: bool) -> Result<Prim, BuildFailure> {
-    Ok(match spec {
+/// Builds a primitive, with the warning rayshade gives about one it builds
+/// but changes.
+pub fn prim(spec: PrimSpec, flip: bool) -> Result<(Prim, Option<Warning>), BuildFailure> {
+    // Under -f rayshade reverses the vertex normals and never compares them
+    // with the vertex order.
+    let smooth = matches!(
+        spec,
+        PrimSpec::PhongTriangle { .. } | PrimSpec::TriangleUv { .. }
+    ) && !flip;
+    let prim = match spec {
         PrimSpec::Sphere { radius, center } => Prim::sphere(radius, center)?,
         PrimSpec::Box { a, b } => Prim::aabox(a, b)?,
         PrimSpec::Plane { point, normal } => Prim::plane(point, normal)?,
@@ -69,7 +78,9 @@ pub fn prim(spec: PrimSpec, flip: bool) -> Result<Prim, BuildFailure> {
         PrimSpec::TriangleUv { p, n, uv } => Prim::triangle_uv(p, n, uv, flip)?,
         PrimSpec::Polygon { points } => Prim::polygon(&points, flip)?,
         PrimSpec::HeightField { file } => Prim::height_field(Path::new(&file))?,
-    })
+    };
+    let turned = smooth && matches!(&prim, Prim::Triangle(t) if t.against_winding());
+    Ok((prim, turned.then_some(Warning::InconsistentNormals)))
 }
 
 /// Images read so far, by file name: rayshade reads each image once even

@@ -9,3 +9,4 @@ pub mod keywords;
 pub mod lexer;
 pub mod parser;
 pub mod spec;
+pub mod warnings;

@@ -14,6 +14,8 @@ use super::expr::{BinOp, Expr, Func};
 use super::keywords::Keyword as K;
 use super::lexer::{Lexer, Pos, SourceMap, Tok, Token};
 use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, TextureSpec};
+use super::warnings::{Warning, Warnings};
+use crate::geom::Prim;
 use crate::light::Light;
 use crate::math::{Color, Vec2, Vec3, rgb, vec3};
 use crate::object::csg::{Csg, CsgOp};
@@ -86,7 +88,7 @@ struct Parser<'a> {
     background: Color,
     atmosphere: Atmosphere,
     world: Vec<Object>,
-    warnings: Vec<Diagnostic>,
+    warnings: Warnings,
     prints: Vec<f64>,
     images: build::ImageCache,
     build_time: std::time::Duration,
@@ -147,7 +149,7 @@ impl<'a> Parser<'a> {
             background: Color::BLACK,
             atmosphere: Atmosphere::default(),
             world: Vec::new(),
-            warnings: Vec::new(),
+            warnings: Warnings::default(),
             prints: Vec::new(),
             images: build::ImageCache::default(),
             build_time: std::time::Duration::ZERO,
@@ -198,9 +200,9 @@ impl<'a> Parser<'a> {
     fn err_at(&self, pos: Pos, msg: impl Into<String>) -> Diagnostic {
         Diagnostic::error(msg, Some(self.loc(pos)))
     }
-    fn warn_at(&mut self, pos: Pos, msg: impl Into<String>) {
-        let d = Diagnostic::warning(msg, Some(self.loc(pos)));
-        self.warnings.push(d);
+    fn warn_at(&mut self, pos: Pos, w: Warning) {
+        let map = self.map;
+        self.warnings.add(w, || map.location(pos));
     }
     /// "expected X after `kw`, found Y" at the current token.
     fn expected(&self, what: &str, after: &str) -> Diagnostic {
@@ -262,10 +264,7 @@ impl<'a> Parser<'a> {
             None => {
                 let v = e.eval(super::expr::Instant::default());
                 if !v.is_finite() {
-                    self.warn_at(
-                        pos,
-                        format!("this expression is not a finite number ({v}) at time 0, frame 0"),
-                    );
+                    self.warn_at(pos, Warning::NotFinite(v));
                 }
             }
         }
@@ -759,7 +758,7 @@ impl<'a> Parser<'a> {
         let ctx = k.text();
         match k {
             K::Surface => {
-                self.bump();
+                let pos = self.bump().pos;
                 let npos = self.pos();
                 let name = self.name(ctx)?;
                 let s = match self.opt_surface()? {
@@ -768,6 +767,9 @@ impl<'a> Parser<'a> {
                 };
                 if s.transp > crate::math::EPSILON && s.index <= 0.0 {
                     return Err(self.err_at(npos, "index of refraction must be positive"));
+                }
+                if self.surfaces.contains_key(&name) {
+                    self.warn_at(pos, Warning::SurfaceRedefined(name.clone()));
                 }
                 self.surfaces.insert(name, Arc::new(s));
             }
@@ -873,7 +875,7 @@ impl<'a> Parser<'a> {
             let Tok::Kw(k @ (K::Translate | K::Scale | K::Rotate | K::Transform)) = t else {
                 break;
             };
-            self.bump();
+            let pos = self.bump().pos;
             let ctx = k.text();
             let step = match k {
                 K::Translate => XformStep::Translate([
@@ -886,14 +888,21 @@ impl<'a> Parser<'a> {
                     self.anim_expr(ctx)?,
                     self.anim_expr(ctx)?,
                 ]),
-                K::Rotate => XformStep::Rotate(
-                    [
+                K::Rotate => {
+                    let axis = [
                         self.anim_expr(ctx)?,
                         self.anim_expr(ctx)?,
                         self.anim_expr(ctx)?,
-                    ],
-                    self.anim_expr(ctx)?,
-                ),
+                    ];
+                    // An animated axis would need a look at every frame;
+                    // the constant ones are the mistakes worth a word.
+                    if let [Some(x), Some(y), Some(z)] = axis.each_ref().map(Expr::constant)
+                        && vec3(x, y, z).length() < crate::math::EPSILON
+                    {
+                        self.warn_at(pos, Warning::DegenerateRotation);
+                    }
+                    XformStep::Rotate(axis, self.anim_expr(ctx)?)
+                }
                 _ => {
                     let mut m: Vec<Expr> = Vec::with_capacity(12);
                     for _ in 0..9 {
@@ -1033,7 +1042,7 @@ impl<'a> Parser<'a> {
         self.cursurf.pop();
         let enclosing = self.current_surf();
         if children.is_empty() {
-            self.warn_at(pos, "null object defined (empty aggregate ignored)");
+            self.warn_at(pos, Warning::EmptyAggregate);
             return Ok(None);
         }
         let kind = match k {
@@ -1044,8 +1053,20 @@ impl<'a> Parser<'a> {
                     K::Intersect => CsgOp::Intersect,
                     _ => CsgOp::Difference,
                 };
+                // Rayshade looks at the operands themselves: an aggregate or
+                // an instance counts as closed whatever it holds.
+                let open = children.iter().find_map(|c| match &c.kind {
+                    ObjKind::Prim(Prim::HeightField(_)) => Some("heightfield"),
+                    ObjKind::Prim(p) if !p.is_closed() => Some(p.name()),
+                    _ => None,
+                });
+                if let Some(what) = open
+                    && children.len() >= 2
+                {
+                    self.warn_at(pos, Warning::CsgOpen(what));
+                }
                 let Some(csg) = Csg::of(op, children) else {
-                    self.warn_at(pos, "CSG needs at least two objects (ignored)");
+                    self.warn_at(pos, Warning::CsgTooFew);
                     return Ok(None);
                 };
                 ObjKind::Csg(Box::new(csg))
@@ -1172,13 +1193,16 @@ impl<'a> Parser<'a> {
         }
         let surf = surf.or_else(|| self.current_surf());
         match build::prim(spec, self.opts.flip_normals) {
-            Ok(prim) => {
+            Ok((prim, warning)) => {
+                if let Some(w) = warning {
+                    self.warn_at(pos, w);
+                }
                 let mut o = Object::new(ObjKind::Prim(prim));
                 o.surf = surf;
                 Ok(Some(o))
             }
             Err(build::BuildFailure::Degenerate(msg)) => {
-                self.warn_at(pos, format!("{msg} (object ignored)"));
+                self.warn_at(pos, Warning::Ignored(msg));
                 Ok(None)
             }
             Err(build::BuildFailure::Fatal(msg)) => Err(self.err_at(pos, msg)),
@@ -1561,7 +1585,7 @@ impl<'a> Parser<'a> {
                 all_opaque: !crate::object::any_transparent(&world),
                 world,
             },
-            warnings: self.warnings,
+            warnings: self.warnings.finish(),
             prints: self.prints,
             build_time: self.build_time,
         })
@@ -1707,6 +1731,118 @@ mod tests {
         assert_eq!(p.scene.world_children().len(), 1);
         assert_eq!(p.warnings.len(), 2);
         assert!(p.warnings[0].message.contains("null object"));
+    }
+
+    /// The one warning of a scene, with its line and column.
+    fn only_warning(text: &str, opts: &ParseOptions) -> Option<(String, u32, u32)> {
+        let pre = Preprocessed::identity("t.ray", text.to_string());
+        let p = parse(&pre.text, &pre, opts).unwrap();
+        assert!(p.warnings.len() <= 1, "{:?}", p.warnings);
+        p.warnings.first().map(|w| {
+            let loc = w.loc.as_ref().unwrap();
+            (w.message.clone(), loc.line, loc.col)
+        })
+    }
+
+    #[test]
+    fn redefined_surfaces_warn_at_the_statement() {
+        let text = "surface s1 diffuse 1 0 0\nsphere s1 1 0 0 0\n  surface s1 diffuse 0 1 0\n";
+        let (m, line, col) = only_warning(text, &ParseOptions::default()).unwrap();
+        assert_eq!((line, col), (3, 3));
+        assert!(m.starts_with("surface `s1` redefined"), "{m}");
+        // The earlier sphere keeps the first definition, as in rayshade.
+        let p = parse_text(&format!("{text}sphere s1 1 0 0 0\n")).unwrap();
+        let diff = |i: usize| p.scene.world_children()[i].surf.as_ref().unwrap().diff;
+        assert_eq!((diff(0), diff(1)), (rgb(1.0, 0.0, 0.0), rgb(0.0, 1.0, 0.0)));
+        assert_eq!(
+            only_warning("surface a\nsurface b\n", &ParseOptions::default()),
+            None
+        );
+    }
+
+    #[test]
+    fn vertex_normals_against_the_vertex_order_warn() {
+        // Counter-clockwise seen from +z, normals toward -z.
+        let down = "triangle 0 0 0 0 0 -1  1 0 0 0 0 -1  0 1 0 0 0 -1\n";
+        let (m, line, col) = only_warning(down, &ParseOptions::default()).unwrap();
+        assert_eq!((line, col), (1, 1));
+        assert!(m.contains("inconsistent normals"), "{m}");
+        let uv = "triangleuv 0 0 0 0 0 -1 0 0  1 0 0 0 0 -1 1 0  0 1 0 0 0 -1 0 1\n";
+        assert!(only_warning(uv, &ParseOptions::default()).is_some());
+        // Normals that agree, a flat triangle, and -f (which reverses the
+        // normals without comparing them) say nothing.
+        let up = "triangle 0 0 0 0 0 1  1 0 0 0 0 1  0 1 0 0 0 1\n";
+        assert_eq!(only_warning(up, &ParseOptions::default()), None);
+        assert_eq!(
+            only_warning("triangle 0 0 0 1 0 0 0 1 0\n", &ParseOptions::default()),
+            None
+        );
+        let flip = ParseOptions { flip_normals: true };
+        assert_eq!(only_warning(down, &flip), None);
+    }
+
+    #[test]
+    fn csg_of_an_open_object_warns() {
+        let (m, ..) = only_warning(
+            "union sphere 1 0 0 0 disc 1 0 0 0 0 0 1 end\n",
+            &ParseOptions::default(),
+        )
+        .unwrap();
+        assert!(m.contains("a `disc`"), "{m}");
+        // Aggregates count as closed, whatever they hold.
+        assert_eq!(
+            only_warning(
+                "difference sphere 1 0 0 0 list disc 1 0 0 0 0 0 1 end end\n",
+                &ParseOptions::default()
+            ),
+            None
+        );
+    }
+
+    #[test]
+    fn a_zero_rotation_axis_warns() {
+        let (m, line, col) = only_warning(
+            "sphere 1 0 0 0\n  rotate 0 0 (1e-6) 30\n",
+            &ParseOptions::default(),
+        )
+        .unwrap();
+        assert_eq!((line, col), (2, 3));
+        assert!(m.contains("degenerate rotation axis"), "{m}");
+        assert_eq!(
+            only_warning("sphere 1 0 0 0 rotate 0 0 1 30\n", &ParseOptions::default()),
+            None
+        );
+    }
+
+    #[test]
+    fn repeated_warnings_are_counted_once_with_the_first_place() {
+        let mut text = String::from("surface s diffuse 1 1 1\n");
+        for i in 0..1500 {
+            text.push_str(&format!(
+                "triangle s {i} 0 0 0 0 -1  {} 0 0 0 0 -1  {i} 1 0 0 0 -1\n",
+                i + 1
+            ));
+            if i % 500 == 0 {
+                text.push_str("surface s diffuse 1 1 1\n");
+            }
+        }
+        let p = parse_text(&text).unwrap();
+        let w: Vec<(u64, u32, &str)> = p
+            .warnings
+            .iter()
+            .map(|w| (w.count, w.loc.as_ref().unwrap().line, w.message.as_str()))
+            .collect();
+        assert_eq!(
+            w,
+            [
+                (1500, 2, "1500 triangles have inconsistent normals"),
+                (3, 3, "surface `s` redefined 3 times"),
+            ]
+        );
+        assert_eq!(
+            p.warnings[0].to_string(),
+            "warning: 1500 triangles have inconsistent normals; first at t.ray:2:1"
+        );
     }
 
     #[test]
