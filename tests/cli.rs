@@ -140,6 +140,35 @@ fn binary_garbage_and_bad_numbers() {
     check_bad("inf.ray", &["inf.ray:1:8", "not a finite number"]);
 }
 
+#[test]
+fn rayshade_3_scene_is_named_as_such() {
+    check_bad(
+        "rayshade3.ray",
+        &[
+            "rayshade3.ray:5:13: error:",
+            "= note: this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`",
+        ],
+    );
+    let dir = scratch("no-3.0-note");
+    std::fs::write(
+        dir.join("typo.ray"),
+        "surface red 1 0 0\nsphere red 1 0 0 0\n",
+    )
+    .unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["-O", "out.png", "typo.ray"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("typo.ray:1:13: error:"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains("3.0"), "{}", stderr(&o));
+}
+
 /// A warning repeated over a scene is one line with the count and the
 /// first place; `-q` silences it.
 #[test]

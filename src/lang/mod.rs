@@ -8,5 +8,6 @@ pub mod expr;
 pub mod keywords;
 pub mod lexer;
 pub mod parser;
+mod rayshade3;
 pub mod spec;
 pub mod warnings;

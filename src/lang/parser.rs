@@ -13,6 +13,7 @@ use super::diag::{Diagnostic, Location};
 use super::expr::{BinOp, Expr, Func};
 use super::keywords::Keyword as K;
 use super::lexer::{Lexer, Pos, SourceMap, Tok, Token};
+use super::rayshade3;
 use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, TextureSpec};
 use super::warnings::{Warning, Warnings};
 use crate::geom::Prim;
@@ -57,7 +58,12 @@ pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Pa
     {
         return Err(e);
     }
-    result?;
+    if let Err(mut e) = result {
+        if rayshade3::near(text, p.pos().line) {
+            e.note = Some(rayshade3::NOTE.into());
+        }
+        return Err(e);
+    }
     p.finish()
 }
 
@@ -1843,6 +1849,28 @@ mod tests {
             p.warnings[0].to_string(),
             "warning: 1500 triangles have inconsistent normals; first at t.ray:2:1"
         );
+    }
+
+    #[test]
+    fn rayshade_3_scenes_get_a_note_and_4_0_mistakes_do_not() {
+        let old =
+            "eyep 0 -10 2\nsurface red\n .1 0 0  .7 0 0  .5 .5 .5\n 20 0 0 1\nsphere red 1 0 0 0\n";
+        let e = parse_text(old).unwrap_err();
+        assert_eq!(e.loc.as_ref().unwrap().line, 3);
+        assert_eq!(e.note.as_deref(), Some(rayshade3::NOTE));
+        assert!(e.to_string().ends_with(
+            "= note: this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`"
+        ));
+        let e = parse_text("define box1\n box red 0 0 0 1 1 1\ndefend\n").unwrap_err();
+        assert!(e.note.is_some(), "{e}");
+        for new in [
+            "surface red 1 0 0\nsphere red 1 0 0 0\n",
+            "eyep 0 0\nsphere 1 0 0 0\n",
+            "sphere 1 0 0 0\nlist\n",
+        ] {
+            let e = parse_text(new).unwrap_err();
+            assert_eq!(e.note, None, "{e}");
+        }
     }
 
     #[test]
