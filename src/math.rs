@@ -10,6 +10,14 @@ pub const EPSILON: f64 = 0.00001;
 /// Rayshade's FAR_AWAY: "no hit" distance.
 pub const FAR_AWAY: f64 = 1.0e14;
 
+/// Degrees to radians rounded as rayshade's `deg2rad` macro does: the product
+/// with pi first, then the division by 180. `f64::to_radians` multiplies by a
+/// rounded pi/180 instead, which differs in the last bit for about a quarter
+/// of the half-degree angles (1.5, 3, 6, ...).
+pub fn deg2rad(deg: f64) -> f64 {
+    deg * std::f64::consts::PI / 180.0
+}
+
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Vec3 {
     pub x: f64,
@@ -532,6 +540,15 @@ impl Transform {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn deg2rad_rounds_like_rayshade() {
+        // Bit patterns of deg2rad(1.5) and deg2rad(3) from the C macro
+        // (gcc -O2, x86-64); to_radians gives ...bd6 for both.
+        assert_eq!(deg2rad(1.5).to_bits(), 0x3f9acee9f37bebd5);
+        assert_eq!(deg2rad(3.0).to_bits(), 0x3faacee9f37bebd5);
+        assert_ne!(deg2rad(1.5), 1.5f64.to_radians());
+    }
 
     fn close(a: Vec3, b: Vec3) -> bool {
         (a - b).length() < 1e-9

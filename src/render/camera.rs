@@ -1,7 +1,7 @@
 //! The pinhole (or thin-lens) camera, set up as rayshade's viewing.c does.
 
 use super::settings::{RenderSettings, Stereo};
-use crate::math::{Ray, Vec3};
+use crate::math::{Ray, Vec3, deg2rad};
 use crate::scene::CameraSpec;
 
 #[derive(Clone, Debug)]
@@ -23,8 +23,13 @@ pub struct Camera {
 impl Camera {
     pub fn new(spec: &CameraSpec, s: &RenderSettings) -> Result<Camera, String> {
         let mut pos = spec.eyep;
+        // Yields the unnormalized eye-to-look-point vector rather than the
+        // unit direction: rayshade (RSViewing) starts `firstray` from that
+        // exact difference, not from the unit vector scaled back by
+        // `lookdist`, and the last bits of every eye ray depend on it.
         let basis = |pos: Vec3| -> Result<(Vec3, f64, Vec3, Vec3), String> {
-            let mut dir = spec.lookp - pos;
+            let look = spec.lookp - pos;
+            let mut dir = look;
             let lookdist = dir.normalize();
             if lookdist == 0.0 {
                 return Err("the eye point and the look point are the same".into());
@@ -34,9 +39,9 @@ impl Camera {
                 return Err("the view and up directions are identical".into());
             }
             let j = i.cross(dir).normalized();
-            Ok((dir, lookdist, i, j))
+            Ok((look, lookdist, i, j))
         };
-        let (mut dir, mut lookdist, mut scrni, mut scrnj) = basis(pos)?;
+        let (mut look, mut lookdist, mut scrni, mut scrnj) = basis(pos)?;
         if let Some(side) = s.stereo {
             let sep = s
                 .eyesep
@@ -47,16 +52,17 @@ impl Camera {
                 0.5 * sep
             };
             pos += scrni * m;
-            (dir, lookdist, scrni, scrnj) = basis(pos)?;
+            (look, lookdist, scrni, scrnj) = basis(pos)?;
         }
         let xres = s.xres as f64;
         let yres = s.yres as f64;
         let vfov = spec.vfov.unwrap_or(spec.hfov * yres / xres);
-        let mx = 2.0 * lookdist * (0.5 * spec.hfov).to_radians().tan() / xres;
-        let my = -(2.0 * lookdist * (0.5 * vfov).to_radians().tan() / yres);
+        let mx = 2.0 * lookdist * deg2rad(0.5 * spec.hfov).tan() / xres;
+        let my = -(2.0 * lookdist * deg2rad(0.5 * vfov).tan() / yres);
         let scrnx = scrni * mx;
         let scrny = scrnj * my;
-        let firstray = dir * lookdist - scrny * (0.5 * yres) - scrnx * (0.5 * xres);
+        // RSViewing subtracts the two half-screen offsets as one sum.
+        let firstray = look - (scrny * (0.5 * yres) + scrnx * (0.5 * xres));
         Ok(Camera {
             pos,
             firstray,
@@ -95,6 +101,8 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::plane::Plane;
+    use crate::math::{EPSILON, FAR_AWAY, vec3};
     use crate::render::settings::Overrides;
     use crate::scene::FileSettings;
 
@@ -130,5 +138,56 @@ mod tests {
             ..Default::default()
         });
         assert!(Camera::new(&CameraSpec::default(), &s).is_err());
+    }
+
+    #[test]
+    fn eye_rays_round_as_rayshade_does() {
+        // The camera of raynotes/4-surfac_body at -R 200 200. Directions and
+        // plane hit points printed (as bit patterns) by the C rayshade 4.0
+        // for the sample positions given; the hit points decide the checker
+        // square on the plane z = 0 by the sign of z, which is 0 or one
+        // rounding error (2^-51) above it.
+        let spec = CameraSpec {
+            eyep: vec3(8.0, -5.0, 4.0),
+            lookp: vec3(3.0, 2.0, 0.3),
+            ..Default::default()
+        };
+        let s = settings(Overrides {
+            resolution: Some((200, 200)),
+            ..Default::default()
+        });
+        let cam = Camera::new(&spec, &s).unwrap();
+        let plane = Plane::new(Vec3::ZERO, vec3(0.0, 0.0, 1.0)).unwrap();
+        let cases: [(f64, f64, [u64; 3], [u64; 3]); 3] = [
+            (
+                7.5,
+                -0.5,
+                [0xbfea379ef2203b44, 0x3fe25841072ad5c4, 0xbf86a60ba8cf5bbb],
+                [0xc072056403e4afe8, 0x40694b4a353cfbe9, 0x3cc0000000000000],
+            ),
+            (
+                132.5,
+                71.5,
+                [0xbfdc71bdb01941c6, 0x3feb34d9cf796837, 0xbfd20f52b7510b53],
+                [0x3ffb332cc91ad2cc, 0x401c34eb5ee57294, 0x3cc0000000000000],
+            ),
+            (
+                99.5,
+                99.5,
+                [0xbfe127becccc056e, 0x3fe7e740faff8e43, 0xbfd92a6998ff684d],
+                [0x40045f25bf0c5064, 0x4004ca28fdb5f78c, 0x0000000000000000],
+            ),
+        ];
+        for (x, y, dir, hit) in cases {
+            let r = cam.ray(x, y, 0.0, 0.0, (0.0, 0.0));
+            assert_eq!(
+                [r.dir.x, r.dir.y, r.dir.z].map(f64::to_bits),
+                dir,
+                "dir at ({x}, {y})"
+            );
+            let t = plane.intersect(&r, EPSILON, FAR_AWAY).unwrap();
+            let p = r.at(t);
+            assert_eq!([p.x, p.y, p.z].map(f64::to_bits), hit, "hit at ({x}, {y})");
+        }
     }
 }
