@@ -37,6 +37,21 @@ impl Drand48 {
         Drand48 { state: z & MASK }
     }
 
+    /// Advances the generator by `n` draws at once (as `n` calls of
+    /// `next_f64` would), composing the affine step by repeated squaring.
+    pub fn skip(&mut self, mut n: u64) {
+        // (mul, add): the map state -> mul * state + add, for 2^k steps.
+        let (mut mul, mut add) = (A, C);
+        while n > 0 {
+            if n & 1 == 1 {
+                self.state = (mul.wrapping_mul(self.state).wrapping_add(add)) & MASK;
+            }
+            add = (mul.wrapping_mul(add).wrapping_add(add)) & MASK;
+            mul = mul.wrapping_mul(mul) & MASK;
+            n >>= 1;
+        }
+    }
+
     /// Next value in [0, 1), exactly as `drand48()`.
     pub fn next_f64(&mut self) -> f64 {
         self.state = (A.wrapping_mul(self.state).wrapping_add(C)) & MASK;
@@ -47,6 +62,19 @@ impl Drand48 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn skip_is_that_many_draws() {
+        for n in [0u64, 1, 2, 3, 4095, 4096, 123_457] {
+            let mut a = Drand48::new(1);
+            for _ in 0..n {
+                a.next_f64();
+            }
+            let mut b = Drand48::new(1);
+            b.skip(n);
+            assert_eq!(a.next_f64(), b.next_f64(), "n = {n}");
+        }
+    }
 
     #[test]
     fn matches_c_drand48_seeded_with_one() {

@@ -12,7 +12,10 @@
 //! line above after it was already written.
 //!
 //! Each pixel draws its random numbers from its own stream, seeded from
-//! (frame, x, y), so the picture does not depend on the thread count.
+//! (frame, x, y), so the picture does not depend on the thread count. Only
+//! the first pass's sample slot without jitter comes from rayshade's own
+//! sequence, which then is a function of the pixel's place alone (see
+//! `unjittered_slot_draw`).
 
 pub mod camera;
 pub mod checkpoint;
@@ -634,12 +637,25 @@ impl<'s> Renderer<'s> {
     }
 
     /// The first pass's eye ray for pixel (x, y): one sample slot drawn
-    /// from the pixel's own random numbers, which go on to shade it.
+    /// at random (see [`unjittered_slot_draw`] for where the draw comes
+    /// from without jitter), then the pixel's own random numbers, which go
+    /// on to shade it.
     fn first_ray(&self, timing: &FrameTiming, x: usize, y: usize) -> FirstRay {
         let s = self.settings;
         let sm = &self.sampling;
         let mut rng = Drand48::for_pixel(timing.frame as u32, x as u32, y as u32, 0);
-        let slot = ((rng.next_f64() * sm.total as f64) as usize).min(sm.total - 1);
+        let draw = if s.jitter {
+            rng.next_f64()
+        } else {
+            unjittered_slot_draw(
+                (timing.frame - s.start_frame) as u64,
+                s.width() as u64,
+                s.height() as u64,
+                x as u64,
+                y as u64,
+            )
+        };
+        let slot = ((draw * sm.total as f64) as usize).min(sm.total - 1);
         // Spares the division of the common one-sample grid.
         let (us, vs) = if sm.side == 1 {
             (0, 0)
@@ -726,6 +742,28 @@ impl<'s> Renderer<'s> {
     }
 }
 
+/// Draws rayshade takes from `drand48` before the first pixel: seeded with
+/// 1, it shuffles the 4096 entries of the noise hash table
+/// (InitTextureTable), one draw for each but the first.
+const DRAWS_BEFORE_FIRST_PASS: u64 = 4095;
+
+/// The `drand48` value from which rayshade picks the sample slot of
+/// first-pass pixel (x, y) in frame `frame_index` (counted from the first
+/// frame rendered) of a `w` x `h` picture, without jitter. Then only
+/// SingleSampleScanline draws (unless a stochastic feature shades or an
+/// animated object is bounded): once per pixel, left to right, for lines 1
+/// to `h` (line 0 is supersampled from the start, line `h` lies below the
+/// picture), so the C program's slots follow from the pixel's place, and
+/// pictures whose pixels hinge on the slot (a checker seen at a grazing
+/// angle) only match with the same slot. With jitter the supersampled
+/// pixels' draws come in between, in an order that depends on the whole
+/// scanline walk, and each pixel draws from its own stream instead.
+fn unjittered_slot_draw(frame_index: u64, w: u64, h: u64, x: u64, y: u64) -> f64 {
+    let mut rng = Drand48::new(1);
+    rng.skip(DRAWS_BEFORE_FIRST_PASS + frame_index * w * h + y.saturating_sub(1) * w + x);
+    rng.next_f64()
+}
+
 /// Rayshade's contrast test over a pixel and its four neighbours.
 fn excessive_contrast(c: &[Color; 5], contrast: Color) -> bool {
     let test = |get: fn(&Color) -> f64, limit: f64| {
@@ -753,6 +791,30 @@ mod tests {
         assert!(ck.pixels.iter().all(|p| *p == Pixel::default()));
         assert!(ck.states.iter().all(|s| *s == PixState::Todo));
         assert!(black_pixels(0).is_empty());
+    }
+
+    #[test]
+    fn unjittered_slots_follow_rayshade_scanline_draws() {
+        // Slots (of 9) the C program picked at -R 200 200 -j: pixels 0, 1,
+        // 2 and 5 of line 1, 77 of line 150, 0 of line 199 and 199 of line
+        // 200 (the line below the picture). At -R 20 10 -N 2 its second
+        // frame went on with the same sequence.
+        let slot = |f, w, h, x, y| (unjittered_slot_draw(f, w, h, x, y) * 9.0) as u32;
+        let got = [
+            (0, 1),
+            (1, 1),
+            (2, 1),
+            (5, 1),
+            (77, 150),
+            (0, 199),
+            (199, 200),
+        ]
+        .map(|(x, y)| slot(0, 200, 200, x, y));
+        assert_eq!(got, [2, 7, 3, 4, 0, 3, 3]);
+        assert_eq!(
+            unjittered_slot_draw(1, 20, 10, 3, 2),
+            unjittered_slot_draw(0, 20, 10, 3, 12)
+        );
     }
 
     #[test]
