@@ -1,7 +1,7 @@
 //! Light sources, as rayshade defines them (light.c, point.c, infinite.c,
 //! spot.c, extended.c, jittered.c). Shadow rays are cast by `shade::shadow`.
 
-use crate::math::{Color, FAR_AWAY, Vec3};
+use crate::math::{Color, FAR_AWAY, Vec3, deg2rad};
 use crate::random::Drand48;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -101,8 +101,8 @@ impl Light {
                 pos: from,
                 dir,
                 coef,
-                cos_inner: inner.to_radians().cos(),
-                cos_outer: outer.to_radians().cos(),
+                cos_inner: deg2rad(inner).cos(),
+                cos_outer: deg2rad(outer).cos(),
             },
         })
     }

@@ -3,7 +3,7 @@
 //! Steps whose arguments depend on `time` are re-evaluated per ray.
 
 use crate::lang::expr::{Expr, Instant};
-use crate::math::{Matrix, Transform, Vec3, vec3};
+use crate::math::{Matrix, Transform, Vec3, deg2rad, vec3};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum XformStep {
@@ -29,7 +29,7 @@ impl XformStep {
         match self {
             XformStep::Translate(e) => Matrix::translation(v(e)),
             XformStep::Scale(e) => Matrix::scale(v(e)),
-            XformStep::Rotate(e, angle) => Matrix::rotation(v(e), angle.eval(now).to_radians()),
+            XformStep::Rotate(e, angle) => Matrix::rotation(v(e), deg2rad(angle.eval(now))),
             XformStep::General(m) => {
                 let g = |i: usize| vec3(m[i].eval(now), m[i + 1].eval(now), m[i + 2].eval(now));
                 Matrix::from_rows(g(0), g(3), g(6), g(9))
