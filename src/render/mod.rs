@@ -7,9 +7,11 @@
 //! threshold (per channel, (max-min)/(max+min)), those five pixels are fully
 //! sampled (samples x samples jittered positions, the first sample reused).
 //! Rayshade does this scanline by scanline; here each pass covers the whole
-//! image, which gives the same pixels the same treatment except at the rare
-//! places where refining one line would have changed the decision for the
-//! line above after it was already written.
+//! image. That reaches a fixed point over the whole picture, where rayshade
+//! never returns to a line once the next one is refined, so more pixels end
+//! up supersampled (about a seventh more on a checkered floor seen at a
+//! grazing angle): without jitter this is now the main difference from the
+//! C program's pictures.
 //!
 //! Each pixel draws its random numbers from its own stream, seeded from
 //! (frame, x, y), so the picture does not depend on the thread count. Only
