@@ -1789,7 +1789,7 @@ mod tests {
         let diff = |i: usize| p.scene.world_children()[i].surf.as_ref().unwrap().diff;
         assert_eq!((diff(0), diff(1)), (rgb(1.0, 0.0, 0.0), rgb(0.0, 1.0, 0.0)));
         assert_eq!(
-            only_warning("surface a\nsurface b\n", &ParseOptions::default()),
+            only_warning("surface a\nsurface b\nsphere 1 0 0 0\n", &ParseOptions::default()),
             None
         );
     }
