@@ -312,7 +312,11 @@ impl Bvh {
             // popped first.
             let mut order = [0usize; WIDTH];
             let mut k = 0;
-            for l in 0..WIDTH {
+            // Only the lanes in use: an unused lane's empty box is missed by
+            // any ordinary ray, but a ray with a NaN coordinate leaves every
+            // interval as it was and so "enters" it, and its child (0, the
+            // root) would be visited again and again.
+            for l in 0..n.lanes as usize {
                 if t[l] < f64::INFINITY {
                     let mut j = k;
                     while j > 0 && t[order[j - 1]] < t[l] {
@@ -629,6 +633,40 @@ mod tests {
         assert_eq!(maxdist, 9.5);
         // Ordered traversal with early exit tests only a few leaves.
         assert!(tested.len() <= 8, "tested {} children", tested.len());
+    }
+
+    /// Rays with NaN or infinite coordinates (from scenes of 1e200-sized
+    /// triangles, or a field of view of 1e308) end their walk: each child
+    /// is tested at most once, and unused lanes are never entered.
+    #[test]
+    fn rays_with_nan_or_infinite_parts_end_their_walk() {
+        // 6 boxes leave unused lanes in the collapsed nodes.
+        let entries: Vec<(usize, Bounds)> =
+            (0..6).map(|i| (i, unit_box_at(i as f64 * 2.0))).collect();
+        let bvh = Bvh::build(&entries);
+        let (nan, inf) = (f64::NAN, f64::INFINITY);
+        for (org, dir) in [
+            (vec3(nan, 0.0, 0.0), vec3(1.0, 0.0, 0.0)),
+            (vec3(-10.0, 0.0, 0.0), vec3(nan, nan, nan)),
+            (vec3(inf, -inf, 0.0), vec3(1.0, 0.0, 0.0)),
+            (vec3(0.0, 0.0, 0.0), vec3(inf, 0.0, -inf)),
+        ] {
+            let ray = Ray::new(org, dir, 0.0);
+            let mut tested = vec![0; entries.len()];
+            let mut maxdist = f64::INFINITY;
+            bvh.traverse::<false>(
+                &ray,
+                ray.inv_dir(),
+                0.0,
+                &mut maxdist,
+                &mut TraceStats::default(),
+                |i, _, _| {
+                    tested[i] += 1;
+                    false
+                },
+            );
+            assert!(tested.iter().all(|&n| n <= 1), "{org:?} {dir:?}: {tested:?}");
+        }
     }
 
     /// The vector box test agrees bit for bit with the scalar one,
