@@ -385,6 +385,7 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         overrides: ov,
         parse: ParseOptions {
             flip_normals: count("f") % 2 == 1,
+            ..Default::default()
         },
         preprocessor,
         quiet: count("q") > 0,

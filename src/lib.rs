@@ -4,6 +4,7 @@
 //! (`lang::lexer`) -> `scene::Scene` (`lang::parser`) -> rendered pixels
 //! (`render`) -> image file (`image`).
 
+pub mod cancel;
 #[cfg(test)]
 mod corpus;
 pub mod fileio;

@@ -140,4 +140,36 @@ mod tests {
         let e = load_scene("a.ray", "sphere 1 0 0 0\n\nbox 1 2\n", &opts).unwrap_err();
         assert_eq!(e.loc.unwrap().line, 4, "positions still map to the file");
     }
+
+    #[test]
+    fn a_set_cancel_flag_stops_both_stages() {
+        use crate::cancel::{Cancel, INTERRUPTED};
+        use std::sync::Arc;
+        use std::sync::atomic::AtomicBool;
+        let cancel = Cancel::new(Arc::new(AtomicBool::new(true)));
+        let scene: String = "sphere 1 0 0 0\n".repeat(10_000);
+        let parse = ParseOptions {
+            cancel: cancel.clone(),
+            ..Default::default()
+        };
+        // Plain text goes straight to the parser.
+        let plain = LoadOptions {
+            parse: parse.clone(),
+            ..Default::default()
+        };
+        let e = load_scene("a.ray", &scene, &plain).unwrap_err();
+        assert_eq!(e.message, INTERRUPTED);
+        // A directive sends it through the preprocessor first.
+        let cpp = LoadOptions {
+            preprocessor: Preprocessor::Builtin(CppOptions {
+                cancel,
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let e = load_scene("a.ray", &format!("#define R 1\n{scene}"), &cpp).unwrap_err();
+        assert_eq!(e.message, INTERRUPTED);
+        // Unset, the same scene loads.
+        assert!(load_scene("a.ray", &scene, &LoadOptions::default()).is_ok());
+    }
 }

@@ -11,8 +11,11 @@ use std::time::Instant;
 
 use rayshade::image::{Format, FrameSink, WriteOptions};
 use rayshade::job::{Output, choose_output};
+use rayshade::lang::parser::ParseOptions;
 use rayshade::render::{Checkpoint, RenderStats, checkpoint};
-use rayshade::{Diagnostic, LoadOptions, RenderSettings, Renderer, frame_to_picture, load_scene};
+use rayshade::{
+    Diagnostic, LoadOptions, Preprocessor, RenderSettings, Renderer, frame_to_picture, load_scene,
+};
 
 /// Exit statuses (documented in the README).
 const EXIT_SCENE_ERROR: u8 = 1;
@@ -104,16 +107,39 @@ fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
 
 fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     let started = Instant::now();
+    // From the start, so that an interrupt while the scene is read or
+    // loaded stops that too (and ends an external preprocessor).
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // If a handler cannot be installed, Ctrl-C simply stops the program.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let stopped_loading = || Failure {
+        message: "rayshade: interrupted while loading the scene; nothing was written".into(),
+        code: EXIT_INTERRUPTED,
+    };
     let (name, text) = read_input(opts)?;
+    if interrupted.load(Ordering::SeqCst) {
+        return Err(stopped_loading());
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         // Room for MAX_DEPTH levels of reflected and refracted rays.
         .stack_size(64 << 20)
         .build()
         .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
+    let cancel = rayshade::cancel::Cancel::new(interrupted.clone());
+    let mut preprocessor = opts.preprocessor.clone();
+    if let Preprocessor::Builtin(c) | Preprocessor::External(_, c) = &mut preprocessor {
+        c.cancel = cancel.clone();
+    }
     let load = LoadOptions {
-        preprocessor: opts.preprocessor.clone(),
-        parse: opts.parse.clone(),
+        preprocessor,
+        parse: ParseOptions {
+            cancel,
+            ..opts.parse.clone()
+        },
     };
     // Never dropped: the process ends soon after the render, and freeing
     // a million objects one by one would only delay that.
@@ -122,8 +148,17 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     // still be spinning down when rendering starts.
     let parsed = std::mem::ManuallyDrop::new(
         pool.install(|| load_scene(&name, &text, &load))
-            .map_err(Failure::scene)?,
+            .map_err(|d| {
+                if interrupted.load(Ordering::SeqCst) {
+                    stopped_loading()
+                } else {
+                    Failure::scene(d)
+                }
+            })?,
     );
+    if interrupted.load(Ordering::SeqCst) {
+        return Err(stopped_loading());
+    }
     let quiet = opts.quiet || parsed.scene.settings.report.quiet;
     if !quiet {
         for w in &parsed.warnings {
@@ -203,12 +238,6 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     } else {
         None
     };
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        // If a handler cannot be installed, Ctrl-C simply stops the program.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
     let mut total = RenderStats::default();
     let progress = cli::Progress::new(quiet, verbose, &settings, report_writer());
     let trace_start = Instant::now();

@@ -32,6 +32,8 @@ use crate::texture::TextureInstance;
 pub struct ParseOptions {
     /// `-f`: flip triangle and polygon normals.
     pub flip_normals: bool,
+    /// Stops the parse within a few thousand tokens.
+    pub cancel: crate::cancel::Cancel,
 }
 
 /// The result of parsing: the scene, warnings, and the values of `print`.
@@ -51,6 +53,9 @@ type PResult<T> = Result<T, Diagnostic>;
 pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Parsed> {
     let mut p = Parser::new(Lexer::new(text, map), map, opts.clone());
     let result = p.items();
+    if p.interrupted {
+        return Err(Diagnostic::error(crate::cancel::INTERRUPTED, None));
+    }
     // A token the lexer could not read ends the stream early; a parse
     // error found there is really the lexer's.
     if let Some(e) = p.lex_error.take()
@@ -73,6 +78,10 @@ const MAX_BLOB_BALLS: usize = 100_000;
 /// Tokens of lookahead the grammar needs.
 const LOOKAHEAD: usize = 2;
 
+/// How often the parser looks at its cancel flag: a few microseconds of
+/// tokens apart.
+const CANCEL_CHECK_TOKENS: u32 = 4096;
+
 struct Parser<'a> {
     /// Tokens are read as parsing goes, never all at once: generated scenes
     /// can hold tens of millions of them.
@@ -80,6 +89,10 @@ struct Parser<'a> {
     /// The current token and the next; ends with Eof once the input is done.
     look: std::collections::VecDeque<Token>,
     lex_error: Option<Diagnostic>,
+    /// Tokens read, to look at `opts.cancel` every so many.
+    tokens_read: u32,
+    /// The stream was cut short by `opts.cancel`.
+    interrupted: bool,
     map: &'a dyn SourceMap,
     opts: ParseOptions,
     symbols: HashMap<String, Expr>,
@@ -142,6 +155,8 @@ impl<'a> Parser<'a> {
             lexer,
             look: std::collections::VecDeque::with_capacity(LOOKAHEAD + 1),
             lex_error: None,
+            tokens_read: 0,
+            interrupted: false,
             map,
             opts,
             symbols: predefined_symbols(),
@@ -169,6 +184,14 @@ impl<'a> Parser<'a> {
     /// Reads tokens until LOOKAHEAD are buffered or the input ends.
     fn fill(&mut self) {
         while self.look.len() < LOOKAHEAD && self.look.back().is_none_or(|t| t.tok != Tok::Eof) {
+            self.tokens_read = self.tokens_read.wrapping_add(1);
+            if self.tokens_read % CANCEL_CHECK_TOKENS == 0 && self.opts.cancel.is_set() {
+                // Ends the stream here; `parse` reports the interrupt.
+                self.interrupted = true;
+                let pos = self.look.back().map(|t| t.pos).unwrap_or_default();
+                self.look.push_back(Token { tok: Tok::Eof, pos });
+                break;
+            }
             match self.lexer.next_token() {
                 Ok(t) => self.look.push_back(t),
                 Err(e) => {
@@ -1789,7 +1812,10 @@ mod tests {
         let diff = |i: usize| p.scene.world_children()[i].surf.as_ref().unwrap().diff;
         assert_eq!((diff(0), diff(1)), (rgb(1.0, 0.0, 0.0), rgb(0.0, 1.0, 0.0)));
         assert_eq!(
-            only_warning("surface a\nsurface b\nsphere 1 0 0 0\n", &ParseOptions::default()),
+            only_warning(
+                "surface a\nsurface b\nsphere 1 0 0 0\n",
+                &ParseOptions::default()
+            ),
             None
         );
     }
@@ -1811,7 +1837,10 @@ mod tests {
             only_warning("triangle 0 0 0 1 0 0 0 1 0\n", &ParseOptions::default()),
             None
         );
-        let flip = ParseOptions { flip_normals: true };
+        let flip = ParseOptions {
+            flip_normals: true,
+            ..Default::default()
+        };
         assert_eq!(only_warning(down, &flip), None);
     }
 

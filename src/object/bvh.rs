@@ -665,7 +665,10 @@ mod tests {
                     false
                 },
             );
-            assert!(tested.iter().all(|&n| n <= 1), "{org:?} {dir:?}: {tested:?}");
+            assert!(
+                tested.iter().all(|&n| n <= 1),
+                "{org:?} {dir:?}: {tested:?}"
+            );
         }
     }
 

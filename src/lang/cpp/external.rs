@@ -6,6 +6,7 @@ use std::ffi::OsString;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::super::diag::Diagnostic;
 use super::table::{LineTable, NO_SOURCE};
@@ -38,8 +39,18 @@ pub fn preprocess_external(
         cmd.arg(a);
     }
     cmd.arg(path).stdin(Stdio::null());
-    let output = cmd.output().map_err(|e| {
-        Diagnostic::error(format!("cannot run preprocessor `{program}`: {e}"), None)
+    let output = run_bounded(&mut cmd, &opts.cancel).map_err(|e| match e {
+        RunError::Start(e) => {
+            Diagnostic::error(format!("cannot run preprocessor `{program}`: {e}"), None)
+        }
+        RunError::TooLong => Diagnostic::error(
+            format!(
+                "preprocessor `{program}` wrote more than {} MiB; stopped",
+                MAX_OUTPUT >> 20
+            ),
+            None,
+        ),
+        RunError::Interrupted => Diagnostic::error(crate::cancel::INTERRUPTED, None),
     })?;
     let stderr = String::from_utf8_lossy(&output.stderr);
     if !output.status.success() {
@@ -60,6 +71,87 @@ pub fn preprocess_external(
     Ok(from_marked(&path.to_string_lossy(), &text, &mut |name| {
         std::fs::read(name).ok()
     }))
+}
+
+/// Most a preprocessor may write: the same bound as a scene file read
+/// directly.
+const MAX_OUTPUT: u64 = 1 << 32;
+/// Most of its standard error that is kept for a message.
+const MAX_STDERR: u64 = 1 << 20;
+
+enum RunError {
+    Start(std::io::Error),
+    TooLong,
+    Interrupted,
+}
+
+/// Runs `cmd` to its end, keeping at most MAX_OUTPUT bytes of its output;
+/// the program is killed (and waited for) when it writes more or when
+/// `cancel` is set, so it is never left running.
+fn run_bounded(
+    cmd: &mut Command,
+    cancel: &crate::cancel::Cancel,
+) -> Result<std::process::Output, RunError> {
+    use std::io::Read;
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(RunError::Start)?;
+    // Both pipes are drained on threads, so that a full one never blocks
+    // the program while it is waited for.
+    let overflow = Arc::new(AtomicBool::new(false));
+    let drain = |pipe: Option<Box<dyn Read + Send>>, limit: u64, over: Option<Arc<AtomicBool>>| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(p) = pipe {
+                let _ = p.take(limit + 1).read_to_end(&mut buf);
+            }
+            if let Some(over) = over {
+                over.store(buf.len() as u64 > limit, Ordering::Relaxed);
+            }
+            buf
+        })
+    };
+    let out = drain(
+        child.stdout.take().map(|p| Box::new(p) as _),
+        MAX_OUTPUT,
+        Some(overflow.clone()),
+    );
+    let err = drain(
+        child.stderr.take().map(|p| Box::new(p) as _),
+        MAX_STDERR,
+        None,
+    );
+    let stop = |child: &mut std::process::Child, why: RunError| {
+        let _ = child.kill();
+        let _ = child.wait();
+        why
+    };
+    let status = loop {
+        if cancel.is_set() {
+            return Err(stop(&mut child, RunError::Interrupted));
+        }
+        if overflow.load(Ordering::Relaxed) {
+            return Err(stop(&mut child, RunError::TooLong));
+        }
+        match child.try_wait() {
+            Ok(Some(status)) => break status,
+            Ok(None) => std::thread::sleep(std::time::Duration::from_millis(10)),
+            Err(e) => return Err(stop(&mut child, RunError::Start(e))),
+        }
+    };
+    let stdout = out.join().unwrap_or_default();
+    if stdout.len() as u64 > MAX_OUTPUT {
+        return Err(RunError::TooLong);
+    }
+    let mut stderr = err.join().unwrap_or_default();
+    stderr.truncate(MAX_STDERR as usize);
+    Ok(std::process::Output {
+        status,
+        stdout,
+        stderr,
+    })
 }
 
 /// A line marker: `# N "file" flags...` or `#line N "file"`.

@@ -44,6 +44,8 @@ pub struct CppOptions {
     pub defines: Vec<(String, String)>,
     pub undefines: Vec<String>,
     pub include_dirs: Vec<PathBuf>,
+    /// Stops the preprocessor (at the next line) or the external program.
+    pub cancel: crate::cancel::Cancel,
 }
 
 /// Preprocessed text and where each of its lines came from.
@@ -244,6 +246,7 @@ pub fn preprocess(
     opts: &CppOptions,
 ) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
     let mut e = engine::Engine::new(opts.include_dirs.clone());
+    e.set_cancel(opts.cancel.clone());
     e.command_line(opts)?;
     let dir = if name == "-" || name == "<stdin>" {
         PathBuf::new()

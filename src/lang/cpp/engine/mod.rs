@@ -131,6 +131,7 @@ pub(super) struct Engine {
     warnings: Vec<Diagnostic>,
     include_dirs: Vec<PathBuf>,
     once: HashSet<PathBuf>,
+    cancel: crate::cancel::Cancel,
 }
 
 impl Engine {
@@ -152,7 +153,13 @@ impl Engine {
             warnings: Vec::new(),
             include_dirs,
             once: HashSet::new(),
+            cancel: crate::cancel::Cancel::default(),
         }
+    }
+
+    /// Work stops with an error at the next line once `cancel` is set.
+    pub fn set_cancel(&mut self, cancel: crate::cancel::Cancel) {
+        self.cancel = cancel;
     }
 
     /// Lower the output limit, to test it without writing 256 MB.
@@ -274,6 +281,11 @@ impl Engine {
         let mut i = 0;
         while let Some(line) = lines.get(i) {
             i += 1;
+            // An include bomb or a huge file is all lines: checking each
+            // ends the work within moments of an interrupt.
+            if self.cancel.is_set() {
+                return Err(Diagnostic::error(crate::cancel::INTERRUPTED, None));
+            }
             let spans = lex(&line.text);
             let Some(first) = spans.first() else {
                 continue;
