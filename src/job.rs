@@ -90,6 +90,62 @@ pub fn choose_output(
     Ok(Output { file, format })
 }
 
+/// Where an interrupted frame's finished part is shown: beside the
+/// picture's name, never over it (`out.png` -> `out.partial.png`), so an
+/// interrupted run leaves a complete picture from an earlier run alone.
+pub fn partial_path(frame_file: &Path) -> PathBuf {
+    let stem = frame_file
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match frame_file.extension() {
+        Some(ext) => format!("{stem}.partial.{}", ext.to_string_lossy()),
+        None => format!("{stem}.partial"),
+    };
+    frame_file.with_file_name(name)
+}
+
+/// Refuses to write `output` when it is one of `inputs` (the scene, an
+/// included file, a colormap, an image, a height field): the same file,
+/// whatever the names (compared by device and inode, so links and `./`
+/// are seen through). An output that does not exist yet is no input.
+pub fn check_not_an_input(output: &Path, inputs: &[PathBuf]) -> Result<(), String> {
+    let Some(out) = file_id(output) else {
+        return Ok(());
+    };
+    match inputs.iter().find(|i| file_id(i) == Some(out)) {
+        Some(input) if input.as_path() == output => Err(format!(
+            "refusing to write {}: it is an input of the scene",
+            output.display()
+        )),
+        Some(input) => Err(format!(
+            "refusing to write {}: it is the input {}",
+            output.display(),
+            input.display()
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Which file `path` is: (device, inode) where the system has them.
+fn file_id(path: &Path) -> Option<(u64, u64)> {
+    let m = std::fs::metadata(path).ok()?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        Some((m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = m;
+        let canon = std::fs::canonicalize(path).ok()?;
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        canon.hash(&mut h);
+        Some((0, h.finish()))
+    }
+}
+
 /// The regular file standard output is redirected to, if it is one and
 /// the system says which (Linux's /proc).
 fn stdout_file() -> Option<PathBuf> {
@@ -126,6 +182,42 @@ mod tests {
         assert_eq!(o.format, Format::Mtv, "--format wins over the name");
         let e = choose_output(Some("x.img"), None, None, 1).unwrap_err();
         assert_eq!(e, OutputError::UnknownFormat("x.img".into()));
+    }
+
+    #[test]
+    fn partial_pictures_go_beside_the_picture() {
+        assert_eq!(
+            partial_path(Path::new("a/out.png")),
+            Path::new("a/out.partial.png")
+        );
+        assert_eq!(
+            partial_path(Path::new("anim.0007.rle")),
+            Path::new("anim.0007.partial.rle")
+        );
+        assert_eq!(partial_path(Path::new("pic")), Path::new("pic.partial"));
+    }
+
+    #[test]
+    fn an_input_is_never_an_output() {
+        let dir = std::env::temp_dir().join(format!("rayshade-job-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scene = dir.join("s.ray");
+        let map = dir.join("m.map");
+        std::fs::write(&scene, "sphere 1 0 0 0\n").unwrap();
+        std::fs::write(&map, "0 0 0\n").unwrap();
+        let link = dir.join("link.png");
+        let _ = std::fs::remove_file(&link);
+        std::fs::hard_link(&map, &link).unwrap();
+        let inputs = [scene.clone(), map.clone()];
+        assert!(check_not_an_input(&scene, &inputs).is_err());
+        // Another name for the same file (a hard link, a ./ path).
+        let e = check_not_an_input(&link, &inputs).unwrap_err();
+        assert!(e.contains("m.map"), "{e}");
+        assert!(check_not_an_input(&dir.join(".").join("s.ray"), &inputs).is_err());
+        // A new file, or another existing one, is fine.
+        assert!(check_not_an_input(&dir.join("new.png"), &inputs).is_ok());
+        assert!(check_not_an_input(&dir, &inputs).is_ok());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -110,6 +110,9 @@ pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, 
     let mut parsed = parser::parse(&pre.text, &pre, &opts.parse)?;
     warnings.append(&mut parsed.warnings);
     parsed.warnings = warnings;
+    let data_files = std::mem::take(&mut parsed.inputs);
+    parsed.inputs = pre.includes;
+    parsed.inputs.extend(data_files);
     Ok(parsed)
 }
 

@@ -4,13 +4,14 @@
 mod cli;
 
 use std::io::{IsTerminal, Read, Write};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayshade::image::{Format, FrameSink, WriteOptions};
-use rayshade::job::{Output, choose_output};
+use rayshade::job::{Output, check_not_an_input, choose_output, partial_path};
 use rayshade::lang::parser::ParseOptions;
 use rayshade::render::{Checkpoint, RenderStats, checkpoint};
 use rayshade::{
@@ -188,11 +189,36 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     .map_err(Failure::usage)?;
 
     let verbose = opts.verbose || scene.settings.report.verbose;
-    let report_file = match opts
+    let report_name = opts
         .stats_file
         .as_ref()
-        .or(scene.settings.report.file.as_ref())
-    {
+        .or(scene.settings.report.file.as_ref());
+    // No file the scene was read from may be written over: the pictures,
+    // their resume file and the report are checked before any is opened.
+    let inputs: Vec<PathBuf> = opts
+        .input
+        .iter()
+        .map(PathBuf::from)
+        .chain(parsed.inputs.iter().cloned())
+        .collect();
+    let mut outputs: Vec<PathBuf> = report_name.iter().map(PathBuf::from).collect();
+    if let Some(p) = &out_path {
+        outputs.push(checkpoint::resume_path(p));
+        if format.holds_animation() {
+            outputs.push(p.clone());
+        } else {
+            let frames = settings.start_frame..settings.start_frame + settings.frames;
+            for f in frames {
+                let file = rayshade::image::frame_path(p, f as usize, settings.frames as usize);
+                outputs.push(partial_path(&file));
+                outputs.push(file);
+            }
+        }
+    }
+    for o in &outputs {
+        check_not_an_input(o, &inputs).map_err(Failure::usage)?;
+    }
+    let report_file = match report_name {
         Some(f) => Some(
             std::fs::File::create(f)
                 .map_err(|e| Failure::output(format!("cannot create {f}: {e}")))?,
@@ -231,8 +257,20 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     let resumable = out_file.is_some() && !(format.holds_animation() && nframes > 1);
     // Only needed when continuing or interrupted; hashing a large scene is
     // not free.
-    let fingerprint =
-        || checkpoint::fingerprint(&[text.as_bytes(), format!("{settings:?}").as_bytes()]);
+    // The scene's text, the settings, and the contents of every file the
+    // scene read: a texture image changed between the interrupt and `-c`
+    // would otherwise give a picture of two images.
+    let fingerprint = || {
+        let data: Vec<Vec<u8>> = parsed
+            .inputs
+            .iter()
+            .map(|p| std::fs::read(p).unwrap_or_default())
+            .collect();
+        let settings = format!("{settings:?}");
+        let mut parts = vec![text.as_bytes(), settings.as_bytes()];
+        parts.extend(data.iter().map(Vec::as_slice));
+        checkpoint::fingerprint(&parts)
+    };
     let mut resume = if opts.resume {
         Some(load_resume(out_file, resumable, fingerprint(), &settings)?)
     } else {
@@ -273,6 +311,11 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         // In the pool: the conversion to bytes runs on its threads.
         pool.install(|| sink.write_frame(frame_no as usize, &pic))
             .map_err(Failure::output)?;
+        // The part an interrupted run showed is superseded by the frame.
+        if let Some(out) = out_file.filter(|_| resumable) {
+            let frame_file = rayshade::image::frame_path(out, frame_no as usize, nframes);
+            let _ = std::fs::remove_file(partial_path(&frame_file));
+        }
     }
     sink.finish().map_err(Failure::output)?;
     if let Some(out) = out_file {
@@ -367,7 +410,11 @@ fn save_interrupted(
             code: EXIT_INTERRUPTED,
         };
     };
-    let frame_file = rayshade::image::frame_path(out, ck.frame as usize, nframes);
+    let frame_file = partial_path(&rayshade::image::frame_path(
+        out,
+        ck.frame as usize,
+        nframes,
+    ));
     let pic = picture(ck.partial_frame(), opts.samplemap);
     let saved = rayshade::image::write_picture(&frame_file, format, &pic, wopts).and_then(|()| {
         let state = checkpoint::encode(ck, fingerprint);

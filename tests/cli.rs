@@ -407,3 +407,26 @@ fn progress_and_the_closing_line_without_a_terminal() {
     assert!(o.status.success());
     assert_eq!(stderr(&o), "");
 }
+
+#[test]
+fn no_input_file_is_ever_written_over() {
+    let dir = scratch("inputs");
+    let scene = "#include \"lights.h\"\nsphere 1 0 0 0 texture marble stone.map\n";
+    std::fs::write(dir.join("s.ray"), scene).unwrap();
+    std::fs::write(dir.join("lights.h"), "light 1 point 0 -5 5\n").unwrap();
+    let map: String = (0..256).map(|i| format!("{i} {i} {i}\n")).collect();
+    std::fs::write(dir.join("stone.map"), &map).unwrap();
+    for args in [
+        &["-O", "s.ray", "--format", "png", "s.ray"][..],
+        &["-O", "./lights.h", "--format", "png", "s.ray"],
+        &["-O", "stone.map", "--format", "ppm", "s.ray"],
+        &["-V", "s.ray", "-O", "out.png", "s.ray"],
+    ] {
+        let o = bin().current_dir(&dir).args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&o).contains("refusing to write"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("s.ray")).unwrap(), scene);
+    assert_eq!(std::fs::read_to_string(dir.join("stone.map")).unwrap(), map);
+    assert!(!dir.join("out.png").exists());
+}

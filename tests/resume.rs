@@ -22,8 +22,15 @@ light .7 area -4 -4 8  4 -4 8 4  -4 4 8 4
 plane ambient .1 .1 .1 diffuse .6 .6 .6 reflect .3 specular .5 .5 .5 0 0 0 0 0 1
 	texture checker diffuse .9 .2 .1
 sphere ambient .1 .1 .1 diffuse .2 .2 .6 specular .9 .9 .9 reflect .7 1.5 0 0 1.5
-sphere ambient .1 .1 .1 diffuse .7 .7 .2 1 2.5 1 1 texture marble
+sphere ambient .1 .1 .1 diffuse .7 .7 .2 1 2.5 1 1 texture marble stone.map
 ";
+
+/// The colormap SCENE reads, brighter with `lift`.
+fn colormap(lift: u32) -> String {
+    (0..256)
+        .map(|i| format!("{i} {} {}\n", (i + lift).min(255), i / 2))
+        .collect()
+}
 
 fn render(dir: &Path, res: u32, extra: &[&str]) -> std::process::Output {
     bin()
@@ -39,12 +46,14 @@ fn render(dir: &Path, res: u32, extra: &[&str]) -> std::process::Output {
 fn interrupted_render_continues_to_identical_bytes() {
     let dir = scratch("int");
     std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    std::fs::write(dir.join("stone.map"), colormap(0)).unwrap();
     // Find a size and delay at which the signal arrives mid-render.
     for (res, delay_ms) in [(300u32, 150u64), (500, 200), (800, 300), (1200, 400)] {
         let reference = render(&dir, res, &[]);
         assert!(reference.status.success());
+        // The complete picture stays at the output name while the same
+        // render is done again and interrupted.
         let expected = std::fs::read(dir.join("out.png")).unwrap();
-        std::fs::remove_file(dir.join("out.png")).unwrap();
 
         let child = bin()
             .current_dir(&dir)
@@ -67,16 +76,18 @@ fn interrupted_render_continues_to_identical_bytes() {
         let o = child.wait_with_output().unwrap();
         if o.status.success() {
             // Finished before the signal: try a bigger render.
-            std::fs::remove_file(dir.join("out.png")).unwrap();
             continue;
         }
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(130), "{err}");
         assert!(err.contains("interrupted") && err.contains("-c"), "{err}");
         assert!(!err.contains("panicked"), "{err}");
-        // The finished part is a valid picture of the right size.
-        let partial = image::open(dir.join("out.png")).unwrap();
+        // The earlier picture is untouched; the finished part is a valid
+        // picture of the right size beside it, and the message says where.
+        assert!(std::fs::read(dir.join("out.png")).unwrap() == expected);
+        let partial = image::open(dir.join("out.partial.png")).unwrap();
         assert_eq!(partial.width(), res);
+        assert!(err.contains("out.partial.png"), "{err}");
         assert!(dir.join("out.png.rayshade-resume").exists());
 
         // A different scene is refused.
@@ -97,6 +108,12 @@ fn interrupted_render_continues_to_identical_bytes() {
             .unwrap();
         assert!(!refused.status.success());
         assert!(String::from_utf8_lossy(&refused.stderr).contains("differ"));
+        // So is the same scene once a file it reads has changed.
+        std::fs::write(dir.join("stone.map"), colormap(40)).unwrap();
+        let refused = render(&dir, res, &["-c"]);
+        assert!(!refused.status.success());
+        assert!(String::from_utf8_lossy(&refused.stderr).contains("differ"));
+        std::fs::write(dir.join("stone.map"), colormap(0)).unwrap();
 
         let resumed = render(&dir, res, &["-c"]);
         assert!(
@@ -111,6 +128,10 @@ fn interrupted_render_continues_to_identical_bytes() {
         assert!(
             !dir.join("out.png.rayshade-resume").exists(),
             "resume state left behind"
+        );
+        assert!(
+            !dir.join("out.partial.png").exists(),
+            "partial picture left behind"
         );
         return;
     }

@@ -6,6 +6,7 @@
 //! `render::settings`).
 
 use std::collections::HashMap;
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use super::build;
@@ -44,6 +45,9 @@ pub struct Parsed {
     pub prints: Vec<f64>,
     /// Time spent building bounding volume hierarchies (part of parsing).
     pub build_time: std::time::Duration,
+    /// The files the scene read besides its own text, as it named them:
+    /// included files and data files (colormaps, images, height fields).
+    pub inputs: Vec<PathBuf>,
 }
 
 type PResult<T> = Result<T, Diagnostic>;
@@ -89,6 +93,8 @@ struct Parser<'a> {
     /// The current token and the next; ends with Eof once the input is done.
     look: std::collections::VecDeque<Token>,
     lex_error: Option<Diagnostic>,
+    /// Data files read so far (colormaps, images, height fields).
+    inputs: Vec<PathBuf>,
     /// Tokens read, to look at `opts.cancel` every so many.
     tokens_read: u32,
     /// The stream was cut short by `opts.cancel`.
@@ -155,6 +161,7 @@ impl<'a> Parser<'a> {
             lexer,
             look: std::collections::VecDeque::with_capacity(LOOKAHEAD + 1),
             lex_error: None,
+            inputs: Vec::new(),
             tokens_read: 0,
             interrupted: false,
             map,
@@ -185,7 +192,7 @@ impl<'a> Parser<'a> {
     fn fill(&mut self) {
         while self.look.len() < LOOKAHEAD && self.look.back().is_none_or(|t| t.tok != Tok::Eof) {
             self.tokens_read = self.tokens_read.wrapping_add(1);
-            if self.tokens_read % CANCEL_CHECK_TOKENS == 0 && self.opts.cancel.is_set() {
+            if self.tokens_read.is_multiple_of(CANCEL_CHECK_TOKENS) && self.opts.cancel.is_set() {
                 // Ends the stream here; `parse` reports the interrupt.
                 self.interrupted = true;
                 let pos = self.look.back().map(|t| t.pos).unwrap_or_default();
@@ -222,6 +229,14 @@ impl<'a> Parser<'a> {
         let t = self.look.pop_front().expect("lookahead is never empty");
         self.fill();
         t
+    }
+    /// Keeps the name of a data file the scene reads, for `Parsed::inputs`.
+    fn note_data_file(&mut self, file: Option<&str>) {
+        if let Some(f) = file
+            && !self.inputs.iter().any(|p| p.as_os_str() == f)
+        {
+            self.inputs.push(PathBuf::from(f));
+        }
     }
     fn loc(&self, pos: Pos) -> Location {
         self.map.location(pos)
@@ -968,6 +983,7 @@ impl<'a> Parser<'a> {
             self.bump();
             let spec = self.texture_type()?;
             let xform = self.transforms()?;
+            self.note_data_file(spec.data_file());
             let texture =
                 build::texture(spec, &mut self.images).map_err(|m| self.err_at(pos, m))?;
             out.push(TextureInstance { texture, xform });
@@ -1221,6 +1237,7 @@ impl<'a> Parser<'a> {
             }
         }
         let surf = surf.or_else(|| self.current_surf());
+        self.note_data_file(spec.data_file());
         match build::prim(spec, self.opts.flip_normals) {
             Ok((prim, warning)) => {
                 if let Some(w) = warning {
@@ -1627,6 +1644,7 @@ impl<'a> Parser<'a> {
             warnings: self.warnings.finish(),
             prints: self.prints,
             build_time: self.build_time,
+            inputs: self.inputs,
         })
     }
 }

@@ -175,3 +175,27 @@ pub enum TextureSpec {
     },
     Image(Box<ImageTextureSpec>),
 }
+
+impl TextureSpec {
+    /// The data file the texture reads, if any (a colormap or an image).
+    pub fn data_file(&self) -> Option<&str> {
+        match self {
+            TextureSpec::Marble { colormap } | TextureSpec::Fbm { colormap, .. } => {
+                colormap.as_deref()
+            }
+            TextureSpec::Mount { colormap, .. } => Some(colormap),
+            TextureSpec::Image(spec) => Some(&spec.file),
+            _ => None,
+        }
+    }
+}
+
+impl PrimSpec {
+    /// The data file the primitive reads, if any (a height field).
+    pub fn data_file(&self) -> Option<&str> {
+        match self {
+            PrimSpec::HeightField { file } => Some(file),
+            _ => None,
+        }
+    }
+}

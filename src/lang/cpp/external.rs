@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 use std::ffi::OsString;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -228,9 +228,16 @@ pub(super) fn from_marked(
         }
         out.push('\n');
     }
+    // The files the markers name, other than the scene itself, that exist.
+    let includes = names
+        .into_iter()
+        .filter(|(n, (_, src))| *src != NO_SOURCE && n != name)
+        .map(|(n, _)| PathBuf::from(n))
+        .collect();
     Preprocessed {
         text: out,
         lines: table,
         name: main,
+        includes,
     }
 }

@@ -56,6 +56,8 @@ pub struct Preprocessed {
     lines: LineTable,
     /// What to call the input when the table knows nothing (no lines).
     name: Arc<str>,
+    /// The files included, each once, in the order first read.
+    pub includes: Vec<PathBuf>,
 }
 
 impl Preprocessed {
@@ -97,7 +99,12 @@ impl Preprocessed {
         for i in 1..=n {
             lines.push(&name, i, src, i);
         }
-        Preprocessed { text, lines, name }
+        Preprocessed {
+            text,
+            lines,
+            name,
+            includes: Vec::new(),
+        }
     }
 }
 
@@ -257,11 +264,12 @@ pub fn preprocess(
             .unwrap_or_default()
     };
     e.run_main(name, dir, text.to_string())?;
-    let (text, lines, warnings) = e.finish();
+    let (text, lines, warnings, includes) = e.finish();
     let pre = Preprocessed {
         text,
         lines,
         name: name.into(),
+        includes,
     };
     Ok((pre, warnings))
 }

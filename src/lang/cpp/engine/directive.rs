@@ -494,6 +494,9 @@ impl Engine {
                 ));
             }
         };
+        if !self.included.contains(&path) {
+            self.included.push(path.clone());
+        }
         let shown = path.to_string_lossy().into_owned();
         let (text, warning) = crate::lang::cpp::decode_lossy(&shown, &bytes);
         self.warnings.extend(warning);

@@ -131,6 +131,8 @@ pub(super) struct Engine {
     warnings: Vec<Diagnostic>,
     include_dirs: Vec<PathBuf>,
     once: HashSet<PathBuf>,
+    /// Every file included, each once (for `Preprocessed::includes`).
+    included: Vec<PathBuf>,
     cancel: crate::cancel::Cancel,
 }
 
@@ -153,6 +155,7 @@ impl Engine {
             warnings: Vec::new(),
             include_dirs,
             once: HashSet::new(),
+            included: Vec::new(),
             cancel: crate::cancel::Cancel::default(),
         }
     }
@@ -199,11 +202,13 @@ impl Engine {
     }
 
     /// The text (each line ending in a newline), its table, the warnings.
-    pub fn finish(mut self) -> (String, LineTable, Vec<Diagnostic>) {
+    /// The text (each line ending in a newline), its table, the warnings
+    /// and the files included.
+    pub fn finish(mut self) -> (String, LineTable, Vec<Diagnostic>, Vec<PathBuf>) {
         if self.out.table.count() > 0 {
             self.out.text.push('\n');
         }
-        (self.out.text, self.out.table, self.warnings)
+        (self.out.text, self.out.table, self.warnings, self.included)
     }
 
     fn loc(&self, f: &File, phys0: u32, col: u32, len: u32) -> Location {
