@@ -82,6 +82,10 @@ const MAX_BLOB_BALLS: usize = 100_000;
 /// Tokens of lookahead the grammar needs.
 const LOOKAHEAD: usize = 2;
 
+/// Most operations an animated expression may keep as a tree (it is
+/// evaluated, recursively, for every ray).
+const MAX_ANIMATED_OPS: usize = 10_000;
+
 /// How often the parser looks at its cancel flag: a few microseconds of
 /// tokens apart.
 const CANCEL_CHECK_TOKENS: u32 = 4096;
@@ -93,6 +97,8 @@ struct Parser<'a> {
     /// The current token and the next; ends with Eof once the input is done.
     look: std::collections::VecDeque<Token>,
     lex_error: Option<Diagnostic>,
+    /// Operations on `time` or `frame` in the expression being read.
+    animated_ops: usize,
     /// Data files read so far (colormaps, images, height fields).
     inputs: Vec<PathBuf>,
     /// Tokens read, to look at `opts.cancel` every so many.
@@ -161,6 +167,7 @@ impl<'a> Parser<'a> {
             lexer,
             look: std::collections::VecDeque::with_capacity(LOOKAHEAD + 1),
             lex_error: None,
+            animated_ops: 0,
             inputs: Vec::new(),
             tokens_read: 0,
             interrupted: false,
@@ -397,6 +404,7 @@ impl<'a> Parser<'a> {
 
     fn paren_expr(&mut self) -> PResult<Expr> {
         self.expect_punct('(', "")?;
+        self.animated_ops = 0;
         let e = self.m_expr(0)?;
         self.expect_punct(')', "the expression")?;
         Ok(e.folded())
@@ -417,7 +425,7 @@ impl<'a> Parser<'a> {
             };
             self.bump();
             let rhs = self.m_term(depth)?;
-            lhs = Expr::Binary(op, Box::new(lhs), Box::new(rhs));
+            lhs = self.combine(op, lhs, rhs)?;
         }
     }
     fn m_term(&mut self, depth: usize) -> PResult<Expr> {
@@ -431,8 +439,28 @@ impl<'a> Parser<'a> {
             };
             self.bump();
             let rhs = self.m_unary(depth)?;
-            lhs = Expr::Binary(op, Box::new(lhs), Box::new(rhs));
+            lhs = self.combine(op, lhs, rhs)?;
         }
+    }
+    /// `lhs op rhs`, folded at once when both are numbers: a sum of a
+    /// million terms is then a running total, not a tree a million deep
+    /// (evaluated left to right either way, so the value is the same).
+    /// The operations kept as a tree (they depend on `time` or `frame`)
+    /// are counted over the whole expression, and bounded.
+    fn combine(&mut self, op: BinOp, lhs: Expr, rhs: Expr) -> PResult<Expr> {
+        if let (Expr::Num(a), Expr::Num(b)) = (&lhs, &rhs) {
+            return Ok(Expr::Num(super::expr::binop(op, *a, *b)));
+        }
+        self.animated_ops += 1;
+        if self.animated_ops > MAX_ANIMATED_OPS {
+            return Err(self.err_at(
+                self.pos(),
+                format!(
+                    "expression too long: more than {MAX_ANIMATED_OPS} operations on `time` or `frame`"
+                ),
+            ));
+        }
+        Ok(Expr::Binary(op, Box::new(lhs), Box::new(rhs)))
     }
     fn m_unary(&mut self, depth: usize) -> PResult<Expr> {
         if depth > 200 {
@@ -1780,6 +1808,38 @@ mod tests {
         assert_eq!(p.scene.lights.len(), 2);
         assert!(!p.scene.lights[0].shadow, "the last defined comes first");
         assert_eq!(p.scene.ambient, Color::gray(0.3));
+    }
+
+    #[test]
+    fn instances_of_instances_are_counted_without_walking_every_copy() {
+        let mut text = String::from("name l0 sphere .1 0 0 0\n");
+        for level in 1..=12 {
+            text += &format!("name l{level} list\n");
+            for c in 0..10 {
+                text += &format!("object l{} translate {c} 0 0\n", level - 1);
+            }
+            text += "end\n";
+        }
+        text += "object l12\n";
+        let p = parse_text(&text).unwrap();
+        assert_eq!(p.scene.world.prim_count(), 10u64.pow(12));
+    }
+
+    #[test]
+    fn long_constant_expressions_fold_as_they_are_read() {
+        // A million-term sum is a running total (no deep tree to evaluate
+        // or drop); one that depends on time is bounded instead.
+        let sum = vec!["1"; 1_000_000].join("+");
+        let p = parse_text(&format!("sphere ({sum}) 0 0 0\n")).unwrap();
+        let ObjKind::Prim(_) = &p.scene.world_children()[0].kind else {
+            panic!()
+        };
+        let times = vec!["time"; 20_000].join("+");
+        let e = parse_text(&format!("sphere 1 0 0 0 translate ({times}) 0 0\n")).unwrap_err();
+        assert!(e.message.contains("expression too long"), "{e}");
+        // Folding keeps rayshade's left-to-right order.
+        let p = parse_text("sphere 1 0 0 0\nprint (0.1+0.2-0.3*4/7)\n").unwrap();
+        assert_eq!(p.prints[0], 0.1 + 0.2 - 0.3 * 4.0 / 7.0);
     }
 
     #[test]

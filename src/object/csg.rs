@@ -65,10 +65,6 @@ impl Csg {
         }
     }
 
-    pub fn prim_count(&self) -> u64 {
-        self.a.prim_count() + self.b.prim_count()
-    }
-
     pub(super) fn intersect<'a>(
         &'a self,
         ray: &Ray,

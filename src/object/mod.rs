@@ -478,12 +478,30 @@ impl Object {
 
     /// Number of primitives below this object (instances count their
     /// object's primitives again, as rayshade reports).
+    /// A named object instanced many times is counted once and its count
+    /// reused, so a tree of instances of instances (ten copies a level,
+    /// twelve levels: 10^12 primitives) is counted in moments.
     pub fn prim_count(&self) -> u64 {
+        self.count_prims(&mut std::collections::HashMap::new())
+    }
+
+    fn count_prims(&self, named: &mut std::collections::HashMap<*const Object, u64>) -> u64 {
         match &self.kind {
             ObjKind::Prim(_) => 1,
-            ObjKind::Aggregate(a) => a.children.iter().map(Object::prim_count).sum(),
-            ObjKind::Csg(c) => c.prim_count(),
-            ObjKind::Instance(o) => o.prim_count(),
+            ObjKind::Aggregate(a) => a
+                .children
+                .iter()
+                .fold(0u64, |n, c| n.saturating_add(c.count_prims(named))),
+            ObjKind::Csg(c) => c.a.count_prims(named).saturating_add(c.b.count_prims(named)),
+            ObjKind::Instance(o) => {
+                let key = Arc::as_ptr(o);
+                if let Some(&n) = named.get(&key) {
+                    return n;
+                }
+                let n = o.count_prims(named);
+                named.insert(key, n);
+                n
+            }
         }
     }
 }
