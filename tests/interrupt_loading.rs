@@ -1,6 +1,7 @@
 //! Ctrl-C and SIGTERM while the scene is still being read: the run ends
 //! within moments with status 130, writes nothing, and leaves no external
-//! preprocessor running.
+//! preprocessor running. And an include bomb, which would never end, is
+//! stopped by a limit.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -13,7 +14,7 @@ fn scratch(tag: &str) -> PathBuf {
     d
 }
 
-fn start(dir: &Path, args: &[&str]) -> Child {
+fn start_run(dir: &Path, args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_rayshade"))
         .current_dir(dir)
         .args(args)
@@ -34,7 +35,7 @@ fn signal(child: &Child, sig: &str) {
 /// Sends `sig` once the run has been loading for a while, and returns its
 /// status, its standard error and how long it took to stop.
 fn interrupt(dir: &Path, args: &[&str], sig: &str) -> (Option<i32>, String, Duration) {
-    let child = start(dir, args);
+    let child = start_run(dir, args);
     std::thread::sleep(Duration::from_millis(400));
     let sent = Instant::now();
     signal(&child, sig);
@@ -69,7 +70,22 @@ fn an_interrupt_while_parsing_a_large_scene_stops_the_run() {
 }
 
 #[test]
-fn an_interrupt_during_an_include_bomb_stops_the_preprocessor() {
+fn an_interrupt_while_preprocessing_stops_the_preprocessor() {
+    let dir = scratch("macros");
+    // 1.5 million macro calls: seconds of preprocessing.
+    let mut text = String::from("#define S(x) sphere .01 x 0 0\n");
+    for i in 0..1_500_000 {
+        text += &format!("S({})\n", i % 100);
+    }
+    std::fs::write(dir.join("macros.ray"), text).unwrap();
+    let (code, err, took) = interrupt(&dir, &["-O", "out.png", "macros.ray"], "-INT");
+    assert_eq!(code, Some(130), "{err}");
+    assert!(took < PROMPT, "took {took:?}");
+    assert!(!dir.join("out.png").exists());
+}
+
+#[test]
+fn an_include_bomb_is_stopped_with_a_message() {
     let dir = scratch("bomb");
     // Each file includes the next twice: 2^30 copies of the last.
     for i in 0..30 {
@@ -82,10 +98,18 @@ fn an_interrupt_during_an_include_bomb_stops_the_preprocessor() {
     }
     std::fs::write(dir.join("f30.h"), "sphere 1 0 0 0\n").unwrap();
     std::fs::write(dir.join("bomb.ray"), "#include \"f0.h\"\n").unwrap();
-    let (code, err, took) = interrupt(&dir, &["-O", "out.png", "bomb.ray"], "-INT");
-    assert_eq!(code, Some(130), "{err}");
-    assert!(took < PROMPT, "took {took:?}");
-    assert!(!dir.join("out.png").exists());
+    let start = Instant::now();
+    let out = start_run(&dir, &["-O", "out.png", "bomb.ray"])
+        .wait_with_output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("#include directives"), "{err}");
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "{:?}",
+        start.elapsed()
+    );
 }
 
 #[test]

@@ -492,7 +492,10 @@ impl Object {
                 .children
                 .iter()
                 .fold(0u64, |n, c| n.saturating_add(c.count_prims(named))),
-            ObjKind::Csg(c) => c.a.count_prims(named).saturating_add(c.b.count_prims(named)),
+            ObjKind::Csg(c) => {
+                c.a.count_prims(named)
+                    .saturating_add(c.b.count_prims(named))
+            }
             ObjKind::Instance(o) => {
                 let key = Arc::as_ptr(o);
                 if let Some(&n) = named.get(&key) {

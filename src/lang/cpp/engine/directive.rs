@@ -485,6 +485,16 @@ impl Engine {
         if self.once.contains(&canon) {
             return Ok(());
         }
+        self.includes_done += 1;
+        if self.includes_done > MAX_INCLUDES {
+            return Err(Diagnostic::error(
+                format!(
+                    "more than {MAX_INCLUDES} #include directives carried out; \
+                     do files include each other over and over?"
+                ),
+                Some(here),
+            ));
+        }
         let bytes = match std::fs::read(&path) {
             Ok(b) => b,
             Err(e) => {
@@ -494,9 +504,6 @@ impl Engine {
                 ));
             }
         };
-        if !self.included.contains(&path) {
-            self.included.push(path.clone());
-        }
         let shown = path.to_string_lossy().into_owned();
         let (text, warning) = crate::lang::cpp::decode_lossy(&shown, &bytes);
         self.warnings.extend(warning);
@@ -504,6 +511,11 @@ impl Engine {
         self.run_file(shown.into(), dir, Some(canon), text, depth + 1)
     }
 }
+
+/// Most inclusions in one run (files that include the next one twice would
+/// otherwise go on for ever); far more than any scene made by hand or by a
+/// program needs.
+const MAX_INCLUDES: u64 = 100_000;
 
 /// The file name of a line marker: `\\` and `\"` (and other escaped
 /// characters) stand for themselves.

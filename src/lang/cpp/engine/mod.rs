@@ -17,8 +17,9 @@ use output::{Out, OutSink};
 
 /// Deepest nesting of `#include` (a file including itself ends here).
 pub(super) const MAX_INCLUDE_DEPTH: u32 = 64;
-/// Output allowed beyond four times the input read: enough for any honest
-/// use of macros, small enough to stop a runaway definition in time.
+/// Output allowed beyond four times the input (each file counted once,
+/// however often it is included): enough for any honest use of macros,
+/// small enough to stop a runaway definition or an include bomb in time.
 const BASE_OUTPUT_LIMIT: usize = 256 << 20;
 
 /// The file being read.
@@ -133,6 +134,12 @@ pub(super) struct Engine {
     once: HashSet<PathBuf>,
     /// Every file included, each once (for `Preprocessed::includes`).
     included: Vec<PathBuf>,
+    /// The same files, to find a file met again.
+    once_counted: HashSet<PathBuf>,
+    /// Each included file's text in the line table.
+    source_ids: std::collections::HashMap<PathBuf, u32>,
+    /// `#include` directives carried out so far.
+    includes_done: u64,
     cancel: crate::cancel::Cancel,
 }
 
@@ -156,6 +163,9 @@ impl Engine {
             include_dirs,
             once: HashSet::new(),
             included: Vec::new(),
+            once_counted: HashSet::new(),
+            source_ids: std::collections::HashMap::new(),
+            includes_done: 0,
             cancel: crate::cancel::Cancel::default(),
         }
     }
@@ -255,9 +265,32 @@ impl Engine {
         text: String,
         depth: u32,
     ) -> Result<(), Diagnostic> {
-        self.out.limit = self.out.limit.saturating_add(text.len().saturating_mul(4));
+        // A file included again adds nothing to the allowance: otherwise
+        // files that include the next one twice would raise it as fast as
+        // they fill it, and grow without end.
+        let first_time = match &path {
+            Some(p) if self.once_counted.insert(p.clone()) => {
+                self.included.push(p.clone());
+                true
+            }
+            Some(_) => false,
+            None => true,
+        };
+        if first_time {
+            self.out.limit = self.out.limit.saturating_add(text.len().saturating_mul(4));
+        }
         let cleaned = clean(&text);
-        let src = self.out.table.add_source(text);
+        // Each file's text is kept once, however often it is included.
+        let src = match path.as_ref().and_then(|p| self.source_ids.get(p)) {
+            Some(&id) => id,
+            None => {
+                let id = self.out.table.add_source(text);
+                if let Some(p) = &path {
+                    self.source_ids.insert(p.clone(), id);
+                }
+                id
+            }
+        };
         let cleaned = match cleaned {
             Ok(c) => c,
             Err(open) => {
