@@ -481,6 +481,18 @@ impl<'m> Expander<'m> {
                 depth -= 1;
             } else if t.is("(") {
                 depth += 1;
+                // Found while the arguments are gathered, not after each
+                // level has copied them: `F(F(F(...)))` 100,000 deep took
+                // gigabytes before the nesting limit below was reached.
+                if depth > MAX_ARG_NESTING as usize {
+                    return Err(problem(
+                        format!(
+                            "parentheses nested too deeply in the arguments of macro \"{}\" (limit {MAX_ARG_NESTING})",
+                            name.text
+                        ),
+                        name.pos,
+                    ));
+                }
             } else if t.is(",") && depth == 0 && !(variadic && args.len() == params) {
                 args.push(Vec::new());
                 continue;

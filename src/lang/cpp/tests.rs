@@ -617,6 +617,33 @@ fn missing_include_names_file_and_folders() {
 }
 
 #[test]
+fn an_include_bomb_is_stopped_by_the_inclusion_limit() {
+    // Each file includes the next twice: 2^30 inclusions, each file's text
+    // kept once.
+    let d = temp_dir("bomb");
+    for i in 0..30 {
+        let n = i + 1;
+        write(
+            &d,
+            &format!("f{i}.h"),
+            &format!("#include \"f{n}.h\"\n#include \"f{n}.h\"\n"),
+        );
+    }
+    write(&d, "f30.h", "sphere 1 0 0 0\n");
+    let main = write(&d, "main.ray", "#include \"f0.h\"\n");
+    let e = run_file(&main, &CppOptions::default()).unwrap_err();
+    assert!(e.message.contains("more than 100000 #include"), "{e}");
+}
+
+#[test]
+fn macro_calls_nested_deep_in_arguments_fail_before_expanding() {
+    let n = 100_000;
+    let src = format!("#define F(x) x\n{}1{}\n", "F(".repeat(n), ")".repeat(n));
+    let e = fails(&src);
+    assert!(e.message.contains("nested too deeply"), "{e}");
+}
+
+#[test]
 fn include_cycle_hits_depth_limit() {
     let d = temp_dir("cycle");
     write(&d, "a.h", "#include \"b.h\"\n");
