@@ -373,7 +373,8 @@ fn load_resume(
         ));
     };
     let path = checkpoint::resume_path(out);
-    let bytes = std::fs::read(&path).map_err(|e| {
+    let limit = checkpoint::max_len(settings.width(), settings.height());
+    let bytes = rayshade::fileio::read_bounded(&path, limit).map_err(|e| {
         Failure::usage(format!(
             "nothing to continue for {}: cannot read {} ({e})",
             out.display(),

@@ -2,14 +2,31 @@
 //!
 //! The file holds everything `Renderer::render_frame_resumable` needs to
 //! finish the frame exactly as an uninterrupted render would, plus a
-//! fingerprint of the scene and settings so a different scene is refused.
+//! fingerprint of the scene and settings so a different scene is refused,
+//! and ends with a checksum of all before it, so a damaged file is too.
 
 use std::path::{Path, PathBuf};
 
 use super::{Checkpoint, PixState, Pixel};
 use crate::math::rgb;
 
-const MAGIC: &[u8; 16] = b"rayshade-resume\x01";
+/// Version 2 added the checksum.
+const MAGIC: &[u8; 16] = b"rayshade-resume\x02";
+
+/// Bytes per pixel: four f64 channels, a u16 state, and at most one u32
+/// entry in the list of pixels still to supersample.
+const BYTES_PER_PIXEL: u64 = 4 * 8 + 2 + 4;
+
+/// The largest resume file a frame of `width` x `height` can have: what
+/// is read of one at most, so a huge file or a link to a device is refused
+/// rather than read.
+pub fn max_len(width: usize, height: usize) -> u64 {
+    let header = (MAGIC.len() + 8 + 4 + 8 + 8 + 4 + 8 + 8) as u64;
+    (width as u64)
+        .saturating_mul(height as u64)
+        .saturating_mul(BYTES_PER_PIXEL)
+        .saturating_add(header)
+}
 
 /// Where the resume state for an output file is kept.
 pub fn resume_path(output: &Path) -> PathBuf {
@@ -59,6 +76,8 @@ pub fn encode(ck: &Checkpoint, fingerprint: u64) -> Vec<u8> {
     for t in &ck.todo {
         out.extend_from_slice(&t.to_le_bytes());
     }
+    let sum = self::fingerprint(&[&out]);
+    out.extend_from_slice(&sum.to_le_bytes());
     out
 }
 
@@ -103,10 +122,19 @@ pub fn decode(
     width: usize,
     height: usize,
 ) -> Result<Checkpoint, String> {
-    let mut r = Reader { b: bytes, at: 0 };
-    if r.take(MAGIC.len())? != MAGIC {
-        return Err("this is not a rayshade resume file".into());
+    if !bytes.starts_with(MAGIC) {
+        return Err("this is not a rayshade resume file (of this version)".into());
     }
+    let Some((body, sum)) = bytes.split_last_chunk::<8>() else {
+        return Err("the file is truncated".into());
+    };
+    if self::fingerprint(&[body]) != u64::from_le_bytes(*sum) {
+        return Err("the file is damaged (its checksum does not match)".into());
+    }
+    let mut r = Reader {
+        b: body,
+        at: MAGIC.len(),
+    };
     if r.u64()? != fingerprint {
         return Err("the scene or the options differ from those of the interrupted render".into());
     }
@@ -120,7 +148,7 @@ pub fn decode(
     let round = r.u32()?;
     let n = w * h;
     // Sizes are checked against the file before anything is allocated.
-    if bytes.len() < r.at + n * 34 {
+    if body.len() < r.at + n * 34 {
         return Err("the file is truncated".into());
     }
     let mut pixels = Vec::with_capacity(n);
@@ -143,7 +171,7 @@ pub fn decode(
         });
     }
     let len = r.u64()? as usize;
-    if len > n || bytes.len() < r.at + len * 4 {
+    if len > n || body.len() < r.at + len * 4 {
         return Err("the file is truncated".into());
     }
     let mut todo = Vec::with_capacity(len);
@@ -180,14 +208,18 @@ mod tests {
         ck.round = 2;
         ck.todo = vec![1, 2];
         let bytes = encode(&ck, 42);
+        assert!(bytes.len() as u64 <= max_len(4, 2));
         assert_eq!(decode(&bytes, 42, 4, 2).unwrap(), ck);
+        // One flipped bit anywhere, pixel data included, is found.
+        for at in [20, 60, 100, bytes.len() - 20] {
+            let mut damaged = bytes.clone();
+            damaged[at] ^= 4;
+            let e = decode(&damaged, 42, 4, 2).unwrap_err();
+            assert!(e.contains("damaged"), "byte {at}: {e}");
+        }
         assert!(decode(&bytes, 43, 4, 2).unwrap_err().contains("differ"));
         assert!(decode(&bytes, 42, 2, 4).is_err());
-        assert!(
-            decode(&bytes[..bytes.len() - 3], 42, 4, 2)
-                .unwrap_err()
-                .contains("truncated")
-        );
+        assert!(decode(&bytes[..bytes.len() - 3], 42, 4, 2).is_err());
         assert!(decode(b"garbage", 42, 4, 2).is_err());
     }
 
