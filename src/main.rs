@@ -397,10 +397,14 @@ fn save_interrupted(
     fingerprint: u64,
     opts: &cli::Options,
 ) -> Failure {
-    let done = if ck.round == 0 {
-        format!("{:.0}% of the first pass", 100.0 * ck.progress())
-    } else {
-        format!("the first pass and {} refinement pass(es)", ck.round - 1)
+    let done = match (ck.round, ck.todo.len()) {
+        (0, _) => format!("{:.0}% of the first pass", 100.0 * ck.progress()),
+        (1, 0) => "the first pass".to_string(),
+        (r, 0) => format!("the first pass and {} refinement passes", r - 1),
+        (r, n) => format!(
+            "the first pass and {} refinement passes (pass {r} has {n} pixels left)",
+            r - 1
+        ),
     };
     let Some(out) = out.filter(|_| resumable) else {
         return Failure {

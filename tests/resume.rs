@@ -191,3 +191,51 @@ fn cancelled_frame_continues_to_the_same_pixels() {
     }
     assert!(cancelled >= 5, "only {cancelled} renders were cancelled");
 }
+
+/// Interrupts during a refinement pass keep the pixels of that pass done
+/// so far: each continued run has fewer left, so repeated interrupts still
+/// finish the frame, and it is the uninterrupted one.
+#[test]
+fn interrupts_within_a_refinement_pass_keep_its_progress() {
+    use rayshade::render::Checkpoint;
+    use rayshade::{Overrides, RenderSettings, Renderer};
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    let text = include_str!("scenes/goblet.ray");
+    let parsed = rayshade::load_scene("goblet.ray", text, &Default::default()).unwrap();
+    let overrides = Overrides {
+        samples: Some(4),
+        ..Default::default()
+    };
+    let settings = RenderSettings::resolve(&parsed.scene.settings, &overrides).unwrap();
+    let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (whole, _) = pool.install(|| renderer.render_frame(0, &|_| {}));
+    let mut resume: Option<Checkpoint> = None;
+    let mut left = Vec::new();
+    let frame = loop {
+        let cancel = AtomicBool::new(false);
+        // Stop after 50 more supersampled pixels of the first refinement.
+        let progress = |p: rayshade::render::Progress| {
+            if p.pass == 1 && p.done >= 50 {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        };
+        match pool.install(|| renderer.render_frame_resumable(0, &progress, &cancel, resume.take()))
+        {
+            Ok((frame, _)) => break frame,
+            Err(ck) => {
+                assert_eq!(ck.round, 1, "stopped in the first refinement pass");
+                left.push(ck.todo.len());
+                resume = Some(*ck);
+            }
+        }
+        assert!(left.len() < 1000, "no progress: {left:?}");
+    };
+    assert!(left.len() >= 3, "interrupted only {} times", left.len());
+    assert!(left.windows(2).all(|w| w[1] < w[0]), "{left:?}");
+    assert!(frame.pixels == whole.pixels, "continued frame differs");
+}
