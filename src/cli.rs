@@ -254,7 +254,11 @@ fn join_cutoff(args: &[String]) -> Vec<String> {
 
 fn parse_color(s: &str) -> Result<Color, String> {
     let v: Result<Vec<f64>, _> = s.split(',').map(str::parse::<f64>).collect();
-    match v.map_err(|e| e.to_string())?.as_slice() {
+    let v = v.map_err(|e| e.to_string())?;
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err("needs finite numbers".into());
+    }
+    match v.as_slice() {
         [g] => Ok(Color::gray(*g)),
         [r, g, b] => Ok(rgb(*r, *g, *b)),
         _ => Err("expected one value or three".into()),
@@ -325,6 +329,9 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
     }
     if let Some(t) = m.get_many::<f64>("T") {
         let t: Vec<f64> = t.copied().collect();
+        if t.iter().any(|v| !v.is_finite()) {
+            return Err("-T needs three finite numbers".into());
+        }
         ov.contrast = Some(rgb(t[0], t[1], t[2]));
     }
     if let Some(w) = m.get_many::<i32>("W") {

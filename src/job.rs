@@ -5,6 +5,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use crate::image::Format;
+use crate::render::settings::human_bytes;
 
 /// The pictures' destination and format.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -88,6 +89,35 @@ pub fn choose_output(
         return Err(OutputError::FramesToStdout { frames, format });
     }
     Ok(Output { file, format })
+}
+
+/// Refuses a render that would need more memory than the machine has
+/// available now (Linux's MemAvailable; elsewhere nothing is checked), so
+/// it fails at once with the figures rather than after minutes, or by
+/// being killed.
+pub fn check_memory(width: usize, height: usize) -> Result<(), String> {
+    memory_verdict(width, height, available_memory())
+}
+
+fn memory_verdict(width: usize, height: usize, available: Option<u64>) -> Result<(), String> {
+    let need = crate::render::settings::peak_memory(width, height);
+    match available {
+        Some(have) if need > have => Err(format!(
+            "rendering {width} x {height} needs about {} of memory ({} bytes a pixel); \
+             this machine has {} available",
+            human_bytes(need as f64),
+            crate::render::settings::PEAK_BYTES_PER_PIXEL,
+            human_bytes(have as f64)
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// Where an interrupted frame's finished part is shown: beside the
@@ -182,6 +212,21 @@ mod tests {
         assert_eq!(o.format, Format::Mtv, "--format wins over the name");
         let e = choose_output(Some("x.img"), None, None, 1).unwrap_err();
         assert_eq!(e, OutputError::UnknownFormat("x.img".into()));
+    }
+
+    #[test]
+    fn a_render_the_machine_cannot_hold_is_refused_with_the_figures() {
+        let gb = 1_000_000_000;
+        assert!(memory_verdict(16384, 16384, Some(24 * gb)).is_ok());
+        let e = memory_verdict(16384, 16384, Some(8 * gb)).unwrap_err();
+        assert!(
+            e.contains("13 GB") && e.contains("50 bytes a pixel") && e.contains("8 GB"),
+            "{e}"
+        );
+        assert!(
+            memory_verdict(16384, 16384, None).is_ok(),
+            "unknown: not checked"
+        );
     }
 
     #[test]

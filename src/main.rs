@@ -187,6 +187,11 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         settings.frames as usize,
     )
     .map_err(Failure::usage)?;
+    rayshade::job::check_memory(settings.width(), settings.height()).map_err(Failure::usage)?;
+    if format == Format::Rle {
+        rayshade::image::check_rle_size(settings.width(), settings.height())
+            .map_err(Failure::usage)?;
+    }
 
     let verbose = opts.verbose || scene.settings.report.verbose;
     let report_name = opts
@@ -220,8 +225,10 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     }
     let report_file = match report_name {
         Some(f) => Some(
+            // A report that cannot be made is a mistake in what was asked,
+            // found before any work (status 3 is for the picture).
             std::fs::File::create(f)
-                .map_err(|e| Failure::output(format!("cannot create {f}: {e}")))?,
+                .map_err(|e| Failure::usage(format!("cannot create the report {f}: {e}")))?,
         ),
         None => None,
     };

@@ -120,7 +120,17 @@ fn huge_screen_is_refused_before_allocating() {
         &[],
         SHORT,
     );
-    assert_refused(&r, 2, &["100000 x 100000", "at most"]);
+    // In the scene: a scene error that names the line.
+    assert_refused(
+        &r,
+        1,
+        &[
+            "scene.ray:1:8",
+            "100000 x 100000",
+            "at most",
+            "50 bytes a pixel",
+        ],
+    );
     let r = run(
         "screen-cli",
         "sphere 1 0 0 0\n",
@@ -688,4 +698,53 @@ fn four_maximal_area_lights() {
             r.stderr
         );
     }
+}
+
+#[test]
+fn zero_samples_in_a_scene_are_refused_at_their_line() {
+    let r = run("sample0", "sample 0\nsphere 1 0 0 0\n", &[], SHORT);
+    assert_refused(&r, 1, &["scene.ray:1:8", "at least 1"]);
+}
+
+#[test]
+fn non_finite_thresholds_are_refused() {
+    for args in [
+        &["-T", "nan", "nan", "nan"][..],
+        &["-T", "1", "inf", "1"],
+        &["-C", "nan"],
+    ] {
+        let r = run("nan-opts", "sphere 1 0 0 0\n", args, SHORT);
+        assert_refused(&r, 2, &["finite"]);
+    }
+}
+
+#[test]
+fn an_unwritable_report_is_a_usage_error() {
+    let r = run(
+        "report",
+        "sphere 1 0 0 0\n",
+        &["-V", "/nonexistent/x"],
+        SHORT,
+    );
+    assert_refused(&r, 2, &["cannot create the report /nonexistent/x"]);
+}
+
+#[test]
+fn rle_sizes_are_checked_before_rendering() {
+    let r = run(
+        "rle-wide",
+        "sphere 1 0 0 0\n",
+        &["-R", "40000", "2", "--format", "rle"],
+        SHORT,
+    );
+    assert_refused(&r, 2, &["RLE images must be 1 to 32767 pixels a side"]);
+    assert!(r.elapsed < Duration::from_secs(2), "{:?}", r.elapsed);
+}
+
+#[test]
+fn a_hundred_megabyte_name_is_cut_in_the_message() {
+    let name = "n".repeat(100 << 20);
+    let r = run("long-name", &format!("sphere {name} 1 0 0 0\n"), &[], SHORT);
+    assert_refused(&r, 1, &["undefined surface `nnn"]);
+    assert!(r.stderr.len() < 2000, "{} bytes of message", r.stderr.len());
 }

@@ -22,6 +22,7 @@ pub use atomic::{AtomicFile, write_atomically};
 pub use quantize::{Quantizer, correct};
 pub use read::{Raster, read_raster};
 pub use rle::RleWriter;
+pub use rle::check_size as check_rle_size;
 
 /// A rendered picture: linear RGBA, row 0 at the top, `pixels[y * width + x]`.
 ///

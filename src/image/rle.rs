@@ -34,6 +34,17 @@ const ALPHA_CHANNEL: u8 = 255;
 
 /// Sizes are stored in signed 16-bit fields by most readers.
 const MAX_SIDE: usize = 32767;
+
+/// Whether a picture of this size fits the format's 16-bit header fields
+/// (callers check before rendering, the encoder again).
+pub fn check_size(width: usize, height: usize) -> Result<(), String> {
+    if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
+        return Err(format!(
+            "RLE images must be 1 to {MAX_SIDE} pixels a side, not {width}x{height}"
+        ));
+    }
+    Ok(())
+}
 /// Decoded images larger than this many samples are refused before any
 /// allocation (a 16-byte header can claim 65535 x 65535 x 255 channels).
 pub(crate) const MAX_SAMPLES: usize = 1 << 28;
@@ -83,12 +94,7 @@ impl<W: Write> RleWriter<W> {
     }
 
     fn encode(&self, pic: &Picture) -> Result<Vec<u8>, String> {
-        if pic.width == 0 || pic.height == 0 || pic.width > MAX_SIDE || pic.height > MAX_SIDE {
-            return Err(format!(
-                "RLE images must be 1 to {MAX_SIDE} pixels a side, not {}x{}",
-                pic.width, pic.height
-            ));
-        }
+        check_size(pic.width, pic.height)?;
         let pos = |v: i32| {
             i16::try_from(v).map_err(|_| format!("RLE image position {v} does not fit 16 bits"))
         };

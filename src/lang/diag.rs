@@ -73,6 +73,39 @@ impl fmt::Display for Location {
     }
 }
 
+/// Longest name or text shown between backquotes in a message.
+const QUOTED: usize = 60;
+
+/// The message with every backquoted part longer than QUOTED characters
+/// cut, so that a 100 MB identifier does not become a 100 MB message.
+fn shorten_quoted(message: &str) -> std::borrow::Cow<'_, str> {
+    let mut parts = message.split('`');
+    if !message
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .any(|q| q.chars().count() > QUOTED)
+    {
+        return message.into();
+    }
+    let mut out = String::new();
+    let mut quoted = false;
+    if let Some(first) = parts.next() {
+        out.push_str(first);
+    }
+    for part in parts {
+        quoted = !quoted;
+        out.push('`');
+        if quoted && part.chars().count() > QUOTED {
+            out.extend(part.chars().take(QUOTED - 3));
+            out.push_str("...");
+        } else {
+            out.push_str(part);
+        }
+    }
+    out.into()
+}
+
 impl fmt::Display for Diagnostic {
     /// `file:line:col: error: message`, then the line and a caret, then the
     /// note. A summary of repeated warnings is one line naming the first.
@@ -82,10 +115,14 @@ impl fmt::Display for Diagnostic {
             Severity::Warning => "warning",
         };
         match &self.loc {
-            None => write!(f, "{kind}: {}", self.message)?,
+            None => write!(f, "{kind}: {}", shorten_quoted(&self.message))?,
             // One caret display stands for all of them: it would show only
             // the first, which the summary already names.
-            Some(loc) if self.count > 1 => write!(f, "{kind}: {}; first at {loc}", self.message)?,
+            Some(loc) if self.count > 1 => write!(
+                f,
+                "{kind}: {}; first at {loc}",
+                shorten_quoted(&self.message)
+            )?,
             Some(loc) => self.write_located(f, kind, loc)?,
         }
         if let Some(note) = &self.note {
@@ -97,7 +134,7 @@ impl fmt::Display for Diagnostic {
 
 impl Diagnostic {
     fn write_located(&self, f: &mut fmt::Formatter<'_>, kind: &str, loc: &Location) -> fmt::Result {
-        write!(f, "{loc}: {kind}: {}", self.message)?;
+        write!(f, "{loc}: {kind}: {}", shorten_quoted(&self.message))?;
         if let Some(text) = &loc.text {
             let text = text.trim_end_matches(['\n', '\r']);
             // Long lines (generated scenes, binary garbage) are cut to a
@@ -135,6 +172,20 @@ impl std::error::Error for Diagnostic {}
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_quoted_names_are_cut() {
+        let name = "x".repeat(1_000_000);
+        let d = Diagnostic::error(format!("undefined surface `{name}` here `ok`"), None);
+        let shown = d.to_string();
+        assert!(shown.len() < 200, "{}", shown.len());
+        assert!(
+            shown.contains(&format!("`{}...` here `ok`", "x".repeat(57))),
+            "{shown}"
+        );
+        let short = Diagnostic::error("a `b` c", None);
+        assert_eq!(short.to_string(), "error: a `b` c");
+    }
 
     #[test]
     fn shows_line_and_caret() {

@@ -683,8 +683,19 @@ impl<'a> Parser<'a> {
             }
             K::Screen => {
                 self.bump();
+                let pos = self.pos();
                 let x = self.iexpr(ctx)?;
                 let y = self.iexpr(ctx)?;
+                // Checked here too, so that the message names the line.
+                let probe = crate::render::settings::Overrides {
+                    resolution: Some((x, y)),
+                    ..Default::default()
+                };
+                if let Err(e) =
+                    crate::render::settings::RenderSettings::resolve(&Default::default(), &probe)
+                {
+                    return Err(self.err_at(pos, e));
+                }
                 self.settings.resolution = Some((x, y));
             }
             K::Window => {
@@ -737,7 +748,15 @@ impl<'a> Parser<'a> {
             }
             K::Sample => {
                 self.bump();
-                self.settings.samples = Some(self.iexpr(ctx)?);
+                let pos = self.pos();
+                let n = self.iexpr(ctx)?;
+                // Rayshade stops here too ("Sorry, 0 rays/pixel not supported").
+                if n < 1 {
+                    return Err(
+                        self.err_at(pos, format!("{n} samples per pixel: at least 1 is needed"))
+                    );
+                }
+                self.settings.samples = Some(n);
                 if self.eat_kw(K::Jitter) {
                     self.settings.jitter = Some(true);
                 } else if self.eat_kw(K::Nojitter) {

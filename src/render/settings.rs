@@ -71,6 +71,19 @@ pub struct RenderSettings {
 
 /// The largest image we agree to allocate, in pixels.
 pub const MAX_PIXELS: i64 = 1 << 28;
+/// Memory a render takes at its peak, per pixel of the picture: the frame
+/// (32), the pixel states and sample map (3), the list of pixels to
+/// supersample (up to 4), and the picture's bytes and the encoder's
+/// buffers (4 to 12; OpenEXR the most). Measured: 35 bytes a pixel for a
+/// 4096 x 4096 PNG, 49 for OpenEXR.
+pub const PEAK_BYTES_PER_PIXEL: u64 = 50;
+
+/// What a render of `width` x `height` needs at its peak, in bytes.
+pub fn peak_memory(width: usize, height: usize) -> u64 {
+    (width as u64)
+        .saturating_mul(height as u64)
+        .saturating_mul(PEAK_BYTES_PER_PIXEL)
+}
 /// Rayshade's sample tables stop at 8x8 per pixel.
 pub const MAX_SAMPLES: i32 = 8;
 /// Frames in one run.
@@ -93,10 +106,10 @@ impl RenderSettings {
         }
         let pixels = xres as i64 * yres as i64;
         if pixels > MAX_PIXELS {
-            let bytes = pixels as f64 * 16.0;
             return Err(format!(
-                "resolution {xres} x {yres} needs {} of image memory; at most {MAX_PIXELS} pixels are supported",
-                human_bytes(bytes)
+                "resolution {xres} x {yres} needs {} of memory ({PEAK_BYTES_PER_PIXEL} bytes a pixel); \
+                 at most {MAX_PIXELS} pixels are supported",
+                human_bytes(peak_memory(xres as usize, yres as usize) as f64)
             ));
         }
         let samples = if cli.preview { Some(1) } else { cli.samples }
@@ -244,7 +257,7 @@ fn window(
     Ok((minx, maxx, miny, maxy))
 }
 
-fn human_bytes(b: f64) -> String {
+pub fn human_bytes(b: f64) -> String {
     let units = ["B", "KB", "MB", "GB", "TB", "PB", "EB", "ZB"];
     let mut v = b;
     let mut i = 0;
