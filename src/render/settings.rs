@@ -345,7 +345,7 @@ mod tests {
             ..Default::default()
         };
         let e = RenderSettings::resolve(&FileSettings::default(), &cli).unwrap_err();
-        assert!(e.contains("16 EB"), "{e}");
+        assert!(e.contains("50 EB") && e.contains("50 bytes a pixel"), "{e}");
         let bad_window = Overrides {
             window: Some([0, 600, 0, 10]),
             ..Default::default()
