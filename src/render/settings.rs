@@ -109,7 +109,7 @@ impl RenderSettings {
             return Err(format!(
                 "resolution {xres} x {yres} needs {} of memory ({PEAK_BYTES_PER_PIXEL} bytes a pixel); \
                  at most {MAX_PIXELS} pixels are supported",
-                human_bytes(peak_memory(xres as usize, yres as usize) as f64)
+                human_bytes(pixels as f64 * PEAK_BYTES_PER_PIXEL as f64)
             ));
         }
         let samples = if cli.preview { Some(1) } else { cli.samples }
