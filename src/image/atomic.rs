@@ -42,13 +42,13 @@ impl AtomicFile {
                 out: Some(BufWriter::new(file)),
             });
         }
+        remove_stale(target);
         let temp = temp_name(target);
         let file = File::create(&temp).map_err(|e| {
-            let folder = temp.parent().unwrap_or(Path::new("."));
             format!(
                 "cannot write {}: cannot create a file in {}: {e}",
                 target.display(),
-                folder.display()
+                folder_of(target).display()
             )
         })?;
         Ok(AtomicFile {
@@ -127,19 +127,74 @@ where
     file.commit()
 }
 
-/// `dir/.name.PID.N.tmp`: hidden, unique within the process, and in the same
-/// folder so the final rename cannot cross file systems.
-fn temp_name(target: &Path) -> PathBuf {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+/// Bytes of the target's name kept in a temporary name: with the rest
+/// (about 40 bytes) it stays under the usual 255-byte limit of a name.
+const NAME_PART: usize = 200;
+
+/// The part of the temporary names for `target` that comes before the
+/// process number: `.NAME.rayshade-` (NAME cut to NAME_PART bytes).
+fn temp_prefix(target: &Path) -> String {
     let name = target
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "image".to_string());
-    let temp = format!(".{name}.{}.{n}.tmp", std::process::id());
+    let mut cut = name.len().min(NAME_PART);
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    format!(".{}.rayshade-", &name[..cut])
+}
+
+/// `dir/.NAME.rayshade-PID-N.tmp`: hidden, unique within the process, in
+/// the same folder so the final rename cannot cross file systems, and named
+/// so that a later run can tell whose it is (see `remove_stale`).
+fn temp_name(target: &Path) -> PathBuf {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    folder_of(target).join(format!(
+        "{}{}-{n}.tmp",
+        temp_prefix(target),
+        std::process::id()
+    ))
+}
+
+/// The folder `target` is in (`.` for a bare name).
+fn folder_of(target: &Path) -> PathBuf {
     match target.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir.join(temp),
-        _ => PathBuf::from(temp),
+        Some(dir) if !dir.as_os_str().is_empty() => dir.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Removes the temporary files that earlier runs left for `target` when
+/// they were killed outright (SIGKILL, a power cut), so that they do not
+/// pile up: only names of this program's pattern for this target, and only
+/// those whose process is gone. Where there is no /proc to ask, nothing is
+/// removed.
+fn remove_stale(target: &Path) {
+    let proc = Path::new("/proc/self");
+    if !proc.exists() {
+        return;
+    }
+    let prefix = temp_prefix(target);
+    let Ok(entries) = fs::read_dir(folder_of(target)) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let Some((pid, _)) = rest.strip_suffix(".tmp").and_then(|r| r.split_once('-')) else {
+            continue;
+        };
+        let Ok(pid) = pid.parse::<u32>() else {
+            continue;
+        };
+        let alive = pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists();
+        if !alive && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = fs::remove_file(e.path());
+        }
     }
 }
 
@@ -163,6 +218,41 @@ mod tests {
             .collect();
         v.sort();
         v
+    }
+
+    #[test]
+    fn stale_temporaries_of_dead_runs_are_removed() {
+        let dir = scratch_dir("stale");
+        let target = dir.join("out.png");
+        let dead = dir.join(".out.png.rayshade-4000000000-0.tmp");
+        let alive = dir.join(".out.png.rayshade-1-0.tmp");
+        let other = dir.join(".other.png.rayshade-4000000000-0.tmp");
+        let unrelated = dir.join(".out.png.4000000000.0.tmp");
+        for f in [&dead, &alive, &other, &unrelated] {
+            fs::write(f, b"x").unwrap();
+        }
+        write_atomically(&target, |f| f.write_all(b"new").map_err(|e| e.to_string())).unwrap();
+        assert!(!dead.exists(), "a dead run's file for this target goes");
+        assert!(alive.exists(), "a live process's file stays");
+        assert!(other.exists() && unrelated.exists(), "other names stay");
+    }
+
+    #[test]
+    fn names_up_to_the_limit_can_be_written() {
+        let dir = scratch_dir("long");
+        for len in [240, 251] {
+            let target = dir.join(format!("{}.png", "n".repeat(len)));
+            write_atomically(&target, |f| f.write_all(b"x").map_err(|e| e.to_string()))
+                .unwrap_or_else(|e| panic!("{len}: {e}"));
+            assert_eq!(fs::read(&target).unwrap(), b"x");
+        }
+        // A bare name's folder is shown as `.`, not as nothing.
+        let e = AtomicFile::create(Path::new("no-such-dir-xyz/x.png"))
+            .err()
+            .unwrap();
+        assert!(e.contains("in no-such-dir-xyz:"), "{e}");
+        let cut = temp_prefix(Path::new(&"é".repeat(150)));
+        assert!(cut.len() <= NAME_PART + 12, "{}", cut.len());
     }
 
     #[test]
