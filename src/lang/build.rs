@@ -88,7 +88,14 @@ pub fn prim(spec: PrimSpec, flip: bool) -> Result<(Prim, Option<Warning>), Build
 #[derive(Default)]
 pub struct ImageCache {
     images: HashMap<String, Arc<Raster>>,
+    /// Memory the decoded images take, in bytes.
+    bytes: u64,
 }
+
+/// Most memory all of a scene's image textures may take once decoded (four
+/// bytes a sample: an 8192 x 8192 RGB image is 805 MB). A small file can
+/// decode to a huge picture, so the bound is on what it decodes to.
+pub const MAX_TEXTURE_BYTES: u64 = 2 << 30;
 
 fn mapping(m: MappingSpec) -> Result<Mapping, String> {
     match m {
@@ -104,6 +111,19 @@ fn image_texture(spec: ImageTextureSpec, cache: &mut ImageCache) -> Result<Image
         Some(r) => r.clone(),
         None => {
             let r = Arc::new(read_raster(Path::new(&spec.file))?);
+            let bytes = (r.data.len() * std::mem::size_of::<f32>()) as u64;
+            if cache.bytes + bytes > MAX_TEXTURE_BYTES {
+                return Err(format!(
+                    "image {} ({}x{}) would bring the scene's image textures to {} MB; \
+                     at most {} MB are allowed",
+                    spec.file,
+                    r.width,
+                    r.height,
+                    (cache.bytes + bytes) >> 20,
+                    MAX_TEXTURE_BYTES >> 20
+                ));
+            }
+            cache.bytes += bytes;
             cache.images.insert(spec.file.clone(), r.clone());
             r
         }
@@ -239,4 +259,37 @@ pub fn texture(spec: TextureSpec, cache: &mut ImageCache) -> Result<Texture, Str
         } => Texture::Mount(Mount::from_file(Path::new(&colormap), turb, slope)?),
         TextureSpec::Image(spec) => Texture::Image(image_texture(*spec, cache)?),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn image_textures_share_one_memory_bound() {
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/scenes/features/tile.mtv"
+        );
+        let spec = || ImageTextureSpec {
+            file: file.to_string(),
+            ..Default::default()
+        };
+        // 8 x 8 RGB: 768 bytes decoded. Near the bound, it no longer fits.
+        let mut cache = ImageCache::default();
+        assert!(image_texture(spec(), &mut cache).is_ok());
+        assert_eq!(cache.bytes, 768);
+        let mut full = ImageCache {
+            bytes: MAX_TEXTURE_BYTES - 100,
+            ..Default::default()
+        };
+        let e = image_texture(spec(), &mut full).err().unwrap();
+        assert!(
+            e.contains("tile.mtv (8x8)") && e.contains("at most 2048 MB"),
+            "{e}"
+        );
+        // An image already read costs nothing more.
+        assert!(image_texture(spec(), &mut cache).is_ok());
+        assert_eq!(cache.bytes, 768);
+    }
 }
