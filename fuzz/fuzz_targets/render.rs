@@ -1,5 +1,5 @@
-//! The whole pipeline at a tiny resolution: preprocess, parse, resolve
-//! settings, render one 4x4 frame on one thread, encode it in every output
+//! The whole pipeline at a small resolution: preprocess, parse, resolve
+//! settings, render one 8x8 frame on one thread, encode it in every output
 //! format into memory.
 #![no_main]
 
@@ -27,10 +27,12 @@ fuzz_target!(|data: &[u8]| {
     let Ok(parsed) = load_scene("fuzz.ray", &text, &LoadOptions::default()) else {
         return;
     };
-    // Tiny and cheap whatever the scene asks for: the point is to reach
-    // every shading path, not to spend time per pixel.
+    // Small and cheap whatever the scene asks for: the point is to reach
+    // every shading path, not to spend time per pixel; 8x8 is enough that
+    // eye rays really meet the scene's objects (extreme numbers in its
+    // geometry, camera and textures then make extreme rays).
     let overrides = Overrides {
-        resolution: Some((4, 4)),
+        resolution: Some((8, 8)),
         samples: Some(2),
         maxdepth: Some(3),
         frames: Some(1),

@@ -5,7 +5,7 @@
 //!
 //! - `cpp/`: the built-in preprocessor;
 //! - `parse/`: lexer and parser with the preprocessor off;
-//! - `render/`: the whole pipeline at 4x4, every output format in memory;
+//! - `render/`: the whole pipeline at 8x8, every output format in memory;
 //! - `raster/`: the image-texture decoders.
 //!
 //! An input passes when it gives a value or an error within the time limit,
@@ -58,7 +58,7 @@ fn render(data: &[u8]) {
         return;
     };
     let overrides = Overrides {
-        resolution: Some((4, 4)),
+        resolution: Some((8, 8)),
         samples: Some(2),
         maxdepth: Some(3),
         frames: Some(1),
