@@ -15,6 +15,7 @@ pub mod lang;
 pub mod light;
 pub mod load;
 pub mod math;
+pub mod model;
 pub mod object;
 pub mod random;
 pub mod render;

@@ -4,7 +4,6 @@
 pub mod build;
 pub mod cpp;
 pub mod diag;
-pub mod expr;
 pub mod keywords;
 pub mod lexer;
 pub mod parser;

@@ -11,7 +11,6 @@ use std::sync::Arc;
 
 use super::build;
 use super::diag::{Diagnostic, Location};
-use super::expr::{BinOp, Expr, Func};
 use super::keywords::Keyword as K;
 use super::lexer::{Lexer, Pos, SourceMap, Tok, Token};
 use super::rayshade3;
@@ -20,12 +19,13 @@ use super::warnings::{Warning, Warnings};
 use crate::geom::Prim;
 use crate::light::Light;
 use crate::math::{Color, Vec2, Vec3, rgb, vec3};
+use crate::model::expr::{BinOp, Expr, Func};
+use crate::model::surface::Surface;
+use crate::model::xform::{Xform, XformStep};
 use crate::object::csg::{Csg, CsgOp};
 use crate::object::{Aggregate, MAX_MODEL_DEPTH, ObjKind, Object};
-use crate::scene::surface::Surface;
-use crate::scene::xform::{Xform, XformStep};
+use crate::scene::atmosphere::{Atmosphere, Effect};
 use crate::scene::{CameraSpec, FileSettings, FilterKind, Scene};
-use crate::shade::atmosphere::{Atmosphere, Effect};
 use crate::texture::TextureInstance;
 
 /// Options of the command line that change how the scene is built.
@@ -313,7 +313,7 @@ impl<'a> Parser<'a> {
             }
             Some(_) => {}
             None => {
-                let v = e.eval(super::expr::Instant::default());
+                let v = e.eval(crate::model::expr::Instant::default());
                 if !v.is_finite() {
                     self.warn_at(pos, Warning::NotFinite(v));
                 }
@@ -449,7 +449,7 @@ impl<'a> Parser<'a> {
     /// are counted over the whole expression, and bounded.
     fn combine(&mut self, op: BinOp, lhs: Expr, rhs: Expr) -> PResult<Expr> {
         if let (Expr::Num(a), Expr::Num(b)) = (&lhs, &rhs) {
-            return Ok(Expr::Num(super::expr::binop(op, *a, *b)));
+            return Ok(Expr::Num(crate::model::expr::binop(op, *a, *b)));
         }
         self.animated_ops += 1;
         if self.animated_ops > MAX_ANIMATED_OPS {

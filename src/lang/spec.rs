@@ -4,7 +4,7 @@
 //! constructors free of parser types.
 
 use crate::math::{Vec2, Vec3};
-use crate::scene::surface::Surface;
+use crate::model::surface::Surface;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum PrimSpec {

@@ -14,10 +14,10 @@ use std::mem::MaybeUninit;
 use std::sync::Arc;
 
 use crate::geom::Prim;
-use crate::lang::expr::Instant;
 use crate::math::{Bounds, Ray, Transform};
-use crate::scene::surface::Surface;
-use crate::scene::xform::Xform;
+use crate::model::expr::Instant;
+use crate::model::surface::Surface;
+use crate::model::xform::Xform;
 use crate::texture::TextureInstance;
 use bvh::Bvh;
 use csg::Csg;

@@ -1,12 +1,11 @@
 //! The parsed scene: everything the renderer needs, with no global state.
 
-pub mod surface;
-pub mod xform;
+pub mod atmosphere;
 
 use crate::light::Light;
 use crate::math::{Color, Vec3, vec3};
 use crate::object::Object;
-use crate::shade::atmosphere::Atmosphere;
+use atmosphere::Atmosphere;
 
 /// Camera as the scene file describes it.
 #[derive(Clone, Debug, PartialEq)]

@@ -10,16 +10,15 @@
 //! reflection), each only if its weight times the ray's contribution is
 //! above the cutoff. Atmospheric effects apply to rays outside every object.
 
-pub mod atmosphere;
 pub mod cache;
 mod surfprops;
 
 use crate::light::{Light, LightKind, coord_sys};
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
+use crate::model::surface::Surface;
 use crate::object::{HitList, TraceStats, intersect, occluded};
 use crate::random::Drand48;
 use crate::scene::Scene;
-use crate::scene::surface::Surface;
 use crate::texture::SampleIndex;
 pub use cache::{Occluder, ShadowCache};
 pub use surfprops::{SurfPoint, compute_surf_props, shading_surface};

@@ -4,11 +4,11 @@
 
 use std::sync::LazyLock;
 
-use crate::lang::expr::Instant;
 use crate::math::{Matrix, Ray, Transform, Vec3};
+use crate::model::expr::Instant;
+use crate::model::surface::Surface;
 use crate::object::{Enter, HitList};
 use crate::random::Drand48;
-use crate::scene::surface::Surface;
 use crate::texture::{self, SampleIndex, ShadePoint};
 
 static FALLBACK: LazyLock<Surface> = LazyLock::new(Surface::fallback);

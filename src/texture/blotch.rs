@@ -2,7 +2,7 @@
 
 use super::{ShadePoint, noise::noise3, surface_blend};
 use crate::math::Vec3;
-use crate::scene::surface::Surface;
+use crate::model::surface::Surface;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Blotch {

@@ -11,7 +11,7 @@ use super::{
 };
 use crate::image::read::{Raster, read_raster};
 use crate::math::Vec3;
-use crate::scene::surface::Surface;
+use crate::model::surface::Surface;
 
 /// The surface component an image texture modifies.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -305,8 +305,8 @@ impl ImageTexture {
 mod tests {
     use super::*;
     use crate::geom::Sphere;
-    use crate::lang::expr::Instant;
     use crate::math::{Color, Ray, Transform, rgb, vec3};
+    use crate::model::expr::Instant;
     use crate::random::Drand48;
     use crate::texture::{Texture, TextureInstance, apply};
 

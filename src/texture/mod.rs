@@ -43,11 +43,11 @@ pub use windy::Windy;
 pub use wood::Wood;
 
 use crate::geom::Prim;
-use crate::lang::expr::Instant;
 use crate::math::{EPSILON, Ray, Transform, Vec3};
+use crate::model::expr::Instant;
+use crate::model::surface::Surface;
+use crate::model::xform::Xform;
 use crate::random::Drand48;
-use crate::scene::surface::Surface;
-use crate::scene::xform::Xform;
 
 /// Everything a texture may read or change at a hit point, in the space of
 /// the object the texture is attached to ("model space").

@@ -6,7 +6,7 @@ use super::{
     mapping::{Mapping, text_to_uv},
 };
 use crate::math::Vec3;
-use crate::scene::surface::Surface;
+use crate::model::surface::Surface;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stripe {

@@ -6,9 +6,9 @@
 
 use super::*;
 use crate::geom::Sphere;
-use crate::lang::expr::Expr;
 use crate::math::{Color, Matrix, rgb, vec3};
-use crate::scene::xform::XformStep;
+use crate::model::expr::Expr;
+use crate::model::xform::XformStep;
 
 fn white() -> Surface {
     Surface {

@@ -2,8 +2,8 @@
 //! `scale`, `rotate` and `transform` steps, applied in the order written.
 //! Steps whose arguments depend on `time` are re-evaluated per ray.
 
-use crate::lang::expr::{Expr, Instant};
 use crate::math::{Matrix, Transform, Vec3, deg2rad, vec3};
+use crate::model::expr::{Expr, Instant};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum XformStep {
