@@ -537,9 +537,58 @@ impl Transform {
     }
 }
 
+/// Two unit vectors perpendicular to `v` (which need not be unit length)
+/// and to each other, with `u x w` along `v`, chosen as rayshade's
+/// `VecCoordSys` chooses them. A zero `v` leaves `u` unnormalized, as in
+/// rayshade (which warns).
+pub fn coord_sys(v: Vec3) -> (Vec3, Vec3) {
+    let mut u = vec3(-v.y, v.x, 0.0);
+    if u.normalize() == 0.0 {
+        u = vec3(v.z, 0.0, -v.x);
+        u.normalize();
+    }
+    (u, v.cross(u).normalized())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn normalize_rejects_tiny_vectors() {
+        let mut v = vec3(1e-6, 0.0, 0.0);
+        assert_eq!(v.normalize(), 0.0);
+        assert_eq!(v, vec3(1e-6, 0.0, 0.0));
+        let mut w = vec3(3.0, 0.0, 4.0);
+        assert_eq!(w.normalize(), 5.0);
+        assert_eq!(w, vec3(0.6, 0.0, 0.8));
+    }
+
+    #[test]
+    fn coord_sys_is_orthonormal() {
+        for v in [
+            vec3(0.0, 0.0, 1.0),
+            vec3(1.0, 2.0, 3.0),
+            vec3(0.0, 0.0, -2.0),
+        ] {
+            let (u, w) = coord_sys(v);
+            assert!(u.dot(v).abs() < 1e-12 && w.dot(v).abs() < 1e-12 && u.dot(w).abs() < 1e-12);
+            assert!((u.length() - 1.0).abs() < 1e-12 && (w.length() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn coord_sys_is_right_handed() {
+        // For n = z the first choice (-n.y, n.x, 0) is zero, so rayshade
+        // falls back to (n.z, 0, -n.x) = (1, 0, 0); then v = n x u = (0, 1, 0).
+        let (u, v) = coord_sys(vec3(0.0, 0.0, 1.0));
+        assert_eq!(u, vec3(1.0, 0.0, 0.0));
+        assert_eq!(v, vec3(0.0, 1.0, 0.0));
+        let n = vec3(1.0, 2.0, 3.0);
+        let (u, v) = coord_sys(n);
+        assert!(u.dot(n).abs() < 1e-12 && v.dot(n).abs() < 1e-12);
+        assert!(u.cross(v).dot(n) > 0.0);
+    }
 
     #[test]
     fn deg2rad_rounds_like_rayshade() {

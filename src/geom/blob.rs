@@ -8,7 +8,7 @@
 //! the summed density is a quartic in t, solved in order of distance.
 
 use super::roots::solve_quartic;
-use super::util::{enter_by_normal, rs_normalize};
+use super::util::enter_by_normal;
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec3, vec3};
 use std::cell::RefCell;
@@ -216,7 +216,7 @@ impl Blob {
                 n.z += d.z * k;
             }
         }
-        rs_normalize(&mut n);
+        n.normalize();
         Normal::flat(n)
     }
 

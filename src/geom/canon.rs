@@ -7,7 +7,6 @@
 //! same way as in the C program.
 
 use super::BuildError;
-use super::util::rs_normalize;
 use crate::math::{Bounds, EPSILON, Matrix, Ray, Vec3, vec3};
 
 /// Canonical space <-> primitive space.
@@ -50,7 +49,7 @@ impl Canon {
     pub fn ray_in(&self, ray: &Ray) -> (Vec3, Vec3, f64) {
         let pos = self.itrans.point(ray.pos);
         let mut dir = self.itrans.vector(ray.dir);
-        let f = rs_normalize(&mut dir);
+        let f = dir.normalize();
         (pos, dir, f)
     }
 
@@ -64,7 +63,7 @@ impl Canon {
     #[inline]
     pub fn normal_out(&self, n: Vec3) -> Vec3 {
         let mut v = self.itrans.transpose_vector(n);
-        rs_normalize(&mut v);
+        v.normalize();
         v
     }
 

@@ -6,7 +6,7 @@
 //! rayshade's parser does, rather than `Cone::new`, which refuses them.
 
 use super::canon::Canon;
-use super::util::{enter_by_normal, equal, rs_normalize, rs_normalized};
+use super::util::{enter_by_normal, equal};
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 use std::f64::consts::TAU;
@@ -36,7 +36,7 @@ impl Cone {
             (base_radius, base, apex_radius, apex)
         };
         let mut axis = top - bot;
-        let len = rs_normalize(&mut axis);
+        let len = axis.normalize();
         if len < EPSILON {
             return Err(BuildError::Degenerate("Degenerate cone.".into()));
         }
@@ -122,8 +122,8 @@ impl Cone {
             .vector_out(self.canon.vector_out(vec3(-p.y, p.x, 0.0)));
         UvInfo {
             uv: Vec2 { u, v },
-            dpdu: rs_normalized(du),
-            dpdv: rs_normalized(p),
+            dpdu: du.normalized(),
+            dpdv: p.normalized(),
         }
     }
 

@@ -4,7 +4,7 @@
 //! from z = 0 to z = 1.
 
 use super::canon::Canon;
-use super::util::{enter_by_normal, rs_normalize, rs_normalized};
+use super::util::enter_by_normal;
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 use std::f64::consts::TAU;
@@ -20,7 +20,7 @@ impl Cylinder {
             return Err(BuildError::Degenerate("Invalid cylinder radius.".into()));
         }
         let mut axis = apex - base;
-        let len = rs_normalize(&mut axis);
+        let len = axis.normalize();
         if len < EPSILON {
             return Err(BuildError::Degenerate("Degenerate cylinder.".into()));
         }
@@ -87,8 +87,8 @@ impl Cylinder {
         }
         UvInfo {
             uv: Vec2 { u, v: p.z },
-            dpdu: rs_normalized(self.canon.vector_out(vec3(-p.y, p.x, 0.0))),
-            dpdv: rs_normalized(self.canon.vector_out(vec3(0.0, 0.0, 1.0))),
+            dpdu: (self.canon.vector_out(vec3(-p.y, p.x, 0.0))).normalized(),
+            dpdv: (self.canon.vector_out(vec3(0.0, 0.0, 1.0))).normalized(),
         }
     }
 

@@ -1,6 +1,6 @@
 //! Disc: radius, centre and normal.
 
-use super::util::{enter_by_normal, rs_normalize};
+use super::util::enter_by_normal;
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
 use std::f64::consts::TAU;
@@ -21,7 +21,7 @@ impl Disc {
             return Err(BuildError::Degenerate("Degenerate disc.".into()));
         }
         let mut n = norm;
-        if rs_normalize(&mut n) == 0.0 {
+        if n.normalize() == 0.0 {
             return Err(BuildError::Degenerate("Degenerate disc normal.".into()));
         }
         Ok(Disc {

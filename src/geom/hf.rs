@@ -15,7 +15,7 @@
 //! triangle again from the hit point, which must be `ray.at(t)` of the
 //! primitive-space ray, as rayshade's shading computes it.
 
-use super::util::{bounds_intersect, enter_by_normal, equal, out_of_bounds, rs_normalize};
+use super::util::{bounds_intersect, enter_by_normal, equal, out_of_bounds};
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 use std::io::Read;
@@ -484,7 +484,7 @@ impl HeightField {
         let v = |c: (i32, i32)| vec3(c.0 as f64 / den, c.1 as f64 / den, alt(c) as f64);
         let (v1, v2, v3) = (v(corners[0]), v(corners[1]), v(corners[2]));
         let mut norm = (v2 - v1).cross(v3 - v1);
-        rs_normalize(&mut norm);
+        norm.normalize();
         Some(HfTri {
             v1,
             v2,

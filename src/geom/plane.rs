@@ -1,7 +1,8 @@
 //! Infinite plane through a point with a given normal.
 
-use super::util::{coord_sys, enter_by_normal, rs_normalize};
+use super::util::enter_by_normal;
 use super::{BuildError, Normal, UvInfo};
+use crate::math::coord_sys;
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -15,7 +16,7 @@ pub struct Plane {
 impl Plane {
     pub fn new(pos: Vec3, norm: Vec3) -> Result<Plane, BuildError> {
         let mut n = norm;
-        if rs_normalize(&mut n) == 0.0 {
+        if n.normalize() == 0.0 {
             return Err(BuildError::Degenerate("Degenerate plane normal.".into()));
         }
         Ok(Plane {
@@ -95,7 +96,7 @@ mod tests {
     fn normal_uv_enter_bounds() {
         let p = floor();
         assert_eq!(p.normal(Vec3::ZERO).shading, vec3(0.0, 0.0, 1.0));
-        // For n = +z the frame is u = x, v = y (see util::coord_sys).
+        // For n = +z the frame is u = x, v = y (see math::coord_sys).
         let uv = p.uv(vec3(2.0, 3.0, 1.0), vec3(0.0, 0.0, 1.0));
         assert_eq!(uv.uv, Vec2 { u: 2.0, v: 3.0 });
         assert_eq!(uv.dpdu, vec3(1.0, 0.0, 0.0));

@@ -4,7 +4,7 @@
 //! The inside test is a winding number computed by quadrants, in the
 //! plane of the normal's dominant axis.
 
-use super::util::{enter_by_normal, rs_normalize};
+use super::util::enter_by_normal;
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 
@@ -170,7 +170,7 @@ impl Polygon {
             n.z += (prev.x - cur.x) * (prev.y + cur.y);
             prev = cur;
         }
-        if rs_normalize(&mut n) == 0.0 {
+        if n.normalize() == 0.0 {
             return Err(degenerate());
         }
         if flip {

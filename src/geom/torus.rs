@@ -5,7 +5,7 @@
 
 use super::canon::Canon;
 use super::roots::solve_quartic;
-use super::util::{enter_by_normal, rs_normalize, rs_normalized};
+use super::util::enter_by_normal;
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 use std::f64::consts::TAU;
@@ -27,7 +27,7 @@ impl Torus {
             return Err(BuildError::Degenerate("Degenerate torus.".into()));
         }
         let mut n = norm;
-        if rs_normalize(&mut n) == 0.0 {
+        if n.normalize() == 0.0 {
             return Err(BuildError::Degenerate("Degenerate torus normal.".into()));
         }
         Ok(Torus {
@@ -98,7 +98,7 @@ impl Torus {
         if sint < 0.0 {
             u = 1.0 - u;
         }
-        let dpdu = rs_normalized(self.canon.vector_out(vec3(-p.y, p.x, 0.0)));
+        let dpdu = (self.canon.vector_out(vec3(-p.y, p.x, 0.0))).normalized();
         let cosphi = -(rad - self.a) / self.b;
         let mut v = if cosphi > 1.0 {
             0.0
@@ -111,7 +111,7 @@ impl Torus {
             v = 1.0 - v;
         }
         // Rayshade maps norm x dpdu through the matrix once more.
-        let dpdv = rs_normalized(self.canon.vector_out(norm.cross(dpdu)));
+        let dpdv = (self.canon.vector_out(norm.cross(dpdu))).normalized();
         UvInfo {
             uv: Vec2 { u, v },
             dpdu,

@@ -9,7 +9,7 @@
 //! the same expressions (the point the renderer passes is `ray.at(t)`,
 //! the very value `intersect` tested), so nothing is shared between threads.
 
-use super::util::{enter_by_normal, equal, rs_normalize, rs_normalized};
+use super::util::{enter_by_normal, equal};
 use super::{BuildError, Normal, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
 
@@ -77,7 +77,7 @@ impl Triangle {
         let mut e = [p[1] - p[0], p[2] - p[1], p[0] - p[2]];
         let mut ptmp = e[0].cross(e[1]);
         let mut nrm = ptmp;
-        if rs_normalize(&mut nrm) == 0.0 {
+        if nrm.normalize() == 0.0 {
             return Err(BuildError::Degenerate("Degenerate triangle.".into()));
         }
         if flip {
@@ -89,7 +89,7 @@ impl Triangle {
             None => None,
             Some(mut vn) => {
                 for n in &mut vn {
-                    if rs_normalize(n) == 0.0 {
+                    if n.normalize() == 0.0 {
                         return Err(BuildError::Degenerate("Degenerate vertex normal.".into()));
                     }
                 }
@@ -226,7 +226,7 @@ impl Triangle {
                     z: b[0] * v[0].z + b[1] * v[1].z + b[2] * v[2].z,
                 };
                 Normal {
-                    shading: rs_normalized(n),
+                    shading: n.normalized(),
                     geometric: self.nrm,
                     smooth: true,
                 }
@@ -262,8 +262,8 @@ impl Triangle {
                 };
                 UvInfo {
                     uv: Vec2 { u, v },
-                    dpdu: rs_normalized(self.e0),
-                    dpdv: rs_normalized(self.p[0] - pos),
+                    dpdu: self.e0.normalized(),
+                    dpdv: (self.p[0] - pos).normalized(),
                 }
             }
         }
@@ -320,7 +320,7 @@ fn uv_axes(p: &[Vec3; 3], t: &[Vec2; 3]) -> (Vec3, Vec3) {
         } else {
             p[mid] - base
         };
-        rs_normalize(&mut a);
+        a.normalize();
         a
     };
     let us = [t[0].u, t[1].u, t[2].u];

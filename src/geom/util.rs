@@ -3,44 +3,12 @@
 //! below EPSILON as zero, its slab test breaks ties in a particular way...).
 
 use super::Normal;
-use crate::math::{Bounds, EPSILON, Ray, Vec3, vec3};
+use crate::math::{Bounds, EPSILON, Ray, Vec3};
 
 /// Rayshade's `equal()`: closer than EPSILON.
 #[inline]
 pub(crate) fn equal(a: f64, b: f64) -> bool {
     (a - b).abs() < EPSILON
-}
-
-/// Normalizes in place and returns the former length, or 0 (leaving `v`
-/// untouched) when the length is below EPSILON. Rayshade uses this threshold
-/// to detect degenerate input, so `Vec3::normalize` (which only rejects an
-/// exact zero) would accept shapes rayshade drops.
-#[inline]
-pub(crate) fn rs_normalize(v: &mut Vec3) -> f64 {
-    let d = v.dot(*v).sqrt();
-    if d.abs() < EPSILON {
-        return 0.0;
-    }
-    *v = *v / d;
-    d
-}
-
-#[inline]
-pub(crate) fn rs_normalized(mut v: Vec3) -> Vec3 {
-    rs_normalize(&mut v);
-    v
-}
-
-/// Two unit vectors perpendicular to `v` (which need not be unit length),
-/// with `u x v` along `v`, chosen as rayshade's `VecCoordSys` chooses them.
-pub(crate) fn coord_sys(v: Vec3) -> (Vec3, Vec3) {
-    let mut u = vec3(-v.y, v.x, 0.0);
-    if rs_normalize(&mut u) == 0.0 {
-        u = vec3(v.z, 0.0, -v.x);
-        // A zero `v` leaves `u` unnormalized, as in rayshade (which warns).
-        rs_normalize(&mut u);
-    }
-    (u, rs_normalized(v.cross(u)))
 }
 
 /// Rayshade's `OutOfBounds` (points on the faces are inside).
@@ -109,29 +77,7 @@ pub(crate) fn enter_by_normal(ray: &Ray, hitdist: f64, normal: impl Fn(Vec3) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn rs_normalize_rejects_tiny_vectors() {
-        let mut v = vec3(1e-6, 0.0, 0.0);
-        assert_eq!(rs_normalize(&mut v), 0.0);
-        assert_eq!(v, vec3(1e-6, 0.0, 0.0));
-        let mut w = vec3(3.0, 0.0, 4.0);
-        assert_eq!(rs_normalize(&mut w), 5.0);
-        assert_eq!(w, vec3(0.6, 0.0, 0.8));
-    }
-
-    #[test]
-    fn coord_sys_is_right_handed() {
-        // For n = z the first choice (-n.y, n.x, 0) is zero, so rayshade
-        // falls back to (n.z, 0, -n.x) = (1, 0, 0); then v = n x u = (0, 1, 0).
-        let (u, v) = coord_sys(vec3(0.0, 0.0, 1.0));
-        assert_eq!(u, vec3(1.0, 0.0, 0.0));
-        assert_eq!(v, vec3(0.0, 1.0, 0.0));
-        let n = vec3(1.0, 2.0, 3.0);
-        let (u, v) = coord_sys(n);
-        assert!(u.dot(n).abs() < 1e-12 && v.dot(n).abs() < 1e-12);
-        assert!(u.cross(v).dot(n) > 0.0);
-    }
+    use crate::math::vec3;
 
     #[test]
     fn slab_test_reports_exit_from_inside() {

@@ -227,26 +227,6 @@ fn rampup(left: f64, right: f64, at: f64) -> f64 {
     }
 }
 
-/// Two unit vectors perpendicular to `v` and to each other, with
-/// `u x w` along `v` (rayshade's VecCoordSys).
-pub fn coord_sys(v: Vec3) -> (Vec3, Vec3) {
-    let mut u = Vec3 {
-        x: -v.y,
-        y: v.x,
-        z: 0.0,
-    };
-    if u.normalize() == 0.0 {
-        u = Vec3 {
-            x: v.z,
-            y: 0.0,
-            z: -v.x,
-        };
-        u.normalize();
-    }
-    let w = v.cross(u).normalized();
-    (u, w)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -342,18 +322,5 @@ mod tests {
             )
             .is_err()
         );
-    }
-
-    #[test]
-    fn coord_sys_is_orthonormal() {
-        for v in [
-            vec3(0.0, 0.0, 1.0),
-            vec3(1.0, 2.0, 3.0),
-            vec3(0.0, 0.0, -2.0),
-        ] {
-            let (u, w) = coord_sys(v);
-            assert!(u.dot(v).abs() < 1e-12 && w.dot(v).abs() < 1e-12 && u.dot(w).abs() < 1e-12);
-            assert!((u.length() - 1.0).abs() < 1e-12 && (w.length() - 1.0).abs() < 1e-12);
-        }
     }
 }

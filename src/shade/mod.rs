@@ -13,7 +13,8 @@
 pub mod cache;
 mod surfprops;
 
-use crate::light::{Light, LightKind, coord_sys};
+use crate::light::{Light, LightKind};
+use crate::math::coord_sys;
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
 use crate::model::surface::Surface;
 use crate::object::{HitList, TraceStats, intersect, occluded};

@@ -1,6 +1,6 @@
 //! `bump`: perturbs the normal by vector noise.
 
-use super::{ShadePoint, noise::dnoise3, normalize};
+use super::{ShadePoint, noise::dnoise3};
 use crate::math::Vec3;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -18,6 +18,6 @@ impl Bump {
         pt.norm.x += d.x * self.size;
         pt.norm.y += d.y * self.size;
         pt.norm.z += d.z * self.size;
-        normalize(&mut pt.norm);
+        pt.norm.normalize();
     }
 }

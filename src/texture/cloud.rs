@@ -1,7 +1,7 @@
 //! `cloud`: Gardner-style cloud on a unit sphere (in primitive space):
 //! transparency from fBm, thinning toward the silhouette.
 
-use super::{ShadePoint, TextSpace, noise, normalize};
+use super::{ShadePoint, TextSpace, noise};
 use crate::math::{EPSILON, Vec3};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -44,7 +44,7 @@ impl Cloud {
         let m = &space.prim2text.inv;
         let rpos = m.point(pt.ray.pos);
         let mut rdir = m.vector(pt.ray.dir);
-        normalize(&mut rdir);
+        rdir.normalize();
 
         let s = &mut pt.surf;
         let dsquared = rpos.dot(rpos);

@@ -1,7 +1,8 @@
 //! `gloss`: jitters the normal within a square (rayshade's stand-in for a
 //! disc) so reflections blur over the pixel's samples.
 
-use super::{SampleIndex, ShadePoint, coord_sys, normalize};
+use super::{SampleIndex, ShadePoint};
+use crate::math::coord_sys;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gloss {
@@ -24,7 +25,7 @@ impl Gloss {
         pt.norm.x += a * uaxis.x + b * vaxis.x;
         pt.norm.y += a * uaxis.y + b * vaxis.y;
         pt.norm.z += a * uaxis.z + b * vaxis.z;
-        normalize(&mut pt.norm);
+        pt.norm.normalize();
     }
 }
 

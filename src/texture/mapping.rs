@@ -4,7 +4,7 @@
 
 use std::f64::consts::PI;
 
-use super::{TextSpace, normalize};
+use super::TextSpace;
 use crate::geom::Prim;
 use crate::math::{EPSILON, Matrix, Vec2, Vec3, vec3};
 
@@ -33,15 +33,15 @@ impl Frame {
     /// as rayshade does.
     fn from_axes(center: Vec3, norm: Vec3, uaxis: Vec3) -> Result<Frame, String> {
         let mut n = norm;
-        if normalize(&mut n) == 0.0 {
+        if n.normalize() == 0.0 {
             return Err("Degenerate mapping vector.".into());
         }
         let mut v = norm.cross(uaxis);
-        if normalize(&mut v) == 0.0 {
+        if v.normalize() == 0.0 {
             return Err("Degenerate mapping vector.".into());
         }
         let mut u = v.cross(norm);
-        normalize(&mut u);
+        u.normalize();
         Ok(Frame {
             center,
             uaxis: u,
@@ -121,8 +121,8 @@ impl Mapping {
                     .inverse()
                     .ok_or("Degenerate planar mapping axes (singular matrix).")?;
                 let (mut u, mut v) = (uaxis, vaxis);
-                normalize(&mut u);
-                normalize(&mut v);
+                u.normalize();
+                v.normalize();
                 Planar {
                     m,
                     uaxis: u,
@@ -172,7 +172,7 @@ impl Mapping {
 
 fn spherical_uv(f: &Frame, pos: Vec3) -> Vec2 {
     let mut d = pos - f.center;
-    if normalize(&mut d) == 0.0 {
+    if d.normalize() == 0.0 {
         // The point is at the centre of projection.
         return Vec2 { u: 0.0, v: 0.0 };
     }
@@ -228,7 +228,7 @@ fn cylindrical(f: &Frame, pos: Vec3) -> Mapped {
     // Rayshade crosses the axis with the point itself, not its offset from
     // the centre.
     let mut dpdu = f.norm.cross(pos);
-    normalize(&mut dpdu);
+    dpdu.normalize();
     Mapped {
         uv: Vec2 { u, v },
         derivs: Some((dpdu, f.norm)),
@@ -280,8 +280,8 @@ pub fn text_to_uv(
     let m = space.model2text.inv.then(&uvn.then(&space.prim2model.fwd));
     let mut du = vec3(m.m[0][0], m.m[0][1], m.m[0][2]);
     let mut dv = vec3(m.m[1][0], m.m[1][1], m.m[1][2]);
-    normalize(&mut du);
-    normalize(&mut dv);
+    du.normalize();
+    dv.normalize();
     (uv, (du, dv))
 }
 

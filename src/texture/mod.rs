@@ -209,46 +209,12 @@ pub fn apply_sampled(list: &[TextureInstance], pt: &mut ShadePoint, sample: Samp
     }
 }
 
-/// Normalizes in place the way rayshade does: a vector shorter than EPSILON
-/// is left alone and 0 returned, otherwise the former length is returned.
-pub(crate) fn normalize(v: &mut Vec3) -> f64 {
-    let d = v.length();
-    if d.abs() < EPSILON {
-        return 0.0;
-    }
-    v.x /= d;
-    v.y /= d;
-    v.z /= d;
-    d
-}
-
-/// Two unit vectors perpendicular to `v` and to each other, with
-/// u x v along `v`.
-pub(crate) fn coord_sys(v: Vec3) -> (Vec3, Vec3) {
-    let mut u = Vec3 {
-        x: -v.y,
-        y: v.x,
-        z: 0.0,
-    };
-    if normalize(&mut u) == 0.0 {
-        u = Vec3 {
-            x: v.z,
-            y: 0.0,
-            z: -v.x,
-        };
-        normalize(&mut u);
-    }
-    let mut w = v.cross(u);
-    normalize(&mut w);
-    (u, w)
-}
-
 /// Tilts `norm` by bump slopes `fu`, `fv` along the surface derivatives.
 pub(crate) fn make_bump(norm: &mut Vec3, dpdu: Vec3, dpdv: Vec3, fu: f64, fv: f64) {
     let a = norm.cross(dpdv) * fu;
     let b = norm.cross(dpdu) * fv;
     *norm += a - b;
-    normalize(norm);
+    norm.normalize();
 }
 
 /// Mixes `b` into `a` with weights `p` (for `a`) and `q` (for `b`), as

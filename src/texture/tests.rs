@@ -496,9 +496,9 @@ fn surface_blend_weights_every_field() {
 #[test]
 fn rayshade_normalize_leaves_tiny_vectors() {
     let mut v = vec3(1e-6, 0.0, 0.0);
-    assert_eq!(normalize(&mut v), 0.0);
+    assert_eq!(v.normalize(), 0.0);
     assert_eq!(v, vec3(1e-6, 0.0, 0.0));
     let mut w = vec3(3.0, 0.0, 4.0);
-    assert_eq!(normalize(&mut w), 5.0);
+    assert_eq!(w.normalize(), 5.0);
     assert_eq!(w, vec3(0.6, 0.0, 0.8));
 }

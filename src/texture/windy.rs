@@ -1,7 +1,7 @@
 //! `windy`: wind-swept ripples (vector noise scaled by a chaotic wind
 //! field) added to the normal.
 
-use super::{ShadePoint, noise, normalize};
+use super::{ShadePoint, noise};
 use crate::math::Vec3;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -67,6 +67,6 @@ impl Windy {
         pt.norm.x += self.scale * d.x;
         pt.norm.y += self.scale * d.y;
         pt.norm.z += self.scale * d.z;
-        normalize(&mut pt.norm);
+        pt.norm.normalize();
     }
 }
