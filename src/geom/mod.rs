@@ -264,13 +264,22 @@ impl Prim {
         matches!(self, Prim::Plane(_))
     }
 
-    /// Rayshade's `checkbounds` flag: whether the caller should test the
-    /// ray against `bounds()` before calling `intersect` (when the ray
-    /// starts outside them). Boxes, planes and discs are cheaper to test
-    /// directly; for the others rayshade's results (e.g. which spurious
-    /// quartic roots survive) assume the test was made.
-    pub fn check_bounds(&self) -> bool {
-        !matches!(self, Prim::Box(_) | Prim::Plane(_) | Prim::Disc(_))
+    /// Whether a ray should be tested against `bounds()` before
+    /// `intersect` (rayshade's `checkbounds`). Not for the primitives whose
+    /// own test costs no more than the box's (sphere, box, disc, triangle,
+    /// polygon; a plane has no box): their hits are the same either way.
+    /// The others' results (which spurious roots of a quartic survive, for
+    /// instance) assume the box test was made, as rayshade makes it.
+    pub fn box_test_first(&self) -> bool {
+        !matches!(
+            self,
+            Prim::Sphere(_)
+                | Prim::Triangle(_)
+                | Prim::Box(_)
+                | Prim::Polygon(_)
+                | Prim::Disc(_)
+                | Prim::Plane(_)
+        )
     }
 }
 
@@ -303,16 +312,18 @@ mod tests {
     #[test]
     fn dispatch_and_flags() {
         let plane = Prim::plane(Vec3::ZERO, vec3(0.0, 0.0, 1.0)).unwrap();
-        assert!(plane.is_unbounded() && !plane.is_closed() && !plane.check_bounds());
+        assert!(plane.is_unbounded() && !plane.is_closed() && !plane.box_test_first());
         assert!(plane.bounds().is_empty());
         let b = Prim::aabox(Vec3::ZERO, vec3(1.0, 1.0, 1.0)).unwrap();
-        assert!(b.is_closed() && !b.is_unbounded() && !b.check_bounds());
+        assert!(b.is_closed() && !b.is_unbounded() && !b.box_test_first());
         let t = Prim::triangle(
             [Vec3::ZERO, vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)],
             false,
         )
         .unwrap();
-        assert!(!t.is_closed() && t.check_bounds());
+        assert!(!t.is_closed() && !t.box_test_first());
+        let torus = Prim::torus(1.0, 0.25, Vec3::ZERO, vec3(0.0, 0.0, 1.0)).unwrap();
+        assert!(torus.is_closed() && torus.box_test_first());
         let r = Ray::new(vec3(0.2, 0.2, 1.0), vec3(0.0, 0.0, -1.0), 0.0);
         assert_eq!(t.intersect(&r, EPSILON, 10.0), Some(1.0));
         assert_eq!(t.normal(r.at(1.0)).geometric, vec3(0.0, 0.0, 1.0));

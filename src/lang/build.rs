@@ -4,36 +4,18 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 
-use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, TextureSpec};
+use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, TextureSpec};
 use super::warnings::Warning;
 use crate::geom::{BuildError, MetaBall, Prim};
 use crate::image::{Raster, read_raster};
 use crate::texture::{
-    Blotch, Bump, Checker, Cloud, Component, Fbm, FbmBump, Gloss, ImageOptions, ImageTexture,
-    Mapping, Marble, Mount, Sky, Stripe, Texture, Windy, Wood,
+    Blotch, Bump, Checker, Cloud, Fbm, FbmBump, Gloss, ImageOptions, ImageTexture, Mapping, Marble,
+    Mount, Sky, Stripe, Texture, Windy, Wood,
 };
-
-/// Why an object could not be built.
-#[derive(Clone, Debug, PartialEq)]
-pub enum BuildFailure {
-    /// Rayshade warns and leaves the object out.
-    Degenerate(String),
-    /// A hard error.
-    Fatal(String),
-}
-
-impl From<BuildError> for BuildFailure {
-    fn from(e: BuildError) -> BuildFailure {
-        match e {
-            BuildError::Degenerate(m) => BuildFailure::Degenerate(m),
-            BuildError::Fatal(m) => BuildFailure::Fatal(m),
-        }
-    }
-}
 
 /// Builds a primitive, with the warning rayshade gives about one it builds
 /// but changes.
-pub fn prim(spec: PrimSpec, flip: bool) -> Result<(Prim, Option<Warning>), BuildFailure> {
+pub fn prim(spec: PrimSpec, flip: bool) -> Result<(Prim, Option<Warning>), BuildError> {
     // Under -f rayshade reverses the vertex normals and never compares them
     // with the vertex order.
     let smooth = matches!(
@@ -130,19 +112,8 @@ fn image_texture(spec: ImageTextureSpec, cache: &mut ImageCache) -> Result<Image
     };
     let mut opts = ImageOptions::default();
     // Rayshade keeps the last `component` given.
-    if let Some(c) = spec.components.last() {
-        opts.component = Some(match c {
-            SurfComponent::Ambient => Component::Ambient,
-            SurfComponent::Diffuse => Component::Diffuse,
-            SurfComponent::Specular => Component::Specular,
-            SurfComponent::Body => Component::Body,
-            SurfComponent::Reflect => Component::Reflect,
-            SurfComponent::Transp => Component::Transp,
-            SurfComponent::Specpow => Component::Specpow,
-            SurfComponent::Bump => Component::Bump,
-            SurfComponent::Index => Component::Index,
-        });
-    }
+    // Rayshade keeps the last `component` given.
+    opts.component = spec.components.last().copied();
     if let Some((u, v)) = spec.tile {
         opts.tileu = u;
         opts.tilev = v;

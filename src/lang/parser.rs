@@ -14,7 +14,7 @@ use super::diag::{Diagnostic, Location};
 use super::keywords::Keyword as K;
 use super::lexer::{Lexer, Pos, SourceMap, Tok, Token};
 use super::rayshade3;
-use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, SurfComponent, TextureSpec};
+use super::spec::{ImageTextureSpec, MappingSpec, PrimSpec, TextureSpec};
 use super::warnings::{Warning, Warnings};
 use crate::geom::Prim;
 use crate::light::Light;
@@ -26,6 +26,7 @@ use crate::object::csg::{Csg, CsgOp};
 use crate::object::{Aggregate, MAX_MODEL_DEPTH, ObjKind, Object};
 use crate::scene::atmosphere::{Atmosphere, Effect};
 use crate::scene::{CameraSpec, FileSettings, FilterKind, Scene};
+use crate::texture::Component;
 use crate::texture::TextureInstance;
 
 /// Options of the command line that change how the scene is built.
@@ -1294,11 +1295,11 @@ impl<'a> Parser<'a> {
                 o.surf = surf;
                 Ok(Some(o))
             }
-            Err(build::BuildFailure::Degenerate(msg)) => {
+            Err(crate::geom::BuildError::Degenerate(msg)) => {
                 self.warn_at(pos, Warning::Ignored(msg));
                 Ok(None)
             }
-            Err(build::BuildFailure::Fatal(msg)) => Err(self.err_at(pos, msg)),
+            Err(crate::geom::BuildError::Fatal(msg)) => Err(self.err_at(pos, msg)),
         }
     }
 
@@ -1432,15 +1433,15 @@ impl<'a> Parser<'a> {
                 Tok::Kw(K::Component) => {
                     self.bump();
                     let c = match self.peek() {
-                        Tok::Kw(K::Ambient) => SurfComponent::Ambient,
-                        Tok::Kw(K::Diffuse) => SurfComponent::Diffuse,
-                        Tok::Kw(K::Body) => SurfComponent::Body,
-                        Tok::Kw(K::Specular) => SurfComponent::Specular,
-                        Tok::Kw(K::Reflect) => SurfComponent::Reflect,
-                        Tok::Kw(K::Transp) => SurfComponent::Transp,
-                        Tok::Kw(K::Specpow) => SurfComponent::Specpow,
-                        Tok::Kw(K::Bump) => SurfComponent::Bump,
-                        Tok::Kw(K::Index) => SurfComponent::Index,
+                        Tok::Kw(K::Ambient) => Component::Ambient,
+                        Tok::Kw(K::Diffuse) => Component::Diffuse,
+                        Tok::Kw(K::Body) => Component::Body,
+                        Tok::Kw(K::Specular) => Component::Specular,
+                        Tok::Kw(K::Reflect) => Component::Reflect,
+                        Tok::Kw(K::Transp) => Component::Transp,
+                        Tok::Kw(K::Specpow) => Component::Specpow,
+                        Tok::Kw(K::Bump) => Component::Bump,
+                        Tok::Kw(K::Index) => Component::Index,
                         _ => return Err(self.expected("a surface component name", "component")),
                     };
                     self.bump();

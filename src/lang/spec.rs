@@ -5,6 +5,7 @@
 
 use crate::math::{Vec2, Vec3};
 use crate::model::surface::Surface;
+use crate::texture::Component;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum PrimSpec {
@@ -76,24 +77,10 @@ pub enum MappingSpec {
     Planar(Option<(Vec3, Vec3, Vec3)>),
 }
 
-/// Surface components an image texture can drive.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SurfComponent {
-    Ambient,
-    Diffuse,
-    Specular,
-    Body,
-    Reflect,
-    Transp,
-    Specpow,
-    Bump,
-    Index,
-}
-
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct ImageTextureSpec {
     pub file: String,
-    pub components: Vec<SurfComponent>,
+    pub components: Vec<Component>,
     pub tile: Option<(f64, f64)>,
     pub textsurf: Option<Surface>,
     /// (hi, lo) as written after `range`.

@@ -395,14 +395,7 @@ impl Object {
         // untransformed aggregates, whose hierarchy starts with that test.
         let worth_it = self.xform.is_some()
             || match &self.kind {
-                ObjKind::Prim(p) => !matches!(
-                    p,
-                    Prim::Sphere(_)
-                        | Prim::Triangle(_)
-                        | Prim::Box(_)
-                        | Prim::Polygon(_)
-                        | Prim::Disc(_)
-                ),
+                ObjKind::Prim(p) => p.box_test_first(),
                 ObjKind::Aggregate(_) => false,
                 ObjKind::Csg(_) | ObjKind::Instance(_) => true,
             };
