@@ -134,7 +134,7 @@ fn image_texture(spec: ImageTextureSpec, cache: &mut ImageCache) -> Result<Image
 /// detail again) and would only make the render crawl.
 const MAX_OCTAVES: i32 = 100;
 
-fn check_octaves(octaves: i32) -> Result<(), String> {
+pub(super) fn check_octaves(octaves: i32) -> Result<(), String> {
     if octaves > MAX_OCTAVES {
         return Err(format!(
             "{octaves} octaves of noise are too many (at most {MAX_OCTAVES})"

@@ -1611,12 +1611,7 @@ impl<'a> Parser<'a> {
                     );
                     let opos = self.pos();
                     let octaves = self.iexpr(ctx)?;
-                    if octaves > 100 {
-                        return Err(self.err_at(
-                            opos,
-                            format!("{octaves} octaves of noise are too many (at most 100)"),
-                        ));
-                    }
+                    build::check_octaves(octaves).map_err(|m| self.err_at(opos, m))?;
                     Effect::Fogdeck {
                         alt,
                         offset,
