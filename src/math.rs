@@ -225,6 +225,12 @@ pub struct Ray {
 }
 
 impl Ray {
+    /// Whether origin and direction are finite numbers (no NaN, no
+    /// infinity).
+    #[inline]
+    pub fn is_finite(&self) -> bool {
+        self.pos.is_finite() && self.dir.is_finite()
+    }
     pub fn new(pos: Vec3, dir: Vec3, time: f64) -> Ray {
         Ray {
             pos,

@@ -294,7 +294,12 @@ impl Bvh {
         stats: &mut TraceStats,
         mut test: impl FnMut(usize, &mut f64, &mut TraceStats) -> bool,
     ) -> bool {
-        if self.nodes.is_empty() {
+        // A ray with a NaN or infinite part (from a triangle 1e200 across,
+        // `fov 1e308`...) meets nothing: every comparison with NaN fails,
+        // as in rayshade's tests. It must not come near the boxes, where
+        // NaN leaves intervals unchanged and so would "enter" the unused
+        // lanes too, whose child is the root: the walk would never end.
+        if self.nodes.is_empty() || !ray.is_finite() {
             return false;
         }
         let br = BoxRay::new(ray, inv);
@@ -312,11 +317,10 @@ impl Bvh {
             // popped first.
             let mut order = [0usize; WIDTH];
             let mut k = 0;
-            // Only the lanes in use: an unused lane's empty box is missed by
-            // any ordinary ray, but a ray with a NaN coordinate leaves every
-            // interval as it was and so "enters" it, and its child (0, the
-            // root) would be visited again and again.
-            for l in 0..n.lanes as usize {
+            // Unused lanes' empty boxes are missed by every finite ray (see
+            // the check at the top), so all four lanes can be tried: a
+            // constant count the compiler unrolls.
+            for l in 0..WIDTH {
                 if t[l] < f64::INFINITY {
                     let mut j = k;
                     while j > 0 && t[order[j - 1]] < t[l] {

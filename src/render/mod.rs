@@ -683,6 +683,10 @@ impl<'s> Renderer<'s> {
         let mut rng = Drand48::for_pixel(timing.frame as u32, x as u32, y as u32, 0);
         let draw = if s.jitter {
             rng.next_f64()
+        } else if sm.total == 1 {
+            // One slot: no draw decides anything (and finding rayshade's
+            // draw is a jump through its sequence, for every pixel).
+            0.0
         } else {
             unjittered_slot_draw(
                 (timing.frame - s.start_frame) as u64,
