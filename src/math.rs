@@ -229,7 +229,11 @@ impl Ray {
     /// infinity).
     #[inline]
     pub fn is_finite(&self) -> bool {
-        self.pos.is_finite() && self.dir.is_finite()
+        // x - x is 0 for a finite x and NaN for NaN or an infinity: one
+        // sum and one comparison, without a branch per component.
+        let (p, d) = (self.pos, self.dir);
+        let z = (p.x - p.x) + (p.y - p.y) + (p.z - p.z) + (d.x - d.x) + (d.y - d.y) + (d.z - d.z);
+        z == 0.0
     }
     pub fn new(pos: Vec3, dir: Vec3, time: f64) -> Ray {
         Ray {
