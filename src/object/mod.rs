@@ -426,7 +426,7 @@ impl Object {
     /// The ray and distance range carried into this object's space, or
     /// `None` when the ray misses the object's bounds (tested first where
     /// that pays) or the transformation collapses it.
-    #[inline]
+    #[inline(always)]
     fn local_ray(
         &self,
         ray: &Ray,
