@@ -228,6 +228,8 @@ impl Ray {
     /// Whether origin and direction are finite numbers (no NaN, no
     /// infinity).
     #[inline]
+    // `x - x` on purpose: see below.
+    #[allow(clippy::eq_op)]
     pub fn is_finite(&self) -> bool {
         // x - x is 0 for a finite x and NaN for NaN or an infinity: one
         // sum and one comparison, without a branch per component.

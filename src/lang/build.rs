@@ -110,10 +110,11 @@ fn image_texture(spec: ImageTextureSpec, cache: &mut ImageCache) -> Result<Image
             r
         }
     };
-    let mut opts = ImageOptions::default();
-    // Rayshade keeps the last `component` given.
-    // Rayshade keeps the last `component` given.
-    opts.component = spec.components.last().copied();
+    let mut opts = ImageOptions {
+        // Rayshade keeps the last `component` given.
+        component: spec.components.last().copied(),
+        ..Default::default()
+    };
     if let Some((u, v)) = spec.tile {
         opts.tileu = u;
         opts.tilev = v;
