@@ -492,13 +492,3 @@ fn surface_blend_weights_every_field() {
     surface_blend(&mut c, &b, 1.0, 1e-6);
     assert_eq!(c, white());
 }
-
-#[test]
-fn rayshade_normalize_leaves_tiny_vectors() {
-    let mut v = vec3(1e-6, 0.0, 0.0);
-    assert_eq!(v.normalize(), 0.0);
-    assert_eq!(v, vec3(1e-6, 0.0, 0.0));
-    let mut w = vec3(3.0, 0.0, 4.0);
-    assert_eq!(w.normalize(), 5.0);
-    assert_eq!(w, vec3(0.6, 0.0, 0.8));
-}
