@@ -132,11 +132,10 @@ pub(super) struct Engine {
     warnings: Vec<Diagnostic>,
     include_dirs: Vec<PathBuf>,
     once: HashSet<PathBuf>,
-    /// Every file included, each once (for `Preprocessed::includes`).
+    /// Every file included, each once, in the order first read (for
+    /// `Preprocessed::includes`).
     included: Vec<PathBuf>,
-    /// The same files, to find a file met again.
-    once_counted: HashSet<PathBuf>,
-    /// Each included file's text in the line table.
+    /// Where each included file's text is in the line table.
     source_ids: std::collections::HashMap<PathBuf, u32>,
     /// `#include` directives carried out so far.
     includes_done: u64,
@@ -163,7 +162,6 @@ impl Engine {
             include_dirs,
             once: HashSet::new(),
             included: Vec::new(),
-            once_counted: HashSet::new(),
             source_ids: std::collections::HashMap::new(),
             includes_done: 0,
             cancel: crate::cancel::Cancel::default(),
@@ -265,28 +263,22 @@ impl Engine {
         text: String,
         depth: u32,
     ) -> Result<(), Diagnostic> {
-        // A file included again adds nothing to the allowance: otherwise
-        // files that include the next one twice would raise it as fast as
-        // they fill it, and grow without end.
-        let first_time = match &path {
-            Some(p) if self.once_counted.insert(p.clone()) => {
-                self.included.push(p.clone());
-                true
-            }
-            Some(_) => false,
-            None => true,
-        };
-        if first_time {
+        // A file included again keeps the text it was first read with in
+        // the line table, and adds nothing to the output allowance:
+        // otherwise files that include the next one twice would raise it
+        // as fast as they fill it, and grow without end.
+        let known = path.as_ref().and_then(|p| self.source_ids.get(p)).copied();
+        if known.is_none() {
             self.out.limit = self.out.limit.saturating_add(text.len().saturating_mul(4));
         }
         let cleaned = clean(&text);
-        // Each file's text is kept once, however often it is included.
-        let src = match path.as_ref().and_then(|p| self.source_ids.get(p)) {
-            Some(&id) => id,
+        let src = match known {
+            Some(id) => id,
             None => {
                 let id = self.out.table.add_source(text);
                 if let Some(p) = &path {
                     self.source_ids.insert(p.clone(), id);
+                    self.included.push(p.clone());
                 }
                 id
             }
