@@ -688,15 +688,7 @@ impl<'a> Parser<'a> {
                 let x = self.iexpr(ctx)?;
                 let y = self.iexpr(ctx)?;
                 // Checked here too, so that the message names the line.
-                let probe = crate::render::settings::Overrides {
-                    resolution: Some((x, y)),
-                    ..Default::default()
-                };
-                if let Err(e) =
-                    crate::render::settings::RenderSettings::resolve(&Default::default(), &probe)
-                {
-                    return Err(self.err_at(pos, e));
-                }
+                crate::render::settings::check_resolution(x, y).map_err(|e| self.err_at(pos, e))?;
                 self.settings.resolution = Some((x, y));
             }
             K::Window => {

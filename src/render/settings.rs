@@ -92,6 +92,25 @@ pub const MAX_FRAMES: i32 = 1_000_000;
 /// (the render threads get enough for this many).
 pub const MAX_DEPTH: i32 = 1000;
 
+/// Whether a picture of `xres` x `yres` can be rendered at all: both sides
+/// at least 1, and at most MAX_PIXELS pixels.
+pub fn check_resolution(xres: i32, yres: i32) -> Result<(), String> {
+    if xres < 1 || yres < 1 {
+        return Err(format!(
+            "invalid resolution {xres} x {yres} (both must be at least 1)"
+        ));
+    }
+    let pixels = xres as i64 * yres as i64;
+    if pixels > MAX_PIXELS {
+        return Err(format!(
+            "resolution {xres} x {yres} needs {} of memory ({PEAK_BYTES_PER_PIXEL} bytes a pixel); \
+             at most {MAX_PIXELS} pixels are supported",
+            human_bytes(pixels as f64 * PEAK_BYTES_PER_PIXEL as f64)
+        ));
+    }
+    Ok(())
+}
+
 fn odd(n: u32) -> bool {
     n % 2 == 1
 }
@@ -99,19 +118,7 @@ fn odd(n: u32) -> bool {
 impl RenderSettings {
     pub fn resolve(file: &FileSettings, cli: &Overrides) -> Result<RenderSettings, String> {
         let (xres, yres) = cli.resolution.or(file.resolution).unwrap_or((512, 512));
-        if xres < 1 || yres < 1 {
-            return Err(format!(
-                "invalid resolution {xres} x {yres} (both must be at least 1)"
-            ));
-        }
-        let pixels = xres as i64 * yres as i64;
-        if pixels > MAX_PIXELS {
-            return Err(format!(
-                "resolution {xres} x {yres} needs {} of memory ({PEAK_BYTES_PER_PIXEL} bytes a pixel); \
-                 at most {MAX_PIXELS} pixels are supported",
-                human_bytes(pixels as f64 * PEAK_BYTES_PER_PIXEL as f64)
-            ));
-        }
+        check_resolution(xres, yres)?;
         let samples = if cli.preview { Some(1) } else { cli.samples }
             .or(file.samples)
             .unwrap_or(3)
