@@ -124,37 +124,41 @@ fn available_memory() -> Option<u64> {
 /// picture's name, never over it (`out.png` -> `out.partial.png`), so an
 /// interrupted run leaves a complete picture from an earlier run alone.
 pub fn partial_path(frame_file: &Path) -> PathBuf {
-    let stem = frame_file
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name = match frame_file.extension() {
-        Some(ext) => format!("{stem}.partial.{}", ext.to_string_lossy()),
-        None => format!("{stem}.partial"),
-    };
-    frame_file.with_file_name(name)
+    crate::image::with_tag(frame_file, "partial")
 }
 
-/// Refuses to write `output` when it is one of `inputs` (the scene, an
-/// included file, a colormap, an image, a height field): the same file,
+/// Refuses to write any of `outputs` that is one of `inputs` (the scene,
+/// an included file, a colormap, an image, a height field): the same file,
 /// whatever the names (compared by device and inode, so links and `./`
 /// are seen through). An output that does not exist yet is no input.
-pub fn check_not_an_input(output: &Path, inputs: &[PathBuf]) -> Result<(), String> {
-    let Some(out) = file_id(output) else {
-        return Ok(());
-    };
-    match inputs.iter().find(|i| file_id(i) == Some(out)) {
-        Some(input) if input.as_path() == output => Err(format!(
-            "refusing to write {}: it is an input of the scene",
-            output.display()
-        )),
-        Some(input) => Err(format!(
-            "refusing to write {}: it is the input {}",
-            output.display(),
-            input.display()
-        )),
-        None => Ok(()),
+pub fn check_not_inputs(outputs: &[PathBuf], inputs: &[PathBuf]) -> Result<(), String> {
+    // Each input is looked up once, however many frames are checked.
+    let ids: Vec<_> = inputs
+        .iter()
+        .filter_map(|i| Some((file_id(i)?, i)))
+        .collect();
+    for output in outputs {
+        let Some(out) = file_id(output) else {
+            continue;
+        };
+        match ids.iter().find(|(id, _)| *id == out) {
+            Some((_, input)) if input.as_path() == output.as_path() => {
+                return Err(format!(
+                    "refusing to write {}: it is an input of the scene",
+                    output.display()
+                ));
+            }
+            Some((_, input)) => {
+                return Err(format!(
+                    "refusing to write {}: it is the input {}",
+                    output.display(),
+                    input.display()
+                ));
+            }
+            None => {}
+        }
     }
+    Ok(())
 }
 
 /// Which file `path` is: (device, inode) where the system has them.
@@ -254,14 +258,18 @@ mod tests {
         let _ = std::fs::remove_file(&link);
         std::fs::hard_link(&map, &link).unwrap();
         let inputs = [scene.clone(), map.clone()];
-        assert!(check_not_an_input(&scene, &inputs).is_err());
+        let check = |o: &Path| check_not_inputs(&[o.to_path_buf()], &inputs);
+        assert!(check(&scene).is_err());
         // Another name for the same file (a hard link, a ./ path).
-        let e = check_not_an_input(&link, &inputs).unwrap_err();
+        let e = check(&link).unwrap_err();
         assert!(e.contains("m.map"), "{e}");
-        assert!(check_not_an_input(&dir.join(".").join("s.ray"), &inputs).is_err());
+        assert!(check(&dir.join(".").join("s.ray")).is_err());
         // A new file, or another existing one, is fine.
-        assert!(check_not_an_input(&dir.join("new.png"), &inputs).is_ok());
-        assert!(check_not_an_input(&dir, &inputs).is_ok());
+        assert!(check(&dir.join("new.png")).is_ok());
+        assert!(check(&dir).is_ok());
+        // Among several outputs, the one that is an input is found.
+        let e = check_not_inputs(&[dir.join("new.png"), map.clone()], &inputs).unwrap_err();
+        assert!(e.contains("m.map"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 

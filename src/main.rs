@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayshade::image::{Format, FrameSink, WriteOptions};
-use rayshade::job::{Output, check_not_an_input, choose_output, partial_path};
+use rayshade::job::{Output, check_not_inputs, choose_output, partial_path};
 use rayshade::lang::parser::ParseOptions;
 use rayshade::render::{Checkpoint, RenderStats, checkpoint};
 use rayshade::{
@@ -220,9 +220,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
             }
         }
     }
-    for o in &outputs {
-        check_not_an_input(o, &inputs).map_err(Failure::usage)?;
-    }
+    check_not_inputs(&outputs, &inputs).map_err(Failure::usage)?;
     let report_file = match report_name {
         Some(f) => Some(
             // A report that cannot be made is a mistake in what was asked,

@@ -210,12 +210,17 @@ pub fn frame_path(path: &Path, frame: usize, nframes: usize) -> PathBuf {
         .to_string()
         .len()
         .max(4);
-    let number = format!("{frame:0digits$}");
+    with_tag(path, &format!("{frame:0digits$}"))
+}
+
+/// `path` with `tag` put before its extension: `out.png` and `7` give
+/// `out.7.png`, a name without an extension gets `.tag` at its end.
+pub fn with_tag(path: &Path, tag: &str) -> PathBuf {
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
     let name = match (stem, path.extension()) {
-        (Some(stem), Some(ext)) => format!("{stem}.{number}.{}", ext.to_string_lossy()),
-        (Some(stem), None) => format!("{stem}.{number}"),
-        (None, _) => number,
+        (Some(stem), Some(ext)) => format!("{stem}.{tag}.{}", ext.to_string_lossy()),
+        (Some(stem), None) => format!("{stem}.{tag}"),
+        (None, _) => tag.to_string(),
     };
     path.with_file_name(name)
 }
