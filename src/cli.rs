@@ -561,6 +561,8 @@ struct PassTally {
     pass: Option<u32>,
     /// Eye rays of the passes before the current one.
     before: u64,
+    /// The frame part of the bar's message ("frame 3 (2/10)").
+    frame: String,
 }
 
 struct LineReport {
@@ -639,21 +641,25 @@ impl Progress {
     }
 
     pub fn start_frame(&self, frame: i32) {
-        if let Ok(mut t) = self.passes.lock() {
-            *t = PassTally::default();
-        }
+        let label = if self.frames > 1 {
+            format!(
+                "frame {frame} ({}/{})",
+                frame - self.first_frame + 1,
+                self.frames
+            )
+        } else {
+            format!("frame {frame}")
+        };
         if let Some(b) = &self.bar {
             b.reset();
             b.set_length(0);
-            if self.frames > 1 {
-                b.set_message(format!(
-                    "frame {frame} ({}/{})",
-                    frame - self.first_frame + 1,
-                    self.frames
-                ));
-            } else {
-                b.set_message(format!("frame {frame}"));
-            }
+            b.set_message(label.clone());
+        }
+        if let Ok(mut t) = self.passes.lock() {
+            *t = PassTally {
+                frame: label,
+                ..Default::default()
+            };
         }
         if let Some(l) = &self.lines
             && let Ok(mut l) = l.lock()
@@ -676,12 +682,7 @@ impl Progress {
                 t.pass = Some(p.pass);
                 b.set_length(t.before + rays(p.total));
                 if p.pass > 0 {
-                    b.set_message(format!(
-                        "{} pass {}: {} pixels",
-                        self.frame_label(b),
-                        p.pass,
-                        p.total
-                    ));
+                    b.set_message(format!("{} pass {}: {} pixels", t.frame, p.pass, p.total));
                 }
             }
             b.set_position(t.before + rays(p.done));
@@ -699,12 +700,6 @@ impl Progress {
                 );
             }
         }
-    }
-
-    /// The frame part of the bar's message ("frame 3 (2/10)").
-    fn frame_label(&self, b: &ProgressBar) -> String {
-        let m = b.message();
-        m.split(" pass ").next().unwrap_or(&m).to_string()
     }
 
     pub fn finish_frame(&self) {
