@@ -402,13 +402,17 @@ fn save_interrupted(
     fingerprint: u64,
     opts: &cli::Options,
 ) -> Failure {
+    let refined = |n: u32| match n {
+        1 => "1 refinement pass".to_string(),
+        n => format!("{n} refinement passes"),
+    };
     let done = match (ck.round, ck.todo.len()) {
         (0, _) => format!("{:.0}% of the first pass", 100.0 * ck.progress()),
         (1, 0) => "the first pass".to_string(),
-        (r, 0) => format!("the first pass and {} refinement passes", r - 1),
+        (r, 0) => format!("the first pass and {}", refined(r - 1)),
         (r, n) => format!(
-            "the first pass and {} refinement passes (pass {r} has {n} pixels left)",
-            r - 1
+            "the first pass and {} (pass {r} has {n} pixels left)",
+            refined(r - 1)
         ),
     };
     let Some(out) = out.filter(|_| resumable) else {
