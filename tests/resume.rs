@@ -227,9 +227,15 @@ fn interrupts_within_a_refinement_pass_keep_its_progress() {
         match pool.install(|| renderer.render_frame_resumable(0, &progress, &cancel, resume.take()))
         {
             Ok((frame, _)) => break frame,
-            Err(ck) => {
-                assert_eq!(ck.round, 1, "stopped in the first refinement pass");
+            Err(ck) if ck.round == 1 => {
                 left.push(ck.todo.len());
+                resume = Some(*ck);
+            }
+            // A cancel that lands while the first refinement's last pixels
+            // are being finished stops the frame as the next pass starts
+            // (the flag stays set); the next run has nothing to cancel.
+            Err(ck) => {
+                assert_eq!(ck.round, 2, "stopped right after the first refinement");
                 resume = Some(*ck);
             }
         }
