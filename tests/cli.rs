@@ -93,7 +93,7 @@ fn syntax_error_names_file_line_column_and_expectation() {
     check_bad(
         "syntax.ray",
         &[
-            "syntax.ray:2:8: error: expected a number after `sphere`, found the keyword `eyep`",
+            "syntax.ray:2:8: error: expected a number (the radius) after `sphere`, found the keyword `eyep`",
             "^^^^",
         ],
     );

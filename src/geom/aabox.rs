@@ -1,13 +1,24 @@
 //! Axis-aligned box given by two opposite corners (rayshade's `box`).
 
 use super::util::{bounds_intersect, equal, out_of_bounds};
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, Ray, Vec3, vec3};
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Aabox {
     pub bounds: Bounds,
 }
+
+/// `box [SURFACE] CORNER1 CORNER2`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "box",
+    params: &[
+        Param::Vector("a corner"),
+        Param::Vector("the opposite corner"),
+    ],
+    build: |a, _| Aabox::new(a.vector(), a.vector()).map(Prim::Box),
+};
 
 impl Aabox {
     pub fn new(v1: Vec3, v2: Vec3) -> Result<Aabox, BuildError> {

@@ -9,8 +9,9 @@
 
 use super::roots::solve_quartic;
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec3, vec3};
+use crate::model::syntax::Param;
 use std::cell::RefCell;
 
 /// One metaball as written in the scene.
@@ -53,6 +54,39 @@ thread_local! {
     // state is shared between threads (rayshade keeps it in the object).
     static CROSSINGS: RefCell<Vec<Crossing>> = const { RefCell::new(Vec::new()) };
 }
+
+/// Every ray that reaches a blob sums all its balls: past this many, a
+/// render would take days.
+const MAX_BALLS: usize = 100_000;
+
+/// `blob [SURFACE] THRESHOLD (STRENGTH RADIUS CENTER)...`, the balls in
+/// scene-file order.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "blob",
+    params: &[
+        Param::Number("the threshold"),
+        Param::Repeat {
+            group: &[
+                Param::Number("a ball's strength"),
+                Param::Number("a ball's radius"),
+                Param::Vector("a ball's center"),
+            ],
+            max: MAX_BALLS,
+            what: "balls",
+        },
+    ],
+    build: |a, _| {
+        let threshold = a.number();
+        let balls: Vec<MetaBall> = (0..a.count())
+            .map(|_| MetaBall {
+                strength: a.number(),
+                radius: a.number(),
+                center: a.vector(),
+            })
+            .collect();
+        Blob::new(threshold, &balls).map(Prim::Blob)
+    },
+};
 
 impl Blob {
     /// `balls` in scene-file order. Rayshade's parser builds its list by

@@ -6,9 +6,11 @@
 //! rayshade's parser does, rather than `Cone::new`, which refuses them.
 
 use super::canon::Canon;
+use super::cylinder::Cylinder;
 use super::util::{enter_by_normal, equal};
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
+use crate::model::syntax::Param;
 use std::f64::consts::TAU;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -17,6 +19,27 @@ pub struct Cone {
     /// Canonical z where the cone starts (ratio of the radii).
     start: f64,
 }
+
+/// `cone [SURFACE] BASE_RADIUS BASE APEX_RADIUS APEX`. Like rayshade's
+/// parser, radii equal within EPSILON make a cylinder of the base radius.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "cone",
+    params: &[
+        Param::Number("the base radius"),
+        Param::Vector("the base"),
+        Param::Number("the apex radius"),
+        Param::Vector("the apex"),
+    ],
+    build: |a, _| {
+        let (base_radius, base, apex_radius, apex) =
+            (a.number(), a.vector(), a.number(), a.vector());
+        if equal(base_radius, apex_radius) {
+            Cylinder::new(base_radius, base, apex).map(Prim::Cylinder)
+        } else {
+            Cone::new(base_radius, base, apex_radius, apex).map(|c| Prim::Cone(Box::new(c)))
+        }
+    },
+};
 
 impl Cone {
     pub fn new(

@@ -5,14 +5,26 @@
 
 use super::canon::Canon;
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
+use crate::model::syntax::Param;
 use std::f64::consts::TAU;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cylinder {
     canon: Canon,
 }
+
+/// `cylinder [SURFACE] RADIUS BASE APEX`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "cylinder",
+    params: &[
+        Param::Number("the radius"),
+        Param::Vector("the base"),
+        Param::Vector("the apex"),
+    ],
+    build: |a, _| Cylinder::new(a.number(), a.vector(), a.vector()).map(Prim::Cylinder),
+};
 
 impl Cylinder {
     pub fn new(radius: f64, base: Vec3, apex: Vec3) -> Result<Cylinder, BuildError> {

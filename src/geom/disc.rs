@@ -1,8 +1,9 @@
 //! Disc: radius, centre and normal.
 
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
+use crate::model::syntax::Param;
 use std::f64::consts::TAU;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -14,6 +15,17 @@ pub struct Disc {
     rsq: f64,
     d: f64,
 }
+
+/// `disc [SURFACE] RADIUS CENTER NORMAL`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "disc",
+    params: &[
+        Param::Number("the radius"),
+        Param::Vector("the center"),
+        Param::Vector("the normal"),
+    ],
+    build: |a, _| Disc::new(a.number(), a.vector(), a.vector()).map(Prim::Disc),
+};
 
 impl Disc {
     pub fn new(radius: f64, pos: Vec3, norm: Vec3) -> Result<Disc, BuildError> {

@@ -16,8 +16,9 @@
 //! primitive-space ray, as rayshade's shading computes it.
 
 use super::util::{bounds_intersect, enter_by_normal, equal, out_of_bounds};
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
+use crate::model::syntax::Param;
 use std::io::Read;
 use std::path::Path;
 use std::sync::Arc;
@@ -96,6 +97,14 @@ impl PartialEq for HeightField {
         Arc::ptr_eq(&self.grid, &o.grid)
     }
 }
+
+/// `heightfield [SURFACE] FILE`. The file is read now (relative names
+/// resolve against the current directory, as rayshade's `fopen` does).
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "heightfield",
+    params: &[Param::File("the height field file")],
+    build: |a, _| HeightField::from_file(Path::new(&a.file())).map(Prim::HeightField),
+};
 
 impl HeightField {
     /// Reads a height field file. Any problem is `BuildError::Fatal` naming

@@ -44,7 +44,7 @@ pub mod triangle;
 mod util;
 
 use crate::math::{Bounds, Ray, Vec2, Vec3, vec3};
-use std::path::Path;
+use crate::model::syntax::{Args, Param};
 
 pub use aabox::Aabox;
 pub use blob::{Blob, MetaBall};
@@ -107,186 +107,186 @@ pub enum BuildError {
     Fatal(String),
 }
 
-/// Dispatches each method to the primitive's own type, by `match`.
-macro_rules! each {
-    ($self:expr, $p:ident => $e:expr) => {
-        match $self {
-            Prim::Sphere($p) => $e,
-            Prim::Box($p) => $e,
-            Prim::Plane($p) => $e,
-            Prim::Disc($p) => $e,
-            Prim::Cylinder($p) => $e,
-            Prim::Cone($p) => $e,
-            Prim::Torus($p) => $e,
-            Prim::Blob($p) => $e,
-            Prim::Triangle($p) => $e,
-            Prim::Polygon($p) => $e,
-            Prim::HeightField($p) => $e,
+/// What a keyword's description builds with: rayshade's `-f` option.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BuildOptions {
+    /// Flip triangle and polygon normals.
+    pub flip: bool,
+}
+
+/// A keyword that makes a primitive, described once: the parser reads
+/// `params` after `keyword` (and an optional surface) and hands their
+/// values to `build`.
+pub struct Syntax {
+    pub keyword: &'static str,
+    pub params: &'static [Param],
+    pub build: fn(&mut Args, BuildOptions) -> Result<Prim, BuildError>,
+}
+
+/// The table of primitive types. Each row gives the variant and its type,
+/// rayshade's name for it, whether it bounds a volume (CSG warns when an
+/// operand does not), whether it has a bounding box (only planes have
+/// none), whether a ray is tested against that box before `intersect`
+/// (rayshade's `checkbounds`), and the descriptions of the keywords that
+/// make it. Everything `Prim` knows about a type follows from its row, and
+/// its methods dispatch by `match`, so the inner loop has no virtual calls.
+///
+/// On `box_test_first`: not for the primitives whose own test costs no
+/// more than the box's (sphere, box, disc, triangle, polygon; a plane has
+/// no box): their hits are the same either way. The others' results
+/// (which spurious roots of a quartic survive, for instance) assume the
+/// box test was made, as rayshade makes it.
+macro_rules! primitives {
+    ($(
+        $(#[$doc:meta])*
+        $variant:ident($ty:ty) {
+            name: $name:literal,
+            closed: $closed:literal,
+            bounded: $bounded:literal,
+            box_test_first: $box_first:literal,
+            syntax: [$($syntax:expr),+ $(,)?] $(,)?
+        }
+    )*) => {
+        #[derive(Clone, Debug)]
+        pub enum Prim {
+            $($(#[$doc])* $variant($ty),)*
+        }
+
+        /// Every keyword that makes a primitive.
+        pub const SYNTAX: &[&Syntax] = &[$($(&$syntax,)+)*];
+
+        impl Prim {
+            /// Rayshade's name for the primitive type.
+            pub fn name(&self) -> &'static str {
+                match self { $(Prim::$variant(_) => $name,)* }
+            }
+
+            /// Whether the primitive bounds a volume (CSG warns otherwise).
+            pub fn is_closed(&self) -> bool {
+                match self { $(Prim::$variant(_) => $closed,)* }
+            }
+
+            /// Only planes have no bounding box.
+            pub fn is_unbounded(&self) -> bool {
+                match self { $(Prim::$variant(_) => !$bounded,)* }
+            }
+
+            /// Whether a ray should be tested against `bounds()` before
+            /// `intersect` (see the table).
+            pub fn box_test_first(&self) -> bool {
+                match self { $(Prim::$variant(_) => $box_first,)* }
+            }
+
+            #[inline]
+            pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+                match self { $(Prim::$variant(p) => p.intersect(ray, mindist, maxdist),)* }
+            }
+
+            /// `pos` should be `ray.at(t)` of the ray and distance `intersect`
+            /// returned: triangles and height fields find their hit again from it.
+            pub fn normal(&self, pos: Vec3) -> Normal {
+                match self { $(Prim::$variant(p) => p.normal(pos),)* }
+            }
+
+            pub fn uv(&self, pos: Vec3, norm: Vec3) -> UvInfo {
+                match self { $(Prim::$variant(p) => p.uv(pos, norm),)* }
+            }
+
+            /// Planes return `Bounds::EMPTY`: test `is_unbounded` first.
+            pub fn bounds(&self) -> Bounds {
+                match self { $(Prim::$variant(p) => p.bounds(),)* }
+            }
+
+            pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
+                match self { $(Prim::$variant(p) => p.enter(ray, mindist, hitdist),)* }
+            }
         }
     };
 }
 
-#[derive(Clone, Debug)]
-pub enum Prim {
-    Sphere(Sphere),
-    Box(Aabox),
-    Plane(Plane),
-    Disc(Disc),
-    Cylinder(Cylinder),
+primitives! {
+    Sphere(Sphere) {
+        name: "sphere", closed: true, bounded: true, box_test_first: false,
+        syntax: [sphere::SYNTAX],
+    }
+    Box(Aabox) {
+        name: "box", closed: true, bounded: true, box_test_first: false,
+        syntax: [aabox::SYNTAX],
+    }
+    Plane(Plane) {
+        name: "plane", closed: false, bounded: false, box_test_first: false,
+        syntax: [plane::SYNTAX],
+    }
+    Disc(Disc) {
+        name: "disc", closed: false, bounded: true, box_test_first: false,
+        syntax: [disc::SYNTAX],
+    }
+    Cylinder(Cylinder) {
+        name: "cylinder", closed: false, bounded: true, box_test_first: true,
+        syntax: [cylinder::SYNTAX],
+    }
     /// Boxed, as the torus: the two largest primitives would otherwise set
     /// the size of every primitive of a million-triangle mesh.
-    Cone(Box<Cone>),
-    Torus(Box<Torus>),
-    Blob(Blob),
-    Triangle(Triangle),
-    Polygon(Polygon),
-    HeightField(HeightField),
-}
-
-/// Constructors taking the values in the order the scene language writes
-/// them. `flip` is rayshade's `-f` option (flip triangle/polygon normals).
-impl Prim {
-    pub fn sphere(radius: f64, center: Vec3) -> Result<Prim, BuildError> {
-        Sphere::new(radius, center).map(Prim::Sphere)
+    Cone(Box<Cone>) {
+        name: "cone", closed: false, bounded: true, box_test_first: true,
+        syntax: [cone::SYNTAX],
     }
-    pub fn aabox(corner1: Vec3, corner2: Vec3) -> Result<Prim, BuildError> {
-        Aabox::new(corner1, corner2).map(Prim::Box)
+    Torus(Box<Torus>) {
+        name: "torus", closed: true, bounded: true, box_test_first: true,
+        syntax: [torus::SYNTAX],
     }
-    pub fn plane(pos: Vec3, norm: Vec3) -> Result<Prim, BuildError> {
-        Plane::new(pos, norm).map(Prim::Plane)
+    Blob(Blob) {
+        name: "blob", closed: true, bounded: true, box_test_first: true,
+        syntax: [blob::SYNTAX],
     }
-    pub fn disc(radius: f64, pos: Vec3, norm: Vec3) -> Result<Prim, BuildError> {
-        Disc::new(radius, pos, norm).map(Prim::Disc)
+    Triangle(Triangle) {
+        name: "triangle", closed: false, bounded: true, box_test_first: false,
+        syntax: [triangle::SYNTAX, triangle::UV_SYNTAX],
     }
-    pub fn cylinder(radius: f64, base: Vec3, apex: Vec3) -> Result<Prim, BuildError> {
-        Cylinder::new(radius, base, apex).map(Prim::Cylinder)
+    Polygon(Polygon) {
+        name: "polygon", closed: false, bounded: true, box_test_first: false,
+        syntax: [poly::SYNTAX],
     }
-    /// Like rayshade's parser: radii equal within EPSILON make a cylinder
-    /// of the base radius.
-    pub fn cone(
-        base_radius: f64,
-        base: Vec3,
-        apex_radius: f64,
-        apex: Vec3,
-    ) -> Result<Prim, BuildError> {
-        if util::equal(base_radius, apex_radius) {
-            Prim::cylinder(base_radius, base, apex)
-        } else {
-            Cone::new(base_radius, base, apex_radius, apex).map(|c| Prim::Cone(Box::new(c)))
-        }
-    }
-    pub fn torus(swept: f64, tube: f64, pos: Vec3, norm: Vec3) -> Result<Prim, BuildError> {
-        Torus::new(swept, tube, pos, norm).map(|t| Prim::Torus(Box::new(t)))
-    }
-    /// Balls in scene-file order.
-    pub fn blob(threshold: f64, balls: &[MetaBall]) -> Result<Prim, BuildError> {
-        Blob::new(threshold, balls).map(Prim::Blob)
-    }
-    pub fn triangle(p: [Vec3; 3], flip: bool) -> Result<Prim, BuildError> {
-        Triangle::flat(p[0], p[1], p[2], flip).map(Prim::Triangle)
-    }
-    /// `triangle p1 n1 p2 n2 p3 n3`: points and normals given apart.
-    pub fn phong_triangle(p: [Vec3; 3], n: [Vec3; 3], flip: bool) -> Result<Prim, BuildError> {
-        Triangle::phong(p, n, flip).map(Prim::Triangle)
-    }
-    /// `triangleuv p1 n1 uv1 p2 n2 uv2 p3 n3 uv3`.
-    pub fn triangle_uv(
-        p: [Vec3; 3],
-        n: [Vec3; 3],
-        uv: [Vec2; 3],
-        flip: bool,
-    ) -> Result<Prim, BuildError> {
-        Triangle::phong_uv(p, n, uv, flip).map(Prim::Triangle)
-    }
-    pub fn polygon(points: &[Vec3], flip: bool) -> Result<Prim, BuildError> {
-        Polygon::new(points, flip).map(Prim::Polygon)
-    }
-    /// Reads the file now (relative names resolve against the current
-    /// directory, as rayshade's `fopen` does).
-    pub fn height_field(path: &Path) -> Result<Prim, BuildError> {
-        HeightField::from_file(path).map(Prim::HeightField)
+    // sic: rayshade's spelling
+    HeightField(HeightField) {
+        name: "heighfield", closed: false, bounded: true, box_test_first: true,
+        syntax: [hf::SYNTAX],
     }
 }
 
 impl Prim {
-    /// Rayshade's name for the primitive type.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Prim::Sphere(_) => "sphere",
-            Prim::Box(_) => "box",
-            Prim::Plane(_) => "plane",
-            Prim::Disc(_) => "disc",
-            Prim::Cylinder(_) => "cylinder",
-            Prim::Cone(_) => "cone",
-            Prim::Torus(_) => "torus",
-            Prim::Blob(_) => "blob",
-            Prim::Triangle(_) => "triangle",
-            Prim::Polygon(_) => "polygon",
-            // sic: rayshade's spelling
-            Prim::HeightField(_) => "heighfield",
-        }
+    /// Rayshade's advisory "Inconsistent triangle normals": a Phong
+    /// triangle whose vertex normals made it turn around.
+    pub fn normals_against_order(&self) -> bool {
+        matches!(self, Prim::Triangle(t) if t.turned_by_normals())
     }
+}
 
-    #[inline]
-    pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-        each!(self, p => p.intersect(ray, mindist, maxdist))
+/// Builds a primitive from its keyword and the values its parameters take,
+/// as the parser would (for tests).
+#[cfg(test)]
+pub(crate) fn build(
+    keyword: &str,
+    values: Vec<crate::model::syntax::Value>,
+) -> Result<Prim, BuildError> {
+    let syntax = SYNTAX
+        .iter()
+        .find(|s| s.keyword == keyword)
+        .expect("a primitive keyword");
+    let mut args = Args::default();
+    for v in values {
+        args.push(v);
     }
-
-    /// `pos` should be `ray.at(t)` of the ray and distance `intersect`
-    /// returned: triangles and height fields find their hit again from it.
-    pub fn normal(&self, pos: Vec3) -> Normal {
-        each!(self, p => p.normal(pos))
-    }
-
-    pub fn uv(&self, pos: Vec3, norm: Vec3) -> UvInfo {
-        each!(self, p => p.uv(pos, norm))
-    }
-
-    /// Planes return `Bounds::EMPTY`: test `is_unbounded` first.
-    pub fn bounds(&self) -> Bounds {
-        each!(self, p => p.bounds())
-    }
-
-    pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
-        each!(self, p => p.enter(ray, mindist, hitdist))
-    }
-
-    /// Whether the primitive bounds a volume (CSG warns otherwise).
-    pub fn is_closed(&self) -> bool {
-        matches!(
-            self,
-            Prim::Sphere(_) | Prim::Box(_) | Prim::Torus(_) | Prim::Blob(_)
-        )
-    }
-
-    /// Only planes have no bounding box.
-    pub fn is_unbounded(&self) -> bool {
-        matches!(self, Prim::Plane(_))
-    }
-
-    /// Whether a ray should be tested against `bounds()` before
-    /// `intersect` (rayshade's `checkbounds`). Not for the primitives whose
-    /// own test costs no more than the box's (sphere, box, disc, triangle,
-    /// polygon; a plane has no box): their hits are the same either way.
-    /// The others' results (which spurious roots of a quartic survive, for
-    /// instance) assume the box test was made, as rayshade makes it.
-    pub fn box_test_first(&self) -> bool {
-        !matches!(
-            self,
-            Prim::Sphere(_)
-                | Prim::Triangle(_)
-                | Prim::Box(_)
-                | Prim::Polygon(_)
-                | Prim::Disc(_)
-                | Prim::Plane(_)
-        )
-    }
+    let prim = (syntax.build)(&mut args, BuildOptions::default());
+    assert!(args.all_taken(), "{keyword} left values untaken");
+    prim
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::math::EPSILON;
+    use crate::model::syntax::Value::{Count, Number as N, Vector as V};
 
     #[test]
     fn prim_is_send_sync() {
@@ -295,34 +295,55 @@ mod tests {
     }
 
     #[test]
+    fn keywords_are_described_once() {
+        let mut seen = std::collections::HashSet::new();
+        for s in SYNTAX {
+            assert!(seen.insert(s.keyword), "{} is described twice", s.keyword);
+        }
+        assert_eq!(seen.len(), 12);
+    }
+
+    #[test]
     fn cone_with_equal_radii_is_a_cylinder() {
-        let p = Prim::cone(1.0, Vec3::ZERO, 1.000001, vec3(0.0, 0.0, 2.0)).unwrap();
+        let cone = |apex_radius| {
+            build(
+                "cone",
+                vec![
+                    N(1.0),
+                    V(Vec3::ZERO),
+                    N(apex_radius),
+                    V(vec3(0.0, 0.0, 2.0)),
+                ],
+            )
+            .unwrap()
+        };
+        let p = cone(1.000001);
         assert_eq!(p.name(), "cylinder");
         let r = Ray::new(vec3(-5.0, 0.0, 1.0), vec3(1.0, 0.0, 0.0), 0.0);
         let t = p.intersect(&r, EPSILON, 100.0).unwrap();
         assert!((t - 4.0).abs() < 1e-12);
-        assert_eq!(
-            Prim::cone(1.0, Vec3::ZERO, 2.0, vec3(0.0, 0.0, 2.0))
-                .unwrap()
-                .name(),
-            "cone"
-        );
+        assert_eq!(cone(2.0).name(), "cone");
     }
 
     #[test]
     fn dispatch_and_flags() {
-        let plane = Prim::plane(Vec3::ZERO, vec3(0.0, 0.0, 1.0)).unwrap();
+        let plane = build("plane", vec![V(Vec3::ZERO), V(vec3(0.0, 0.0, 1.0))]).unwrap();
         assert!(plane.is_unbounded() && !plane.is_closed() && !plane.box_test_first());
         assert!(plane.bounds().is_empty());
-        let b = Prim::aabox(Vec3::ZERO, vec3(1.0, 1.0, 1.0)).unwrap();
+        let b = build("box", vec![V(Vec3::ZERO), V(vec3(1.0, 1.0, 1.0))]).unwrap();
         assert!(b.is_closed() && !b.is_unbounded() && !b.box_test_first());
-        let t = Prim::triangle(
-            [Vec3::ZERO, vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)],
-            false,
+        let corners = [Vec3::ZERO, vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)];
+        let t = build(
+            "triangle",
+            vec![V(corners[0]), V(corners[1]), V(corners[2]), Count(0)],
         )
         .unwrap();
-        assert!(!t.is_closed() && !t.box_test_first());
-        let torus = Prim::torus(1.0, 0.25, Vec3::ZERO, vec3(0.0, 0.0, 1.0)).unwrap();
+        assert!(!t.is_closed() && !t.box_test_first() && !t.normals_against_order());
+        let torus = build(
+            "torus",
+            vec![N(1.0), N(0.25), V(Vec3::ZERO), V(vec3(0.0, 0.0, 1.0))],
+        )
+        .unwrap();
         assert!(torus.is_closed() && torus.box_test_first());
         let r = Ray::new(vec3(0.2, 0.2, 1.0), vec3(0.0, 0.0, -1.0), 0.0);
         assert_eq!(t.intersect(&r, EPSILON, 10.0), Some(1.0));
@@ -330,5 +351,25 @@ mod tests {
         assert!(t.enter(&r, EPSILON, 1.0));
         // Prims without an inverse mapping give rayshade's default.
         assert_eq!(b.uv(Vec3::ZERO, Vec3::ZERO), UvInfo::default());
+    }
+
+    #[test]
+    fn phong_triangles_against_their_vertex_order_are_noted() {
+        let down = V(vec3(0.0, 0.0, -1.0));
+        let p = [Vec3::ZERO, vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)];
+        let t = build(
+            "triangle",
+            vec![
+                V(p[0]),
+                down.clone(),
+                V(p[1]),
+                Count(1),
+                down.clone(),
+                V(p[2]),
+                down,
+            ],
+        )
+        .unwrap();
+        assert!(t.normals_against_order());
     }
 }

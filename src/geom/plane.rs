@@ -1,9 +1,10 @@
 //! Infinite plane through a point with a given normal.
 
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::coord_sys;
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plane {
@@ -12,6 +13,13 @@ pub struct Plane {
     pub norm: Vec3,
     d: f64,
 }
+
+/// `plane [SURFACE] POINT NORMAL`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "plane",
+    params: &[Param::Vector("a point"), Param::Vector("the normal")],
+    build: |a, _| Plane::new(a.vector(), a.vector()).map(Prim::Plane),
+};
 
 impl Plane {
     pub fn new(pos: Vec3, norm: Vec3) -> Result<Plane, BuildError> {

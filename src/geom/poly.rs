@@ -5,8 +5,9 @@
 //! plane of the normal's dominant axis.
 
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
+use crate::model::syntax::Param;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Axis {
@@ -153,6 +154,20 @@ fn winding_number(proj: &[(f64, f64)], cu: f64, cv: f64) -> i32 {
     }
     winding
 }
+
+/// `poly [SURFACE] POINT...`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "poly",
+    params: &[Param::Repeat {
+        group: &[Param::Vector("a vertex")],
+        max: usize::MAX,
+        what: "vertices",
+    }],
+    build: |a, opts| {
+        let points: Vec<Vec3> = (0..a.count()).map(|_| a.vector()).collect();
+        Polygon::new(&points, opts.flip).map(Prim::Polygon)
+    },
+};
 
 impl Polygon {
     /// `points` in scene-file order. `flip` is rayshade's -f option.

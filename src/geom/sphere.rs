@@ -1,7 +1,8 @@
 //! Sphere: centre and radius.
 
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
+use crate::model::syntax::Param;
 use std::f64::consts::PI;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -10,6 +11,13 @@ pub struct Sphere {
     pub radius: f64,
     rsq: f64,
 }
+
+/// `sphere [SURFACE] RADIUS CENTER`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "sphere",
+    params: &[Param::Number("the radius"), Param::Vector("the center")],
+    build: |a, _| Sphere::new(a.number(), a.vector()).map(Prim::Sphere),
+};
 
 impl Sphere {
     pub fn new(radius: f64, center: Vec3) -> Result<Sphere, BuildError> {

@@ -6,8 +6,9 @@
 use super::canon::Canon;
 use super::roots::solve_quartic;
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
+use crate::model::syntax::Param;
 use std::f64::consts::TAU;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -20,6 +21,20 @@ pub struct Torus {
     bb: f64,
     canon: Canon,
 }
+
+/// `torus [SURFACE] SWEPT_RADIUS TUBE_RADIUS CENTER NORMAL`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "torus",
+    params: &[
+        Param::Number("the swept radius"),
+        Param::Number("the tube radius"),
+        Param::Vector("the center"),
+        Param::Vector("the normal"),
+    ],
+    build: |a, _| {
+        Torus::new(a.number(), a.number(), a.vector(), a.vector()).map(|t| Prim::Torus(Box::new(t)))
+    },
+};
 
 impl Torus {
     pub fn new(swept: f64, tube: f64, pos: Vec3, norm: Vec3) -> Result<Torus, BuildError> {

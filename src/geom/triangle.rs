@@ -10,8 +10,9 @@
 //! the very value `intersect` tested), so nothing is shared between threads.
 
 use super::util::{enter_by_normal, equal};
-use super::{BuildError, Normal, UvInfo};
+use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
+use crate::model::syntax::Param;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Axis {
@@ -26,6 +27,9 @@ struct Smooth {
     vnorm: [Vec3; 3],
     /// Vertex (u, v) with the derived surface directions.
     uv: Option<([Vec2; 3], Vec3, Vec3)>,
+    /// The vertex normals pointed against the vertex order, and the
+    /// triangle was turned to follow them.
+    turned: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -46,6 +50,57 @@ pub struct Triangle {
     e0: Vec3,
     smooth: Option<Box<Smooth>>,
 }
+
+/// `triangle [SURFACE] P1 P2 P3`, or with vertex normals (a Phong
+/// triangle) `triangle [SURFACE] P1 N1 P2 N2 P3 N3`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "triangle",
+    params: &[
+        Param::Vector("the first vertex"),
+        Param::Vector("the second vertex (or the first normal)"),
+        Param::Vector("the third vertex (or the second vertex)"),
+        Param::Optional(&[
+            Param::Vector("the second normal"),
+            Param::Vector("the third vertex"),
+            Param::Vector("the third normal"),
+        ]),
+    ],
+    build: |a, opts| {
+        let (p1, b, c) = (a.vector(), a.vector(), a.vector());
+        if a.count() == 0 {
+            Triangle::flat(p1, b, c, opts.flip)
+        } else {
+            let (d, e, f) = (a.vector(), a.vector(), a.vector());
+            Triangle::phong([p1, c, e], [b, d, f], opts.flip)
+        }
+        .map(Prim::Triangle)
+    },
+};
+
+/// `triangleuv [SURFACE] (P N UV) (P N UV) (P N UV)`.
+pub const UV_SYNTAX: Syntax = Syntax {
+    keyword: "triangleuv",
+    params: &[
+        Param::Vector("the first vertex"),
+        Param::Vector("the first normal"),
+        Param::Uv("the first (u, v)"),
+        Param::Vector("the second vertex"),
+        Param::Vector("the second normal"),
+        Param::Uv("the second (u, v)"),
+        Param::Vector("the third vertex"),
+        Param::Vector("the third normal"),
+        Param::Uv("the third (u, v)"),
+    ],
+    build: |a, opts| {
+        let mut p = [Vec3::ZERO; 3];
+        let mut n = [Vec3::ZERO; 3];
+        let mut uv = [Vec2::default(); 3];
+        for i in 0..3 {
+            (p[i], n[i], uv[i]) = (a.vector(), a.vector(), a.uv());
+        }
+        Triangle::phong_uv(p, n, uv, opts.flip).map(Prim::Triangle)
+    },
+};
 
 impl Triangle {
     /// `triangle p1 p2 p3`. `flip` is rayshade's -f option (flip normals).
@@ -93,6 +148,7 @@ impl Triangle {
                         return Err(BuildError::Degenerate("Degenerate vertex normal.".into()));
                     }
                 }
+                let mut turned = false;
                 if flip {
                     for n in &mut vn {
                         *n *= -1.0;
@@ -107,12 +163,17 @@ impl Triangle {
                     for x in &mut e {
                         *x *= -1.0;
                     }
+                    turned = true;
                 }
                 let uv = uv.map(|t| {
                     let (du, dv) = uv_axes(&p, &t);
                     (t, du, dv)
                 });
-                Some(Box::new(Smooth { vnorm: vn, uv }))
+                Some(Box::new(Smooth {
+                    vnorm: vn,
+                    uv,
+                    turned,
+                }))
             }
         };
 
@@ -155,13 +216,11 @@ impl Triangle {
         Ok(tri)
     }
 
-    /// Whether the normal points against the one the vertex order gives by
-    /// the right-hand rule: after -f, or when the vertex normals of a Phong
-    /// triangle made rayshade turn it. Exact: the product is a sum of
-    /// squares when the normal was not turned.
-    pub fn against_winding(&self) -> bool {
-        let winding = (self.p[1] - self.p[0]).cross(self.p[2] - self.p[1]);
-        self.nrm.dot(winding) < 0.0
+    /// Whether rayshade turned this Phong triangle because its vertex
+    /// normals pointed against its vertex order (it says "Inconsistent
+    /// triangle normals"). Never under -f, which skips the comparison.
+    pub fn turned_by_normals(&self) -> bool {
+        self.smooth.as_ref().is_some_and(|s| s.turned)
     }
 
     /// Barycentric weight of vertex `i` at projected point (q1, q2), not
@@ -459,12 +518,13 @@ mod tests {
         let f = Triangle::phong(P, vnorms(), true).unwrap();
         assert_eq!(f.nrm, vec3(0.0, 0.0, -1.0));
         assert!(vclose(f.normal(P[0]).shading, vec3(0.0, 0.0, -1.0)));
-        // Both face against the vertex order; the agreeing triangle does not.
-        assert!(t.against_winding() && f.against_winding());
+        // The first was turned by its normals; under -f nothing is
+        // compared, and the agreeing triangle needs no turn.
+        assert!(t.turned_by_normals() && !f.turned_by_normals());
         assert!(
             !Triangle::phong(P, vnorms(), false)
                 .unwrap()
-                .against_winding()
+                .turned_by_normals()
         );
     }
 

@@ -1,12 +1,10 @@
 //! The scene language front end: preprocessor, lexer, parser, expressions
 //! and diagnostics.
 
-pub mod build;
 pub mod cpp;
 pub mod diag;
 pub mod keywords;
 pub mod lexer;
 pub mod parser;
 mod rayshade3;
-pub mod spec;
 pub mod warnings;

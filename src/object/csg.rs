@@ -230,7 +230,9 @@ mod tests {
     use crate::object::ObjKind;
 
     fn ball(x: f64) -> Object {
-        Object::new(ObjKind::Prim(Prim::sphere(1.0, vec3(x, 0.0, 0.0)).unwrap()))
+        Object::new(ObjKind::Prim(Prim::Sphere(
+            crate::geom::Sphere::new(1.0, vec3(x, 0.0, 0.0)).unwrap(),
+        )))
     }
 
     /// Two unit balls centred at x = 0 and x = 1, overlapping on [0, 1].

@@ -4,7 +4,7 @@ pub mod atmosphere;
 
 use crate::light::Light;
 use crate::math::{Color, Vec3, vec3};
-use crate::object::Object;
+use crate::object::{Aggregate, MAX_MODEL_DEPTH, ObjKind, Object};
 use atmosphere::Atmosphere;
 
 /// Camera as the scene file describes it.
@@ -92,7 +92,96 @@ pub struct Scene {
     pub all_opaque: bool,
 }
 
+/// What a scene file gives besides its objects, as written.
+#[derive(Clone, Debug)]
+pub struct SceneParts {
+    pub camera: CameraSpec,
+    pub settings: FileSettings,
+    /// In the order defined.
+    pub lights: Vec<Light>,
+    pub ambient: Color,
+    pub background: Color,
+    pub atmosphere: Atmosphere,
+}
+
+impl Default for SceneParts {
+    fn default() -> SceneParts {
+        SceneParts {
+            camera: CameraSpec::default(),
+            settings: FileSettings::default(),
+            lights: Vec::new(),
+            ambient: Color::WHITE,
+            background: Color::BLACK,
+            atmosphere: Atmosphere::default(),
+        }
+    }
+}
+
+/// Why the parts of a scene make no scene.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneError {
+    /// No object at top level.
+    Empty,
+    /// The World would nest objects this deep.
+    TooDeep(usize),
+}
+
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            SceneError::Empty => write!(
+                f,
+                "nothing to be rendered: the scene has no object outside `name` definitions"
+            ),
+            SceneError::TooDeep(depth) => write!(
+                f,
+                "objects are nested {depth} deep; at most {MAX_MODEL_DEPTH} levels are supported"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
 impl Scene {
+    /// Makes the scene as rayshade's WorldSetup does: the World, a list of
+    /// the top-level `objects` with its hierarchy; the lights in the order
+    /// rayshade shades with them (it links each new light in front of the
+    /// others), or its default light when there is none; and whether any
+    /// surface is transparent.
+    ///
+    /// A scene without objects is refused, as rayshade refuses it: a
+    /// picture of the background alone is almost always a scene that went
+    /// wrong, or no scene at all (an empty file, Ctrl-D on standard input).
+    pub fn assemble(parts: SceneParts, objects: Vec<Object>) -> Result<Scene, SceneError> {
+        if objects.is_empty() {
+            return Err(SceneError::Empty);
+        }
+        let mut world = Object::new(ObjKind::Aggregate(Aggregate::new(objects)));
+        world.name = Some("World".into());
+        let depth = world.depth();
+        if depth > MAX_MODEL_DEPTH {
+            return Err(SceneError::TooDeep(depth));
+        }
+        let mut lights = parts.lights;
+        lights.reverse();
+        if lights.is_empty() {
+            lights.push(
+                Light::directional(Color::WHITE, vec3(1.0, -1.0, 1.0)).expect("valid direction"),
+            );
+        }
+        Ok(Scene {
+            camera: parts.camera,
+            settings: parts.settings,
+            lights,
+            ambient: parts.ambient,
+            background: parts.background,
+            atmosphere: parts.atmosphere,
+            all_opaque: !crate::object::any_transparent(&world),
+            world,
+        })
+    }
+
     /// The objects instantiated at top level.
     pub fn world_children(&self) -> &[Object] {
         match &self.world.kind {

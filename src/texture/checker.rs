@@ -1,8 +1,10 @@
 //! `checker`: alternate unit cubes take another surface.
 
 use super::ShadePoint;
+use super::{Syntax, Texture};
 use crate::math::Vec3;
 use crate::model::surface::Surface;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Checker {
@@ -15,6 +17,13 @@ pub struct Checker {
 fn cell(c: f64) -> i64 {
     (if c > 0.0 { c } else { 1.0 - c }) as i64
 }
+
+/// `checker SURFACE`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "checker",
+    params: &[Param::Surface("the second surface")],
+    build: |a, _| Ok(Texture::Checker(Checker::new(a.surface()))),
+};
 
 impl Checker {
     pub fn new(surf: Surface) -> Checker {

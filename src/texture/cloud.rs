@@ -2,7 +2,9 @@
 //! transparency from fBm, thinning toward the silhouette.
 
 use super::{ShadePoint, TextSpace, noise};
+use super::{Syntax, Texture};
 use crate::math::{EPSILON, Vec3};
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cloud {
@@ -15,6 +17,32 @@ pub struct Cloud {
     transcale: f64,
     maxval: f64,
 }
+
+/// `cloud SCALE H LAMBDA OCTAVES CTHRESH LTHRESH TSCALE`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "cloud",
+    params: &[
+        Param::Number("the scale"),
+        Param::Number("h"),
+        Param::Number("lambda"),
+        Param::Octaves,
+        Param::Number("the cloud threshold"),
+        Param::Number("the lower threshold"),
+        Param::Number("the transparency scale"),
+    ],
+    build: |a, _| {
+        let t = Cloud::new(
+            a.number(),
+            a.number(),
+            a.number(),
+            a.whole(),
+            a.number(),
+            a.number(),
+            a.number(),
+        );
+        Ok(Texture::Cloud(t))
+    },
+};
 
 impl Cloud {
     pub fn new(

@@ -4,7 +4,9 @@
 use std::path::Path;
 
 use super::{ShadePoint, colormap::Colormap, noise};
+use super::{Syntax, Texture};
 use crate::math::Vec3;
+use crate::model::syntax::Param;
 
 /// Amplitude ratio between octaves for a Holder exponent `h`.
 pub(super) fn omega(h: f64, lambda: f64) -> f64 {
@@ -22,6 +24,41 @@ pub struct Fbm {
     thresh: f64,
     colormap: Option<Colormap>,
 }
+
+/// `fbm OFFSET SCALE H LAMBDA OCTAVES THRESH [COLORMAP]`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "fbm",
+    params: &[
+        Param::Number("the offset"),
+        Param::Number("the scale"),
+        Param::Number("h"),
+        Param::Number("lambda"),
+        Param::Octaves,
+        Param::Number("the threshold"),
+        Param::OptFile("the colormap"),
+    ],
+    build: |a, _| {
+        let (offset, scale, h, lambda, octaves, thresh) = (
+            a.number(),
+            a.number(),
+            a.number(),
+            a.number(),
+            a.whole(),
+            a.number(),
+        );
+        let colormap = a.opt_file();
+        Fbm::from_file(
+            offset,
+            scale,
+            h,
+            lambda,
+            octaves,
+            thresh,
+            colormap.as_deref().map(Path::new),
+        )
+        .map(Texture::Fbm)
+    },
+};
 
 impl Fbm {
     pub fn new(

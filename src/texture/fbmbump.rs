@@ -2,7 +2,9 @@
 //! unnormalized).
 
 use super::{ShadePoint, fbm::omega, noise};
+use super::{Syntax, Texture};
 use crate::math::Vec3;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct FbmBump {
@@ -12,6 +14,22 @@ pub struct FbmBump {
     lambda: f64,
     octaves: i32,
 }
+
+/// `fbmbump OFFSET SCALE H LAMBDA OCTAVES`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "fbmbump",
+    params: &[
+        Param::Number("the offset"),
+        Param::Number("the scale"),
+        Param::Number("h"),
+        Param::Number("lambda"),
+        Param::Octaves,
+    ],
+    build: |a, _| {
+        let t = FbmBump::new(a.number(), a.number(), a.number(), a.number(), a.whole());
+        Ok(Texture::FbmBump(t))
+    },
+};
 
 impl FbmBump {
     pub fn new(offset: f64, scale: f64, h: f64, lambda: f64, octaves: i32) -> FbmBump {

@@ -2,13 +2,22 @@
 //! disc) so reflections blur over the pixel's samples.
 
 use super::{SampleIndex, ShadePoint};
+use super::{Syntax, Texture};
 use crate::math::coord_sys;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gloss {
     /// Radius of the perturbation, 1 - glossiness.
     glossy: f64,
 }
+
+/// `gloss GLOSSINESS`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "gloss",
+    params: &[Param::Number("the glossiness")],
+    build: |a, _| Ok(Texture::Gloss(Gloss::new(a.number()))),
+};
 
 impl Gloss {
     pub fn new(glossiness: f64) -> Gloss {

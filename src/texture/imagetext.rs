@@ -5,13 +5,14 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::{
-    ShadePoint, TextSpace, make_bump,
+    ShadePoint, Syntax, TextSpace, Texture, make_bump,
     mapping::{Mapping, text_to_uv},
     surface_blend,
 };
 use crate::image::read::{Raster, read_raster};
 use crate::math::Vec3;
 use crate::model::surface::Surface;
+use crate::model::syntax::Param;
 
 /// The surface component an image texture modifies.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -151,6 +152,67 @@ fn exact_value(v: f32) -> f64 {
     let exact = byte / 255.0;
     if exact as f32 == v { exact } else { v as f64 }
 }
+
+/// `image FILE [component NAME] [tile U V] [textsurf SURFACE] [range HI LO]
+/// [smooth] [map ...]`, the options in any order; the last of a repeated
+/// one counts.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "image",
+    params: &[
+        Param::File("the image file"),
+        Param::Options(&[
+            (
+                "component",
+                &[Param::Word(&[
+                    "ambient", "diffuse", "body", "specular", "reflect", "transp", "specpow",
+                    "bump", "index",
+                ])],
+            ),
+            (
+                "tile",
+                &[Param::Number("the u tiling"), Param::Number("the v tiling")],
+            ),
+            ("textsurf", &[Param::Surface("the base surface")]),
+            (
+                "range",
+                &[
+                    Param::Number("the high value"),
+                    Param::Number("the low value"),
+                ],
+            ),
+            ("smooth", &[]),
+            ("map", &[Param::Mapping]),
+        ]),
+    ],
+    build: |a, images| {
+        let file = a.file();
+        let mut opts = ImageOptions::default();
+        while let Some(option) = a.option() {
+            match option {
+                "component" => {
+                    opts.component = Some(match a.word() {
+                        "ambient" => Component::Ambient,
+                        "diffuse" => Component::Diffuse,
+                        "body" => Component::Body,
+                        "specular" => Component::Specular,
+                        "reflect" => Component::Reflect,
+                        "transp" => Component::Transp,
+                        "specpow" => Component::Specpow,
+                        "bump" => Component::Bump,
+                        _ => Component::Index,
+                    })
+                }
+                "tile" => (opts.tileu, opts.tilev) = (a.number(), a.number()),
+                "textsurf" => opts.surf = Some(a.surface()),
+                "range" => (opts.hi, opts.lo) = (a.number(), a.number()),
+                "smooth" => opts.smooth = true,
+                _ => opts.mapping = Mapping::from_spec(a.mapping())?,
+            }
+        }
+        let raster = images.get(&file)?;
+        ImageTexture::from_raster(raster, file, opts).map(Texture::Image)
+    },
+};
 
 impl ImageTexture {
     /// `texture image FILE options...`.

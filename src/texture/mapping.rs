@@ -2,6 +2,7 @@
 //! `cylindrical`, `spherical`), and the texture-space plumbing around them
 //! (rayshade's `TextToUV`).
 
+use crate::model::syntax::MappingSpec;
 use std::f64::consts::PI;
 
 use super::TextSpace;
@@ -87,6 +88,26 @@ pub struct Mapped {
 impl Mapping {
     pub fn uv() -> Mapping {
         Mapping::Uv
+    }
+
+    /// The mapping written after `map`.
+    pub fn from_spec(spec: MappingSpec) -> Result<Mapping, String> {
+        let split = |a: Option<(Vec3, Vec3, Vec3)>| (a.map(|t| t.0), a.map(|t| (t.1, t.2)));
+        match spec {
+            MappingSpec::Uv => Ok(Mapping::uv()),
+            MappingSpec::Spherical(a) => {
+                let (center, axes) = split(a);
+                Mapping::spherical(center, axes)
+            }
+            MappingSpec::Cylindrical(a) => {
+                let (center, axes) = split(a);
+                Mapping::cylindrical(center, axes)
+            }
+            MappingSpec::Planar(a) => {
+                let (center, axes) = split(a);
+                Mapping::planar(center, axes)
+            }
+        }
     }
 
     /// `map spherical [origin up uaxis]`: `axes` is (up, uaxis).

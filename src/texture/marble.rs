@@ -4,12 +4,24 @@
 use std::path::Path;
 
 use super::{ShadePoint, colormap::Colormap, noise};
+use super::{Syntax, Texture};
 use crate::math::Vec3;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Marble {
     colormap: Option<Colormap>,
 }
+
+/// `marble [COLORMAP]`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "marble",
+    params: &[Param::OptFile("the colormap")],
+    build: |a, _| {
+        let colormap = a.opt_file();
+        Marble::from_file(colormap.as_deref().map(Path::new)).map(Texture::Marble)
+    },
+};
 
 impl Marble {
     pub fn new(colormap: Option<Colormap>) -> Marble {

@@ -17,6 +17,7 @@ mod cloud;
 mod fbm;
 mod fbmbump;
 mod gloss;
+mod images;
 mod imagetext;
 mod marble;
 mod mount;
@@ -33,6 +34,7 @@ pub use colormap::Colormap;
 pub use fbm::Fbm;
 pub use fbmbump::FbmBump;
 pub use gloss::Gloss;
+pub use images::{ImageCache, MAX_TEXTURE_BYTES};
 pub use imagetext::{Component, ImageOptions, ImageTexture};
 pub use mapping::Mapping;
 pub use marble::Marble;
@@ -46,6 +48,7 @@ use crate::geom::Prim;
 use crate::math::{EPSILON, Ray, Transform, Vec3};
 use crate::model::expr::Instant;
 use crate::model::surface::Surface;
+use crate::model::syntax::{Args, Param};
 use crate::model::xform::Xform;
 use crate::random::Drand48;
 
@@ -143,26 +146,36 @@ pub enum Texture {
     Image(ImageTexture),
 }
 
-impl Texture {
-    pub fn name(&self) -> &'static str {
-        match self {
-            Texture::Checker(_) => "checker",
-            Texture::Blotch(_) => "blotch",
-            Texture::Bump(_) => "bump",
-            Texture::Marble(_) => "marble",
-            Texture::Fbm(_) => "fbm",
-            Texture::FbmBump(_) => "fbmbump",
-            Texture::Wood(_) => "wood",
-            Texture::Gloss(_) => "gloss",
-            Texture::Cloud(_) => "cloud",
-            Texture::Sky(_) => "sky",
-            Texture::Stripe(_) => "stripe",
-            Texture::Windy(_) => "windy",
-            Texture::Mount(_) => "mount",
-            Texture::Image(_) => "image",
-        }
-    }
+/// A keyword that makes a texture, described once: the parser reads
+/// `params` after `texture KEYWORD` and hands their values to `build`,
+/// with the images read so far.
+pub struct Syntax {
+    pub keyword: &'static str,
+    pub params: &'static [Param],
+    pub build: fn(&mut Args, &mut ImageCache) -> Result<Texture, String>,
+}
 
+/// Every texture keyword. Adding a texture: its file (the type, its
+/// `apply` and its `SYNTAX`), a variant and an `apply` arm here with its
+/// `SYNTAX` in this list, and its keyword in `lang::keywords`.
+pub const SYNTAX: &[&Syntax] = &[
+    &checker::SYNTAX,
+    &blotch::SYNTAX,
+    &bump::SYNTAX,
+    &marble::SYNTAX,
+    &fbm::SYNTAX,
+    &fbmbump::SYNTAX,
+    &wood::SYNTAX,
+    &gloss::SYNTAX,
+    &cloud::SYNTAX,
+    &sky::SYNTAX,
+    &stripe::SYNTAX,
+    &windy::SYNTAX,
+    &mount::SYNTAX,
+    &imagetext::SYNTAX,
+];
+
+impl Texture {
     /// Applies the texture at `pos`, the hit point in texture space.
     fn apply(&self, pt: &mut ShadePoint, pos: Vec3, space: &TextSpace, sample: SampleIndex) {
         match self {

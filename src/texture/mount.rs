@@ -4,7 +4,9 @@
 use std::path::Path;
 
 use super::{ShadePoint, colormap::Colormap, noise::chaos};
+use super::{Syntax, Texture};
 use crate::math::Vec3;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mount {
@@ -12,6 +14,20 @@ pub struct Mount {
     turb: f64,
     slope: f64,
 }
+
+/// `mount COLORMAP TURBULENCE SLOPE`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "mount",
+    params: &[
+        Param::File("the colormap"),
+        Param::Number("the turbulence"),
+        Param::Number("the slope"),
+    ],
+    build: |a, _| {
+        let colormap = a.file();
+        Mount::from_file(Path::new(&colormap), a.number(), a.number()).map(Texture::Mount)
+    },
+};
 
 impl Mount {
     pub fn new(colormap: Colormap, turb: f64, slope: f64) -> Mount {

@@ -1,7 +1,9 @@
 //! `sky`: fBm modulating transparency and colour, for cloudy skies.
 
 use super::{ShadePoint, noise};
+use super::{Syntax, Texture};
 use crate::math::Vec3;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sky {
@@ -12,6 +14,30 @@ pub struct Sky {
     cthresh: f64,
     lthresh: f64,
 }
+
+/// `sky SCALE H LAMBDA OCTAVES CTHRESH OTHRESH`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "sky",
+    params: &[
+        Param::Number("the scale"),
+        Param::Number("h"),
+        Param::Number("lambda"),
+        Param::Octaves,
+        Param::Number("the cloud threshold"),
+        Param::Number("the opaque threshold"),
+    ],
+    build: |a, _| {
+        let t = Sky::new(
+            a.number(),
+            a.number(),
+            a.number(),
+            a.whole(),
+            a.number(),
+            a.number(),
+        );
+        Ok(Texture::Sky(t))
+    },
+};
 
 impl Sky {
     pub fn new(scale: f64, h: f64, lambda: f64, octaves: i32, cthresh: f64, lthresh: f64) -> Sky {

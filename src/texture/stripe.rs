@@ -5,8 +5,10 @@ use super::{
     ShadePoint, TextSpace, make_bump,
     mapping::{Mapping, text_to_uv},
 };
+use super::{Syntax, Texture};
 use crate::math::Vec3;
 use crate::model::surface::Surface;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stripe {
@@ -25,6 +27,25 @@ enum Region {
     /// The sloped edges: bump slopes along u and v.
     Slope(f64, f64),
 }
+
+/// `stripe SURFACE WIDTH BUMP [map ...]`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "stripe",
+    params: &[
+        Param::Surface("the stripe surface"),
+        Param::Number("the width"),
+        Param::Number("the bump"),
+        Param::Options(&[("map", &[Param::Mapping])]),
+    ],
+    build: |a, _| {
+        let (surf, width, bump) = (a.surface(), a.number(), a.number());
+        let mut mapping = Mapping::uv();
+        while a.option().is_some() {
+            mapping = Mapping::from_spec(a.mapping())?;
+        }
+        Ok(Texture::Stripe(Stripe::new(surf, width, bump, mapping)))
+    },
+};
 
 impl Stripe {
     pub fn new(surf: Surface, width: f64, bump: f64, mapping: Mapping) -> Stripe {

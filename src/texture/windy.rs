@@ -2,7 +2,9 @@
 //! field) added to the normal.
 
 use super::{ShadePoint, noise};
+use super::{Syntax, Texture};
 use crate::math::Vec3;
+use crate::model::syntax::Param;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Windy {
@@ -15,6 +17,34 @@ pub struct Windy {
     hscale: f64,
     offset: f64,
 }
+
+/// `windy SCALE WSCALE CSCALE BSCALE OCTAVES TSCALE HSCALE OFFSET`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "windy",
+    params: &[
+        Param::Number("the scale"),
+        Param::Number("the wind scale"),
+        Param::Number("the chaos scale"),
+        Param::Number("the bump scale"),
+        Param::Octaves,
+        Param::Number("the time scale"),
+        Param::Number("the height scale"),
+        Param::Number("the offset"),
+    ],
+    build: |a, _| {
+        let t = Windy::new(
+            a.number(),
+            a.number(),
+            a.number(),
+            a.number(),
+            a.whole(),
+            a.number(),
+            a.number(),
+            a.number(),
+        );
+        Ok(Texture::Windy(t))
+    },
+};
 
 impl Windy {
     #[allow(clippy::too_many_arguments)]

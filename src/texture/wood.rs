@@ -1,10 +1,18 @@
 //! `wood`: Skinner's wood grain, multiplying the ambient and diffuse colours.
 
 use super::{ShadePoint, noise::chaos};
+use super::{Syntax, Texture};
 use crate::math::{Color, Vec3, rgb};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Wood;
+
+/// `wood`.
+pub const SYNTAX: Syntax = Syntax {
+    keyword: "wood",
+    params: &[],
+    build: |_, _| Ok(Texture::Wood(Wood::new())),
+};
 
 impl Wood {
     pub fn new() -> Wood {

@@ -1,0 +1,196 @@
+//! The arguments of primitives and textures, read as their descriptions
+//! (`geom::SYNTAX`, `texture::SYNTAX`) give them: the grammar of every
+//! such keyword is this one reader.
+
+use std::sync::OnceLock;
+
+use super::{PResult, Parser, starts_expr};
+use crate::lang::keywords::Keyword as K;
+use crate::lang::lexer::{Pos, Tok};
+use crate::math::Vec3;
+use crate::model::syntax::{Args, MappingSpec, Param, Value, check_octaves};
+
+/// The descriptions by keyword, for a lookup per object without comparing
+/// strings.
+struct Vocabulary {
+    prims: Vec<Option<&'static crate::geom::Syntax>>,
+    textures: Vec<Option<&'static crate::texture::Syntax>>,
+}
+
+fn vocabulary() -> &'static Vocabulary {
+    static V: OnceLock<Vocabulary> = OnceLock::new();
+    V.get_or_init(|| {
+        let mut v = Vocabulary {
+            prims: vec![None; K::ALL.len()],
+            textures: vec![None; K::ALL.len()],
+        };
+        for s in crate::geom::SYNTAX {
+            let k = K::from_text(s.keyword).expect("every primitive keyword is a keyword");
+            v.prims[k as usize] = Some(*s);
+        }
+        for s in crate::texture::SYNTAX {
+            let k = K::from_text(s.keyword).expect("every texture keyword is a keyword");
+            v.textures[k as usize] = Some(*s);
+        }
+        v
+    })
+}
+
+/// The description of the primitive `k` makes, if it makes one.
+pub(super) fn primitive(k: K) -> Option<&'static crate::geom::Syntax> {
+    vocabulary().prims[k as usize]
+}
+
+/// The description of the texture `k` names, if it names one.
+pub(super) fn texture(k: K) -> Option<&'static crate::texture::Syntax> {
+    vocabulary().textures[k as usize]
+}
+
+impl Parser<'_> {
+    /// Reads the values of `params`, written after the keyword `ctx` at
+    /// `kpos`, into `args`.
+    pub(super) fn read_params(
+        &mut self,
+        params: &'static [Param],
+        ctx: &'static str,
+        kpos: Pos,
+        args: &mut Args,
+    ) -> PResult<()> {
+        for p in params {
+            self.read_param(p, ctx, kpos, args)?;
+        }
+        Ok(())
+    }
+
+    fn read_param(
+        &mut self,
+        param: &'static Param,
+        ctx: &'static str,
+        kpos: Pos,
+        args: &mut Args,
+    ) -> PResult<()> {
+        let value = match param {
+            Param::Number(name) => Value::Number(self.expr_of(Some(name), ctx)?),
+            Param::Whole(name) => Value::Whole(self.iexpr_of(Some(name), ctx)?),
+            Param::Octaves => {
+                let pos = self.pos();
+                let n = self.iexpr_of(Some("the octaves"), ctx)?;
+                check_octaves(n).map_err(|m| self.err_at(pos, m))?;
+                Value::Whole(n)
+            }
+            Param::Vector(name) => Value::Vector(self.vector_of(Some(name), ctx)?),
+            Param::Uv(name) => Value::Uv(self.vec2_of(Some(name), ctx)?),
+            Param::Surface(_) => Value::Surface(Box::new((*self.surface(ctx)?).clone())),
+            Param::File(_) => {
+                let f = self.filename(ctx)?;
+                self.note_data_file(&f);
+                Value::File(f)
+            }
+            Param::OptFile(_) => match self.peek() {
+                Tok::Name(_) | Tok::FileName(_) => {
+                    let f = self.filename(ctx)?;
+                    self.note_data_file(&f);
+                    Value::File(f)
+                }
+                _ => Value::Absent,
+            },
+            Param::Repeat { group, max, what } => {
+                let at = args.len();
+                args.push(Value::Count(0));
+                let mut n = 0;
+                while starts_expr(self.peek()) {
+                    if n == *max {
+                        return Err(self.err_at(
+                            kpos,
+                            format!("a {ctx} of more than {max} {what} is too large to render"),
+                        ));
+                    }
+                    self.read_params(group, ctx, kpos, args)?;
+                    n += 1;
+                }
+                args.set_count(at, n);
+                return Ok(());
+            }
+            Param::Optional(group) => {
+                let given = starts_expr(self.peek());
+                args.push(Value::Count(given as usize));
+                if given {
+                    self.read_params(group, ctx, kpos, args)?;
+                }
+                return Ok(());
+            }
+            Param::Options(options) => {
+                while let Tok::Kw(k) = self.peek()
+                    && let Some((word, params)) = options.iter().find(|(w, _)| *w == k.text())
+                {
+                    self.bump();
+                    args.push(Value::Chosen(word));
+                    self.read_params(params, word, kpos, args)?;
+                }
+                Value::End
+            }
+            Param::Word(words) => {
+                let found = match self.peek() {
+                    Tok::Kw(k) => words.iter().find(|w| **w == k.text()),
+                    _ => None,
+                };
+                let Some(word) = found else {
+                    let (last, first) = words.split_last().expect("a word to choose");
+                    let list: Vec<String> = first.iter().map(|w| format!("`{w}`")).collect();
+                    return Err(self.expected(&format!("{} or `{last}`", list.join(", ")), ctx));
+                };
+                self.bump();
+                Value::Word(word)
+            }
+            Param::Mapping => Value::Mapping(Box::new(self.mapping()?)),
+        };
+        args.push(value);
+        Ok(())
+    }
+
+    /// What follows `map`: `uv`, or `planar`, `cylindrical` or `spherical`
+    /// with an optional origin and two axes.
+    fn mapping(&mut self) -> PResult<MappingSpec> {
+        const WHAT: &str = "`uv`, `planar`, `cylindrical` or `spherical`";
+        let Tok::Kw(k) = self.peek().clone() else {
+            return Err(self.expected(WHAT, "map"));
+        };
+        let axes = |p: &mut Self, ctx: &str| -> PResult<Option<(Vec3, Vec3, Vec3)>> {
+            if starts_expr(p.peek()) {
+                Ok(Some((p.vector(ctx)?, p.vector(ctx)?, p.vector(ctx)?)))
+            } else {
+                Ok(None)
+            }
+        };
+        let kind = match k {
+            K::Uv | K::Spherical | K::Cylindrical | K::Planar => k,
+            _ => return Err(self.expected(WHAT, "map")),
+        };
+        self.bump();
+        Ok(match kind {
+            K::Uv => MappingSpec::Uv,
+            K::Spherical => MappingSpec::Spherical(axes(self, "spherical")?),
+            K::Cylindrical => MappingSpec::Cylindrical(axes(self, "cylindrical")?),
+            _ => MappingSpec::Planar(axes(self, "planar")?),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_description_names_a_keyword_by_its_main_spelling() {
+        for s in crate::geom::SYNTAX {
+            let k = K::from_text(s.keyword).unwrap();
+            assert_eq!(k.text(), s.keyword);
+            assert!(primitive(k).is_some() && texture(k).is_none());
+        }
+        for s in crate::texture::SYNTAX {
+            let k = K::from_text(s.keyword).unwrap();
+            assert_eq!(k.text(), s.keyword);
+            assert!(texture(k).is_some());
+        }
+    }
+}

@@ -1,0 +1,336 @@
+//! The parser: tokens to a `Scene`, following rayshade's grammar (yacc.y)
+//! production by production, with its binding rules for surfaces (an object
+//! without a surface takes the one `applysurf` made current in its
+//! aggregate, an aggregate takes the one current where it is defined) and
+//! its precedence of command-line options over the file (applied later, in
+//! `render::settings`).
+//!
+//! One file per area of the grammar: expressions (`expr`), surfaces
+//! (`surface`), the statements of the top level and of aggregates
+//! (`statements`), objects and their transformations and textures
+//! (`objects`), the arguments of primitives and textures as their
+//! descriptions give them (`args`), lights and the atmosphere (`lights`).
+//! What the parser gathers is made into a scene by `Scene::assemble`.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use super::diag::{Diagnostic, Location};
+use super::keywords::Keyword as K;
+use super::lexer::{Lexer, Pos, SourceMap, Tok, Token};
+use super::rayshade3;
+use super::warnings::{Warning, Warnings};
+use crate::model::expr::Expr;
+use crate::model::surface::Surface;
+use crate::model::syntax::Args;
+use crate::object::Object;
+use crate::scene::{Scene, SceneError, SceneParts};
+use crate::texture::ImageCache;
+
+mod args;
+mod expr;
+mod lights;
+mod objects;
+mod statements;
+mod surface;
+#[cfg(test)]
+mod tests;
+
+/// Options of the command line that change how the scene is built.
+#[derive(Clone, Debug, Default)]
+pub struct ParseOptions {
+    /// `-f`: flip triangle and polygon normals.
+    pub flip_normals: bool,
+    /// Stops the parse within a few thousand tokens.
+    pub cancel: crate::cancel::Cancel,
+}
+
+/// The result of parsing: the scene, warnings, and the values of `print`.
+#[derive(Debug)]
+pub struct Parsed {
+    pub scene: Scene,
+    pub warnings: Vec<Diagnostic>,
+    pub prints: Vec<f64>,
+    /// Time spent building bounding volume hierarchies (part of parsing).
+    pub build_time: std::time::Duration,
+    /// The files the scene read besides its own text, as it named them:
+    /// included files and data files (colormaps, images, height fields).
+    pub inputs: Vec<PathBuf>,
+}
+
+type PResult<T> = Result<T, Diagnostic>;
+
+/// Parses preprocessed scene text. `map` turns positions in `text` into
+/// locations in the original files.
+pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Parsed> {
+    let mut p = Parser::new(Lexer::new(text, map), map, opts.clone());
+    let result = p.items();
+    if p.interrupted {
+        return Err(Diagnostic::error(crate::cancel::INTERRUPTED, None));
+    }
+    // A token the lexer could not read ends the stream early; a parse
+    // error found there is really the lexer's.
+    if let Some(e) = p.lex_error.take()
+        && (result.is_ok() || p.look.len() == 1)
+    {
+        return Err(e);
+    }
+    if let Err(mut e) = result {
+        if rayshade3::near(text, p.pos().line) {
+            e.note = Some(rayshade3::NOTE.into());
+        }
+        return Err(e);
+    }
+    p.finish()
+}
+
+/// Tokens of lookahead the grammar needs.
+const LOOKAHEAD: usize = 2;
+
+/// Most operations an animated expression may keep as a tree (it is
+/// evaluated, recursively, for every ray).
+const MAX_ANIMATED_OPS: usize = 10_000;
+
+/// How often the parser looks at its cancel flag: a few microseconds of
+/// tokens apart.
+const CANCEL_CHECK_TOKENS: u32 = 4096;
+
+struct Parser<'a> {
+    /// Tokens are read as parsing goes, never all at once: generated scenes
+    /// can hold tens of millions of them.
+    lexer: Lexer<'a>,
+    /// The current token and the next; ends with Eof once the input is done.
+    look: std::collections::VecDeque<Token>,
+    lex_error: Option<Diagnostic>,
+    /// Operations on `time` or `frame` in the expression being read.
+    animated_ops: usize,
+    /// Data files read so far (colormaps, images, height fields).
+    inputs: Vec<PathBuf>,
+    /// Tokens read, to look at `opts.cancel` every so many.
+    tokens_read: u32,
+    /// The stream was cut short by `opts.cancel`.
+    interrupted: bool,
+    map: &'a dyn SourceMap,
+    opts: ParseOptions,
+    symbols: HashMap<String, Expr>,
+    surfaces: HashMap<String, Arc<Surface>>,
+    objects: HashMap<String, Arc<Object>>,
+    /// The surface `applysurf` made current, one entry per open aggregate.
+    cursurf: Vec<Option<Arc<Surface>>>,
+    /// The camera, settings, lights and atmosphere as written so far.
+    parts: SceneParts,
+    world: Vec<Object>,
+    warnings: Warnings,
+    prints: Vec<f64>,
+    images: ImageCache,
+    /// Reused for the arguments of every primitive and texture.
+    args: Args,
+    build_time: std::time::Duration,
+}
+
+#[allow(clippy::approx_constant)]
+fn predefined_symbols() -> HashMap<String, Expr> {
+    // Rayshade's symbol table holds these rounded values, and scenes' pictures
+    // depend on them, so they are not the exact constants.
+    let mut m = HashMap::new();
+    m.insert("pi".to_string(), Expr::Num(3.141592));
+    m.insert("dtor".to_string(), Expr::Num(0.017453));
+    m.insert("rtod".to_string(), Expr::Num(57.29578));
+    m.insert("time".to_string(), Expr::Time);
+    m.insert("frame".to_string(), Expr::Frame);
+    m
+}
+
+fn starts_expr(t: &Tok) -> bool {
+    matches!(t, Tok::Num(_) | Tok::Punct('-' | '+' | '('))
+}
+
+fn is_surf_component(t: &Tok) -> bool {
+    matches!(
+        t,
+        Tok::Kw(
+            K::Ambient
+                | K::Diffuse
+                | K::Specular
+                | K::Specpow
+                | K::Body
+                | K::Reflect
+                | K::Transp
+                | K::Extinct
+                | K::Index
+                | K::Translu
+                | K::Noshadow
+        )
+    )
+}
+
+impl<'a> Parser<'a> {
+    fn new(lexer: Lexer<'a>, map: &'a dyn SourceMap, opts: ParseOptions) -> Parser<'a> {
+        let mut p = Parser {
+            lexer,
+            look: std::collections::VecDeque::with_capacity(LOOKAHEAD + 1),
+            lex_error: None,
+            animated_ops: 0,
+            inputs: Vec::new(),
+            tokens_read: 0,
+            interrupted: false,
+            map,
+            opts,
+            symbols: predefined_symbols(),
+            surfaces: HashMap::new(),
+            objects: HashMap::new(),
+            cursurf: vec![None],
+            parts: SceneParts::default(),
+            world: Vec::new(),
+            warnings: Warnings::default(),
+            prints: Vec::new(),
+            images: ImageCache::default(),
+            args: Args::default(),
+            build_time: std::time::Duration::ZERO,
+        };
+        p.fill();
+        p
+    }
+
+    // ---- token access and diagnostics ----
+
+    /// Reads tokens until LOOKAHEAD are buffered or the input ends.
+    fn fill(&mut self) {
+        while self.look.len() < LOOKAHEAD && self.look.back().is_none_or(|t| t.tok != Tok::Eof) {
+            self.tokens_read = self.tokens_read.wrapping_add(1);
+            if self.tokens_read.is_multiple_of(CANCEL_CHECK_TOKENS) && self.opts.cancel.is_set() {
+                // Ends the stream here; `parse` reports the interrupt.
+                self.interrupted = true;
+                let pos = self.look.back().map(|t| t.pos).unwrap_or_default();
+                self.look.push_back(Token { tok: Tok::Eof, pos });
+                break;
+            }
+            match self.lexer.next_token() {
+                Ok(t) => self.look.push_back(t),
+                Err(e) => {
+                    let pos = Pos {
+                        line: e.loc.as_ref().map_or(0, |l| l.line),
+                        ..Pos::default()
+                    };
+                    self.lex_error = Some(e);
+                    self.look.push_back(Token { tok: Tok::Eof, pos });
+                }
+            }
+        }
+    }
+    fn peek(&self) -> &Tok {
+        &self.look[0].tok
+    }
+    fn peek2(&self) -> &Tok {
+        &self.look.get(1).unwrap_or(&self.look[0]).tok
+    }
+    fn pos(&self) -> Pos {
+        self.look[0].pos
+    }
+    fn bump(&mut self) -> Token {
+        // The final Eof stays, so the parser can look at it any number of times.
+        if self.look.len() == 1 && self.look[0].tok == Tok::Eof {
+            return self.look[0].clone();
+        }
+        let t = self.look.pop_front().expect("lookahead is never empty");
+        self.fill();
+        t
+    }
+    /// Keeps the name of a data file the scene reads, for `Parsed::inputs`.
+    fn note_data_file(&mut self, file: &str) {
+        if !self.inputs.iter().any(|p| p.as_os_str() == file) {
+            self.inputs.push(PathBuf::from(file));
+        }
+    }
+    fn loc(&self, pos: Pos) -> Location {
+        self.map.location(pos)
+    }
+    fn err_at(&self, pos: Pos, msg: impl Into<String>) -> Diagnostic {
+        Diagnostic::error(msg, Some(self.loc(pos)))
+    }
+    fn warn_at(&mut self, pos: Pos, w: Warning) {
+        let map = self.map;
+        self.warnings.add(w, || map.location(pos));
+    }
+    /// "expected X after `kw`, found Y" at the current token.
+    fn expected(&self, what: &str, after: &str) -> Diagnostic {
+        let found = self.peek().describe();
+        let msg = if after.is_empty() {
+            format!("expected {what}, found {found}")
+        } else {
+            format!("expected {what} after `{after}`, found {found}")
+        };
+        let mut d = self.err_at(self.pos(), msg);
+        if let Tok::Name(n) = self.peek()
+            && self.symbols.contains_key(n)
+        {
+            d.message.push_str(&format!(
+                " (a defined name must be written in parentheses: `({n})`)"
+            ));
+        }
+        d
+    }
+    fn eat_kw(&mut self, k: K) -> bool {
+        if *self.peek() == Tok::Kw(k) {
+            self.bump();
+            true
+        } else {
+            false
+        }
+    }
+    fn eat_punct(&mut self, c: char) -> bool {
+        if *self.peek() == Tok::Punct(c) {
+            self.bump();
+            true
+        } else {
+            false
+        }
+    }
+    fn expect_punct(&mut self, c: char, ctx: &str) -> PResult<()> {
+        if self.eat_punct(c) {
+            Ok(())
+        } else {
+            Err(self.expected(&format!("`{c}`"), ctx))
+        }
+    }
+
+    fn filename(&mut self, ctx: &str) -> PResult<String> {
+        match self.peek().clone() {
+            Tok::Name(s) | Tok::FileName(s) => {
+                self.bump();
+                Ok(s)
+            }
+            _ => Err(self.expected("a file name", ctx)),
+        }
+    }
+    fn name(&mut self, ctx: &str) -> PResult<String> {
+        match self.peek().clone() {
+            Tok::Name(s) => {
+                self.bump();
+                Ok(s)
+            }
+            _ => Err(self.expected("a name", ctx)),
+        }
+    }
+
+    fn finish(mut self) -> PResult<Parsed> {
+        let end = self.pos();
+        let objects = std::mem::take(&mut self.world);
+        let t = std::time::Instant::now();
+        let parts = std::mem::take(&mut self.parts);
+        let scene = Scene::assemble(parts, objects).map_err(|e| match e {
+            SceneError::Empty => self.err_at(end, e.to_string()),
+            SceneError::TooDeep(_) => Diagnostic::error(e.to_string(), None),
+        })?;
+        // The World's hierarchy is built there.
+        self.build_time += t.elapsed();
+        Ok(Parsed {
+            scene,
+            warnings: self.warnings.finish(),
+            prints: self.prints,
+            build_time: self.build_time,
+            inputs: self.inputs,
+        })
+    }
+}
