@@ -35,6 +35,8 @@ pub mod cone;
 pub mod cylinder;
 pub mod disc;
 pub mod hf;
+#[cfg(test)]
+mod parallelogram;
 pub mod plane;
 pub mod poly;
 pub mod roots;
@@ -138,7 +140,8 @@ pub struct Syntax {
 /// box test was made, as rayshade makes it.
 macro_rules! primitives {
     ($(
-        $(#[$doc:meta])*
+        $(#[cfg($cfg:meta)])?
+        $(#[doc = $doc:literal])*
         $variant:ident($ty:ty) {
             name: $name:literal,
             closed: $closed:literal,
@@ -149,56 +152,60 @@ macro_rules! primitives {
     )*) => {
         #[derive(Clone, Debug)]
         pub enum Prim {
-            $($(#[$doc])* $variant($ty),)*
+            $($(#[cfg($cfg)])? $(#[doc = $doc])* $variant($ty),)*
         }
 
-        /// Every keyword that makes a primitive.
-        pub const SYNTAX: &[&Syntax] = &[$($(&$syntax,)+)*];
+        /// The keywords that make each primitive type, by row.
+        const SYNTAX_BY_TYPE: &[&[&Syntax]] = &[$($(#[cfg($cfg)])? &[$(&$syntax),+],)*];
 
         impl Prim {
             /// Rayshade's name for the primitive type.
             pub fn name(&self) -> &'static str {
-                match self { $(Prim::$variant(_) => $name,)* }
+                match self { $($(#[cfg($cfg)])? Prim::$variant(_) => $name,)* }
             }
 
             /// Whether the primitive bounds a volume (CSG warns otherwise).
             pub fn is_closed(&self) -> bool {
-                match self { $(Prim::$variant(_) => $closed,)* }
+                match self { $($(#[cfg($cfg)])? Prim::$variant(_) => $closed,)* }
             }
 
             /// Only planes have no bounding box.
             pub fn is_unbounded(&self) -> bool {
-                match self { $(Prim::$variant(_) => !$bounded,)* }
+                match self { $($(#[cfg($cfg)])? Prim::$variant(_) => !$bounded,)* }
             }
 
             /// Whether a ray should be tested against `bounds()` before
             /// `intersect` (see the table).
             pub fn box_test_first(&self) -> bool {
-                match self { $(Prim::$variant(_) => $box_first,)* }
+                match self { $($(#[cfg($cfg)])? Prim::$variant(_) => $box_first,)* }
             }
 
             #[inline]
             pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-                match self { $(Prim::$variant(p) => p.intersect(ray, mindist, maxdist),)* }
+                match self {
+                    $($(#[cfg($cfg)])? Prim::$variant(p) => p.intersect(ray, mindist, maxdist),)*
+                }
             }
 
             /// `pos` should be `ray.at(t)` of the ray and distance `intersect`
             /// returned: triangles and height fields find their hit again from it.
             pub fn normal(&self, pos: Vec3) -> Normal {
-                match self { $(Prim::$variant(p) => p.normal(pos),)* }
+                match self { $($(#[cfg($cfg)])? Prim::$variant(p) => p.normal(pos),)* }
             }
 
             pub fn uv(&self, pos: Vec3, norm: Vec3) -> UvInfo {
-                match self { $(Prim::$variant(p) => p.uv(pos, norm),)* }
+                match self { $($(#[cfg($cfg)])? Prim::$variant(p) => p.uv(pos, norm),)* }
             }
 
             /// Planes return `Bounds::EMPTY`: test `is_unbounded` first.
             pub fn bounds(&self) -> Bounds {
-                match self { $(Prim::$variant(p) => p.bounds(),)* }
+                match self { $($(#[cfg($cfg)])? Prim::$variant(p) => p.bounds(),)* }
             }
 
             pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
-                match self { $(Prim::$variant(p) => p.enter(ray, mindist, hitdist),)* }
+                match self {
+                    $($(#[cfg($cfg)])? Prim::$variant(p) => p.enter(ray, mindist, hitdist),)*
+                }
             }
         }
     };
@@ -252,6 +259,17 @@ primitives! {
         name: "heighfield", closed: false, bounded: true, box_test_first: true,
         syntax: [hf::SYNTAX],
     }
+    // The worked example of ARCHITECTURE.md's "Adding a primitive".
+    #[cfg(test)]
+    Parallelogram(parallelogram::Parallelogram) {
+        name: "parallelogram", closed: false, bounded: true, box_test_first: false,
+        syntax: [parallelogram::SYNTAX],
+    }
+}
+
+/// Every keyword that makes a primitive.
+pub fn syntax() -> impl Iterator<Item = &'static Syntax> {
+    SYNTAX_BY_TYPE.iter().flat_map(|row| row.iter().copied())
 }
 
 impl Prim {
@@ -269,8 +287,7 @@ pub(crate) fn build(
     keyword: &str,
     values: Vec<crate::model::syntax::Value>,
 ) -> Result<Prim, BuildError> {
-    let syntax = SYNTAX
-        .iter()
+    let syntax = syntax()
         .find(|s| s.keyword == keyword)
         .expect("a primitive keyword");
     let mut args = Args::default();
@@ -297,10 +314,10 @@ mod tests {
     #[test]
     fn keywords_are_described_once() {
         let mut seen = std::collections::HashSet::new();
-        for s in SYNTAX {
+        for s in syntax() {
             assert!(seen.insert(s.keyword), "{} is described twice", s.keyword);
         }
-        assert_eq!(seen.len(), 12);
+        assert_eq!(seen.len(), 13, "12 of rayshade and the worked example");
     }
 
     #[test]

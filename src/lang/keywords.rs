@@ -6,19 +6,19 @@
 //! follow from it, so a keyword cannot be declared and then not recognised.
 
 macro_rules! keywords {
-    ($($variant:ident => $text:literal $(| $synonym:literal)*,)*) => {
+    ($($(#[cfg($cfg:meta)])? $variant:ident => $text:literal $(| $synonym:literal)*,)*) => {
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         pub enum Keyword {
-            $($variant,)*
+            $($(#[cfg($cfg)])? $variant,)*
         }
 
         impl Keyword {
             /// Every keyword, in the table's order.
-            pub const ALL: &[Keyword] = &[$(Keyword::$variant,)*];
+            pub const ALL: &[Keyword] = &[$($(#[cfg($cfg)])? Keyword::$variant,)*];
 
             pub fn from_text(s: &str) -> Option<Keyword> {
                 Some(match s {
-                    $($text $(| $synonym)* => Keyword::$variant,)*
+                    $($(#[cfg($cfg)])? $text $(| $synonym)* => Keyword::$variant,)*
                     _ => return None,
                 })
             }
@@ -26,7 +26,7 @@ macro_rules! keywords {
             /// The keyword as written (its main spelling).
             pub fn text(self) -> &'static str {
                 match self {
-                    $(Keyword::$variant => $text,)*
+                    $($(#[cfg($cfg)])? Keyword::$variant => $text,)*
                 }
             }
         }
@@ -97,6 +97,9 @@ keywords! {
     Outfile => "outfile",
     Plane => "plane",
     Planar => "planar",
+    // ARCHITECTURE.md's worked example of adding a primitive (tests only).
+    #[cfg(test)]
+    Parallelogram => "parallelogram",
     Point => "point",
     Poly => "poly" | "polygon",
     Print => "print",

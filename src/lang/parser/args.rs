@@ -1,5 +1,5 @@
 //! The arguments of primitives and textures, read as their descriptions
-//! (`geom::SYNTAX`, `texture::SYNTAX`) give them: the grammar of every
+//! (`geom::syntax()`, `texture::SYNTAX`) give them: the grammar of every
 //! such keyword is this one reader.
 
 use std::sync::OnceLock;
@@ -24,9 +24,9 @@ fn vocabulary() -> &'static Vocabulary {
             prims: vec![None; K::ALL.len()],
             textures: vec![None; K::ALL.len()],
         };
-        for s in crate::geom::SYNTAX {
+        for s in crate::geom::syntax() {
             let k = K::from_text(s.keyword).expect("every primitive keyword is a keyword");
-            v.prims[k as usize] = Some(*s);
+            v.prims[k as usize] = Some(s);
         }
         for s in crate::texture::SYNTAX {
             let k = K::from_text(s.keyword).expect("every texture keyword is a keyword");
@@ -182,7 +182,7 @@ mod tests {
 
     #[test]
     fn every_description_names_a_keyword_by_its_main_spelling() {
-        for s in crate::geom::SYNTAX {
+        for s in crate::geom::syntax() {
             let k = K::from_text(s.keyword).unwrap();
             assert_eq!(k.text(), s.keyword);
             assert!(primitive(k).is_some() && texture(k).is_none());
