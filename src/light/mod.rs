@@ -1,6 +1,8 @@
 //! Light sources, as rayshade defines them (light.c, point.c, infinite.c,
 //! spot.c, extended.c, jittered.c). Shadow rays are cast by `shade::shadow`.
 
+pub mod syntax;
+
 use crate::math::{Color, FAR_AWAY, Vec3, deg2rad};
 use crate::random::Drand48;
 

@@ -45,6 +45,8 @@ pub enum Param {
     File(&'static str),
     /// A data file, if a name follows.
     OptFile(&'static str),
+    /// This keyword, if it follows (`noshadow`).
+    Flag(&'static str),
     /// The group again and again while a number follows, at most `max`
     /// times (`what` names one group in the message past that).
     Repeat {
@@ -85,7 +87,8 @@ pub enum Value {
     File(String),
     /// An optional file or group left out.
     Absent,
-    /// How many groups a `Repeat` read, or 1 for an `Optional` group given.
+    /// How many groups a `Repeat` read, or 1 for an `Optional` group or a
+    /// `Flag` given.
     Count(usize),
     /// Which `Options` entry follows (its keyword), with its values after it.
     Chosen(&'static str),
@@ -223,6 +226,14 @@ impl Args {
         match self.take() {
             Value::Mapping(m) => *m,
             v => Self::wrong(&v, "a mapping"),
+        }
+    }
+
+    /// Whether a `Flag`'s keyword was given.
+    pub fn flag(&mut self) -> bool {
+        match self.take() {
+            Value::Count(n) => n == 1,
+            v => Self::wrong(&v, "a flag"),
         }
     }
 

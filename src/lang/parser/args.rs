@@ -15,6 +15,7 @@ use crate::model::syntax::{Args, MappingSpec, Param, Value, check_octaves};
 struct Vocabulary {
     prims: Vec<Option<&'static crate::geom::Syntax>>,
     textures: Vec<Option<&'static crate::texture::Syntax>>,
+    lights: Vec<Option<&'static crate::light::syntax::Syntax>>,
 }
 
 fn vocabulary() -> &'static Vocabulary {
@@ -23,6 +24,7 @@ fn vocabulary() -> &'static Vocabulary {
         let mut v = Vocabulary {
             prims: vec![None; K::ALL.len()],
             textures: vec![None; K::ALL.len()],
+            lights: vec![None; K::ALL.len()],
         };
         for s in crate::geom::syntax() {
             let k = K::from_text(s.keyword).expect("every primitive keyword is a keyword");
@@ -31,6 +33,10 @@ fn vocabulary() -> &'static Vocabulary {
         for s in crate::texture::SYNTAX {
             let k = K::from_text(s.keyword).expect("every texture keyword is a keyword");
             v.textures[k as usize] = Some(*s);
+        }
+        for s in crate::light::syntax::SYNTAX {
+            let k = K::from_text(s.keyword).expect("every light type is a keyword");
+            v.lights[k as usize] = Some(*s);
         }
         v
     })
@@ -44,6 +50,11 @@ pub(super) fn primitive(k: K) -> Option<&'static crate::geom::Syntax> {
 /// The description of the texture `k` names, if it names one.
 pub(super) fn texture(k: K) -> Option<&'static crate::texture::Syntax> {
     vocabulary().textures[k as usize]
+}
+
+/// The description of the light type `k` names, if it names one.
+pub(super) fn light(k: K) -> Option<&'static crate::light::syntax::Syntax> {
+    vocabulary().lights[k as usize]
 }
 
 impl Parser<'_> {
@@ -94,6 +105,13 @@ impl Parser<'_> {
                 }
                 _ => Value::Absent,
             },
+            Param::Flag(word) => {
+                let given = matches!(self.peek(), Tok::Kw(k) if k.text() == *word);
+                if given {
+                    self.bump();
+                }
+                Value::Count(given as usize)
+            }
             Param::Repeat { group, max, what } => {
                 let at = args.len();
                 args.push(Value::Count(0));
@@ -191,6 +209,11 @@ mod tests {
             let k = K::from_text(s.keyword).unwrap();
             assert_eq!(k.text(), s.keyword);
             assert!(texture(k).is_some());
+        }
+        for s in crate::light::syntax::SYNTAX {
+            let k = K::from_text(s.keyword).unwrap();
+            assert_eq!(k.text(), s.keyword);
+            assert!(light(k).is_some());
         }
     }
 }

@@ -1,75 +1,38 @@
 //! Lights and the atmosphere.
 
-use super::{PResult, Parser, starts_expr};
+use super::{PResult, Parser, args, starts_expr};
 use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::Tok;
-use crate::light::Light;
-use crate::model::syntax::check_octaves;
+use crate::light::syntax::Made;
+use crate::model::syntax::{Args, check_octaves};
 use crate::scene::atmosphere::Effect;
 
 impl Parser<'_> {
+    /// `light INTENSITY TYPE ...`, the type's arguments as its description
+    /// (`light::syntax`) gives them.
     pub(super) fn light(&mut self) -> PResult<()> {
         let color = self.intensity("light")?;
         let kpos = self.pos();
-        const WHAT: &str = "a light type (point, directional, spot, extended, area, ambient)";
-        let Tok::Kw(k @ (K::Ambient | K::Point | K::Directional | K::Extended | K::Spot | K::Area)) =
-            self.peek().clone()
-        else {
-            return Err(self.expected(WHAT, "light"));
+        let syntax = match self.peek() {
+            Tok::Kw(k) => args::light(*k),
+            _ => None,
+        };
+        let Some(syntax) = syntax else {
+            return Err(self.expected(
+                "a light type (point, directional, spot, extended, area, ambient)",
+                "light",
+            ));
         };
         self.bump();
-        let ctx = k.text();
-        let bad = |p: &Self, e: crate::light::LightError| p.err_at(kpos, e.0);
-        let light = match k {
-            K::Ambient => {
-                self.parts.ambient = color;
-                return Ok(());
-            }
-            K::Point => Light::point(color, self.vector(ctx)?),
-            K::Directional => {
-                let d = self.vector(ctx)?;
-                Light::directional(color, d).map_err(|e| bad(self, e))?
-            }
-            K::Extended => {
-                let r = self.expr(ctx)?;
-                Light::extended(color, r, self.vector(ctx)?)
-            }
-            K::Spot => {
-                let from = self.vector(ctx)?;
-                let to = self.vector(ctx)?;
-                let coef = self.expr(ctx)?;
-                let (inner, outer) = if starts_expr(self.peek()) {
-                    (self.expr(ctx)?, self.expr(ctx)?)
-                } else {
-                    (0.0, 0.0)
-                };
-                Light::spot(color, from, to, coef, inner, outer).map_err(|e| bad(self, e))?
-            }
-            K::Area => {
-                let corner = self.vector(ctx)?;
-                let u = self.vector(ctx)?;
-                let usamp = self.iexpr(ctx)?;
-                let v = self.vector(ctx)?;
-                let vsamp = self.iexpr(ctx)?;
-                let shadow = !self.eat_kw(K::Noshadow);
-                if (usamp as i64) * (vsamp as i64) > 1 << 20 {
-                    return Err(self.err_at(
-                        kpos,
-                        format!("area light with {usamp} x {vsamp} samples is too many (at most 1048576 in all)"),
-                    ));
-                }
-                let cells = Light::area(color, corner, u, usamp, v, vsamp, shadow)
-                    .map_err(|e| bad(self, e))?;
-                self.parts.lights.extend(cells);
-                return Ok(());
-            }
-            _ => unreachable!("light types are checked above"),
-        };
-        let mut light = light;
-        if self.eat_kw(K::Noshadow) {
-            light.shadow = false;
+        let mut args = Args::reuse(std::mem::take(&mut self.args));
+        self.read_params(syntax.params, syntax.keyword, kpos, &mut args)?;
+        let made = (syntax.build)(&mut args, color);
+        debug_assert!(args.all_taken(), "{} leaves values", syntax.keyword);
+        self.args = args;
+        match made.map_err(|e| self.err_at(kpos, e.0))? {
+            Made::Ambient(c) => self.parts.ambient = c,
+            Made::Lights(lights) => self.parts.lights.extend(lights),
         }
-        self.parts.lights.push(light);
         Ok(())
     }
 
