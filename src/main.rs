@@ -433,7 +433,7 @@ fn save_interrupted(
     let saved = rayshade::image::write_picture(&frame_file, format, &pic, wopts).and_then(|()| {
         let state = checkpoint::encode(ck, fingerprint);
         rayshade::image::write_atomically(&checkpoint::resume_path(out), |f| {
-            f.write_all(&state).map_err(|e| e.to_string())
+            f.write_all(&state).map_err(rayshade::image::ImageError::Io)
         })
     });
     match saved {

@@ -7,6 +7,8 @@ use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::ImageError;
+
 /// A file being written; it appears under its final name only on `commit`.
 /// Dropping it without committing removes the temporary file.
 pub struct AtomicFile {
@@ -19,7 +21,7 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Start writing `target`. Fails if the folder does not exist or is not
     /// writable; nothing is created in that case.
-    pub fn create(target: &Path) -> Result<AtomicFile, String> {
+    pub fn create(target: &Path) -> Result<AtomicFile, ImageError> {
         // Through a symbolic link, the file it points to is the one replaced.
         let resolved;
         let target = match fs::symlink_metadata(target) {
@@ -35,7 +37,7 @@ impl AtomicFile {
             let file = File::options()
                 .write(true)
                 .open(target)
-                .map_err(|e| format!("cannot write {}: {e}", target.display()))?;
+                .map_err(|e| ImageError::from(e).writing(target))?;
             return Ok(AtomicFile {
                 target: target.to_path_buf(),
                 temp: None,
@@ -44,12 +46,9 @@ impl AtomicFile {
         }
         remove_stale(target);
         let temp = temp_name(target);
-        let file = File::create(&temp).map_err(|e| {
-            format!(
-                "cannot write {}: cannot create a file in {}: {e}",
-                target.display(),
-                folder_of(target).display()
-            )
+        let file = File::create(&temp).map_err(|source| {
+            let folder = folder_of(target);
+            ImageError::CreateIn { folder, source }.writing(target)
         })?;
         Ok(AtomicFile {
             target: target.to_path_buf(),
@@ -64,8 +63,8 @@ impl AtomicFile {
     }
 
     /// Flush, sync and rename into place.
-    pub fn commit(mut self) -> Result<(), String> {
-        let what = |e: io::Error| format!("cannot write {}: {e}", self.target.display());
+    pub fn commit(mut self) -> Result<(), ImageError> {
+        let what = |e: io::Error| ImageError::from(e).writing(&self.target);
         let out = self
             .out
             .take()
@@ -109,22 +108,24 @@ impl Drop for AtomicFile {
 /// Checks, before any work is done, that `target` can be written: it is
 /// not a folder, and its folder exists and takes a new file (one is made
 /// and removed again).
-pub fn check_writable(target: &Path) -> Result<(), String> {
+pub fn check_writable(target: &Path) -> Result<(), ImageError> {
     if fs::metadata(target).is_ok_and(|m| m.is_dir()) {
-        return Err(format!("cannot write {}: it is a folder", target.display()));
+        return Err(ImageError::IsFolder.writing(target));
     }
     AtomicFile::create(target).map(drop)
 }
 
 /// Write `target` atomically with `body`; on any error the target is left as
-/// it was and no temporary file remains.
-pub fn write_atomically<F>(target: &Path, body: F) -> Result<(), String>
+/// it was and no temporary file remains. The body's error comes back as it
+/// is; the file's own are converted from [`ImageError`].
+pub fn write_atomically<F, E>(target: &Path, body: F) -> Result<(), E>
 where
-    F: FnOnce(&mut AtomicFile) -> Result<(), String>,
+    F: FnOnce(&mut AtomicFile) -> Result<(), E>,
+    E: From<ImageError>,
 {
     let mut file = AtomicFile::create(target)?;
     body(&mut file)?;
-    file.commit()
+    Ok(file.commit()?)
 }
 
 /// Bytes of the target's name kept in a temporary name: with the rest
@@ -250,7 +251,7 @@ mod tests {
         let e = AtomicFile::create(Path::new("no-such-dir-xyz/x.png"))
             .err()
             .unwrap();
-        assert!(e.contains("in no-such-dir-xyz:"), "{e}");
+        assert!(e.to_string().contains("in no-such-dir-xyz:"), "{e}");
         let cut = temp_prefix(Path::new(&"é".repeat(150)));
         assert!(cut.len() <= NAME_PART + 12, "{}", cut.len());
     }
@@ -305,7 +306,7 @@ mod tests {
     #[test]
     fn missing_folder_is_an_error_naming_the_file() {
         let target = Path::new("/nonexistent-rayshade-dir/sub/out.png");
-        let err = write_atomically(target, |_| Ok(())).expect_err("must fail");
+        let err: String = write_atomically(target, |_| Ok(())).expect_err("must fail");
         assert!(
             err.contains("/nonexistent-rayshade-dir/sub/out.png"),
             "{err}"

@@ -8,24 +8,24 @@ use image::codecs::png::PngEncoder;
 use image::{ExtendedColorType, ImageEncoder};
 
 use super::quantize::Quantizer;
-use super::{Picture, WriteOptions};
+use super::{ImageError, Picture, WriteOptions};
 
-fn dims(pic: &Picture) -> Result<(u32, u32), String> {
+fn dims(pic: &Picture) -> Result<(u32, u32), ImageError> {
     match (u32::try_from(pic.width), u32::try_from(pic.height)) {
         (Ok(w), Ok(h)) if w > 0 && h > 0 => Ok((w, h)),
-        _ => Err(format!(
-            "cannot encode a {}x{} image",
-            pic.width, pic.height
-        )),
+        _ => Err(ImageError::CannotEncode {
+            width: pic.width,
+            height: pic.height,
+        }),
     }
 }
 
-fn io_err(e: std::io::Error) -> String {
-    e.to_string()
-}
-
 /// 8-bit RGB, or RGBA when alpha is requested; top row first.
-pub(crate) fn png(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Result<(), String> {
+pub(crate) fn png(
+    out: &mut dyn Write,
+    pic: &Picture,
+    opts: &WriteOptions,
+) -> Result<(), ImageError> {
     let (w, h) = dims(pic)?;
     let q = Quantizer::new(opts.gamma);
     let mut bytes = Vec::new();
@@ -37,22 +37,33 @@ pub(crate) fn png(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Re
     };
     PngEncoder::new(out)
         .write_image(&bytes, w, h, color)
-        .map_err(|e| format!("PNG encoding failed: {e}"))
+        .map_err(|source| ImageError::Encode {
+            format: "PNG",
+            source,
+        })
 }
 
 /// Binary PPM (P6), 8-bit RGB, top row first; PPM has no alpha.
-pub(crate) fn ppm(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Result<(), String> {
+pub(crate) fn ppm(
+    out: &mut dyn Write,
+    pic: &Picture,
+    opts: &WriteOptions,
+) -> Result<(), ImageError> {
     dims(pic)?;
     let q = Quantizer::new(opts.gamma);
     let mut buf = format!("P6\n{} {}\n255\n", pic.width, pic.height).into_bytes();
     q.extend_bytes(&mut buf, &pic.pixels, false);
-    out.write_all(&buf).map_err(io_err)
+    Ok(out.write_all(&buf)?)
 }
 
 /// Rayshade's generic format: "W H\n", then RGB byte triples. Rayshade
 /// emits scanlines as it renders them, bottom of the picture first, so the
 /// rows here run bottom to top too.
-pub(crate) fn mtv(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Result<(), String> {
+pub(crate) fn mtv(
+    out: &mut dyn Write,
+    pic: &Picture,
+    opts: &WriteOptions,
+) -> Result<(), ImageError> {
     dims(pic)?;
     let q = Quantizer::new(opts.gamma);
     let mut buf = format!("{} {}\n", pic.width, pic.height).into_bytes();
@@ -60,11 +71,15 @@ pub(crate) fn mtv(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Re
     for y in (0..pic.height).rev() {
         q.extend_bytes(&mut buf, pic.row(y), false);
     }
-    out.write_all(&buf).map_err(io_err)
+    Ok(out.write_all(&buf)?)
 }
 
 /// Linear 32-bit float RGB(A), no gamma, no clamping; top row first.
-pub(crate) fn exr(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Result<(), String> {
+pub(crate) fn exr(
+    out: &mut dyn Write,
+    pic: &Picture,
+    opts: &WriteOptions,
+) -> Result<(), ImageError> {
     let (w, h) = dims(pic)?;
     let n = if opts.alpha { 4 } else { 3 };
     let mut bytes = Vec::with_capacity(pic.pixels.len() * n * 4);
@@ -82,8 +97,11 @@ pub(crate) fn exr(out: &mut dyn Write, pic: &Picture, opts: &WriteOptions) -> Re
     let mut mem = Cursor::new(Vec::new());
     OpenExrEncoder::new(&mut mem)
         .write_image(&bytes, w, h, color)
-        .map_err(|e| format!("OpenEXR encoding failed: {e}"))?;
-    out.write_all(mem.get_ref()).map_err(io_err)
+        .map_err(|source| ImageError::Encode {
+            format: "OpenEXR",
+            source,
+        })?;
+    Ok(out.write_all(mem.get_ref())?)
 }
 
 #[cfg(test)]

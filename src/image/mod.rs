@@ -11,6 +11,7 @@
 
 mod atomic;
 mod encode;
+mod error;
 pub mod quantize;
 pub mod read;
 mod rle;
@@ -19,6 +20,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 pub use atomic::{AtomicFile, write_atomically};
+pub use error::ImageError;
 pub use quantize::{Quantizer, correct};
 pub use read::{Raster, read_raster};
 pub use rle::RleWriter;
@@ -38,17 +40,17 @@ pub struct Picture {
 impl Picture {
     /// A transparent black picture. Fails on a zero size or when memory for
     /// it cannot be had (a resolution typed on the command line can be absurd).
-    pub fn new(width: usize, height: usize) -> Result<Picture, String> {
+    pub fn new(width: usize, height: usize) -> Result<Picture, ImageError> {
         if width == 0 || height == 0 {
-            return Err(format!("picture size {width}x{height} is empty"));
+            return Err(ImageError::EmptyPicture { width, height });
         }
         let n = width
             .checked_mul(height)
-            .ok_or_else(|| format!("picture size {width}x{height} is too large"))?;
+            .ok_or(ImageError::PictureTooLarge { width, height })?;
         let mut pixels = Vec::new();
         pixels
             .try_reserve_exact(n)
-            .map_err(|_| format!("not enough memory for a {width}x{height} picture"))?;
+            .map_err(|_| ImageError::PictureMemory { width, height })?;
         pixels.resize(n, [0.0; 4]);
         Ok(Picture {
             width,
@@ -163,7 +165,7 @@ pub fn write_to<W: Write>(
     format: Format,
     pic: &Picture,
     opts: &WriteOptions,
-) -> Result<(), String> {
+) -> Result<(), ImageError> {
     match format {
         Format::Png => encode::png(&mut out, pic, opts)?,
         Format::Ppm => encode::ppm(&mut out, pic, opts)?,
@@ -175,7 +177,7 @@ pub fn write_to<W: Write>(
             w.finish()?;
         }
     }
-    out.flush().map_err(|e| e.to_string())
+    Ok(out.flush()?)
 }
 
 /// Write one picture to `path`, all or nothing.
@@ -184,17 +186,8 @@ pub fn write_picture(
     format: Format,
     pic: &Picture,
     opts: &WriteOptions,
-) -> Result<(), String> {
-    write_atomically(path, |f| write_to(f, format, pic, opts)).map_err(|e| prefix_path(path, e))
-}
-
-fn prefix_path(path: &Path, e: String) -> String {
-    let p = path.display().to_string();
-    if e.contains(&p) {
-        e
-    } else {
-        format!("cannot write {p}: {e}")
-    }
+) -> Result<(), ImageError> {
+    write_atomically(path, |f| write_to(f, format, pic, opts)).map_err(|e| e.writing(path))
 }
 
 /// File name of one frame of an animation written as separate files:
@@ -265,7 +258,7 @@ impl FrameSink {
         format: Format,
         nframes: usize,
         opts: &WriteOptions,
-    ) -> Result<FrameSink, String> {
+    ) -> Result<FrameSink, ImageError> {
         if let Some(p) = path {
             // Numbered files for one-picture formats; the name itself is
             // just as good for finding out whether the folder takes files.
@@ -295,11 +288,11 @@ impl FrameSink {
     }
 
     /// Write frame number `frame` (used to name numbered files).
-    pub fn write_frame(&mut self, frame: usize, pic: &Picture) -> Result<(), String> {
+    pub fn write_frame(&mut self, frame: usize, pic: &Picture) -> Result<(), ImageError> {
         if let Some(w) = self.rle.as_mut() {
             return w.write_frame(pic).map_err(|e| match &self.path {
-                Some(p) => prefix_path(p, e),
-                None => format!("cannot write to standard output: {e}"),
+                Some(p) => e.writing(p),
+                None => e.on_stdout(),
             });
         }
         match &self.path {
@@ -310,16 +303,16 @@ impl FrameSink {
                 &self.opts,
             ),
             None => write_to(std::io::stdout().lock(), self.format, pic, &self.opts)
-                .map_err(|e| format!("cannot write to standard output: {e}")),
+                .map_err(ImageError::on_stdout),
         }
     }
 
     /// Finish: for RLE this is when the file appears under its name.
-    pub fn finish(self) -> Result<(), String> {
+    pub fn finish(self) -> Result<(), ImageError> {
         let Some(w) = self.rle else { return Ok(()) };
         match w.finish()? {
             RleOut::File(f) => f.commit(),
-            RleOut::Stdout(mut s) => s.flush().map_err(|e| e.to_string()),
+            RleOut::Stdout(mut s) => Ok(s.flush()?),
         }
     }
 }
@@ -355,8 +348,17 @@ mod tests {
         // Scanline 0 is the bottom, i.e. row 1 from the top.
         assert_eq!(p.get(1, 1), [1.0, 2.0, 3.0, 4.0]);
         assert_eq!(p.row(0), &[[0.0; 4]; 3]);
-        assert!(Picture::new(0, 5).is_err());
-        assert!(Picture::new(usize::MAX, 2).is_err());
+        let e = Picture::new(0, 5).unwrap_err();
+        assert!(matches!(
+            e,
+            ImageError::EmptyPicture {
+                width: 0,
+                height: 5
+            }
+        ));
+        assert_eq!(e.to_string(), "picture size 0x5 is empty");
+        let e = Picture::new(usize::MAX, 2).unwrap_err();
+        assert!(matches!(e, ImageError::PictureTooLarge { .. }) && e.is_limit());
     }
 
     #[test]
@@ -431,8 +433,51 @@ mod tests {
         let missing = Path::new("/nonexistent-rayshade-folder/out.png");
         let e = write_picture(missing, Format::Png, &pic, &WriteOptions::default())
             .expect_err("missing folder");
-        assert!(e.contains("/nonexistent-rayshade-folder/out.png"), "{e}");
+        // Named once: the file's own error already says which file.
+        let ImageError::Write { path, source } = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(path, missing);
+        assert!(
+            matches!(**source, ImageError::CreateIn { .. }),
+            "{source:?}"
+        );
+        assert!(e.is_io());
+        assert!(
+            e.to_string().starts_with(
+                "cannot write /nonexistent-rayshade-folder/out.png: \
+                 cannot create a file in /nonexistent-rayshade-folder: "
+            ),
+            "{e}"
+        );
         assert!(!missing.exists());
+        // An encoder's refusal gets the file's name put before it.
+        let dir = scratch("too-wide");
+        let out = dir.join("wide.rle");
+        let e = write_picture(
+            &out,
+            Format::Rle,
+            &Picture::new(40000, 1).unwrap(),
+            &WriteOptions::default(),
+        )
+        .expect_err("too wide for RLE");
+        assert!(matches!(e.cause(), ImageError::RleSize { .. }) && e.is_limit());
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "cannot write {}: RLE images must be 1 to 32767 pixels a side, not 40000x1",
+                out.display()
+            )
+        );
+        let e = FrameSink::new(Some(&dir), Format::Png, 1, &WriteOptions::default())
+            .err()
+            .expect("a folder");
+        assert!(matches!(e.cause(), ImageError::IsFolder), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            format!("cannot write {}: it is a folder", dir.display())
+        );
+        fs::remove_dir_all(&dir).ok();
     }
 
     /// Accepts `limit` bytes, then fails like a full disk.
@@ -468,7 +513,8 @@ mod tests {
                 written: 0,
             };
             let e = write_to(out, f, &pic, &WriteOptions::default()).expect_err("must fail");
-            assert!(e.contains("disk full"), "{f:?}: {e}");
+            assert!(e.is_io(), "{f:?}: {e:?}");
+            assert!(e.to_string().contains("disk full"), "{f:?}: {e}");
         }
     }
 
@@ -485,7 +531,8 @@ mod tests {
             &WriteOptions::default(),
         )
         .expect_err("ENOSPC");
-        assert!(e.to_lowercase().contains("space"), "{e}");
+        assert!(matches!(&e, ImageError::Io(io) if io.kind() == io::ErrorKind::StorageFull));
+        assert!(e.to_string().to_lowercase().contains("space"), "{e}");
     }
 
     #[test]

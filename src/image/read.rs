@@ -9,6 +9,7 @@ use std::path::Path;
 
 use image::{DynamicImage, ImageReader, Limits};
 
+use super::ImageError;
 use super::rle::{self, MAX_SAMPLES};
 
 /// A texture image with samples scaled to [0, 1] (8- and 16-bit sources;
@@ -67,17 +68,22 @@ const MAX_FILE_BYTES: u64 = 1 << 31;
 
 /// Read an image file for use as a texture. Errors name the file and say
 /// what is wrong with it.
-pub fn read_raster(path: &Path) -> Result<Raster, String> {
-    let name = path.display();
-    let bytes = crate::fileio::read_bounded(path, MAX_FILE_BYTES)
-        .map_err(|e| format!("cannot read image {name}: {e}"))?;
-    decode(&bytes).map_err(|e| format!("image {name}: {e}"))
+pub fn read_raster(path: &Path) -> Result<Raster, ImageError> {
+    let bytes =
+        crate::fileio::read_bounded(path, MAX_FILE_BYTES).map_err(|source| ImageError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    decode(&bytes).map_err(|e| ImageError::InFile {
+        path: path.to_path_buf(),
+        source: Box::new(e),
+    })
 }
 
 /// Decode an image held in memory (format recognised by content).
-pub fn decode(bytes: &[u8]) -> Result<Raster, String> {
+pub fn decode(bytes: &[u8]) -> Result<Raster, ImageError> {
     if bytes.is_empty() {
-        return Err("the file is empty".to_string());
+        return Err(ImageError::EmptyFile);
     }
     if bytes.starts_with(&[0x52, 0xCC]) {
         return from_rle(bytes);
@@ -88,13 +94,16 @@ pub fn decode(bytes: &[u8]) -> Result<Raster, String> {
     from_mtv(bytes)
 }
 
-fn from_rle(bytes: &[u8]) -> Result<Raster, String> {
-    let img = rle::decode(bytes).map_err(|e| format!("RLE: {e}"))?;
+fn from_rle(bytes: &[u8]) -> Result<Raster, ImageError> {
+    let img = rle::decode(bytes)?;
     if img.ncolors != 1 && img.ncolors != 3 {
-        return Err(format!(
-            "RLE: {} colour channels; image textures need 1 or 3",
-            img.ncolors
-        ));
+        return Err(ImageError::Unsupported {
+            format: "RLE".to_string(),
+            detail: format!(
+                "{} colour channels; image textures need 1 or 3",
+                img.ncolors
+            ),
+        });
     }
     Ok(Raster {
         width: img.width,
@@ -105,40 +114,49 @@ fn from_rle(bytes: &[u8]) -> Result<Raster, String> {
 }
 
 /// Rayshade's generic image: a text line "W H", then W*H RGB byte triples.
-fn from_mtv(bytes: &[u8]) -> Result<Raster, String> {
+fn from_mtv(bytes: &[u8]) -> Result<Raster, ImageError> {
+    const FORMAT: &str = "mtv";
     // Rayshade reads the header with fgets into a small buffer.
     let head = &bytes[..bytes.len().min(100)];
     let Some(nl) = head.iter().position(|&b| b == b'\n') else {
-        return Err("unrecognised format (not RLE, PNG, JPEG, TIFF, PNM, EXR, \
-                    nor an mtv file with a \"width height\" first line)"
-            .to_string());
+        return Err(ImageError::UnknownFormat { first_line: None });
     };
     let line = String::from_utf8_lossy(&head[..nl]);
     let mut fields = line.split_whitespace().map(str::parse::<usize>);
     let (w, h) = match (fields.next(), fields.next()) {
         (Some(Ok(w)), Some(Ok(h))) => (w, h),
         _ => {
-            return Err(format!(
-                "unrecognised format (not RLE, PNG, JPEG, TIFF, PNM, EXR; \
-                 as mtv, bad header line {:?})",
-                line.chars().take(40).collect::<String>()
-            ));
+            return Err(ImageError::UnknownFormat {
+                first_line: Some(line.chars().take(40).collect()),
+            });
         }
     };
     if w == 0 || h == 0 {
-        return Err(format!("mtv: empty image ({w}x{h})"));
+        return Err(ImageError::Empty {
+            format: FORMAT.to_string(),
+            width: w,
+            height: h,
+        });
     }
     let n = w
         .checked_mul(h)
         .and_then(|n| n.checked_mul(3))
         .filter(|&n| n <= MAX_SAMPLES)
-        .ok_or_else(|| format!("mtv: absurd size {w}x{h}"))?;
+        .ok_or_else(|| ImageError::TooLarge {
+            format: FORMAT.to_string(),
+            width: w,
+            height: h,
+            channels: None,
+        })?;
     let pixels = &bytes[nl + 1..];
     if pixels.len() < n {
-        return Err(format!(
-            "mtv: truncated: a {w}x{h} image needs {n} bytes of pixels, the file has {}",
-            pixels.len()
-        ));
+        return Err(ImageError::Truncated {
+            format: FORMAT.to_string(),
+            detail: format!(
+                "a {w}x{h} image needs {n} bytes of pixels, the file has {}",
+                pixels.len()
+            ),
+        });
     }
     Ok(Raster {
         width: w,
@@ -148,31 +166,40 @@ fn from_mtv(bytes: &[u8]) -> Result<Raster, String> {
     })
 }
 
-fn from_image_crate(bytes: &[u8]) -> Result<Raster, String> {
+fn from_image_crate(bytes: &[u8]) -> Result<Raster, ImageError> {
     let reader = || {
-        let mut r = ImageReader::new(Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| e.to_string())?;
+        let mut r = ImageReader::new(Cursor::new(bytes)).with_guessed_format()?;
         let mut limits = Limits::default();
         limits.max_alloc = Some((MAX_SAMPLES * 4) as u64);
         r.limits(limits);
-        Ok::<_, String>(r)
+        Ok::<_, ImageError>(r)
     };
     let kind = reader()?
         .format()
         .map(|f| format!("{f:?}"))
         .unwrap_or_else(|| "image".to_string());
-    let (w, h) = reader()?
-        .into_dimensions()
-        .map_err(|e| format!("{kind}: {e}"))?;
+    let codec = |source| ImageError::Codec {
+        format: kind.clone(),
+        source,
+    };
+    let (w, h) = reader()?.into_dimensions().map_err(codec)?;
     let (w, h) = (w as usize, h as usize);
     if w == 0 || h == 0 {
-        return Err(format!("{kind}: empty image ({w}x{h})"));
+        return Err(ImageError::Empty {
+            format: kind,
+            width: w,
+            height: h,
+        });
     }
     if w.checked_mul(h).is_none_or(|n| n > MAX_SAMPLES / 4) {
-        return Err(format!("{kind}: absurd size {w}x{h}"));
+        return Err(ImageError::TooLarge {
+            format: kind,
+            width: w,
+            height: h,
+            channels: None,
+        });
     }
-    let img = reader()?.decode().map_err(|e| format!("{kind}: {e}"))?;
+    let img = reader()?.decode().map_err(codec)?;
     let (channels, data) = samples(&img);
     Ok(flip_rows(Raster {
         width: img.width() as usize,
@@ -248,18 +275,86 @@ mod tests {
         let r = decode(&f).expect("mtv");
         assert_eq!(r.get(1, 0, 2), byte(6));
         let e = decode(&f[..f.len() - 1]).expect_err("truncated");
-        assert!(e.contains("truncated"), "{e}");
+        assert!(matches!(e, ImageError::Truncated { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "mtv: truncated: a 2x1 image needs 6 bytes of pixels, the file has 5"
+        );
         let e = decode(b"100000000 100000000\n").expect_err("absurd");
-        assert!(e.contains("absurd"), "{e}");
+        assert!(matches!(e, ImageError::TooLarge { channels: None, .. }) && e.is_limit());
+        assert_eq!(e.to_string(), "mtv: absurd size 100000000x100000000");
         let e = decode(b"hello world\n").expect_err("garbage");
-        assert!(e.contains("unrecognised"), "{e}");
-        assert!(decode(b"").expect_err("empty").contains("empty"));
+        assert!(
+            matches!(
+                e,
+                ImageError::UnknownFormat {
+                    first_line: Some(_)
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "unrecognised format (not RLE, PNG, JPEG, TIFF, PNM, EXR; \
+             as mtv, bad header line \"hello world\")"
+        );
+        let e = decode(b"no newline").expect_err("garbage");
+        assert_eq!(
+            e.to_string(),
+            "unrecognised format (not RLE, PNG, JPEG, TIFF, PNM, EXR, \
+             nor an mtv file with a \"width height\" first line)"
+        );
+        let e = decode(b"0 3\n").expect_err("empty");
+        assert_eq!(e.to_string(), "mtv: empty image (0x3)");
+        let e = decode(b"").expect_err("empty");
+        assert!(matches!(e, ImageError::EmptyFile), "{e:?}");
+        assert_eq!(e.to_string(), "the file is empty");
     }
 
     #[test]
     fn errors_name_the_file() {
-        let e = read_raster(Path::new("/no/such/texture.rle")).expect_err("missing");
-        assert!(e.contains("/no/such/texture.rle"), "{e}");
+        // A missing file is an I/O error, with the path kept apart.
+        let path = Path::new("/no/such/texture.rle");
+        let e = read_raster(path).expect_err("missing");
+        match &e {
+            ImageError::Read {
+                path: p,
+                source: crate::fileio::ReadError::Io(io),
+            } => {
+                assert_eq!(p, path);
+                assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(e.is_io() && !e.is_limit());
+        assert!(
+            e.to_string()
+                .starts_with("cannot read image /no/such/texture.rle: "),
+            "{e}"
+        );
+        // A damaged one is the decoder's error inside the file's name.
+        let dir = std::env::temp_dir().join(format!("rayshade-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bad = dir.join("bad.mtv");
+        std::fs::write(&bad, b"2 2\n\x01").unwrap();
+        let e = read_raster(&bad).expect_err("truncated");
+        let ImageError::InFile { path: p, source } = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(p, &bad);
+        assert!(
+            matches!(**source, ImageError::Truncated { .. }),
+            "{source:?}"
+        );
+        assert!(matches!(e.cause(), ImageError::Truncated { .. }) && !e.is_io());
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "image {}: mtv: truncated: a 2x2 image needs 12 bytes of pixels, the file has 1",
+                bad.display()
+            )
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
@@ -290,7 +385,11 @@ mod tests {
         // Out-of-range indices clamp instead of panicking.
         assert_eq!(r.get(5, 9, 9), 1.0);
         let e = decode(&png[..png.len() / 2]).expect_err("truncated png");
-        assert!(e.contains("Png"), "{e}");
+        assert!(
+            matches!(&e, ImageError::Codec { format, .. } if format == "Png"),
+            "{e:?}"
+        );
+        assert!(e.to_string().starts_with("Png: "), "{e}");
     }
 
     #[test]
@@ -310,7 +409,8 @@ mod tests {
         assert_eq!(got, [byte(127), byte(63), 1.0, byte(191)]);
         assert_eq!(r.get(2, 0, 3), 0.0);
         let e = decode(&buf[..buf.len() - 3]).expect_err("truncated rle");
-        assert!(e.contains("RLE") && e.contains("truncated"), "{e}");
+        assert!(matches!(e, ImageError::Truncated { .. }), "{e:?}");
+        assert!(e.to_string().starts_with("RLE: truncated: "), "{e}");
     }
 
     #[test]
@@ -332,6 +432,10 @@ mod tests {
         let mut f = vec![0x52, 0xCC, 0, 0, 0, 0, 1, 0, 1, 0, 0x2, 2, 8, 0, 8, 0];
         f.extend_from_slice(&[7, 0]);
         let e = decode(&f).expect_err("2 channels");
-        assert!(e.contains("1 or 3"), "{e}");
+        assert!(matches!(e, ImageError::Unsupported { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "RLE: 2 colour channels; image textures need 1 or 3"
+        );
     }
 }

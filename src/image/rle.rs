@@ -13,7 +13,7 @@ use std::io::Write;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use super::quantize::{Quantizer, format_g};
-use super::{Picture, WriteOptions};
+use super::{ImageError, Picture, WriteOptions};
 
 const MAGIC: [u8; 2] = [0x52, 0xCC];
 const H_CLEARFIRST: u8 = 0x1;
@@ -33,15 +33,13 @@ const LONG: u8 = 0x40;
 const ALPHA_CHANNEL: u8 = 255;
 
 /// Sizes are stored in signed 16-bit fields by most readers.
-const MAX_SIDE: usize = 32767;
+pub(crate) const MAX_SIDE: usize = 32767;
 
 /// Whether a picture of this size fits the format's 16-bit header fields
 /// (callers check before rendering, the encoder again).
-pub fn check_size(width: usize, height: usize) -> Result<(), String> {
+pub fn check_size(width: usize, height: usize) -> Result<(), ImageError> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(format!(
-            "RLE images must be 1 to {MAX_SIDE} pixels a side, not {width}x{height}"
-        ));
+        return Err(ImageError::RleSize { width, height });
     }
     Ok(())
 }
@@ -75,9 +73,9 @@ impl<W: Write> RleWriter<W> {
     }
 
     /// Append one frame.
-    pub fn write_frame(&mut self, pic: &Picture) -> Result<(), String> {
+    pub fn write_frame(&mut self, pic: &Picture) -> Result<(), ImageError> {
         let bytes = self.encode(pic)?;
-        self.out.write_all(&bytes).map_err(|e| e.to_string())?;
+        self.out.write_all(&bytes)?;
         self.frames += 1;
         Ok(())
     }
@@ -88,16 +86,14 @@ impl<W: Write> RleWriter<W> {
     }
 
     /// Flush and hand back the underlying writer.
-    pub fn finish(mut self) -> Result<W, String> {
-        self.out.flush().map_err(|e| e.to_string())?;
+    pub fn finish(mut self) -> Result<W, ImageError> {
+        self.out.flush()?;
         Ok(self.out)
     }
 
-    fn encode(&self, pic: &Picture) -> Result<Vec<u8>, String> {
+    fn encode(&self, pic: &Picture) -> Result<Vec<u8>, ImageError> {
         check_size(pic.width, pic.height)?;
-        let pos = |v: i32| {
-            i16::try_from(v).map_err(|_| format!("RLE image position {v} does not fit 16 bits"))
-        };
+        let pos = |v: i32| i16::try_from(v).map_err(|_| ImageError::RlePosition(v));
         let mut buf = Vec::new();
         buf.extend_from_slice(&MAGIC);
         put16(&mut buf, pos(self.origin.0)? as u16);
@@ -336,6 +332,16 @@ impl RleImage {
     }
 }
 
+/// The decoder's name for its format in errors.
+const FORMAT: &str = "RLE";
+
+fn malformed(detail: String) -> ImageError {
+    ImageError::Malformed {
+        format: FORMAT.to_string(),
+        detail,
+    }
+}
+
 /// Byte cursor that reports truncation with the offset.
 struct Input<'a> {
     bytes: &'a [u8],
@@ -343,21 +349,24 @@ struct Input<'a> {
 }
 
 impl<'a> Input<'a> {
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], ImageError> {
         if self.bytes.len() - self.pos < n {
-            return Err(format!(
-                "truncated: file ends at byte {} while reading {what}",
-                self.bytes.len()
-            ));
+            return Err(ImageError::Truncated {
+                format: FORMAT.to_string(),
+                detail: format!(
+                    "file ends at byte {} while reading {what}",
+                    self.bytes.len()
+                ),
+            });
         }
         let s = &self.bytes[self.pos..self.pos + n];
         self.pos += n;
         Ok(s)
     }
-    fn u8(&mut self, what: &str) -> Result<u8, String> {
+    fn u8(&mut self, what: &str) -> Result<u8, ImageError> {
         Ok(self.take(1, what)?[0])
     }
-    fn u16(&mut self, what: &str) -> Result<u16, String> {
+    fn u16(&mut self, what: &str) -> Result<u16, ImageError> {
         let s = self.take(2, what)?;
         Ok(u16::from_le_bytes([s[0], s[1]]))
     }
@@ -368,14 +377,14 @@ impl<'a> Input<'a> {
 
 /// Decode the first image in `bytes` the way the toolkit's row reader
 /// fills rayshade's texture buffer.
-pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, String> {
+pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, ImageError> {
     let mut inp = Input { bytes, pos: 0 };
     let magic = inp.take(2, "the magic number")?;
     if magic != MAGIC {
-        return Err(format!(
+        return Err(malformed(format!(
             "not a Utah RLE file (magic {:02x} {:02x}, expected 52 cc)",
             magic[0], magic[1]
-        ));
+        )));
     }
     let xpos = inp.u16("the header")? as i16;
     let ypos = inp.u16("the header")? as i16;
@@ -387,24 +396,32 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, String> {
     let ncmap = inp.u8("the header")? as usize;
     let cmaplen = inp.u8("the header")?;
     if pixelbits != 8 {
-        return Err(format!("{pixelbits} bits per pixel (only 8 is supported)"));
+        return Err(ImageError::Unsupported {
+            format: FORMAT.to_string(),
+            detail: format!("{pixelbits} bits per pixel (only 8 is supported)"),
+        });
     }
     if width == 0 || height == 0 {
-        return Err(format!("empty image ({width}x{height})"));
+        return Err(ImageError::Empty {
+            format: FORMAT.to_string(),
+            width,
+            height,
+        });
     }
     let alpha = flags & H_ALPHA != 0;
     let nchan = ncolors + usize::from(alpha);
     if nchan == 0 {
-        return Err("no colour channels".to_string());
+        return Err(malformed("no colour channels".to_string()));
     }
     let samples = width
         .checked_mul(height)
         .and_then(|n| n.checked_mul(nchan))
         .filter(|&n| n <= MAX_SAMPLES)
-        .ok_or_else(|| {
-            format!(
-                "absurd size {width}x{height} with {nchan} channels (limit {MAX_SAMPLES} samples)"
-            )
+        .ok_or_else(|| ImageError::TooLarge {
+            format: FORMAT.to_string(),
+            width,
+            height,
+            channels: Some(nchan),
         })?;
 
     let mut bg = vec![0u8; ncolors];
@@ -426,7 +443,9 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, String> {
     if ncmap > 0 {
         // Rayshade uses the raw channel values and ignores any colour map.
         if cmaplen > 16 {
-            return Err(format!("colour map length 2^{cmaplen} is absurd"));
+            return Err(malformed(format!(
+                "colour map length 2^{cmaplen} is absurd"
+            )));
         }
         inp.take(ncmap * (1usize << cmaplen) * 2, "the colour map")?;
     }
@@ -443,7 +462,11 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, String> {
 
     let mut data = Vec::new();
     data.try_reserve_exact(samples)
-        .map_err(|_| format!("out of memory for a {width}x{height} image"))?;
+        .map_err(|_| ImageError::OutOfMemory {
+            format: FORMAT.to_string(),
+            width,
+            height,
+        })?;
     for _ in 0..width * height {
         data.extend_from_slice(&fill);
         if alpha {
@@ -477,7 +500,7 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, String> {
         let at = inp.pos;
         let inst = inp.take(2, "an instruction")?;
         let (op, long, datum) = (inst[0] & !LONG, inst[0] & LONG != 0, inst[1]);
-        let operand = |inp: &mut Input| -> Result<usize, String> {
+        let operand = |inp: &mut Input| -> Result<usize, ImageError> {
             if long {
                 Ok(inp.u16("a long instruction")? as usize)
             } else {
@@ -513,7 +536,9 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<RleImage, String> {
             }
             OP_EOF => break,
             other => {
-                return Err(format!("unknown RLE opcode {other} at byte {at}"));
+                return Err(malformed(format!(
+                    "unknown RLE opcode {other} at byte {at}"
+                )));
             }
         }
     }
@@ -715,22 +740,101 @@ mod tests {
         };
         assert!(decode(&good).is_ok());
         let e = decode(&good[..good.len() - 5]).expect_err("cut inside data");
-        assert!(e.contains("truncated"), "{e}");
+        assert!(
+            matches!(&e, ImageError::Truncated { format, .. } if format == "RLE"),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "RLE: truncated: file ends at byte 19 while reading an instruction"
+        );
         let e = decode(&good[..10]).expect_err("cut inside header");
-        assert!(e.contains("truncated"), "{e}");
+        assert!(matches!(e, ImageError::Truncated { .. }), "{e:?}");
+        assert!(!e.is_io() && !e.is_limit());
         let e = decode(b"P6\n1 1\n255\n\0\0\0").expect_err("magic");
-        assert!(e.contains("magic"), "{e}");
+        assert!(matches!(e, ImageError::Malformed { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "RLE: not a Utah RLE file (magic 50 36, expected 52 cc)"
+        );
         let mut bad_op = good.clone();
         let n = bad_op.len();
         bad_op[n - 2] = 0x0f;
         let e = decode(&bad_op).expect_err("opcode");
-        assert!(e.contains("opcode 15"), "{e}");
+        assert!(matches!(e, ImageError::Malformed { .. }), "{e:?}");
+        assert!(e.to_string().contains("opcode 15"), "{e}");
         // 65535 x 65535 x 255 channels from a 16-byte header: refused.
         let huge = header(65535, 65535, H_NO_BACKGROUND, 255, &[0]);
         let e = decode(&huge).expect_err("huge");
-        assert!(e.contains("absurd"), "{e}");
+        assert!(
+            matches!(
+                e,
+                ImageError::TooLarge {
+                    width: 65535,
+                    height: 65535,
+                    channels: Some(255),
+                    ..
+                }
+            ) && e.is_limit(),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "RLE: absurd size 65535x65535 with 255 channels (limit 268435456 samples)"
+        );
         let zero = header(0, 5, H_NO_BACKGROUND, 3, &[0]);
-        assert!(decode(&zero).expect_err("empty").contains("empty"));
+        let e = decode(&zero).expect_err("empty");
+        assert!(
+            matches!(
+                e,
+                ImageError::Empty {
+                    width: 0,
+                    height: 5,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), "RLE: empty image (0x5)");
+        let mut deep = header(1, 1, H_NO_BACKGROUND, 3, &[0]);
+        deep[12] = 16;
+        let e = decode(&deep).expect_err("16 bits");
+        assert!(matches!(e, ImageError::Unsupported { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "RLE: 16 bits per pixel (only 8 is supported)"
+        );
+    }
+
+    #[test]
+    fn sizes_beyond_the_header_are_a_limit() {
+        let e = check_size(40000, 10).expect_err("too wide");
+        assert!(
+            matches!(
+                e,
+                ImageError::RleSize {
+                    width: 40000,
+                    height: 10
+                }
+            ) && e.is_limit()
+        );
+        assert_eq!(
+            e.to_string(),
+            "RLE images must be 1 to 32767 pixels a side, not 40000x10"
+        );
+        let opts = WriteOptions {
+            origin: (40000, 0),
+            ..WriteOptions::default()
+        };
+        let mut w = RleWriter::new(Vec::new(), &opts);
+        let e = w
+            .write_frame(&Picture::new(1, 1).unwrap())
+            .expect_err("origin");
+        assert!(matches!(e, ImageError::RlePosition(40000)), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "RLE image position 40000 does not fit 16 bits"
+        );
     }
 
     #[test]
