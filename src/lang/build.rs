@@ -79,7 +79,7 @@ pub struct ImageCache {
 /// decode to a huge picture, so the bound is on what it decodes to.
 pub const MAX_TEXTURE_BYTES: u64 = 2 << 30;
 
-fn mapping(m: MappingSpec) -> Result<Mapping, String> {
+fn mapping(m: MappingSpec) -> Result<Mapping, crate::texture::TextureError> {
     match m {
         MappingSpec::Uv => Ok(Mapping::uv()),
         MappingSpec::Spherical(a) => Mapping::spherical(a.map(|t| t.0), a.map(|t| (t.1, t.2))),
@@ -128,7 +128,7 @@ fn image_texture(spec: ImageTextureSpec, cache: &mut ImageCache) -> Result<Image
     if let Some(m) = spec.mapping {
         opts.mapping = mapping(m)?;
     }
-    ImageTexture::from_raster(raster, spec.file, opts)
+    Ok(ImageTexture::from_raster(raster, spec.file, opts)?)
 }
 
 /// Octaves of noise beyond this add nothing visible (each halves the

@@ -3,6 +3,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use super::TextureError;
 use crate::math::{Color, rgb};
 
 pub const COLORMAP_SIZE: usize = 256;
@@ -17,14 +18,19 @@ impl Colormap {
     /// Reads a colormap file. Lines after the 256th are ignored, as rayshade
     /// ignores them; a missing file, a line that does not start with three
     /// integers, or fewer than 256 lines is an error.
-    pub fn read(path: &Path) -> Result<Colormap, String> {
+    pub fn read(path: &Path) -> Result<Colormap, TextureError> {
         // 256 short lines: anything near this size is not a colormap.
-        let bytes = crate::fileio::read_bounded(path, 1 << 24)
-            .map_err(|e| format!("Cannot open colormap file \"{}\": {e}.", path.display()))?;
-        Colormap::parse(&bytes).map_err(|e| format!("{}, {e}", path.display()))
+        let bytes = crate::fileio::read_bounded(path, 1 << 24).map_err(|source| {
+            TextureError::ColormapRead {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
+        Colormap::parse(path, &bytes)
     }
 
-    fn parse(bytes: &[u8]) -> Result<Colormap, String> {
+    /// The colormap in `bytes`, read from `path` (named in the errors).
+    fn parse(path: &Path, bytes: &[u8]) -> Result<Colormap, TextureError> {
         let mut entries = Vec::with_capacity(COLORMAP_SIZE);
         // `split` yields one empty piece after a final newline; it is not
         // a line (it is only looked at when fewer than 256 lines precede it).
@@ -34,19 +40,19 @@ impl Colormap {
             if line.is_empty() && lines.peek().is_none() {
                 break;
             }
-            let n = entries.len() + 1;
-            let [r, g, b] = scan_three_ints(line).ok_or_else(|| {
-                format!("line {n}: Bad color specification (expected three integers \"r g b\").")
+            let [r, g, b] = scan_three_ints(line).ok_or_else(|| TextureError::ColormapLine {
+                path: path.to_path_buf(),
+                line: entries.len() + 1,
             })?;
             // Rayshade scales by a precomputed 1/255, not by division.
             let s = 1.0 / 255.0;
             entries.push(rgb(r as f64 * s, g as f64 * s, b as f64 * s));
         }
         if entries.len() < COLORMAP_SIZE {
-            return Err(format!(
-                "only {} lines: a colormap needs {COLORMAP_SIZE} lines of \"r g b\".",
-                entries.len()
-            ));
+            return Err(TextureError::ColormapShort {
+                path: path.to_path_buf(),
+                lines: entries.len(),
+            });
         }
         Ok(Colormap {
             entries: entries.into(),
@@ -54,12 +60,11 @@ impl Colormap {
     }
 
     /// Builds a colormap from exactly 256 colours.
-    pub fn from_colors(colors: Vec<Color>) -> Result<Colormap, String> {
+    pub fn from_colors(colors: Vec<Color>) -> Result<Colormap, TextureError> {
         if colors.len() != COLORMAP_SIZE {
-            return Err(format!(
-                "a colormap needs {COLORMAP_SIZE} entries, not {}",
-                colors.len()
-            ));
+            return Err(TextureError::ColormapEntries {
+                entries: colors.len(),
+            });
         }
         Ok(Colormap {
             entries: colors.into(),
@@ -113,6 +118,7 @@ fn scan_three_ints(line: &[u8]) -> Option<[i64; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fileio::ReadError;
     use std::io::Write;
 
     fn temp_file(name: &str, contents: &[u8]) -> std::path::PathBuf {
@@ -164,10 +170,41 @@ mod tests {
     fn missing_file_is_an_error() {
         let path = std::env::temp_dir().join("rayshade-no-such-colormap.map");
         let e = Colormap::read(&path).unwrap_err();
-        assert!(
-            e.contains("Cannot open colormap file") && e.contains("rayshade-no-such-colormap.map"),
-            "{e}"
+        // An I/O error, with the path kept apart.
+        match &e {
+            TextureError::ColormapRead {
+                path: p,
+                source: ReadError::Io(io),
+            } => {
+                assert_eq!(p, &path);
+                assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(e.is_io());
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "Cannot open colormap file \"{}\": No such file or directory (os error 2).",
+                path.display()
+            )
         );
+    }
+
+    #[test]
+    fn endless_file_is_a_limit_not_an_io_error() {
+        let e = Colormap::read(Path::new("/dev/zero")).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                TextureError::ColormapRead {
+                    source: ReadError::StreamTooLarge { .. },
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(!e.is_io());
     }
 
     #[test]
@@ -175,8 +212,15 @@ mod tests {
         let path = temp_file("short.map", ramp(200).as_bytes());
         let e = Colormap::read(&path).unwrap_err();
         assert!(
-            e.contains("short.map") && e.contains("only 200 lines"),
-            "{e}"
+            matches!(&e, TextureError::ColormapShort { path: p, lines: 200 } if p == &path),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}, only 200 lines: a colormap needs 256 lines of \"r g b\".",
+                path.display()
+            )
         );
     }
 
@@ -187,11 +231,24 @@ mod tests {
         text.push_str(&ramp(245));
         let path = temp_file("bad.map", text.as_bytes());
         let e = Colormap::read(&path).unwrap_err();
-        assert!(e.contains("bad.map") && e.contains("line 11"), "{e}");
+        assert!(
+            matches!(&e, TextureError::ColormapLine { path: p, line: 11 } if p == &path),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}, line 11: Bad color specification (expected three integers \"r g b\").",
+                path.display()
+            )
+        );
         // A blank line is malformed too.
         let path = temp_file("blank.map", format!("1 2 3\n\n{}", ramp(254)).as_bytes());
         let e = Colormap::read(&path).unwrap_err();
-        assert!(e.contains("line 2"), "{e}");
+        assert!(
+            matches!(e, TextureError::ColormapLine { line: 2, .. }),
+            "{e:?}"
+        );
     }
 
     #[test]

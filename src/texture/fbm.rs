@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{ShadePoint, colormap::Colormap, noise};
+use super::{ShadePoint, TextureError, colormap::Colormap, noise};
 use crate::math::Vec3;
 
 /// Amplitude ratio between octaves for a Holder exponent `h`.
@@ -54,7 +54,7 @@ impl Fbm {
         octaves: i32,
         thresh: f64,
         path: Option<&Path>,
-    ) -> Result<Fbm, String> {
+    ) -> Result<Fbm, TextureError> {
         let map = path.map(Colormap::read).transpose()?;
         Ok(Fbm::new(offset, scale, h, lambda, octaves, thresh, map))
     }

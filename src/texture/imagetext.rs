@@ -5,7 +5,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::{
-    ShadePoint, TextSpace, make_bump,
+    ShadePoint, TextSpace, TextureError, make_bump,
     mapping::{Mapping, text_to_uv},
     surface_blend,
 };
@@ -154,7 +154,7 @@ fn exact_value(v: f32) -> f64 {
 
 impl ImageTexture {
     /// `texture image FILE options...`.
-    pub fn new(path: &Path, opts: ImageOptions) -> Result<ImageTexture, String> {
+    pub fn new(path: &Path, opts: ImageOptions) -> Result<ImageTexture, TextureError> {
         let image = read_raster(path)?;
         ImageTexture::from_raster(Arc::new(image), path.display().to_string(), opts)
     }
@@ -165,29 +165,27 @@ impl ImageTexture {
         image: Arc<Raster>,
         name: String,
         opts: ImageOptions,
-    ) -> Result<ImageTexture, String> {
+    ) -> Result<ImageTexture, TextureError> {
         // Alpha, when present, is the last channel of the raster.
         let (chan, has_alpha) = match image.channels {
             1 => (1, false),
             2 => (1, true),
             3 => (3, false),
             4 => (3, true),
-            n => {
-                return Err(format!(
-                    "Image {name} has {n} channels; 1 to 4 are supported."
-                ));
-            }
+            channels => return Err(TextureError::ImageChannels { name, channels }),
         };
         if image.width == 0 || image.height == 0 {
-            return Err(format!("Image {name} is empty."));
+            return Err(TextureError::EmptyImage { name });
         }
         // Rayshade checks the channels only when a component is named.
         if let Some(c) = opts.component {
             if c.takes_color() && chan != 1 && chan != 3 {
-                return Err(format!("Image {name} must have 1 or 3 channels"));
+                let needs = "1 or 3 channels";
+                return Err(TextureError::ComponentChannels { name, needs });
             }
             if !c.takes_color() && chan != 1 {
-                return Err(format!("Image {name} must have 1 channel"));
+                let needs = "1 channel";
+                return Err(TextureError::ComponentChannels { name, needs });
             }
         }
         Ok(ImageTexture {
@@ -305,6 +303,7 @@ impl ImageTexture {
 mod tests {
     use super::*;
     use crate::geom::Sphere;
+    use crate::image::ImageError;
     use crate::math::{Color, Ray, Transform, rgb, vec3};
     use crate::model::expr::Instant;
     use crate::random::Drand48;
@@ -483,7 +482,11 @@ mod tests {
             },
         )
         .unwrap_err();
-        assert!(e.contains("pic.mtv") && e.contains("1 channel"), "{e}");
+        assert!(
+            matches!(&e, TextureError::ComponentChannels { name, .. } if name == "pic.mtv"),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), "Image pic.mtv must have 1 channel");
         assert!(
             ImageTexture::from_raster(
                 rgb_2x2(),
@@ -496,7 +499,18 @@ mod tests {
             .is_ok()
         );
         let missing = ImageTexture::new(Path::new("/nonexistent/pic.mtv"), ImageOptions::default());
-        assert!(missing.unwrap_err().contains("pic.mtv"));
+        // The image layer's error comes through, still an I/O error.
+        let e = missing.unwrap_err();
+        assert!(
+            matches!(&e, TextureError::Image(i) if matches!(i, ImageError::Read { .. })),
+            "{e:?}"
+        );
+        assert!(e.is_io());
+        assert!(
+            e.to_string()
+                .starts_with("cannot read image /nonexistent/pic.mtv: "),
+            "{e}"
+        );
     }
 
     #[test]

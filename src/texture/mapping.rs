@@ -4,7 +4,7 @@
 
 use std::f64::consts::PI;
 
-use super::TextSpace;
+use super::{TextSpace, TextureError};
 use crate::geom::Prim;
 use crate::math::{EPSILON, Matrix, Vec2, Vec3, vec3};
 
@@ -31,14 +31,14 @@ impl Frame {
     /// Orthonormal frame with `norm` as the axis and `uaxis` marking u = 0.
     /// The cross products use the axis as given (not its normalized copy),
     /// as rayshade does.
-    fn from_axes(center: Vec3, norm: Vec3, uaxis: Vec3) -> Result<Frame, String> {
+    fn from_axes(center: Vec3, norm: Vec3, uaxis: Vec3) -> Result<Frame, TextureError> {
         let mut n = norm;
         if n.normalize() == 0.0 {
-            return Err("Degenerate mapping vector.".into());
+            return Err(TextureError::DegenerateAxes);
         }
         let mut v = norm.cross(uaxis);
         if v.normalize() == 0.0 {
-            return Err("Degenerate mapping vector.".into());
+            return Err(TextureError::DegenerateAxes);
         }
         let mut u = v.cross(norm);
         u.normalize();
@@ -50,7 +50,7 @@ impl Frame {
         })
     }
 
-    fn new(center: Option<Vec3>, axes: Option<(Vec3, Vec3)>) -> Result<Frame, String> {
+    fn new(center: Option<Vec3>, axes: Option<(Vec3, Vec3)>) -> Result<Frame, TextureError> {
         let center = center.unwrap_or(Vec3::ZERO);
         match axes {
             Some((norm, uaxis)) => Frame::from_axes(center, norm, uaxis),
@@ -90,7 +90,10 @@ impl Mapping {
     }
 
     /// `map spherical [origin up uaxis]`: `axes` is (up, uaxis).
-    pub fn spherical(center: Option<Vec3>, axes: Option<(Vec3, Vec3)>) -> Result<Mapping, String> {
+    pub fn spherical(
+        center: Option<Vec3>,
+        axes: Option<(Vec3, Vec3)>,
+    ) -> Result<Mapping, TextureError> {
         Ok(Mapping::Spherical(Frame::new(center, axes)?))
     }
 
@@ -98,7 +101,7 @@ impl Mapping {
     pub fn cylindrical(
         center: Option<Vec3>,
         axes: Option<(Vec3, Vec3)>,
-    ) -> Result<Mapping, String> {
+    ) -> Result<Mapping, TextureError> {
         Ok(Mapping::Cylindrical(Frame::new(center, axes)?))
     }
 
@@ -107,7 +110,10 @@ impl Mapping {
     ///
     /// Rayshade applies only the linear part of the resulting matrix, so the
     /// origin has no effect; that is kept.
-    pub fn planar(center: Option<Vec3>, axes: Option<(Vec3, Vec3)>) -> Result<Mapping, String> {
+    pub fn planar(
+        center: Option<Vec3>,
+        axes: Option<(Vec3, Vec3)>,
+    ) -> Result<Mapping, TextureError> {
         let center = center.unwrap_or(Vec3::ZERO);
         let p = match axes {
             Some((vaxis, uaxis)) => {
@@ -115,11 +121,9 @@ impl Mapping {
                 let fwd = Matrix::from_rows(uaxis, vaxis, n, center);
                 // Rayshade's singularity threshold, not an exact zero test.
                 if fwd.determinant().abs() < EPSILON * EPSILON {
-                    return Err("Degenerate planar mapping axes (singular matrix).".into());
+                    return Err(TextureError::SingularPlanarAxes);
                 }
-                let m = fwd
-                    .inverse()
-                    .ok_or("Degenerate planar mapping axes (singular matrix).")?;
+                let m = fwd.inverse().ok_or(TextureError::SingularPlanarAxes)?;
                 let (mut u, mut v) = (uaxis, vaxis);
                 u.normalize();
                 v.normalize();
@@ -349,11 +353,24 @@ mod tests {
     #[test]
     fn degenerate_axes_are_errors() {
         let z = vec3(0.0, 0.0, 1.0);
-        assert!(Mapping::spherical(None, Some((Vec3::ZERO, z))).is_err());
-        assert!(Mapping::spherical(None, Some((z, z * 2.0))).is_err());
-        assert!(Mapping::cylindrical(None, Some((z, z))).is_err());
-        assert!(Mapping::planar(None, Some((z, z * 3.0))).is_err());
-        assert!(Mapping::planar(None, Some((z, Vec3::ZERO))).is_err());
+        let degenerate = |r: Result<Mapping, TextureError>| {
+            let e = r.unwrap_err();
+            assert!(matches!(e, TextureError::DegenerateAxes), "{e:?}");
+            assert_eq!(e.to_string(), "Degenerate mapping vector.");
+        };
+        degenerate(Mapping::spherical(None, Some((Vec3::ZERO, z))));
+        degenerate(Mapping::spherical(None, Some((z, z * 2.0))));
+        degenerate(Mapping::cylindrical(None, Some((z, z))));
+        let singular = |r: Result<Mapping, TextureError>| {
+            let e = r.unwrap_err();
+            assert!(matches!(e, TextureError::SingularPlanarAxes), "{e:?}");
+            assert_eq!(
+                e.to_string(),
+                "Degenerate planar mapping axes (singular matrix)."
+            );
+        };
+        singular(Mapping::planar(None, Some((z, z * 3.0))));
+        singular(Mapping::planar(None, Some((z, Vec3::ZERO))));
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{ShadePoint, colormap::Colormap, noise};
+use super::{ShadePoint, TextureError, colormap::Colormap, noise};
 use crate::math::Vec3;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -17,7 +17,7 @@ impl Marble {
     }
 
     /// `marble [colormap-file]`.
-    pub fn from_file(path: Option<&Path>) -> Result<Marble, String> {
+    pub fn from_file(path: Option<&Path>) -> Result<Marble, TextureError> {
         Ok(Marble::new(path.map(Colormap::read).transpose()?))
     }
 

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{ShadePoint, colormap::Colormap, noise::chaos};
+use super::{ShadePoint, TextureError, colormap::Colormap, noise::chaos};
 use crate::math::Vec3;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -23,7 +23,7 @@ impl Mount {
     }
 
     /// `mount colormap-file turb slope`.
-    pub fn from_file(path: &Path, turb: f64, slope: f64) -> Result<Mount, String> {
+    pub fn from_file(path: &Path, turb: f64, slope: f64) -> Result<Mount, TextureError> {
         Ok(Mount::new(Colormap::read(path)?, turb, slope))
     }
 
