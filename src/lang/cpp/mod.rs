@@ -108,9 +108,39 @@ impl Preprocessed {
     }
 }
 
+/// What is wrong with the preprocessor's options (`-P`), or with the
+/// command line of an external preprocessor (`--cpp`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CppArgsError {
+    /// A quote (`quote`, `'` or `"`) is not closed in `text`.
+    #[error("unmatched {quote} in \"{text}\"")]
+    UnmatchedQuote { quote: char, text: String },
+    /// An option other than `-D`, `-U` and `-I`.
+    #[error("unsupported preprocessor option `{option}` (only -D, -U and -I are understood)")]
+    Unsupported { option: String },
+    /// `-D`, `-U` or `-I` ends the string without its argument.
+    #[error("option {option} needs an argument")]
+    MissingArgument { option: String },
+    /// `-D` with nothing before its `=`.
+    #[error("option -D{arg}: no macro name given")]
+    NoMacroName { arg: String },
+}
+
+/// For callers that still pass errors on as text: the message, as shown.
+impl From<CppArgsError> for String {
+    fn from(e: CppArgsError) -> String {
+        e.to_string()
+    }
+}
+
 /// Split a shell-like argument string: whitespace separates words, single
 /// quotes keep everything, double quotes keep all but `\"` and `\\`.
-pub(super) fn split_words(s: &str) -> Result<Vec<String>, String> {
+pub(super) fn split_words(s: &str) -> Result<Vec<String>, CppArgsError> {
+    let unmatched = |quote| CppArgsError::UnmatchedQuote {
+        quote,
+        text: s.to_string(),
+    };
     let mut words = Vec::new();
     let mut cur = String::new();
     let mut in_word = false;
@@ -129,7 +159,7 @@ pub(super) fn split_words(s: &str) -> Result<Vec<String>, String> {
                     match chars.next() {
                         Some('\'') => break,
                         Some(c) => cur.push(c),
-                        None => return Err(format!("unmatched ' in \"{s}\"")),
+                        None => return Err(unmatched('\'')),
                     }
                 }
             }
@@ -144,10 +174,10 @@ pub(super) fn split_words(s: &str) -> Result<Vec<String>, String> {
                                 cur.push('\\');
                                 cur.push(c);
                             }
-                            None => return Err(format!("unmatched \" in \"{s}\"")),
+                            None => return Err(unmatched('"')),
                         },
                         Some(c) => cur.push(c),
-                        None => return Err(format!("unmatched \" in \"{s}\"")),
+                        None => return Err(unmatched('"')),
                     }
                 }
             }
@@ -171,21 +201,20 @@ pub(super) fn split_words(s: &str) -> Result<Vec<String>, String> {
 
 /// Parse the `-P "args"` string: `-D`, `-U` and `-I`, each either glued to
 /// its argument or followed by it as the next word.
-pub fn parse_cpp_args(args: &str) -> Result<CppOptions, String> {
+pub fn parse_cpp_args(args: &str) -> Result<CppOptions, CppArgsError> {
     let words = split_words(args)?;
     let mut opts = CppOptions::default();
     let mut it = words.into_iter();
     while let Some(w) = it.next() {
         let Some(flag @ ("-D" | "-U" | "-I")) = w.get(..2) else {
-            return Err(format!(
-                "unsupported preprocessor option `{w}` (only -D, -U and -I are understood)"
-            ));
+            return Err(CppArgsError::Unsupported { option: w });
         };
         let arg = if w.len() > 2 {
             w[2..].to_string()
         } else {
-            it.next()
-                .ok_or_else(|| format!("option {flag} needs an argument"))?
+            it.next().ok_or_else(|| CppArgsError::MissingArgument {
+                option: flag.to_string(),
+            })?
         };
         match flag {
             "-D" => {
@@ -194,7 +223,7 @@ pub fn parse_cpp_args(args: &str) -> Result<CppOptions, String> {
                     None => (arg.clone(), "1".to_string()),
                 };
                 if name.is_empty() {
-                    return Err(format!("option -D{arg}: no macro name given"));
+                    return Err(CppArgsError::NoMacroName { arg });
                 }
                 opts.defines.push((name, value));
             }

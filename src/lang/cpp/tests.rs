@@ -319,9 +319,24 @@ fn command_line_options() {
     );
     let (p, _) = preprocess("t.ray", "A B F(3)\n", &opts).unwrap();
     assert_eq!(squeeze(&p.text), "1 2 3+1");
-    assert!(parse_cpp_args("-traditional").is_err());
-    assert!(parse_cpp_args("-D").is_err());
-    assert!(parse_cpp_args("-D=3").is_err());
+    let e = parse_cpp_args("-traditional").unwrap_err();
+    assert!(matches!(&e, CppArgsError::Unsupported { option } if option == "-traditional"));
+    assert_eq!(
+        e.to_string(),
+        "unsupported preprocessor option `-traditional` (only -D, -U and -I are understood)"
+    );
+    let e = parse_cpp_args("-D").unwrap_err();
+    assert!(matches!(&e, CppArgsError::MissingArgument { option } if option == "-D"));
+    assert_eq!(e.to_string(), "option -D needs an argument");
+    let e = parse_cpp_args("-D=3").unwrap_err();
+    assert!(matches!(&e, CppArgsError::NoMacroName { arg } if arg == "=3"));
+    assert_eq!(e.to_string(), "option -D=3: no macro name given");
+    let e = parse_cpp_args("-D'A=1").unwrap_err();
+    assert!(matches!(
+        e,
+        CppArgsError::UnmatchedQuote { quote: '\'', .. }
+    ));
+    assert_eq!(e.to_string(), "unmatched ' in \"-D'A=1\"");
     let mut opts = CppOptions::default();
     opts.defines.push(("X".into(), "1".into()));
     opts.undefines.push("X".into());
