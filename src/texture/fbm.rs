@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{ShadePoint, colormap::Colormap, noise};
+use super::{ShadePoint, TextureError, colormap::Colormap, noise};
 use super::{Syntax, Texture};
 use crate::math::Vec3;
 use crate::model::syntax::Param;
@@ -91,7 +91,7 @@ impl Fbm {
         octaves: i32,
         thresh: f64,
         path: Option<&Path>,
-    ) -> Result<Fbm, String> {
+    ) -> Result<Fbm, TextureError> {
         let map = path.map(Colormap::read).transpose()?;
         Ok(Fbm::new(offset, scale, h, lambda, octaves, thresh, map))
     }

@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 
+use super::TextureError;
 use crate::image::read::{Raster, read_raster};
 
 /// Most memory all of a scene's image textures may take once decoded (four
@@ -21,21 +22,20 @@ pub struct ImageCache {
 
 impl ImageCache {
     /// The image in `file`, read now unless an earlier texture read it.
-    pub fn get(&mut self, file: &str) -> Result<Arc<Raster>, String> {
+    pub fn get(&mut self, file: &str) -> Result<Arc<Raster>, TextureError> {
         if let Some(r) = self.images.get(file) {
             return Ok(r.clone());
         }
         let r = Arc::new(read_raster(Path::new(file))?);
         let bytes = (r.data.len() * std::mem::size_of::<f32>()) as u64;
         if self.bytes + bytes > MAX_TEXTURE_BYTES {
-            return Err(format!(
-                "image {file} ({}x{}) would bring the scene's image textures to {} MB; \
-                 at most {} MB are allowed",
-                r.width,
-                r.height,
-                (self.bytes + bytes) >> 20,
-                MAX_TEXTURE_BYTES >> 20
-            ));
+            return Err(TextureError::ImageMemory {
+                name: file.to_string(),
+                width: r.width,
+                height: r.height,
+                total_mb: (self.bytes + bytes) >> 20,
+                limit_mb: MAX_TEXTURE_BYTES >> 20,
+            });
         }
         self.bytes += bytes;
         self.images.insert(file.to_string(), r.clone());
@@ -62,6 +62,8 @@ mod tests {
             ..Default::default()
         };
         let e = full.get(file).err().unwrap();
+        assert!(matches!(e, TextureError::ImageMemory { .. }) && !e.is_io());
+        let e = e.to_string();
         assert!(
             e.contains("tile.mtv (8x8)") && e.contains("at most 2048 MB"),
             "{e}"

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{ShadePoint, colormap::Colormap, noise};
+use super::{ShadePoint, TextureError, colormap::Colormap, noise};
 use super::{Syntax, Texture};
 use crate::math::Vec3;
 use crate::model::syntax::Param;
@@ -29,7 +29,7 @@ impl Marble {
     }
 
     /// `marble [colormap-file]`.
-    pub fn from_file(path: Option<&Path>) -> Result<Marble, String> {
+    pub fn from_file(path: Option<&Path>) -> Result<Marble, TextureError> {
         Ok(Marble::new(path.map(Colormap::read).transpose()?))
     }
 

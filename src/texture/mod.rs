@@ -14,6 +14,7 @@ mod blotch;
 mod bump;
 mod checker;
 mod cloud;
+mod error;
 mod fbm;
 mod fbmbump;
 mod gloss;
@@ -31,6 +32,7 @@ pub use bump::Bump;
 pub use checker::Checker;
 pub use cloud::Cloud;
 pub use colormap::Colormap;
+pub use error::TextureError;
 pub use fbm::Fbm;
 pub use fbmbump::FbmBump;
 pub use gloss::Gloss;
@@ -152,7 +154,7 @@ pub enum Texture {
 pub struct Syntax {
     pub keyword: &'static str,
     pub params: &'static [Param],
-    pub build: fn(&mut Args, &mut ImageCache) -> Result<Texture, String>,
+    pub build: fn(&mut Args, &mut ImageCache) -> Result<Texture, TextureError>,
 }
 
 /// Every texture keyword. Adding a texture: its file (the type, its
