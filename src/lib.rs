@@ -31,20 +31,5 @@ pub struct ReadmeDoctests;
 pub use lang::diag::Diagnostic;
 pub use load::{LoadOptions, Preprocessor, load_scene};
 pub use render::settings::{Overrides, RenderSettings};
-pub use render::{Frame, Renderer};
+pub use render::{Frame, Renderer, frame_to_picture};
 pub use scene::Scene;
-
-/// Converts a rendered frame to a picture for the image writers. The two
-/// pixel types have the same layout, so the frame's memory is reused
-/// rather than a second picture-sized buffer allocated and filled.
-pub fn frame_to_picture(frame: Frame) -> image::Picture {
-    image::Picture {
-        width: frame.width,
-        height: frame.height,
-        pixels: frame
-            .pixels
-            .into_iter()
-            .map(|p| [p.color.r, p.color.g, p.color.b, p.alpha])
-            .collect(),
-    }
-}

@@ -32,6 +32,7 @@ use crate::random::Drand48;
 use crate::scene::Scene;
 use crate::shade::{RayInfo, ShadeCtx, ShadeOptions, ShadeStats, Shader, ShadowCache};
 use camera::Camera;
+pub use checkpoint::Checkpoint;
 use settings::RenderSettings;
 
 /// Eye rays made at a time in the first pass (see its loop).
@@ -128,6 +129,21 @@ impl RenderStats {
     }
 }
 
+/// Converts a rendered frame to a picture for the image writers. The two
+/// pixel types have the same layout, so the frame's memory is reused
+/// rather than a second picture-sized buffer allocated and filled.
+pub fn frame_to_picture(frame: Frame) -> crate::image::Picture {
+    crate::image::Picture {
+        width: frame.width,
+        height: frame.height,
+        pixels: frame
+            .pixels
+            .into_iter()
+            .map(|p| [p.color.r, p.color.g, p.color.b, p.alpha])
+            .collect(),
+    }
+}
+
 /// How sampling is set up for one run (rayshade's `Sampling`).
 #[derive(Clone, Debug)]
 pub struct Sampling {
@@ -210,85 +226,6 @@ impl Drop for Worker<'_, '_> {
         if let Ok(mut t) = self.total.lock() {
             t.add(&self.stats);
         }
-    }
-}
-
-/// The state of a frame in progress: enough to finish it later exactly as
-/// an uninterrupted render would.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Checkpoint {
-    pub frame: i32,
-    pub width: usize,
-    pub height: usize,
-    pub pixels: Vec<Pixel>,
-    pub states: Vec<PixState>,
-    /// 0 during the first pass, then the number of the refinement pass.
-    pub round: u32,
-    /// Pixels of the current refinement pass still to sample, in order.
-    pub todo: Vec<u32>,
-    pub stats: RenderStats,
-}
-
-impl Checkpoint {
-    pub fn new(frame: i32, width: usize, height: usize) -> Checkpoint {
-        Checkpoint {
-            frame,
-            width,
-            height,
-            pixels: black_pixels(width * height),
-            states: vec![PixState::Todo; width * height],
-            round: 0,
-            todo: Vec::new(),
-            stats: RenderStats::default(),
-        }
-    }
-
-    /// Stores the pixels that were finished (`None`: not done).
-    fn absorb(&mut self, results: Vec<Option<Done>>) {
-        for (i, p, st) in results.into_iter().flatten() {
-            self.pixels[i] = p;
-            self.states[i] = st;
-        }
-    }
-
-    /// Share of the first pass done, for messages.
-    pub fn progress(&self) -> f64 {
-        let done = self.states.iter().filter(|s| **s != PixState::Todo).count();
-        done as f64 / self.states.len().max(1) as f64
-    }
-
-    /// The frame as far as it is rendered (black where nothing is yet).
-    pub fn partial_frame(&self) -> Frame {
-        Frame {
-            width: self.width,
-            height: self.height,
-            pixels: self.pixels.clone(),
-            supersampled: self.states.iter().map(|s| *s == PixState::Super).collect(),
-        }
-    }
-}
-
-/// `n` default (black, transparent) pixels, from memory the system hands
-/// over already zeroed: the pages are then first touched by the threads
-/// that render into them, in parallel, rather than filled here on one.
-fn black_pixels(n: usize) -> Vec<Pixel> {
-    const { assert!(std::mem::size_of::<Pixel>() == 4 * std::mem::size_of::<f64>()) };
-    let Ok(layout) = std::alloc::Layout::array::<Pixel>(n) else {
-        return vec![Pixel::default(); n];
-    };
-    if layout.size() == 0 {
-        return Vec::new();
-    }
-    // SAFETY: a Pixel is four f64s (checked above), and all-zero bytes
-    // are 0.0 in each, which is `Pixel::default()`; the allocation has
-    // the layout of `n` pixels, as `from_raw_parts` requires, and is
-    // checked for failure.
-    unsafe {
-        let p = std::alloc::alloc_zeroed(layout).cast::<Pixel>();
-        if p.is_null() {
-            std::alloc::handle_alloc_error(layout);
-        }
-        Vec::from_raw_parts(p, n, n)
     }
 }
 
@@ -824,15 +761,6 @@ fn excessive_contrast(c: &[Color; 5], contrast: Color) -> bool {
 mod tests {
     use super::*;
     use crate::math::rgb;
-
-    #[test]
-    fn a_new_checkpoint_is_black_and_untouched() {
-        let ck = Checkpoint::new(0, 7, 5);
-        assert_eq!(ck.pixels.len(), 35);
-        assert!(ck.pixels.iter().all(|p| *p == Pixel::default()));
-        assert!(ck.states.iter().all(|s| *s == PixState::Todo));
-        assert!(black_pixels(0).is_empty());
-    }
 
     #[test]
     fn unjittered_slots_follow_rayshade_scanline_draws() {
