@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use clap::{Arg, ArgAction, Command, value_parser};
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
-use rayshade::image::Format;
+use rayshade::image::{Format, frame_path};
+use rayshade::job::{CommandLine, Event, JobSettings, Output};
 use rayshade::lang::cpp::{CppOptions, parse_cpp_args};
 use rayshade::lang::parser::ParseOptions;
 use rayshade::math::{Color, rgb};
@@ -19,20 +20,10 @@ use rayshade::{Preprocessor, Scene};
 
 pub struct Options {
     pub input: Option<String>,
-    pub output: Option<String>,
-    pub format: Option<Format>,
-    pub overrides: Overrides,
+    pub job: CommandLine,
     pub parse: ParseOptions,
     pub preprocessor: Preprocessor,
-    pub quiet: bool,
-    pub verbose: bool,
-    pub stats_file: Option<String>,
-    pub alpha_toggles: u32,
     pub threads: Option<usize>,
-    /// `-c`: continue an interrupted render.
-    pub resume: bool,
-    /// `-m`: alpha shows which pixels were supersampled.
-    pub samplemap: bool,
 }
 
 pub enum Parse {
@@ -379,43 +370,37 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         ),
         None => None,
     };
-    let stats_file = m.get_one::<String>("V").cloned();
-    if let Some(v) = &stats_file
+    let report_file = m.get_one::<String>("V").cloned();
+    if let Some(v) = &report_file
         && v.starts_with('-')
     {
         return Err(format!("-V needs a file name, not `{v}`"));
     }
     Ok(Parse::Run(Box::new(Options {
         input: m.get_one::<String>("input").filter(|f| *f != "-").cloned(),
-        output: m.get_one::<String>("O").cloned(),
-        format,
-        overrides: ov,
+        job: CommandLine {
+            render: ov,
+            output: m.get_one::<String>("O").cloned(),
+            format,
+            quiet: count("q") > 0,
+            verbose: m.get_flag("v"),
+            report_file,
+            alpha_toggles: count("a"),
+            samplemap: count("m") % 2 == 1,
+            resume: count("c") > 0,
+        },
         parse: ParseOptions {
             flip_normals: count("f") % 2 == 1,
             ..Default::default()
         },
         preprocessor,
-        quiet: count("q") > 0,
-        verbose: m.get_flag("v") || stats_file.is_some(),
-        stats_file,
-        alpha_toggles: count("a"),
         threads: match m.get_one::<usize>("threads").copied() {
             Some(n) if !(1..=MAX_THREADS).contains(&n) => {
                 return Err(format!("--threads takes 1 to {MAX_THREADS}"));
             }
             t => t,
         },
-        resume: count("c") > 0,
-        samplemap: count("m") % 2 == 1,
     })))
-}
-
-/// Rayshade writes alpha in its RLE files by default and `-a` toggles it;
-/// formats that are usually viewed directly (PNG, PPM, mtv) default to no
-/// alpha so the background shows as rendered.
-pub fn write_alpha(format: Format, toggles: u32) -> bool {
-    let default = matches!(format, Format::Rle | Format::Exr);
-    default ^ (toggles % 2 == 1)
 }
 
 /// The settings block of rayshade's verbose report.
@@ -522,6 +507,24 @@ pub fn stats_report(t: &RenderStats, seconds: f64) -> String {
     out
 }
 
+/// What a run wrote, for its closing line: the file, the first and last
+/// of numbered frames, or standard output.
+pub fn written(output: &Output, s: &RenderSettings) -> String {
+    let nframes = s.frames as usize;
+    match &output.file {
+        Some(p) if nframes > 1 && !output.format.holds_animation() => format!(
+            "{} ... {}",
+            frame_path(p, s.start_frame as usize, nframes).display(),
+            frame_path(p, (s.start_frame + s.frames - 1) as usize, nframes).display()
+        ),
+        Some(p) => p.display().to_string(),
+        None => format!(
+            "standard output as {}",
+            output.format.extension().to_uppercase()
+        ),
+    }
+}
+
 /// The closing line of a run: what was written, how long it took, and how
 /// many rays were traced (of every kind) at what rate.
 pub fn summary_line(what: &str, s: &RenderSettings, t: &RenderStats, seconds: f64) -> String {
@@ -596,12 +599,8 @@ pub fn si(x: f64) -> String {
 impl Progress {
     /// `report` receives the line reports when standard error is not a
     /// terminal (rayshade wrote them to its statistics file, `-V`).
-    pub fn new(
-        quiet: bool,
-        verbose: bool,
-        s: &RenderSettings,
-        report: Box<dyn Write + Send>,
-    ) -> Progress {
+    pub fn new(settings: &JobSettings, report: Box<dyn Write + Send>) -> Progress {
+        let s = &settings.render;
         let mut p = Progress {
             bar: None,
             lines: None,
@@ -610,7 +609,7 @@ impl Progress {
             first_frame: s.start_frame,
             width: s.width(),
         };
-        if quiet {
+        if settings.quiet {
             return p;
         }
         if std::io::stderr().is_terminal() {
@@ -631,7 +630,7 @@ impl Progress {
                 freq: s.report_freq.max(1) as usize,
                 next: 0,
                 miny: s.miny,
-                verbose,
+                verbose: settings.verbose,
                 started: Instant::now(),
                 last: 0.0,
                 out: report,
@@ -640,7 +639,16 @@ impl Progress {
         p
     }
 
-    pub fn start_frame(&self, frame: i32) {
+    /// Called by the job as frames start and end, and as their passes go.
+    pub fn event(&self, e: Event) {
+        match e {
+            Event::FrameStarted(frame) => self.start_frame(frame),
+            Event::Progress(p) => self.update(p),
+            Event::FrameFinished(_) => self.finish_frame(),
+        }
+    }
+
+    fn start_frame(&self, frame: i32) {
         let label = if self.frames > 1 {
             format!(
                 "frame {frame} ({}/{})",
@@ -668,8 +676,8 @@ impl Progress {
         }
     }
 
-    /// Called by the renderer as passes start and pixels are finished.
-    pub fn update(&self, p: rayshade::render::Progress) {
+    /// As passes start and pixels are finished.
+    fn update(&self, p: rayshade::render::Progress) {
         if let Some(b) = &self.bar
             && let Ok(mut t) = self.passes.lock()
         {
@@ -702,7 +710,7 @@ impl Progress {
         }
     }
 
-    pub fn finish_frame(&self) {
+    fn finish_frame(&self) {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
         }

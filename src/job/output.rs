@@ -1,11 +1,10 @@
 //! Where a render's pictures go, and in which format: decided once, before
-//! any work, by every program that renders.
+//! any work (`job::settings`), by every program that renders.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use crate::image::Format;
-use crate::render::settings::human_bytes;
 
 /// The pictures' destination and format.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -91,93 +90,11 @@ pub fn choose_output(
     Ok(Output { file, format })
 }
 
-/// Refuses a render that would need more memory than the machine has
-/// available now (Linux's MemAvailable; elsewhere nothing is checked), so
-/// it fails at once with the figures rather than after minutes, or by
-/// being killed.
-pub fn check_memory(width: usize, height: usize) -> Result<(), String> {
-    memory_verdict(width, height, available_memory())
-}
-
-fn memory_verdict(width: usize, height: usize, available: Option<u64>) -> Result<(), String> {
-    let need = crate::render::settings::peak_memory(width, height);
-    match available {
-        Some(have) if need > have => Err(format!(
-            "rendering {width} x {height} needs about {} of memory ({} bytes a pixel); \
-             this machine has {} available",
-            human_bytes(need as f64),
-            crate::render::settings::PEAK_BYTES_PER_PIXEL,
-            human_bytes(have as f64)
-        )),
-        _ => Ok(()),
-    }
-}
-
-fn available_memory() -> Option<u64> {
-    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
 /// Where an interrupted frame's finished part is shown: beside the
 /// picture's name, never over it (`out.png` -> `out.partial.png`), so an
 /// interrupted run leaves a complete picture from an earlier run alone.
 pub fn partial_path(frame_file: &Path) -> PathBuf {
     crate::image::with_tag(frame_file, "partial")
-}
-
-/// Refuses to write any of `outputs` that is one of `inputs` (the scene,
-/// an included file, a colormap, an image, a height field): the same file,
-/// whatever the names (compared by device and inode, so links and `./`
-/// are seen through). An output that does not exist yet is no input.
-pub fn check_not_inputs(outputs: &[PathBuf], inputs: &[PathBuf]) -> Result<(), String> {
-    // Each input is looked up once, however many frames are checked.
-    let ids: Vec<_> = inputs
-        .iter()
-        .filter_map(|i| Some((file_id(i)?, i)))
-        .collect();
-    for output in outputs {
-        let Some(out) = file_id(output) else {
-            continue;
-        };
-        match ids.iter().find(|(id, _)| *id == out) {
-            Some((_, input)) if input.as_path() == output.as_path() => {
-                return Err(format!(
-                    "refusing to write {}: it is an input of the scene",
-                    output.display()
-                ));
-            }
-            Some((_, input)) => {
-                return Err(format!(
-                    "refusing to write {}: it is the input {}",
-                    output.display(),
-                    input.display()
-                ));
-            }
-            None => {}
-        }
-    }
-    Ok(())
-}
-
-/// Which file `path` is: (device, inode) where the system has them.
-fn file_id(path: &Path) -> Option<(u64, u64)> {
-    let m = std::fs::metadata(path).ok()?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        Some((m.dev(), m.ino()))
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = m;
-        let canon = std::fs::canonicalize(path).ok()?;
-        use std::hash::{Hash, Hasher};
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        canon.hash(&mut h);
-        Some((0, h.finish()))
-    }
 }
 
 /// The regular file standard output is redirected to, if it is one and
@@ -219,21 +136,6 @@ mod tests {
     }
 
     #[test]
-    fn a_render_the_machine_cannot_hold_is_refused_with_the_figures() {
-        let gb = 1_000_000_000;
-        assert!(memory_verdict(16384, 16384, Some(24 * gb)).is_ok());
-        let e = memory_verdict(16384, 16384, Some(8 * gb)).unwrap_err();
-        assert!(
-            e.contains("13 GB") && e.contains("50 bytes a pixel") && e.contains("8 GB"),
-            "{e}"
-        );
-        assert!(
-            memory_verdict(16384, 16384, None).is_ok(),
-            "unknown: not checked"
-        );
-    }
-
-    #[test]
     fn partial_pictures_go_beside_the_picture() {
         assert_eq!(
             partial_path(Path::new("a/out.png")),
@@ -244,33 +146,6 @@ mod tests {
             Path::new("anim.0007.partial.rle")
         );
         assert_eq!(partial_path(Path::new("pic")), Path::new("pic.partial"));
-    }
-
-    #[test]
-    fn an_input_is_never_an_output() {
-        let dir = std::env::temp_dir().join(format!("rayshade-job-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let scene = dir.join("s.ray");
-        let map = dir.join("m.map");
-        std::fs::write(&scene, "sphere 1 0 0 0\n").unwrap();
-        std::fs::write(&map, "0 0 0\n").unwrap();
-        let link = dir.join("link.png");
-        let _ = std::fs::remove_file(&link);
-        std::fs::hard_link(&map, &link).unwrap();
-        let inputs = [scene.clone(), map.clone()];
-        let check = |o: &Path| check_not_inputs(&[o.to_path_buf()], &inputs);
-        assert!(check(&scene).is_err());
-        // Another name for the same file (a hard link, a ./ path).
-        let e = check(&link).unwrap_err();
-        assert!(e.contains("m.map"), "{e}");
-        assert!(check(&dir.join(".").join("s.ray")).is_err());
-        // A new file, or another existing one, is fine.
-        assert!(check(&dir.join("new.png")).is_ok());
-        assert!(check(&dir).is_ok());
-        // Among several outputs, the one that is an input is found.
-        let e = check_not_inputs(&[dir.join("new.png"), map.clone()], &inputs).unwrap_err();
-        assert!(e.contains("m.map"), "{e}");
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

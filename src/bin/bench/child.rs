@@ -1,13 +1,15 @@
 //! One measured render, run in a process of its own so that its peak
-//! memory is its own: load, resolve settings, render on a pool of N
-//! threads, write the PNG, then print one machine-readable line.
+//! memory is its own: load, then the command's pipeline (`job`) on a pool
+//! of N threads, writing a PNG, then print one machine-readable line.
 
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use rayshade::image::{Format, WriteOptions, write_picture};
-use rayshade::{LoadOptions, Overrides, RenderSettings, Renderer, frame_to_picture, load_scene};
+use rayshade::image::Format;
+use rayshade::job::{CommandLine, Job, JobSettings, Source};
+use rayshade::{LoadOptions, load_scene};
 
 /// Marks the result line among anything else the child prints.
 pub const TAG: &str = "BENCH-RESULT";
@@ -117,29 +119,36 @@ pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, Str
     for w in &parsed.warnings {
         eprintln!("bench: {w}");
     }
-    let settings = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default())?;
-
-    let render_start = Instant::now();
-    let renderer = Renderer::new(&parsed.scene, &settings)?;
-    let (frame, stats) = pool.install(|| renderer.render_frame(settings.start_frame, &|_| {}));
-    let render = render_start.elapsed();
-
-    let write_start = Instant::now();
-    let picture = frame_to_picture(frame);
-    pool.install(|| write_picture(png, Format::Png, &picture, &WriteOptions::default()))?;
-    let write = write_start.elapsed();
+    // The command's pipeline, as `rayshade -O png scene` runs it.
+    let asked = CommandLine {
+        output: Some(png.to_string_lossy().into_owned()),
+        format: Some(Format::Png),
+        ..Default::default()
+    };
+    let settings = JobSettings::resolve(&parsed.scene.settings, &asked, &mut |w| {
+        eprintln!("bench: {w}")
+    })
+    .map_err(|e| e.to_string())?;
+    let source = Source {
+        file: Some(scene),
+        text: &text,
+        parsed: &parsed,
+    };
+    let job = Job::prepare(source, &settings, &[]).map_err(|e| e.to_string())?;
+    let never = AtomicBool::new(false);
+    let summary = job.run(&pool, &never, &|_| {}).map_err(|e| e.to_string())?;
     let total = start.elapsed();
 
     let build = parsed.build_time.min(loaded);
     let secs = Duration::as_secs_f64;
-    let s = &stats.shade;
+    let s = &summary.stats.shade;
     Ok(Measured {
         prims: parsed.scene.world.prim_count(),
         threads,
         parse: secs(&(loaded - build)),
         build: secs(&build),
-        render: secs(&render),
-        write: secs(&write),
+        render: secs(&summary.render),
+        write: secs(&summary.write),
         total: secs(&total),
         eye: s.eye_rays,
         shadow: s.shadow_rays,

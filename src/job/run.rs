@@ -1,0 +1,443 @@
+//! The frames of a run rendered and written: checked before any work
+//! (`Job::prepare`), then rendered one after the other (`Job::run`), an
+//! interrupted frame saved so that `-c` can finish it, and continued from
+//! there.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use rayon::ThreadPool;
+
+use crate::image::{self, Format, FrameSink, Picture, WriteOptions, frame_path};
+use crate::lang::parser::Parsed;
+use crate::render::checkpoint::{self, Checkpoint};
+use crate::render::{Frame, Progress, RenderStats, Renderer, frame_to_picture};
+
+use super::checks::{check_memory, check_not_inputs};
+use super::output::partial_path;
+use super::{Interrupted, JobError, JobSettings, Saved};
+
+/// The scene a job renders, as it was read and parsed.
+#[derive(Clone, Copy)]
+pub struct Source<'s> {
+    /// The scene's file; `None` for standard input.
+    pub file: Option<&'s Path>,
+    /// The text as read: with the settings and the files the scene read,
+    /// it tells an interrupted render's scene from another (`-c`).
+    pub text: &'s str,
+    pub parsed: &'s Parsed,
+}
+
+/// What a job tells its caller as it goes, from any thread.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Event {
+    /// A frame, by number, is about to be rendered.
+    FrameStarted(i32),
+    /// The frame's render has got this far.
+    Progress(Progress),
+    /// The frame's render is over (done or interrupted), before it is
+    /// written.
+    FrameFinished(i32),
+}
+
+/// What a finished run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// The counts of all frames rendered in this run.
+    pub stats: RenderStats,
+    /// Time spent rendering.
+    pub render: Duration,
+    /// Time spent converting and writing the pictures.
+    pub write: Duration,
+    /// The whole frame loop (rayshade's "total render time").
+    pub total: Duration,
+}
+
+/// A run, checked and ready to render.
+pub struct Job<'s> {
+    source: Source<'s>,
+    settings: &'s JobSettings,
+    renderer: Renderer<'s>,
+    write: WriteOptions,
+    report: Option<File>,
+}
+
+fn usage(e: impl std::fmt::Display) -> JobError {
+    JobError::Usage(e.to_string())
+}
+
+fn output(e: impl std::fmt::Display) -> JobError {
+    JobError::Output(e.to_string())
+}
+
+impl<'s> Job<'s> {
+    /// Checks all that can be checked before any work, and opens the
+    /// report's file. `command_line` is recorded in the pictures that keep
+    /// one (RLE).
+    pub fn prepare(
+        source: Source<'s>,
+        settings: &'s JobSettings,
+        command_line: &[String],
+    ) -> Result<Job<'s>, JobError> {
+        let s = &settings.render;
+        let format = settings.output.format;
+        check_memory(s.width(), s.height()).map_err(usage)?;
+        if format == Format::Rle {
+            image::check_rle_size(s.width(), s.height()).map_err(usage)?;
+        }
+        // No file the scene was read from may be written over: the
+        // pictures, their resume file and the report are checked before
+        // any is opened.
+        let inputs: Vec<PathBuf> = source
+            .file
+            .map(Path::to_path_buf)
+            .into_iter()
+            .chain(source.parsed.inputs.iter().cloned())
+            .collect();
+        check_not_inputs(&outputs(settings), &inputs).map_err(usage)?;
+        let report = match &settings.report_file {
+            // A report that cannot be made is a mistake in what was asked,
+            // found before any work (status 3 is for the picture).
+            Some(f) => Some(
+                File::create(f).map_err(|e| usage(format!("cannot create the report {f}: {e}")))?,
+            ),
+            None => None,
+        };
+        let renderer = Renderer::new(&source.parsed.scene, s).map_err(usage)?;
+        Ok(Job {
+            source,
+            settings,
+            renderer,
+            write: WriteOptions {
+                gamma: s.gamma,
+                alpha: settings.alpha,
+                command_line: command_line.to_vec(),
+                origin: (s.minx, s.yres - 1 - s.maxy),
+            },
+            report,
+        })
+    }
+
+    /// Where the report and the progress lines go: the report's file, else
+    /// standard error.
+    pub fn report(&self) -> Box<dyn Write + Send> {
+        match self.report.as_ref().and_then(|f| f.try_clone().ok()) {
+            Some(f) => Box::new(f),
+            None => Box::new(std::io::stderr()),
+        }
+    }
+
+    /// Renders and writes every frame on `pool`'s threads, continuing an
+    /// interrupted render if asked (`-c`); stops soon after `interrupted`
+    /// is set, saving the frame's part so far.
+    pub fn run(
+        &self,
+        pool: &ThreadPool,
+        interrupted: &AtomicBool,
+        events: &(dyn Fn(Event) + Sync),
+    ) -> Result<Summary, JobError> {
+        let s = &self.settings.render;
+        let format = self.settings.output.format;
+        let nframes = s.frames as usize;
+        let out_file = self.settings.output.file.as_deref();
+        // Before anything is rendered: a missing or read-only folder is
+        // found now.
+        let mut sink = FrameSink::new(out_file, format, nframes, &self.write).map_err(output)?;
+        let mut resume = if self.settings.resume {
+            Some(self.load_resume()?)
+        } else {
+            None
+        };
+        let mut summary = Summary::default();
+        let started = Instant::now();
+        let renderer = &self.renderer;
+        for frame_no in s.start_frame..s.start_frame + s.frames {
+            // Frames before the interrupted one were written by the first
+            // run.
+            if resume.as_ref().is_some_and(|ck| frame_no < ck.frame) {
+                continue;
+            }
+            let ck = resume.take();
+            events(Event::FrameStarted(frame_no));
+            let render_start = Instant::now();
+            let result = pool.install(|| {
+                renderer.render_frame_resumable(
+                    frame_no,
+                    &|p| events(Event::Progress(p)),
+                    interrupted,
+                    ck,
+                )
+            });
+            summary.render += render_start.elapsed();
+            events(Event::FrameFinished(frame_no));
+            let (frame, stats) = result.map_err(|ck| self.save_interrupted(&ck))?;
+            summary.stats.add(&stats);
+            let write_start = Instant::now();
+            let pic = picture(frame, self.settings.samplemap);
+            // In the pool: the conversion to bytes runs on its threads.
+            pool.install(|| sink.write_frame(frame_no as usize, &pic))
+                .map_err(output)?;
+            summary.write += write_start.elapsed();
+            // The part an interrupted run showed is superseded by the frame.
+            if let Some(out) = self.resumable_output() {
+                let _ = std::fs::remove_file(partial_path(&frame_path(
+                    out,
+                    frame_no as usize,
+                    nframes,
+                )));
+            }
+        }
+        let finish = Instant::now();
+        sink.finish().map_err(output)?;
+        summary.write += finish.elapsed();
+        if let Some(out) = out_file {
+            let _ = std::fs::remove_file(checkpoint::resume_path(out));
+        }
+        summary.total = started.elapsed();
+        Ok(summary)
+    }
+
+    /// The output file, if its frames can be continued part-way: a single
+    /// RLE file holding an animation cannot.
+    fn resumable_output(&self) -> Option<&'s Path> {
+        let out = &self.settings.output;
+        out.file
+            .as_deref()
+            .filter(|_| !(out.format.holds_animation() && self.settings.render.frames > 1))
+    }
+
+    /// What the picture depends on: the scene's text, the settings, and
+    /// the contents of every file the scene read (a texture image changed
+    /// between the interrupt and `-c` would otherwise give a picture of
+    /// two images). Only made when continuing or interrupted: hashing a
+    /// large scene is not free.
+    fn fingerprint(&self) -> u64 {
+        let data: Vec<Vec<u8>> = self
+            .source
+            .parsed
+            .inputs
+            .iter()
+            .map(|p| std::fs::read(p).unwrap_or_default())
+            .collect();
+        let settings = format!("{:?}", self.settings.render);
+        let mut parts = vec![self.source.text.as_bytes(), settings.as_bytes()];
+        parts.extend(data.iter().map(Vec::as_slice));
+        checkpoint::fingerprint(&parts)
+    }
+
+    /// The state an earlier, interrupted run left for `-c`.
+    fn load_resume(&self) -> Result<Checkpoint, JobError> {
+        let Some(out) = self.resumable_output() else {
+            return Err(usage(
+                "-c continues a render into an output file (-O); an animation in one RLE file cannot be continued",
+            ));
+        };
+        let s = &self.settings.render;
+        let path = checkpoint::resume_path(out);
+        let limit = checkpoint::max_len(s.width(), s.height());
+        let bytes = crate::fileio::read_bounded(&path, limit).map_err(|e| {
+            usage(format!(
+                "nothing to continue for {}: cannot read {} ({e})",
+                out.display(),
+                path.display()
+            ))
+        })?;
+        checkpoint::decode(&bytes, self.fingerprint(), s.width(), s.height())
+            .map_err(|e| usage(format!("cannot continue from {}: {e}", path.display())))
+    }
+
+    /// Saves what an interrupted frame has so far: its picture beside the
+    /// frame's, and the state `-c` continues from.
+    fn save_interrupted(&self, ck: &Checkpoint) -> JobError {
+        let stopped = |saved| {
+            JobError::Interrupted(Interrupted {
+                frame: ck.frame,
+                done: how_far(ck),
+                saved,
+            })
+        };
+        let Some(out) = self.resumable_output() else {
+            return stopped(Saved::Nothing);
+        };
+        let nframes = self.settings.render.frames as usize;
+        let part = partial_path(&frame_path(out, ck.frame as usize, nframes));
+        let pic = picture(ck.partial_frame(), self.settings.samplemap);
+        let format = self.settings.output.format;
+        let saved = image::write_picture(&part, format, &pic, &self.write).and_then(|()| {
+            let state = checkpoint::encode(ck, self.fingerprint());
+            image::write_atomically(&checkpoint::resume_path(out), |f| {
+                f.write_all(&state).map_err(|e| e.to_string())
+            })
+        });
+        stopped(match saved {
+            Ok(()) => Saved::Part(part),
+            Err(e) => Saved::Failed(e),
+        })
+    }
+}
+
+/// Every file a run may write, to be checked against its inputs: the
+/// report, and for an output file its resume file and each frame's
+/// picture and partial picture.
+fn outputs(settings: &JobSettings) -> Vec<PathBuf> {
+    let s = &settings.render;
+    let mut outputs: Vec<PathBuf> = settings.report_file.iter().map(PathBuf::from).collect();
+    if let Some(p) = &settings.output.file {
+        outputs.push(checkpoint::resume_path(p));
+        if settings.output.format.holds_animation() {
+            outputs.push(p.clone());
+        } else {
+            for f in s.start_frame..s.start_frame + s.frames {
+                let file = frame_path(p, f as usize, s.frames as usize);
+                outputs.push(partial_path(&file));
+                outputs.push(file);
+            }
+        }
+    }
+    outputs
+}
+
+/// How far an interrupted frame had got, in words.
+fn how_far(ck: &Checkpoint) -> String {
+    let refined = |n: u32| match n {
+        1 => "1 refinement pass".to_string(),
+        n => format!("{n} refinement passes"),
+    };
+    match (ck.round, ck.todo.len()) {
+        (0, _) => format!("{:.0}% of the first pass", 100.0 * ck.progress()),
+        (1, 0) => "the first pass".to_string(),
+        (r, 0) => format!("the first pass and {}", refined(r - 1)),
+        (r, n) => format!(
+            "the first pass and {} (pass {r} has {n} pixels left)",
+            refined(r - 1)
+        ),
+    }
+}
+
+/// The frame as the image writers take it; with `samplemap`, its alpha is
+/// rayshade's sample map: opaque where the pixel was supersampled.
+fn picture(mut frame: Frame, samplemap: bool) -> Picture {
+    let supersampled = std::mem::take(&mut frame.supersampled);
+    let mut pic = frame_to_picture(frame);
+    if samplemap {
+        for (p, s) in pic.pixels.iter_mut().zip(&supersampled) {
+            p[3] = if *s { 1.0 } else { 0.0 };
+        }
+    }
+    pic
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::job::CommandLine;
+    use crate::load::{LoadOptions, load_scene};
+
+    const SCENE: &str = "screen 24 16\nlight 1 point 5 -5 5\nsphere 1 0 0 0\n";
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("rayshade-job-run-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn settings(parsed: &Parsed, out: &Path, resume: bool) -> JobSettings {
+        let cli = CommandLine {
+            output: Some(out.to_string_lossy().into_owned()),
+            resume,
+            ..Default::default()
+        };
+        JobSettings::resolve(&parsed.scene.settings, &cli, &mut |_| {}).unwrap()
+    }
+
+    #[test]
+    fn a_job_writes_its_picture_and_says_what_it_took() {
+        let dir = scratch("whole");
+        let out = dir.join("a.png");
+        let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
+        let settings = settings(&parsed, &out, false);
+        let source = Source {
+            file: None,
+            text: SCENE,
+            parsed: &parsed,
+        };
+        let job = Job::prepare(source, &settings, &[]).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let frames = std::sync::Mutex::new(Vec::new());
+        let summary = job
+            .run(&pool, &AtomicBool::new(false), &|e| {
+                if let Event::FrameStarted(f) | Event::FrameFinished(f) = e {
+                    frames.lock().unwrap().push(f);
+                }
+            })
+            .unwrap();
+        assert_eq!(frames.into_inner().unwrap(), [0, 0]);
+        assert!(summary.stats.shade.eye_rays >= 24 * 16);
+        assert!(summary.total >= summary.render);
+        assert!(out.is_file());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn an_interrupted_job_saves_its_part_and_continues_to_the_same_picture() {
+        let dir = scratch("resume");
+        let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
+        let source = Source {
+            file: None,
+            text: SCENE,
+            parsed: &parsed,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let whole = dir.join("whole.png");
+        let s = settings(&parsed, &whole, false);
+        let job = Job::prepare(source, &s, &[]).unwrap();
+        job.run(&pool, &AtomicBool::new(false), &|_| {}).unwrap();
+
+        let out = dir.join("out.png");
+        let s = settings(&parsed, &out, false);
+        let job = Job::prepare(source, &s, &[]).unwrap();
+        let e = job.run(&pool, &AtomicBool::new(true), &|_| {}).unwrap_err();
+        let JobError::Interrupted(i) = &e else {
+            panic!("{e}")
+        };
+        assert_eq!((i.frame, i.done.as_str()), (0, "0% of the first pass"));
+        let part = dir.join("out.partial.png");
+        assert!(matches!(&i.saved, Saved::Part(p) if *p == part), "{e}");
+        assert!(checkpoint::resume_path(&out).is_file() && !out.exists());
+
+        let s = settings(&parsed, &out, true);
+        let job = Job::prepare(source, &s, &[]).unwrap();
+        job.run(&pool, &AtomicBool::new(false), &|_| {}).unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&whole).unwrap());
+        assert!(!part.exists() && !checkpoint::resume_path(&out).exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn how_far_a_frame_got_is_said_in_words() {
+        let mut ck = Checkpoint::new(0, 2, 2);
+        ck.states[0] = crate::render::PixState::Super;
+        assert_eq!(how_far(&ck), "25% of the first pass");
+        ck.round = 1;
+        assert_eq!(how_far(&ck), "the first pass");
+        ck.round = 2;
+        assert_eq!(how_far(&ck), "the first pass and 1 refinement pass");
+        ck.round = 3;
+        ck.todo = vec![1, 2];
+        assert_eq!(
+            how_far(&ck),
+            "the first pass and 2 refinement passes (pass 3 has 2 pixels left)"
+        );
+    }
+}
