@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayshade::job::{Job, JobError, JobSettings, Saved, Source};
-use rayshade::lang::parser::ParseOptions;
+use rayshade::lang::parser::{ParseOptions, Parsed};
 use rayshade::{Diagnostic, LoadOptions, Preprocessor, load_scene};
 
 /// Exit statuses (documented in the README).
@@ -62,6 +62,12 @@ impl Failure {
             code: EXIT_USAGE,
         }
     }
+    fn stopped_loading() -> Failure {
+        Failure {
+            message: "rayshade: interrupted while loading the scene; nothing was written".into(),
+            code: EXIT_INTERRUPTED,
+        }
+    }
     fn job(e: JobError) -> Failure {
         let mut message = format!("rayshade: {e}");
         let code = match &e {
@@ -110,30 +116,14 @@ fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
     Ok((name, text))
 }
 
-fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
-    let started = Instant::now();
-    // From the start, so that an interrupt while the scene is read or
-    // loaded stops that too (and ends an external preprocessor).
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        // If a handler cannot be installed, Ctrl-C simply stops the program.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
-    let stopped_loading = || Failure {
-        message: "rayshade: interrupted while loading the scene; nothing was written".into(),
-        code: EXIT_INTERRUPTED,
-    };
-    let (name, text) = read_input(opts)?;
-    if interrupted.load(Ordering::SeqCst) {
-        return Err(stopped_loading());
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
-        // Room for MAX_DEPTH levels of reflected and refracted rays.
-        .stack_size(64 << 20)
-        .build()
-        .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
+/// Preprocesses and parses the scene, stopping when `interrupted` is set.
+fn load(
+    opts: &cli::Options,
+    name: &str,
+    text: &str,
+    pool: &rayon::ThreadPool,
+    interrupted: &Arc<AtomicBool>,
+) -> Result<Parsed, Failure> {
     let cancel = rayshade::cancel::Cancel::new(interrupted.clone());
     let mut preprocessor = opts.preprocessor.clone();
     if let Preprocessor::Builtin(c) | Preprocessor::External(_, c) = &mut preprocessor {
@@ -146,23 +136,43 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
             ..opts.parse.clone()
         },
     };
-    // Never dropped: the process ends soon after the render, and freeing
-    // a million objects one by one would only delay that.
     // In the pool, so that hierarchies are built on its threads (and as
     // many as asked for) rather than on a second set of threads that would
     // still be spinning down when rendering starts.
-    let parsed = std::mem::ManuallyDrop::new(
-        pool.install(|| load_scene(&name, &text, &load))
-            .map_err(|d| {
-                if interrupted.load(Ordering::SeqCst) {
-                    stopped_loading()
-                } else {
-                    Failure::scene(d)
-                }
-            })?,
-    );
+    pool.install(|| load_scene(name, text, &load)).map_err(|d| {
+        if interrupted.load(Ordering::SeqCst) {
+            Failure::stopped_loading()
+        } else {
+            Failure::scene(d)
+        }
+    })
+}
+
+fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
+    let started = Instant::now();
+    // From the start, so that an interrupt while the scene is read or
+    // loaded stops that too (and ends an external preprocessor).
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // If a handler cannot be installed, Ctrl-C simply stops the program.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let (name, text) = read_input(opts)?;
     if interrupted.load(Ordering::SeqCst) {
-        return Err(stopped_loading());
+        return Err(Failure::stopped_loading());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        // Room for MAX_DEPTH levels of reflected and refracted rays.
+        .stack_size(64 << 20)
+        .build()
+        .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
+    // Never dropped: the process ends soon after the render, and freeing
+    // a million objects one by one would only delay that.
+    let parsed = std::mem::ManuallyDrop::new(load(opts, &name, &text, &pool, &interrupted)?);
+    if interrupted.load(Ordering::SeqCst) {
+        return Err(Failure::stopped_loading());
     }
     let scene = &parsed.scene;
     if !opts.job.quiet(&scene.settings) {
