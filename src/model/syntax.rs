@@ -6,7 +6,7 @@
 //! (`lang::parser::args`), so a new primitive needs no grammar of its own,
 //! and what a keyword takes is written in one place only.
 
-use crate::math::{Vec2, Vec3};
+use crate::math::{Color, Vec2, Vec3};
 use crate::model::surface::Surface;
 
 /// Octaves of noise beyond this add nothing visible (each halves the
@@ -36,6 +36,8 @@ pub enum Param {
     Octaves,
     /// Three numbers.
     Vector(&'static str),
+    /// Three numbers: red, green, blue.
+    Color(&'static str),
     /// Two numbers.
     Uv(&'static str),
     /// A surface: a name, `cursurf`, or components.
@@ -82,6 +84,7 @@ pub enum Value {
     Number(f64),
     Whole(i32),
     Vector(Vec3),
+    Color(Color),
     Uv(Vec2),
     Surface(Box<Surface>),
     File(String),
@@ -164,6 +167,13 @@ impl Args {
         match self.take() {
             Value::Vector(v) => v,
             v => Self::wrong(&v, "a vector"),
+        }
+    }
+
+    pub fn color(&mut self) -> Color {
+        match self.take() {
+            Value::Color(c) => c,
+            v => Self::wrong(&v, "a color"),
         }
     }
 

@@ -2,6 +2,7 @@
 //! (rayshade's fog.c, mist.c, fogdeck.c, atmosphere.c).
 
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
+use crate::model::syntax::{Args, Param};
 use crate::texture::noise;
 
 /// ln(1/2), as rayshade writes it: attenuation halves every `thinness` units.
@@ -63,6 +64,59 @@ impl Effect {
         }
     }
 }
+
+/// An atmospheric effect as `atmosphere` lists it, described once (as
+/// primitives, textures and lights are).
+pub struct Syntax {
+    pub keyword: &'static str,
+    pub params: &'static [Param],
+    pub build: fn(&mut Args) -> Effect,
+}
+
+/// Every atmospheric effect.
+pub const SYNTAX: &[&Syntax] = &[&FOG, &MIST, &FOGDECK];
+
+/// `fog COLOR THINNESS`.
+const FOG: Syntax = Syntax {
+    keyword: "fog",
+    params: &[Param::Color("the color"), Param::Color("the thinness")],
+    build: |a| Effect::fog(a.color(), a.color()),
+};
+
+/// `mist COLOR THINNESS ZERO SCALE`.
+const MIST: Syntax = Syntax {
+    keyword: "mist",
+    params: &[
+        Param::Color("the color"),
+        Param::Color("the thinness"),
+        Param::Number("the zero altitude"),
+        Param::Number("the scale"),
+    ],
+    build: |a| Effect::mist(a.color(), a.color(), a.number(), a.number()),
+};
+
+/// `fogdeck ALTITUDE OFFSET SCALE CHAOSCALE OCTAVES COLOR THINNESS`.
+const FOGDECK: Syntax = Syntax {
+    keyword: "fogdeck",
+    params: &[
+        Param::Number("the altitude"),
+        Param::Number("the offset"),
+        Param::Vector("the scale"),
+        Param::Number("the chaos scale"),
+        Param::Octaves,
+        Param::Color("the color"),
+        Param::Color("the thinness"),
+    ],
+    build: |a| Effect::Fogdeck {
+        alt: a.number(),
+        offset: a.number(),
+        scale: a.vector(),
+        chaoscale: a.number(),
+        octaves: a.whole(),
+        color: a.color(),
+        trans: a.color(),
+    },
+};
 
 /// Fraction of light that survives `dist` units through a medium that
 /// halves it every `trans` units.

@@ -16,6 +16,7 @@ struct Vocabulary {
     prims: Vec<Option<&'static crate::geom::Syntax>>,
     textures: Vec<Option<&'static crate::texture::Syntax>>,
     lights: Vec<Option<&'static crate::light::syntax::Syntax>>,
+    effects: Vec<Option<&'static crate::scene::atmosphere::Syntax>>,
 }
 
 fn vocabulary() -> &'static Vocabulary {
@@ -25,6 +26,7 @@ fn vocabulary() -> &'static Vocabulary {
             prims: vec![None; K::ALL.len()],
             textures: vec![None; K::ALL.len()],
             lights: vec![None; K::ALL.len()],
+            effects: vec![None; K::ALL.len()],
         };
         for s in crate::geom::syntax() {
             let k = K::from_text(s.keyword).expect("every primitive keyword is a keyword");
@@ -37,6 +39,10 @@ fn vocabulary() -> &'static Vocabulary {
         for s in crate::light::syntax::SYNTAX {
             let k = K::from_text(s.keyword).expect("every light type is a keyword");
             v.lights[k as usize] = Some(*s);
+        }
+        for s in crate::scene::atmosphere::SYNTAX {
+            let k = K::from_text(s.keyword).expect("every atmospheric effect is a keyword");
+            v.effects[k as usize] = Some(*s);
         }
         v
     })
@@ -55,6 +61,11 @@ pub(super) fn texture(k: K) -> Option<&'static crate::texture::Syntax> {
 /// The description of the light type `k` names, if it names one.
 pub(super) fn light(k: K) -> Option<&'static crate::light::syntax::Syntax> {
     vocabulary().lights[k as usize]
+}
+
+/// The description of the atmospheric effect `k` names, if it names one.
+pub(super) fn effect(k: K) -> Option<&'static crate::scene::atmosphere::Syntax> {
+    vocabulary().effects[k as usize]
 }
 
 impl Parser<'_> {
@@ -90,6 +101,7 @@ impl Parser<'_> {
                 Value::Whole(n)
             }
             Param::Vector(name) => Value::Vector(self.vector_of(Some(name), ctx)?),
+            Param::Color(name) => Value::Color(self.color_of(Some(name), ctx)?),
             Param::Uv(name) => Value::Uv(self.vec2_of(Some(name), ctx)?),
             Param::Surface(_) => Value::Surface(Box::new((*self.surface(ctx)?).clone())),
             Param::File(_) => {
@@ -214,6 +226,11 @@ mod tests {
             let k = K::from_text(s.keyword).unwrap();
             assert_eq!(k.text(), s.keyword);
             assert!(light(k).is_some());
+        }
+        for s in crate::scene::atmosphere::SYNTAX {
+            let k = K::from_text(s.keyword).unwrap();
+            assert_eq!(k.text(), s.keyword);
+            assert!(effect(k).is_some());
         }
     }
 }

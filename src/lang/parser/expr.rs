@@ -118,7 +118,14 @@ impl Parser<'_> {
         ))
     }
     pub(super) fn color(&mut self, ctx: &str) -> PResult<Color> {
-        Ok(rgb(self.expr(ctx)?, self.expr(ctx)?, self.expr(ctx)?))
+        self.color_of(None, ctx)
+    }
+    pub(super) fn color_of(&mut self, name: Option<&str>, ctx: &str) -> PResult<Color> {
+        Ok(rgb(
+            self.expr_of(name, ctx)?,
+            self.expr_of(name, ctx)?,
+            self.expr_of(name, ctx)?,
+        ))
     }
     pub(super) fn vec2_of(&mut self, name: Option<&str>, ctx: &str) -> PResult<Vec2> {
         Ok(Vec2 {

@@ -1,11 +1,10 @@
-//! Lights and the atmosphere.
+//! Lights and the atmosphere, their types and effects read as their
+//! descriptions give them.
 
 use super::{PResult, Parser, args, starts_expr};
-use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::Tok;
 use crate::light::syntax::Made;
-use crate::model::syntax::{Args, check_octaves};
-use crate::scene::atmosphere::Effect;
+use crate::model::syntax::Args;
 
 impl Parser<'_> {
     /// `light INTENSITY TYPE ...`, the type's arguments as its description
@@ -47,45 +46,16 @@ impl Parser<'_> {
             self.parts.atmosphere.index = index as f64;
         }
         let mut effects = Vec::new();
-        while let Tok::Kw(k) = self.peek().clone() {
-            let ctx = k.text();
-            let e = match k {
-                K::Fog => {
-                    self.bump();
-                    Effect::fog(self.color(ctx)?, self.color(ctx)?)
-                }
-                K::Mist => {
-                    self.bump();
-                    let c = self.color(ctx)?;
-                    let t = self.color(ctx)?;
-                    let zero = self.expr(ctx)?;
-                    let scale = self.expr(ctx)?;
-                    Effect::mist(c, t, zero, scale)
-                }
-                K::Fogdeck => {
-                    self.bump();
-                    let (alt, offset, scale, chaoscale) = (
-                        self.expr(ctx)?,
-                        self.expr(ctx)?,
-                        self.vector(ctx)?,
-                        self.expr(ctx)?,
-                    );
-                    let opos = self.pos();
-                    let octaves = self.iexpr(ctx)?;
-                    check_octaves(octaves).map_err(|m| self.err_at(opos, m))?;
-                    Effect::Fogdeck {
-                        alt,
-                        offset,
-                        scale,
-                        chaoscale,
-                        octaves,
-                        color: self.color(ctx)?,
-                        trans: self.color(ctx)?,
-                    }
-                }
-                _ => break,
-            };
-            effects.push(e);
+        while let Tok::Kw(k) = self.peek()
+            && let Some(syntax) = args::effect(*k)
+        {
+            let kpos = self.pos();
+            self.bump();
+            let mut args = Args::reuse(std::mem::take(&mut self.args));
+            self.read_params(syntax.params, syntax.keyword, kpos, &mut args)?;
+            effects.push((syntax.build)(&mut args));
+            debug_assert!(args.all_taken(), "{} leaves values", syntax.keyword);
+            self.args = args;
         }
         // Rayshade links each new effect in front of the others.
         effects.reverse();
