@@ -645,6 +645,7 @@ impl Progress {
             Event::FrameStarted(frame) => self.start_frame(frame),
             Event::Progress(p) => self.update(p),
             Event::FrameFinished(_) => self.finish_frame(),
+            Event::Pixels { .. } => {}
         }
     }
 

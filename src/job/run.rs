@@ -14,7 +14,7 @@ use rayon::ThreadPool;
 use crate::image::{self, Format, FrameSink, Picture, WriteOptions, frame_path};
 use crate::lang::parser::Parsed;
 use crate::render::checkpoint::{self, Checkpoint};
-use crate::render::{Frame, Progress, RenderStats, Renderer, frame_to_picture};
+use crate::render::{Frame, Observer, Pixel, Progress, RenderStats, Renderer, frame_to_picture};
 
 use super::checks::{check_memory, check_not_inputs};
 use super::output::partial_path;
@@ -32,15 +32,30 @@ pub struct Source<'s> {
 }
 
 /// What a job tells its caller as it goes, from any thread.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Event {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Event<'p> {
     /// A frame, by number, is about to be rendered.
     FrameStarted(i32),
     /// The frame's render has got this far.
     Progress(Progress),
+    /// These pixels of the frame, from index `first` on (row by row from
+    /// the top), have their value (see `render::Observer::pixels`).
+    Pixels { first: usize, pixels: &'p [Pixel] },
     /// The frame's render is over (done or interrupted), before it is
     /// written.
     FrameFinished(i32),
+}
+
+/// The renderer's observer, telling a job's caller.
+struct Events<'e>(&'e (dyn Fn(Event<'_>) + Sync));
+
+impl Observer for Events<'_> {
+    fn progress(&self, progress: Progress) {
+        (self.0)(Event::Progress(progress))
+    }
+    fn pixels(&self, first: usize, pixels: &[Pixel]) {
+        (self.0)(Event::Pixels { first, pixels })
+    }
 }
 
 /// What a finished run did.
@@ -133,7 +148,7 @@ impl<'s> Job<'s> {
         &self,
         pool: &ThreadPool,
         interrupted: &AtomicBool,
-        events: &(dyn Fn(Event) + Sync),
+        events: &(dyn Fn(Event<'_>) + Sync),
     ) -> Result<Summary, JobError> {
         let s = &self.settings.render;
         let format = self.settings.output.format;
@@ -161,12 +176,7 @@ impl<'s> Job<'s> {
             events(Event::FrameStarted(frame_no));
             let render_start = Instant::now();
             let result = pool.install(|| {
-                renderer.render_frame_resumable(
-                    frame_no,
-                    &|p| events(Event::Progress(p)),
-                    interrupted,
-                    ck,
-                )
+                renderer.render_frame_resumable(frame_no, &Events(events), interrupted, ck)
             });
             summary.render += render_start.elapsed();
             events(Event::FrameFinished(frame_no));
@@ -380,6 +390,51 @@ mod tests {
         assert!(summary.stats.shade.eye_rays >= 24 * 16);
         assert!(summary.total >= summary.render);
         assert!(out.is_file());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_pixels_told_as_they_go_end_as_the_frame() {
+        let dir = scratch("told");
+        let out = dir.join("a.png");
+        // Sharp edges, so that refinement passes supersample some pixels.
+        let scene = "screen 24 16\nsample 3\ncontrast .01 .01 .01\nlight 1 point 5 -5 5\n\
+                     sphere 1 0 0 0\nplane 0 0 -1 0 0 1\n";
+        let parsed = load_scene("s.ray", scene, &LoadOptions::default()).unwrap();
+        let settings = settings(&parsed, &out, false);
+        let (w, h) = (settings.render.width(), settings.render.height());
+        let told = std::sync::Mutex::new(vec![None; w * h]);
+        let refined = std::sync::atomic::AtomicUsize::new(0);
+        let renderer = Renderer::new(&parsed.scene, &settings.render).unwrap();
+        let (frame, stats) = renderer
+            .render_frame_resumable(
+                0,
+                &Events(&|e| {
+                    if let Event::Pixels { first, pixels } = e {
+                        if pixels.len() == 1 {
+                            refined.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        }
+                        let mut t = told.lock().unwrap();
+                        for (k, p) in pixels.iter().enumerate() {
+                            t[first + k] = Some(*p);
+                        }
+                    }
+                }),
+                &AtomicBool::new(false),
+                None,
+            )
+            .unwrap();
+        let told: Vec<Pixel> = told
+            .into_inner()
+            .unwrap()
+            .into_iter()
+            .map(Option::unwrap)
+            .collect();
+        assert_eq!(told, frame.pixels);
+        // Refinement passes told their pixels one by one (the border's
+        // full sampling in the first pass counts as supersampled too).
+        let refined = refined.into_inner() as u64;
+        assert!(refined > 0 && refined <= stats.supersampled);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -98,6 +98,27 @@ pub struct Progress {
     pub rays_per_pixel: usize,
 }
 
+/// What the caller of a render hears as it goes, from any thread.
+pub trait Observer: Sync {
+    /// As each pass starts and as its pixels are finished.
+    fn progress(&self, progress: Progress);
+
+    /// Pixels whose value is now known, starting at index `first` (row
+    /// by row from the top): a whole row of the first pass, or one pixel
+    /// a refinement pass supersampled. A value may be replaced by a later
+    /// pass; the last one given is the frame's.
+    fn pixels(&self, first: usize, pixels: &[Pixel]) {
+        let _ = (first, pixels);
+    }
+}
+
+/// A progress callback alone is an observer.
+impl<F: Fn(Progress) + Sync> Observer for F {
+    fn progress(&self, progress: Progress) {
+        self(progress)
+    }
+}
+
 /// A rendered pixel: colour and coverage (1 where something was hit).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Pixel {
@@ -257,13 +278,9 @@ impl<'s> Renderer<'s> {
         })
     }
 
-    /// Renders frame number `frame`; `progress` is called (from any thread)
+    /// Renders frame number `frame`, telling `progress` (from any thread)
     /// as each pass starts and as its pixels are finished.
-    pub fn render_frame(
-        &self,
-        frame: i32,
-        progress: &(dyn Fn(Progress) + Sync),
-    ) -> (Frame, RenderStats) {
+    pub fn render_frame(&self, frame: i32, progress: &dyn Observer) -> (Frame, RenderStats) {
         let never = AtomicBool::new(false);
         match self.render_frame_resumable(frame, progress, &never, None) {
             Ok(done) => done,
@@ -277,7 +294,7 @@ impl<'s> Renderer<'s> {
     pub fn render_frame_resumable(
         &self,
         frame: i32,
-        progress: &(dyn Fn(Progress) + Sync),
+        observer: &dyn Observer,
         cancel: &AtomicBool,
         resume: Option<Checkpoint>,
     ) -> Result<(Frame, RenderStats), Box<Checkpoint>> {
@@ -287,6 +304,7 @@ impl<'s> Renderer<'s> {
             start: s.starttime + frame as f64 * s.framelength,
         };
         let (w, h) = (s.width(), s.height());
+        let progress = |p| observer.progress(p);
         let shader = Shader {
             scene: self.scene,
             opts: &self.shade_opts,
@@ -322,6 +340,10 @@ impl<'s> Renderer<'s> {
                     |wk, (y, (pixels, states))| {
                         let finished =
                             self.first_pass_row(&shader, &timing, y, pixels, states, cancel, wk);
+                        // Rows finished before an interrupt are told again.
+                        if states.iter().all(|st| *st != PixState::Todo) {
+                            observer.pixels(y * w, pixels);
+                        }
                         progress(first(
                             done.fetch_add(finished, Ordering::Relaxed) + finished,
                         ));
@@ -373,6 +395,7 @@ impl<'s> Renderer<'s> {
                                 &mut wk.cache,
                                 &mut wk.stats,
                             );
+                            observer.pixels(i, std::slice::from_ref(&p));
                             progress(refine(done.fetch_add(1, Ordering::Relaxed) + 1));
                             Some((i, p, PixState::Super))
                         },
