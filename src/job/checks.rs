@@ -4,26 +4,25 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::render::settings::human_bytes;
+use super::UsageError;
 
 /// Refuses a render that would need more memory than the machine has
 /// available now (Linux's MemAvailable; elsewhere nothing is checked), so
 /// it fails at once with the figures rather than after minutes, or by
 /// being killed.
-pub fn check_memory(width: usize, height: usize) -> Result<(), String> {
+pub fn check_memory(width: usize, height: usize) -> Result<(), UsageError> {
     memory_verdict(width, height, available_memory())
 }
 
-fn memory_verdict(width: usize, height: usize, available: Option<u64>) -> Result<(), String> {
-    let need = crate::render::settings::peak_memory(width, height);
+fn memory_verdict(width: usize, height: usize, available: Option<u64>) -> Result<(), UsageError> {
+    let needed = crate::render::settings::peak_memory(width, height);
     match available {
-        Some(have) if need > have => Err(format!(
-            "rendering {width} x {height} needs about {} of memory ({} bytes a pixel); \
-             this machine has {} available",
-            human_bytes(need as f64),
-            crate::render::settings::PEAK_BYTES_PER_PIXEL,
-            human_bytes(have as f64)
-        )),
+        Some(available) if needed > available => Err(UsageError::Memory {
+            width,
+            height,
+            needed,
+            available,
+        }),
         _ => Ok(()),
     }
 }
@@ -39,7 +38,7 @@ fn available_memory() -> Option<u64> {
 /// an included file, a colormap, an image, a height field): the same file,
 /// whatever the names (compared by device and inode, so links and `./`
 /// are seen through). An output that does not exist yet is no input.
-pub fn check_not_inputs(outputs: &[PathBuf], inputs: &[PathBuf]) -> Result<(), String> {
+pub fn check_not_inputs(outputs: &[PathBuf], inputs: &[PathBuf]) -> Result<(), UsageError> {
     // Each input is looked up once, however many frames are checked.
     let ids: Vec<_> = inputs
         .iter()
@@ -49,21 +48,11 @@ pub fn check_not_inputs(outputs: &[PathBuf], inputs: &[PathBuf]) -> Result<(), S
         let Some(out) = file_id(output) else {
             continue;
         };
-        match ids.iter().find(|(id, _)| *id == out) {
-            Some((_, input)) if input.as_path() == output.as_path() => {
-                return Err(format!(
-                    "refusing to write {}: it is an input of the scene",
-                    output.display()
-                ));
-            }
-            Some((_, input)) => {
-                return Err(format!(
-                    "refusing to write {}: it is the input {}",
-                    output.display(),
-                    input.display()
-                ));
-            }
-            None => {}
+        if let Some((_, input)) = ids.iter().find(|(id, _)| *id == out) {
+            return Err(UsageError::SameFile {
+                output: output.clone(),
+                input: (*input).clone(),
+            });
         }
     }
     Ok(())
@@ -98,8 +87,21 @@ mod tests {
         assert!(memory_verdict(16384, 16384, Some(24 * gb)).is_ok());
         let e = memory_verdict(16384, 16384, Some(8 * gb)).unwrap_err();
         assert!(
-            e.contains("13 GB") && e.contains("50 bytes a pixel") && e.contains("8 GB"),
-            "{e}"
+            matches!(
+                e,
+                UsageError::Memory {
+                    width: 16384,
+                    height: 16384,
+                    needed: 13_421_772_800,
+                    available
+                } if available == 8 * gb
+            ),
+            "{e:?}"
+        );
+        let m = e.to_string();
+        assert!(
+            m.contains("13 GB") && m.contains("50 bytes a pixel") && m.contains("8 GB"),
+            "{m}"
         );
         assert!(
             memory_verdict(16384, 16384, None).is_ok(),
@@ -120,17 +122,35 @@ mod tests {
         std::fs::hard_link(&map, &link).unwrap();
         let inputs = [scene.clone(), map.clone()];
         let check = |o: &Path| check_not_inputs(&[o.to_path_buf()], &inputs);
-        assert!(check(&scene).is_err());
+        let e = check(&scene).unwrap_err();
+        assert!(
+            matches!(&e, UsageError::SameFile { output, input } if *output == scene && *input == scene),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string().ends_with("it is an input of the scene"),
+            "{e}"
+        );
         // Another name for the same file (a hard link, a ./ path).
         let e = check(&link).unwrap_err();
-        assert!(e.contains("m.map"), "{e}");
+        assert!(
+            matches!(&e, UsageError::SameFile { output, input } if *output == link && *input == map),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string().contains("it is the input") && e.to_string().contains("m.map"),
+            "{e}"
+        );
         assert!(check(&dir.join(".").join("s.ray")).is_err());
         // A new file, or another existing one, is fine.
         assert!(check(&dir.join("new.png")).is_ok());
         assert!(check(&dir).is_ok());
         // Among several outputs, the one that is an input is found.
         let e = check_not_inputs(&[dir.join("new.png"), map.clone()], &inputs).unwrap_err();
-        assert!(e.contains("m.map"), "{e}");
+        assert!(
+            matches!(&e, UsageError::SameFile { output, .. } if *output == map),
+            "{e:?}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -9,9 +9,15 @@ pub mod output;
 pub mod run;
 pub mod settings;
 
-use std::path::PathBuf;
+use std::io;
+use std::path::{Path, PathBuf};
 
+use thiserror::Error;
+
+use crate::fileio::ReadError;
 use crate::image::ImageError;
+use crate::render::settings::{PEAK_BYTES_PER_PIXEL, human_bytes};
+use crate::render::{CheckpointError, RenderError};
 
 pub use output::{Output, OutputError};
 pub use run::{Event, Job, Source, Summary};
@@ -23,12 +29,92 @@ pub use settings::{CommandLine, JobSettings};
 pub enum JobError {
     /// A mistake in what was asked, found before any work: settings, the
     /// output's name, a report that cannot be made, nothing to continue.
-    Usage(String),
+    Usage(UsageError),
     /// A picture could not be written.
     Output(ImageError),
     /// Stopped by the interrupt flag, after the work done was saved (or
     /// not) as `Interrupted` says.
     Interrupted(Interrupted),
+}
+
+impl From<UsageError> for JobError {
+    fn from(e: UsageError) -> JobError {
+        JobError::Usage(e)
+    }
+}
+
+/// A mistake in what a run asks for, found before any work (the command's
+/// status 2).
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum UsageError {
+    /// Settings that cannot be rendered, or a camera with no view.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    /// No output can be chosen.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// The picture needs more memory at its peak (`needed` bytes) than the
+    /// machine has available (`available`).
+    #[error(
+        "rendering {width} x {height} needs about {} of memory ({PEAK_BYTES_PER_PIXEL} bytes a pixel); \
+         this machine has {} available",
+        bytes(needed),
+        bytes(available)
+    )]
+    Memory {
+        width: usize,
+        height: usize,
+        needed: u64,
+        available: u64,
+    },
+    /// The picture is too large for its format (RLE's sides).
+    #[error(transparent)]
+    PictureSize(ImageError),
+    /// `output` would be written over `input`, a file the scene was read
+    /// from (the same file, whatever the names: `input` is the name the
+    /// scene gave it).
+    #[error("refusing to write {}: {}", output.display(), which_input(output, input))]
+    SameFile { output: PathBuf, input: PathBuf },
+    /// The report's file cannot be created.
+    #[error("cannot create the report {path}: {source}")]
+    ReportFile {
+        path: String,
+        #[source]
+        source: io::Error,
+    },
+    /// `-c` without an output file that can be continued.
+    #[error(
+        "-c continues a render into an output file (-O); an animation in one RLE file cannot be continued"
+    )]
+    NotResumable,
+    /// `-c`, but the resume file `path` of `output` cannot be read.
+    #[error("nothing to continue for {}: cannot read {} ({source})", output.display(), path.display())]
+    NothingToContinue {
+        output: PathBuf,
+        path: PathBuf,
+        #[source]
+        source: ReadError,
+    },
+    /// `-c`, but the resume file `path` is not one to continue from.
+    #[error("cannot continue from {}: {source}", path.display())]
+    Resume {
+        path: PathBuf,
+        #[source]
+        source: CheckpointError,
+    },
+}
+
+fn bytes(b: &u64) -> String {
+    human_bytes(*b as f64)
+}
+
+fn which_input(output: &Path, input: &Path) -> String {
+    if input == output {
+        "it is an input of the scene".to_string()
+    } else {
+        format!("it is the input {}", input.display())
+    }
 }
 
 /// Where an interrupt stopped a run, and what became of the work done.
@@ -54,7 +140,7 @@ pub enum Saved {
 impl std::fmt::Display for JobError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            JobError::Usage(m) => f.write_str(m),
+            JobError::Usage(e) => e.fmt(f),
             JobError::Output(e) => e.fmt(f),
             JobError::Interrupted(i) => i.fmt(f),
         }
@@ -82,6 +168,7 @@ impl std::fmt::Display for Interrupted {
 impl std::error::Error for JobError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
+            JobError::Usage(e) => Some(e),
             JobError::Output(e) => Some(e),
             JobError::Interrupted(Interrupted {
                 saved: Saved::Failed(e),

@@ -18,7 +18,7 @@ use crate::render::{Frame, Progress, RenderStats, Renderer, frame_to_picture};
 
 use super::checks::{check_memory, check_not_inputs};
 use super::output::partial_path;
-use super::{Interrupted, JobError, JobSettings, Saved};
+use super::{Interrupted, JobError, JobSettings, Saved, UsageError};
 
 /// The scene a job renders, as it was read and parsed.
 #[derive(Clone, Copy)]
@@ -65,10 +65,6 @@ pub struct Job<'s> {
     report: Option<File>,
 }
 
-fn usage(e: impl std::fmt::Display) -> JobError {
-    JobError::Usage(e.to_string())
-}
-
 impl<'s> Job<'s> {
     /// Checks all that can be checked before any work, and opens the
     /// report's file. `command_line` is recorded in the pictures that keep
@@ -80,9 +76,9 @@ impl<'s> Job<'s> {
     ) -> Result<Job<'s>, JobError> {
         let s = &settings.render;
         let format = settings.output.format;
-        check_memory(s.width(), s.height()).map_err(usage)?;
+        check_memory(s.width(), s.height())?;
         if format == Format::Rle {
-            image::check_rle_size(s.width(), s.height()).map_err(usage)?;
+            image::check_rle_size(s.width(), s.height()).map_err(UsageError::PictureSize)?;
         }
         // No file the scene was read from may be written over: the
         // pictures, their resume file and the report are checked before
@@ -93,16 +89,17 @@ impl<'s> Job<'s> {
             .into_iter()
             .chain(source.parsed.inputs.iter().cloned())
             .collect();
-        check_not_inputs(&outputs(settings), &inputs).map_err(usage)?;
+        check_not_inputs(&outputs(settings), &inputs)?;
         let report = match &settings.report_file {
             // A report that cannot be made is a mistake in what was asked,
             // found before any work (status 3 is for the picture).
-            Some(f) => Some(
-                File::create(f).map_err(|e| usage(format!("cannot create the report {f}: {e}")))?,
-            ),
+            Some(f) => Some(File::create(f).map_err(|source| UsageError::ReportFile {
+                path: f.clone(),
+                source,
+            })?),
             None => None,
         };
-        let renderer = Renderer::new(&source.parsed.scene, s).map_err(usage)?;
+        let renderer = Renderer::new(&source.parsed.scene, s).map_err(UsageError::Render)?;
         Ok(Job {
             source,
             settings,
@@ -228,22 +225,24 @@ impl<'s> Job<'s> {
     /// The state an earlier, interrupted run left for `-c`.
     fn load_resume(&self) -> Result<Checkpoint, JobError> {
         let Some(out) = self.resumable_output() else {
-            return Err(usage(
-                "-c continues a render into an output file (-O); an animation in one RLE file cannot be continued",
-            ));
+            return Err(UsageError::NotResumable.into());
         };
         let s = &self.settings.render;
         let path = checkpoint::resume_path(out);
         let limit = checkpoint::max_len(s.width(), s.height());
-        let bytes = crate::fileio::read_bounded(&path, limit).map_err(|e| {
-            usage(format!(
-                "nothing to continue for {}: cannot read {} ({e})",
-                out.display(),
-                path.display()
-            ))
-        })?;
+        let bytes = match crate::fileio::read_bounded(&path, limit) {
+            Ok(b) => b,
+            Err(source) => {
+                return Err(UsageError::NothingToContinue {
+                    output: out.to_path_buf(),
+                    path,
+                    source,
+                }
+                .into());
+            }
+        };
         checkpoint::decode(&bytes, self.fingerprint(), s.width(), s.height())
-            .map_err(|e| usage(format!("cannot continue from {}: {e}", path.display())))
+            .map_err(|source| UsageError::Resume { path, source }.into())
     }
 
     /// Saves what an interrupted frame has so far: its picture beside the
@@ -332,6 +331,7 @@ mod tests {
     use super::*;
     use crate::job::CommandLine;
     use crate::load::{LoadOptions, load_scene};
+    use crate::render::CheckpointError;
 
     const SCENE: &str = "screen 24 16\nlight 1 point 5 -5 5\nsphere 1 0 0 0\n";
 
@@ -418,6 +418,56 @@ mod tests {
         job.run(&pool, &AtomicBool::new(false), &|_| {}).unwrap();
         assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&whole).unwrap());
         assert!(!part.exists() && !checkpoint::resume_path(&out).exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn continuing_needs_the_same_scene_and_a_resume_file() {
+        let dir = scratch("refusals");
+        let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
+        let source = Source {
+            file: None,
+            text: SCENE,
+            parsed: &parsed,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let out = dir.join("out.png");
+        let s = settings(&parsed, &out, true);
+        let job = Job::prepare(source, &s, &[]).unwrap();
+        let e = job
+            .run(&pool, &AtomicBool::new(false), &|_| {})
+            .unwrap_err();
+        assert!(
+            matches!(&e, JobError::Usage(UsageError::NothingToContinue { output, .. }) if *output == out),
+            "{e:?}"
+        );
+        let s = settings(&parsed, &out, false);
+        let job = Job::prepare(source, &s, &[]).unwrap();
+        job.run(&pool, &AtomicBool::new(true), &|_| {}).unwrap_err();
+        // Another scene's text: its fingerprint differs.
+        let other = Source {
+            text: "screen 24 16\nlight 1 point 5 -5 5\nsphere 2 0 0 0\n",
+            ..source
+        };
+        let s = settings(&parsed, &out, true);
+        let job = Job::prepare(other, &s, &[]).unwrap();
+        let e = job
+            .run(&pool, &AtomicBool::new(false), &|_| {})
+            .unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                JobError::Usage(UsageError::Resume {
+                    source: CheckpointError::Fingerprint,
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().starts_with("cannot continue from "), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -7,8 +7,8 @@ use crate::image::Format;
 use crate::render::settings::{Overrides, RenderSettings};
 use crate::scene::FileSettings;
 
-use super::JobError;
 use super::output::{Output, choose_output};
+use super::{JobError, UsageError};
 
 /// What the command line asked for, as plain data: the command's parser
 /// fills it, another program can too (`Default` asks for nothing). Like
@@ -71,7 +71,7 @@ impl JobSettings {
         warn: &mut dyn FnMut(&str),
     ) -> Result<JobSettings, JobError> {
         let quiet = cli.quiet(file);
-        let render = RenderSettings::resolve(file, &cli.render).map_err(JobError::Usage)?;
+        let render = RenderSettings::resolve(file, &cli.render).map_err(UsageError::Render)?;
         if let (Some(_), Some(f), false) = (&cli.output, &file.outfile, quiet) {
             warn(&format!(
                 "warning: ignoring output file name \"{f}\" (-O given)"
@@ -83,7 +83,7 @@ impl JobSettings {
             cli.format,
             render.frames as usize,
         )
-        .map_err(|e| JobError::Usage(e.to_string()))?;
+        .map_err(UsageError::Output)?;
         let alpha = cli.samplemap || default_alpha(output.format) ^ (cli.alpha_toggles % 2 == 1);
         Ok(JobSettings {
             render,
@@ -108,6 +108,8 @@ fn default_alpha(format: Format) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::job::OutputError;
+    use crate::render::RenderError;
     use crate::scene::ReportSpec;
 
     fn resolve(file: &FileSettings, cli: &CommandLine) -> (JobSettings, Vec<String>) {
@@ -221,14 +223,22 @@ mod tests {
         };
         let e = JobSettings::resolve(&FileSettings::default(), &cli, &mut |_| {}).unwrap_err();
         assert!(
-            matches!(&e, JobError::Usage(m) if m.contains("invalid resolution")),
-            "{e}"
+            matches!(
+                &e,
+                JobError::Usage(UsageError::Render(RenderError::ResolutionTooSmall {
+                    xres: 0,
+                    yres: 10
+                }))
+            ),
+            "{e:?}"
         );
+        assert!(e.to_string().contains("invalid resolution"), "{e}");
         let e =
             JobSettings::resolve(&FileSettings::default(), &to("a.img"), &mut |_| {}).unwrap_err();
         assert!(
-            matches!(&e, JobError::Usage(m) if m.contains("image format")),
-            "{e}"
+            matches!(&e, JobError::Usage(UsageError::Output(OutputError::UnknownFormat(n))) if n == "a.img"),
+            "{e:?}"
         );
+        assert!(e.to_string().contains("image format"), "{e}");
     }
 }

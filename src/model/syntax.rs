@@ -7,6 +7,7 @@
 //! and what a keyword takes is written in one place only.
 
 use crate::math::{Vec2, Vec3};
+use crate::model::ModelError;
 use crate::model::surface::Surface;
 
 /// Octaves of noise beyond this add nothing visible (each halves the
@@ -15,11 +16,9 @@ pub const MAX_OCTAVES: i32 = 100;
 
 /// Checks an octave count as the parser reads it (textures and the fog
 /// deck).
-pub fn check_octaves(octaves: i32) -> Result<(), String> {
+pub fn check_octaves(octaves: i32) -> Result<(), ModelError> {
     if octaves > MAX_OCTAVES {
-        return Err(format!(
-            "{octaves} octaves of noise are too many (at most {MAX_OCTAVES})"
-        ));
+        return Err(ModelError::TooManyOctaves { octaves });
     }
     Ok(())
 }
@@ -278,6 +277,10 @@ mod tests {
     fn octaves_are_bounded() {
         assert!(check_octaves(MAX_OCTAVES).is_ok());
         let e = check_octaves(MAX_OCTAVES + 1).unwrap_err();
-        assert_eq!(e, "101 octaves of noise are too many (at most 100)");
+        assert_eq!(e, ModelError::TooManyOctaves { octaves: 101 });
+        assert_eq!(
+            e.to_string(),
+            "101 octaves of noise are too many (at most 100)"
+        );
     }
 }

@@ -1,5 +1,6 @@
 //! The pinhole (or thin-lens) camera, set up as rayshade's viewing.c does.
 
+use super::CameraError;
 use super::settings::{RenderSettings, Stereo};
 use crate::math::{Ray, Vec3, deg2rad};
 use crate::scene::CameraSpec;
@@ -21,31 +22,29 @@ pub struct Camera {
 }
 
 impl Camera {
-    pub fn new(spec: &CameraSpec, s: &RenderSettings) -> Result<Camera, String> {
+    pub fn new(spec: &CameraSpec, s: &RenderSettings) -> Result<Camera, CameraError> {
         let mut pos = spec.eyep;
         // Yields the unnormalized eye-to-look-point vector rather than the
         // unit direction: rayshade (RSViewing) starts `firstray` from that
         // exact difference, not from the unit vector scaled back by
         // `lookdist`, and the last bits of every eye ray depend on it.
-        let basis = |pos: Vec3| -> Result<(Vec3, f64, Vec3, Vec3), String> {
+        let basis = |pos: Vec3| -> Result<(Vec3, f64, Vec3, Vec3), CameraError> {
             let look = spec.lookp - pos;
             let mut dir = look;
             let lookdist = dir.normalize();
             if lookdist == 0.0 {
-                return Err("the eye point and the look point are the same".into());
+                return Err(CameraError::EyeAtLookPoint);
             }
             let mut i = dir.cross(spec.up);
             if i.normalize() == 0.0 {
-                return Err("the view and up directions are identical".into());
+                return Err(CameraError::UpAlongView);
             }
             let j = i.cross(dir).normalized();
             Ok((look, lookdist, i, j))
         };
         let (mut look, mut lookdist, mut scrni, mut scrnj) = basis(pos)?;
         if let Some(side) = s.stereo {
-            let sep = s
-                .eyesep
-                .ok_or("no eye separation given for stereo rendering (use `eyesep` or -E)")?;
+            let sep = s.eyesep.ok_or(CameraError::NoEyeSeparation)?;
             let m = if side == Stereo::Left {
                 -0.5 * sep
             } else {
@@ -137,7 +136,29 @@ mod tests {
             stereo: Some(Stereo::Right),
             ..Default::default()
         });
-        assert!(Camera::new(&CameraSpec::default(), &s).is_err());
+        assert!(matches!(
+            Camera::new(&CameraSpec::default(), &s),
+            Err(CameraError::NoEyeSeparation)
+        ));
+    }
+
+    #[test]
+    fn a_camera_without_a_view_is_refused() {
+        let s = settings(Overrides::default());
+        let at_look = CameraSpec {
+            eyep: vec3(1.0, 2.0, 3.0),
+            lookp: vec3(1.0, 2.0, 3.0),
+            ..Default::default()
+        };
+        let e = Camera::new(&at_look, &s).unwrap_err();
+        assert!(matches!(e, CameraError::EyeAtLookPoint), "{e:?}");
+        let up_along_view = CameraSpec {
+            up: vec3(0.0, 2.0, 0.0),
+            ..Default::default()
+        };
+        let e = Camera::new(&up_along_view, &s).unwrap_err();
+        assert!(matches!(e, CameraError::UpAlongView), "{e:?}");
+        assert_eq!(e.to_string(), "the view and up directions are identical");
     }
 
     #[test]

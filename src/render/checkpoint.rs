@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{Done, Frame, PixState, Pixel, RenderStats};
+use super::{CheckpointError, Done, Frame, PixState, Pixel, RenderStats};
 use crate::math::rgb;
 
 /// The state of a frame in progress: enough to finish it later exactly as
@@ -167,27 +167,27 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+    fn take(&mut self, n: usize) -> Result<&[u8], CheckpointError> {
         let end = self
             .at
             .checked_add(n)
             .filter(|&e| e <= self.b.len())
-            .ok_or("the file is truncated")?;
+            .ok_or(CheckpointError::Truncated)?;
         let s = &self.b[self.at..end];
         self.at = end;
         Ok(s)
     }
-    fn u64(&mut self) -> Result<u64, String> {
+    fn u64(&mut self) -> Result<u64, CheckpointError> {
         Ok(u64::from_le_bytes(
             self.take(8)?.try_into().expect("8 bytes"),
         ))
     }
-    fn u32(&mut self) -> Result<u32, String> {
+    fn u32(&mut self) -> Result<u32, CheckpointError> {
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
     }
-    fn f64(&mut self) -> Result<f64, String> {
+    fn f64(&mut self) -> Result<f64, CheckpointError> {
         Ok(f64::from_le_bytes(
             self.take(8)?.try_into().expect("8 bytes"),
         ))
@@ -201,35 +201,38 @@ pub fn decode(
     fingerprint: u64,
     width: usize,
     height: usize,
-) -> Result<Checkpoint, String> {
+) -> Result<Checkpoint, CheckpointError> {
     if !bytes.starts_with(MAGIC) {
-        return Err("this is not a rayshade resume file (of this version)".into());
+        return Err(CheckpointError::BadMagic);
     }
     let Some((body, sum)) = bytes.split_last_chunk::<8>() else {
-        return Err("the file is truncated".into());
+        return Err(CheckpointError::Truncated);
     };
     if self::fingerprint(&[body]) != u64::from_le_bytes(*sum) {
-        return Err("the file is damaged (its checksum does not match)".into());
+        return Err(CheckpointError::Checksum);
     }
     let mut r = Reader {
         b: body,
         at: MAGIC.len(),
     };
     if r.u64()? != fingerprint {
-        return Err("the scene or the options differ from those of the interrupted render".into());
+        return Err(CheckpointError::Fingerprint);
     }
     let frame = r.u32()? as i32;
     let (w, h) = (r.u64()? as usize, r.u64()? as usize);
     if (w, h) != (width, height) {
-        return Err(format!(
-            "the interrupted render is {w} x {h}, this one {width} x {height}"
-        ));
+        return Err(CheckpointError::Size {
+            found_width: w,
+            found_height: h,
+            width,
+            height,
+        });
     }
     let round = r.u32()?;
     let n = w * h;
     // Sizes are checked against the file before anything is allocated.
     if body.len() < r.at + n * 34 {
-        return Err("the file is truncated".into());
+        return Err(CheckpointError::Truncated);
     }
     let mut pixels = Vec::with_capacity(n);
     for _ in 0..n {
@@ -245,20 +248,18 @@ pub fn decode(
         states.push(match c {
             0 => PixState::Todo,
             1 => PixState::Super,
-            s => {
-                PixState::Single(u8::try_from(s - 2).map_err(|_| "a pixel state is out of range")?)
-            }
+            s => PixState::Single(u8::try_from(s - 2).map_err(|_| CheckpointError::PixelState(s))?),
         });
     }
     let len = r.u64()? as usize;
     if len > n || body.len() < r.at + len * 4 {
-        return Err("the file is truncated".into());
+        return Err(CheckpointError::Truncated);
     }
     let mut todo = Vec::with_capacity(len);
     for _ in 0..len {
         let t = r.u32()?;
         if t as usize >= n {
-            return Err("the file is corrupt".into());
+            return Err(CheckpointError::Corrupt);
         }
         todo.push(t);
     }
@@ -304,12 +305,43 @@ mod tests {
             let mut damaged = bytes.clone();
             damaged[at] ^= 4;
             let e = decode(&damaged, 42, 4, 2).unwrap_err();
-            assert!(e.contains("damaged"), "byte {at}: {e}");
+            assert_eq!(e, CheckpointError::Checksum, "byte {at}");
+            assert!(e.to_string().contains("damaged"), "byte {at}: {e}");
         }
-        assert!(decode(&bytes, 43, 4, 2).unwrap_err().contains("differ"));
-        assert!(decode(&bytes, 42, 2, 4).is_err());
-        assert!(decode(&bytes[..bytes.len() - 3], 42, 4, 2).is_err());
-        assert!(decode(b"garbage", 42, 4, 2).is_err());
+        let e = decode(&bytes, 43, 4, 2).unwrap_err();
+        assert_eq!(e, CheckpointError::Fingerprint, "another scene's file");
+        assert!(e.to_string().contains("differ"), "{e}");
+        assert_eq!(
+            decode(&bytes, 42, 2, 4).unwrap_err(),
+            CheckpointError::Size {
+                found_width: 4,
+                found_height: 2,
+                width: 2,
+                height: 4
+            }
+        );
+        // A file cut short loses its checksum...
+        assert_eq!(
+            decode(&bytes[..bytes.len() - 3], 42, 4, 2).unwrap_err(),
+            CheckpointError::Checksum
+        );
+        // ... and one cut short with a checksum made for what is left is
+        // truncated, wherever it was cut.
+        let body = &bytes[..bytes.len() - 8];
+        for cut in [MAGIC.len() + 4, 60, body.len() - 6] {
+            let mut short = body[..cut].to_vec();
+            let sum = fingerprint(&[&short]);
+            short.extend_from_slice(&sum.to_le_bytes());
+            assert_eq!(
+                decode(&short, 42, 4, 2).unwrap_err(),
+                CheckpointError::Truncated,
+                "cut at {cut}"
+            );
+        }
+        assert_eq!(
+            decode(b"garbage", 42, 4, 2).unwrap_err(),
+            CheckpointError::BadMagic
+        );
     }
 
     #[test]

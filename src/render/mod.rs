@@ -21,6 +21,7 @@
 
 pub mod camera;
 pub mod checkpoint;
+mod error;
 pub mod settings;
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -33,6 +34,7 @@ use crate::scene::Scene;
 use crate::shade::{RayInfo, ShadeCtx, ShadeOptions, ShadeStats, Shader, ShadowCache};
 use camera::Camera;
 pub use checkpoint::Checkpoint;
+pub use error::{CameraError, CheckpointError, RenderError};
 use settings::RenderSettings;
 
 /// Eye rays made at a time in the first pass (see its loop).
@@ -235,7 +237,10 @@ struct FrameTiming {
 }
 
 impl<'s> Renderer<'s> {
-    pub fn new(scene: &'s Scene, settings: &'s RenderSettings) -> Result<Renderer<'s>, String> {
+    pub fn new(
+        scene: &'s Scene,
+        settings: &'s RenderSettings,
+    ) -> Result<Renderer<'s>, RenderError> {
         let camera = Camera::new(&scene.camera, settings)?;
         let sampling = Sampling::new(
             settings.samples as usize,

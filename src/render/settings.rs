@@ -2,6 +2,7 @@
 //! defaults, resolved as rayshade's options.c, setup.c and the grammar's
 //! "if not set on the command line" rules do.
 
+use super::RenderError;
 use crate::math::{Color, rgb};
 use crate::scene::{FileSettings, FilterKind};
 
@@ -94,19 +95,12 @@ pub const MAX_DEPTH: i32 = 1000;
 
 /// Whether a picture of `xres` x `yres` can be rendered at all: both sides
 /// at least 1, and at most MAX_PIXELS pixels.
-pub fn check_resolution(xres: i32, yres: i32) -> Result<(), String> {
+pub fn check_resolution(xres: i32, yres: i32) -> Result<(), RenderError> {
     if xres < 1 || yres < 1 {
-        return Err(format!(
-            "invalid resolution {xres} x {yres} (both must be at least 1)"
-        ));
+        return Err(RenderError::ResolutionTooSmall { xres, yres });
     }
-    let pixels = xres as i64 * yres as i64;
-    if pixels > MAX_PIXELS {
-        return Err(format!(
-            "resolution {xres} x {yres} needs {} of memory ({PEAK_BYTES_PER_PIXEL} bytes a pixel); \
-             at most {MAX_PIXELS} pixels are supported",
-            human_bytes(pixels as f64 * PEAK_BYTES_PER_PIXEL as f64)
-        ));
+    if xres as i64 * yres as i64 > MAX_PIXELS {
+        return Err(RenderError::ResolutionTooLarge { xres, yres });
     }
     Ok(())
 }
@@ -116,7 +110,7 @@ fn odd(n: u32) -> bool {
 }
 
 impl RenderSettings {
-    pub fn resolve(file: &FileSettings, cli: &Overrides) -> Result<RenderSettings, String> {
+    pub fn resolve(file: &FileSettings, cli: &Overrides) -> Result<RenderSettings, RenderError> {
         let (xres, yres) = cli.resolution.or(file.resolution).unwrap_or((512, 512));
         check_resolution(xres, yres)?;
         let samples = if cli.preview { Some(1) } else { cli.samples }
@@ -124,9 +118,7 @@ impl RenderSettings {
             .unwrap_or(3)
             .max(1);
         if samples > MAX_SAMPLES {
-            return Err(format!(
-                "{samples} x {samples} samples per pixel are not supported (at most {MAX_SAMPLES})"
-            ));
+            return Err(RenderError::Samples { samples });
         }
         // Jitter: default on; -j flips it and then the file cannot change it.
         let jitter = if cli.preview {
@@ -149,9 +141,7 @@ impl RenderSettings {
             .unwrap_or(5)
             .max(0);
         if maxdepth > MAX_DEPTH {
-            return Err(format!(
-                "maxdepth {maxdepth} is too deep; at most {MAX_DEPTH} levels of reflection and refraction are supported"
-            ));
+            return Err(RenderError::Depth { maxdepth });
         }
         let no_shadows = cli.preview || odd(cli.no_shadow_toggles);
         // Rayshade starts with transparent shadows on; `-o` and the file's
@@ -160,15 +150,14 @@ impl RenderSettings {
         let gamma = cli.gamma.unwrap_or(1.0);
         let frames = cli.frames.or(file.frames).unwrap_or(1);
         if !(1..=MAX_FRAMES).contains(&frames) {
-            return Err(format!(
-                "{frames} frames requested; the number of frames must be 1 to {MAX_FRAMES}"
-            ));
+            return Err(RenderError::Frames { frames });
         }
         let start_frame = cli.start_frame.unwrap_or(0);
         if start_frame.checked_add(frames).is_none() {
-            return Err(format!(
-                "frames {start_frame} to {start_frame} + {frames} are past the largest frame number"
-            ));
+            return Err(RenderError::FrameNumbers {
+                start: start_frame,
+                frames,
+            });
         }
         let starttime = file.starttime.unwrap_or(0.0);
         let framelength = file.framelength.unwrap_or(1.0);
@@ -179,10 +168,13 @@ impl RenderSettings {
         let end = starttime + last.max(0.0) * framelength + shutter;
         let first = starttime + (start_frame as f64).min(0.0) * framelength;
         if !end.is_finite() || !first.is_finite() {
-            return Err(format!(
-                "the frames' times are not finite numbers (starttime {starttime:?}, framelength {framelength:?}, shutter {shutter:?}, frames {start_frame} to {})",
-                start_frame as i64 + frames as i64 - 1
-            ));
+            return Err(RenderError::FrameTimes {
+                starttime,
+                framelength,
+                shutter,
+                start: start_frame,
+                frames,
+            });
         }
         let (minx, maxx, miny, maxy) = window(
             xres,
@@ -237,7 +229,7 @@ fn window(
     yres: i32,
     win: Option<[i32; 4]>,
     crop: Option<[f64; 4]>,
-) -> Result<(i32, i32, i32, i32), String> {
+) -> Result<(i32, i32, i32, i32), RenderError> {
     let [wx0, wx1, wy0, wy1] = win.unwrap_or([0, xres - 1, 0, yres - 1]);
     let [mut cx0, mut cx1, mut cy0, mut cy1] = crop.unwrap_or([0.0, 1.0, 0.0, 1.0]);
     if cx0 > cx1 {
@@ -257,9 +249,14 @@ fn window(
     let miny = (wy0 as f64 + cy0 * yw) as i32;
     let maxy = (wy0 as f64 + cy1 * yw) as i32;
     if minx < 0 || miny < 0 || maxx >= xres || maxy >= yres || minx > maxx || miny > maxy {
-        return Err(format!(
-            "invalid window specification: pixels {minx}..{maxx} x {miny}..{maxy} of a {xres} x {yres} image"
-        ));
+        return Err(RenderError::Window {
+            minx,
+            maxx,
+            miny,
+            maxy,
+            xres,
+            yres,
+        });
     }
     Ok((minx, maxx, miny, maxy))
 }
@@ -336,7 +333,11 @@ mod tests {
             ..Default::default()
         };
         let e = RenderSettings::resolve(&file, &Overrides::default()).unwrap_err();
-        assert!(e.contains("not finite"), "{e}");
+        assert!(
+            matches!(e, RenderError::FrameTimes { start: 0, frames: 3, framelength, .. } if framelength == 1e308),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("not finite"), "{e}");
         // One frame of the same length is fine: its time is the start time.
         let one = FileSettings {
             framelength: Some(1e308),
@@ -352,11 +353,94 @@ mod tests {
             ..Default::default()
         };
         let e = RenderSettings::resolve(&FileSettings::default(), &cli).unwrap_err();
-        assert!(e.contains("50 EB") && e.contains("50 bytes a pixel"), "{e}");
+        assert!(
+            matches!(
+                e,
+                RenderError::ResolutionTooLarge {
+                    xres: 1_000_000_000,
+                    yres: 1_000_000_000
+                }
+            ),
+            "{e:?}"
+        );
+        let m = e.to_string();
+        assert!(m.contains("50 EB") && m.contains("50 bytes a pixel"), "{m}");
         let bad_window = Overrides {
             window: Some([0, 600, 0, 10]),
             ..Default::default()
         };
-        assert!(RenderSettings::resolve(&FileSettings::default(), &bad_window).is_err());
+        let e = RenderSettings::resolve(&FileSettings::default(), &bad_window).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                RenderError::Window {
+                    minx: 0,
+                    maxx: 600,
+                    xres: 512,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        // A crop window wholly right of the picture leaves nothing.
+        let bad_crop = Overrides {
+            crop: Some([1.5, 2.0, 0.0, 1.0]),
+            ..Default::default()
+        };
+        let e = RenderSettings::resolve(&FileSettings::default(), &bad_crop).unwrap_err();
+        assert!(matches!(e, RenderError::Window { .. }), "{e:?}");
+    }
+
+    #[test]
+    fn each_refusal_has_its_variant() {
+        let resolve = |cli: Overrides| RenderSettings::resolve(&FileSettings::default(), &cli);
+        let e = check_resolution(0, 10).unwrap_err();
+        assert!(
+            matches!(e, RenderError::ResolutionTooSmall { xres: 0, yres: 10 }),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "invalid resolution 0 x 10 (both must be at least 1)"
+        );
+        assert!(check_resolution(1 << 14, 1 << 14).is_ok());
+        assert!(matches!(
+            check_resolution(1 << 14, (1 << 14) + 1),
+            Err(RenderError::ResolutionTooLarge { .. })
+        ));
+        let e = resolve(Overrides {
+            samples: Some(9),
+            ..Default::default()
+        })
+        .unwrap_err();
+        assert!(matches!(e, RenderError::Samples { samples: 9 }), "{e:?}");
+        let e = resolve(Overrides {
+            maxdepth: Some(MAX_DEPTH + 1),
+            ..Default::default()
+        })
+        .unwrap_err();
+        assert!(matches!(e, RenderError::Depth { maxdepth } if maxdepth == MAX_DEPTH + 1));
+        let e = resolve(Overrides {
+            frames: Some(0),
+            ..Default::default()
+        })
+        .unwrap_err();
+        assert!(matches!(e, RenderError::Frames { frames: 0 }), "{e:?}");
+        let e = resolve(Overrides {
+            frames: Some(2),
+            start_frame: Some(i32::MAX),
+            ..Default::default()
+        })
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                RenderError::FrameNumbers {
+                    start: i32::MAX,
+                    frames: 2
+                }
+            ),
+            "{e:?}"
+        );
     }
 }

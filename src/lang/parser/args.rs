@@ -86,7 +86,7 @@ impl Parser<'_> {
             Param::Octaves => {
                 let pos = self.pos();
                 let n = self.iexpr_of(Some("the octaves"), ctx)?;
-                check_octaves(n).map_err(|m| self.err_at(pos, m))?;
+                check_octaves(n).map_err(|m| self.err_at(pos, m.to_string()))?;
                 Value::Whole(n)
             }
             Param::Vector(name) => Value::Vector(self.vector_of(Some(name), ctx)?),

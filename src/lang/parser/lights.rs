@@ -72,7 +72,7 @@ impl Parser<'_> {
                     );
                     let opos = self.pos();
                     let octaves = self.iexpr(ctx)?;
-                    check_octaves(octaves).map_err(|m| self.err_at(opos, m))?;
+                    check_octaves(octaves).map_err(|m| self.err_at(opos, m.to_string()))?;
                     Effect::Fogdeck {
                         alt,
                         offset,

@@ -63,7 +63,8 @@ impl Parser<'_> {
                 let x = self.iexpr(ctx)?;
                 let y = self.iexpr(ctx)?;
                 // Checked here too, so that the message names the line.
-                crate::render::settings::check_resolution(x, y).map_err(|e| self.err_at(pos, e))?;
+                crate::render::settings::check_resolution(x, y)
+                    .map_err(|e| self.err_at(pos, e.to_string()))?;
                 self.parts.settings.resolution = Some((x, y));
             }
             K::Window => {
