@@ -1,0 +1,144 @@
+//! raypaint without a browser: the served picture and the `-O` file are
+//! rayshade's, saving the scene renders it again, a broken scene is an
+//! error event while the server and the last picture stay, a busy port is
+//! status 2, and nothing but the page, the stream and the picture is served.
+
+mod raypaint_support;
+
+use std::process::Command;
+
+use raypaint_support::*;
+
+#[test]
+fn the_picture_is_rayshades_and_follows_the_scene_file() {
+    let dir = scratch("edit");
+    std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    let want = rayshade_png(&dir, &["-G", "2.2"], "s.ray");
+    let rp = Raypaint::start(&dir, &["-q", "-G", "2.2", "-O", "out.png", "s.ray"]);
+    let (status, page) = rp.get("/");
+    assert_eq!(status, 200);
+    assert!(String::from_utf8_lossy(&page).contains("<canvas"));
+    let events = rp.statuses();
+    wait_done(&events, 1);
+    assert_eq!(rp.get("/picture.png"), (200, want.clone()));
+    assert_eq!(std::fs::read(dir.join("out.png")).unwrap(), want);
+
+    // A save renders the new scene.
+    std::fs::write(dir.join("s.ray"), EDITED).unwrap();
+    wait_done(&events, 2);
+    let edited = rayshade_png(&dir, &["-G", "2.2"], "s.ray");
+    assert_ne!(edited, want);
+    assert_eq!(rp.get("/picture.png"), (200, edited.clone()));
+    assert_eq!(std::fs::read(dir.join("out.png")).unwrap(), edited);
+
+    // A broken scene: the error as the command prints it; the server and
+    // the last picture stay.
+    std::fs::write(dir.join("s.ray"), BROKEN).unwrap();
+    let s = wait_for(&events, "an error", |s| s["state"] == "error");
+    let error = s["error"].as_str().unwrap();
+    assert!(error.starts_with("s.ray:3:1: error:"), "{error}");
+    assert!(
+        error.contains("\n    3 | spher 1 0 0 0\n      | ^^^^^"),
+        "{error}"
+    );
+    assert_eq!(rp.get("/picture.png"), (200, edited.clone()));
+    assert_eq!(rp.get("/").0, 200);
+
+    // Fixed: rendered again.
+    std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    wait_done(&events, 3);
+    assert_eq!(rp.get("/picture.png"), (200, want));
+    // No partial picture or resume file of a restarted render is left.
+    let mut left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["out.png", "rayshade-reference.png", "s.ray"]);
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_late_page_gets_the_picture_and_several_pages_watch_one_server() {
+    let dir = scratch("late");
+    std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    // No -O: the picture is still offered (rayshade would write it to
+    // standard output).
+    let rp = Raypaint::start(&dir, &["-q", "s.ray"]);
+    let first = rp.statuses();
+    wait_done(&first, 1);
+    let late = rp.statuses();
+    wait_done(&late, 1);
+    assert_eq!(
+        rp.get("/picture.png"),
+        (200, rayshade_png(&dir, &[], "s.ray"))
+    );
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn only_the_page_the_stream_and_the_picture_are_served() {
+    let dir = scratch("paths");
+    std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    let rp = Raypaint::start(&dir, &["-q", "s.ray"]);
+    for p in [
+        "/../Cargo.toml",
+        "/etc/passwd",
+        "/s.ray",
+        "/page.html",
+        "//etc/passwd",
+        "/%2e%2e/Cargo.toml",
+    ] {
+        assert_eq!(rp.get(p).0, 404, "{p}");
+    }
+    let port = rp.port;
+    assert_eq!(
+        request(port, "POST", "/steer", r#"{"focus":[3,4],"mode":"super"}"#).0,
+        204
+    );
+    assert_eq!(request(port, "POST", "/steer", r#"{"region":null}"#).0, 204);
+    assert_eq!(request(port, "POST", "/steer", "nonsense").0, 400);
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_busy_port_is_a_usage_error() {
+    let dir = scratch("busy");
+    std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port().to_string();
+    let out = Command::new(env!("CARGO_BIN_EXE_raypaint"))
+        .current_dir(&dir)
+        .args(["--port", &port, "s.ray"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with(&format!("raypaint: cannot listen on 127.0.0.1:{port}: ")),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_options_and_a_missing_scene_are_refused() {
+    let out = Command::new(env!("CARGO_BIN_EXE_raypaint"))
+        .args(["--port", "x", "s.ray"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let dir = scratch("missing");
+    let out = Command::new(env!("CARGO_BIN_EXE_raypaint"))
+        .current_dir(&dir)
+        .args(["--port", "0", "nothere.ray"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("cannot read nothere.ray"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

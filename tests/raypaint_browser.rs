@@ -1,0 +1,241 @@
+//! raypaint's page in headless Chromium, driven through chromedriver
+//! (WebDriver is plain HTTP and JSON, so std's TcpStream and serde_json
+//! are all it takes): the canvas holds exactly the bytes of rayshade's
+//! PNG, follows an edit of the scene, and shows a broken scene's error
+//! while keeping the last picture.
+//!
+//! Without Chromium this prints one line and passes, unless
+//! RAYSHADE_REQUIRE_BROWSER is set. With RAYPAINT_SCREENSHOT=FILE it also
+//! saves a screenshot of the page (the README's).
+
+mod raypaint_support;
+
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use raypaint_support::*;
+use serde_json::{Value, json};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+
+struct Driver {
+    child: Child,
+    port: u16,
+    session: String,
+}
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = call(
+            self.port,
+            "DELETE",
+            &format!("/session/{}", self.session),
+            None,
+        );
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// One WebDriver command: its `value`.
+fn call(port: u16, method: &str, path: &str, body: Option<&Value>) -> Result<Value, String> {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).map_err(|e| e.to_string())?;
+    let body = body.map(Value::to_string).unwrap_or_default();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\
+         Content-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .map_err(|e| e.to_string())?;
+    let mut all = Vec::new();
+    s.read_to_end(&mut all).map_err(|e| e.to_string())?;
+    let text = String::from_utf8_lossy(&all);
+    let json = text.split_once("\r\n\r\n").map_or("", |x| x.1);
+    let v: Value = serde_json::from_str(json).map_err(|e| format!("{e}: {text}"))?;
+    if v["value"].get("error").is_some() {
+        return Err(format!("{path}: {}", v["value"]));
+    }
+    Ok(v["value"].clone())
+}
+
+impl Driver {
+    fn start(profile: &Path) -> Driver {
+        let port = TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let child = Command::new(CHROMEDRIVER)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while call(port, "GET", "/status", None).is_err() {
+            assert!(Instant::now() < deadline, "chromedriver did not start");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let caps = json!({"capabilities": {"alwaysMatch": {
+            "browserName": "chrome",
+            "goog:chromeOptions": {
+                "binary": CHROMIUM,
+                "args": [
+                    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                    "--no-first-run", "--disable-background-networking",
+                    "--disable-component-update", "--disable-sync",
+                    "--disable-dev-shm-usage", "--window-size=900,560",
+                    format!("--user-data-dir={}", profile.display()),
+                ]
+            }
+        }}});
+        let mut driver = Driver {
+            child,
+            port,
+            session: String::new(),
+        };
+        let v = call(port, "POST", "/session", Some(&caps)).expect("a Chromium session");
+        driver.session = v["sessionId"].as_str().unwrap().to_string();
+        driver
+    }
+
+    fn cmd(&self, method: &str, what: &str, body: Option<&Value>) -> Value {
+        let path = format!("/session/{}/{what}", self.session);
+        call(self.port, method, &path, body).unwrap()
+    }
+
+    fn go(&self, url: &str) {
+        self.cmd("POST", "url", Some(&json!({ "url": url })));
+    }
+
+    fn js(&self, script: &str) -> Value {
+        self.cmd(
+            "POST",
+            "execute/sync",
+            Some(&json!({"script": script, "args": []})),
+        )
+    }
+
+    /// Polls the page's last status until `want` accepts it.
+    fn wait(&self, what: &str, want: impl Fn(&Value) -> bool) -> Value {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        loop {
+            let s = self.js("return window.raypaint && window.raypaint.status;");
+            if want(&s) {
+                return s;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the page never showed {what}: {s}"
+            );
+            std::thread::sleep(Duration::from_millis(30));
+        }
+    }
+
+    /// The canvas's RGB bytes, in hex, as the page drew them.
+    fn canvas_hex(&self) -> String {
+        let v = self.js("window.raypaint.drawn();
+             const c = document.getElementById('picture');
+             const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+             let s = '';
+             for (let i = 0; i < d.length; i += 4) {
+               if (d[i + 3] !== 255) return 'not opaque';
+               for (let k = 0; k < 3; k++) s += d[i + k].toString(16).padStart(2, '0');
+             }
+             return c.width + 'x' + c.height + ':' + s;");
+        v.as_str().unwrap().to_string()
+    }
+}
+
+/// A PNG's pixels in the form `canvas_hex` gives.
+fn png_hex(png: &[u8]) -> String {
+    let img = image::load_from_memory(png).unwrap().to_rgb8();
+    let hex: String = img.as_raw().iter().map(|b| format!("{b:02x}")).collect();
+    format!("{}x{}:{hex}", img.width(), img.height())
+}
+
+fn base64_decode(s: &str) -> Vec<u8> {
+    let val = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let clean: Vec<u8> = s
+        .bytes()
+        .filter(|c| c.is_ascii_alphanumeric() || *c == b'+' || *c == b'/')
+        .collect();
+    let mut out = Vec::new();
+    for q in clean.chunks(4) {
+        let n = q
+            .iter()
+            .enumerate()
+            .fold(0u32, |n, (i, &c)| n | (val(c) as u32) << (18 - 6 * i));
+        out.extend_from_slice(&n.to_be_bytes()[1..q.len()]);
+    }
+    out
+}
+
+fn have_browser() -> bool {
+    if Path::new(CHROMIUM).exists() && Path::new(CHROMEDRIVER).exists() {
+        return true;
+    }
+    if std::env::var_os("RAYSHADE_REQUIRE_BROWSER").is_some() {
+        panic!("RAYSHADE_REQUIRE_BROWSER is set but {CHROMIUM} or {CHROMEDRIVER} is missing");
+    }
+    println!("raypaint_browser: no chromium at {CHROMIUM} (or no {CHROMEDRIVER}); skipped");
+    false
+}
+
+#[test]
+fn the_page_shows_rayshades_picture_and_follows_edits() {
+    if !have_browser() {
+        return;
+    }
+    let dir = scratch("browser");
+    std::fs::write(dir.join("s.ray"), SCENE).unwrap();
+    let want = rayshade_png(&dir, &["-G", "1.8"], "s.ray");
+    let rp = Raypaint::start(&dir, &["-q", "-G", "1.8", "-O", "out.png", "s.ray"]);
+    let profile = dir.join("profile");
+    let d = Driver::start(&profile);
+    d.go(&rp.url);
+    d.wait("the first render done", |s| {
+        s["state"] == "done" && s["render"] == 1
+    });
+    assert_eq!(d.canvas_hex(), png_hex(&want));
+
+    std::fs::write(dir.join("s.ray"), EDITED).unwrap();
+    d.wait("the edit rendered", |s| {
+        s["state"] == "done" && s["render"] == 2
+    });
+    let edited = rayshade_png(&dir, &["-G", "1.8"], "s.ray");
+    assert_eq!(d.canvas_hex(), png_hex(&edited));
+
+    std::fs::write(dir.join("s.ray"), BROKEN).unwrap();
+    d.wait("the error", |s| s["state"] == "error");
+    let shown =
+        d.js("const e = document.getElementById('error'); return e.hidden ? null : e.textContent;");
+    let shown = shown.as_str().expect("the error is shown");
+    assert!(shown.starts_with("s.ray:3:1: error:"), "{shown}");
+    assert!(
+        shown.contains("\n    3 | spher 1 0 0 0\n      | ^^^^^"),
+        "{shown}"
+    );
+    assert_eq!(d.canvas_hex(), png_hex(&edited), "the last picture stays");
+
+    if let Some(path) = std::env::var_os("RAYPAINT_SCREENSHOT") {
+        std::fs::write(dir.join("s.ray"), EDITED).unwrap();
+        d.wait("the fix rendered", |s| s["state"] == "done");
+        let png = d.cmd("GET", "screenshot", None);
+        std::fs::write(path, base64_decode(png.as_str().unwrap())).unwrap();
+    }
+    drop(d);
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
