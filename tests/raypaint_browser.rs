@@ -5,12 +5,12 @@
 //! while keeping the last picture.
 //!
 //! Without Chromium this prints one line and passes, unless
-//! RAYSHADE_REQUIRE_BROWSER is set. With RAYPAINT_SCREENSHOT=FILE it also
-//! saves a screenshot of the page (the README's).
+//! RAYSHADE_REQUIRE_BROWSER is set. The README's screenshot is made by
+//! `cargo test --release --test raypaint_browser -- --ignored`.
 
 mod raypaint_support;
 
-use std::io::{Read, Write};
+use std::io::{BufRead, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -52,12 +52,33 @@ fn call(port: u16, method: &str, path: &str, body: Option<&Value>) -> Result<Val
         body.len()
     )
     .map_err(|e| e.to_string())?;
-    let mut all = Vec::new();
-    s.read_to_end(&mut all).map_err(|e| e.to_string())?;
-    let text = String::from_utf8_lossy(&all);
-    let json = text.split_once("\r\n\r\n").map_or("", |x| x.1);
-    let v: Value = serde_json::from_str(json).map_err(|e| format!("{e}: {text}"))?;
-    if v["value"].get("error").is_some() {
+    s.set_read_timeout(Some(Duration::from_secs(60)))
+        .map_err(|e| e.to_string())?;
+    // By Content-Length: chromedriver may keep the connection open.
+    let mut r = std::io::BufReader::new(s);
+    let mut len = 0;
+    loop {
+        let mut line = String::new();
+        if r.read_line(&mut line).map_err(|e| e.to_string())? == 0 {
+            return Err(format!("{path}: no response"));
+        }
+        let line = line.trim_end();
+        if line.is_empty() {
+            break;
+        }
+        if let Some((k, v)) = line.split_once(':')
+            && k.eq_ignore_ascii_case("content-length")
+        {
+            len = v.trim().parse().unwrap_or(0);
+        }
+    }
+    let mut body = vec![0; len];
+    r.read_exact(&mut body).map_err(|e| e.to_string())?;
+    let v: Value = serde_json::from_slice(&body)
+        .map_err(|e| format!("{e}: {}", String::from_utf8_lossy(&body)))?;
+    // WebDriver errors come with a stack trace (page values may hold an
+    // "error" of their own).
+    if v["value"]["error"].is_string() && v["value"].get("stacktrace").is_some() {
         return Err(format!("{path}: {}", v["value"]));
     }
     Ok(v["value"].clone())
@@ -89,7 +110,7 @@ impl Driver {
                     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                     "--no-first-run", "--disable-background-networking",
                     "--disable-component-update", "--disable-sync",
-                    "--disable-dev-shm-usage", "--window-size=900,560",
+                    "--disable-dev-shm-usage", "--window-size=820,480",
                     format!("--user-data-dir={}", profile.display()),
                 ]
             }
@@ -229,12 +250,31 @@ fn the_page_shows_rayshades_picture_and_follows_edits() {
     );
     assert_eq!(d.canvas_hex(), png_hex(&edited), "the last picture stays");
 
-    if let Some(path) = std::env::var_os("RAYPAINT_SCREENSHOT") {
-        std::fs::write(dir.join("s.ray"), EDITED).unwrap();
-        d.wait("the fix rendered", |s| s["state"] == "done");
-        let png = d.cmd("GET", "screenshot", None);
-        std::fs::write(path, base64_decode(png.as_str().unwrap())).unwrap();
+    drop(d);
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Makes docs/raypaint.png: the page with examples/showcase.ray rendered.
+#[test]
+#[ignore = "makes the README's screenshot"]
+fn screenshot_for_the_readme() {
+    if !have_browser() {
+        return;
     }
+    let dir = scratch("screenshot");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(root.join("examples/showcase.ray"), dir.join("showcase.ray")).unwrap();
+    let rp = Raypaint::start(&dir, &["-q", "-R", "360", "240", "showcase.ray"]);
+    let d = Driver::start(&dir.join("profile"));
+    d.go(&rp.url);
+    d.wait("the render done", |s| s["state"] == "done");
+    let png = d.cmd("GET", "screenshot", None);
+    std::fs::write(
+        root.join("docs/raypaint.png"),
+        base64_decode(png.as_str().unwrap()),
+    )
+    .unwrap();
     drop(d);
     drop(rp);
     let _ = std::fs::remove_dir_all(&dir);
