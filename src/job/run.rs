@@ -14,7 +14,9 @@ use rayon::ThreadPool;
 use crate::image::{self, Format, FrameSink, Picture, WriteOptions, frame_path};
 use crate::lang::parser::Parsed;
 use crate::render::checkpoint::{self, Checkpoint};
-use crate::render::{Frame, Observer, Pixel, Progress, RenderStats, Renderer, frame_to_picture};
+use crate::render::{
+    Frame, Observer, Pixel, Progress, RenderStats, Renderer, Steering, frame_to_picture,
+};
 
 use super::checks::{check_memory, check_not_inputs};
 use super::output::partial_path;
@@ -147,6 +149,18 @@ impl<'s> Job<'s> {
         interrupted: &AtomicBool,
         events: &(dyn Fn(Event<'_>) + Sync),
     ) -> Result<Summary, JobError> {
+        self.run_steered(pool, interrupted, events, None)
+    }
+
+    /// `run`, rendering first what `steering` asks as it changes (see
+    /// `render::steer`); the pictures are the same.
+    pub fn run_steered(
+        &self,
+        pool: &ThreadPool,
+        interrupted: &AtomicBool,
+        events: &(dyn Fn(Event<'_>) + Sync),
+        steering: Option<&Steering>,
+    ) -> Result<Summary, JobError> {
         let s = &self.settings.render;
         let format = self.settings.output.format;
         let nframes = s.frames as usize;
@@ -173,7 +187,7 @@ impl<'s> Job<'s> {
             events(Event::FrameStarted(frame_no));
             let render_start = Instant::now();
             let result = pool.install(|| {
-                renderer.render_frame_resumable(frame_no, &Events(events), interrupted, ck)
+                renderer.render_frame_steered(frame_no, &Events(events), interrupted, ck, steering)
             });
             summary.render += render_start.elapsed();
             events(Event::FrameFinished(frame_no));

@@ -23,6 +23,7 @@ pub mod camera;
 pub mod checkpoint;
 mod error;
 pub mod settings;
+pub mod steer;
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -36,6 +37,8 @@ use camera::Camera;
 pub use checkpoint::Checkpoint;
 pub use error::{CameraError, CheckpointError, RenderError};
 use settings::RenderSettings;
+pub use steer::{Focus, FocusMode, Rect, Steering};
+use steer::{Queue, Work};
 
 /// Eye rays made at a time in the first pass (see its loop).
 const EYE_BATCH: usize = 32;
@@ -303,6 +306,19 @@ impl<'s> Renderer<'s> {
         cancel: &AtomicBool,
         resume: Option<Checkpoint>,
     ) -> Result<(Frame, RenderStats), Box<Checkpoint>> {
+        self.render_frame_steered(frame, observer, cancel, resume, None)
+    }
+
+    /// Like `render_frame_resumable`, doing first what `steering` asks as
+    /// it changes (see `steer`): the frame comes out the same.
+    pub fn render_frame_steered(
+        &self,
+        frame: i32,
+        observer: &dyn Observer,
+        cancel: &AtomicBool,
+        resume: Option<Checkpoint>,
+        steering: Option<&Steering>,
+    ) -> Result<(Frame, RenderStats), Box<Checkpoint>> {
         let s = self.settings;
         let timing = FrameTiming {
             frame,
@@ -331,29 +347,59 @@ impl<'s> Renderer<'s> {
             };
             progress(first(done.load(Ordering::Relaxed)));
             let total = std::sync::Mutex::new(RenderStats::default());
-            ck.pixels
-                .par_chunks_mut(w)
-                .zip(ck.states.par_chunks_mut(w))
-                .enumerate()
-                // One row at a time: rows differ widely in cost (sky and
-                // glass), and with rayon's default splitting a thread could
-                // end up idle while the other finished a quarter of the
-                // picture (SPD mount: 43 ms of 125 idle).
-                .with_max_len(1)
-                .for_each_init(
-                    || self.worker(&total),
-                    |wk, (y, (pixels, states))| {
-                        let finished =
-                            self.first_pass_row(&shader, &timing, y, pixels, states, cancel, wk);
-                        // Rows finished before an interrupt are told again.
-                        if states.iter().all(|st| *st != PixState::Todo) {
-                            observer.pixels(y * w, pixels);
+            let told = |y: usize, pixels: &[Pixel], states: &[PixState], finished: usize| {
+                // Rows finished before an interrupt are told again.
+                if states.iter().all(|st| *st != PixState::Todo) {
+                    observer.pixels(y * w, pixels);
+                }
+                progress(first(
+                    done.fetch_add(finished, Ordering::Relaxed) + finished,
+                ));
+            };
+            match steering {
+                None => ck
+                    .pixels
+                    .par_chunks_mut(w)
+                    .zip(ck.states.par_chunks_mut(w))
+                    .enumerate()
+                    // One row at a time: rows differ widely in cost (sky
+                    // and glass), and with rayon's default splitting a
+                    // thread could end up idle while the other finished a
+                    // quarter of the picture (SPD mount: 43 ms of 125 idle).
+                    .with_max_len(1)
+                    .for_each_init(
+                        || self.worker(&total),
+                        |wk, (y, (pixels, states))| {
+                            let finished = self
+                                .first_pass_row(&shader, &timing, y, pixels, states, cancel, wk);
+                            told(y, pixels, states, finished);
+                        },
+                    ),
+                Some(steering) => {
+                    let rows: Vec<std::sync::Mutex<(&mut [Pixel], &mut [PixState])>> = ck
+                        .pixels
+                        .chunks_mut(w)
+                        .zip(ck.states.chunks_mut(w))
+                        .map(std::sync::Mutex::new)
+                        .collect();
+                    let queue = Queue::new(steering, Work::Rows, w, h, 0..h as u32);
+                    rayon::broadcast(|_| {
+                        let mut wk = self.worker(&total);
+                        let mut got = Vec::with_capacity(1);
+                        loop {
+                            queue.take(1, &mut got);
+                            let Some(&(y, _)) = got.first() else { break };
+                            let y = y as usize;
+                            let mut row = rows[y].lock().expect("each row is taken once");
+                            let (pixels, states) = &mut *row;
+                            let finished = self.first_pass_row(
+                                &shader, &timing, y, pixels, states, cancel, &mut wk,
+                            );
+                            told(y, pixels, states, finished);
                         }
-                        progress(first(
-                            done.fetch_add(finished, Ordering::Relaxed) + finished,
-                        ));
-                    },
-                );
+                    });
+                }
+            }
             ck.stats.add(&total.into_inner().unwrap_or_default());
             if ck.states.contains(&PixState::Todo) {
                 return Err(Box::new(ck));
@@ -379,33 +425,61 @@ impl<'s> Renderer<'s> {
                 progress(refine(0));
                 let done = AtomicUsize::new(0);
                 let total = std::sync::Mutex::new(RenderStats::default());
-                let results: Vec<Option<Done>> = work
-                    .par_iter()
-                    .with_max_len(SUPERSAMPLED_RUN)
-                    .map_init(
-                        || self.worker(&total),
-                        |wk, &i| {
-                            let i = i as usize;
-                            if cancel.load(Ordering::Relaxed) {
-                                return None;
+                let told = |i: usize, p: &Pixel| {
+                    observer.pixels(i, std::slice::from_ref(p));
+                    progress(refine(done.fetch_add(1, Ordering::Relaxed) + 1));
+                };
+                let results: Vec<Option<Done>> = match steering {
+                    None => work
+                        .par_iter()
+                        .with_max_len(SUPERSAMPLED_RUN)
+                        .map_init(
+                            || self.worker(&total),
+                            |wk, &i| {
+                                let i = i as usize;
+                                if cancel.load(Ordering::Relaxed) {
+                                    return None;
+                                }
+                                let p = self.refine_pixel(&shader, &timing, &ck, i, wk);
+                                told(i, &p);
+                                Some((i, p, PixState::Super))
+                            },
+                        )
+                        .collect(),
+                    Some(steering) => {
+                        let queue = Queue::new(steering, Work::Pixels, w, h, work.iter().copied());
+                        // Results by position in `work`, as the unsteered
+                        // pass gives them.
+                        let mut results = vec![None; work.len()];
+                        let found = std::sync::Mutex::new(Vec::new());
+                        rayon::broadcast(|_| {
+                            let mut wk = self.worker(&total);
+                            let (mut got, mut mine) = (Vec::new(), Vec::new());
+                            loop {
+                                queue.take(SUPERSAMPLED_RUN, &mut got);
+                                if got.is_empty() {
+                                    break;
+                                }
+                                for &(i, pos) in &got {
+                                    let i = i as usize;
+                                    if cancel.load(Ordering::Relaxed) {
+                                        break;
+                                    }
+                                    let p = self.refine_pixel(&shader, &timing, &ck, i, &mut wk);
+                                    told(i, &p);
+                                    mine.push((pos, Some((i, p, PixState::Super))));
+                                }
                             }
-                            let prev = Some((ck.pixels[i], ck.states[i]));
-                            wk.cache.clear();
-                            let p = self.full_sample(
-                                &shader,
-                                &timing,
-                                i % w,
-                                i / w,
-                                prev,
-                                &mut wk.cache,
-                                &mut wk.stats,
-                            );
-                            observer.pixels(i, std::slice::from_ref(&p));
-                            progress(refine(done.fetch_add(1, Ordering::Relaxed) + 1));
-                            Some((i, p, PixState::Super))
-                        },
-                    )
-                    .collect();
+                            if let Ok(mut f) = found.lock() {
+                                f.append(&mut mine);
+                            }
+                        });
+                        for (pos, r) in found.into_inner().unwrap_or_default() {
+                            results[pos] = r;
+                        }
+                        results
+                    }
+                };
                 ck.stats.add(&total.into_inner().unwrap_or_default());
                 // What was not done stays to do, in the same order.
                 ck.todo = work
@@ -431,6 +505,30 @@ impl<'s> Renderer<'s> {
             },
             ck.stats,
         ))
+    }
+
+    /// Pixel `i` supersampled in a refinement pass, from what the passes
+    /// before left in `ck`, with a fresh shadow cache (see `shade::cache`).
+    fn refine_pixel(
+        &self,
+        shader: &Shader<'s>,
+        timing: &FrameTiming,
+        ck: &Checkpoint,
+        i: usize,
+        wk: &mut Worker<'s, '_>,
+    ) -> Pixel {
+        let w = ck.width;
+        let prev = Some((ck.pixels[i], ck.states[i]));
+        wk.cache.clear();
+        self.full_sample(
+            shader,
+            timing,
+            i % w,
+            i / w,
+            prev,
+            &mut wk.cache,
+            &mut wk.stats,
+        )
     }
 
     /// The first pass over the pixels of row `y` still to do; returns how

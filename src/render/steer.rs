@@ -1,0 +1,248 @@
+//! Steering: where a render should work first, changed from any thread
+//! while it runs (raypaint's mouse). Only the order of work changes: the
+//! rows of the first pass are independent of each other (each starts with
+//! an empty shadow cache), and so are the pixels of a refinement pass (each
+//! sees the picture as the pass before left it), so the frame comes out
+//! with the same pixels whatever the steering did.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// A rectangle of pixels, `x0..x1` by `y0..y1` (row 0 at the top).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rect {
+    pub x0: usize,
+    pub y0: usize,
+    pub x1: usize,
+    pub y1: usize,
+}
+
+impl Rect {
+    fn contains(&self, x: usize, y: usize) -> bool {
+        (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&y)
+    }
+
+    /// How many pixels (along the worse axis) `(x, y)` lies outside.
+    fn distance(&self, x: usize, y: usize) -> usize {
+        let d = |v: usize, lo: usize, hi: usize| {
+            if v < lo {
+                lo - v
+            } else if v >= hi {
+                v + 1 - hi.max(lo + 1)
+            } else {
+                0
+            }
+        };
+        d(x, self.x0, self.x1).max(d(y, self.y0, self.y1))
+    }
+}
+
+/// What the pointer asks for at a place of the picture.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FocusMode {
+    /// One sample per pixel there first (raypaint's left button).
+    Single,
+    /// Supersampling there first (its right button).
+    Super,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Focus {
+    pub x: usize,
+    pub y: usize,
+    pub mode: FocusMode,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Wishes {
+    focus: Option<Focus>,
+    region: Option<Rect>,
+}
+
+/// The wishes of whoever watches a render. Without any, the first pass
+/// goes coarse to fine (every 32nd row, then the rows between...), so that
+/// a picture of the whole frame appears at once.
+#[derive(Debug, Default)]
+pub struct Steering {
+    wishes: Mutex<Wishes>,
+    /// Bumped at each change, so that work lists are sorted again.
+    version: AtomicU64,
+}
+
+impl Steering {
+    pub fn new() -> Steering {
+        Steering::default()
+    }
+
+    pub fn set_focus(&self, focus: Option<Focus>) {
+        self.change(|w| w.focus = focus);
+    }
+
+    /// Work inside `region` first.
+    pub fn set_region(&self, region: Option<Rect>) {
+        self.change(|w| w.region = region);
+    }
+
+    fn change(&self, f: impl FnOnce(&mut Wishes)) {
+        if let Ok(mut w) = self.wishes.lock() {
+            f(&mut w);
+        }
+        self.version.fetch_add(1, Ordering::SeqCst);
+    }
+
+    fn wishes(&self) -> (u64, Wishes) {
+        let version = self.version.load(Ordering::SeqCst);
+        (version, self.wishes.lock().map(|w| *w).unwrap_or_default())
+    }
+}
+
+/// Which kind of work a queue hands out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Work {
+    /// Rows of the first pass (items are row numbers).
+    Rows,
+    /// Pixels of a refinement pass (items are pixel indices).
+    Pixels,
+}
+
+/// The work of one pass, handed out best first as the steering stands
+/// when it is taken.
+pub(crate) struct Queue<'a> {
+    steering: &'a Steering,
+    kind: Work,
+    width: usize,
+    height: usize,
+    /// Items left, the best last, sorted for the steering's `version`.
+    left: Mutex<(u64, Vec<(u32, usize)>)>,
+}
+
+impl<'a> Queue<'a> {
+    /// `items` in their original order: rows, or pixels of a
+    /// `width`-wide frame.
+    pub(crate) fn new(
+        steering: &'a Steering,
+        kind: Work,
+        width: usize,
+        height: usize,
+        items: impl Iterator<Item = u32>,
+    ) -> Queue<'a> {
+        let left = items.enumerate().map(|(pos, i)| (i, pos)).collect();
+        Queue {
+            steering,
+            kind,
+            width,
+            height,
+            left: Mutex::new((u64::MAX, left)),
+        }
+    }
+
+    /// Up to `n` items, each with its position in the original order.
+    pub(crate) fn take(&self, n: usize, out: &mut Vec<(u32, usize)>) {
+        out.clear();
+        let (version, wishes) = self.steering.wishes();
+        let Ok(mut left) = self.left.lock() else {
+            return;
+        };
+        if left.0 != version {
+            left.0 = version;
+            let key = |&(i, pos): &(u32, usize)| std::cmp::Reverse(self.rank(wishes, i, pos));
+            left.1.sort_by_key(key);
+        }
+        let keep = left.1.len().saturating_sub(n);
+        out.extend(left.1.drain(keep..).rev());
+    }
+
+    /// Smaller is sooner: inside the region, then near the focus, then the
+    /// pass's own order (coarse to fine for rows).
+    fn rank(&self, wishes: Wishes, item: u32, pos: usize) -> (usize, usize, usize) {
+        let (x, y) = match self.kind {
+            Work::Rows => (usize::MAX, item as usize),
+            Work::Pixels => (item as usize % self.width, item as usize / self.width),
+        };
+        let region = wishes.region.map_or(0, |r| match self.kind {
+            Work::Rows => r.distance(r.x0, y),
+            Work::Pixels => {
+                if r.contains(x, y) {
+                    0
+                } else {
+                    1 + r.distance(x, y)
+                }
+            }
+        });
+        let focus = wishes.focus.map_or(0, |f| match self.kind {
+            Work::Rows => f.y.abs_diff(y),
+            Work::Pixels => f.x.abs_diff(x).max(f.y.abs_diff(y)),
+        });
+        let order = match self.kind {
+            Work::Rows => coarse_rank(y, self.height),
+            Work::Pixels => pos,
+        };
+        (region, focus, order)
+    }
+}
+
+/// Where row `y` of `h` comes in a coarse-to-fine order: rows at multiples
+/// of 32 first, then of 16, 8, 4, 2, then the rest, each level top down.
+fn coarse_rank(y: usize, h: usize) -> usize {
+    let level = (y.trailing_zeros().min(5)) as usize;
+    // Levels from the coarsest (5) down; within one, top to bottom.
+    (5 - level) * h + y
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn drain(q: &Queue, n: usize) -> Vec<u32> {
+        let mut all = Vec::new();
+        let mut got = Vec::new();
+        loop {
+            q.take(n, &mut got);
+            if got.is_empty() {
+                return all;
+            }
+            all.extend(got.iter().map(|&(i, _)| i));
+        }
+    }
+
+    #[test]
+    fn rows_go_coarse_to_fine_and_near_the_focus_first() {
+        let s = Steering::new();
+        let q = Queue::new(&s, Work::Rows, 10, 70, 0..70);
+        let order = drain(&q, 1);
+        assert_eq!(&order[..3], &[0, 32, 64]);
+        assert_eq!(order.len(), 70);
+        let mut sorted = order.clone();
+        sorted.sort();
+        assert_eq!(sorted, (0..70).collect::<Vec<_>>());
+        s.set_focus(Some(Focus {
+            x: 0,
+            y: 40,
+            mode: FocusMode::Single,
+        }));
+        let q = Queue::new(&s, Work::Rows, 10, 70, 0..70);
+        assert_eq!(&drain(&q, 1)[..3], &[40, 41, 39]);
+    }
+
+    #[test]
+    fn pixels_inside_the_region_come_first_and_steering_applies_mid_pass() {
+        let s = Steering::new();
+        let q = Queue::new(&s, Work::Pixels, 10, 10, 0..100);
+        let mut got = Vec::new();
+        q.take(5, &mut got);
+        assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), [0, 1, 2, 3, 4]);
+        // Items keep their position in the original order.
+        assert_eq!(got[3], (3, 3));
+        s.set_region(Some(Rect {
+            x0: 6,
+            y0: 6,
+            x1: 8,
+            y1: 8,
+        }));
+        q.take(4, &mut got);
+        let mut inside: Vec<u32> = got.iter().map(|g| g.0).collect();
+        inside.sort();
+        assert_eq!(inside, [66, 67, 76, 77]);
+        assert_eq!(drain(&q, 7).len(), 100 - 9);
+    }
+}
