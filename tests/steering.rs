@@ -74,11 +74,15 @@ fn a_steered_frame_has_the_unsteered_pixels() {
     assert_eq!(steered.supersampled, whole.supersampled);
     assert_eq!(steered_stats.supersampled, stats.supersampled);
 
-    // The steering did steer: coarse rows first, then rows near y = 100
-    // once the focus was set.
+    // The steering did steer: coarse rows first (every 32nd: with two
+    // threads, a row is told at most one row later than it was taken),
+    // then rows near y = 100 once the focus was set.
     let rows = mover.first_rows.into_inner().unwrap();
-    assert_eq!(rows[0], 0);
-    assert!(rows[1] % 32 == 0 || rows[1] % 16 == 0, "{:?}", &rows[..4]);
+    assert!(
+        rows[..4].iter().all(|y| y.is_multiple_of(32)),
+        "first rows: {:?}",
+        &rows[..4]
+    );
     let after_focus = &rows[24..30];
     assert!(
         after_focus.iter().all(|&y| y.abs_diff(100) < 12),
