@@ -83,9 +83,12 @@ fn a_steered_frame_has_the_unsteered_pixels() {
         "first rows: {:?}",
         &rows[..4]
     );
-    let after_focus = &rows[24..30];
-    assert!(
-        after_focus.iter().all(|&y| y.abs_diff(100) < 12),
-        "rows after the focus: {after_focus:?}"
-    );
+    // Rows taken before the focus moved (one per thread) may be told at
+    // any time after; all the others come nearest the focus first.
+    let after_focus = &rows[22..42];
+    let near = after_focus
+        .iter()
+        .filter(|&&y| y.abs_diff(100) <= 16)
+        .count();
+    assert!(near >= 18, "rows after the focus: {after_focus:?}");
 }
