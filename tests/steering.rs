@@ -92,3 +92,83 @@ fn a_steered_frame_has_the_unsteered_pixels() {
         .count();
     assert!(near >= 18, "rows after the focus: {after_focus:?}");
 }
+
+/// Keeps, for each refinement pass, the supersampled pixels in the order
+/// they were told.
+struct Refined {
+    pass: AtomicUsize,
+    width: usize,
+    told: Mutex<Vec<(usize, usize, usize)>>,
+}
+
+impl Observer for Refined {
+    fn progress(&self, p: Progress) {
+        self.pass.store(p.pass as usize, Ordering::SeqCst);
+    }
+
+    fn pixels(&self, first: usize, pixels: &[Pixel]) {
+        if pixels.len() == 1 {
+            let pass = self.pass.load(Ordering::SeqCst);
+            let (x, y) = (first % self.width, first / self.width);
+            self.told.lock().unwrap().push((pass, x, y));
+        }
+    }
+}
+
+#[test]
+fn refinement_stays_in_the_region_until_its_pixels_of_the_pass_are_done() {
+    let text = include_str!("scenes/goblet.ray");
+    let parsed = rayshade::load_scene("goblet.ray", text, &Default::default()).unwrap();
+    let settings = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default()).unwrap();
+    let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let region = Rect {
+        x0: 60,
+        y0: 40,
+        x1: 180,
+        y1: 120,
+    };
+    let steering = Steering::new();
+    steering.set_region(Some(region));
+    let observer = Refined {
+        pass: AtomicUsize::new(0),
+        width: settings.width(),
+        told: Mutex::new(Vec::new()),
+    };
+    let never = AtomicBool::new(false);
+    pool.install(|| renderer.render_frame_steered(0, &observer, &never, None, Some(&steering)))
+        .expect("not cancelled");
+    let told = observer.told.into_inner().unwrap();
+    let inside = |&(_, x, y): &(usize, usize, usize)| {
+        (region.x0..region.x1).contains(&x) && (region.y0..region.y1).contains(&y)
+    };
+    let passes: std::collections::BTreeSet<usize> = told.iter().map(|t| t.0).collect();
+    let mut checked = 0;
+    for pass in passes {
+        let of_pass: Vec<_> = told.iter().filter(|t| t.0 == pass).collect();
+        // Inside first, then outside. Threads take 16 pixels at a time, so
+        // when the last of the region's are taken the other thread may
+        // already be outside: at most two runs of the region's pixels are
+        // told after the first outside one.
+        let first_outside = of_pass
+            .iter()
+            .position(|t| !inside(t))
+            .unwrap_or(of_pass.len());
+        let late = of_pass[first_outside..]
+            .iter()
+            .filter(|t| inside(t))
+            .count();
+        assert!(
+            late <= 2 * 16,
+            "pass {pass}: {late} pixels of the region came after refinement left it"
+        );
+        checked += usize::from(first_outside > 0 && first_outside < of_pass.len());
+    }
+    assert!(
+        checked > 0,
+        "no pass refined both inside and outside the region"
+    );
+}
