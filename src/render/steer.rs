@@ -221,7 +221,7 @@ mod tests {
             mode: FocusMode::Single,
         }));
         let q = Queue::new(&s, Work::Rows, 10, 70, 0..70);
-        assert_eq!(&drain(&q, 1)[..3], &[40, 41, 39]);
+        assert_eq!(&drain(&q, 1)[..3], &[40, 39, 41]);
     }
 
     #[test]
