@@ -37,8 +37,8 @@ use camera::Camera;
 pub use checkpoint::Checkpoint;
 pub use error::{CameraError, CheckpointError, RenderError};
 use settings::RenderSettings;
+use steer::Queue;
 pub use steer::{Focus, FocusMode, Rect, Steering};
-use steer::{Queue, Work};
 
 /// Eye rays made at a time in the first pass (see its loop).
 const EYE_BATCH: usize = 32;
@@ -382,7 +382,7 @@ impl<'s> Renderer<'s> {
                         .zip(ck.states.chunks_mut(w))
                         .map(std::sync::Mutex::new)
                         .collect();
-                    let queue = Queue::new(steering, Work::Rows, w, h, 0..h as u32);
+                    let queue = Queue::rows(steering, w, h);
                     rayon::broadcast(|_| {
                         let mut wk = self.worker(&total);
                         let mut got = Vec::with_capacity(1);
@@ -447,7 +447,11 @@ impl<'s> Renderer<'s> {
                         )
                         .collect(),
                     Some(steering) => {
-                        let queue = Queue::new(steering, Work::Pixels, w, h, work.iter().copied());
+                        let interest: Vec<f64> = work
+                            .iter()
+                            .map(|&i| self.interest(w, h, &ck.pixels, i as usize))
+                            .collect();
+                        let queue = Queue::pixels(steering, w, work.clone(), &interest);
                         // Results by position in `work`, as the unsteered
                         // pass gives them.
                         let mut results = vec![None; work.len()];
@@ -869,6 +873,36 @@ fn unjittered_slot_draw(frame_index: u64, w: u64, h: u64, x: u64, y: u64) -> f64
 }
 
 /// Rayshade's contrast test over a pixel and its four neighbours.
+impl Renderer<'_> {
+    /// How much pixel `i` stands out from its four neighbours, relative to
+    /// the contrast asked for (raypaint refines the most contrasty places
+    /// first, as its original did).
+    fn interest(&self, w: usize, h: usize, pixels: &[Pixel], i: usize) -> f64 {
+        let (x, y) = (i % w, i / w);
+        let around = [
+            i,
+            if x > 0 { i - 1 } else { i },
+            if x + 1 < w { i + 1 } else { i },
+            if y > 0 { i - w } else { i },
+            if y + 1 < h { i + w } else { i },
+        ];
+        let c = self.settings.contrast;
+        let ratio = |get: fn(&Color) -> f64, limit: f64| {
+            let vals = around.map(|j| get(&pixels[j].color));
+            let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if hi + lo > EPSILON {
+                (hi - lo) / (hi + lo) / limit.max(EPSILON)
+            } else {
+                0.0
+            }
+        };
+        ratio(|c| c.r, c.r)
+            .max(ratio(|c| c.g, c.g))
+            .max(ratio(|c| c.b, c.b))
+    }
+}
+
 fn excessive_contrast(c: &[Color; 5], contrast: Color) -> bool {
     let test = |get: fn(&Color) -> f64, limit: f64| {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -98,7 +98,7 @@ impl Steering {
 
 /// Which kind of work a queue hands out.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Work {
+enum Work {
     /// Rows of the first pass (items are row numbers).
     Rows,
     /// Pixels of a refinement pass (items are pixel indices).
@@ -111,28 +111,63 @@ pub(crate) struct Queue<'a> {
     steering: &'a Steering,
     kind: Work,
     width: usize,
-    height: usize,
-    /// Items left, the best last, sorted for the steering's `version`.
+    /// Items left with their position in the original order, the best
+    /// last, sorted for the steering's `version`.
     left: Mutex<(u64, Vec<(u32, usize)>)>,
+    /// The pass's own order of the items, by position: their rank when
+    /// nothing else decides.
+    own: Vec<usize>,
 }
 
 impl<'a> Queue<'a> {
-    /// `items` in their original order: rows, or pixels of a
-    /// `width`-wide frame.
-    pub(crate) fn new(
+    /// The rows of the first pass of a `width` x `height` frame, coarse to
+    /// fine unless steered.
+    pub(crate) fn rows(steering: &'a Steering, width: usize, height: usize) -> Queue<'a> {
+        let own = (0..height).map(|y| coarse_rank(y, height)).collect();
+        Queue::new(
+            steering,
+            Work::Rows,
+            width,
+            (0..height as u32).collect(),
+            own,
+        )
+    }
+
+    /// The pixels of a refinement pass, `interest` of each (by position)
+    /// deciding their order unless steered: the most interesting first.
+    pub(crate) fn pixels(
+        steering: &'a Steering,
+        width: usize,
+        items: Vec<u32>,
+        interest: &[f64],
+    ) -> Queue<'a> {
+        let mut by_interest: Vec<usize> = (0..items.len()).collect();
+        by_interest.sort_by(|&a, &b| interest[b].total_cmp(&interest[a]));
+        let mut own = vec![0; items.len()];
+        for (rank, pos) in by_interest.into_iter().enumerate() {
+            own[pos] = rank;
+        }
+        Queue::new(steering, Work::Pixels, width, items, own)
+    }
+
+    fn new(
         steering: &'a Steering,
         kind: Work,
         width: usize,
-        height: usize,
-        items: impl Iterator<Item = u32>,
+        items: Vec<u32>,
+        own: Vec<usize>,
     ) -> Queue<'a> {
-        let left = items.enumerate().map(|(pos, i)| (i, pos)).collect();
+        let left = items
+            .into_iter()
+            .enumerate()
+            .map(|(pos, i)| (i, pos))
+            .collect();
         Queue {
             steering,
             kind,
             width,
-            height,
             left: Mutex::new((u64::MAX, left)),
+            own,
         }
     }
 
@@ -153,7 +188,8 @@ impl<'a> Queue<'a> {
     }
 
     /// Smaller is sooner: inside the region, then near the focus, then the
-    /// pass's own order (coarse to fine for rows).
+    /// pass's own order (coarse to fine for rows, the most interesting
+    /// pixels first in refinement).
     fn rank(&self, wishes: Wishes, item: u32, pos: usize) -> (usize, usize, usize) {
         let (x, y) = match self.kind {
             Work::Rows => (usize::MAX, item as usize),
@@ -173,11 +209,7 @@ impl<'a> Queue<'a> {
             Work::Rows => f.y.abs_diff(y),
             Work::Pixels => f.x.abs_diff(x).max(f.y.abs_diff(y)),
         });
-        let order = match self.kind {
-            Work::Rows => coarse_rank(y, self.height),
-            Work::Pixels => pos,
-        };
-        (region, focus, order)
+        (region, focus, self.own[pos])
     }
 }
 
@@ -208,7 +240,7 @@ mod tests {
     #[test]
     fn rows_go_coarse_to_fine_and_near_the_focus_first() {
         let s = Steering::new();
-        let q = Queue::new(&s, Work::Rows, 10, 70, 0..70);
+        let q = Queue::rows(&s, 10, 70);
         let order = drain(&q, 1);
         assert_eq!(&order[..3], &[0, 32, 64]);
         assert_eq!(order.len(), 70);
@@ -220,19 +252,24 @@ mod tests {
             y: 40,
             mode: FocusMode::Single,
         }));
-        let q = Queue::new(&s, Work::Rows, 10, 70, 0..70);
+        let q = Queue::rows(&s, 10, 70);
         assert_eq!(&drain(&q, 1)[..3], &[40, 39, 41]);
     }
 
     #[test]
     fn pixels_inside_the_region_come_first_and_steering_applies_mid_pass() {
         let s = Steering::new();
-        let q = Queue::new(&s, Work::Pixels, 10, 10, 0..100);
+        // The most interesting first: here, the later pixels.
+        let interest: Vec<f64> = (0..100).map(f64::from).collect();
+        let q = Queue::pixels(&s, 10, (0..100).collect(), &interest);
         let mut got = Vec::new();
         q.take(5, &mut got);
-        assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), [0, 1, 2, 3, 4]);
+        assert_eq!(
+            got.iter().map(|g| g.0).collect::<Vec<_>>(),
+            [99, 98, 97, 96, 95]
+        );
         // Items keep their position in the original order.
-        assert_eq!(got[3], (3, 3));
+        assert_eq!(got[3], (96, 96));
         s.set_region(Some(Rect {
             x0: 6,
             y0: 6,
