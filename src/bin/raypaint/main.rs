@@ -206,12 +206,13 @@ fn run(opts: &cli::Options, args: &[String], net: &Net) -> Result<(), Failure> {
         let _ = ctrlc::set_handler(move || c.quit());
     }
     let live = Live::new();
-    let steering = Arc::new(steer::Steering::default());
+    let steering = Arc::new(rayshade::render::Steering::new());
     {
         let ticker = live.clone();
         std::thread::spawn(move || ticker.run_ticker());
         let served = live.clone();
-        std::thread::spawn(move || server::serve(http, served, steering));
+        let steered = steering.clone();
+        std::thread::spawn(move || server::serve(http, served, steered));
     }
     let mut watch = {
         let c = control.clone();
@@ -240,6 +241,7 @@ fn run(opts: &cli::Options, args: &[String], net: &Net) -> Result<(), Failure> {
         control: &control,
         live: &live,
         scratch: &scratch,
+        steering: &steering,
     };
     let result = render_loop(&ctx, &rx, &mut watch, stdin_text.as_deref());
     let _ = std::fs::remove_dir_all(&scratch);
@@ -253,6 +255,8 @@ struct Context<'a> {
     control: &'a Control,
     live: &'a Live,
     scratch: &'a Path,
+    /// The page's wishes, kept from one render to the next.
+    steering: &'a rayshade::render::Steering,
 }
 
 fn render_loop(
@@ -436,12 +440,18 @@ fn render_parsed(ctx: &Context, resume: bool, text: &str, parsed: &Parsed) -> Ou
     let s = &settings.render;
     live.begin(s.width(), s.height(), s.gamma);
     let started = std::time::Instant::now();
-    let result = job.run(ctx.pool, &ctx.control.interrupt, &|e| match e {
+    let events = |e: Event<'_>| match e {
         Event::FrameStarted(f) => live.frame_started(f),
         Event::Progress(p) => live.progress(p),
         Event::Pixels { first, pixels } => live.pixels(first, pixels),
         Event::FrameFinished(_) => {}
-    });
+    };
+    let result = job.run_steered(
+        ctx.pool,
+        &ctx.control.interrupt,
+        &events,
+        Some(ctx.steering),
+    );
     let out = settings.output.file.as_deref().unwrap_or(Path::new(""));
     match result {
         Ok(summary) => {

@@ -7,7 +7,9 @@ use std::sync::Arc;
 
 use tiny_http::{Header, Method, Request, Response, Server};
 
-use crate::steer::{self, Steering};
+use rayshade::render::Steering;
+
+use crate::steer;
 use crate::stream::Live;
 
 const PAGE: &str = include_str!("page.html");
@@ -70,7 +72,7 @@ fn steer_request(mut request: Request, steering: &Steering) {
     }
     match steer::parse(&body) {
         Ok(r) => {
-            steering.apply(r);
+            steer::apply(steering, r);
             let _ = request.respond(Response::empty(204));
         }
         Err(e) => reply(request, 400, "text/plain", format!("{e}\n").as_bytes()),

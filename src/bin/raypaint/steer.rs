@@ -1,40 +1,16 @@
-//! What the mouse asks of the render: a point to sample first (once, or
-//! supersampled) and a rectangle to which refinement is restricted.
+//! What the mouse asks of the render, read from `/steer` requests and
+//! handed to the library's `render::Steering`: a point to sample first
+//! (once, or supersampled) and a rectangle to which refinement is
+//! restricted.
 //!
-//! The page POSTs one request at a time to `/steer`:
+//! The page POSTs one request at a time:
 //! `{"focus":[x,y],"mode":"single"|"super"}`, `{"focus":null}`,
 //! `{"region":[x0,y0,x1,y1]}` or `{"region":null}`, in pixels of the frame
-//! (x to the right, y down from the top row, the region's corners
-//! inclusive). Until the renderer takes steering, the requests are only
-//! kept here (`Steering::apply` is the one place that will hand them on).
+//! (x to the right, y down from the top row; the region's corners are
+//! both inside it, in any order).
 
-use std::sync::Mutex;
-
+use rayshade::render::{Focus, FocusMode, Rect, Steering};
 use serde_json::Value;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Mode {
-    /// Single-sample the pixels under the cursor first.
-    Single,
-    /// Supersample them.
-    Super,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Focus {
-    pub x: usize,
-    pub y: usize,
-    pub mode: Mode,
-}
-
-/// Pixels `x0..=x1` by `y0..=y1`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Rect {
-    pub x0: usize,
-    pub y0: usize,
-    pub x1: usize,
-    pub y1: usize,
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Request {
@@ -42,24 +18,10 @@ pub enum Request {
     Region(Option<Rect>),
 }
 
-/// The steering asked for so far.
-#[derive(Default)]
-pub struct Steering {
-    state: Mutex<(Option<Focus>, Option<Rect>)>,
-}
-
-impl Steering {
-    pub fn apply(&self, r: Request) {
-        let mut s = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        match r {
-            Request::Focus(f) => s.0 = f,
-            Request::Region(r) => s.1 = r,
-        }
-    }
-
-    #[cfg(test)]
-    pub fn get(&self) -> (Option<Focus>, Option<Rect>) {
-        *self.state.lock().unwrap()
+pub fn apply(steering: &Steering, r: Request) {
+    match r {
+        Request::Focus(f) => steering.set_focus(f),
+        Request::Region(r) => steering.set_region(r),
     }
 }
 
@@ -86,8 +48,8 @@ pub fn parse(body: &str) -> Result<Request, String> {
         }
         let c = coords(f, 2)?;
         let mode = match v.get("mode").and_then(Value::as_str) {
-            None | Some("single") => Mode::Single,
-            Some("super") => Mode::Super,
+            None | Some("single") => FocusMode::Single,
+            Some("super") => FocusMode::Super,
             Some(m) => return Err(format!("unknown mode `{m}` (single, super)")),
         };
         return Ok(Request::Focus(Some(Focus {
@@ -104,8 +66,9 @@ pub fn parse(body: &str) -> Result<Request, String> {
         return Ok(Request::Region(Some(Rect {
             x0: c[0].min(c[2]),
             y0: c[1].min(c[3]),
-            x1: c[0].max(c[2]),
-            y1: c[1].max(c[3]),
+            // The library's rectangle ends before x1, y1.
+            x1: c[0].max(c[2]) + 1,
+            y1: c[1].max(c[3]) + 1,
         })));
     }
     Err("expected \"focus\" or \"region\"".into())
@@ -116,31 +79,34 @@ mod tests {
     use super::*;
 
     #[test]
-    fn requests_are_read_and_kept() {
-        let s = Steering::default();
-        s.apply(parse(r#"{"focus":[3,4],"mode":"super"}"#).unwrap());
-        s.apply(parse(r#"{"region":[9,8,1,2]}"#).unwrap());
-        let (f, r) = s.get();
+    fn requests_are_read() {
         assert_eq!(
-            f,
-            Some(Focus {
+            parse(r#"{"focus":[3,4],"mode":"super"}"#).unwrap(),
+            Request::Focus(Some(Focus {
                 x: 3,
                 y: 4,
-                mode: Mode::Super
-            })
+                mode: FocusMode::Super
+            }))
         );
         assert_eq!(
-            r,
-            Some(Rect {
+            parse(r#"{"focus":[3,4]}"#).unwrap(),
+            Request::Focus(Some(Focus {
+                x: 3,
+                y: 4,
+                mode: FocusMode::Single
+            }))
+        );
+        assert_eq!(
+            parse(r#"{"region":[9,8,1,2]}"#).unwrap(),
+            Request::Region(Some(Rect {
                 x0: 1,
                 y0: 2,
-                x1: 9,
-                y1: 8
-            })
+                x1: 10,
+                y1: 9
+            }))
         );
-        s.apply(parse(r#"{"focus":null}"#).unwrap());
-        s.apply(parse(r#"{"region":null}"#).unwrap());
-        assert_eq!(s.get(), (None, None));
+        assert_eq!(parse(r#"{"focus":null}"#).unwrap(), Request::Focus(None));
+        assert_eq!(parse(r#"{"region":null}"#).unwrap(), Request::Region(None));
     }
 
     #[test]
