@@ -142,3 +142,30 @@ fn bad_options_and_a_missing_scene_are_refused() {
     assert!(err.contains("cannot read nothere.ray"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn ctrl_c_stops_as_rayshade_stops() {
+    let dir = scratch("ctrlc");
+    // Long enough to be interrupted part-way.
+    let scene = "screen 320 320\nsample 4 jitter\ncontrast .001 .001 .001\n\
+                 light 1 area -4 -4 8  4 -4 8 8  -4 4 8 8\n\
+                 sphere 1 0 0 0\nplane 0 0 -1 0 0 1\n";
+    std::fs::write(dir.join("s.ray"), scene).unwrap();
+    let mut rp = Raypaint::start(&dir, &["-q", "-O", "out.png", "s.ray"]);
+    let events = rp.statuses();
+    wait_for(&events, "pixels done", |s| {
+        s["state"] == "rendering" && s["done"].as_u64() > Some(0)
+    });
+    let st = Command::new("kill")
+        .args(["-INT", &rp.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let code = rp.child.wait().unwrap().code();
+    assert_eq!(code, Some(130));
+    assert!(dir.join("out.partial.png").is_file());
+    assert!(dir.join("out.png.rayshade-resume").is_file());
+    assert!(!dir.join("out.png").exists());
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
