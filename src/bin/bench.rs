@@ -15,6 +15,8 @@
 mod child;
 #[path = "bench/micro.rs"]
 mod micro;
+#[path = "bench/paint.rs"]
+mod paint;
 #[path = "bench/scenes.rs"]
 mod scenes;
 #[path = "bench/table.rs"]
@@ -75,6 +77,13 @@ fn cli() -> clap::Command {
                 .value_name("DIR")
                 .value_parser(value_parser!(PathBuf))
                 .help("Where the .ray files and pictures go [default: target/bench]"),
+        )
+        .arg(
+            Arg::new("raypaint")
+                .long("raypaint")
+                .action(ArgAction::SetTrue)
+                .conflicts_with("micro-only")
+                .help("Compare raypaint with rayshade on the scenes: time to the first and the final picture, and the overhead"),
         )
         .arg(Arg::new("no-micro").long("no-micro").action(ArgAction::SetTrue).help("Skip the micro-benchmarks"))
         .arg(
@@ -154,6 +163,33 @@ fn main() -> ExitCode {
 
 /// Generates, writes and renders the selected scenes. Returns whether every
 /// render succeeded.
+/// raypaint against rayshade, one line a scene.
+fn paint_table(
+    generated: &[(&str, PathBuf, usize)],
+    out: &Path,
+    repeat: u32,
+) -> Result<bool, String> {
+    println!(
+        "{:<12} {:>10} {:>14} {:>14} {:>9}  same picture",
+        "scene", "rayshade s", "first shown s", "raypaint s", "overhead"
+    );
+    let mut all_same = true;
+    for (name, path, _) in generated {
+        let t = paint::measure(path, out, repeat)?;
+        all_same &= t.same_picture;
+        println!(
+            "{:<12} {:>10.3} {:>14.3} {:>14.3} {:>8.1}%  {}",
+            name,
+            t.rayshade,
+            t.first_picture,
+            t.final_picture,
+            t.overhead(),
+            if t.same_picture { "yes" } else { "NO" }
+        );
+    }
+    Ok(all_same)
+}
+
 fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
     let names: Vec<String> = match m.get_many::<String>("scene") {
         Some(n) => n.cloned().collect(),
@@ -189,6 +225,9 @@ fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
         .map(|(n, _, p)| format!("{n} ({p} prims)"))
         .collect();
     println!("scenes written to {}: {}", out.display(), list.join(", "));
+    if m.get_flag("raypaint") {
+        return paint_table(&generated, &out, repeat);
+    }
     table::print_header();
     let mut rows = Vec::new();
     let mut all_ok = true;

@@ -187,17 +187,19 @@ impl Live {
 
     /// The render is over and its picture written.
     pub fn done(&self, picture: Picture, total_rays: u64) {
-        let generation;
+        // The picture first, so that a page told "done" can fetch it.
+        *self.picture.lock().unwrap_or_else(|e| e.into_inner()) = Some(picture);
         {
             let mut s = self.state();
-            generation = s.status.generation;
+            let generation = s.status.generation;
             s.status.state = "done";
             s.status.total_rays = Some(total_rays);
             s.status.elapsed = s.status.started.map(|t| t.elapsed().as_secs_f64());
             s.status.picture = Some(format!("/picture.png?render={generation}"));
             s.status_changed = true;
         }
-        *self.picture.lock().unwrap_or_else(|e| e.into_inner()) = Some(picture);
+        // At once rather than at the next tick: the last pixels and the end.
+        self.flush();
     }
 
     /// The render was stopped (Ctrl-C).
