@@ -270,7 +270,12 @@ fn render_loop(
     // scene.
     let mut resume = ctx.opts.job.resume;
     let mut first = true;
-    let mut watched: Vec<PathBuf> = Vec::new();
+    // The scene file is watched from the start: a save while the first
+    // render runs, or just as it ends, must not be missed.
+    let mut watched: Vec<PathBuf> = ctx.opts.input.iter().map(PathBuf::from).collect();
+    if let Some(w) = watch.as_mut() {
+        w.set(&watched);
+    }
     loop {
         if c.quit.load(Ordering::SeqCst) {
             return Ok(());
