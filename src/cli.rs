@@ -26,6 +26,25 @@ pub struct Options {
     pub threads: Option<usize>,
 }
 
+impl Options {
+    /// How the scene is preprocessed and parsed, stopping when `cancel`
+    /// is set (an interrupt while loading ends an external preprocessor
+    /// too).
+    pub fn load_options(&self, cancel: rayshade::cancel::Cancel) -> rayshade::LoadOptions {
+        let mut preprocessor = self.preprocessor.clone();
+        if let Preprocessor::Builtin(c) | Preprocessor::External(_, c) = &mut preprocessor {
+            c.cancel = cancel.clone();
+        }
+        rayshade::LoadOptions {
+            preprocessor,
+            parse: ParseOptions {
+                cancel,
+                ..self.parse.clone()
+            },
+        }
+    }
+}
+
 pub enum Parse {
     Run(Box<Options>),
     Exit(u8),

@@ -11,8 +11,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayshade::job::{Job, JobError, JobSettings, Saved, Source};
-use rayshade::lang::parser::{ParseOptions, Parsed};
-use rayshade::{Diagnostic, LoadOptions, Preprocessor, load_scene};
+use rayshade::lang::parser::Parsed;
+use rayshade::{Diagnostic, load_scene};
 
 /// Exit statuses (documented in the README).
 const EXIT_SCENE_ERROR: u8 = 1;
@@ -124,18 +124,7 @@ fn load(
     pool: &rayon::ThreadPool,
     interrupted: &Arc<AtomicBool>,
 ) -> Result<Parsed, Failure> {
-    let cancel = rayshade::cancel::Cancel::new(interrupted.clone());
-    let mut preprocessor = opts.preprocessor.clone();
-    if let Preprocessor::Builtin(c) | Preprocessor::External(_, c) = &mut preprocessor {
-        c.cancel = cancel.clone();
-    }
-    let load = LoadOptions {
-        preprocessor,
-        parse: ParseOptions {
-            cancel,
-            ..opts.parse.clone()
-        },
-    };
+    let load = opts.load_options(rayshade::cancel::Cancel::new(interrupted.clone()));
     // In the pool, so that hierarchies are built on its threads (and as
     // many as asked for) rather than on a second set of threads that would
     // still be spinning down when rendering starts.

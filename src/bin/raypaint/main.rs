@@ -29,9 +29,9 @@ use std::sync::{Arc, Mutex};
 use rayshade::image::{Format, frame_path};
 use rayshade::job::output::partial_path;
 use rayshade::job::{Event, Job, JobError, JobSettings, Saved, Source};
-use rayshade::lang::parser::{ParseOptions, Parsed};
+use rayshade::lang::parser::Parsed;
 use rayshade::render::checkpoint::resume_path;
-use rayshade::{Diagnostic, LoadOptions, Preprocessor, load_scene};
+use rayshade::{Diagnostic, load_scene};
 
 use stream::{Live, Picture};
 
@@ -554,17 +554,6 @@ fn load(
     pool: &rayon::ThreadPool,
     interrupted: &Arc<AtomicBool>,
 ) -> Result<Parsed, Diagnostic> {
-    let cancel = rayshade::cancel::Cancel::new(interrupted.clone());
-    let mut preprocessor = opts.preprocessor.clone();
-    if let Preprocessor::Builtin(c) | Preprocessor::External(_, c) = &mut preprocessor {
-        c.cancel = cancel.clone();
-    }
-    let load = LoadOptions {
-        preprocessor,
-        parse: ParseOptions {
-            cancel,
-            ..opts.parse.clone()
-        },
-    };
+    let load = opts.load_options(rayshade::cancel::Cancel::new(interrupted.clone()));
     pool.install(|| load_scene(name, text, &load))
 }
