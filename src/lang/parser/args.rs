@@ -70,6 +70,33 @@ pub(super) fn effect(k: K) -> Option<&'static crate::scene::atmosphere::Syntax> 
 
 impl Parser<'_> {
     /// Reads the values of `params`, written after the keyword `ctx` at
+    /// `kpos`, into the buffer the parser reuses for every description.
+    pub(super) fn read_args(
+        &mut self,
+        params: &'static [Param],
+        ctx: &'static str,
+        kpos: Pos,
+    ) -> PResult<Args> {
+        let mut args = Args::reuse(std::mem::take(&mut self.args));
+        self.read_params(params, ctx, kpos, &mut args)?;
+        Ok(args)
+    }
+
+    /// Takes the buffer back once `keyword`'s builder has `made` its
+    /// object from it. A builder that succeeds takes every value it was
+    /// given; one that fails may stop early.
+    pub(super) fn give_back<T, E>(
+        &mut self,
+        args: Args,
+        keyword: &str,
+        made: Result<T, E>,
+    ) -> Result<T, E> {
+        debug_assert!(made.is_err() || args.all_taken(), "{keyword} leaves values");
+        self.args = args;
+        made
+    }
+
+    /// Reads the values of `params`, written after the keyword `ctx` at
     /// `kpos`, into `args`.
     pub(super) fn read_params(
         &mut self,

@@ -4,7 +4,6 @@
 use super::{PResult, Parser, args, starts_expr};
 use crate::lang::lexer::Tok;
 use crate::light::syntax::Made;
-use crate::model::syntax::Args;
 
 impl Parser<'_> {
     /// `light INTENSITY TYPE ...`, the type's arguments as its description
@@ -23,12 +22,12 @@ impl Parser<'_> {
             ));
         };
         self.bump();
-        let mut args = Args::reuse(std::mem::take(&mut self.args));
-        self.read_params(syntax.params, syntax.keyword, kpos, &mut args)?;
+        let mut args = self.read_args(syntax.params, syntax.keyword, kpos)?;
         let made = (syntax.build)(&mut args, color);
-        debug_assert!(args.all_taken(), "{} leaves values", syntax.keyword);
-        self.args = args;
-        match made.map_err(|e| self.err_at(kpos, e.0))? {
+        match self
+            .give_back(args, syntax.keyword, made)
+            .map_err(|e| self.err_at(kpos, e.0))?
+        {
             Made::Ambient(c) => self.parts.ambient = c,
             Made::Lights(lights) => self.parts.lights.extend(lights),
         }
@@ -51,11 +50,10 @@ impl Parser<'_> {
         {
             let kpos = self.pos();
             self.bump();
-            let mut args = Args::reuse(std::mem::take(&mut self.args));
-            self.read_params(syntax.params, syntax.keyword, kpos, &mut args)?;
-            effects.push((syntax.build)(&mut args));
-            debug_assert!(args.all_taken(), "{} leaves values", syntax.keyword);
-            self.args = args;
+            let mut args = self.read_args(syntax.params, syntax.keyword, kpos)?;
+            let made = Ok::<_, std::convert::Infallible>((syntax.build)(&mut args));
+            let Ok(effect) = self.give_back(args, syntax.keyword, made);
+            effects.push(effect);
         }
         // Rayshade links each new effect in front of the others.
         effects.reverse();

@@ -8,7 +8,7 @@ use crate::lang::lexer::{Pos, Tok};
 use crate::lang::warnings::Warning;
 use crate::math::vec3;
 use crate::model::expr::Expr;
-use crate::model::syntax::{Args, Param};
+use crate::model::syntax::Param;
 use crate::model::xform::{Xform, XformStep};
 use crate::object::csg::{Csg, CsgOp};
 use crate::object::{Aggregate, MAX_MODEL_DEPTH, ObjKind, Object};
@@ -128,13 +128,12 @@ impl Parser<'_> {
                 return Err(self.expected("a texture name (checker, marble, wood...)", "texture"));
             };
             self.bump();
-            let mut args = Args::reuse(std::mem::take(&mut self.args));
-            self.read_params(syntax.params, syntax.keyword, pos, &mut args)?;
+            let mut args = self.read_args(syntax.params, syntax.keyword, pos)?;
             let xform = self.transforms()?;
-            let built = (syntax.build)(&mut args, &mut self.images);
-            debug_assert!(args.all_taken(), "{} leaves values", syntax.keyword);
-            self.args = args;
-            let texture = built.map_err(|m| self.err_at(pos, m))?;
+            let made = (syntax.build)(&mut args, &mut self.images);
+            let texture = self
+                .give_back(args, syntax.keyword, made)
+                .map_err(|m| self.err_at(pos, m))?;
             out.push(TextureInstance { texture, xform });
         }
         Ok(out)
@@ -170,16 +169,10 @@ impl Parser<'_> {
             Some(Param::File(_)) if !self.surface_before_file() => None,
             _ => self.opt_surface()?,
         };
-        let mut args = Args::reuse(std::mem::take(&mut self.args));
-        self.read_params(syntax.params, syntax.keyword, pos, &mut args)?;
-        let built = (syntax.build)(
-            &mut args,
-            BuildOptions {
-                flip: self.opts.flip_normals,
-            },
-        );
-        debug_assert!(args.all_taken(), "{} leaves values", syntax.keyword);
-        self.args = args;
+        let mut args = self.read_args(syntax.params, syntax.keyword, pos)?;
+        let flip = self.opts.flip_normals;
+        let made = (syntax.build)(&mut args, BuildOptions { flip });
+        let built = self.give_back(args, syntax.keyword, made);
         let surf = surf.or_else(|| self.current_surf());
         match built {
             Ok(prim) => {

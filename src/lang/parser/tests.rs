@@ -402,3 +402,17 @@ fn samples_synonym_and_options() {
     assert_eq!(s.cutoff, Some(Color::gray(0.5)));
     assert_eq!(s.shadowtransp_toggles, 1);
 }
+
+#[test]
+fn a_refused_light_is_an_error_at_its_type() {
+    // The builder refuses the spot before taking the `noshadow` flag.
+    let e =
+        parse_text("light 1 spot 0 0 5  0 0 0  1 110 20 noshadow\nsphere 1 0 0 0\n").unwrap_err();
+    let loc = e.loc.as_ref().unwrap();
+    assert_eq!((loc.line, loc.col), (1, 9));
+    assert!(
+        e.message.contains("invalid spotlight specification"),
+        "{}",
+        e.message
+    );
+}
