@@ -26,6 +26,44 @@ pub struct Options {
     pub threads: Option<usize>,
 }
 
+/// Exit statuses of both commands (documented in the README).
+pub const EXIT_SCENE_ERROR: u8 = 1;
+pub const EXIT_USAGE: u8 = 2;
+pub const EXIT_OUTPUT_ERROR: u8 = 3;
+/// Stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// Largest scene file read (generated scenes of millions of objects stay
+/// far below it).
+pub const MAX_SCENE_BYTES: u64 = 1 << 32;
+
+/// The threads a render runs on (`--threads`, else one per core).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, String> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        // Room for MAX_DEPTH levels of reflected and refracted rays.
+        .stack_size(64 << 20)
+        .build()
+        .map_err(|e| format!("cannot start threads: {e}"))
+}
+
+/// The scene's warnings (unless quiet) and the values of its `print`
+/// statements, on standard error, as `program` says them.
+pub fn print_parse_messages(
+    program: &str,
+    opts: &Options,
+    parsed: &rayshade::lang::parser::Parsed,
+) {
+    if !opts.job.quiet(&parsed.scene.settings) {
+        for w in &parsed.warnings {
+            eprintln!("{program}: {w}");
+        }
+    }
+    for v in &parsed.prints {
+        eprintln!("{v:.6}");
+    }
+}
+
 impl Options {
     /// How the scene is preprocessed and parsed, stopping when `cancel`
     /// is set (an interrupt while loading ends an external preprocessor

@@ -14,15 +14,7 @@ use rayshade::job::{Job, JobError, JobSettings, Saved, Source};
 use rayshade::lang::parser::Parsed;
 use rayshade::{Diagnostic, load_scene};
 
-/// Exit statuses (documented in the README).
-const EXIT_SCENE_ERROR: u8 = 1;
-/// Largest scene file read (generated scenes of millions of objects stay
-/// far below it).
-const MAX_SCENE_BYTES: u64 = 1 << 32;
-const EXIT_USAGE: u8 = 2;
-const EXIT_OUTPUT_ERROR: u8 = 3;
-/// Stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
-const EXIT_INTERRUPTED: u8 = 130;
+use cli::{EXIT_INTERRUPTED, EXIT_OUTPUT_ERROR, EXIT_SCENE_ERROR, EXIT_USAGE, MAX_SCENE_BYTES};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
@@ -151,12 +143,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     if interrupted.load(Ordering::SeqCst) {
         return Err(Failure::stopped_loading());
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
-        // Room for MAX_DEPTH levels of reflected and refracted rays.
-        .stack_size(64 << 20)
-        .build()
-        .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
+    let pool = cli::thread_pool(opts.threads).map_err(Failure::usage)?;
     // Never dropped: the process ends soon after the render, and freeing
     // a million objects one by one would only delay that.
     let parsed = std::mem::ManuallyDrop::new(load(opts, &name, &text, &pool, &interrupted)?);
@@ -164,14 +151,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         return Err(Failure::stopped_loading());
     }
     let scene = &parsed.scene;
-    if !opts.job.quiet(&scene.settings) {
-        for w in &parsed.warnings {
-            eprintln!("rayshade: {w}");
-        }
-    }
-    for v in &parsed.prints {
-        eprintln!("{v:.6}");
-    }
+    cli::print_parse_messages("rayshade", opts, &parsed);
     let settings = JobSettings::resolve(&scene.settings, &opts.job, &mut |w| {
         eprintln!("rayshade: {w}")
     })

@@ -471,15 +471,15 @@ impl<'s> Renderer<'s> {
                                     }
                                     let p = self.refine_pixel(&shader, &timing, &ck, i, &mut wk);
                                     told(i, &p);
-                                    mine.push((pos, Some((i, p, PixState::Super))));
+                                    mine.push((pos, (i, p, PixState::Super)));
                                 }
                             }
                             if let Ok(mut f) = found.lock() {
                                 f.append(&mut mine);
                             }
                         });
-                        for (pos, r) in found.into_inner().unwrap_or_default() {
-                            results[pos] = r;
+                        for (pos, done) in found.into_inner().unwrap_or_default() {
+                            results[pos] = Some(done);
                         }
                         results
                     }

@@ -35,10 +35,7 @@ use rayshade::{Diagnostic, load_scene};
 
 use stream::{Live, Picture};
 
-const EXIT_SCENE_ERROR: u8 = 1;
-const EXIT_USAGE: u8 = 2;
-const EXIT_INTERRUPTED: u8 = 130;
-const MAX_SCENE_BYTES: u64 = 1 << 32;
+use cli::{EXIT_INTERRUPTED, EXIT_OUTPUT_ERROR, EXIT_SCENE_ERROR, EXIT_USAGE, MAX_SCENE_BYTES};
 
 /// `--port` and `--listen`, which only raypaint takes.
 struct Net {
@@ -223,11 +220,7 @@ fn run(opts: &cli::Options, args: &[String], net: &Net) -> Result<(), Failure> {
     if opts.input.is_none() {
         eprintln!("raypaint: the scene is read from standard input once; it is not watched");
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
-        .stack_size(64 << 20)
-        .build()
-        .map_err(|e| usage(format!("cannot start threads: {e}")))?;
+    let pool = cli::thread_pool(opts.threads).map_err(usage)?;
     let stdin_text = match opts.input {
         None => Some(read_stdin()?),
         Some(_) => None,
@@ -393,20 +386,13 @@ fn render_parsed(ctx: &Context, resume: bool, text: &str, parsed: &Parsed) -> Ou
     let live = ctx.live;
     let opts = ctx.opts;
     let scene = &parsed.scene;
-    if !opts.job.quiet(&scene.settings) {
-        for w in &parsed.warnings {
-            eprintln!("raypaint: {w}");
-        }
-    }
-    for v in &parsed.prints {
-        eprintln!("{v:.6}");
-    }
+    cli::print_parse_messages("raypaint", opts, parsed);
     let fail = |e: JobError| {
         let message = e.to_string();
         live.error(message.clone());
         let code = match e {
             JobError::Usage(_) => EXIT_USAGE,
-            _ => 3,
+            _ => EXIT_OUTPUT_ERROR,
         };
         Outcome::Failed(format!("raypaint: {message}"), code)
     };
