@@ -175,7 +175,10 @@ impl Driver {
 
 /// A PNG's pixels in the form `canvas_hex` gives.
 fn png_hex(png: &[u8]) -> String {
-    let img = image::load_from_memory(png).unwrap().to_rgb8();
+    png_hex_of(&image::load_from_memory(png).unwrap().to_rgb8())
+}
+
+fn png_hex_of(img: &image::RgbImage) -> String {
     let hex: String = img.as_raw().iter().map(|b| format!("{b:02x}")).collect();
     format!("{}x{}:{hex}", img.width(), img.height())
 }
@@ -249,6 +252,134 @@ fn the_page_shows_rayshades_picture_and_follows_edits() {
         "{shown}"
     );
     assert_eq!(d.canvas_hex(), png_hex(&edited), "the last picture stays");
+
+    drop(d);
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The refinement passes rayshade takes for `scene` with `args`, from its
+/// report lines.
+fn refinement_passes(dir: &Path, args: &[&str], scene: &str) -> usize {
+    let out = Command::new(env!("CARGO_BIN_EXE_rayshade"))
+        .current_dir(dir)
+        .args(args)
+        .args(["-O", "passes.png", scene])
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    String::from_utf8_lossy(&out.stderr)
+        .lines()
+        .filter(|l| l.starts_with("Refinement pass"))
+        .count()
+}
+
+#[test]
+fn a_dragged_rectangle_is_refined_first_until_it_is_done() {
+    if !have_browser() {
+        return;
+    }
+    let dir = scratch("drag");
+    std::fs::write(dir.join("goblet.ray"), include_str!("scenes/goblet.ray")).unwrap();
+    // Refinement long enough (64 rays a pixel) for the drag to come
+    // before it reaches the rectangle.
+    let args = ["-R", "360", "240", "-S", "8"];
+    let want = image::load_from_memory(&rayshade_png(&dir, &args, "goblet.ray"))
+        .unwrap()
+        .to_rgb8();
+    let passes = refinement_passes(&dir, &args, "goblet.ray");
+    assert!(passes >= 2);
+    let mut served = vec!["-q", "-O", "out.png", "goblet.ray"];
+    served.splice(1..1, args);
+    let rp = Raypaint::start(&dir, &served);
+    let d = Driver::start(&dir.join("profile"));
+    d.go(&rp.url);
+    d.wait("refinement", |s| {
+        s["state"] == "rendering" && s["pass"].as_u64() >= Some(1)
+    });
+    d.js("return window.raypaint.watch();");
+
+    // Shift and a drag from pixel (200, 110) to (299, 189): the goblet's
+    // shadow and the table around it.
+    let (x0, y0, x1, y1) = (200usize, 110usize, 300usize, 190usize);
+    let place = d.js(
+        "const r = document.getElementById('picture').getBoundingClientRect();
+                      return [r.left, r.top, r.width / 360];",
+    );
+    let (left, top, scale) = (
+        place[0].as_f64().unwrap(),
+        place[1].as_f64().unwrap(),
+        place[2].as_f64().unwrap(),
+    );
+    let at = |x: usize, y: usize| {
+        (
+            (left + (x as f64 + 0.5) * scale).floor() as i64,
+            (top + (y as f64 + 0.5) * scale).floor() as i64,
+        )
+    };
+    let (a, b) = (at(x0, y0), at(x1 - 1, y1 - 1));
+    let pause = json!({"type": "pause", "duration": 0});
+    d.cmd(
+        "POST",
+        "actions",
+        Some(&json!({"actions": [
+            {"type": "key", "id": "keyboard", "actions": [
+                {"type": "keyDown", "value": "\u{E008}"}, pause, pause, pause,
+                {"type": "keyUp", "value": "\u{E008}"}]},
+            {"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": [
+                {"type": "pointerMove", "x": a.0, "y": a.1, "origin": "viewport"},
+                {"type": "pointerDown", "button": 0},
+                {"type": "pointerMove", "x": b.0, "y": b.1, "origin": "viewport", "duration": 100},
+                {"type": "pointerUp", "button": 0},
+                pause]}
+        ]})),
+    );
+    let rect = json!([x0, y0, x1, y1]);
+    let settled = d.wait("the rectangle settled", |s| {
+        s["region"]["rect"] == rect && s["region"]["settled"] == true
+    });
+    assert_eq!(settled["state"], "rendering", "the render ended first");
+    d.wait("the render done", |s| s["state"] == "done");
+
+    // The pixels that changed, in order, between the rectangle's states.
+    let log = d.js("return window.raypaint.log();");
+    let log = log.as_array().unwrap();
+    let marker = |settled: bool| {
+        log.iter()
+            .position(|e| e["region"]["rect"] == rect && e["region"]["settled"] == settled)
+    };
+    let taken = marker(false).expect("the page saw the rectangle taken up");
+    let done = marker(true).expect("the page saw it settled");
+    let pixel = |e: &Value| e.as_u64().map(|i| (i as usize % 360, i as usize / 360));
+    let inside = |(x, y): (usize, usize), by: usize| {
+        x + by >= x0 && x < x1 + by && y + by >= y0 && y < y1 + by
+    };
+    // Deciding a pass inside needs the pass before two pixels further out
+    // (and the two around the rectangle are checked): the band that
+    // refinement may touch first.
+    let reach = 2 * passes + 2;
+    let first: Vec<_> = log[taken..done].iter().filter_map(pixel).collect();
+    let strays: Vec<_> = first.iter().filter(|&&p| !inside(p, reach)).collect();
+    assert!(
+        strays.is_empty(),
+        "refined away from the rectangle: {strays:?}"
+    );
+    assert!(
+        first.iter().filter(|&&p| inside(p, 0)).count() > 100,
+        "little refined inside the rectangle before it settled: the drag came too late"
+    );
+    let after: Vec<_> = log[done..].iter().filter_map(pixel).collect();
+    assert!(
+        after.iter().all(|&p| !inside(p, 0)),
+        "the rectangle changed after it was settled"
+    );
+    assert!(
+        after.iter().filter(|&&p| !inside(p, reach)).count() > 100,
+        "nothing refined elsewhere after"
+    );
+    // Settled meant done, and the whole is rayshade's picture.
+    assert_eq!(d.canvas_hex(), png_hex_of(&want));
 
     drop(d);
     drop(rp);

@@ -5,7 +5,7 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use rayshade::render::{Focus, FocusMode, Observer, Pixel, Progress, Rect, Steering};
+use rayshade::render::{Checkpoint, Focus, FocusMode, Observer, Pixel, Progress, Rect, Steering};
 use rayshade::{Overrides, RenderSettings, Renderer};
 
 /// Moves the steering as pixels arrive, and keeps the order they came in.
@@ -93,38 +93,90 @@ fn a_steered_frame_has_the_unsteered_pixels() {
     assert!(near >= 18, "rows after the focus: {after_focus:?}");
 }
 
-/// Keeps, for each refinement pass, the supersampled pixels in the order
-/// they were told.
-struct Refined {
-    pass: AtomicUsize,
+/// Follows a steered render: the picture as told so far, the refined
+/// pixels told before the rectangle was settled, the rectangle's pixels
+/// as they stood when it was, and the pixels refined after.
+struct Refined<'a> {
+    steering: &'a Steering,
     width: usize,
-    told: Mutex<Vec<(usize, usize, usize)>>,
+    region: Rect,
+    state: Mutex<Watch>,
+    /// Cancels the render when this many pixels have been refined.
+    cancel_after: Option<(usize, &'a AtomicBool)>,
 }
 
-impl Observer for Refined {
-    fn progress(&self, p: Progress) {
-        self.pass.store(p.pass as usize, Ordering::SeqCst);
-    }
+#[derive(Default)]
+struct Watch {
+    picture: Vec<Pixel>,
+    before: Vec<(usize, usize)>,
+    at_settling: Option<Vec<Pixel>>,
+    after: usize,
+    refined: usize,
+}
+
+impl Observer for Refined<'_> {
+    fn progress(&self, _: Progress) {}
 
     fn pixels(&self, first: usize, pixels: &[Pixel]) {
-        if pixels.len() == 1 {
-            let pass = self.pass.load(Ordering::SeqCst);
-            let (x, y) = (first % self.width, first / self.width);
-            self.told.lock().unwrap().push((pass, x, y));
+        let mut st = self.state.lock().unwrap();
+        let end = first + pixels.len();
+        if st.picture.len() < end {
+            st.picture.resize(end.max(self.width), Pixel::default());
         }
+        if pixels.len() == 1 {
+            st.refined += 1;
+            let settled = self.steering.region_work().is_some_and(|r| r.settled);
+            if settled && st.at_settling.is_none() {
+                st.at_settling = Some(region_pixels(&st.picture, self.width, self.region));
+            }
+            if settled {
+                st.after += 1;
+            } else {
+                st.before.push((first % self.width, first / self.width));
+            }
+            if let Some((n, cancel)) = self.cancel_after
+                && st.refined >= n
+            {
+                cancel.store(true, Ordering::SeqCst);
+            }
+        }
+        st.picture[first..end].copy_from_slice(pixels);
     }
 }
 
-#[test]
-fn refinement_stays_in_the_region_until_its_pixels_of_the_pass_are_done() {
+fn region_pixels(picture: &[Pixel], width: usize, r: Rect) -> Vec<Pixel> {
+    (r.y0..r.y1)
+        .flat_map(|y| (r.x0..r.x1).map(move |x| y * width + x))
+        .map(|i| picture[i])
+        .collect()
+}
+
+/// The goblet, and its frame rendered whole with the refinement passes
+/// it took.
+fn goblet() -> (rayshade::lang::parser::Parsed, RenderSettings) {
     let text = include_str!("scenes/goblet.ray");
     let parsed = rayshade::load_scene("goblet.ray", text, &Default::default()).unwrap();
     let settings = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default()).unwrap();
+    (parsed, settings)
+}
+
+#[test]
+fn refinement_stays_around_the_rectangle_until_it_is_settled() {
+    let (parsed, settings) = goblet();
     let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap();
+    let passes = Mutex::new(std::collections::BTreeSet::new());
+    let (whole, _) = pool.install(|| {
+        renderer.render_frame(0, &|p: Progress| {
+            passes.lock().unwrap().insert(p.pass);
+        })
+    });
+    let refinement_passes = passes.into_inner().unwrap().len() - 1;
+    assert!(refinement_passes >= 2, "the goblet should take passes");
+
     let region = Rect {
         x0: 60,
         y0: 40,
@@ -134,41 +186,94 @@ fn refinement_stays_in_the_region_until_its_pixels_of_the_pass_are_done() {
     let steering = Steering::new();
     steering.set_region(Some(region));
     let observer = Refined {
-        pass: AtomicUsize::new(0),
-        width: settings.width(),
-        told: Mutex::new(Vec::new()),
+        steering: &steering,
+        width: whole.width,
+        region,
+        state: Mutex::new(Watch::default()),
+        cancel_after: None,
     };
     let never = AtomicBool::new(false);
-    pool.install(|| renderer.render_frame_steered(0, &observer, &never, None, Some(&steering)))
+    let (steered, _) = pool
+        .install(|| renderer.render_frame_steered(0, &observer, &never, None, Some(&steering)))
         .expect("not cancelled");
-    let told = observer.told.into_inner().unwrap();
-    let inside = |&(_, x, y): &(usize, usize, usize)| {
-        (region.x0..region.x1).contains(&x) && (region.y0..region.y1).contains(&y)
+    assert!(steered.pixels == whole.pixels, "steering changed pixels");
+    let watch = observer.state.into_inner().unwrap();
+
+    // Deciding a pass inside takes the pass before two pixels further
+    // out, down to the first: refinement reaches at most two pixels a
+    // pass beyond the rectangle and the two around it.
+    let reach = 2 * refinement_passes + 2;
+    let bound = Rect {
+        x0: region.x0 - reach,
+        y0: region.y0 - reach,
+        x1: region.x1 + reach,
+        y1: region.y1 + reach,
     };
-    let passes: std::collections::BTreeSet<usize> = told.iter().map(|t| t.0).collect();
-    let mut checked = 0;
-    for pass in passes {
-        let of_pass: Vec<_> = told.iter().filter(|t| t.0 == pass).collect();
-        // Inside first, then outside. Threads take 16 pixels at a time, so
-        // when the last of the region's are taken the other thread may
-        // already be outside: at most two runs of the region's pixels are
-        // told after the first outside one.
-        let first_outside = of_pass
-            .iter()
-            .position(|t| !inside(t))
-            .unwrap_or(of_pass.len());
-        let late = of_pass[first_outside..]
-            .iter()
-            .filter(|t| inside(t))
-            .count();
-        assert!(
-            late <= 2 * 16,
-            "pass {pass}: {late} pixels of the region came after refinement left it"
-        );
-        checked += usize::from(first_outside > 0 && first_outside < of_pass.len());
-    }
+    let strays: Vec<_> = watch
+        .before
+        .iter()
+        .filter(|&&(x, y)| !bound.contains(x, y))
+        .collect();
+    assert!(strays.is_empty(), "refined outside: {strays:?}");
+    assert!(!watch.before.is_empty() && watch.after > 0);
+    // Settled means done: the rectangle then held its final pixels.
+    let at_settling = watch.at_settling.expect("the rectangle was settled");
     assert!(
-        checked > 0,
-        "no pass refined both inside and outside the region"
+        at_settling == region_pixels(&whole.pixels, whole.width, region),
+        "the rectangle changed after it was settled"
     );
+}
+
+#[test]
+fn a_steered_render_cancelled_mid_refinement_continues_to_the_same_pixels() {
+    let (parsed, settings) = goblet();
+    let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (whole, _) = pool.install(|| renderer.render_frame(0, &|_| {}));
+    let region = Rect {
+        x0: 100,
+        y0: 20,
+        x1: 150,
+        y1: 90,
+    };
+    let steering = Steering::new();
+    steering.set_region(Some(region));
+    let never = AtomicBool::new(false);
+    // Cancelled after `n` refined pixels.
+    let cancelled = |n: usize, resume: Option<Checkpoint>| {
+        let cancel = AtomicBool::new(false);
+        let observer = Refined {
+            steering: &steering,
+            width: whole.width,
+            region,
+            state: Mutex::new(Watch::default()),
+            cancel_after: Some((n, &cancel)),
+        };
+        *pool
+            .install(|| {
+                renderer.render_frame_steered(0, &observer, &cancel, resume, Some(&steering))
+            })
+            .expect_err("cancelled")
+    };
+    for n in [50, 400, 1500] {
+        let ck = cancelled(n, None);
+        // Continued steered, once after a second cancel, and unsteered.
+        let twice = cancelled(n, Some(ck.clone()));
+        for (how, ck, steer) in [
+            ("steered", ck.clone(), Some(&steering)),
+            ("steered after a second cancel", twice, Some(&steering)),
+            ("unsteered", ck, None),
+        ] {
+            let (frame, _) = pool
+                .install(|| renderer.render_frame_steered(0, &|_| {}, &never, Some(ck), steer))
+                .expect("not cancelled");
+            assert!(
+                frame.pixels == whole.pixels,
+                "cancelled after {n}, continued {how}: other pixels"
+            );
+        }
+    }
 }

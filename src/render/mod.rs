@@ -22,6 +22,7 @@
 pub mod camera;
 pub mod checkpoint;
 mod error;
+mod levels;
 pub mod settings;
 pub mod steer;
 
@@ -38,7 +39,7 @@ pub use checkpoint::Checkpoint;
 pub use error::{CameraError, CheckpointError, RenderError};
 use settings::RenderSettings;
 use steer::Queue;
-pub use steer::{Focus, FocusMode, Rect, Steering};
+pub use steer::{Focus, FocusMode, Rect, RegionWork, Steering};
 
 /// Eye rays made at a time in the first pass (see its loop).
 const EYE_BATCH: usize = 32;
@@ -330,6 +331,10 @@ impl<'s> Renderer<'s> {
             scene: self.scene,
             opts: &self.shade_opts,
         };
+        if let Some(steering) = steering {
+            // Until refinement takes the rectangle up (`levels`).
+            steering.set_region_work(None);
+        }
         let mut ck = match resume {
             Some(c) if c.frame == frame && c.width == w && c.height == h && self.fits(&c) => c,
             _ => Checkpoint::new(frame, w, h),
@@ -410,11 +415,23 @@ impl<'s> Renderer<'s> {
         if self.sampling.side > 1 {
             loop {
                 if ck.todo.is_empty() {
+                    if let Some(steering) = steering {
+                        // Pass by pass no longer: pixel by pixel (`levels`).
+                        let shader = &shader;
+                        if !self
+                            .refine_steered(shader, &timing, &mut ck, steering, observer, cancel)
+                        {
+                            return Err(Box::new(ck));
+                        }
+                        break;
+                    }
                     ck.todo = self.contrast_pass(w, h, &ck.pixels, &ck.states);
                     if ck.todo.is_empty() {
                         break;
                     }
                 }
+                // A pass is done whole here, also when steered: a resumed
+                // render may start in the middle of one.
                 let work = std::mem::take(&mut ck.todo);
                 let refine = |done| Progress {
                     pass: ck.round,
@@ -429,61 +446,22 @@ impl<'s> Renderer<'s> {
                     observer.pixels(i, std::slice::from_ref(p));
                     progress(refine(done.fetch_add(1, Ordering::Relaxed) + 1));
                 };
-                let results: Vec<Option<Done>> = match steering {
-                    None => work
-                        .par_iter()
-                        .with_max_len(SUPERSAMPLED_RUN)
-                        .map_init(
-                            || self.worker(&total),
-                            |wk, &i| {
-                                let i = i as usize;
-                                if cancel.load(Ordering::Relaxed) {
-                                    return None;
-                                }
-                                let p = self.refine_pixel(&shader, &timing, &ck, i, wk);
-                                told(i, &p);
-                                Some((i, p, PixState::Super))
-                            },
-                        )
-                        .collect(),
-                    Some(steering) => {
-                        let interest: Vec<f64> = work
-                            .iter()
-                            .map(|&i| self.interest(w, h, &ck.pixels, i as usize))
-                            .collect();
-                        let queue = Queue::pixels(steering, w, work.clone(), &interest);
-                        // Results by position in `work`, as the unsteered
-                        // pass gives them.
-                        let mut results = vec![None; work.len()];
-                        let found = std::sync::Mutex::new(Vec::new());
-                        rayon::broadcast(|_| {
-                            let mut wk = self.worker(&total);
-                            let (mut got, mut mine) = (Vec::new(), Vec::new());
-                            loop {
-                                queue.take(SUPERSAMPLED_RUN, &mut got);
-                                if got.is_empty() {
-                                    break;
-                                }
-                                for &(i, pos) in &got {
-                                    let i = i as usize;
-                                    if cancel.load(Ordering::Relaxed) {
-                                        break;
-                                    }
-                                    let p = self.refine_pixel(&shader, &timing, &ck, i, &mut wk);
-                                    told(i, &p);
-                                    mine.push((pos, (i, p, PixState::Super)));
-                                }
+                let results: Vec<Option<Done>> = work
+                    .par_iter()
+                    .with_max_len(SUPERSAMPLED_RUN)
+                    .map_init(
+                        || self.worker(&total),
+                        |wk, &i| {
+                            let i = i as usize;
+                            if cancel.load(Ordering::Relaxed) {
+                                return None;
                             }
-                            if let Ok(mut f) = found.lock() {
-                                f.append(&mut mine);
-                            }
-                        });
-                        for (pos, done) in found.into_inner().unwrap_or_default() {
-                            results[pos] = Some(done);
-                        }
-                        results
-                    }
-                };
+                            let p = self.refine_pixel(&shader, &timing, &ck, i, wk);
+                            told(i, &p);
+                            Some((i, p, PixState::Super))
+                        },
+                    )
+                    .collect();
                 ck.stats.add(&total.into_inner().unwrap_or_default());
                 // What was not done stays to do, in the same order.
                 ck.todo = work

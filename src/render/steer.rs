@@ -18,7 +18,42 @@ pub struct Rect {
 }
 
 impl Rect {
-    fn contains(&self, x: usize, y: usize) -> bool {
+    /// The whole of a `width` x `height` frame.
+    pub fn frame(width: usize, height: usize) -> Rect {
+        Rect {
+            x0: 0,
+            y0: 0,
+            x1: width,
+            y1: height,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x0 >= self.x1 || self.y0 >= self.y1
+    }
+
+    /// The part of the rectangle inside `frame`.
+    pub fn clip(&self, frame: Rect) -> Rect {
+        Rect {
+            x0: self.x0.max(frame.x0),
+            y0: self.y0.max(frame.y0),
+            x1: self.x1.min(frame.x1),
+            y1: self.y1.min(frame.y1),
+        }
+    }
+
+    /// The rectangle widened by `by` pixels on every side, within `frame`.
+    pub fn grow(&self, by: usize, frame: Rect) -> Rect {
+        Rect {
+            x0: self.x0.saturating_sub(by),
+            y0: self.y0.saturating_sub(by),
+            x1: self.x1.saturating_add(by),
+            y1: self.y1.saturating_add(by),
+        }
+        .clip(frame)
+    }
+
+    pub fn contains(&self, x: usize, y: usize) -> bool {
         (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&y)
     }
 
@@ -54,9 +89,19 @@ pub struct Focus {
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-struct Wishes {
-    focus: Option<Focus>,
-    region: Option<Rect>,
+pub(crate) struct Wishes {
+    pub(crate) focus: Option<Focus>,
+    pub(crate) region: Option<Rect>,
+}
+
+/// How the render stands with the rectangle it was asked to refine first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RegionWork {
+    /// The rectangle, within the frame.
+    pub rect: Rect,
+    /// Nothing inside it is left to refine (see `levels`): the render has
+    /// gone on to the rest of the picture.
+    pub settled: bool,
 }
 
 /// The wishes of whoever watches a render. Without any, the first pass
@@ -67,6 +112,8 @@ pub struct Steering {
     wishes: Mutex<Wishes>,
     /// Bumped at each change, so that work lists are sorted again.
     version: AtomicU64,
+    /// Told by the render as it takes up and finishes the rectangle.
+    region_work: Mutex<Option<RegionWork>>,
 }
 
 impl Steering {
@@ -90,7 +137,23 @@ impl Steering {
         self.version.fetch_add(1, Ordering::SeqCst);
     }
 
-    fn wishes(&self) -> (u64, Wishes) {
+    /// Where the render stands with the rectangle: `None` until refinement
+    /// takes it up (the first pass comes before), and after it is cleared.
+    pub fn region_work(&self) -> Option<RegionWork> {
+        self.region_work.lock().ok().and_then(|w| *w)
+    }
+
+    pub(crate) fn set_region_work(&self, work: Option<RegionWork>) {
+        if let Ok(mut w) = self.region_work.lock() {
+            *w = work;
+        }
+    }
+
+    pub(crate) fn version(&self) -> u64 {
+        self.version.load(Ordering::SeqCst)
+    }
+
+    pub(crate) fn wishes(&self) -> (u64, Wishes) {
         let version = self.version.load(Ordering::SeqCst);
         (version, self.wishes.lock().map(|w| *w).unwrap_or_default())
     }

@@ -202,8 +202,8 @@ fn run(opts: &cli::Options, args: &[String], net: &Net) -> Result<(), Failure> {
         // If a handler cannot be installed, Ctrl-C simply ends the program.
         let _ = ctrlc::set_handler(move || c.quit());
     }
-    let live = Live::new();
     let steering = Arc::new(rayshade::render::Steering::new());
+    let live = Live::new(steering.clone());
     {
         let ticker = live.clone();
         std::thread::spawn(move || ticker.run_ticker());

@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use rayshade::image::quantize::Quantizer;
-use rayshade::render::{Pixel, Progress};
+use rayshade::render::{Pixel, Progress, RegionWork, Steering};
 use serde_json::{Value, json};
 
 /// How often changes are sent.
@@ -40,6 +40,8 @@ pub struct Picture {
 pub struct Live {
     state: Mutex<State>,
     picture: Mutex<Option<Picture>>,
+    /// What the page asks of the render, and how the render answers.
+    steering: Arc<Steering>,
 }
 
 struct State {
@@ -75,10 +77,12 @@ struct Status {
     elapsed: Option<f64>,
     error: Option<String>,
     picture: Option<String>,
+    /// The rectangle the render is refining first, or has settled.
+    region: Option<RegionWork>,
 }
 
 impl Live {
-    pub fn new() -> Arc<Live> {
+    pub fn new(steering: Arc<Steering>) -> Arc<Live> {
         Arc::new(Live {
             state: Mutex::new(State {
                 width: 0,
@@ -94,6 +98,7 @@ impl Live {
                 clients: Vec::new(),
             }),
             picture: Mutex::new(None),
+            steering,
         })
     }
 
@@ -156,7 +161,9 @@ impl Live {
     pub fn progress(&self, p: Progress) {
         let mut s = self.state();
         let st = &mut s.status;
-        if st.pass != p.pass {
+        // A steered render refines in steps, several of one pass, each
+        // starting from zero done.
+        if st.pass != p.pass || (p.done == 0 && st.done != 0) {
             st.rays_before = st.rays;
             st.pass = p.pass;
         }
@@ -241,6 +248,14 @@ impl Live {
     /// Sends what changed since the last tick to every page.
     pub fn flush(&self) {
         let mut s = self.state();
+        // Read before the pixels are taken: the render tells the pixels
+        // of a rectangle before it says it has settled it, so a page told
+        // so has them all.
+        let region = self.steering.region_work();
+        if region != s.status.region {
+            s.status.region = region;
+            s.status_changed = true;
+        }
         if !s.dirty.is_empty() {
             let runs = merge(std::mem::take(&mut s.dirty));
             let m = pixels_event(&s.rgb, &runs);
@@ -317,6 +332,10 @@ fn status_json(st: &Status) -> Value {
         "elapsed": elapsed,
         "error": st.error,
         "picture": st.picture,
+        "region": st.region.map(|r| json!({
+            "rect": [r.rect.x0, r.rect.y0, r.rect.x1, r.rect.y1],
+            "settled": r.settled,
+        })),
     })
 }
 
@@ -377,7 +396,7 @@ mod tests {
 
     #[test]
     fn a_late_page_gets_the_picture_so_far_then_the_changes() {
-        let live = Live::new();
+        let live = Live::new(Arc::new(Steering::new()));
         live.begin(2, 1, 1.0);
         let px = Pixel {
             color: rayshade::math::rgb(1.0, 0.5, 0.0),
