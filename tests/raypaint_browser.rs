@@ -386,6 +386,54 @@ fn a_dragged_rectangle_is_refined_first_until_it_is_done() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn a_touch_held_still_then_dragged_draws_the_rectangle() {
+    if !have_browser() {
+        return;
+    }
+    let dir = scratch("touch");
+    std::fs::write(dir.join("goblet.ray"), include_str!("scenes/goblet.ray")).unwrap();
+    let rp = Raypaint::start(&dir, &["-q", "-S", "8", "-O", "out.png", "goblet.ray"]);
+    let d = Driver::start(&dir.join("profile"));
+    d.go(&rp.url);
+    // The render says how it stands with a rectangle while it refines.
+    d.wait("refinement", |s| {
+        s["state"] == "rendering" && s["pass"].as_u64() >= Some(1)
+    });
+    let place = d.js("const r = document.getElementById('picture').getBoundingClientRect();
+                      return [r.left, r.top, r.width / 240];");
+    let (left, top, scale) = (
+        place[0].as_f64().unwrap(),
+        place[1].as_f64().unwrap(),
+        place[2].as_f64().unwrap(),
+    );
+    let at = |x: usize, y: usize| {
+        json!({"type": "pointerMove", "origin": "viewport",
+               "x": (left + (x as f64 + 0.5) * scale).floor() as i64,
+               "y": (top + (y as f64 + 0.5) * scale).floor() as i64,
+               "duration": 100})
+    };
+    // Half a second still, then the drag, from pixel (20, 30) to (60, 50).
+    d.cmd(
+        "POST",
+        "actions",
+        Some(&json!({"actions": [
+            {"type": "pointer", "id": "finger", "parameters": {"pointerType": "touch"}, "actions": [
+                at(20, 30),
+                {"type": "pointerDown", "button": 0},
+                {"type": "pause", "duration": 700},
+                at(60, 50),
+                {"type": "pointerUp", "button": 0}]}
+        ]})),
+    );
+    d.wait("the rectangle", |s| {
+        s["region"]["rect"] == json!([20, 30, 61, 51])
+    });
+    drop(d);
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Makes docs/raypaint.png: the page with examples/showcase.ray rendered.
 #[test]
 #[ignore = "makes the README's screenshot"]
