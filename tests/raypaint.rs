@@ -100,6 +100,22 @@ fn only_the_page_the_stream_and_the_picture_are_served() {
     );
     assert_eq!(request(port, "POST", "/steer", r#"{"region":null}"#).0, 204);
     assert_eq!(request(port, "POST", "/steer", "nonsense").0, 400);
+    // The names of this machine are answered, any other is not (a page
+    // elsewhere whose name was pointed at 127.0.0.1).
+    for host in ["localhost", "[::1]:80", &format!("LOCALHOST:{port}")] {
+        assert_eq!(request_to(port, host, "GET", "/", "").0, 200, "{host}");
+    }
+    for host in [
+        "evil.example",
+        &format!("evil.example:{port}"),
+        "127.0.0.1.evil.example",
+    ] {
+        assert_eq!(request_to(port, host, "GET", "/", "").0, 421, "{host}");
+        assert_eq!(
+            request_to(port, host, "POST", "/steer", r#"{"focus":null}"#).0,
+            421
+        );
+    }
     drop(rp);
     let _ = std::fs::remove_dir_all(&dir);
 }

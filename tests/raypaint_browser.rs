@@ -400,8 +400,10 @@ fn a_touch_held_still_then_dragged_draws_the_rectangle() {
     d.wait("refinement", |s| {
         s["state"] == "rendering" && s["pass"].as_u64() >= Some(1)
     });
-    let place = d.js("const r = document.getElementById('picture').getBoundingClientRect();
-                      return [r.left, r.top, r.width / 240];");
+    let place = d.js(
+        "const r = document.getElementById('picture').getBoundingClientRect();
+                      return [r.left, r.top, r.width / 240];",
+    );
     let (left, top, scale) = (
         place[0].as_f64().unwrap(),
         place[1].as_f64().unwrap(),

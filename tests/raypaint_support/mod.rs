@@ -106,10 +106,15 @@ impl Raypaint {
 }
 
 pub fn request(port: u16, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
+    request_to(port, &format!("127.0.0.1:{port}"), method, path, body)
+}
+
+/// A request naming `host` in its `Host` header.
+pub fn request_to(port: u16, host: &str, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
     let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
     write!(
         s,
-        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
         body.len()
     )
     .unwrap();

@@ -209,7 +209,8 @@ fn run(opts: &cli::Options, args: &[String], net: &Net) -> Result<(), Failure> {
         std::thread::spawn(move || ticker.run_ticker());
         let served = live.clone();
         let steered = steering.clone();
-        std::thread::spawn(move || server::serve(http, served, steered));
+        let loopback = net.listen.is_none();
+        std::thread::spawn(move || server::serve(http, served, steered, loopback));
     }
     let mut watch = {
         let c = control.clone();

@@ -16,9 +16,38 @@ const PAGE: &str = include_str!("page.html");
 /// Larger `/steer` bodies are refused (a request is a few dozen bytes).
 const MAX_BODY: u64 = 4096;
 
-/// Answers requests until the process ends.
-pub fn serve(server: Server, live: Arc<Live>, steering: Arc<Steering>) {
+/// Whether the `Host` a request names is this machine (with any port), as
+/// it is when the page was opened from the URL raypaint prints.
+fn names_this_machine(request: &Request) -> bool {
+    request.headers().iter().any(|h| {
+        if !h.field.equiv("Host") {
+            return false;
+        }
+        let host = h.value.as_str();
+        let name = match host.strip_prefix('[') {
+            Some(v6) => v6.split(']').next().unwrap_or(""),
+            None => host.split(':').next().unwrap_or(""),
+        };
+        ["127.0.0.1", "localhost", "::1"]
+            .iter()
+            .any(|n| n.eq_ignore_ascii_case(name))
+    })
+}
+
+/// Answers requests until the process ends. On loopback only requests
+/// naming this machine are answered, so that a web page elsewhere cannot
+/// reach the server by pointing a name of its own at 127.0.0.1.
+pub fn serve(server: Server, live: Arc<Live>, steering: Arc<Steering>, loopback: bool) {
     for request in server.incoming_requests() {
+        if loopback && !names_this_machine(&request) {
+            reply(
+                request,
+                421,
+                "text/plain",
+                b"unexpected Host: open the URL raypaint printed\n",
+            );
+            continue;
+        }
         let live = live.clone();
         let steering = steering.clone();
         let url = request.url().to_string();
