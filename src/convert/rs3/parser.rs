@@ -262,7 +262,8 @@ pub struct File {
 
 enum Macro {
     Object(Vec<Token>),
-    Function,
+    /// Its parameters and body.
+    Function(Vec<String>, Vec<Token>),
 }
 
 struct Parser<'s> {
@@ -312,8 +313,9 @@ pub fn parse(src: &Source, toks: Vec<Token>) -> PResult<File> {
     })
 }
 
-/// The name and body of a `#define`, or `None` for another directive.
-fn directive_define(text: &str) -> Option<(&str, Option<&str>)> {
+/// The name, parameters (for a macro with arguments) and body of a
+/// `#define`, or `None` for another directive.
+fn directive_define(text: &str) -> Option<(&str, Option<Vec<String>>, &str)> {
     let rest = text.strip_prefix('#')?.trim_start();
     let rest = rest.strip_prefix("define")?;
     if !rest.starts_with([' ', '\t']) {
@@ -328,10 +330,17 @@ fn directive_define(text: &str) -> Option<(&str, Option<&str>)> {
         return None;
     }
     let after = &rest[end..];
-    if after.starts_with('(') {
-        Some((name, None))
-    } else {
-        Some((name, Some(after)))
+    match after.strip_prefix('(') {
+        Some(params) => {
+            let close = params.find(')')?;
+            let list = params[..close]
+                .split(',')
+                .map(|p| p.trim().to_string())
+                .filter(|p| !p.is_empty())
+                .collect();
+            Some((name, Some(list), &params[close + 1..]))
+        }
+        None => Some((name, None, after)),
     }
 }
 
@@ -347,25 +356,22 @@ impl Parser<'_> {
             let Trivia::Directive { text, pos } = t else {
                 continue;
             };
-            if let Some((name, body)) = directive_define(text) {
-                let m = match body {
-                    None => Macro::Function,
-                    Some(body) => {
-                        let body = body.replace("\\\r\n", " ").replace("\\\n", " ");
-                        // A body 3.0 could not have read is kept as the
-                        // preprocessor's business: never expanded here.
-                        match super::lexer::tokenize(self.src, &body) {
-                            Ok(mut toks) => {
-                                toks.pop();
-                                for t in &mut toks {
-                                    t.pos = *pos;
-                                    t.leading.clear();
-                                }
-                                Macro::Object(toks)
-                            }
-                            Err(_) => Macro::Object(Vec::new()),
-                        }
-                    }
+            if let Some((name, params, body)) = directive_define(text) {
+                let body = body.replace("\\\r\n", " ").replace("\\\n", " ");
+                // A body 3.0 could not have read is the preprocessor's
+                // business: it is never expanded here.
+                let Ok(mut toks) = super::lexer::tokenize(self.src, &body) else {
+                    self.macros.remove(name);
+                    continue;
+                };
+                toks.pop();
+                for t in &mut toks {
+                    t.pos = *pos;
+                    t.leading.clear();
+                }
+                let m = match params {
+                    None => Macro::Object(toks),
+                    Some(params) => Macro::Function(params, toks),
                 };
                 self.macros.insert(name.to_string(), m);
             } else if let Some(name) = directive_undef(text) {
@@ -461,39 +467,104 @@ impl Parser<'_> {
             {
                 let body = body.clone();
                 let at = self.peek().pos;
-                self.expanded += body.len();
-                if self.expanded > MAX_EXPANDED_TOKENS {
-                    return Err(self.src.error(
-                        format!("macro `{word}` expands without end (or too far)"),
-                        at,
-                    ));
-                }
                 // The name goes; its expansion comes in its place.
                 self.bump();
                 self.consumed.pop();
-                for mut t in body.into_iter().rev() {
-                    t.pos = at;
-                    self.queue.push_front(t);
-                }
+                self.push_expansion(&word, body, at)?;
                 Ok(true)
             }
-            Some(Macro::Function) => {
+            Some(Macro::Function(params, body)) => {
+                let (params, body) = (params.clone(), body.clone());
+                if self.second_kind() != Kind::Punct('(') {
+                    // Not a call: the preprocessor leaves the name alone.
+                    return Ok(false);
+                }
                 let at = self.peek().pos;
-                Err(self.src.error(
-                    format!(
-                        "`{word}` is a macro with arguments, which rsconvert cannot convert through"
-                    ),
-                    at,
-                ))
-                .map_err(|mut d: Diagnostic| {
-                    d.note = Some(
-                        "run the file through the C preprocessor first: `cpp -P old.ray | rsconvert`"
-                            .into(),
-                    );
-                    d
-                })
+                self.bump();
+                self.consumed.pop();
+                let args = self.macro_args(&word, at)?;
+                if args.len() != params.len()
+                    && !(params.is_empty() && args.len() == 1 && args[0].is_empty())
+                {
+                    return Err(self.src.error(
+                        format!(
+                            "macro `{word}` takes {} arguments, not {}",
+                            params.len(),
+                            args.len()
+                        ),
+                        at,
+                    ));
+                }
+                let mut out = Vec::new();
+                for t in body {
+                    match params
+                        .iter()
+                        .position(|p| t.kind == Kind::Word && *p == t.text)
+                    {
+                        Some(k) => out.extend(args[k].iter().cloned()),
+                        None => out.push(t),
+                    }
+                }
+                self.push_expansion(&word, out, at)?;
+                Ok(true)
             }
             _ => Ok(false),
+        }
+    }
+
+    fn push_expansion(&mut self, word: &str, body: Vec<Token>, at: Pos) -> PResult<()> {
+        self.expanded += body.len() + 1;
+        if self.expanded > MAX_EXPANDED_TOKENS {
+            return Err(self.src.error(
+                format!("macro `{word}` expands without end (or too far)"),
+                at,
+            ));
+        }
+        for mut t in body.into_iter().rev() {
+            t.pos = at;
+            self.queue.push_front(t);
+        }
+        Ok(())
+    }
+
+    /// The kind of the token after the next one.
+    fn second_kind(&mut self) -> Kind {
+        self.fill();
+        let t = match self.queue.len() {
+            0 => self.toks.get(self.i + 1),
+            1 => self.toks.get(self.i),
+            _ => self.queue.get(1),
+        };
+        t.map_or(Kind::Eof, |t| t.kind.clone())
+    }
+
+    /// The arguments of a macro call, from its `(` to its `)`.
+    fn macro_args(&mut self, word: &str, at: Pos) -> PResult<Vec<Vec<Token>>> {
+        self.bump();
+        let mut args = vec![Vec::new()];
+        let mut depth = 0usize;
+        loop {
+            let t = self.bump();
+            self.consumed.pop();
+            match t.kind {
+                Kind::Eof => {
+                    return Err(self
+                        .src
+                        .error(format!("the call of macro `{word}` has no closing `)`"), at));
+                }
+                Kind::Punct(')') if depth == 0 => return Ok(args),
+                Kind::Punct(',') if depth == 0 => args.push(Vec::new()),
+                ref k => {
+                    match k {
+                        Kind::Punct('(') => depth += 1,
+                        Kind::Punct(')') => depth -= 1,
+                        _ => {}
+                    }
+                    if let Some(last) = args.last_mut() {
+                        last.push(t);
+                    }
+                }
+            }
         }
     }
 
@@ -1048,9 +1119,29 @@ mod tests {
     fn macro_loops_and_macros_with_arguments_are_errors() {
         let e = file("#define A A A\nsphere s A 0 0 0\n").unwrap_err();
         assert!(e.message.contains("without end"), "{}", e.message);
-        let e = file("#define BALL(x) sphere s 1 x 0 0\nBALL(1)\n").unwrap_err();
-        assert!(e.message.contains("arguments"), "{}", e.message);
-        assert!(e.note.unwrap().contains("cpp -P"));
+        let e = file("#define BALL(x) sphere s 1 x 0 0\nBALL(1, 2)\n").unwrap_err();
+        assert!(
+            e.message.contains("takes 1 arguments, not 2"),
+            "{}",
+            e.message
+        );
+        let e = file("#define BALL(x) sphere s 1 x 0 0\nBALL(1\n").unwrap_err();
+        assert!(e.message.contains("no closing"), "{}", e.message);
+    }
+
+    #[test]
+    fn macros_with_arguments_expand() {
+        let f =
+            file("#define EXPAND(x, y) scale x x y\nsphere s 1 0 0 0 EXPAND(0.7, 2)\n").unwrap();
+        let Stmt::Object(o) = &f.statements[0].stmt else {
+            panic!()
+        };
+        assert_eq!(o.transforms.len(), 1);
+        let Transform::Scale(v) = &o.transforms[0].item else {
+            panic!()
+        };
+        assert_eq!(v[0].value, Some(0.7));
+        assert_eq!(v[2].value, Some(2.0));
     }
 
     #[test]
