@@ -20,6 +20,8 @@ use rayshade::{Preprocessor, Scene};
 
 pub struct Options {
     pub input: Option<String>,
+    /// The scene's language (`--input`).
+    pub input_format: rayshade::InputFormat,
     pub job: CommandLine,
     pub parse: ParseOptions,
     pub preprocessor: Preprocessor,
@@ -74,6 +76,7 @@ impl Options {
             c.cancel = cancel.clone();
         }
         rayshade::LoadOptions {
+            input: self.input_format,
             preprocessor,
             parse: ParseOptions {
                 cancel,
@@ -243,6 +246,13 @@ fn command() -> Command {
             Arg::new("format").long("format").value_name("FORMAT").help(
                 "Image format: png, ppm, mtv, rle, exr (default: from the file name, else png)",
             ),
+        )
+        .arg(
+            Arg::new("input-format")
+                .long("input")
+                .value_name("FORMAT")
+                .value_parser(["ray", "rs3"])
+                .help("Scene language: ray (Rayshade 4.0, the default) or rs3 (Rayshade 3.0, converted first)"),
         )
         .arg(
             Arg::new("cpp")
@@ -435,6 +445,10 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
     }
     Ok(Parse::Run(Box::new(Options {
         input: m.get_one::<String>("input").filter(|f| *f != "-").cloned(),
+        input_format: match m.get_one::<String>("input-format").map(String::as_str) {
+            Some("rs3") => rayshade::InputFormat::Rs3,
+            _ => rayshade::InputFormat::Ray,
+        },
         job: CommandLine {
             render: ov,
             output: m.get_one::<String>("O").cloned(),

@@ -25,10 +25,21 @@ impl Default for Preprocessor {
     }
 }
 
+/// The language of the scene text.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum InputFormat {
+    /// Rayshade 4.0 (the default).
+    #[default]
+    Ray,
+    /// Rayshade 3.0, converted to 4.0 first (`convert::rs3`).
+    Rs3,
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
     pub preprocessor: Preprocessor,
     pub parse: ParseOptions,
+    pub input: InputFormat,
 }
 
 impl SourceMap for Preprocessed {
@@ -73,6 +84,9 @@ fn nothing_to_preprocess(text: &str) -> bool {
 /// messages and for resolving `#include` ("-" for standard input). Warnings
 /// of both stages are in the result.
 pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    if opts.input == InputFormat::Rs3 {
+        return load_rs3(name, text, opts);
+    }
     // Editors on some systems start UTF-8 files with a byte-order mark.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let plain = match &opts.preprocessor {
@@ -116,9 +130,48 @@ pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, 
     Ok(parsed)
 }
 
+/// A Rayshade 3.0 scene: converted, then loaded as 4.0 under the same
+/// name (so that `#include` finds its files), with the conversion's
+/// warnings first. Messages of the conversion point into the 3.0 file;
+/// those of the 4.0 text say where it came from.
+fn load_rs3(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    let converted = crate::convert::rs3::convert(name, text)?;
+    let opts = LoadOptions {
+        input: InputFormat::Ray,
+        ..opts.clone()
+    };
+    let mut parsed = load_scene(name, &converted.text, &opts).map_err(|mut d| {
+        d.note = Some(format!(
+            "in the 4.0 text converted from the 3.0 scene (`rsconvert {name}` shows it)"
+        ));
+        d
+    })?;
+    let mut warnings = converted.warnings;
+    warnings.append(&mut parsed.warnings);
+    parsed.warnings = warnings;
+    Ok(parsed)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rayshade_3_0_scenes_are_converted_first() {
+        let old = "surface red .1 0 0 .8 0 0 0 0 0 0 0 0 1\nsphere red 1 0 0 0 rotate 0 0 1 90\nadaptive 9\n";
+        let opts = LoadOptions {
+            input: InputFormat::Rs3,
+            ..Default::default()
+        };
+        let parsed = load_scene("old.ray", old, &opts).unwrap();
+        assert_eq!(parsed.scene.world_children().len(), 1);
+        let w = &parsed.warnings[0];
+        assert_eq!(w.loc.as_ref().map(|l| l.line), Some(3), "{w}");
+        let e = load_scene("old.ray", "sphere red 1 0 0\n", &opts).unwrap_err();
+        assert_eq!(e.loc.unwrap().line, 1, "the 3.0 file's line");
+        // Read as 4.0, the same text fails.
+        assert!(load_scene("old.ray", old, &LoadOptions::default()).is_err());
+    }
 
     #[test]
     fn plain_text_skips_the_preprocessor_with_the_same_result() {

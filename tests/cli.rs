@@ -146,7 +146,7 @@ fn rayshade_3_scene_is_named_as_such() {
         "rayshade3.ray",
         &[
             "rayshade3.ray:5:13: error:",
-            "= note: this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`",
+            "= note: this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`, or render it with `--input rs3`",
         ],
     );
     let dir = scratch("no-3.0-note");

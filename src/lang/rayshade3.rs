@@ -20,7 +20,7 @@ use super::keywords::Keyword;
 use super::lexer::{Lexer, Pos, SourceMap, Tok};
 
 /// The note added to the error.
-pub const NOTE: &str = "this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`";
+pub const NOTE: &str = "this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`, or render it with `--input rs3`";
 
 /// Lines read before the error: the start of the statement that failed.
 const BEFORE: usize = 5;

@@ -319,7 +319,7 @@ fn rayshade_3_scenes_get_a_note_and_4_0_mistakes_do_not() {
     assert_eq!(e.loc.as_ref().unwrap().line, 3);
     assert_eq!(e.note.as_deref(), Some(rayshade3::NOTE));
     assert!(e.to_string().ends_with(
-        "= note: this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`"
+        "= note: this looks like Rayshade 3.0 syntax; convert it to 4.0 with `rsconvert`, or render it with `--input rs3`"
     ));
     let e = parse_text("define box1\n box red 0 0 0 1 1 1\ndefend\n").unwrap_err();
     assert!(e.note.is_some(), "{e}");
