@@ -160,6 +160,12 @@ impl<'s> Emitter<'s> {
                 Trivia::Comment { text, own_line } => {
                     if *own_line {
                         self.line(text);
+                    } else if self.out.ends_with('\n') && !self.out.ends_with("\n\n") {
+                        // It followed the end of the statement before.
+                        self.out.pop();
+                        self.out.push(' ');
+                        self.out.push_str(text);
+                        self.out.push('\n');
                     } else {
                         self.put(text);
                         // A comment inside a statement may have spanned
@@ -564,11 +570,20 @@ impl<'s> Emitter<'s> {
             };
         }
         let _ = pos;
+        // Twelve digits: what rounding leaves beyond them is noise.
+        let size = p.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let tidy = |x: f64| {
+            if x.abs() <= size * 1e-12 {
+                0.0
+            } else {
+                format!("{x:.11e}").parse().unwrap_or(x)
+            }
+        };
         Ok(format!(
             "eyep {} {} {} /* {} transformed as 3.0 did */",
-            lit(p[0]),
-            lit(p[1]),
-            lit(p[2]),
+            lit(tidy(p[0])),
+            lit(tidy(p[1])),
+            lit(tidy(p[2])),
             vec3(v)
         ))
     }
