@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Run one fuzz target for a while: fuzz/run.sh TARGET SECONDS [libFuzzer options...]
 #
-# TARGET is cpp, parse, render or raster. The corpus is fuzz/corpus/TARGET,
+# TARGET is cpp, parse, render, raster or rs3 (seeded with tests/scenes/rs3 too). The corpus is fuzz/corpus/TARGET,
 # seeded with the conformance scenes (or, for raster, their image files) and
 # the inputs kept in tests/fuzz-regressions. Crashes, timeouts and
 # out-of-memory inputs go to fuzz/artifacts/TARGET/. The fuzzer runs at the
@@ -20,9 +20,9 @@ seconds="${2:?usage: fuzz/run.sh TARGET SECONDS [libFuzzer options]}"
 shift 2
 
 case "$target" in
-cpp | parse | render | raster) ;;
+cpp | parse | render | raster | rs3) ;;
 *)
-    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster)" >&2
+    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster, rs3)" >&2
     exit 2
     ;;
 esac
@@ -71,6 +71,14 @@ fi
 for f in "$repo"/tests/bad/*.ray "$repo"/examples/*.ray; do
     [ "$target" != raster ] && seed "$f"
 done
+if [ "$target" = rs3 ]; then
+    for f in "$repo"/tests/scenes/rs3/*; do
+        case "$f" in
+        *.ray) seed "$f" ;;
+        *) cp "$f" "$work/" ;;
+        esac
+    done
+fi
 for f in "$repo"/tests/fuzz-regressions/"$target"/*; do
     seed "$f"
 done

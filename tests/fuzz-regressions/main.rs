@@ -6,7 +6,8 @@
 //! - `cpp/`: the built-in preprocessor;
 //! - `parse/`: lexer and parser with the preprocessor off;
 //! - `render/`: the whole pipeline at 8x8, every output format in memory;
-//! - `raster/`: the image-texture decoders.
+//! - `raster/`: the image-texture decoders;
+//! - `rs3/`: the Rayshade 3.0 converter, then the parser on its output.
 //!
 //! An input passes when it gives a value or an error within the time limit,
 //! without a panic. Each runs on a thread with the main thread's 8 MiB
@@ -88,6 +89,17 @@ fn render(data: &[u8]) {
     }
 }
 
+fn rs3(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    match rayshade::convert::rs3::convert("fuzz.ray", &text) {
+        Ok(c) => match load_scene("fuzz.ray", &c.text, &LoadOptions::default()) {
+            Ok(p) => p.warnings.iter().for_each(|w| drop(w.to_string())),
+            Err(d) => drop(d.to_string()),
+        },
+        Err(d) => drop(d.to_string()),
+    }
+}
+
 fn raster(data: &[u8]) {
     if let Ok(r) = rayshade::image::read::decode(data) {
         assert_eq!(r.data.len(), r.width * r.height * r.channels);
@@ -166,4 +178,9 @@ fn render_inputs() {
 #[test]
 fn raster_inputs() {
     run_all("raster", raster);
+}
+
+#[test]
+fn rs3_inputs() {
+    run_all("rs3", rs3);
 }

@@ -256,7 +256,7 @@ impl<'s> Emitter<'s> {
                 })
                 .collect();
             if !base.starts_with(|c: char| c.is_ascii_alphabetic()) {
-                base.insert_str(0, "n");
+                base.insert(0, 'n');
             }
             let mut new = base.clone();
             while used.contains(&new) || Keyword::from_text(&new).is_some() {
@@ -678,8 +678,10 @@ impl<'s> Emitter<'s> {
             self.line(&format!("transp {}", num(transp)));
             self.line(&format!("index {}", num(index)));
         }
-        if let [translu, stcoef] = &n[13.min(n.len())..] {
-            if !zero(translu) {
+        if let [translu, stcoef] = &n[13.min(n.len())..]
+            && !zero(translu)
+        {
+            {
                 // 3.0 lit the far side with the diffuse colour and its
                 // highlights with the specular colour.
                 self.line(&format!(
@@ -871,7 +873,7 @@ impl<'s> Emitter<'s> {
                 center,
                 size,
                 power,
-            } = shape
+            } = &**shape
             else {
                 unreachable!("only a superquadric has no text")
             };

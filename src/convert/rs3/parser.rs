@@ -175,7 +175,7 @@ pub enum Shape {
 pub enum Head {
     Prim {
         surf: Word,
-        shape: Shape,
+        shape: Box<Shape>,
     },
     /// `object NAME`, an instance.
     Child {
@@ -837,7 +837,7 @@ impl Parser<'_> {
                 });
             }
             let surf = p.word("a surface name", kw)?;
-            let shape = p.shape(kw, pos)?;
+            let shape = Box::new(p.shape(kw, pos)?);
             Ok(Head::Prim { surf, shape })
         })?;
         let transforms = self.transforms()?;
@@ -1100,11 +1100,10 @@ mod tests {
         let Stmt::Object(o) = &f.statements[0].stmt else {
             panic!()
         };
-        let Head::Prim {
-            shape: Shape::Sphere { radius, center },
-            ..
-        } = &o.head.item
-        else {
+        let Head::Prim { shape, .. } = &o.head.item else {
+            panic!()
+        };
+        let Shape::Sphere { radius, center } = &**shape else {
             panic!()
         };
         assert_eq!(radius.text, "R");
