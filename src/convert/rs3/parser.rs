@@ -75,7 +75,7 @@ pub fn is_keyword(word: &str) -> bool {
 /// a hostile input from exhausting the stack).
 const MAX_DEFINE_DEPTH: usize = 200;
 /// Most tokens that macro expansion may add, against macro loops.
-const MAX_EXPANDED_TOKENS: usize = 10_000_000;
+const MAX_EXPANDED_TOKENS: usize = 2_000_000;
 
 /// A number: a literal (`value`) or a name left for the preprocessor.
 #[derive(Clone, Debug, PartialEq)]
@@ -945,7 +945,12 @@ impl Parser<'_> {
             }
         };
         let inside = std::mem::replace(&mut self.inner, outer);
-        let text = self.consumed[start..].join(" ");
+        // Only settings are ever quoted; a definition's text could be the
+        // whole file, at every level of nesting.
+        let text = match stmt {
+            Stmt::Object(_) | Stmt::Define(_) => String::new(),
+            _ => self.consumed[start..].join(" "),
+        };
         self.consumed.truncate(start);
         Ok(Statement {
             stmt,
@@ -1172,6 +1177,8 @@ mod tests {
         assert_eq!(o.head.inside.len(), 1);
         assert_eq!(o.transforms[0].before.len(), 1);
         assert!(o.transforms[0].inside.is_empty());
-        assert_eq!(f.statements[0].text, "sphere s 1 0 0 0 translate 1 0 0");
+        let f = file("fov /* wide */ 90\n").unwrap();
+        assert_eq!(f.statements[0].text, "fov 90");
+        assert_eq!(f.statements[0].inside.len(), 1);
     }
 }
