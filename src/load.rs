@@ -167,7 +167,7 @@ mod tests {
         assert_eq!(parsed.scene.world_children().len(), 1);
         let w = &parsed.warnings[0];
         assert_eq!(w.loc.as_ref().map(|l| l.line), Some(3), "{w}");
-        let e = load_scene("old.ray", "sphere red 1 0 0\n", &opts).unwrap_err();
+        let e = load_scene("old.ray", "sphere red 1 0 0 eyep\n", &opts).unwrap_err();
         assert_eq!(e.loc.unwrap().line, 1, "the 3.0 file's line");
         // Read as 4.0, the same text fails.
         assert!(load_scene("old.ray", old, &LoadOptions::default()).is_err());

@@ -576,7 +576,7 @@ impl<'s> Emitter<'s> {
             if x.abs() <= size * 1e-12 {
                 0.0
             } else {
-                format!("{x:.11e}").parse().unwrap_or(x)
+                super::numbers::round12(x)
             }
         };
         Ok(format!(

@@ -30,6 +30,12 @@ pub fn lit(v: f64) -> String {
     }
 }
 
+/// `v` to twelve significant digits: what a sum or quotient of the file's
+/// numbers has beyond them is rounding noise (`0.1 + 0.2`).
+pub fn round12(v: f64) -> f64 {
+    format!("{v:.11e}").parse().unwrap_or(v)
+}
+
 /// Whether 4.0 reads `text` as the same number: digits with at most one
 /// point and no exponent, perhaps after a minus sign.
 fn plain(text: &str) -> bool {
@@ -60,7 +66,7 @@ impl Val {
 
     fn binary(a: &Val, op: char, b: &Val, fold: fn(f64, f64) -> f64) -> Val {
         match (a, b) {
-            (Val::Lit(x), Val::Lit(y)) => Val::Lit(fold(*x, *y)),
+            (Val::Lit(x), Val::Lit(y)) => Val::Lit(round12(fold(*x, *y))),
             _ => Val::Expr(format!("({} {op} {})", a.operand(), b.operand())),
         }
     }
@@ -138,6 +144,8 @@ mod tests {
     fn formulas_fold_literals_and_keep_names() {
         let r = Val::Expr("R".into());
         assert_eq!(Val::Lit(1.0).sub(&Val::Lit(3.0)), Val::Lit(-2.0));
+        assert_eq!(Val::Lit(0.1).add(&Val::Lit(0.2)).write(), "0.3");
+        assert_eq!(Val::Lit(0.7).div(&Val::Lit(0.6)).write(), "1.16666666667");
         assert_eq!(r.sub(&Val::Lit(-1.0)).write(), "(R - (-1))");
         assert_eq!(r.add(&r).neg().write(), "(-(R + R))");
         assert_eq!(Val::Lit(0.5).div(&r).write(), "(0.5 / R)");

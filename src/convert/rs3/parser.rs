@@ -516,7 +516,10 @@ impl Parser<'_> {
         self.expanded += body.len() + 1;
         if self.expanded > MAX_EXPANDED_TOKENS {
             return Err(self.src.error(
-                format!("macro `{word}` expands without end (or too far)"),
+                format!(
+                    "macros expand to more than {MAX_EXPANDED_TOKENS} tokens here (at `{word}`): \
+                     one that expands into itself?"
+                ),
                 at,
             ));
         }
@@ -1122,7 +1125,7 @@ mod tests {
     #[test]
     fn macro_loops_and_macros_with_arguments_are_errors() {
         let e = file("#define A A A\nsphere s A 0 0 0\n").unwrap_err();
-        assert!(e.message.contains("without end"), "{}", e.message);
+        assert!(e.message.contains("expands into itself"), "{}", e.message);
         let e = file("#define BALL(x) sphere s 1 x 0 0\nBALL(1, 2)\n").unwrap_err();
         assert!(
             e.message.contains("takes 1 arguments, not 2"),
