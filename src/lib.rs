@@ -5,6 +5,7 @@
 //! (`render`) -> image file (`image`).
 
 pub mod cancel;
+pub mod convert;
 #[cfg(test)]
 mod corpus;
 pub mod fileio;
@@ -29,7 +30,7 @@ pub mod texture;
 pub struct ReadmeDoctests;
 
 pub use lang::diag::Diagnostic;
-pub use load::{LoadOptions, Preprocessor, load_scene};
+pub use load::{InputFormat, LoadOptions, Preprocessor, load_scene};
 pub use render::settings::{Overrides, RenderSettings};
 pub use render::{Frame, Renderer, frame_to_picture};
 pub use scene::Scene;
