@@ -16,10 +16,12 @@ use rayshade::lang::parser::ParseOptions;
 use rayshade::math::{Color, rgb};
 use rayshade::render::RenderStats;
 use rayshade::render::settings::{Overrides, RenderSettings, Stereo};
-use rayshade::{Preprocessor, Scene};
+use rayshade::{InputFormat, Preprocessor, Scene};
 
 pub struct Options {
     pub input: Option<String>,
+    /// `--input`: the scene's language, else by its file name.
+    pub input_format: Option<InputFormat>,
     pub job: CommandLine,
     pub parse: ParseOptions,
     pub preprocessor: Preprocessor,
@@ -79,6 +81,7 @@ impl Options {
                 cancel,
                 ..self.parse.clone()
             },
+            format: self.input_format,
         }
     }
 }
@@ -243,6 +246,12 @@ fn command() -> Command {
             Arg::new("format").long("format").value_name("FORMAT").help(
                 "Image format: png, ppm, mtv, rle, exr (default: from the file name, else png)",
             ),
+        )
+        .arg(
+            Arg::new("input_format")
+                .long("input")
+                .value_name("FORMAT")
+                .help("Scene language: ray, nff (default: nff for a .nff file, else ray)"),
         )
         .arg(
             Arg::new("cpp")
@@ -427,6 +436,13 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         ),
         None => None,
     };
+    let input_format = match m.get_one::<String>("input_format") {
+        Some(f) => Some(InputFormat::from_name(f).ok_or_else(|| {
+            let names: Vec<&str> = InputFormat::ALL.iter().map(|f| f.name()).collect();
+            format!("unknown scene language `{f}` ({})", names.join(", "))
+        })?),
+        None => None,
+    };
     let report_file = m.get_one::<String>("V").cloned();
     if let Some(v) = &report_file
         && v.starts_with('-')
@@ -435,6 +451,7 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
     }
     Ok(Parse::Run(Box::new(Options {
         input: m.get_one::<String>("input").filter(|f| *f != "-").cloned(),
+        input_format,
         job: CommandLine {
             render: ov,
             output: m.get_one::<String>("O").cloned(),

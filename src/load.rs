@@ -25,10 +25,55 @@ impl Default for Preprocessor {
     }
 }
 
+/// The language a scene file is written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum InputFormat {
+    /// Rayshade 4.0's own.
+    Ray,
+    /// Eric Haines' Neutral File Format, converted as rayshade's
+    /// `nff2shade.awk` converted it (`convert::nff`).
+    Nff,
+}
+
+impl InputFormat {
+    /// Every format, in the order the command line lists them.
+    pub const ALL: &[InputFormat] = &[InputFormat::Ray, InputFormat::Nff];
+
+    /// The name `--input` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            InputFormat::Ray => "ray",
+            InputFormat::Nff => "nff",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<InputFormat> {
+        InputFormat::ALL.iter().copied().find(|f| f.name() == name)
+    }
+
+    /// The format a file's name says: `.nff` (in any case) is NFF, any
+    /// other name (standard input's `-` too) rayshade's language.
+    pub fn of_file(name: &str) -> InputFormat {
+        let ext = std::path::Path::new(name)
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("");
+        if ext.eq_ignore_ascii_case("nff") {
+            InputFormat::Nff
+        } else {
+            InputFormat::Ray
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
     pub preprocessor: Preprocessor,
     pub parse: ParseOptions,
+    /// The scene's language; `None` goes by the file name
+    /// (`InputFormat::of_file`).
+    pub format: Option<InputFormat>,
 }
 
 impl SourceMap for Preprocessed {
@@ -71,10 +116,31 @@ fn nothing_to_preprocess(text: &str) -> bool {
 
 /// Preprocesses and parses scene `text`; `name` is the file name used in
 /// messages and for resolving `#include` ("-" for standard input). Warnings
-/// of both stages are in the result.
+/// of both stages are in the result. A scene in another format (by
+/// `opts.format`, else by the name) is converted first, and its messages
+/// point into its own text.
 pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     // Editors on some systems start UTF-8 files with a byte-order mark.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    match opts.format.unwrap_or_else(|| InputFormat::of_file(name)) {
+        InputFormat::Ray => load_ray(name, text, opts),
+        InputFormat::Nff => load_nff(name, text, opts),
+    }
+}
+
+/// NFF converted to rayshade text, which is parsed as it is: NFF has no
+/// preprocessor, and the converter writes nothing for one to do.
+fn load_nff(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    let converted = crate::convert::nff::convert(name, text, &opts.parse.cancel)?;
+    let map = converted.source_map(name, text);
+    let mut parsed = parser::parse(&converted.text, &map, &opts.parse)?;
+    let mut warnings = converted.warnings;
+    warnings.append(&mut parsed.warnings);
+    parsed.warnings = warnings;
+    Ok(parsed)
+}
+
+fn load_ray(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     let plain = match &opts.preprocessor {
         // Text with nothing for the preprocessor to do (no directive, no
         // `//` comment, no line splice, no predefined macro, no -D) is passed
@@ -174,5 +240,58 @@ mod tests {
         assert_eq!(e.message, INTERRUPTED);
         // Unset, the same scene loads.
         assert!(load_scene("a.ray", &scene, &LoadOptions::default()).is_ok());
+    }
+
+    #[test]
+    fn input_formats_go_by_name_unless_given() {
+        for (name, format) in [
+            ("a.nff", InputFormat::Nff),
+            ("dir/B.NFF", InputFormat::Nff),
+            ("a.ray", InputFormat::Ray),
+            ("a.nff.ray", InputFormat::Ray),
+            ("nff", InputFormat::Ray),
+            ("-", InputFormat::Ray),
+        ] {
+            assert_eq!(InputFormat::of_file(name), format, "{name}");
+        }
+        for &f in InputFormat::ALL {
+            assert_eq!(InputFormat::from_name(f.name()), Some(f));
+        }
+        assert_eq!(InputFormat::from_name("obj"), None);
+
+        let nff = "l 1 2 3\ns 0 0 0 1\n";
+        let by_name = load_scene("a.nff", nff, &LoadOptions::default()).unwrap();
+        assert_eq!(by_name.scene.lights.len(), 1);
+        assert_eq!(by_name.scene.world_children().len(), 1);
+        let nff_opts = LoadOptions {
+            format: Some(InputFormat::Nff),
+            ..Default::default()
+        };
+        let stdin = load_scene("-", nff, &nff_opts).unwrap();
+        assert_eq!(stdin.scene.lights.len(), 1);
+        // Read as rayshade's language, NFF is a syntax error.
+        let ray = LoadOptions {
+            format: Some(InputFormat::Ray),
+            ..Default::default()
+        };
+        assert!(load_scene("a.nff", nff, &ray).is_err());
+    }
+
+    #[test]
+    fn nff_messages_point_into_the_nff_file() {
+        let e = load_scene(
+            "a.nff",
+            "\u{feff}s 0 0 0 1\nsphere 1\n",
+            &LoadOptions::default(),
+        )
+        .unwrap_err();
+        let loc = e.loc.unwrap();
+        assert_eq!((&*loc.file, loc.line, loc.col), ("a.nff", 2, 1));
+        assert_eq!(e.message, "unknown NFF entity `sphere`");
+        // A warning of the parser's, on an object it dropped.
+        let p = load_scene("a.nff", "s 0 0 0 1\n\ns 1 1 1 0\n", &LoadOptions::default()).unwrap();
+        assert_eq!(p.scene.world_children().len(), 1);
+        let loc = p.warnings[0].loc.as_ref().unwrap();
+        assert_eq!((loc.line, loc.text.as_deref()), (3, Some("s 1 1 1 0")));
     }
 }
