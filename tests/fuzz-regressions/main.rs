@@ -6,7 +6,8 @@
 //! - `cpp/`: the built-in preprocessor;
 //! - `parse/`: lexer and parser with the preprocessor off;
 //! - `render/`: the whole pipeline at 8x8, every output format in memory;
-//! - `raster/`: the image-texture decoders.
+//! - `raster/`: the image-texture decoders;
+//! - `nff/`: the NFF converter, then the parser on what it wrote.
 //!
 //! An input passes when it gives a value or an error within the time limit,
 //! without a panic. Each runs on a thread with the main thread's 8 MiB
@@ -95,6 +96,29 @@ fn raster(data: &[u8]) {
     }
 }
 
+fn nff(data: &[u8]) {
+    use rayshade::convert::nff;
+    let (text, _) = decode_lossy("fuzz.nff", data);
+    let converted = match nff::convert("fuzz.nff", &text, &Default::default()) {
+        Ok(c) => c,
+        Err(e) => return drop(rayshade::Diagnostic::from(e).to_string()),
+    };
+    converted.warnings.iter().for_each(|w| drop(w.to_string()));
+    let map = converted.source_map("fuzz.nff", &text);
+    match rayshade::lang::parser::parse(&converted.text, &map, &Default::default()) {
+        Ok(p) => p.warnings.iter().for_each(|w| drop(w.to_string())),
+        Err(d) => {
+            let m = &d.message;
+            assert!(
+                !(m.starts_with("expected")
+                    || m.contains("unexpected")
+                    || m.contains("cannot start")),
+                "the converter wrote text rayshade cannot read: {d}"
+            );
+        }
+    }
+}
+
 fn inputs(target: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fuzz-regressions")
@@ -166,4 +190,9 @@ fn render_inputs() {
 #[test]
 fn raster_inputs() {
     run_all("raster", raster);
+}
+
+#[test]
+fn nff_inputs() {
+    run_all("nff", nff);
 }
