@@ -144,13 +144,15 @@ fn run(opts: &Options) -> Result<(), Failure> {
     }
     let (name, bytes) = read_input(opts)?;
     let (text, decoding) = decode_lossy_owned(&name, bytes);
-    let converted = nff::convert(&name, &text, &Cancel::default())
-        .map_err(|e| Failure::new(EXIT_INPUT_ERROR, rayshade::Diagnostic::from(e)))?;
-    if !opts.quiet {
-        for w in decoding.iter().chain(&converted.warnings) {
+    let warn = |w: &rayshade::Diagnostic| {
+        if !opts.quiet {
             eprintln!("nff2shade: {w}");
         }
-    }
+    };
+    decoding.iter().for_each(warn);
+    let converted = nff::convert(&name, &text, &Cancel::default())
+        .map_err(|e| Failure::new(EXIT_INPUT_ERROR, rayshade::Diagnostic::from(e)))?;
+    converted.warnings.iter().for_each(warn);
     // Nothing is written before the whole file is converted.
     let bytes = converted.text.as_bytes();
     match &opts.output {
