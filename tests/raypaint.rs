@@ -169,3 +169,20 @@ fn ctrl_c_stops_as_rayshade_stops() {
     drop(rp);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_nff_scene_is_painted_as_rayshade_renders_it() {
+    let dir = scratch("nff");
+    let nff = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/nff/shapes.nff");
+    std::fs::copy(&nff, dir.join("s.nff")).unwrap();
+    // The scene asks for a verbose report (as nff2shade.awk's did): it
+    // goes nowhere here.
+    let quiet = ["-q", "-V", "/dev/null"];
+    let want = rayshade_png(&dir, &quiet, "s.nff");
+    let rp = Raypaint::start(&dir, &[&quiet[..], &["-O", "out.png", "s.nff"]].concat());
+    wait_done(&rp.statuses(), 1);
+    assert_eq!(rp.get("/picture.png"), (200, want.clone()));
+    assert_eq!(std::fs::read(dir.join("out.png")).unwrap(), want);
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -10,8 +10,8 @@
 //! hierarchy. Where the script wrote something rayshade cannot use, this
 //! converter writes what the NFF means instead (see `README.md`):
 //! lights keep their optional colour, negative radii (inside visible) are
-//! made positive (rayshade's surfaces have two sides), a patch of more than
-//! three vertices becomes a fan of smooth triangles, and settings the file
+//! made positive (rayshade's surfaces have two sides), a convex patch of
+//! more than three vertices becomes a fan of smooth triangles, and settings the file
 //! does not give are not written (rayshade's defaults apply).
 //!
 //! NFF is read as words: an entity's numbers may run over lines, except a
