@@ -32,7 +32,7 @@ use crate::render::settings::check_resolution;
 
 pub use error::{NffError, NffErrorKind};
 pub use text::NffSourceMap;
-use text::{Text, locate};
+use text::{Num, Text, locate};
 use words::{Word, Words};
 
 /// A converted scene: rayshade text, the warnings of the conversion, and
@@ -189,9 +189,9 @@ impl<'t> Converter<'t> {
             "hither" => drop(self.numbers(e("hither"), ["the distance"])?),
             "resolution" => self.resolution(e("resolution"))?,
             "b" => {
-                let c = self.numbers(e("b"), ["the red", "the green", "the blue"])?;
+                let c = self.given(e("b"), ["the red", "the green", "the blue"])?;
                 self.out.word("background");
-                self.out.nums(&c);
+                self.out.givens(&c);
                 self.out.end_line(w.at);
             }
             "l" => self.light(e("l"))?,
@@ -363,7 +363,7 @@ impl<'t> Converter<'t> {
 
     /// `c`, then base x y z radius, then apex x y z radius.
     fn cone(&mut self, e: Entity) -> Result<(), NffError> {
-        let [bx, by, bz, br] = self.numbers(
+        let [bx, by, bz, br] = self.given(
             e,
             [
                 "the base's x",
@@ -372,7 +372,7 @@ impl<'t> Converter<'t> {
                 "the base radius",
             ],
         )?;
-        let [ax, ay, az, ar] = self.numbers(
+        let [ax, ay, az, ar] = self.given(
             e,
             [
                 "the apex's x",
@@ -381,28 +381,22 @@ impl<'t> Converter<'t> {
                 "the apex radius",
             ],
         )?;
-        // Negative radii make the inside the visible side; rayshade's
-        // surfaces show both.
-        let (br, ar) = (br.abs(), ar.abs());
-        if br == ar {
+        let (br, ar) = (radius(br), radius(ar));
+        if br.value == ar.value {
             self.out.word("cylinder");
-            self.out.num(br);
+            self.out.given(br);
+            self.out.givens(&[bx, by, bz, ax, ay, az]);
         } else {
             self.out.word("cone");
-            self.out.num(br);
+            self.out.givens(&[br, bx, by, bz, ar, ax, ay, az]);
         }
-        self.out.nums(&[bx, by, bz]);
-        if br != ar {
-            self.out.num(ar);
-        }
-        self.out.nums(&[ax, ay, az]);
         self.out.end_line(e.at);
         Ok(())
     }
 
     /// `s X Y Z RADIUS`.
     fn sphere(&mut self, e: Entity) -> Result<(), NffError> {
-        let [x, y, z, r] = self.numbers(
+        let [x, y, z, r] = self.given(
             e,
             [
                 "the centre's x",
@@ -412,8 +406,7 @@ impl<'t> Converter<'t> {
             ],
         )?;
         self.out.word("sphere");
-        self.out.num(r.abs());
-        self.out.nums(&[x, y, z]);
+        self.out.givens(&[radius(r), x, y, z]);
         self.out.end_line(e.at);
         Ok(())
     }
@@ -449,7 +442,14 @@ impl<'t> Converter<'t> {
             (false, 3) => self.vertex_lines("triangle", e.at, &points, None),
             (false, _) => self.vertex_lines("poly", e.at, &points, None),
             (true, 3) => self.vertex_lines("triangle", e.at, &points, Some(&norms)),
-            (true, _) if convex(&points) => {
+            (true, _)
+                if convex(
+                    &points
+                        .iter()
+                        .map(|p| p.map(|n| n.value))
+                        .collect::<Vec<_>>(),
+                ) =>
+            {
                 for i in 1..points.len() - 1 {
                     let fan = [0, i, i + 1];
                     self.vertex_lines(
@@ -475,8 +475,11 @@ impl<'t> Converter<'t> {
         e: Entity,
         i: u64,
         parts: [&'static str; 3],
-    ) -> Result<[f64; 3], NffError> {
-        let mut v = [0.0; 3];
+    ) -> Result<[Num<'t>; 3], NffError> {
+        let mut v = [Num {
+            value: 0.0,
+            text: "",
+        }; 3];
         for (x, part) in v.iter_mut().zip(parts) {
             *x = self.number(e, What::Vertex(i, part))?;
         }
@@ -488,17 +491,17 @@ impl<'t> Converter<'t> {
         &mut self,
         keyword: &str,
         at: usize,
-        points: &[[f64; 3]],
-        normals: Option<&[[f64; 3]]>,
+        points: &[[Num; 3]],
+        normals: Option<&[[Num; 3]]>,
     ) {
         self.out.line(keyword, at);
         for (i, p) in points.iter().enumerate() {
             self.out.word("\t");
-            self.out.bare_num(p[0]);
-            self.out.nums(&p[1..]);
+            self.out.bare_given(p[0]);
+            self.out.givens(&p[1..]);
             if let Some(n) = normals {
                 self.out.word(" ");
-                self.out.nums(&n[i]);
+                self.out.givens(&n[i]);
             }
             self.out.end_line(at);
         }
@@ -543,7 +546,19 @@ impl<'t> Converter<'t> {
         e: Entity,
         what: [&'static str; N],
     ) -> Result<[f64; N], NffError> {
-        let mut v = [0.0; N];
+        Ok(self.given(e, what)?.map(|n| n.value))
+    }
+
+    /// Numbers with their text, for writing on as they are.
+    fn given<const N: usize>(
+        &mut self,
+        e: Entity,
+        what: [&'static str; N],
+    ) -> Result<[Num<'t>; N], NffError> {
+        let mut v = [Num {
+            value: 0.0,
+            text: "",
+        }; N];
         for (x, what) in v.iter_mut().zip(what) {
             *x = self.number(e, What::Is(what))?;
         }
@@ -567,9 +582,13 @@ impl<'t> Converter<'t> {
         })
     }
 
-    fn number(&mut self, e: Entity, what: What) -> Result<f64, NffError> {
+    fn number(&mut self, e: Entity, what: What) -> Result<Num<'t>, NffError> {
         let w = self.next_word(e, &|| format!("a number ({what})"))?;
-        self.parse_number(e, w, what)
+        let value = self.parse_number(e, w, what)?;
+        Ok(Num {
+            value,
+            text: w.text,
+        })
     }
 
     fn parse_number(&self, e: Entity, w: Word, what: What) -> Result<f64, NffError> {
@@ -629,6 +648,19 @@ impl<'t> Converter<'t> {
 
     fn location(&self, at: usize) -> Location {
         locate(&self.name, self.src, &line_starts(self.src), at)
+    }
+}
+
+/// A radius as rayshade takes it: a negative one (the inside visible in
+/// NFF) made positive, as rayshade's surfaces show both sides and it would
+/// drop the object.
+fn radius(r: Num) -> Num {
+    match r.text.strip_prefix('-') {
+        Some(text) => Num {
+            value: -r.value,
+            text,
+        },
+        None => r,
     }
 }
 

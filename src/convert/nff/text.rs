@@ -29,9 +29,26 @@ impl Text {
         push_number(&mut self.text, x);
     }
 
-    /// `x` without a space before it.
-    pub fn bare_num(&mut self, x: f64) {
-        push_number(&mut self.text, x);
+    /// A space, then a number of the file as it was written there when
+    /// rayshade reads that as the same value, else as `num` writes it.
+    pub fn given(&mut self, n: Num) {
+        self.text.push(' ');
+        self.bare_given(n);
+    }
+
+    /// `given` without the space.
+    pub fn bare_given(&mut self, n: Num) {
+        if reads_the_same(n.text) {
+            self.text.push_str(n.text);
+        } else {
+            push_number(&mut self.text, n.value);
+        }
+    }
+
+    pub fn givens(&mut self, ns: &[Num]) {
+        for &n in ns {
+            self.given(n);
+        }
     }
 
     pub fn nums(&mut self, xs: &[f64]) {
@@ -51,6 +68,45 @@ impl Text {
         self.word(s);
         self.end_line(origin);
     }
+}
+
+/// A number read from the NFF file, and its text there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Num<'t> {
+    pub value: f64,
+    pub text: &'t str,
+}
+
+/// Whether rayshade's lexer reads `text` as the value Rust's parser gives
+/// it: a plain decimal with an optional minus and exponent (`-12.5e-3`,
+/// `.5`, `5.`), which both read correctly rounded. Passing such numbers on
+/// as they are spares formatting them again, the bulk of the work on a
+/// large file; other forms (`+1`, `1E5` aside) are written afresh.
+pub fn reads_the_same(text: &str) -> bool {
+    let b = text.strip_prefix('-').unwrap_or(text).as_bytes();
+    let digits = |from: usize| b[from..].iter().take_while(|c| c.is_ascii_digit()).count();
+    let whole = digits(0);
+    let mut i = whole;
+    let mut fraction = 0;
+    if b.get(i) == Some(&b'.') {
+        fraction = digits(i + 1);
+        i += 1 + fraction;
+    }
+    if whole + fraction == 0 {
+        return false;
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        i += 1;
+        if matches!(b.get(i), Some(b'+' | b'-')) {
+            i += 1;
+        }
+        let exponent = digits(i);
+        if exponent == 0 {
+            return false;
+        }
+        i += exponent;
+    }
+    i == b.len()
 }
 
 /// `x` as the shortest decimal that reads back as the same double, which
@@ -134,6 +190,36 @@ mod tests {
         for x in [0.57735, 1.0 / 3.0, 6.02e23, -1.5e-300, f64::MAX] {
             assert_eq!(number(x).parse::<f64>().unwrap(), x);
         }
+    }
+
+    #[test]
+    fn plain_decimals_are_passed_on_as_written() {
+        for plain in [
+            "0", "-0", "12", "-3.25", ".5", "5.", "1e5", "2.5E-3", "-1e+300", "007",
+        ] {
+            assert!(reads_the_same(plain), "{plain}");
+        }
+        for other in [
+            "", "-", ".", "+1", "1e", "1e+", "e5", "1.2.3", "0x10", "1_0", "--1", "1e5.5",
+        ] {
+            assert!(!reads_the_same(other), "{other}");
+        }
+        let mut t = Text::default();
+        t.givens(&[
+            Num {
+                value: 0.5,
+                text: ".5",
+            },
+            Num {
+                value: 1.0,
+                text: "+1",
+            },
+            Num {
+                value: 1e-7,
+                text: "1e-7",
+            },
+        ]);
+        assert_eq!(t.text, " .5 1 1e-7");
     }
 
     #[test]
