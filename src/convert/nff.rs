@@ -438,34 +438,29 @@ impl<'t> Converter<'t> {
                 norms.push(self.vertex(e, i, NORMAL_XYZ)?);
             }
         }
-        match (normals, points.len()) {
-            (false, 3) => self.vertex_lines("triangle", e.at, &points, None),
-            (false, _) => self.vertex_lines("poly", e.at, &points, None),
-            (true, 3) => self.vertex_lines("triangle", e.at, &points, Some(&norms)),
-            (true, _)
-                if convex(
-                    &points
-                        .iter()
-                        .map(|p| p.map(|n| n.value))
-                        .collect::<Vec<_>>(),
-                ) =>
-            {
-                for i in 1..points.len() - 1 {
-                    let fan = [0, i, i + 1];
-                    self.vertex_lines(
-                        "triangle",
-                        e.at,
-                        &fan.map(|k| points[k]),
-                        Some(&fan.map(|k| norms[k])),
-                    );
-                }
+        if !normals || points.len() == 3 {
+            let keyword = if points.len() == 3 {
+                "triangle"
+            } else {
+                "poly"
+            };
+            self.vertex_lines(keyword, e.at, &points, normals.then_some(&norms[..]));
+            return Ok(());
+        }
+        let corners: Vec<Vec3> = points
+            .iter()
+            .map(|p| vec3(p[0].value, p[1].value, p[2].value))
+            .collect();
+        if convex(&corners) {
+            for i in 1..points.len() - 1 {
+                let fan = [0, i, i + 1];
+                let (p, n) = (fan.map(|k| points[k]), fan.map(|k| norms[k]));
+                self.vertex_lines("triangle", e.at, &p, Some(&n));
             }
-            (true, _) => {
-                let first = self.flat_patches.map_or(e.at, |(first, _)| first);
-                let count = self.flat_patches.map_or(0, |(_, n)| n);
-                self.flat_patches = Some((first, count + 1));
-                self.vertex_lines("poly", e.at, &points, None);
-            }
+        } else {
+            let (first, count) = self.flat_patches.unwrap_or((e.at, 0));
+            self.flat_patches = Some((first, count + 1));
+            self.vertex_lines("poly", e.at, &points, None);
         }
         Ok(())
     }
@@ -476,10 +471,7 @@ impl<'t> Converter<'t> {
         i: u64,
         parts: [&'static str; 3],
     ) -> Result<[Num<'t>; 3], NffError> {
-        let mut v = [Num {
-            value: 0.0,
-            text: "",
-        }; 3];
+        let mut v = [Num::default(); 3];
         for (x, part) in v.iter_mut().zip(parts) {
             *x = self.number(e, What::Vertex(i, part))?;
         }
@@ -555,10 +547,7 @@ impl<'t> Converter<'t> {
         e: Entity,
         what: [&'static str; N],
     ) -> Result<[Num<'t>; N], NffError> {
-        let mut v = [Num {
-            value: 0.0,
-            text: "",
-        }; N];
+        let mut v = [Num::default(); N];
         for (x, what) in v.iter_mut().zip(what) {
             *x = self.number(e, What::Is(what))?;
         }
@@ -674,10 +663,9 @@ fn shorten(word: &str) -> String {
     }
 }
 
-/// Whether the polygon through `points` turns the same way at every
-/// vertex (straight runs allowed), seen along its Newell normal.
-fn convex(points: &[[f64; 3]]) -> bool {
-    let p: Vec<Vec3> = points.iter().map(|&[x, y, z]| vec3(x, y, z)).collect();
+/// Whether the polygon through `p` turns the same way at every vertex
+/// (straight runs allowed), seen along its Newell normal.
+fn convex(p: &[Vec3]) -> bool {
     let n = p.len();
     let mut normal = vec3(0.0, 0.0, 0.0);
     for i in 0..n {
@@ -882,6 +870,15 @@ mod tests {
         assert_eq!((w.count, w.loc.as_ref().map(|l| l.line)), (2, Some(2)));
     }
 
+    fn is_convex(points: &[[f64; 3]]) -> bool {
+        convex(
+            &points
+                .iter()
+                .map(|&[x, y, z]| vec3(x, y, z))
+                .collect::<Vec<_>>(),
+        )
+    }
+
     #[test]
     fn convexity_follows_the_turns() {
         let square = [
@@ -890,31 +887,31 @@ mod tests {
             [1.0, 1.0, 0.0],
             [0.0, 1.0, 0.0],
         ];
-        assert!(convex(&square));
+        assert!(is_convex(&square));
         let mut clockwise = square;
         clockwise.reverse();
-        assert!(convex(&clockwise), "either winding");
+        assert!(is_convex(&clockwise), "either winding");
         let with_straight_run = [
             [0.0, 0.0, 0.0],
             [1.0, 0.0, 0.0],
             [2.0, 0.0, 0.0],
             [1.0, 1.0, 0.0],
         ];
-        assert!(convex(&with_straight_run));
+        assert!(is_convex(&with_straight_run));
         let dart = [
             [0.0, 0.0, 0.0],
             [2.0, 1.0, 0.0],
             [0.0, 2.0, 0.0],
             [1.0, 1.0, 0.0],
         ];
-        assert!(!convex(&dart));
+        assert!(!is_convex(&dart));
         let line = [
             [0.0, 0.0, 0.0],
             [1.0, 0.0, 0.0],
             [2.0, 0.0, 0.0],
             [3.0, 0.0, 0.0],
         ];
-        assert!(!convex(&line));
+        assert!(!is_convex(&line));
     }
 
     #[test]

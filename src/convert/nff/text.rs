@@ -71,7 +71,7 @@ impl Text {
 }
 
 /// A number read from the NFF file, and its text there.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Num<'t> {
     pub value: f64,
     pub text: &'t str,
