@@ -14,7 +14,7 @@ set -uo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 seconds="${FUZZ_SECONDS:-25}"
-targets="${FUZZ_TARGETS:-cpp parse render raster rs3}"
+targets="${FUZZ_TARGETS:-cpp parse render raster rs3 nff}"
 
 export PATH="$HOME/.cargo/bin:$PATH"
 if ! command -v cargo >/dev/null 2>&1; then

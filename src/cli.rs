@@ -16,12 +16,12 @@ use rayshade::lang::parser::ParseOptions;
 use rayshade::math::{Color, rgb};
 use rayshade::render::RenderStats;
 use rayshade::render::settings::{Overrides, RenderSettings, Stereo};
-use rayshade::{Preprocessor, Scene};
+use rayshade::{InputFormat, Preprocessor, Scene};
 
 pub struct Options {
     pub input: Option<String>,
-    /// The scene's language (`--input`).
-    pub input_format: rayshade::InputFormat,
+    /// `--input`: the scene's language, else by its file name.
+    pub input_format: Option<InputFormat>,
     pub job: CommandLine,
     pub parse: ParseOptions,
     pub preprocessor: Preprocessor,
@@ -76,12 +76,12 @@ impl Options {
             c.cancel = cancel.clone();
         }
         rayshade::LoadOptions {
-            input: self.input_format,
             preprocessor,
             parse: ParseOptions {
                 cancel,
                 ..self.parse.clone()
             },
+            format: self.input_format,
         }
     }
 }
@@ -248,11 +248,10 @@ fn command() -> Command {
             ),
         )
         .arg(
-            Arg::new("input-format")
+            Arg::new("input_format")
                 .long("input")
                 .value_name("FORMAT")
-                .value_parser(["ray", "rs3"])
-                .help("Scene language: ray (Rayshade 4.0, the default) or rs3 (Rayshade 3.0, converted first)"),
+                .help("Scene language: ray, nff, rs3 (Rayshade 3.0, converted first); default: nff for a .nff file, else ray"),
         )
         .arg(
             Arg::new("cpp")
@@ -437,6 +436,13 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
         ),
         None => None,
     };
+    let input_format = match m.get_one::<String>("input_format") {
+        Some(f) => Some(InputFormat::from_name(f).ok_or_else(|| {
+            let names: Vec<&str> = InputFormat::ALL.iter().map(|f| f.name()).collect();
+            format!("unknown scene language `{f}` ({})", names.join(", "))
+        })?),
+        None => None,
+    };
     let report_file = m.get_one::<String>("V").cloned();
     if let Some(v) = &report_file
         && v.starts_with('-')
@@ -445,10 +451,7 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
     }
     Ok(Parse::Run(Box::new(Options {
         input: m.get_one::<String>("input").filter(|f| *f != "-").cloned(),
-        input_format: match m.get_one::<String>("input-format").map(String::as_str) {
-            Some("rs3") => rayshade::InputFormat::Rs3,
-            _ => rayshade::InputFormat::Ray,
-        },
+        input_format,
         job: CommandLine {
             render: ov,
             output: m.get_one::<String>("O").cloned(),
