@@ -175,7 +175,15 @@ impl<'s> Emitter<'s> {
                         }
                     }
                 }
-                Trivia::Directive { text, .. } => {
+                Trivia::Directive { text, pos } => {
+                    let directive = text.trim_start_matches('#').trim_start();
+                    if directive.starts_with("include") {
+                        self.warn(
+                            "the included file is kept as it is and read as 4.0: if it is \
+                             written for 3.0, convert it too and include the converted file",
+                            *pos,
+                        );
+                    }
                     self.newline();
                     self.out.push_str(text);
                     self.out.push('\n');

@@ -50,6 +50,7 @@
 //! | names that are 4.0 keywords (`body`, `tile`, ...) or hold characters 4.0 names cannot (`/`) | renamed everywhere, with a warning |
 //! | 3.0's defaults where 4.0's differ | written at the top when the file does not set them: `eyep 0 20 0`, `maxdepth 3`, `cutoff 0.001`, `contrast 0.25 0.2 0.4` and `sample 2` (3.0's `adaptive 1`), or `sample 4` with `jittered`; `shadowtransp` when a surface is transparent (3.0's shadows ignored transparency); `light 0 directional 0 0 1` when there is no light (4.0 would add one) |
 //! | `/* comments */`, blank lines, `#` lines | kept where they were; a `#` line inside a statement is moved after that part of it, with a warning |
+//! | `#include "file"` | kept, with a warning: the file is not converted (convert it too if it is 3.0) |
 //! | a macro name where a number belongs | kept for the preprocessor (in formulas where a value is computed: `(X - 1)`); a macro of several tokens defined in the file is expanded there; a macro with arguments is an error (run `cpp -P` first) |
 //!
 //! What cannot follow: 3.0's noise was seeded differently, so marble, wood,

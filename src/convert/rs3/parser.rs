@@ -75,7 +75,7 @@ pub fn is_keyword(word: &str) -> bool {
 /// a hostile input from exhausting the stack).
 const MAX_DEFINE_DEPTH: usize = 200;
 /// Most tokens that macro expansion may add, against macro loops.
-const MAX_EXPANDED_TOKENS: usize = 2_000_000;
+const MAX_EXPANDED_TOKENS: usize = 1_000_000;
 
 /// A number: a literal (`value`) or a name left for the preprocessor.
 #[derive(Clone, Debug, PartialEq)]

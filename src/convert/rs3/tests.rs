@@ -388,8 +388,14 @@ fn comments_blank_lines_and_directives_are_kept_in_place() {
         "/* head */\n#include \"colors.h\"\n{SURF}\n\n#ifdef BIG\nsphere s 2 0 0 0 /* big */\n#else\nsphere s 1 0 0 0\n#endif\n"
         ),
     )
-    .unwrap()
-    .text;
+    .unwrap();
+    assert_eq!(t.warnings.len(), 1);
+    assert!(
+        t.warnings[0]
+            .to_string()
+            .contains("t.ray:2:1: warning: the included file")
+    );
+    let t = t.text;
     let at = |s: &str| t.find(s).unwrap_or_else(|| panic!("{s} missing:\n{t}"));
     assert!(at("/* head */") < at("#include \"colors.h\""));
     assert!(at("#ifdef BIG") < at("sphere s 2 0 0 0 /* big */"));
