@@ -238,7 +238,7 @@ fn the_input_option_names_the_language() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("unknown scene language `obj` (ray, nff)"),
+        stderr(&o).contains("unknown scene language `obj` (ray, nff, rs3)"),
         "{}",
         stderr(&o)
     );
