@@ -158,6 +158,23 @@ impl Driver {
         }
     }
 
+    /// Where in the viewport the middle of a canvas pixel is, for pointer
+    /// actions (floored: the page floors the pointer's place to a pixel).
+    fn pixel_at(&self) -> impl Fn(usize, usize) -> (i64, i64) + use<> {
+        let place = self.js(
+            "const c = document.getElementById('picture'), r = c.getBoundingClientRect();
+             return [r.left, r.top, r.width / c.width];",
+        );
+        let get = |i: usize| place[i].as_f64().unwrap();
+        let (left, top, scale) = (get(0), get(1), get(2));
+        move |x, y| {
+            (
+                (left + (x as f64 + 0.5) * scale).floor() as i64,
+                (top + (y as f64 + 0.5) * scale).floor() as i64,
+            )
+        }
+    }
+
     /// The canvas's RGB bytes, in hex, as the page drew them.
     fn canvas_hex(&self) -> String {
         let v = self.js("window.raypaint.drawn();
@@ -303,21 +320,7 @@ fn a_dragged_rectangle_is_refined_first_until_it_is_done() {
     // Shift and a drag from pixel (200, 110) to (299, 189): the goblet's
     // shadow and the table around it.
     let (x0, y0, x1, y1) = (200usize, 110usize, 300usize, 190usize);
-    let place = d.js(
-        "const r = document.getElementById('picture').getBoundingClientRect();
-                      return [r.left, r.top, r.width / 360];",
-    );
-    let (left, top, scale) = (
-        place[0].as_f64().unwrap(),
-        place[1].as_f64().unwrap(),
-        place[2].as_f64().unwrap(),
-    );
-    let at = |x: usize, y: usize| {
-        (
-            (left + (x as f64 + 0.5) * scale).floor() as i64,
-            (top + (y as f64 + 0.5) * scale).floor() as i64,
-        )
-    };
+    let at = d.pixel_at();
     let (a, b) = (at(x0, y0), at(x1 - 1, y1 - 1));
     let pause = json!({"type": "pause", "duration": 0});
     d.cmd(
@@ -400,20 +403,10 @@ fn a_touch_held_still_then_dragged_draws_the_rectangle() {
     d.wait("refinement", |s| {
         s["state"] == "rendering" && s["pass"].as_u64() >= Some(1)
     });
-    let place = d.js(
-        "const r = document.getElementById('picture').getBoundingClientRect();
-                      return [r.left, r.top, r.width / 240];",
-    );
-    let (left, top, scale) = (
-        place[0].as_f64().unwrap(),
-        place[1].as_f64().unwrap(),
-        place[2].as_f64().unwrap(),
-    );
+    let pixel = d.pixel_at();
     let at = |x: usize, y: usize| {
-        json!({"type": "pointerMove", "origin": "viewport",
-               "x": (left + (x as f64 + 0.5) * scale).floor() as i64,
-               "y": (top + (y as f64 + 0.5) * scale).floor() as i64,
-               "duration": 100})
+        let (x, y) = pixel(x, y);
+        json!({"type": "pointerMove", "origin": "viewport", "x": x, "y": y, "duration": 100})
     };
     // Half a second still, then the drag, from pixel (20, 30) to (60, 50).
     d.cmd(

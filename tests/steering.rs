@@ -48,14 +48,9 @@ impl Observer for Mover<'_> {
 
 #[test]
 fn a_steered_frame_has_the_unsteered_pixels() {
-    let text = include_str!("scenes/goblet.ray");
-    let parsed = rayshade::load_scene("goblet.ray", text, &Default::default()).unwrap();
-    let settings = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default()).unwrap();
+    let (parsed, settings) = goblet();
     let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let pool = two_threads();
     let (whole, stats) = pool.install(|| renderer.render_frame(0, &|_| {}));
     assert!(stats.supersampled > 0, "the scene should be refined");
 
@@ -151,8 +146,15 @@ fn region_pixels(picture: &[Pixel], width: usize, r: Rect) -> Vec<Pixel> {
         .collect()
 }
 
-/// The goblet, and its frame rendered whole with the refinement passes
-/// it took.
+/// Two threads, so that work is shared as on the machines that run this.
+fn two_threads() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+}
+
+/// The goblet scene (refined over several passes) and its settings.
 fn goblet() -> (rayshade::lang::parser::Parsed, RenderSettings) {
     let text = include_str!("scenes/goblet.ray");
     let parsed = rayshade::load_scene("goblet.ray", text, &Default::default()).unwrap();
@@ -164,10 +166,7 @@ fn goblet() -> (rayshade::lang::parser::Parsed, RenderSettings) {
 fn refinement_stays_around_the_rectangle_until_it_is_settled() {
     let (parsed, settings) = goblet();
     let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let pool = two_threads();
     let passes = Mutex::new(std::collections::BTreeSet::new());
     let (whole, _) = pool.install(|| {
         renderer.render_frame(0, &|p: Progress| {
@@ -228,10 +227,7 @@ fn refinement_stays_around_the_rectangle_until_it_is_settled() {
 fn a_steered_render_cancelled_mid_refinement_continues_to_the_same_pixels() {
     let (parsed, settings) = goblet();
     let renderer = Renderer::new(&parsed.scene, &settings).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let pool = two_threads();
     let (whole, _) = pool.install(|| renderer.render_frame(0, &|_| {}));
     let region = Rect {
         x0: 100,
