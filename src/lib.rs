@@ -5,6 +5,7 @@
 //! (`render`) -> image file (`image`).
 
 pub mod cancel;
+pub mod convert;
 #[cfg(test)]
 mod corpus;
 pub mod fileio;

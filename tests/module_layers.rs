@@ -18,6 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["shade"],
     &["render"],
     &["lang"],
+    &["convert"],
     &["load", "job"],
 ];
 

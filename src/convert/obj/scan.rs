@@ -1,0 +1,471 @@
+//! Wavefront text (OBJ and MTL files) as statements: a keyword and its
+//! whitespace-separated arguments on one line, which a backslash at its end
+//! continues on the next. `#` at the start of a token begins a comment that
+//! runs to the end of the line (so `usemtl red#2` keeps its name whole).
+//!
+//! The scanner works on bytes, not characters: meshes of millions of faces
+//! are read in a single pass without decoding or copying, and only a
+//! message's location decodes its line.
+
+use std::sync::Arc;
+
+use crate::lang::diag::{Diagnostic, Location};
+
+/// A token: where its bytes are and on which physical line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Token {
+    pub start: usize,
+    pub end: usize,
+    /// 1-based physical line, and the byte offset where that line starts.
+    pub line: u32,
+    pub line_start: usize,
+}
+
+pub struct Scanner<'a> {
+    file: Arc<str>,
+    src: &'a [u8],
+    i: usize,
+    line: u32,
+    line_start: usize,
+    /// Whether a statement was begun (there is one to skip the rest of).
+    begun: bool,
+    /// The last token read, after which something may be missing.
+    last: Token,
+}
+
+fn is_blank(c: u8) -> bool {
+    matches!(c, b' ' | b'\t' | b'\r' | b'\x0b' | b'\x0c')
+}
+
+impl<'a> Scanner<'a> {
+    /// `file` is the name messages give for `src`.
+    pub fn new(file: Arc<str>, src: &'a [u8]) -> Scanner<'a> {
+        Scanner {
+            file,
+            src,
+            i: 0,
+            line: 1,
+            line_start: 0,
+            begun: false,
+            last: Token {
+                start: 0,
+                end: 0,
+                line: 1,
+                line_start: 0,
+            },
+        }
+    }
+
+    /// The length of a line continuation (backslash, optional CR, LF) at
+    /// byte `j`, or 0.
+    fn continuation(&self, j: usize) -> usize {
+        match self.src.get(j..j + 3) {
+            Some([b'\\', b'\n', ..]) => 2,
+            Some([b'\\', b'\r', b'\n']) => 3,
+            _ if self.src.get(j..) == Some(b"\\\n") => 2,
+            _ => 0,
+        }
+    }
+
+    /// Skips blanks and line continuations within the statement.
+    fn skip_blanks(&mut self) {
+        loop {
+            while self.i < self.src.len() && is_blank(self.src[self.i]) {
+                self.i += 1;
+            }
+            let n = self.continuation(self.i);
+            if n == 0 {
+                return;
+            }
+            self.i += n;
+            self.line = self.line.saturating_add(1);
+            self.line_start = self.i;
+        }
+    }
+
+    /// The next token of the current statement, or `None` at its end (the
+    /// end of the line, a comment or the end of the input).
+    pub fn token(&mut self) -> Option<Token> {
+        self.skip_blanks();
+        let start = self.i;
+        match self.src.get(start) {
+            None | Some(b'\n') => return None,
+            Some(b'#') => {
+                // A comment: to the end of the line, which ends the statement.
+                self.i += self.src[start..]
+                    .iter()
+                    .position(|&c| c == b'\n')
+                    .unwrap_or(self.src.len() - start);
+                return None;
+            }
+            Some(_) => {}
+        }
+        while self.i < self.src.len() {
+            let c = self.src[self.i];
+            if c == b'\n' || is_blank(c) || (c == b'\\' && self.continuation(self.i) > 0) {
+                break;
+            }
+            self.i += 1;
+        }
+        self.last = Token {
+            start,
+            end: self.i,
+            line: self.line,
+            line_start: self.line_start,
+        };
+        Some(self.last)
+    }
+
+    /// The rest of the statement as one name, its tokens joined by single
+    /// spaces (names with spaces in them: `usemtl Material 1`), with the
+    /// first token for messages; `None` when nothing is left.
+    pub fn rest(&mut self) -> Option<(Token, String)> {
+        let first = self.token()?;
+        let mut name = self.text(first);
+        while let Some(t) = self.token() {
+            name.push(' ');
+            name.push_str(&String::from_utf8_lossy(self.bytes(t)));
+        }
+        Some((first, name))
+    }
+
+    /// Skips what is left of the statement.
+    pub fn skip_statement(&mut self) {
+        while self.token().is_some() {}
+    }
+
+    /// The keyword of the next statement, after skipping what is left of
+    /// the current one, empty lines and comments; `None` at the end.
+    pub fn next_statement(&mut self) -> Option<Token> {
+        if self.begun {
+            self.skip_statement();
+        }
+        self.begun = true;
+        loop {
+            self.skip_blanks();
+            match self.src.get(self.i) {
+                None => return None,
+                Some(b'\n') => {
+                    self.i += 1;
+                    self.line = self.line.saturating_add(1);
+                    self.line_start = self.i;
+                }
+                Some(_) => {
+                    if let Some(t) = self.token() {
+                        return Some(t);
+                    }
+                }
+            }
+        }
+    }
+
+    pub fn bytes(&self, t: Token) -> &'a [u8] {
+        &self.src[t.start..t.end]
+    }
+
+    /// The token's text, with invalid UTF-8 replaced.
+    pub fn text(&self, t: Token) -> String {
+        String::from_utf8_lossy(self.bytes(t)).into_owned()
+    }
+
+    /// Where the token is, with its line for the caret display.
+    pub fn location(&self, t: Token) -> Location {
+        let line_end = self.src[t.line_start..]
+            .iter()
+            .position(|&c| c == b'\n')
+            .map_or(self.src.len(), |n| t.line_start + n);
+        let chars = |a: usize, b: usize| String::from_utf8_lossy(&self.src[a..b]).chars().count();
+        let text = String::from_utf8_lossy(&self.src[t.line_start..line_end]);
+        Location {
+            file: self.file.clone(),
+            line: t.line,
+            col: chars(t.line_start, t.start.min(line_end)) as u32 + 1,
+            len: chars(t.start.min(line_end), t.end.min(line_end)).max(1) as u32,
+            text: Some(text.trim_end_matches('\r').into()),
+        }
+    }
+
+    /// A location just past the last token read, for "expected ..." at the
+    /// end of a statement.
+    pub fn end_location(&self, last: Token) -> Location {
+        let mut loc = self.location(last);
+        loc.col += loc.len;
+        loc.len = 1;
+        loc
+    }
+
+    pub fn error(&self, t: Token, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::error(message, Some(self.location(t)))
+    }
+
+    /// An error after token `last`, where something is missing.
+    pub fn error_after(&self, last: Token, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::error(message, Some(self.end_location(last)))
+    }
+
+    /// The next token as a finite number; `what` names it in messages
+    /// ("the x coordinate").
+    pub fn number(&mut self, what: &str) -> Result<f64, Diagnostic> {
+        match self.token() {
+            None => Err(self.error_after(
+                self.last,
+                format!("expected a number ({what}), found the end of the line"),
+            )),
+            Some(t) => self.number_of(t, what),
+        }
+    }
+
+    /// Token `t` as a finite number.
+    pub fn number_of(&self, t: Token, what: &str) -> Result<f64, Diagnostic> {
+        match parse_number(self.bytes(t)) {
+            Some(v) if v.is_finite() => Ok(v),
+            Some(_) => Err(self.error(
+                t,
+                format!(
+                    "`{}` ({what}) is out of range: numbers must be finite",
+                    self.text(t)
+                ),
+            )),
+            None => Err(self.error(
+                t,
+                format!("expected a number ({what}), found `{}`", self.text(t)),
+            )),
+        }
+    }
+
+    /// Fails when the statement goes on after what it takes.
+    pub fn finish(&mut self, keyword: &str) -> Result<(), Diagnostic> {
+        match self.token() {
+            None => Ok(()),
+            Some(t) => Err(self.error(
+                t,
+                format!("unexpected `{}` at the end of `{keyword}`", self.text(t)),
+            )),
+        }
+    }
+}
+
+/// Exact powers of ten: every one up to 1e22 is a double.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// A decimal number: an optional sign, digits with an optional point, an
+/// optional exponent. `None` for anything else (`inf`, `nan`, `1e`, `--1`).
+///
+/// Plain decimals with at most 15 significant digits and 22 after the point
+/// (what exporters write: `-0.173612`) take a short path: the digits as an
+/// integer and the power of ten are both exact doubles, so one division
+/// rounds correctly, giving the standard parser's value several times
+/// faster. Everything else goes to the standard parser, which is exact.
+pub fn parse_number(s: &[u8]) -> Option<f64> {
+    let (negative, body) = match s.first() {
+        Some(b'-') => (true, &s[1..]),
+        Some(b'+') => (false, &s[1..]),
+        _ => (false, s),
+    };
+    let mut mantissa: u64 = 0;
+    let mut digits = 0usize;
+    let mut significant = 0usize;
+    let mut point = None;
+    let mut short = true;
+    let mut exponent_at = None;
+    for (i, &c) in body.iter().enumerate() {
+        match c {
+            b'0'..=b'9' => {
+                digits += 1;
+                if short {
+                    mantissa = mantissa * 10 + u64::from(c - b'0');
+                    if mantissa != 0 {
+                        significant += 1;
+                        short = significant <= 15;
+                    }
+                }
+            }
+            b'.' if point.is_none() => point = Some(i),
+            b'e' | b'E' => {
+                exponent_at = Some(i);
+                break;
+            }
+            _ => return None,
+        }
+    }
+    if digits == 0 {
+        return None;
+    }
+    let fraction = point.map_or(0, |dot| exponent_at.unwrap_or(body.len()) - dot - 1);
+    if let Some(e) = exponent_at {
+        let exp = &body[e + 1..];
+        let exp_digits = match exp.first() {
+            Some(b'+' | b'-') => &exp[1..],
+            _ => exp,
+        };
+        if exp_digits.is_empty() || !exp_digits.iter().all(u8::is_ascii_digit) {
+            return None;
+        }
+        short = false;
+    }
+    if short && fraction < POW10.len() {
+        let v = mantissa as f64 / POW10[fraction];
+        return Some(if negative { -v } else { v });
+    }
+    // Only ASCII digits, signs, points and exponents got here.
+    std::str::from_utf8(s).ok()?.parse().ok()
+}
+
+/// A vertex index of a face (`7`, `-2`): nonzero in the file's range, else
+/// `None`. Leading `+` is accepted, as C's `atoi` does.
+pub fn parse_index(s: &[u8]) -> Option<i64> {
+    let (negative, digits) = match s.first() {
+        Some(b'-') => (true, &s[1..]),
+        Some(b'+') => (false, &s[1..]),
+        _ => (false, s),
+    };
+    if digits.is_empty() || digits.len() > 18 {
+        return None;
+    }
+    let mut n: i64 = 0;
+    for &c in digits {
+        if !c.is_ascii_digit() {
+            return None;
+        }
+        n = n * 10 + i64::from(c - b'0');
+    }
+    Some(if negative { -n } else { n })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tokens(src: &str) -> Vec<Vec<(String, u32)>> {
+        let mut s = Scanner::new("t.obj".into(), src.as_bytes());
+        let mut out = Vec::new();
+        while let Some(k) = s.next_statement() {
+            let mut st = vec![(s.text(k), k.line)];
+            while let Some(t) = s.token() {
+                st.push((s.text(t), t.line));
+            }
+            out.push(st);
+        }
+        out
+    }
+
+    #[test]
+    fn statements_comments_and_continuations() {
+        assert_eq!(tokens("v 1\nf")[0][0].0, "v", "the first statement");
+        let st = tokens("# head\n\nv 1 2 3 # tail\r\nf 1 \\\n 2\t3\n  usemtl a#b\n\\\n\ng");
+        let words: Vec<Vec<&str>> = st
+            .iter()
+            .map(|s| s.iter().map(|(w, _)| w.as_str()).collect())
+            .collect();
+        assert_eq!(
+            words,
+            [
+                vec!["v", "1", "2", "3"],
+                vec!["f", "1", "2", "3"],
+                vec!["usemtl", "a#b"],
+                vec!["g"]
+            ]
+        );
+        // Tokens after a continuation are on the next physical line.
+        assert_eq!(st[1][2].1, 5);
+        assert_eq!(st[3][0].1, 9);
+    }
+
+    #[test]
+    fn rest_of_a_statement_is_one_name() {
+        let src = b"usemtl  Material 1  \nnext";
+        let mut s = Scanner::new("t.obj".into(), src);
+        let k = s.next_statement().unwrap();
+        assert_eq!(s.bytes(k), b"usemtl");
+        let (first, name) = s.rest().unwrap();
+        assert_eq!(
+            (s.bytes(first), name.as_str()),
+            (&b"Material"[..], "Material 1")
+        );
+        let next = s.next_statement().unwrap();
+        assert_eq!(s.text(next), "next");
+    }
+
+    #[test]
+    fn locations_count_characters() {
+        let src = "g é\nv 1 ×2 3\n".as_bytes();
+        let mut s = Scanner::new("t.obj".into(), src);
+        s.next_statement();
+        s.skip_statement();
+        let k = s.next_statement().unwrap();
+        let _one = s.token().unwrap();
+        let bad = s.token().unwrap();
+        let loc = s.location(bad);
+        assert_eq!((loc.line, loc.col, loc.len), (2, 5, 2));
+        assert_eq!(loc.text.as_deref(), Some("v 1 ×2 3"));
+        let e = s
+            .number_of(bad, "the y coordinate")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("t.obj:2:5: error: expected a number (the y coordinate), found `×2`")
+        );
+        assert!(e.ends_with("|     ^^"), "{e}");
+        assert_eq!(s.location(k).col, 1);
+    }
+
+    #[test]
+    fn numbers_parse_exactly() {
+        for s in [
+            "0",
+            "-0",
+            "1",
+            "+2.5",
+            "-0.173612",
+            ".5",
+            "5.",
+            "1e3",
+            "1E-7",
+            "-2.5e+300",
+            "0.1234567890123456789",
+            "123456789012345678",
+            "3.14159265358979323846",
+            "0.000000000000000000000001",
+            "1.7976931348623157e308",
+            "4.9e-324",
+        ] {
+            let want: f64 = s.parse().unwrap();
+            let got = parse_number(s.as_bytes()).unwrap();
+            assert_eq!(got.to_bits(), want.to_bits(), "{s}");
+        }
+        // Pseudo-random plain decimals take the short path.
+        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+        for _ in 0..20_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let digits = (x % 1_000_000_000_000_000) as f64;
+            let s = format!("{:.*}", (x >> 60) as usize, digits / 1e9);
+            let want: f64 = s.parse().unwrap();
+            assert_eq!(
+                parse_number(s.as_bytes()).unwrap().to_bits(),
+                want.to_bits(),
+                "{s}"
+            );
+        }
+        for bad in [
+            "", "-", "+", ".", "1e", "1e+", "--1", "1.2.3", "inf", "nan", "0x10", "1,5",
+        ] {
+            assert_eq!(parse_number(bad.as_bytes()), None, "{bad}");
+        }
+        assert_eq!(parse_number(b"1e400"), Some(f64::INFINITY));
+    }
+
+    #[test]
+    fn indices() {
+        assert_eq!(parse_index(b"7"), Some(7));
+        assert_eq!(parse_index(b"-2"), Some(-2));
+        assert_eq!(parse_index(b"+3"), Some(3));
+        for bad in ["", "-", "1.0", "a", "9999999999999999999"] {
+            assert_eq!(parse_index(bad.as_bytes()), None, "{bad}");
+        }
+    }
+}
