@@ -7,6 +7,8 @@
 //! Usage: bench [--scene NAME[,NAME...]] [--threads LIST] [--size N]
 //!              [--repeat N] [--out DIR] [--no-micro | --micro-only]
 //!              [--micro-scale X]
+//!        bench --obj [--repeat N]   (the OBJ converter on a generated
+//!                                    million-triangle mesh)
 //!
 //! Build in release mode (`cargo run --release --bin bench`): debug
 //! timings mean nothing. Nothing here asserts on times.
@@ -15,6 +17,8 @@
 mod child;
 #[path = "bench/micro.rs"]
 mod micro;
+#[path = "bench/obj.rs"]
+mod obj;
 #[path = "bench/paint.rs"]
 mod paint;
 #[path = "bench/scenes.rs"]
@@ -85,6 +89,13 @@ fn cli() -> clap::Command {
                 .conflicts_with("micro-only")
                 .help("Compare raypaint with rayshade on the scenes: time to the first and the final picture, and the overhead"),
         )
+        .arg(
+            Arg::new("obj")
+                .long("obj")
+                .action(ArgAction::SetTrue)
+                .conflicts_with_all(["scene", "raypaint", "micro-only", "threads", "size"])
+                .help("Time the OBJ converter (obj2shade) on a generated mesh of a million triangles, and nothing else"),
+        )
         .arg(Arg::new("no-micro").long("no-micro").action(ArgAction::SetTrue).help("Skip the micro-benchmarks"))
         .arg(
             Arg::new("micro-only")
@@ -133,6 +144,19 @@ fn main() -> ExitCode {
         };
     }
 
+    if m.get_flag("obj") {
+        if cfg!(debug_assertions) {
+            eprintln!("bench: warning: a debug build; build with --release for meaningful numbers");
+        }
+        let repeat = *m.get_one::<u32>("repeat").expect("has a default");
+        return match obj::run(repeat) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("bench: --obj: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     let micro_scale = *m.get_one::<f64>("micro-scale").expect("has a default");
     if !(micro_scale > 0.0 && micro_scale.is_finite()) {
         eprintln!("bench: --micro-scale must be a positive number");

@@ -21,12 +21,16 @@
 //!   normal;
 //! - `triangle P P P` otherwise.
 //!
-//! A triangle that rayshade would drop as degenerate (the cross product of
-//! its edges shorter than 1e-5: collinear or nearly coincident corners) is
-//! left out here instead, and counted in a warning that names the first
-//! face: the output then parses without warnings. A vertex normal shorter
-//! than 1e-5, which rayshade would refuse, makes its face flat (counted
-//! too). Nothing else is dropped: every face arrives as triangles.
+//! Rayshade drops a triangle as degenerate when the cross product of its
+//! edges is shorter than 1e-5. A triangle whose corners are collinear (up
+//! to rounding) or coincide is left out here instead, and counted in a
+//! warning that names the first face, so that the output parses without
+//! warnings. One that is merely small is kept: a mesh of such triangles
+//! (a million of them over a metre measure about 1e-6) is written 2^k
+//! times larger, exactly, with `scale 2^-k` on its objects, so that it
+//! renders at its own size (see `rescale`). A vertex normal shorter than
+//! 1e-5, which rayshade would refuse, makes its face flat (counted too).
+//! Nothing else is dropped: every face arrives as triangles.
 //!
 //! # Groups
 //!
@@ -94,7 +98,7 @@ use crate::cancel::Cancel;
 use crate::fileio::{ReadError, read_bounded};
 use crate::geom::Triangle;
 use crate::lang::diag::{Diagnostic, Location};
-use crate::math::{Vec2, Vec3, vec3};
+use crate::math::{EPSILON, Vec2, Vec3, vec3};
 use scan::{Scanner, Token, parse_index};
 use warn::Warnings;
 
@@ -185,7 +189,7 @@ struct Run {
 }
 
 /// What went in and what comes out.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Stats {
     /// Faces read (`f` statements).
     pub faces: u64,
@@ -200,6 +204,9 @@ pub struct Stats {
     pub groups: usize,
     /// Materials defined by the libraries (each a surface).
     pub materials: usize,
+    /// How many times larger the mesh is written (a power of two; 1 unless
+    /// its triangles are too small for rayshade: see `convert::obj`).
+    pub scale: f64,
 }
 
 /// A material named by `usemtl`.
@@ -221,6 +228,8 @@ pub struct Mesh {
     library: mtl::Library,
     /// Per library material, its surface's components.
     surfaces: Vec<Vec<mtl::Component>>,
+    /// Positions are written 2^scale_exp times larger (see `rescale`).
+    scale_exp: i32,
     stats: Stats,
     warnings: Vec<Diagnostic>,
 }
@@ -266,7 +275,7 @@ pub fn read(
     mtl: &mut dyn MtlFiles,
     cancel: &Cancel,
 ) -> Result<Mesh, ObjError> {
-    if let Some(at) = src.iter().position(|&c| c == 0) {
+    if let Some(at) = memchr::memchr(0, src) {
         return Err(binary_error(file, src, at).into());
     }
     let mut r = Reader {
@@ -283,6 +292,7 @@ pub fn read(
             used: Vec::new(),
             library: mtl::Library::default(),
             surfaces: Vec::new(),
+            scale_exp: 0,
             stats: Stats::default(),
             warnings: Vec::new(),
         },
@@ -294,11 +304,12 @@ pub fn read(
         group: 0,
         material: NONE,
         corners: Vec::new(),
+        smallest: f64::INFINITY,
     };
     let mut n = 0u32;
     while let Some(k) = r.s.next_statement() {
         n = n.wrapping_add(1);
-        if n % CANCEL_EVERY == 0 && cancel.is_set() {
+        if n.is_multiple_of(CANCEL_EVERY) && cancel.is_set() {
             return Err(ObjError::Interrupted);
         }
         r.statement(k)?;
@@ -339,6 +350,9 @@ struct Reader<'a, 'm> {
     material: u32,
     /// The corners of the face being read, with their tokens.
     corners: Vec<(Corner, Token)>,
+    /// The smallest size (`rayshade_shape`) of a triangle too small for
+    /// rayshade at the mesh's own scale, or infinity.
+    smallest: f64,
 }
 
 /// What an index of a face refers to, for messages.
@@ -364,7 +378,7 @@ impl Reader<'_, '_> {
         match self.s.bytes(k) {
             b"v" => self.vertex(k),
             b"vn" => {
-                let n = self.vector(k, ["the normal's x", "the normal's y", "the normal's z"])?;
+                let n = self.vector(["the normal's x", "the normal's y", "the normal's z"])?;
                 self.s.finish("vn")?;
                 // Rayshade's own test: `normalize` gives 0 for what it refuses.
                 let mut unit = n;
@@ -432,7 +446,7 @@ impl Reader<'_, '_> {
         }
     }
 
-    fn vector(&mut self, k: Token, what: [&str; 3]) -> Result<Vec3, Diagnostic> {
+    fn vector(&mut self, what: [&str; 3]) -> Result<Vec3, Diagnostic> {
         let x = self.s.number(what[0])?;
         let y = self.s.number(what[1])?;
         let z = self.s.number(what[2])?;
@@ -442,10 +456,7 @@ impl Reader<'_, '_> {
     /// `v x y z`, with an optional weight `w` or colour `r g b` (MeshLab,
     /// ZBrush), which rayshade has no use for.
     fn vertex(&mut self, k: Token) -> Result<(), Diagnostic> {
-        let p = self.vector(
-            k,
-            ["the x coordinate", "the y coordinate", "the z coordinate"],
-        )?;
+        let p = self.vector(["the x coordinate", "the y coordinate", "the z coordinate"])?;
         let mut extra = [0.0; 4];
         let mut n = 0;
         let mut last = k;
@@ -533,6 +544,14 @@ impl Reader<'_, '_> {
         count: usize,
         refers: Refers,
     ) -> Result<u32, Diagnostic> {
+        let index = parse_index(text);
+        match index {
+            Some(i) if i > 0 && i as u64 <= count as u64 => return Ok((i - 1) as u32),
+            Some(i) if i < 0 && i.unsigned_abs() <= count as u64 => {
+                return Ok((count as i64 + i) as u32);
+            }
+            _ => {}
+        }
         let part = Token {
             start: t.start + offset,
             end: t.start + offset + text.len(),
@@ -544,13 +563,11 @@ impl Reader<'_, '_> {
             1 => format!("only 1 {one} is defined before this face"),
             n => format!("only {n} {many} are defined before this face"),
         };
-        match parse_index(text) {
+        match index {
             Some(0) => Err(self.s.error(
                 part,
                 format!("{one} index 0: indices start at 1 (or count back from -1)"),
             )),
-            Some(i) if i > 0 && i as u64 <= count as u64 => Ok((i - 1) as u32),
-            Some(i) if i < 0 && i.unsigned_abs() <= count as u64 => Ok((count as i64 + i) as u32),
             Some(i) if i > 0 => Err(self
                 .s
                 .error(part, format!("there is no {one} {i}: {defined}"))),
@@ -685,10 +702,13 @@ impl Reader<'_, '_> {
         for i in 1..corners.len() - 1 {
             let tri = [corners[0].0, corners[i].0, corners[i + 1].0];
             let [a, b, c] = tri.map(|c| p(&c));
-            // Rayshade's own test, on the very numbers it will read back.
-            if Triangle::flat(a, b, c, false).is_err() {
-                degenerate += 1;
-                continue;
+            match rayshade_shape(a, b, c) {
+                Shape::Fine => {}
+                Shape::Small(size) => self.smallest = self.smallest.min(size),
+                Shape::Degenerate => {
+                    degenerate += 1;
+                    continue;
+                }
             }
             if uv && !normals && !geometric_normal(a, b, c).is_finite() {
                 return Err(self.s.error(
@@ -704,8 +724,8 @@ impl Reader<'_, '_> {
                 self.warnings.add("degenerate", || {
                     (
                         Some(self.s.location(k)),
-                        "degenerate triangle left out (its corners are collinear or closer than 1e-5; rayshade would ignore it)".into(),
-                        "{n} degenerate triangles left out (their corners are collinear or closer than 1e-5; rayshade would ignore them)".into(),
+                        "degenerate triangle left out (its corners are collinear or coincide)".into(),
+                        "{n} degenerate triangles left out (their corners are collinear or coincide)".into(),
                     )
                 });
             }
@@ -767,7 +787,7 @@ impl Reader<'_, '_> {
         self.libraries_read.push(name.clone());
         match found {
             Ok((file, bytes)) => {
-                if let Some(at) = bytes.iter().position(|&c| c == 0) {
+                if let Some(at) = memchr::memchr(0, &bytes) {
                     return Err(binary_error(&file, &bytes, at));
                 }
                 mtl::parse(
@@ -819,6 +839,10 @@ impl Reader<'_, '_> {
             has_triangles[r.group as usize] = true;
         }
         m.stats.groups = has_triangles.iter().filter(|&&t| t).count();
+        if self.smallest < EPSILON {
+            rescale(m, self.smallest, &mut self.warnings);
+        }
+        m.stats.scale = 2f64.powi(m.scale_exp);
         if m.tris.is_empty() {
             let message = if m.stats.faces == 0 {
                 format!("{} has no faces: there is nothing to convert", m.source)
@@ -833,6 +857,106 @@ impl Reader<'_, '_> {
         self.mesh.warnings = self.warnings.finish();
         Ok(self.mesh)
     }
+}
+
+/// How rayshade takes a triangle.
+enum Shape {
+    Fine,
+    /// Rayshade would drop it as degenerate (the cross product of its
+    /// edges, whose length is given, is shorter than 1e-5), but at a larger
+    /// scale it is a triangle.
+    Small(f64),
+    /// Its corners are collinear, up to rounding, or coincide: no scale
+    /// makes it a triangle.
+    Degenerate,
+}
+
+/// Below this sine of the angle between its edges (up to rounding of
+/// collinear corners' coordinates), a triangle is a line.
+const COLLINEAR: f64 = 1e-10;
+
+fn rayshade_shape(a: Vec3, b: Vec3, c: Vec3) -> Shape {
+    // Rayshade's own test, on the very numbers it will read back.
+    if Triangle::flat(a, b, c, false).is_ok() {
+        return Shape::Fine;
+    }
+    let (e0, e1) = (b - a, c - b);
+    let size = e0.cross(e1).length();
+    if size > COLLINEAR * e0.length() * e1.length() {
+        Shape::Small(size)
+    } else {
+        Shape::Degenerate
+    }
+}
+
+/// Largest coordinate a rescaled mesh may have.
+const MAX_RESCALED: f64 = 1e50;
+
+/// A mesh of triangles too small for rayshade (a million over a metre are
+/// about 1e-6 in rayshade's measure, which it drops below 1e-5) is
+/// written 2^k times larger, k the least that makes the smallest one
+/// (`smallest`) a triangle with a margin, and its objects carry
+/// `scale 2^-k`: powers of two scale every coordinate exactly, and the
+/// triangles' own cross products by exactly 4^k, so what rayshade computes
+/// at that scale is what it would at the mesh's own with a smaller EPSILON.
+/// The scale is bounded (MAX_RESCALED); triangles still too small then
+/// are left out as degenerate.
+fn rescale(m: &mut Mesh, smallest: f64, warnings: &mut Warnings) {
+    let mut largest: f64 = 0.0;
+    for t in &m.tris {
+        for c in t {
+            let p = m.positions[c.v as usize];
+            largest = largest.max(p.x.abs()).max(p.y.abs()).max(p.z.abs());
+        }
+    }
+    let mut k = 0;
+    while k < 1000 && smallest * 4f64.powi(k) < 2.0 * EPSILON {
+        k += 1;
+    }
+    while k > 0 && largest * 2f64.powi(k) > MAX_RESCALED {
+        k -= 1;
+    }
+    m.scale_exp = k;
+    let scale = 2f64.powi(k);
+    let fits = |t: &[Corner; 3]| {
+        let [a, b, c] = t.map(|c| m.positions[c.v as usize] * scale);
+        Triangle::flat(a, b, c, false).is_ok()
+    };
+    let dropped = m.tris.iter().filter(|t| !fits(t)).count() as u64;
+    if dropped == 0 {
+        return;
+    }
+    // Rebuild the runs around the triangles that stay.
+    let mut tris = Vec::with_capacity(m.tris.len());
+    let mut runs: Vec<Run> = Vec::with_capacity(m.runs.len());
+    for (i, r) in m.runs.iter().enumerate() {
+        let end = m.runs.get(i + 1).map_or(m.tris.len(), |n| n.start);
+        let start = tris.len();
+        tris.extend(m.tris[r.start..end].iter().copied().filter(|t| fits(t)));
+        let same = runs
+            .last()
+            .is_some_and(|l| (l.group, l.material) == (r.group, r.material));
+        if tris.len() > start && !same {
+            runs.push(Run { start, ..*r });
+        }
+    }
+    m.tris = tris;
+    m.runs = runs;
+    m.stats.triangles -= dropped;
+    m.stats.degenerate += dropped;
+    let groups = m
+        .runs
+        .iter()
+        .map(|r| r.group)
+        .collect::<std::collections::HashSet<_>>();
+    m.stats.groups = groups.len();
+    warnings.add("too small", || {
+        (
+            None,
+            format!("{dropped} triangles left out as degenerate: they are too small for rayshade even when the mesh is scaled up by 2^{k}"),
+            String::new(),
+        )
+    });
 }
 
 /// The unit normal of a triangle's vertex order, computed as rayshade's

@@ -37,6 +37,20 @@ fn is_blank(c: u8) -> bool {
     matches!(c, b' ' | b'\t' | b'\r' | b'\x0b' | b'\x0c')
 }
 
+/// The bytes that may end a token: blanks, the end of the line, and a
+/// backslash (which does when it continues the line). A table, since the
+/// test runs on every byte of the file.
+const ENDS_TOKEN: [bool; 256] = {
+    let mut t = [false; 256];
+    let mut i = 0;
+    while i < 256 {
+        let c = i as u8;
+        t[i] = c == b'\n' || c == b'\\' || matches!(c, b' ' | b'\t' | b'\r' | b'\x0b' | b'\x0c');
+        i += 1;
+    }
+    t
+};
+
 impl<'a> Scanner<'a> {
     /// `file` is the name messages give for `src`.
     pub fn new(file: Arc<str>, src: &'a [u8]) -> Scanner<'a> {
@@ -92,17 +106,14 @@ impl<'a> Scanner<'a> {
             None | Some(b'\n') => return None,
             Some(b'#') => {
                 // A comment: to the end of the line, which ends the statement.
-                self.i += self.src[start..]
-                    .iter()
-                    .position(|&c| c == b'\n')
-                    .unwrap_or(self.src.len() - start);
+                self.i =
+                    memchr::memchr(b'\n', &self.src[start..]).map_or(self.src.len(), |n| start + n);
                 return None;
             }
             Some(_) => {}
         }
-        while self.i < self.src.len() {
-            let c = self.src[self.i];
-            if c == b'\n' || is_blank(c) || (c == b'\\' && self.continuation(self.i) > 0) {
+        while let Some(&c) = self.src.get(self.i) {
+            if ENDS_TOKEN[c as usize] && (c != b'\\' || self.continuation(self.i) > 0) {
                 break;
             }
             self.i += 1;

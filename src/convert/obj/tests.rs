@@ -143,7 +143,7 @@ fn degenerate_triangles_are_left_out_and_counted() {
     assert_eq!(w.len(), 1, "{w:?}");
     assert_eq!(
         w[0],
-        "warning: 3 degenerate triangles left out (their corners are collinear or closer than 1e-5; rayshade would ignore them); first at m.obj:6:1"
+        "warning: 3 degenerate triangles left out (their corners are collinear or coincide); first at m.obj:6:1"
     );
     let e = error("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
     assert_eq!(
@@ -579,4 +579,40 @@ fn output_needs_no_preprocessor() {
         assert!(!text.contains(bad), "{bad:?} in\n{text}");
     }
     assert_eq!(primitives(&text), 2);
+}
+
+#[test]
+fn a_mesh_too_small_for_rayshade_is_written_larger_and_scaled_back() {
+    // Triangles 2e-3 across: 2e-6 in rayshade's measure, which it drops.
+    let obj = "v 0 0 0\nv 0.002 0 0\nv 0.002 0.002 0\nv 0 0.002 0\nv 0.001 0.0005 0\nf 1 2 3 4\nf 1 2 5\nf 1 5 3\n";
+    let (text, mesh) = convert_text(obj);
+    // The smallest measures 1e-6: times 4^3, 6.4e-5 is the first above
+    // twice 1e-5.
+    assert_eq!(mesh.stats().scale, 8.0);
+    assert_eq!((mesh.stats().triangles, mesh.stats().degenerate), (4, 0));
+    assert!(
+        text.contains("\ntriangle 0 0 0 0.016 0 0 0.016 0.016 0\n"),
+        "{text}"
+    );
+    assert!(text.contains("\nend scale 0.125 0.125 0.125\n"), "{text}");
+    assert!(text.contains("written 8 times larger"));
+    assert!(mesh.warnings().is_empty());
+    assert_eq!(primitives(&text), 4);
+    // At its own size the mesh would have lost every triangle.
+    let parsed = load_scene(
+        "own.ray",
+        "triangle 0 0 0 0.002 0 0 0.002 0.002 0\nsphere 1 0 0 0\n",
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(parsed.scene.world.prim_count(), 1);
+    // The scale is bounded by the mesh's largest coordinate: triangles
+    // still too small are left out, and said to be.
+    let obj =
+        "v 0 0 0\nv 1e-30 0 0\nv 0 1e-30 0\nv 1e49 0 0\nv 1e49 1 0\nv 1e49 0 1\nf 1 2 3\nf 4 5 6\n";
+    let (text, mesh) = convert_text(obj);
+    assert_eq!((mesh.stats().triangles, mesh.stats().degenerate), (1, 1));
+    assert_eq!(mesh.stats().scale, 8.0);
+    assert!(warnings(&mesh)[0].starts_with("warning: 1 triangles left out as degenerate: they are too small for rayshade even when the mesh is scaled up by 2^3"));
+    assert_eq!(primitives(&text), 1);
 }

@@ -7,7 +7,7 @@
 //! is used; the output goes out in chunks of about a megabyte.
 
 use std::collections::HashSet;
-use std::io::{self, Write};
+use std::io;
 
 use super::mtl::Component;
 use super::{Corner, Mesh, NONE, ObjError, geometric_normal};
@@ -48,16 +48,20 @@ impl Default for WriteOptions {
 const CHUNK: usize = 1 << 20;
 
 /// Writes a number in the shortest form that reads back as the same
-/// double: Rust's shortest round-trip digits, with an exponent when the
-/// plain form would be long (rayshade reads both).
+/// double (`zmij`, several times faster than the standard formatter, which
+/// matters for the millions of numbers of a large mesh), without the
+/// `.0` of whole numbers or the `+` of exponents (rayshade reads `1e16`).
 pub fn push_number(out: &mut Vec<u8>, x: f64) {
-    let a = x.abs();
-    // Writing to a Vec cannot fail.
-    let _ = if a != 0.0 && !(1e-5..1e16).contains(&a) {
-        write!(out, "{x:e}")
-    } else {
-        write!(out, "{x}")
-    };
+    let mut buffer = zmij::Buffer::new();
+    let text = buffer.format_finite(x).as_bytes();
+    let text = text.strip_suffix(b".0").unwrap_or(text);
+    match text.iter().position(|&c| c == b'+') {
+        Some(plus) => {
+            out.extend_from_slice(&text[..plus]);
+            out.extend_from_slice(&text[plus + 1..]);
+        }
+        None => out.extend_from_slice(text),
+    }
 }
 
 /// The text of each item of a table (vertices, normals, ...), made once.
@@ -353,6 +357,12 @@ fn header(out: &mut Out, mesh: &Mesh, layout: &Layout, opts: &WriteOptions) {
             ));
         }
     }
+    if mesh.scale_exp != 0 {
+        lines.push(format!(
+            " * Its triangles are too small for rayshade at its own size: the\n * coordinates are written {} times larger, exactly, and each group\n * object is scaled back by as much.",
+            mesh.stats.scale
+        ));
+    }
     for line in &lines {
         out.line(&[line.as_bytes()]);
     }
@@ -423,12 +433,24 @@ fn triangles(
     opts: &WriteOptions,
 ) -> Result<(), ObjError> {
     let xyz = |v: &Vec3| [v.x, v.y, v.z];
-    let positions = Texts::of(&mesh.positions, xyz, 3);
+    // Multiplying by a power of two is exact.
+    let scale = 2f64.powi(mesh.scale_exp);
+    let positions = Texts::of(&mesh.positions, |v| xyz(&(*v * scale)), 3);
     let normals = Texts::of(&mesh.normals, xyz, 3);
     let uvs = Texts::of(&mesh.uvs, |t| [t.u, t.v, 0.0], 2);
     let aggregate = match opts.grid {
         Some(n) => format!(" grid {n} {n} {n}"),
         None => " list".into(),
+    };
+    let end = if mesh.scale_exp == 0 {
+        b"end".to_vec()
+    } else {
+        let mut e = b"end scale".to_vec();
+        for _ in 0..3 {
+            e.push(b' ');
+            push_number(&mut e, 1.0 / scale);
+        }
+        e
     };
     let mut normal_text = Vec::new();
     for g in layout.groups.iter().filter(|g| g.triangles > 0) {
@@ -459,7 +481,7 @@ fn triangles(
                 out.flush_if_full()?;
             }
         }
-        out.line(&[b"end"]);
+        out.line(&[&end]);
     }
     Ok(())
 }
