@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Run one fuzz target for a while: fuzz/run.sh TARGET SECONDS [libFuzzer options...]
 #
-# TARGET is cpp, parse, render or raster. The corpus is fuzz/corpus/TARGET,
-# seeded with the conformance scenes (or, for raster, their image files) and
-# the inputs kept in tests/fuzz-regressions. Crashes, timeouts and
+# TARGET is cpp, parse, render, raster or obj. The corpus is
+# fuzz/corpus/TARGET, seeded with the conformance scenes (for raster, their
+# image files; for obj, the meshes of tests/scenes/obj) and the inputs kept
+# in tests/fuzz-regressions. Crashes, timeouts and
 # out-of-memory inputs go to fuzz/artifacts/TARGET/. The fuzzer runs at the
 # lowest priority, in fuzz/work/, which holds copies of the data files the
 # scenes name (hill.hf, planet.map, pattern.mtv, ...) so that mutated scenes
@@ -20,9 +21,9 @@ seconds="${2:?usage: fuzz/run.sh TARGET SECONDS [libFuzzer options]}"
 shift 2
 
 case "$target" in
-cpp | parse | render | raster) ;;
+cpp | parse | render | raster | obj) ;;
 *)
-    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster)" >&2
+    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster, obj)" >&2
     exit 2
     ;;
 esac
@@ -60,7 +61,7 @@ seed() { # copy $1 into the corpus under a content name (no duplicates)
 if [ -n "$scenes" ]; then
     for f in "$scenes"/*/*; do
         case "$f" in
-        *.ray) [ "$target" != raster ] && seed "$f" ;;
+        *.ray) [ "$target" != raster ] && [ "$target" != obj ] && seed "$f" ;;
         *.mtv) [ "$target" = raster ] && seed "$f" ;;
         esac
         cp "$f" "$work/" 2>/dev/null
@@ -69,8 +70,20 @@ else
     echo "fuzz/run.sh: no conformance scenes found; seeding from tests/ only" >&2
 fi
 for f in "$repo"/tests/bad/*.ray "$repo"/examples/*.ray; do
-    [ "$target" != raster ] && seed "$f"
+    [ "$target" != raster ] && [ "$target" != obj ] && seed "$f"
 done
+if [ "$target" = obj ]; then
+    # Each mesh, and each with its library after a NUL (what the target
+    # gives every mtllib).
+    for f in "$repo"/tests/scenes/obj/*.obj; do
+        seed "$f"
+        lib="${f%.obj}.mtl"
+        if [ -f "$lib" ]; then
+            { cat "$f"; printf '\0'; cat "$lib"; } >"$work/seed-with-mtl"
+            seed "$work/seed-with-mtl"
+        fi
+    done
+fi
 for f in "$repo"/tests/fuzz-regressions/"$target"/*; do
     seed "$f"
 done
@@ -84,7 +97,11 @@ if [ "$target" = raster ]; then
 fi
 
 dict=()
-[ "$target" != raster ] && dict=(-dict="$here/rayshade.dict")
+case "$target" in
+raster) ;;
+obj) dict=(-dict="$here/obj.dict") ;;
+*) dict=(-dict="$here/rayshade.dict") ;;
+esac
 
 log="$artifacts/last-run.log"
 echo "fuzz/run.sh: $target for ${seconds}s (corpus $(ls "$corpus" | wc -l) files, log $log)"

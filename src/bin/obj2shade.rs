@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use clap::{Arg, ArgAction, Command, value_parser};
 use rayshade::cancel::Cancel;
-use rayshade::convert::obj::{self, MtlFiles, MtlFolder, ObjError, WriteOptions};
+use rayshade::convert::obj::{self, Axis, MtlFiles, MtlFolder, ObjError, WriteOptions};
 use rayshade::fileio::{ReadError, read_bounded};
 use rayshade::image::AtomicFile;
 use rayshade::job::UsageError;
@@ -51,7 +51,15 @@ fn command() -> Command {
             Arg::new("scene")
                 .long("scene")
                 .action(ArgAction::SetTrue)
-                .help("Add a camera and lights framing the mesh (Y up, seen from +Z)"),
+                .help("Add a camera and lights framing the mesh, seen from the front"),
+        )
+        .arg(
+            Arg::new("up")
+                .long("up")
+                .value_name("AXIS")
+                .value_parser(["x", "y", "z"])
+                .default_value("y")
+                .help("The mesh's up axis, for --scene (OBJ's convention is y; CAD and SPD meshes are z)"),
         )
         .arg(
             Arg::new("no-instance")
@@ -192,6 +200,11 @@ fn run(m: &clap::ArgMatches) -> Result<(), Failure> {
     let quiet = m.get_flag("quiet");
     let opts = WriteOptions {
         scene: m.get_flag("scene"),
+        up: match m.get_one::<String>("up").map(String::as_str) {
+            Some("x") => Axis::X,
+            Some("z") => Axis::Z,
+            _ => Axis::Y,
+        },
         instance: !m.get_flag("no-instance"),
         name: m.get_one::<String>("name").cloned(),
         grid: m.get_one::<u32>("grid").copied(),

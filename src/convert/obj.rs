@@ -84,6 +84,7 @@
 //! form that reads back as the same double.
 
 mod mtl;
+mod number;
 mod scan;
 mod warn;
 mod write;
@@ -102,7 +103,7 @@ use crate::math::{EPSILON, Vec2, Vec3, vec3};
 use scan::{Scanner, Token, parse_index};
 use warn::Warnings;
 
-pub use write::WriteOptions;
+pub use write::{Axis, WriteOptions};
 
 /// Largest material library read.
 pub const MAX_MTL_BYTES: u64 = 256 << 20;
@@ -228,6 +229,8 @@ pub struct Mesh {
     library: mtl::Library,
     /// Per library material, its surface's components.
     surfaces: Vec<Vec<mtl::Component>>,
+    /// The text of every position, normal and texture coordinate.
+    texts: [number::TextTable; 3],
     /// Positions are written 2^scale_exp times larger (see `rescale`).
     scale_exp: i32,
     stats: Stats,
@@ -292,6 +295,7 @@ pub fn read(
             used: Vec::new(),
             library: mtl::Library::default(),
             surfaces: Vec::new(),
+            texts: Default::default(),
             scale_exp: 0,
             stats: Stats::default(),
             warnings: Vec::new(),
@@ -378,7 +382,7 @@ impl Reader<'_, '_> {
         match self.s.bytes(k) {
             b"v" => self.vertex(k),
             b"vn" => {
-                let n = self.vector(["the normal's x", "the normal's y", "the normal's z"])?;
+                let n = self.vector(1, ["the normal's x", "the normal's y", "the normal's z"])?;
                 self.s.finish("vn")?;
                 // Rayshade's own test: `normalize` gives 0 for what it refuses.
                 let mut unit = n;
@@ -446,17 +450,25 @@ impl Reader<'_, '_> {
         }
     }
 
-    fn vector(&mut self, what: [&str; 3]) -> Result<Vec3, Diagnostic> {
-        let x = self.s.number(what[0])?;
-        let y = self.s.number(what[1])?;
-        let z = self.s.number(what[2])?;
+    /// Three numbers, their text added to the text table `table`.
+    fn vector(&mut self, table: usize, what: [&str; 3]) -> Result<Vec3, Diagnostic> {
+        let text = self.mesh.texts[table].bytes();
+        let x = self.s.number_text(what[0], Some(text))?;
+        text.push(b' ');
+        let y = self.s.number_text(what[1], Some(text))?;
+        text.push(b' ');
+        let z = self.s.number_text(what[2], Some(text))?;
+        self.mesh.texts[table].end_item();
         Ok(vec3(x, y, z))
     }
 
     /// `v x y z`, with an optional weight `w` or colour `r g b` (MeshLab,
     /// ZBrush), which rayshade has no use for.
     fn vertex(&mut self, k: Token) -> Result<(), Diagnostic> {
-        let p = self.vector(["the x coordinate", "the y coordinate", "the z coordinate"])?;
+        let p = self.vector(
+            0,
+            ["the x coordinate", "the y coordinate", "the z coordinate"],
+        )?;
         let mut extra = [0.0; 4];
         let mut n = 0;
         let mut last = k;
@@ -504,23 +516,27 @@ impl Reader<'_, '_> {
 
     /// `vt u [v [w]]`; `w` (for 3D textures) has no use here.
     fn texcoord(&mut self, k: Token) -> Result<(), Diagnostic> {
-        let u = self.s.number("the u coordinate")?;
+        let text = self.mesh.texts[2].bytes();
+        let u = self.s.number_text("the u coordinate", Some(text))?;
+        text.push(b' ');
         let mut v = 0.0;
+        match self.s.token() {
+            None => text.push(b'0'),
+            Some(t) => v = self.s.number_of_text(t, "the v coordinate", Some(text))?,
+        }
+        self.mesh.texts[2].end_item();
         if let Some(t) = self.s.token() {
-            v = self.s.number_of(t, "the v coordinate")?;
-            if let Some(t) = self.s.token() {
-                let w = self.s.number_of(t, "the w coordinate")?;
-                if w != 0.0 {
-                    self.warnings.add("vt w", || {
-                        (
-                            Some(self.s.location(t)),
-                            "third texture coordinate ignored: rayshade's are (u, v)".into(),
-                            "{n} third texture coordinates ignored: rayshade's are (u, v)".into(),
-                        )
-                    });
-                }
-                self.s.finish("vt")?;
+            let w = self.s.number_of(t, "the w coordinate")?;
+            if w != 0.0 {
+                self.warnings.add("vt w", || {
+                    (
+                        Some(self.s.location(t)),
+                        "third texture coordinate ignored: rayshade's are (u, v)".into(),
+                        "{n} third texture coordinates ignored: rayshade's are (u, v)".into(),
+                    )
+                });
             }
+            self.s.finish("vt")?;
         }
         self.mesh.uvs.push(Vec2 { u, v });
         check_count(&self.s, k, self.mesh.uvs.len(), "texture coordinates")
@@ -818,17 +834,29 @@ impl Reader<'_, '_> {
             .iter()
             .map(|mat| mat.surface(&mut self.warnings))
             .collect();
-        for used in &m.used {
-            if !m.library.by_name.contains_key(&used.name) {
-                let name = &used.name;
-                self.warnings.add(&format!("undefined {name}"), || {
-                    (
-                        Some(used.first.clone()),
-                        format!("material `{name}` is not defined by any material library: its faces get no surface"),
-                        String::new(),
-                    )
-                });
-            }
+        // One warning for all undefined materials: a mesh written without
+        // its library names hundreds.
+        let undefined: Vec<&Used> = m
+            .used
+            .iter()
+            .filter(|u| !m.library.by_name.contains_key(&u.name))
+            .collect();
+        if let Some(first) = undefined.first() {
+            let message = match undefined.len() {
+                1 => format!(
+                    "material `{}` is not defined by any material library: its faces get no surface",
+                    first.name
+                ),
+                n => format!(
+                    "{n} materials (`{}`, `{}`{}) are not defined by any material library: their faces get no surface; the first is named",
+                    first.name,
+                    undefined[1].name,
+                    if n > 2 { ", ..." } else { "" }
+                ),
+            };
+            self.warnings.add("undefined materials", || {
+                (Some(first.first.clone()), message, String::new())
+            });
         }
         m.stats.vertices = m.positions.len();
         m.stats.normals = m.normals.len();

@@ -6,7 +6,9 @@
 //! - `cpp/`: the built-in preprocessor;
 //! - `parse/`: lexer and parser with the preprocessor off;
 //! - `render/`: the whole pipeline at 8x8, every output format in memory;
-//! - `raster/`: the image-texture decoders.
+//! - `raster/`: the image-texture decoders;
+//! - `obj/`: the OBJ converter, its output read back (the input up to its
+//!   first NUL byte is the OBJ file, the rest every `mtllib`'s library).
 //!
 //! An input passes when it gives a value or an error within the time limit,
 //! without a panic. Each runs on a thread with the main thread's 8 MiB
@@ -95,6 +97,35 @@ fn raster(data: &[u8]) {
     }
 }
 
+fn obj(data: &[u8]) {
+    use rayshade::convert::obj::{WriteOptions, convert};
+    let (obj, mtl) = match data.iter().position(|&c| c == 0) {
+        Some(at) => (&data[..at], &data[at + 1..]),
+        None => (data, &[][..]),
+    };
+    let mut libraries = |name: &str| Ok((name.to_string(), mtl.to_vec()));
+    let opts = WriteOptions {
+        scene: data.len() % 2 == 0,
+        instance: data.len() % 3 != 0,
+        grid: (data.len() % 5 == 0).then_some(2),
+        name: Some("whole".into()),
+        ..WriteOptions::default()
+    };
+    match convert("fuzz.obj", obj, &mut libraries, &opts) {
+        Ok((text, mesh)) => {
+            mesh.warnings().iter().for_each(|w| drop(w.to_string()));
+            let mut text = String::from_utf8(text).expect("the output is UTF-8");
+            if !opts.instance {
+                text += "object whole\n";
+            }
+            let parsed = load_scene("fuzz.ray", &text, &LoadOptions::default())
+                .unwrap_or_else(|d| panic!("the output does not parse: {d}"));
+            assert_eq!(parsed.scene.world.prim_count(), mesh.stats().triangles);
+        }
+        Err(e) => drop(e.to_string()),
+    }
+}
+
 fn inputs(target: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fuzz-regressions")
@@ -166,4 +197,10 @@ fn render_inputs() {
 #[test]
 fn raster_inputs() {
     run_all("raster", raster);
+}
+
+#[test]
+fn obj_inputs() {
+    assert!(!inputs("obj").is_empty());
+    run_all("obj", obj);
 }

@@ -9,6 +9,7 @@
 
 use std::sync::Arc;
 
+use super::number::parse_number_text;
 use crate::lang::diag::{Diagnostic, Location};
 
 /// A token: where its bytes are and on which physical line.
@@ -217,18 +218,37 @@ impl<'a> Scanner<'a> {
     /// The next token as a finite number; `what` names it in messages
     /// ("the x coordinate").
     pub fn number(&mut self, what: &str) -> Result<f64, Diagnostic> {
+        self.number_text(what, None)
+    }
+
+    /// `number`, appending the text to write it back to `text`.
+    pub fn number_text(
+        &mut self,
+        what: &str,
+        text: Option<&mut Vec<u8>>,
+    ) -> Result<f64, Diagnostic> {
         match self.token() {
             None => Err(self.error_after(
                 self.last,
                 format!("expected a number ({what}), found the end of the line"),
             )),
-            Some(t) => self.number_of(t, what),
+            Some(t) => self.number_of_text(t, what, text),
         }
     }
 
     /// Token `t` as a finite number.
     pub fn number_of(&self, t: Token, what: &str) -> Result<f64, Diagnostic> {
-        match parse_number(self.bytes(t)) {
+        self.number_of_text(t, what, None)
+    }
+
+    /// `number_of`, appending the text to write it back to `text`.
+    pub fn number_of_text(
+        &self,
+        t: Token,
+        what: &str,
+        text: Option<&mut Vec<u8>>,
+    ) -> Result<f64, Diagnostic> {
+        match parse_number_text(self.bytes(t), text) {
             Some(v) if v.is_finite() => Ok(v),
             Some(_) => Err(self.error(
                 t,
@@ -254,75 +274,6 @@ impl<'a> Scanner<'a> {
             )),
         }
     }
-}
-
-/// Exact powers of ten: every one up to 1e22 is a double.
-const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-];
-
-/// A decimal number: an optional sign, digits with an optional point, an
-/// optional exponent. `None` for anything else (`inf`, `nan`, `1e`, `--1`).
-///
-/// Plain decimals with at most 15 significant digits and 22 after the point
-/// (what exporters write: `-0.173612`) take a short path: the digits as an
-/// integer and the power of ten are both exact doubles, so one division
-/// rounds correctly, giving the standard parser's value several times
-/// faster. Everything else goes to the standard parser, which is exact.
-pub fn parse_number(s: &[u8]) -> Option<f64> {
-    let (negative, body) = match s.first() {
-        Some(b'-') => (true, &s[1..]),
-        Some(b'+') => (false, &s[1..]),
-        _ => (false, s),
-    };
-    let mut mantissa: u64 = 0;
-    let mut digits = 0usize;
-    let mut significant = 0usize;
-    let mut point = None;
-    let mut short = true;
-    let mut exponent_at = None;
-    for (i, &c) in body.iter().enumerate() {
-        match c {
-            b'0'..=b'9' => {
-                digits += 1;
-                if short {
-                    mantissa = mantissa * 10 + u64::from(c - b'0');
-                    if mantissa != 0 {
-                        significant += 1;
-                        short = significant <= 15;
-                    }
-                }
-            }
-            b'.' if point.is_none() => point = Some(i),
-            b'e' | b'E' => {
-                exponent_at = Some(i);
-                break;
-            }
-            _ => return None,
-        }
-    }
-    if digits == 0 {
-        return None;
-    }
-    let fraction = point.map_or(0, |dot| exponent_at.unwrap_or(body.len()) - dot - 1);
-    if let Some(e) = exponent_at {
-        let exp = &body[e + 1..];
-        let exp_digits = match exp.first() {
-            Some(b'+' | b'-') => &exp[1..],
-            _ => exp,
-        };
-        if exp_digits.is_empty() || !exp_digits.iter().all(u8::is_ascii_digit) {
-            return None;
-        }
-        short = false;
-    }
-    if short && fraction < POW10.len() {
-        let v = mantissa as f64 / POW10[fraction];
-        return Some(if negative { -v } else { v });
-    }
-    // Only ASCII digits, signs, points and exponents got here.
-    std::str::from_utf8(s).ok()?.parse().ok()
 }
 
 /// A vertex index of a face (`7`, `-2`): nonzero in the file's range, else
@@ -421,53 +372,6 @@ mod tests {
         );
         assert!(e.ends_with("|     ^^"), "{e}");
         assert_eq!(s.location(k).col, 1);
-    }
-
-    #[test]
-    fn numbers_parse_exactly() {
-        for s in [
-            "0",
-            "-0",
-            "1",
-            "+2.5",
-            "-0.173612",
-            ".5",
-            "5.",
-            "1e3",
-            "1E-7",
-            "-2.5e+300",
-            "0.1234567890123456789",
-            "123456789012345678",
-            "3.14159265358979323846",
-            "0.000000000000000000000001",
-            "1.7976931348623157e308",
-            "4.9e-324",
-        ] {
-            let want: f64 = s.parse().unwrap();
-            let got = parse_number(s.as_bytes()).unwrap();
-            assert_eq!(got.to_bits(), want.to_bits(), "{s}");
-        }
-        // Pseudo-random plain decimals take the short path.
-        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
-        for _ in 0..20_000 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            let digits = (x % 1_000_000_000_000_000) as f64;
-            let s = format!("{:.*}", (x >> 60) as usize, digits / 1e9);
-            let want: f64 = s.parse().unwrap();
-            assert_eq!(
-                parse_number(s.as_bytes()).unwrap().to_bits(),
-                want.to_bits(),
-                "{s}"
-            );
-        }
-        for bad in [
-            "", "-", "+", ".", "1e", "1e+", "--1", "1.2.3", "inf", "nan", "0x10", "1,5",
-        ] {
-            assert_eq!(parse_number(bad.as_bytes()), None, "{bad}");
-        }
-        assert_eq!(parse_number(b"1e400"), Some(f64::INFINITY));
     }
 
     #[test]

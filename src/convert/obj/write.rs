@@ -10,6 +10,7 @@ use std::collections::HashSet;
 use std::io;
 
 use super::mtl::Component;
+use super::number::{TextTable, push_number};
 use super::{Corner, Mesh, NONE, ObjError, geometric_normal};
 use crate::cancel::Cancel;
 use crate::lang::keywords::Keyword;
@@ -18,9 +19,11 @@ use crate::math::{Vec3, vec3};
 /// How the output is laid out.
 #[derive(Clone, Debug)]
 pub struct WriteOptions {
-    /// Add a camera, a light and ambient light framing the mesh (its Y
-    /// axis up, seen from the front, +Z), so the output renders as it is.
+    /// Add a camera, a light and ambient light framing the mesh, seen from
+    /// the front with `up` up, so the output renders as it is.
     pub scene: bool,
+    /// The mesh's up axis, for `scene`.
+    pub up: Axis,
     /// End with `object MESH`, an instance of the whole mesh; without it
     /// the output only names things, for a scene that `#include`s it.
     pub instance: bool,
@@ -36,6 +39,7 @@ impl Default for WriteOptions {
     fn default() -> WriteOptions {
         WriteOptions {
             scene: false,
+            up: Axis::Y,
             instance: true,
             name: None,
             grid: None,
@@ -44,55 +48,16 @@ impl Default for WriteOptions {
     }
 }
 
+/// A coordinate axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
 /// Bytes gathered before they are written out.
 const CHUNK: usize = 1 << 20;
-
-/// Writes a number in the shortest form that reads back as the same
-/// double (`zmij`, several times faster than the standard formatter, which
-/// matters for the millions of numbers of a large mesh), without the
-/// `.0` of whole numbers or the `+` of exponents (rayshade reads `1e16`).
-pub fn push_number(out: &mut Vec<u8>, x: f64) {
-    let mut buffer = zmij::Buffer::new();
-    let text = buffer.format_finite(x).as_bytes();
-    let text = text.strip_suffix(b".0").unwrap_or(text);
-    match text.iter().position(|&c| c == b'+') {
-        Some(plus) => {
-            out.extend_from_slice(&text[..plus]);
-            out.extend_from_slice(&text[plus + 1..]);
-        }
-        None => out.extend_from_slice(text),
-    }
-}
-
-/// The text of each item of a table (vertices, normals, ...), made once.
-struct Texts {
-    bytes: Vec<u8>,
-    ends: Vec<usize>,
-}
-
-impl Texts {
-    fn of<T>(items: &[T], numbers: impl Fn(&T) -> [f64; 3], count: usize) -> Texts {
-        let mut bytes = Vec::with_capacity(items.len() * 10 * count);
-        let mut ends = Vec::with_capacity(items.len());
-        for item in items {
-            let n = numbers(item);
-            for (i, &x) in n[..count].iter().enumerate() {
-                if i > 0 {
-                    bytes.push(b' ');
-                }
-                push_number(&mut bytes, x);
-            }
-            ends.push(bytes.len());
-        }
-        Texts { bytes, ends }
-    }
-
-    fn get(&self, i: u32) -> &[u8] {
-        let i = i as usize;
-        let start = if i == 0 { 0 } else { self.ends[i - 1] };
-        &self.bytes[start..self.ends[i]]
-    }
-}
 
 /// Rayshade names for the OBJ file's names.
 #[derive(Default)]
@@ -197,7 +162,7 @@ pub(super) fn write(
     let layout = Layout::of(mesh, opts);
     header(&mut out, mesh, &layout, opts);
     if opts.scene {
-        scene(&mut out, mesh);
+        scene(&mut out, mesh, opts);
     }
     surfaces(&mut out, &layout);
     out.flush_if_full()?;
@@ -370,11 +335,12 @@ fn header(out: &mut Out, mesh: &Mesh, layout: &Layout, opts: &WriteOptions) {
 }
 
 /// A camera that frames the bounding box of the triangles written, from
-/// the front (+Z, OBJ's convention), to the right and above, with Y up; a
+/// the front, to the right and above (with Y up, OBJ's convention, the
+/// front is +Z; with Z up, -Y; with X up, +Z); a
 /// light from above on the right, and dim ambient
 /// light (exporters often write `Ka 1 1 1`, which full ambient light would
 /// turn white).
-fn scene(out: &mut Out, mesh: &Mesh) {
+fn scene(out: &mut Out, mesh: &Mesh, opts: &WriteOptions) {
     let mut lo = vec3(f64::INFINITY, f64::INFINITY, f64::INFINITY);
     let mut hi = -lo;
     for t in &mesh.tris {
@@ -388,8 +354,16 @@ fn scene(out: &mut Out, mesh: &Mesh) {
     let radius = ((hi - lo).length() * 0.5).max(1e-3);
     let fov: f64 = 45.0;
     let distance = radius / (fov.to_radians() * 0.5).sin() * 1.05;
-    let eye = centre + vec3(0.6, 0.45, 1.0).normalized() * distance;
-    let light = vec3(0.7, 1.0, 0.45).normalized();
+    // In the mesh's frame: to the right, up, to the front.
+    let (up, front) = match opts.up {
+        Axis::X => (vec3(1.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0)),
+        Axis::Y => (vec3(0.0, 1.0, 0.0), vec3(0.0, 0.0, 1.0)),
+        Axis::Z => (vec3(0.0, 0.0, 1.0), vec3(0.0, -1.0, 0.0)),
+    };
+    let right = up.cross(front);
+    let towards = |r: f64, u: f64, f: f64| (right * r + up * u + front * f).normalized();
+    let eye = centre + towards(0.6, 0.45, 1.0) * distance;
+    let light = towards(0.7, 1.0, 0.45);
     let vector = |v: Vec3| {
         let mut b = Vec::new();
         for (i, x) in [v.x, v.y, v.z].into_iter().enumerate() {
@@ -403,7 +377,7 @@ fn scene(out: &mut Out, mesh: &Mesh) {
     out.line(&[b"/* --scene: a view of the mesh's bounding box */"]);
     out.line(&[b"eyep ", &vector(eye)]);
     out.line(&[b"lookp ", &vector(centre)]);
-    out.line(&[b"up 0 1 0"]);
+    out.line(&[b"up ", &vector(up)]);
     out.line(&[b"fov 45"]);
     out.line(&[b"light 1 directional ", &vector(light)]);
     out.line(&[b"light 0.2 ambient"]);
@@ -432,12 +406,21 @@ fn triangles(
     layout: &Layout,
     opts: &WriteOptions,
 ) -> Result<(), ObjError> {
-    let xyz = |v: &Vec3| [v.x, v.y, v.z];
-    // Multiplying by a power of two is exact.
     let scale = 2f64.powi(mesh.scale_exp);
-    let positions = Texts::of(&mesh.positions, |v| xyz(&(*v * scale)), 3);
-    let normals = Texts::of(&mesh.normals, xyz, 3);
-    let uvs = Texts::of(&mesh.uvs, |t| [t.u, t.v, 0.0], 2);
+    let rescaled;
+    let positions = if mesh.scale_exp == 0 {
+        &mesh.texts[0]
+    } else {
+        // Multiplying by a power of two is exact.
+        let mut t = TextTable::default();
+        for p in &mesh.positions {
+            let p = *p * scale;
+            t.push_numbers(&[p.x, p.y, p.z]);
+        }
+        rescaled = t;
+        &rescaled
+    };
+    let [_, normals, uvs] = &mesh.texts;
     let aggregate = match opts.grid {
         Some(n) => format!(" grid {n} {n} {n}"),
         None => " list".into(),
@@ -490,7 +473,7 @@ fn triangle(
     out: &mut Out,
     mesh: &Mesh,
     tri: &[Corner; 3],
-    [positions, normals, uvs]: [&Texts; 3],
+    [positions, normals, uvs]: [&TextTable; 3],
     normal_text: &mut Vec<u8>,
 ) {
     let b = &mut out.buf;
@@ -529,33 +512,6 @@ fn triangle(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn numbers_are_short_and_exact() {
-        let text = |x: f64| {
-            let mut b = Vec::new();
-            push_number(&mut b, x);
-            String::from_utf8(b).unwrap()
-        };
-        assert_eq!(text(0.0), "0");
-        assert_eq!(text(-0.0), "-0");
-        assert_eq!(text(0.1), "0.1");
-        assert_eq!(text(-2.5), "-2.5");
-        assert_eq!(text(1e-7), "1e-7");
-        assert_eq!(text(1.5e300), "1.5e300");
-        assert_eq!(text(123456.0), "123456");
-        assert_eq!(text(f64::MIN_POSITIVE), "2.2250738585072014e-308");
-        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
-        for _ in 0..10_000 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            let v = f64::from_bits(x);
-            if v.is_finite() {
-                assert_eq!(text(v).parse::<f64>().unwrap().to_bits(), v.to_bits());
-            }
-        }
-    }
 
     #[test]
     fn names_are_rayshade_names() {
