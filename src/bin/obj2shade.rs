@@ -15,8 +15,8 @@ use std::time::Instant;
 
 use clap::{Arg, ArgAction, Command, value_parser};
 use rayshade::cancel::Cancel;
-use rayshade::convert::obj::{self, Axis, MtlFiles, MtlFolder, ObjError, WriteOptions};
-use rayshade::fileio::{ReadError, read_bounded};
+use rayshade::convert::obj::{self, Axis, MtlFolder, ObjError, WriteOptions};
+use rayshade::fileio::read_bounded;
 use rayshade::image::AtomicFile;
 use rayshade::job::UsageError;
 use rayshade::job::checks::check_not_inputs;
@@ -116,22 +116,6 @@ impl Failure {
     }
 }
 
-/// Libraries from a folder, remembering which files were read (so that
-/// none of them is written over).
-struct Libraries {
-    folder: MtlFolder,
-    base: PathBuf,
-    read: Vec<PathBuf>,
-}
-
-impl MtlFiles for Libraries {
-    fn read(&mut self, name: &str) -> Result<(String, Vec<u8>), ReadError> {
-        let found = self.folder.read(name)?;
-        self.read.push(self.base.join(name));
-        Ok(found)
-    }
-}
-
 fn main() -> ExitCode {
     let m = match command().try_get_matches() {
         Ok(m) => m,
@@ -215,15 +199,9 @@ fn run(m: &clap::ArgMatches) -> Result<(), Failure> {
     let name = input
         .as_ref()
         .map_or_else(|| "-".to_string(), |p| p.display().to_string());
-    let base = input
-        .as_deref()
-        .and_then(Path::parent)
-        .unwrap_or(Path::new(""))
-        .to_path_buf();
-    let mut libraries = Libraries {
-        folder: MtlFolder::new(&base),
-        base,
-        read: Vec::new(),
+    let mut libraries = match &input {
+        Some(path) => MtlFolder::beside(path),
+        None => MtlFolder::new(""),
     };
     let mesh = obj::read(&name, &bytes, &mut libraries, &cancel).map_err(Failure::of)?;
     drop(bytes);
@@ -234,7 +212,7 @@ fn run(m: &clap::ArgMatches) -> Result<(), Failure> {
     }
     let written_to = match &output {
         Some(path) => {
-            let mut inputs = libraries.read.clone();
+            let mut inputs = libraries.files_read().to_vec();
             inputs.extend(input.clone());
             if let Err(UsageError::SameFile { output, input }) =
                 check_not_inputs(std::slice::from_ref(path), &inputs)

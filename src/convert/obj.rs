@@ -115,15 +115,19 @@ pub trait MtlFiles {
     fn read(&mut self, name: &str) -> Result<(String, Vec<u8>), ReadError>;
 }
 
-/// Libraries read from a folder (the OBJ file's).
+/// Libraries read from a folder, the OBJ file's, remembering which were
+/// read (so that a caller can refuse to write over one).
 pub struct MtlFolder {
     folder: PathBuf,
+    read: Vec<PathBuf>,
 }
 
 impl MtlFolder {
+    /// Libraries in `folder` (the current folder for an empty path).
     pub fn new(folder: impl Into<PathBuf>) -> MtlFolder {
         MtlFolder {
             folder: folder.into(),
+            read: Vec::new(),
         }
     }
 
@@ -131,13 +135,20 @@ impl MtlFolder {
     pub fn beside(obj: &Path) -> MtlFolder {
         MtlFolder::new(obj.parent().unwrap_or(Path::new("")))
     }
+
+    /// The libraries read so far.
+    pub fn files_read(&self) -> &[PathBuf] {
+        &self.read
+    }
 }
 
 impl MtlFiles for MtlFolder {
     fn read(&mut self, name: &str) -> Result<(String, Vec<u8>), ReadError> {
         let path = self.folder.join(name);
         let bytes = read_bounded(&path, MAX_MTL_BYTES)?;
-        Ok((path.display().to_string(), bytes))
+        let shown = path.display().to_string();
+        self.read.push(path);
+        Ok((shown, bytes))
     }
 }
 

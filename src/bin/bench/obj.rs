@@ -2,7 +2,9 @@
 //!
 //! The mesh is a rolling terrain of a million triangles with a position,
 //! a texture coordinate and a normal at every corner (`f v/vt/vn`), written
-//! with six decimals as exporters write them. The conversion is timed in
+//! with six decimals as exporters write them. It is a unit square, so its
+//! triangles are too small for rayshade and the converter's rescaling is
+//! part of what is timed. The conversion is timed in
 //! its two halves (reading the OBJ text, writing the rayshade text into
 //! memory), and the output is then read back by the project's parser to
 //! check that every triangle arrived.
@@ -55,6 +57,19 @@ pub fn terrain_obj(n: usize) -> (String, u64) {
     (s, faces)
 }
 
+/// CPU time of this process so far (user and system), from
+/// /proc/self/stat on Linux, whose clock ticks are a hundredth of a second
+/// there: on a shared machine it says what the wall time cannot.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command's parenthesis: state is the 3rd, utime the
+    // 14th and stime the 15th of the whole line.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i - 3)?.parse::<f64>().ok();
+    Some((ticks(14)? + ticks(15)?) / 100.0)
+}
+
 /// Grid side for a million triangles.
 const SIDE: usize = 709;
 
@@ -67,8 +82,8 @@ pub fn run(repeat: u32) -> Result<(), String> {
         start.elapsed().as_secs_f64()
     );
     println!(
-        "{:>4} {:>9} {:>9} {:>9} {:>10} {:>12} {:>10}",
-        "run", "read s", "write s", "total s", "OBJ MB/s", "faces/s", "output MB"
+        "{:>4} {:>9} {:>9} {:>9} {:>7} {:>10} {:>12} {:>10}",
+        "run", "read s", "write s", "total s", "cpu s", "OBJ MB/s", "faces/s", "output MB"
     );
     let mut no_libraries = |_: &str| -> Result<(String, Vec<u8>), rayshade::fileio::ReadError> {
         Err(std::io::Error::from(std::io::ErrorKind::NotFound).into())
@@ -76,6 +91,7 @@ pub fn run(repeat: u32) -> Result<(), String> {
     let mut best = f64::INFINITY;
     let mut output = Vec::new();
     for run in 1..=repeat {
+        let cpu0 = cpu_seconds();
         let t0 = Instant::now();
         let mesh = obj::read(
             "terrain.obj",
@@ -91,6 +107,10 @@ pub fn run(repeat: u32) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
         let write = t1.elapsed().as_secs_f64();
         let total = read + write;
+        let cpu = match (cpu0, cpu_seconds()) {
+            (Some(a), Some(b)) => format!("{:.2}", b - a),
+            _ => "-".into(),
+        };
         best = best.min(total);
         if mesh.stats().triangles != faces {
             return Err(format!(
@@ -99,7 +119,7 @@ pub fn run(repeat: u32) -> Result<(), String> {
             ));
         }
         println!(
-            "{run:>4} {read:>9.3} {write:>9.3} {total:>9.3} {:>10.0} {:>12.0} {:>10.1}",
+            "{run:>4} {read:>9.3} {write:>9.3} {total:>9.3} {cpu:>7} {:>10.0} {:>12.0} {:>10.1}",
             mb / total,
             faces as f64 / total,
             output.len() as f64 / 1e6

@@ -117,6 +117,7 @@ fn push_plain(out: &mut Vec<u8>, negative: bool, body: &[u8], point: Option<usiz
 /// matters for the millions of numbers of a large mesh), without the
 /// `.0` of whole numbers or the `+` of exponents (rayshade reads `1e16`).
 pub fn push_number(out: &mut Vec<u8>, x: f64) {
+    debug_assert!(x.is_finite(), "{x} written");
     let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(x).as_bytes();
     let text = text.strip_suffix(b".0").unwrap_or(text);

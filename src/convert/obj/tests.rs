@@ -616,3 +616,23 @@ fn a_mesh_too_small_for_rayshade_is_written_larger_and_scaled_back() {
     assert!(warnings(&mesh)[0].starts_with("warning: 1 triangles left out as degenerate: they are too small for rayshade even when the mesh is scaled up by 2^3"));
     assert_eq!(primitives(&text), 1);
 }
+
+#[test]
+fn the_scene_option_frames_huge_meshes_or_says_it_cannot() {
+    let scene = WriteOptions {
+        scene: true,
+        ..WriteOptions::default()
+    };
+    let huge = "v 0 0 0\nv 1e300 0 0\nv 0 1e300 0\nf 1 2 3\n";
+    let (text, _) = convert_with(huge, &[], &scene);
+    assert_eq!(primitives(&text), 1);
+    let extreme = "v -1.7e308 0 0\nv 1.7e308 0 0\nv 0 1.7e308 0\nf 1 2 3\n";
+    let e = convert("m.obj", extreme.as_bytes(), &mut libraries(&[]), &scene)
+        .err()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        e,
+        "error: the mesh is too large for --scene to frame it (its coordinates are near the largest numbers)"
+    );
+}

@@ -13,6 +13,7 @@ use super::mtl::Component;
 use super::number::{TextTable, push_number};
 use super::{Corner, Mesh, NONE, ObjError, geometric_normal};
 use crate::cancel::Cancel;
+use crate::lang::diag::Diagnostic;
 use crate::lang::keywords::Keyword;
 use crate::math::{Vec3, vec3};
 
@@ -162,7 +163,7 @@ pub(super) fn write(
     let layout = Layout::of(mesh, opts);
     header(&mut out, mesh, &layout, opts);
     if opts.scene {
-        scene(&mut out, mesh, opts);
+        scene(&mut out, mesh, opts)?;
     }
     surfaces(&mut out, &layout);
     out.flush_if_full()?;
@@ -340,7 +341,7 @@ fn header(out: &mut Out, mesh: &Mesh, layout: &Layout, opts: &WriteOptions) {
 /// light from above on the right, and dim ambient
 /// light (exporters often write `Ka 1 1 1`, which full ambient light would
 /// turn white).
-fn scene(out: &mut Out, mesh: &Mesh, opts: &WriteOptions) {
+fn scene(out: &mut Out, mesh: &Mesh, opts: &WriteOptions) -> Result<(), ObjError> {
     let mut lo = vec3(f64::INFINITY, f64::INFINITY, f64::INFINITY);
     let mut hi = -lo;
     for t in &mesh.tris {
@@ -350,8 +351,16 @@ fn scene(out: &mut Out, mesh: &Mesh, opts: &WriteOptions) {
             hi = hi.max(p);
         }
     }
-    let centre = (lo + hi) * 0.5;
-    let radius = ((hi - lo).length() * 0.5).max(1e-3);
+    // Halves first, and the length scaled, so that no step overflows short
+    // of the largest doubles.
+    let centre = lo * 0.5 + hi * 0.5;
+    let half = hi * 0.5 - lo * 0.5;
+    let largest = half.x.max(half.y).max(half.z);
+    let radius = if largest > 0.0 {
+        ((half * (1.0 / largest)).length() * largest).max(1e-3)
+    } else {
+        1e-3
+    };
     let fov: f64 = 45.0;
     let distance = radius / (fov.to_radians() * 0.5).sin() * 1.05;
     // In the mesh's frame: to the right, up, to the front.
@@ -374,6 +383,12 @@ fn scene(out: &mut Out, mesh: &Mesh, opts: &WriteOptions) {
         }
         b
     };
+    if !(eye.is_finite() && centre.is_finite()) {
+        return Err(ObjError::from(Diagnostic::error(
+            "the mesh is too large for --scene to frame it (its coordinates are near the largest numbers)",
+            None,
+        )));
+    }
     out.line(&[b"/* --scene: a view of the mesh's bounding box */"]);
     out.line(&[b"eyep ", &vector(eye)]);
     out.line(&[b"lookp ", &vector(centre)]);
@@ -381,6 +396,7 @@ fn scene(out: &mut Out, mesh: &Mesh, opts: &WriteOptions) {
     out.line(&[b"fov 45"]);
     out.line(&[b"light 1 directional ", &vector(light)]);
     out.line(&[b"light 0.2 ambient"]);
+    Ok(())
 }
 
 fn surfaces(out: &mut Out, layout: &Layout) {
