@@ -938,9 +938,10 @@ const MAX_RESCALED: f64 = 1e50;
 /// `scale 2^-k`: powers of two scale every coordinate exactly, and the
 /// triangles' own cross products by exactly 4^k, so what rayshade computes
 /// at that scale is what it would at the mesh's own with a smaller EPSILON.
-/// The scale is bounded (MAX_RESCALED); triangles still too small then
-/// are left out as degenerate.
+/// The scale is bounded (MAX_RESCALED for the largest coordinate of a
+/// triangle); triangles still too small then are left out as degenerate.
 fn rescale(m: &mut Mesh, smallest: f64, warnings: &mut Warnings) {
+    // The triangles' vertices: the others are never written.
     let mut largest: f64 = 0.0;
     for t in &m.tris {
         for c in t {
@@ -998,10 +999,15 @@ fn rescale(m: &mut Mesh, smallest: f64, warnings: &mut Warnings) {
     });
 }
 
-/// The unit normal of a triangle's vertex order, computed as rayshade's
-/// triangle computes it.
+/// The unit normal of a triangle's vertex order, from the cross product of
+/// its edges as rayshade's triangle computes it, divided by its largest
+/// component first so that the length cannot overflow (a triangle 1e200
+/// across would get a zero normal, which rayshade refuses). Not finite
+/// when the cross product itself overflows.
 fn geometric_normal(a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
-    (b - a).cross(c - b).normalized()
+    let n = (b - a).cross(c - b);
+    let largest = n.x.abs().max(n.y.abs()).max(n.z.abs());
+    (n * (1.0 / largest)).normalized()
 }
 
 fn check_count(s: &Scanner, k: Token, count: usize, what: &str) -> Result<(), Diagnostic> {

@@ -515,6 +515,16 @@ fn a_texture_coordinate_face_too_large_for_its_normal_is_refused() {
         e.starts_with("m.obj:5:1: error: this face is too large for its normal"),
         "{e}"
     );
+    // 1e200 across: the cross product's length overflows, not the product
+    // itself (found by fuzzing: the normal came out zero).
+    let (text, mesh) =
+        convert_text("v 0 0 0\nv 1e300 0 0\nv 1e-300 1e-100 0\nvt 0 0\nf 1/1 2/1 3/1\n");
+    assert!(
+        text.contains("\ntriangleuv 0 0 0 0 -0 1 0 0 1e300 0 0 0 -0 1 0 0 "),
+        "{text}"
+    );
+    assert_eq!(mesh.stats().triangles, 1);
+    assert_eq!(primitives(&text), 1);
     // Without texture coordinates no normal is needed: rayshade gets the
     // numbers as they are.
     let (_, mesh) = convert_text("v 0 0 0\nv 1e300 0 0\nv 0 1e300 0\nf 1 2 3\n");
@@ -614,6 +624,16 @@ fn a_mesh_too_small_for_rayshade_is_written_larger_and_scaled_back() {
     assert_eq!((mesh.stats().triangles, mesh.stats().degenerate), (1, 1));
     assert_eq!(mesh.stats().scale, 8.0);
     assert!(warnings(&mesh)[0].starts_with("warning: 1 triangles left out as degenerate: they are too small for rayshade even when the mesh is scaled up by 2^3"));
+    assert_eq!(primitives(&text), 1);
+    // A vertex of no triangle does not bound the scale (found by fuzzing:
+    // its text overflowed).
+    let obj = "v 1e300 0 0\nv 0 0 0\nv 1e-3 0 0\nv 0 1e-3 0\nf 2 3 4\n";
+    let (text, mesh) = convert_text(obj);
+    assert_eq!(mesh.stats().scale, 8.0);
+    assert!(
+        text.contains("\ntriangle 0 0 0 0.008 0 0 0 0.008 0\n"),
+        "{text}"
+    );
     assert_eq!(primitives(&text), 1);
 }
 

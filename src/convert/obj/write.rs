@@ -431,7 +431,13 @@ fn triangles(
         let mut t = TextTable::default();
         for p in &mesh.positions {
             let p = *p * scale;
-            t.push_numbers(&[p.x, p.y, p.z]);
+            if p.is_finite() {
+                t.push_numbers(&[p.x, p.y, p.z]);
+            } else {
+                // A vertex of no triangle (the scale is bounded by those
+                // of triangles), whose text is never written.
+                t.push_numbers(&[0.0; 3]);
+            }
         }
         rescaled = t;
         &rescaled
