@@ -18,9 +18,9 @@ fuzz_target!(|data: &[u8]| {
     // The options vary with the input's length, so that every layout is
     // reached.
     let opts = WriteOptions {
-        scene: data.len() % 2 == 0,
-        instance: data.len() % 3 != 0,
-        grid: (data.len() % 5 == 0).then_some(2),
+        scene: data.len().is_multiple_of(2),
+        instance: !data.len().is_multiple_of(3),
+        grid: data.len().is_multiple_of(5).then_some(2),
         name: Some("whole".into()),
         ..WriteOptions::default()
     };

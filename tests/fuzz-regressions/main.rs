@@ -105,9 +105,9 @@ fn obj(data: &[u8]) {
     };
     let mut libraries = |name: &str| Ok((name.to_string(), mtl.to_vec()));
     let opts = WriteOptions {
-        scene: data.len() % 2 == 0,
-        instance: data.len() % 3 != 0,
-        grid: (data.len() % 5 == 0).then_some(2),
+        scene: data.len().is_multiple_of(2),
+        instance: !data.len().is_multiple_of(3),
+        grid: data.len().is_multiple_of(5).then_some(2),
         name: Some("whole".into()),
         ..WriteOptions::default()
     };

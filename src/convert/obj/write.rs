@@ -476,13 +476,7 @@ fn triangles(
             }
             let end = mesh.runs.get(r + 1).map_or(mesh.tris.len(), |n| n.start);
             for tri in &mesh.tris[run.start..end] {
-                triangle(
-                    out,
-                    mesh,
-                    tri,
-                    [&positions, &normals, &uvs],
-                    &mut normal_text,
-                );
+                triangle(out, mesh, tri, [positions, normals, uvs], &mut normal_text);
                 out.flush_if_full()?;
             }
         }
