@@ -289,6 +289,7 @@ pub fn read(
     mtl: &mut dyn MtlFiles,
     cancel: &Cancel,
 ) -> Result<Mesh, ObjError> {
+    let src = without_bom(src);
     if let Some(at) = memchr::memchr(0, src) {
         return Err(binary_error(file, src, at).into());
     }
@@ -330,6 +331,11 @@ pub fn read(
         r.statement(k)?;
     }
     r.finish()
+}
+
+/// The text after a UTF-8 byte-order mark, which some editors put first.
+fn without_bom(src: &[u8]) -> &[u8] {
+    src.strip_prefix(b"\xef\xbb\xbf").unwrap_or(src)
 }
 
 /// The message for a file with a NUL byte: not text, so not OBJ.
@@ -814,12 +820,13 @@ impl Reader<'_, '_> {
         self.libraries_read.push(name.clone());
         match found {
             Ok((file, bytes)) => {
-                if let Some(at) = memchr::memchr(0, &bytes) {
-                    return Err(binary_error(&file, &bytes, at));
+                let bytes = without_bom(&bytes);
+                if let Some(at) = memchr::memchr(0, bytes) {
+                    return Err(binary_error(&file, bytes, at));
                 }
                 mtl::parse(
                     file.into(),
-                    &bytes,
+                    bytes,
                     &mut self.mesh.library,
                     &mut self.warnings,
                 )

@@ -656,3 +656,27 @@ fn the_scene_option_frames_huge_meshes_or_says_it_cannot() {
         "error: the mesh is too large for --scene to frame it (its coordinates are near the largest numbers)"
     );
 }
+
+#[test]
+fn windows_line_ends_tabs_and_a_byte_order_mark() {
+    let obj =
+        "\u{feff}mtllib a.mtl\r\nv 0 0 0\r\nv\t1 0 0\r\nv 0 1 0 \r\nusemtl red\r\nf 1 2 3\r\n";
+    let (text, mesh) = convert_with(
+        obj,
+        &[("a.mtl", "\u{feff}newmtl red\r\nKd 1 0 0\r\n")],
+        &WriteOptions::default(),
+    );
+    assert!(mesh.warnings().is_empty(), "{:?}", warnings(&mesh));
+    assert!(text.contains("surface red diffuse 1 0 0\n"));
+    assert!(
+        text.contains("applysurf red\ntriangle 0 0 0 1 0 0 0 1 0\n"),
+        "{text}"
+    );
+    let e = error("\u{feff}v 0 0 x\r\n");
+    assert!(
+        e.starts_with(
+            "m.obj:1:7: error: expected a number (the z coordinate), found `x`\n    1 | v 0 0 x\n"
+        ),
+        "{e:?}"
+    );
+}
