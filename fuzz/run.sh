@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Run one fuzz target for a while: fuzz/run.sh TARGET SECONDS [libFuzzer options...]
 #
-# TARGET is cpp, parse, render, raster or obj. The corpus is
+# TARGET is cpp, parse, render, raster, rs3, nff or obj. The corpus is
 # fuzz/corpus/TARGET, seeded with the conformance scenes (for raster, their
-# image files; for obj, the meshes of tests/scenes/obj) and the inputs kept
-# in tests/fuzz-regressions. Crashes, timeouts and
+# image files; for rs3, also tests/scenes/rs3; for nff, the NFF scenes of
+# tests/scenes/nff; for obj, the meshes of tests/scenes/obj) and the inputs
+# kept in tests/fuzz-regressions. Crashes, timeouts and
 # out-of-memory inputs go to fuzz/artifacts/TARGET/. The fuzzer runs at the
 # lowest priority, in fuzz/work/, which holds copies of the data files the
 # scenes name (hill.hf, planet.map, pattern.mtv, ...) so that mutated scenes
@@ -21,9 +22,9 @@ seconds="${2:?usage: fuzz/run.sh TARGET SECONDS [libFuzzer options]}"
 shift 2
 
 case "$target" in
-cpp | parse | render | raster | obj) ;;
+cpp | parse | render | raster | rs3 | nff | obj) ;;
 *)
-    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster, obj)" >&2
+    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster, rs3, nff, obj)" >&2
     exit 2
     ;;
 esac
@@ -61,7 +62,7 @@ seed() { # copy $1 into the corpus under a content name (no duplicates)
 if [ -n "$scenes" ]; then
     for f in "$scenes"/*/*; do
         case "$f" in
-        *.ray) [ "$target" != raster ] && [ "$target" != obj ] && seed "$f" ;;
+        *.ray) [ "$target" != raster ] && [ "$target" != nff ] && [ "$target" != obj ] && seed "$f" ;;
         *.mtv) [ "$target" = raster ] && seed "$f" ;;
         esac
         cp "$f" "$work/" 2>/dev/null
@@ -70,8 +71,21 @@ else
     echo "fuzz/run.sh: no conformance scenes found; seeding from tests/ only" >&2
 fi
 for f in "$repo"/tests/bad/*.ray "$repo"/examples/*.ray; do
-    [ "$target" != raster ] && [ "$target" != obj ] && seed "$f"
+    [ "$target" != raster ] && [ "$target" != nff ] && [ "$target" != obj ] && seed "$f"
 done
+if [ "$target" = rs3 ]; then
+    for f in "$repo"/tests/scenes/rs3/*; do
+        case "$f" in
+        *.ray) seed "$f" ;;
+        *) cp "$f" "$work/" ;;
+        esac
+    done
+fi
+if [ "$target" = nff ]; then
+    for f in "$repo"/tests/scenes/nff/*.nff "$repo"/tests/scenes/nff/bad/*.nff; do
+        seed "$f"
+    done
+fi
 if [ "$target" = obj ]; then
     # Each mesh, and each with its library after a NUL (what the target
     # gives every mtllib).
@@ -98,8 +112,9 @@ fi
 
 dict=()
 case "$target" in
-raster) ;;
+nff) dict=(-dict="$here/nff.dict") ;;
 obj) dict=(-dict="$here/obj.dict") ;;
+raster) ;;
 *) dict=(-dict="$here/rayshade.dict") ;;
 esac
 

@@ -25,10 +25,58 @@ impl Default for Preprocessor {
     }
 }
 
+/// The language a scene file is written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum InputFormat {
+    /// Rayshade 4.0's own.
+    Ray,
+    /// Eric Haines' Neutral File Format, converted as rayshade's
+    /// `nff2shade.awk` converted it (`convert::nff`).
+    Nff,
+    /// Rayshade 3.0, converted to 4.0 first (`convert::rs3`).
+    Rs3,
+}
+
+impl InputFormat {
+    /// Every format, in the order the command line lists them.
+    pub const ALL: &[InputFormat] = &[InputFormat::Ray, InputFormat::Nff, InputFormat::Rs3];
+
+    /// The name `--input` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            InputFormat::Ray => "ray",
+            InputFormat::Nff => "nff",
+            InputFormat::Rs3 => "rs3",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<InputFormat> {
+        InputFormat::ALL.iter().copied().find(|f| f.name() == name)
+    }
+
+    /// The format a file's name says: `.nff` (in any case) is NFF, any
+    /// other name (standard input's `-` too) rayshade's language.
+    pub fn of_file(name: &str) -> InputFormat {
+        let ext = std::path::Path::new(name)
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("");
+        if ext.eq_ignore_ascii_case("nff") {
+            InputFormat::Nff
+        } else {
+            InputFormat::Ray
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
     pub preprocessor: Preprocessor,
     pub parse: ParseOptions,
+    /// The scene's language; `None` goes by the file name
+    /// (`InputFormat::of_file`).
+    pub format: Option<InputFormat>,
 }
 
 impl SourceMap for Preprocessed {
@@ -71,10 +119,32 @@ fn nothing_to_preprocess(text: &str) -> bool {
 
 /// Preprocesses and parses scene `text`; `name` is the file name used in
 /// messages and for resolving `#include` ("-" for standard input). Warnings
-/// of both stages are in the result.
+/// of both stages are in the result. A scene in another format (by
+/// `opts.format`, else by the name) is converted first, and its messages
+/// point into its own text.
 pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     // Editors on some systems start UTF-8 files with a byte-order mark.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    match opts.format.unwrap_or_else(|| InputFormat::of_file(name)) {
+        InputFormat::Ray => load_ray(name, text, opts),
+        InputFormat::Nff => load_nff(name, text, opts),
+        InputFormat::Rs3 => load_rs3(name, text, opts),
+    }
+}
+
+/// NFF converted to rayshade text, which is parsed as it is: NFF has no
+/// preprocessor, and the converter writes nothing for one to do.
+fn load_nff(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    let converted = crate::convert::nff::convert(name, text, &opts.parse.cancel)?;
+    let map = converted.source_map(name, text);
+    let mut parsed = parser::parse(&converted.text, &map, &opts.parse)?;
+    let mut warnings = converted.warnings;
+    warnings.append(&mut parsed.warnings);
+    parsed.warnings = warnings;
+    Ok(parsed)
+}
+
+fn load_ray(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     let plain = match &opts.preprocessor {
         // Text with nothing for the preprocessor to do (no directive, no
         // `//` comment, no line splice, no predefined macro, no -D) is passed
@@ -116,9 +186,48 @@ pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, 
     Ok(parsed)
 }
 
+/// A Rayshade 3.0 scene: converted, then loaded as 4.0 under the same
+/// name (so that `#include` finds its files), with the conversion's
+/// warnings first. Messages of the conversion point into the 3.0 file;
+/// those of the 4.0 text say where it came from.
+fn load_rs3(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    let converted = crate::convert::rs3::convert(name, text)?;
+    let opts = LoadOptions {
+        format: Some(InputFormat::Ray),
+        ..opts.clone()
+    };
+    let mut parsed = load_scene(name, &converted.text, &opts).map_err(|mut d| {
+        d.note = Some(format!(
+            "in the 4.0 text converted from the 3.0 scene (`rsconvert {name}` shows it)"
+        ));
+        d
+    })?;
+    let mut warnings = converted.warnings;
+    warnings.append(&mut parsed.warnings);
+    parsed.warnings = warnings;
+    Ok(parsed)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rayshade_3_0_scenes_are_converted_first() {
+        let old = "surface red .1 0 0 .8 0 0 0 0 0 0 0 0 1\nsphere red 1 0 0 0 rotate 0 0 1 90\nadaptive 9\n";
+        let opts = LoadOptions {
+            format: Some(InputFormat::Rs3),
+            ..Default::default()
+        };
+        let parsed = load_scene("old.ray", old, &opts).unwrap();
+        assert_eq!(parsed.scene.world_children().len(), 1);
+        let w = &parsed.warnings[0];
+        assert_eq!(w.loc.as_ref().map(|l| l.line), Some(3), "{w}");
+        let e = load_scene("old.ray", "sphere red 1 0 0 eyep\n", &opts).unwrap_err();
+        assert_eq!(e.loc.unwrap().line, 1, "the 3.0 file's line");
+        // Read as 4.0, the same text fails.
+        assert!(load_scene("old.ray", old, &LoadOptions::default()).is_err());
+    }
 
     #[test]
     fn plain_text_skips_the_preprocessor_with_the_same_result() {
@@ -174,5 +283,58 @@ mod tests {
         assert_eq!(e.message, INTERRUPTED);
         // Unset, the same scene loads.
         assert!(load_scene("a.ray", &scene, &LoadOptions::default()).is_ok());
+    }
+
+    #[test]
+    fn input_formats_go_by_name_unless_given() {
+        for (name, format) in [
+            ("a.nff", InputFormat::Nff),
+            ("dir/B.NFF", InputFormat::Nff),
+            ("a.ray", InputFormat::Ray),
+            ("a.nff.ray", InputFormat::Ray),
+            ("nff", InputFormat::Ray),
+            ("-", InputFormat::Ray),
+        ] {
+            assert_eq!(InputFormat::of_file(name), format, "{name}");
+        }
+        for &f in InputFormat::ALL {
+            assert_eq!(InputFormat::from_name(f.name()), Some(f));
+        }
+        assert_eq!(InputFormat::from_name("obj"), None);
+
+        let nff = "l 1 2 3\ns 0 0 0 1\n";
+        let by_name = load_scene("a.nff", nff, &LoadOptions::default()).unwrap();
+        assert_eq!(by_name.scene.lights.len(), 1);
+        assert_eq!(by_name.scene.world_children().len(), 1);
+        let nff_opts = LoadOptions {
+            format: Some(InputFormat::Nff),
+            ..Default::default()
+        };
+        let stdin = load_scene("-", nff, &nff_opts).unwrap();
+        assert_eq!(stdin.scene.lights.len(), 1);
+        // Read as rayshade's language, NFF is a syntax error.
+        let ray = LoadOptions {
+            format: Some(InputFormat::Ray),
+            ..Default::default()
+        };
+        assert!(load_scene("a.nff", nff, &ray).is_err());
+    }
+
+    #[test]
+    fn nff_messages_point_into_the_nff_file() {
+        let e = load_scene(
+            "a.nff",
+            "\u{feff}s 0 0 0 1\nsphere 1\n",
+            &LoadOptions::default(),
+        )
+        .unwrap_err();
+        let loc = e.loc.unwrap();
+        assert_eq!((&*loc.file, loc.line, loc.col), ("a.nff", 2, 1));
+        assert_eq!(e.message, "unknown NFF entity `sphere`");
+        // A warning of the parser's, on an object it dropped.
+        let p = load_scene("a.nff", "s 0 0 0 1\n\ns 1 1 1 0\n", &LoadOptions::default()).unwrap();
+        assert_eq!(p.scene.world_children().len(), 1);
+        let loc = p.warnings[0].loc.as_ref().unwrap();
+        assert_eq!((loc.line, loc.text.as_deref()), (3, Some("s 1 1 1 0")));
     }
 }

@@ -100,6 +100,22 @@ fn only_the_page_the_stream_and_the_picture_are_served() {
     );
     assert_eq!(request(port, "POST", "/steer", r#"{"region":null}"#).0, 204);
     assert_eq!(request(port, "POST", "/steer", "nonsense").0, 400);
+    // The names of this machine are answered, any other is not (a page
+    // elsewhere whose name was pointed at 127.0.0.1).
+    for host in ["localhost", "[::1]:80", &format!("LOCALHOST:{port}")] {
+        assert_eq!(request_to(port, host, "GET", "/", "").0, 200, "{host}");
+    }
+    for host in [
+        "evil.example",
+        &format!("evil.example:{port}"),
+        "127.0.0.1.evil.example",
+    ] {
+        assert_eq!(request_to(port, host, "GET", "/", "").0, 421, "{host}");
+        assert_eq!(
+            request_to(port, host, "POST", "/steer", r#"{"focus":null}"#).0,
+            421
+        );
+    }
     drop(rp);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -166,6 +182,23 @@ fn ctrl_c_stops_as_rayshade_stops() {
     assert!(dir.join("out.partial.png").is_file());
     assert!(dir.join("out.png.rayshade-resume").is_file());
     assert!(!dir.join("out.png").exists());
+    drop(rp);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_nff_scene_is_painted_as_rayshade_renders_it() {
+    let dir = scratch("nff");
+    let nff = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/nff/shapes.nff");
+    std::fs::copy(&nff, dir.join("s.nff")).unwrap();
+    // The scene asks for a verbose report (as nff2shade.awk's did): it
+    // goes nowhere here.
+    let quiet = ["-q", "-V", "/dev/null"];
+    let want = rayshade_png(&dir, &quiet, "s.nff");
+    let rp = Raypaint::start(&dir, &[&quiet[..], &["-O", "out.png", "s.nff"]].concat());
+    wait_done(&rp.statuses(), 1);
+    assert_eq!(rp.get("/picture.png"), (200, want.clone()));
+    assert_eq!(std::fs::read(dir.join("out.png")).unwrap(), want);
     drop(rp);
     let _ = std::fs::remove_dir_all(&dir);
 }

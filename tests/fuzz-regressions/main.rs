@@ -7,6 +7,8 @@
 //! - `parse/`: lexer and parser with the preprocessor off;
 //! - `render/`: the whole pipeline at 8x8, every output format in memory;
 //! - `raster/`: the image-texture decoders;
+//! - `rs3/`: the Rayshade 3.0 converter, then the parser on its output;
+//! - `nff/`: the NFF converter, then the parser on what it wrote;
 //! - `obj/`: the OBJ converter, its output read back (the input up to its
 //!   first NUL byte is the OBJ file, the rest every `mtllib`'s library).
 //!
@@ -90,10 +92,44 @@ fn render(data: &[u8]) {
     }
 }
 
+fn rs3(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    match rayshade::convert::rs3::convert("fuzz.ray", &text) {
+        Ok(c) => match load_scene("fuzz.ray", &c.text, &LoadOptions::default()) {
+            Ok(p) => p.warnings.iter().for_each(|w| drop(w.to_string())),
+            Err(d) => drop(d.to_string()),
+        },
+        Err(d) => drop(d.to_string()),
+    }
+}
+
 fn raster(data: &[u8]) {
     if let Ok(r) = rayshade::image::read::decode(data) {
         assert_eq!(r.data.len(), r.width * r.height * r.channels);
         let _ = r.get(r.width, r.height, r.channels);
+    }
+}
+
+fn nff(data: &[u8]) {
+    use rayshade::convert::nff;
+    let (text, _) = decode_lossy("fuzz.nff", data);
+    let converted = match nff::convert("fuzz.nff", &text, &Default::default()) {
+        Ok(c) => c,
+        Err(e) => return drop(rayshade::Diagnostic::from(e).to_string()),
+    };
+    converted.warnings.iter().for_each(|w| drop(w.to_string()));
+    let map = converted.source_map("fuzz.nff", &text);
+    match rayshade::lang::parser::parse(&converted.text, &map, &Default::default()) {
+        Ok(p) => p.warnings.iter().for_each(|w| drop(w.to_string())),
+        Err(d) => {
+            let m = &d.message;
+            assert!(
+                !(m.starts_with("expected")
+                    || m.contains("unexpected")
+                    || m.contains("cannot start")),
+                "the converter wrote text rayshade cannot read: {d}"
+            );
+        }
     }
 }
 
@@ -197,6 +233,16 @@ fn render_inputs() {
 #[test]
 fn raster_inputs() {
     run_all("raster", raster);
+}
+
+#[test]
+fn rs3_inputs() {
+    run_all("rs3", rs3);
+}
+
+#[test]
+fn nff_inputs() {
+    run_all("nff", nff);
 }
 
 #[test]
