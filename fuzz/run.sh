@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Run one fuzz target for a while: fuzz/run.sh TARGET SECONDS [libFuzzer options...]
 #
-# TARGET is cpp, parse, render, raster, rs3 or nff. The corpus is
+# TARGET is cpp, parse, render, raster, rs3, nff or obj. The corpus is
 # fuzz/corpus/TARGET, seeded with the conformance scenes (for raster, their
 # image files; for rs3, also tests/scenes/rs3; for nff, the NFF scenes of
-# tests/scenes/nff) and the inputs kept in tests/fuzz-regressions. Crashes, timeouts and
+# tests/scenes/nff; for obj, the meshes of tests/scenes/obj) and the inputs
+# kept in tests/fuzz-regressions. Crashes, timeouts and
 # out-of-memory inputs go to fuzz/artifacts/TARGET/. The fuzzer runs at the
 # lowest priority, in fuzz/work/, which holds copies of the data files the
 # scenes name (hill.hf, planet.map, pattern.mtv, ...) so that mutated scenes
@@ -21,9 +22,9 @@ seconds="${2:?usage: fuzz/run.sh TARGET SECONDS [libFuzzer options]}"
 shift 2
 
 case "$target" in
-cpp | parse | render | raster | rs3 | nff) ;;
+cpp | parse | render | raster | rs3 | nff | obj) ;;
 *)
-    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster, rs3, nff)" >&2
+    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster, rs3, nff, obj)" >&2
     exit 2
     ;;
 esac
@@ -61,7 +62,7 @@ seed() { # copy $1 into the corpus under a content name (no duplicates)
 if [ -n "$scenes" ]; then
     for f in "$scenes"/*/*; do
         case "$f" in
-        *.ray) [ "$target" != raster ] && [ "$target" != nff ] && seed "$f" ;;
+        *.ray) [ "$target" != raster ] && [ "$target" != nff ] && [ "$target" != obj ] && seed "$f" ;;
         *.mtv) [ "$target" = raster ] && seed "$f" ;;
         esac
         cp "$f" "$work/" 2>/dev/null
@@ -70,7 +71,7 @@ else
     echo "fuzz/run.sh: no conformance scenes found; seeding from tests/ only" >&2
 fi
 for f in "$repo"/tests/bad/*.ray "$repo"/examples/*.ray; do
-    [ "$target" != raster ] && [ "$target" != nff ] && seed "$f"
+    [ "$target" != raster ] && [ "$target" != nff ] && [ "$target" != obj ] && seed "$f"
 done
 if [ "$target" = rs3 ]; then
     for f in "$repo"/tests/scenes/rs3/*; do
@@ -83,6 +84,18 @@ fi
 if [ "$target" = nff ]; then
     for f in "$repo"/tests/scenes/nff/*.nff "$repo"/tests/scenes/nff/bad/*.nff; do
         seed "$f"
+    done
+fi
+if [ "$target" = obj ]; then
+    # Each mesh, and each with its library after a NUL (what the target
+    # gives every mtllib).
+    for f in "$repo"/tests/scenes/obj/*.obj; do
+        seed "$f"
+        lib="${f%.obj}.mtl"
+        if [ -f "$lib" ]; then
+            { cat "$f"; printf '\0'; cat "$lib"; } >"$work/seed-with-mtl"
+            seed "$work/seed-with-mtl"
+        fi
     done
 fi
 for f in "$repo"/tests/fuzz-regressions/"$target"/*; do
@@ -100,6 +113,7 @@ fi
 dict=()
 case "$target" in
 nff) dict=(-dict="$here/nff.dict") ;;
+obj) dict=(-dict="$here/obj.dict") ;;
 raster) ;;
 *) dict=(-dict="$here/rayshade.dict") ;;
 esac
