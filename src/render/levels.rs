@@ -323,7 +323,7 @@ impl Run<'_, '_> {
                         break 'work;
                     }
                     let i = i as usize;
-                    let p = r.refine_pixel(self.shader, self.timing, ck, i, &mut wk);
+                    let p = r.refine_pixel(self.shader, self.timing, ck, 0, i, &mut wk);
                     self.observer.pixels(i, std::slice::from_ref(&p));
                     self.observer
                         .progress(progress(told.fetch_add(1, Ordering::Relaxed) + 1));

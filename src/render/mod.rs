@@ -19,6 +19,7 @@
 //! sequence, which then is a function of the pixel's place alone (see
 //! `unjittered_slot_draw`).
 
+pub mod band;
 pub mod camera;
 pub mod checkpoint;
 mod error;
@@ -320,17 +321,9 @@ impl<'s> Renderer<'s> {
         resume: Option<Checkpoint>,
         steering: Option<&Steering>,
     ) -> Result<(Frame, RenderStats), Box<Checkpoint>> {
-        let s = self.settings;
-        let timing = FrameTiming {
-            frame,
-            start: s.starttime + frame as f64 * s.framelength,
-        };
-        let (w, h) = (s.width(), s.height());
-        let progress = |p| observer.progress(p);
-        let shader = Shader {
-            scene: self.scene,
-            opts: &self.shade_opts,
-        };
+        let timing = self.frame_timing(frame);
+        let (w, h) = (self.settings.width(), self.settings.height());
+        let shader = self.shader();
         if let Some(steering) = steering {
             // Until refinement takes the rectangle up (`levels`).
             steering.set_region_work(None);
@@ -339,78 +332,10 @@ impl<'s> Renderer<'s> {
             Some(c) if c.frame == frame && c.width == w && c.height == h && self.fits(&c) => c,
             _ => Checkpoint::new(frame, w, h),
         };
-        if ck.round == 0 {
-            // First pass: one sample per pixel, full sampling on the border.
-            // Rows are handed to threads and written in place, so nothing
-            // the size of the picture is allocated besides the checkpoint.
-            let done = AtomicUsize::new(ck.states.iter().filter(|s| **s != PixState::Todo).count());
-            let first = |done| Progress {
-                pass: 0,
-                done,
-                total: w * h,
-                rays_per_pixel: 1,
-            };
-            progress(first(done.load(Ordering::Relaxed)));
-            let total = std::sync::Mutex::new(RenderStats::default());
-            let told = |y: usize, pixels: &[Pixel], states: &[PixState], finished: usize| {
-                // Rows finished before an interrupt are told again.
-                if states.iter().all(|st| *st != PixState::Todo) {
-                    observer.pixels(y * w, pixels);
-                }
-                progress(first(
-                    done.fetch_add(finished, Ordering::Relaxed) + finished,
-                ));
-            };
-            match steering {
-                None => ck
-                    .pixels
-                    .par_chunks_mut(w)
-                    .zip(ck.states.par_chunks_mut(w))
-                    .enumerate()
-                    // One row at a time: rows differ widely in cost (sky
-                    // and glass), and with rayon's default splitting a
-                    // thread could end up idle while the other finished a
-                    // quarter of the picture (SPD mount: 43 ms of 125 idle).
-                    .with_max_len(1)
-                    .for_each_init(
-                        || self.worker(&total),
-                        |wk, (y, (pixels, states))| {
-                            let finished = self
-                                .first_pass_row(&shader, &timing, y, pixels, states, cancel, wk);
-                            told(y, pixels, states, finished);
-                        },
-                    ),
-                Some(steering) => {
-                    let rows: Vec<std::sync::Mutex<(&mut [Pixel], &mut [PixState])>> = ck
-                        .pixels
-                        .chunks_mut(w)
-                        .zip(ck.states.chunks_mut(w))
-                        .map(std::sync::Mutex::new)
-                        .collect();
-                    let queue = Queue::rows(steering, w, h);
-                    rayon::broadcast(|_| {
-                        let mut wk = self.worker(&total);
-                        let mut got = Vec::with_capacity(1);
-                        loop {
-                            queue.take(1, &mut got);
-                            let Some(&(y, _)) = got.first() else { break };
-                            let y = y as usize;
-                            let mut row = rows[y].lock().expect("each row is taken once");
-                            let (pixels, states) = &mut *row;
-                            let finished = self.first_pass_row(
-                                &shader, &timing, y, pixels, states, cancel, &mut wk,
-                            );
-                            told(y, pixels, states, finished);
-                        }
-                    });
-                }
-            }
-            ck.stats.add(&total.into_inner().unwrap_or_default());
-            if ck.states.contains(&PixState::Todo) {
-                return Err(Box::new(ck));
-            }
-            progress(first(w * h));
-            ck.round = 1;
+        if ck.round == 0
+            && !self.first_pass(&shader, &timing, &mut ck, 0, observer, cancel, steering)
+        {
+            return Err(Box::new(ck));
         }
         if self.sampling.side > 1 {
             loop {
@@ -425,56 +350,16 @@ impl<'s> Renderer<'s> {
                         }
                         break;
                     }
-                    ck.todo = self.contrast_pass(w, h, &ck.pixels, &ck.states);
+                    ck.todo = self.contrast_pass(&ck, 0, h, 0..h);
                     if ck.todo.is_empty() {
                         break;
                     }
                 }
                 // A pass is done whole here, also when steered: a resumed
                 // render may start in the middle of one.
-                let work = std::mem::take(&mut ck.todo);
-                let refine = |done| Progress {
-                    pass: ck.round,
-                    done,
-                    total: work.len(),
-                    rays_per_pixel: self.sampling.side * self.sampling.side,
-                };
-                progress(refine(0));
-                let done = AtomicUsize::new(0);
-                let total = std::sync::Mutex::new(RenderStats::default());
-                let told = |i: usize, p: &Pixel| {
-                    observer.pixels(i, std::slice::from_ref(p));
-                    progress(refine(done.fetch_add(1, Ordering::Relaxed) + 1));
-                };
-                let results: Vec<Option<Done>> = work
-                    .par_iter()
-                    .with_max_len(SUPERSAMPLED_RUN)
-                    .map_init(
-                        || self.worker(&total),
-                        |wk, &i| {
-                            let i = i as usize;
-                            if cancel.load(Ordering::Relaxed) {
-                                return None;
-                            }
-                            let p = self.refine_pixel(&shader, &timing, &ck, i, wk);
-                            told(i, &p);
-                            Some((i, p, PixState::Super))
-                        },
-                    )
-                    .collect();
-                ck.stats.add(&total.into_inner().unwrap_or_default());
-                // What was not done stays to do, in the same order.
-                ck.todo = work
-                    .iter()
-                    .zip(&results)
-                    .filter(|(_, r)| r.is_none())
-                    .map(|(&i, _)| i)
-                    .collect();
-                ck.absorb(results);
-                if !ck.todo.is_empty() {
+                if !self.supersample_pass(&shader, &timing, &mut ck, 0, observer, cancel) {
                     return Err(Box::new(ck));
                 }
-                ck.round += 1;
             }
         }
         let supersampled = ck.states.iter().map(|s| *s == PixState::Super).collect();
@@ -489,13 +374,182 @@ impl<'s> Renderer<'s> {
         ))
     }
 
-    /// Pixel `i` supersampled in a refinement pass, from what the passes
+    fn frame_timing(&self, frame: i32) -> FrameTiming {
+        let s = self.settings;
+        FrameTiming {
+            frame,
+            start: s.starttime + frame as f64 * s.framelength,
+        }
+    }
+
+    fn shader(&self) -> Shader<'_> {
+        Shader {
+            scene: self.scene,
+            opts: &self.shade_opts,
+        }
+    }
+
+    /// The first pass over the rows `ck` holds, the first of them row
+    /// `top` of the frame: one sample per pixel, full sampling on the
+    /// frame's border. False when cancelled, with the rows not finished
+    /// left to do.
+    #[allow(clippy::too_many_arguments)]
+    fn first_pass(
+        &self,
+        shader: &Shader<'s>,
+        timing: &FrameTiming,
+        ck: &mut Checkpoint,
+        top: usize,
+        observer: &dyn Observer,
+        cancel: &AtomicBool,
+        steering: Option<&Steering>,
+    ) -> bool {
+        let (w, rows) = (ck.width, ck.height);
+        let progress = |p| observer.progress(p);
+        // Rows are handed to threads and written in place, so nothing
+        // the size of the picture is allocated besides the checkpoint.
+        let done = AtomicUsize::new(ck.states.iter().filter(|s| **s != PixState::Todo).count());
+        let first = |done| Progress {
+            pass: 0,
+            done,
+            total: w * rows,
+            rays_per_pixel: 1,
+        };
+        progress(first(done.load(Ordering::Relaxed)));
+        let total = std::sync::Mutex::new(RenderStats::default());
+        let told = |y: usize, pixels: &[Pixel], states: &[PixState], finished: usize| {
+            // Rows finished before an interrupt are told again.
+            if states.iter().all(|st| *st != PixState::Todo) {
+                observer.pixels(y * w, pixels);
+            }
+            progress(first(
+                done.fetch_add(finished, Ordering::Relaxed) + finished,
+            ));
+        };
+        match steering {
+            None => ck
+                .pixels
+                .par_chunks_mut(w)
+                .zip(ck.states.par_chunks_mut(w))
+                .enumerate()
+                // One row at a time: rows differ widely in cost (sky and
+                // glass), and with rayon's default splitting a thread could
+                // end up idle while the other finished a quarter of the
+                // picture (SPD mount: 43 ms of 125 idle).
+                .with_max_len(1)
+                .for_each_init(
+                    || self.worker(&total),
+                    |wk, (row, (pixels, states))| {
+                        let y = top + row;
+                        let finished =
+                            self.first_pass_row(shader, timing, y, pixels, states, cancel, wk);
+                        told(y, pixels, states, finished);
+                    },
+                ),
+            Some(steering) => {
+                let held: Vec<std::sync::Mutex<(&mut [Pixel], &mut [PixState])>> = ck
+                    .pixels
+                    .chunks_mut(w)
+                    .zip(ck.states.chunks_mut(w))
+                    .map(std::sync::Mutex::new)
+                    .collect();
+                let queue = Queue::rows(steering, w, rows);
+                rayon::broadcast(|_| {
+                    let mut wk = self.worker(&total);
+                    let mut got = Vec::with_capacity(1);
+                    loop {
+                        queue.take(1, &mut got);
+                        let Some(&(row, _)) = got.first() else { break };
+                        let mut held_row =
+                            held[row as usize].lock().expect("each row is taken once");
+                        let (pixels, states) = &mut *held_row;
+                        let y = top + row as usize;
+                        let finished =
+                            self.first_pass_row(shader, timing, y, pixels, states, cancel, &mut wk);
+                        told(y, pixels, states, finished);
+                    }
+                });
+            }
+        }
+        ck.stats.add(&total.into_inner().unwrap_or_default());
+        if ck.states.contains(&PixState::Todo) {
+            return false;
+        }
+        progress(first(w * rows));
+        ck.round = 1;
+        true
+    }
+
+    /// Supersamples the pixels of the current refinement pass (`ck.todo`,
+    /// indices into the rows `ck` holds, the first of them row `top` of
+    /// the frame) and moves on to the next pass. False when cancelled,
+    /// with the pixels not done left in `ck.todo`, in the same order.
+    fn supersample_pass(
+        &self,
+        shader: &Shader<'s>,
+        timing: &FrameTiming,
+        ck: &mut Checkpoint,
+        top: usize,
+        observer: &dyn Observer,
+        cancel: &AtomicBool,
+    ) -> bool {
+        let work = std::mem::take(&mut ck.todo);
+        let (w, round) = (ck.width, ck.round);
+        let refine = |done| Progress {
+            pass: round,
+            done,
+            total: work.len(),
+            rays_per_pixel: self.sampling.side * self.sampling.side,
+        };
+        observer.progress(refine(0));
+        let done = AtomicUsize::new(0);
+        let total = std::sync::Mutex::new(RenderStats::default());
+        let told = |i: usize, p: &Pixel| {
+            observer.pixels(top * w + i, std::slice::from_ref(p));
+            observer.progress(refine(done.fetch_add(1, Ordering::Relaxed) + 1));
+        };
+        let held: &Checkpoint = ck;
+        let results: Vec<Option<Done>> = work
+            .par_iter()
+            .with_max_len(SUPERSAMPLED_RUN)
+            .map_init(
+                || self.worker(&total),
+                |wk, &i| {
+                    let i = i as usize;
+                    if cancel.load(Ordering::Relaxed) {
+                        return None;
+                    }
+                    let p = self.refine_pixel(shader, timing, held, top, i, wk);
+                    told(i, &p);
+                    Some((i, p, PixState::Super))
+                },
+            )
+            .collect();
+        ck.stats.add(&total.into_inner().unwrap_or_default());
+        // What was not done stays to do, in the same order.
+        ck.todo = work
+            .iter()
+            .zip(&results)
+            .filter(|(_, r)| r.is_none())
+            .map(|(&i, _)| i)
+            .collect();
+        ck.absorb(results);
+        if !ck.todo.is_empty() {
+            return false;
+        }
+        ck.round += 1;
+        true
+    }
+
+    /// Pixel `i` of the rows `ck` holds (the first of them row `top` of
+    /// the frame) supersampled in a refinement pass, from what the passes
     /// before left in `ck`, with a fresh shadow cache (see `shade::cache`).
     fn refine_pixel(
         &self,
         shader: &Shader<'s>,
         timing: &FrameTiming,
         ck: &Checkpoint,
+        top: usize,
         i: usize,
         wk: &mut Worker<'s, '_>,
     ) -> Pixel {
@@ -506,7 +560,7 @@ impl<'s> Renderer<'s> {
             shader,
             timing,
             i % w,
-            i / w,
+            top + i / w,
             prev,
             &mut wk.cache,
             &mut wk.stats,
@@ -597,25 +651,44 @@ impl<'s> Renderer<'s> {
     }
 
     /// The pixels a contrast pass sends to full sampling: each interior pixel
-    /// whose four-neighbourhood has excessive contrast, with its neighbours,
-    /// unless already supersampled. In pixel order.
-    fn contrast_pass(&self, w: usize, h: usize, pixels: &[Pixel], states: &[PixState]) -> Vec<u32> {
+    /// (of the frame, `frame_height` rows high) whose four-neighbourhood has
+    /// excessive contrast, with its neighbours, unless already supersampled;
+    /// only those in the frame rows `zone`. `ck` holds rows of the frame
+    /// from row `top`: the zone and the two rows either side of it (within
+    /// the frame). In pixel order, as indices into the rows held.
+    fn contrast_pass(
+        &self,
+        ck: &Checkpoint,
+        top: usize,
+        frame_height: usize,
+        zone: std::ops::Range<usize>,
+    ) -> Vec<u32> {
         let contrast = self.settings.contrast;
-        let mut todo = vec![false; w * h];
-        for y in 1..h.saturating_sub(1) {
-            for x in 1..w - 1 {
-                let i = y * w + x;
+        let (w, pixels, states) = (ck.width, &ck.pixels, &ck.states);
+        let mut todo = vec![false; pixels.len()];
+        // The interior rows whose test can mark a pixel of the zone.
+        let tested = zone.start.saturating_sub(1).max(1)..(zone.end + 1).min(frame_height - 1);
+        for y in tested {
+            // Of the test's five pixels, the rows above and below may lie
+            // outside the zone.
+            let marks = [y - 1, y, y, y, y + 1].map(|row| zone.contains(&row));
+            let row = y - top;
+            for x in 1..w.saturating_sub(1) {
+                let i = row * w + x;
                 let around = [i - w, i - 1, i, i + 1, i + w];
                 if excessive_contrast(&around.map(|j| pixels[j].color), contrast) {
-                    for j in around {
-                        if states[j] != PixState::Super {
+                    for (j, mark) in around.into_iter().zip(marks) {
+                        if mark && states[j] != PixState::Super {
                             todo[j] = true;
                         }
                     }
                 }
             }
         }
-        (0..w * h).filter(|&i| todo[i]).map(|i| i as u32).collect()
+        (0..todo.len())
+            .filter(|&i| todo[i])
+            .map(|i| i as u32)
+            .collect()
     }
 
     /// State for one worker thread. Its shadow cache is emptied at the

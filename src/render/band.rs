@@ -1,0 +1,345 @@
+//! A band of whole rows of a frame, rendered on its own so that its pixels
+//! are exactly those of the whole frame's render: the tiles of a render
+//! farm (`rayshade --tile`), merged into the frame by `rayshade-merge`.
+//!
+//! # Why a band can be exact
+//!
+//! The first pass renders each row on its own (its shadow cache is
+//! emptied at the row's start, and each pixel draws from its own random
+//! stream, seeded from frame, x and y), so a row's first-pass values are
+//! the same whichever process renders it.
+//!
+//! Refinement is a sequence of passes over the whole frame, to a fixed
+//! point. Write `T_k` for the pixels pass `k` supersamples (`k >= 1`): the
+//! pixels not yet supersampled in the four-neighbourhood of an interior
+//! pixel whose own four-neighbourhood, as pass `k - 1` left it, shows too
+//! much contrast. A supersampled pixel's value depends on the pixel alone
+//! (its first sample is reused, its random stream is its own), never on
+//! its neighbours. Hence:
+//!
+//! 1. Whether `p` is in `T_k` depends only on the pixels within Manhattan
+//!    distance 2 of `p` as pass `k - 1` left them.
+//! 2. For `k >= 2`, a pixel of `T_k` lies within distance 2 of a pixel of
+//!    `T_{k-1}`. For `p` in `T_k` there is an interior `q` next to `p` (or
+//!    `p` itself) whose test fails after pass `k - 1`. Had it failed after
+//!    pass `k - 2` too, `p` would have been supersampled in pass `k - 1`
+//!    (or before) and would not be in `T_k`; so the test changed, and one
+//!    of its five pixels changed in pass `k - 1`: a pixel of `T_{k-1}`
+//!    within distance 1 of `q`, 2 of `p`.
+//!
+//! A band holds rows `[a, b)`: its own rows `B` and `M` rows of margin on
+//! either side (fewer where the frame ends). After its first pass all of
+//! them are exact. It then runs the refinement passes on the rows it
+//! holds, but trusts pass `k` only in the *exact rows* `E_k`: `E_0 = [a,
+//! b)`, and `E_k` is `E_{k-1}` less two rows on each side that is not an
+//! edge of the frame. By (1), and by induction on `k`, the band's values
+//! and states in `E_k` after pass `k` are the whole frame's: the tests
+//! that decide a pixel of `E_k` read only rows of `E_{k-1}`. (Pixels
+//! outside `E_k` are not refined at all in pass `k`; nothing exact reads
+//! them again.) The band stops at the first pass `t` that finds nothing
+//! to refine in `E_t`, and checks `2t + 2 <= M`, so that `B` lies inside
+//! every `E_k` for `k <= t` (its pixels are exact through pass `t`).
+//!
+//! Can the whole frame's refinement still change `B` after pass `t`? Take
+//! `p` in `T_k ∩ B` for some `k > t`. By (2) there is a chain `p_k = p`,
+//! `p_{k-1}`, ..., `p_t` with `p_j` in `T_j`, each within distance 2 of
+//! the next, so `p_t` is within `2(k - t)` of `B`. But `T_t` has nothing
+//! in `E_t`, and the rows outside `E_t` are at least `M - 2t + 1` rows
+//! from `B` (an edge of the frame has nothing beyond it): `2(k - t) >= M
+//! - 2t + 1`, so `2k >= M + 1`. A change can reach `B` from outside only
+//! at pass `(M + 1) / 2` or later.
+//!
+//! Now let `K` be the largest `t` over all the bands of a frame, and
+//! suppose `2K + 2 <= M` for every band that does not hold the whole
+//! frame (a band that does *is* the whole frame's render). If some band
+//! holds the whole frame, the frame's refinement ends at its `t <= K`.
+//! Otherwise, take the first pass `k > K` that refines anything; by (2),
+//! `T_{K+1}` is not empty unless `k` is `K + 1` itself, and either way
+//! `T_{K+1}` has a pixel in some band `L`, whose `t_L <= K`, so `2(K + 1)
+//! >= M_L + 1` by the chain argument: a contradiction. So the frame's
+//! refinement is over by pass `K + 1`, and every pass `k > t_J` that could
+//! touch band `J` has `2k <= 2K < M_J + 1`: none does. Every band is exact.
+//!
+//! The condition is over all the bands of a frame, not one: a band of
+//! flat sky whose refinement stops at once can still be reached by a long
+//! chain from its neighbour's edge. So each band checks `2t + 2 <= M` for
+//! itself ([`Band::margin_keeps`]) and records `t` and `M`, and the merge
+//! checks the largest `t` of the frame against every band's `M`. Without
+//! refinement (one sample per pixel) there is nothing to check.
+
+use std::ops::Range;
+use std::sync::atomic::AtomicBool;
+
+use super::{Checkpoint, Observer, PixState, Pixel, RenderStats, Renderer};
+
+/// Margin rows a band renders on either side unless told otherwise: the
+/// frame's refinement may then last 7 passes (rayshade's scenes take 2 to
+/// 5 at their sizes).
+pub const DEFAULT_MARGIN: usize = 16;
+
+/// A band of whole rows of a frame, rendered with `margin` rows more on
+/// either side (within the frame).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Band {
+    /// The frame's height, in rows.
+    pub frame_height: usize,
+    /// The rows of the frame the band gives (row 0 at the top).
+    pub rows: Range<usize>,
+    pub margin: usize,
+}
+
+impl Band {
+    /// Band `index` (from 0) of `count` bands as high as can be (to a row)
+    /// of a frame `frame_height` rows high. Bands are empty when there are
+    /// more of them than rows.
+    pub fn nth(frame_height: usize, index: usize, count: usize, margin: usize) -> Band {
+        let edge = |i: usize| (i as u128 * frame_height as u128 / count.max(1) as u128) as usize;
+        Band {
+            frame_height,
+            rows: edge(index)..edge(index + 1),
+            margin,
+        }
+    }
+
+    /// The rows rendered: the band and its margins, within the frame.
+    pub fn held(&self) -> Range<usize> {
+        self.rows.start.saturating_sub(self.margin)
+            ..self
+                .rows
+                .end
+                .saturating_add(self.margin)
+                .min(self.frame_height)
+    }
+
+    /// Whether the rows rendered are the whole frame: the band is then
+    /// exact however long refinement goes on.
+    pub fn holds_whole_frame(&self) -> bool {
+        self.held() == (0..self.frame_height)
+    }
+
+    /// The rows that are exact after refinement pass `pass` (0 is the first
+    /// pass): the rows held, less two for each pass on each side that is
+    /// not an edge of the frame.
+    pub fn exact_rows(&self, pass: u32) -> Range<usize> {
+        let held = self.held();
+        let shrink = 2usize.saturating_mul(pass as usize);
+        let start = if held.start == 0 {
+            0
+        } else {
+            held.start.saturating_add(shrink)
+        };
+        let end = if held.end == self.frame_height {
+            held.end
+        } else {
+            held.end.saturating_sub(shrink)
+        };
+        start..end.max(start)
+    }
+
+    /// Whether the margin keeps the band exact when the frame's refinement
+    /// ends by pass `passes` (see the module's notes): `2 passes + 2 <=
+    /// margin`, unless the band holds the whole frame or nothing is refined.
+    pub fn margin_keeps(&self, passes: u32) -> bool {
+        passes == 0 || self.holds_whole_frame() || 2u64 * passes as u64 + 2 <= self.margin as u64
+    }
+
+    /// The smallest margin that keeps a band exact when the frame's
+    /// refinement ends by pass `passes`.
+    pub fn margin_needed(passes: u32) -> usize {
+        2 * passes as usize + 2
+    }
+}
+
+/// A band's rows as the whole frame's render has them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BandFrame {
+    pub width: usize,
+    /// The band's pixels, row by row from its top row.
+    pub pixels: Vec<Pixel>,
+    /// Which of them were supersampled.
+    pub supersampled: Vec<bool>,
+    /// The refinement pass that found nothing to refine in the rows exact
+    /// then (`t` in the module's notes); 0 when nothing is refined (one
+    /// sample per pixel).
+    pub passes: u32,
+}
+
+/// Why a band's render stopped before its end.
+#[derive(Debug)]
+pub enum BandStop {
+    /// Cancelled: the work so far, from which the band can be continued.
+    Interrupted(Box<Checkpoint>),
+    /// Refinement goes on for at least `passes` passes, more than the
+    /// band's margin keeps exact.
+    Margin { passes: u32 },
+}
+
+impl Renderer<'_> {
+    /// Renders the rows of `band` of frame number `frame` exactly as the
+    /// whole frame's render has them (see the module's notes), stopping
+    /// soon after `cancel` is set. `resume` is what an interrupted render
+    /// of the same band returned. The statistics count all the work,
+    /// margins included.
+    pub fn render_band(
+        &self,
+        frame: i32,
+        band: &Band,
+        observer: &dyn Observer,
+        cancel: &AtomicBool,
+        resume: Option<Checkpoint>,
+    ) -> Result<(BandFrame, RenderStats), BandStop> {
+        let w = self.settings.width();
+        let held = band.held();
+        let top = held.start;
+        let timing = self.frame_timing(frame);
+        let shader = self.shader();
+        let mut ck = match resume {
+            Some(c)
+                if c.frame == frame && c.width == w && c.height == held.len() && self.fits(&c) =>
+            {
+                c
+            }
+            _ => Checkpoint::new(frame, w, held.len()),
+        };
+        let stopped = |ck| BandStop::Interrupted(Box::new(ck));
+        if ck.round == 0 && !self.first_pass(&shader, &timing, &mut ck, top, observer, cancel, None)
+        {
+            return Err(stopped(ck));
+        }
+        let mut passes = 0;
+        if self.sampling.side > 1 {
+            loop {
+                if ck.todo.is_empty() {
+                    let pass = ck.round;
+                    let exact = band.exact_rows(pass);
+                    ck.todo = self.contrast_pass(&ck, top, band.frame_height, exact);
+                    // Known now: refinement lasts until this pass, or longer.
+                    let at_least = pass + u32::from(!ck.todo.is_empty());
+                    if !band.margin_keeps(at_least) {
+                        return Err(BandStop::Margin { passes: at_least });
+                    }
+                    if ck.todo.is_empty() {
+                        passes = pass;
+                        break;
+                    }
+                }
+                if !self.supersample_pass(&shader, &timing, &mut ck, top, observer, cancel) {
+                    return Err(stopped(ck));
+                }
+            }
+        }
+        let own = (band.rows.start - top) * w..(band.rows.end - top) * w;
+        let frame = BandFrame {
+            width: w,
+            pixels: ck.pixels[own.clone()].to_vec(),
+            supersampled: ck.states[own]
+                .iter()
+                .map(|s| *s == PixState::Super)
+                .collect(),
+            passes,
+        };
+        Ok((frame, ck.stats))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::load::{LoadOptions, load_scene};
+    use crate::render::settings::{Overrides, RenderSettings};
+
+    #[test]
+    fn bands_cover_the_frame_and_shrink_only_inside_it() {
+        let bands: Vec<Range<usize>> = (0..4).map(|i| Band::nth(10, i, 4, 3).rows).collect();
+        assert_eq!(bands, [0..2, 2..5, 5..7, 7..10]);
+        let b = Band::nth(100, 1, 4, 16);
+        assert_eq!((b.rows.clone(), b.held()), (25..50, 9..66));
+        assert_eq!(b.exact_rows(0), 9..66);
+        assert_eq!(b.exact_rows(3), 15..60);
+        assert_eq!(b.exact_rows(40), 89..89, "empty, not reversed");
+        // The top band's first rows are the frame's: they never shrink.
+        let top = Band::nth(100, 0, 4, 16);
+        assert_eq!((top.held(), top.exact_rows(5)), (0..41, 0..31));
+        assert!(top.margin_keeps(7) && !top.margin_keeps(8));
+        assert!(top.margin_keeps(0));
+        let whole = Band::nth(20, 1, 2, 16);
+        assert!(whole.holds_whole_frame() && whole.margin_keeps(1000));
+        assert_eq!(whole.exact_rows(9), 0..20);
+        assert_eq!(Band::margin_needed(7), 16);
+        assert!(Band::nth(3, 0, 5, 0).rows.is_empty());
+    }
+
+    /// A checkered floor seen at a grazing angle under an area light, with
+    /// jitter, motion blur and depth of field, and a low contrast
+    /// threshold: refinement runs for several passes.
+    const SCENE: &str = "
+        screen 40 64
+        sample 3 jitter
+        contrast .05 .05 .05
+        shutter .5
+        aperture .15 focaldist 9
+        eyep 0 -9 2.5 lookp 0 0 0
+        light .8 area -4 -4 8  4 -4 8 3  -4 4 8 3
+        plane diffuse .8 .8 .8 0 0 0 0 0 1 texture checker diffuse .1 .1 .7
+        sphere diffuse .7 .2 .2 1 0 0 1 translate 0 0 (time)
+    ";
+
+    fn render_whole_and_bands(margin: usize, count: usize) -> Vec<Result<BandFrame, u32>> {
+        let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
+        let s = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default()).unwrap();
+        let r = Renderer::new(&parsed.scene, &s).unwrap();
+        let (whole, _) = r.render_frame(0, &|_| {});
+        let never = AtomicBool::new(false);
+        (0..count)
+            .map(|i| {
+                let band = Band::nth(s.height(), i, count, margin);
+                match r.render_band(0, &band, &|_| {}, &never, None) {
+                    Ok((b, _)) => {
+                        let own = band.rows.start * b.width..band.rows.end * b.width;
+                        assert_eq!(b.pixels, whole.pixels[own.clone()], "band {i}");
+                        assert_eq!(b.supersampled, whole.supersampled[own], "band {i}");
+                        Ok(b)
+                    }
+                    Err(BandStop::Margin { passes }) => Err(passes),
+                    Err(BandStop::Interrupted(_)) => panic!("never cancelled"),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn bands_are_the_whole_frames_rows() {
+        let bands = render_whole_and_bands(16, 5);
+        let passes: Vec<u32> = bands.iter().map(|b| b.as_ref().unwrap().passes).collect();
+        // Refinement went on for more than a pass somewhere.
+        assert!(passes.iter().any(|&t| t >= 3), "{passes:?}");
+        assert!(passes.iter().all(|&t| Band::margin_needed(t) <= 16));
+    }
+
+    #[test]
+    fn every_band_rendered_is_exact_whatever_its_margin_and_count() {
+        // Each band that is not refused is checked against the whole frame
+        // (in `render_whole_and_bands`); small margins refuse some.
+        let mut refused = 0;
+        for margin in [6, 8, 11] {
+            for count in [2, 3, 7] {
+                refused += render_whole_and_bands(margin, count)
+                    .iter()
+                    .filter(|b| b.is_err())
+                    .count();
+            }
+        }
+        assert!(refused > 0);
+    }
+
+    #[test]
+    fn a_margin_too_small_for_the_refinement_is_refused() {
+        let bands = render_whole_and_bands(4, 3);
+        // A margin of 4 keeps a band exact only when nothing is refined in
+        // the first refinement pass.
+        assert!(
+            bands.iter().any(|b| matches!(b, Err(t) if *t >= 2)),
+            "{bands:?}"
+        );
+    }
+}
