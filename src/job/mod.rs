@@ -8,6 +8,7 @@ pub mod checks;
 pub mod output;
 pub mod run;
 pub mod settings;
+pub mod tile;
 
 use std::io;
 use std::path::{Path, PathBuf};
