@@ -10,7 +10,8 @@ use std::time::Instant;
 use clap::{Arg, ArgAction, Command, value_parser};
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use rayshade::image::{Format, frame_path};
-use rayshade::job::{CommandLine, Event, JobSettings, Output};
+use rayshade::job::tile::{TileSpec, tile_path};
+use rayshade::job::{CommandLine, Event, JobSettings};
 use rayshade::lang::cpp::{CppOptions, parse_cpp_args};
 use rayshade::lang::parser::ParseOptions;
 use rayshade::math::{Color, rgb};
@@ -251,11 +252,68 @@ fn command() -> Command {
                 .help("Use an external C preprocessor instead of the built-in one"),
         )
         .arg(
+            Arg::new("tile")
+                .long("tile")
+                .value_name("I/N")
+                .value_parser(|s: &str| TileSpec::parse(s).map_err(|e| e.to_string()))
+                .conflicts_with_all(["tiles", "task"])
+                .help("Render tile I of N of each frame (a band of rows), for rayshade-merge"),
+        )
+        .arg(
+            Arg::new("tiles")
+                .long("tiles")
+                .value_name("N")
+                .value_parser(value_parser!(usize))
+                .requires("task")
+                .help("With --task: each frame is cut into N tiles, one task each"),
+        )
+        .arg(Arg::new("task").long("task").value_name("K").help(
+            "Render only task K (from 0) of the run: frame K of -A/-N, or with --tiles \
+                     tile K % N + 1 of frame K / N; `slurm` reads $SLURM_ARRAY_TASK_ID",
+        ))
+        .arg(
+            Arg::new("tile-margin")
+                .long("tile-margin")
+                .value_name("ROWS")
+                .value_parser(value_parser!(usize))
+                .help("Rows rendered beyond each side of a tile, to keep it exact [default: 32]"),
+        )
+        .arg(
+            Arg::new("continue-if-saved")
+                .long("continue-if-saved")
+                .action(ArgAction::SetTrue)
+                .conflicts_with("c")
+                .help("Continue an interrupted rendering if its state was saved, else start it"),
+        )
+        .arg(
             Arg::new("version")
                 .long("version")
                 .action(ArgAction::Version)
                 .help("Print the version"),
         )
+}
+
+/// The variable in which Slurm gives an array job's task its number.
+const SLURM_TASK: &str = "SLURM_ARRAY_TASK_ID";
+
+/// `--task K`, or `--task slurm` for the array task Slurm runs.
+fn task_number(text: &str) -> Result<u64, String> {
+    let (value, from) = if text == "slurm" {
+        match std::env::var(SLURM_TASK) {
+            Ok(v) => (v, format!(" (from {SLURM_TASK})")),
+            Err(_) => {
+                return Err(format!(
+                    "--task slurm: {SLURM_TASK} is not set (is this a task of an array job?)"
+                ));
+            }
+        }
+    } else {
+        (text.to_string(), String::new())
+    };
+    value
+        .trim()
+        .parse()
+        .map_err(|_| format!("--task needs a task number from 0, or `slurm`, not `{value}`{from}"))
 }
 
 /// The `-h` text. Rayshade's toggles may be given several times, which clap
@@ -445,6 +503,14 @@ pub fn parse(args: &[String]) -> Result<Parse, String> {
             alpha_toggles: count("a"),
             samplemap: count("m") % 2 == 1,
             resume: count("c") > 0,
+            resume_if_saved: m.get_flag("continue-if-saved"),
+            tile: m.get_one::<TileSpec>("tile").copied(),
+            tiles: m.get_one::<usize>("tiles").copied(),
+            task: match m.get_one::<String>("task") {
+                Some(t) => Some(task_number(t)?),
+                None => None,
+            },
+            tile_margin: m.get_one::<usize>("tile-margin").copied(),
         },
         parse: ParseOptions {
             flip_normals: count("f") % 2 == 1,
@@ -565,9 +631,31 @@ pub fn stats_report(t: &RenderStats, seconds: f64) -> String {
 }
 
 /// What a run wrote, for its closing line: the file, the first and last
-/// of numbered frames, or standard output.
-pub fn written(output: &Output, s: &RenderSettings) -> String {
+/// of numbered frames (or their tiles), or standard output.
+pub fn written(settings: &JobSettings) -> String {
+    let (output, s, work) = (&settings.output, &settings.render, &settings.work);
     let nframes = s.frames as usize;
+    let frame_file = |p: &std::path::Path, f: i32| {
+        let file = frame_path(p, f as usize, nframes);
+        match work.tile {
+            Some(spec) => tile_path(&file, spec),
+            None => file,
+        }
+    };
+    if let Some(p) = &output.file
+        && (work.tile.is_some() || work.task.is_some())
+    {
+        let (first, last) = (work.frames.start, work.frames.end - 1);
+        return if first == last {
+            frame_file(p, first).display().to_string()
+        } else {
+            format!(
+                "{} ... {}",
+                frame_file(p, first).display(),
+                frame_file(p, last).display()
+            )
+        };
+    }
     match &output.file {
         Some(p) if nframes > 1 && !output.format.holds_animation() => format!(
             "{} ... {}",
@@ -614,6 +702,9 @@ pub struct Progress {
     frames: i32,
     first_frame: i32,
     width: usize,
+    /// The tile rendered, for the bar's label.
+    tile: Option<TileSpec>,
+    quiet: bool,
 }
 
 #[derive(Default)]
@@ -665,6 +756,8 @@ impl Progress {
             frames: s.frames,
             first_frame: s.start_frame,
             width: s.width(),
+            tile: settings.work.tile,
+            quiet: settings.quiet,
         };
         if settings.quiet {
             return p;
@@ -703,11 +796,19 @@ impl Progress {
             Event::Progress(p) => self.update(p),
             Event::FrameFinished(_) => self.finish_frame(),
             Event::Pixels { .. } => {}
+            Event::Notice(message) => {
+                if !self.quiet {
+                    match &self.bar {
+                        Some(b) => b.println(format!("rayshade: warning: {message}")),
+                        None => eprintln!("rayshade: warning: {message}"),
+                    }
+                }
+            }
         }
     }
 
     fn start_frame(&self, frame: i32) {
-        let label = if self.frames > 1 {
+        let mut label = if self.frames > 1 {
             format!(
                 "frame {frame} ({}/{})",
                 frame - self.first_frame + 1,
@@ -716,6 +817,9 @@ impl Progress {
         } else {
             format!("frame {frame}")
         };
+        if let Some(t) = self.tile {
+            label += &format!(" tile {}/{}", t.index, t.count);
+        }
         if let Some(b) = &self.bar {
             b.reset();
             b.set_length(0);

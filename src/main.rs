@@ -66,7 +66,7 @@ impl Failure {
             JobError::Usage(_) => EXIT_USAGE,
             JobError::Output(_) => EXIT_OUTPUT_ERROR,
             JobError::Interrupted(i) => {
-                if let Saved::Part(_) = i.saved {
+                if let Saved::Part(_) | Saved::State(_) = i.saved {
                     message += "\nrayshade: run the same command with -c to continue";
                 }
                 EXIT_INTERRUPTED
@@ -186,7 +186,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
         eprintln!(
             "{}",
             cli::summary_line(
-                &cli::written(&settings.output, &settings.render),
+                &cli::written(&settings),
                 &settings.render,
                 &summary.stats,
                 started.elapsed().as_secs_f64()

@@ -19,7 +19,7 @@ mod rle;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-pub use atomic::{AtomicFile, write_atomically};
+pub use atomic::{AtomicFile, check_writable, write_atomically};
 pub use error::ImageError;
 pub use quantize::{Quantizer, correct};
 pub use read::{Raster, read_raster};

@@ -5,6 +5,7 @@
 //! `-c` (`run`).
 
 pub mod checks;
+pub mod merge;
 pub mod output;
 pub mod run;
 pub mod settings;
@@ -22,7 +23,7 @@ use crate::render::{CheckpointError, RenderError};
 
 pub use output::{Output, OutputError};
 pub use run::{Event, Job, Source, Summary};
-pub use settings::{CommandLine, JobSettings};
+pub use settings::{CommandLine, JobSettings, Work};
 
 /// Why a run ended without its pictures. Which kind it is decides the
 /// command's exit status.
@@ -45,7 +46,7 @@ impl From<UsageError> for JobError {
 }
 
 /// A mistake in what a run asks for, found before any work (the command's
-/// status 2).
+/// status 2), or, for a tile's margin, as soon as the render shows it.
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum UsageError {
@@ -104,6 +105,45 @@ pub enum UsageError {
         #[source]
         source: CheckpointError,
     },
+    /// More tiles than the frame has rows (or none).
+    #[error(
+        "{tiles} tiles cannot be cut from a frame {rows} rows high (a tile is a band of whole rows)"
+    )]
+    TooManyTiles { tiles: usize, rows: usize },
+    /// Tiles go to files named after the picture's.
+    #[error(
+        "tiles are written to files named after the picture's: give its name with -O (or outfile)"
+    )]
+    TileNeedsFile,
+    /// `--task` beyond the run's frames and tiles.
+    #[error(
+        "task {task} is not in this run: it has {} tasks ({frames} frames x {tiles} tiles), numbered from 0",
+        frames * tiles
+    )]
+    TaskOutOfRange { task: u64, frames: u64, tiles: u64 },
+    /// `--task` writes its frame to its own file.
+    #[error(
+        "--task writes its frame to a file of its own: give the picture's name with -O (or outfile)"
+    )]
+    TaskNeedsFile,
+    /// `--task` of an animation written as one RLE file.
+    #[error(
+        "--task renders one frame, which cannot be written into the RLE file that holds the whole animation: \
+         write numbered files (-O NAME.png) or tiles (--tiles N)"
+    )]
+    TaskInOneFile,
+    /// A tile's refinement goes on longer than its margin keeps it exact
+    /// (see `render::band`).
+    #[error(
+        "{tile}: refinement goes on for {passes} passes or more, longer than a margin of {margin} rows \
+         keeps a tile exact; render it again with --tile-margin {suggested} (or more)",
+        suggested = (2 * margin).max(crate::render::band::Band::margin_needed(*passes + 1))
+    )]
+    TileMargin {
+        tile: String,
+        passes: u32,
+        margin: usize,
+    },
 }
 
 fn bytes(b: &u64) -> String {
@@ -122,6 +162,8 @@ fn which_input(output: &Path, input: &Path) -> String {
 #[derive(Debug)]
 pub struct Interrupted {
     pub frame: i32,
+    /// The tile of the frame, when a tile was rendered.
+    pub tile: Option<tile::TileSpec>,
     /// How far the frame had got, in words ("the first pass and ...").
     pub done: String,
     pub saved: Saved,
@@ -134,6 +176,9 @@ pub enum Saved {
     Nothing,
     /// The finished part is in this picture, and `-c` continues.
     Part(PathBuf),
+    /// The work done is in this resume file (of a tile), and `-c`
+    /// continues.
+    State(PathBuf),
     /// Saving failed, for this reason.
     Failed(ImageError),
 }
@@ -150,15 +195,26 @@ impl std::fmt::Display for JobError {
 
 impl std::fmt::Display for Interrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let Interrupted { frame, done, saved } = self;
+        let Interrupted {
+            frame,
+            tile,
+            done,
+            saved,
+        } = self;
+        let of = match tile {
+            Some(t) => format!("tile {} of {} of frame {frame}", t.index, t.count),
+            None => format!("frame {frame}"),
+        };
         match saved {
-            Saved::Nothing => write!(
-                f,
-                "interrupted after {done} of frame {frame}; nothing was written"
-            ),
+            Saved::Nothing => write!(f, "interrupted after {done} of {of}; nothing was written"),
             Saved::Part(p) => write!(
                 f,
-                "interrupted after {done} of frame {frame}; the finished part is in {}.",
+                "interrupted after {done} of {of}; the finished part is in {}.",
+                p.display()
+            ),
+            Saved::State(p) => write!(
+                f,
+                "interrupted after {done} of {of}; the work done is kept in {}.",
                 p.display()
             ),
             Saved::Failed(e) => write!(f, "interrupted, and the work done could not be saved: {e}"),

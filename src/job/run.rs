@@ -11,8 +11,9 @@ use std::time::{Duration, Instant};
 
 use rayon::ThreadPool;
 
-use crate::image::{self, Format, FrameSink, Picture, WriteOptions, frame_path};
+use crate::image::{self, Format, FrameSink, ImageError, Picture, WriteOptions, frame_path};
 use crate::lang::parser::Parsed;
+use crate::render::band::BandStop;
 use crate::render::checkpoint::{self, Checkpoint};
 use crate::render::{
     Frame, Observer, Pixel, Progress, RenderStats, Renderer, Steering, frame_to_picture,
@@ -20,6 +21,7 @@ use crate::render::{
 
 use super::checks::{check_memory, check_not_inputs};
 use super::output::partial_path;
+use super::tile::{self, TileInfo, TileSpec, tile_path};
 use super::{Interrupted, JobError, JobSettings, Saved, UsageError};
 
 /// The scene a job renders, as it was read and parsed.
@@ -46,6 +48,9 @@ pub enum Event<'p> {
     /// The frame's render is over (done or interrupted), before it is
     /// written.
     FrameFinished(i32),
+    /// Something the user should hear of, the run going on (a saved state
+    /// that is not this render's, ignored by `--continue-if-saved`).
+    Notice(&'p str),
 }
 
 /// The renderer's observer, telling a job's caller.
@@ -93,7 +98,12 @@ impl<'s> Job<'s> {
     ) -> Result<Job<'s>, JobError> {
         let s = &settings.render;
         let format = settings.output.format;
-        check_memory(s.width(), s.height())?;
+        // A tile holds its band and margins only.
+        let rows = match settings.work.tile {
+            Some(t) => t.band(s.height(), settings.work.margin).held().len(),
+            None => s.height(),
+        };
+        check_memory(s.width(), rows)?;
         if format == Format::Rle {
             image::check_rle_size(s.width(), s.height()).map_err(UsageError::PictureSize)?;
         }
@@ -161,6 +171,9 @@ impl<'s> Job<'s> {
         events: &(dyn Fn(Event<'_>) + Sync),
         steering: Option<&Steering>,
     ) -> Result<Summary, JobError> {
+        if let Some(spec) = self.settings.work.tile {
+            return self.run_tiles(pool, interrupted, events, spec);
+        }
         let s = &self.settings.render;
         let format = self.settings.output.format;
         let nframes = s.frames as usize;
@@ -169,15 +182,11 @@ impl<'s> Job<'s> {
         // found now.
         let mut sink =
             FrameSink::new(out_file, format, nframes, &self.write).map_err(JobError::Output)?;
-        let mut resume = if self.settings.resume {
-            Some(self.load_resume()?)
-        } else {
-            None
-        };
+        let mut resume = self.resume_state(events)?;
         let mut summary = Summary::default();
         let started = Instant::now();
         let renderer = &self.renderer;
-        for frame_no in s.start_frame..s.start_frame + s.frames {
+        for frame_no in self.settings.work.frames.clone() {
             // Frames before the interrupted one were written by the first
             // run.
             if resume.as_ref().is_some_and(|ck| frame_no < ck.frame) {
@@ -211,20 +220,156 @@ impl<'s> Job<'s> {
         let finish = Instant::now();
         sink.finish().map_err(JobError::Output)?;
         summary.write += finish.elapsed();
-        if let Some(out) = out_file {
-            let _ = std::fs::remove_file(checkpoint::resume_path(out));
+        if let Some(state) = self.resume_file() {
+            let _ = std::fs::remove_file(state);
         }
         summary.total = started.elapsed();
         Ok(summary)
     }
 
+    /// Renders one tile of each frame and writes it to its tile file.
+    fn run_tiles(
+        &self,
+        pool: &ThreadPool,
+        interrupted: &AtomicBool,
+        events: &(dyn Fn(Event<'_>) + Sync),
+        spec: TileSpec,
+    ) -> Result<Summary, JobError> {
+        let s = &self.settings.render;
+        let work = &self.settings.work;
+        let Some(out) = self.settings.output.file.as_deref() else {
+            return Err(UsageError::TileNeedsFile.into());
+        };
+        let band = spec.band(s.height(), work.margin);
+        // Before anything is rendered: a missing or read-only folder is
+        // found now.
+        image::check_writable(&self.tile_file(out, work.frames.start, spec))
+            .map_err(JobError::Output)?;
+        let mut resume = self.resume_state(events)?;
+        let (scene_hash, settings_hash) = (self.scene_hash(), self.settings_hash());
+        let mut summary = Summary::default();
+        let started = Instant::now();
+        for frame_no in work.frames.clone() {
+            if resume.as_ref().is_some_and(|ck| frame_no < ck.frame) {
+                continue;
+            }
+            let ck = resume.take();
+            events(Event::FrameStarted(frame_no));
+            let render_start = Instant::now();
+            let result = pool.install(|| {
+                self.renderer
+                    .render_band(frame_no, &band, &Events(events), interrupted, ck)
+            });
+            summary.render += render_start.elapsed();
+            events(Event::FrameFinished(frame_no));
+            let (done, stats) = match result {
+                Ok(done) => done,
+                Err(BandStop::Interrupted(ck)) => return Err(self.save_interrupted(&ck)),
+                Err(BandStop::Margin { passes }) => {
+                    return Err(UsageError::TileMargin {
+                        tile: format!("tile {} of {} of frame {frame_no}", spec.index, spec.count),
+                        passes,
+                        margin: work.margin,
+                    }
+                    .into());
+                }
+            };
+            summary.stats.add(&stats);
+            let write_start = Instant::now();
+            let info = TileInfo {
+                scene: self
+                    .source
+                    .file
+                    .map_or_else(|| "-".to_string(), |f| f.display().to_string()),
+                scene_hash,
+                settings_hash,
+                command: self.write.command_line.clone(),
+                picture: out.display().to_string(),
+                first_frame: s.start_frame,
+                frames: s.frames,
+                frame: frame_no,
+                width: s.width(),
+                height: s.height(),
+                tile: spec,
+                rows: band.rows.clone(),
+                margin: work.margin,
+                passes: done.passes,
+                gamma: s.gamma,
+                origin: self.write.origin,
+                alpha_toggles: self.settings.alpha_toggles,
+                samplemap: self.settings.samplemap,
+                stats,
+            };
+            let path = self.tile_file(out, frame_no, spec);
+            image::write_atomically(&path, |f| {
+                tile::write_tile(f, &info, &done.pixels, &done.supersampled).map_err(ImageError::Io)
+            })
+            .map_err(|e| JobError::Output(e.writing(&path)))?;
+            summary.write += write_start.elapsed();
+        }
+        if let Some(state) = self.resume_file() {
+            let _ = std::fs::remove_file(state);
+        }
+        summary.total = started.elapsed();
+        Ok(summary)
+    }
+
+    /// The tile file of frame `frame` (named after the frame's picture).
+    fn tile_file(&self, out: &Path, frame: i32, spec: TileSpec) -> PathBuf {
+        let nframes = self.settings.render.frames as usize;
+        tile_path(&frame_path(out, frame as usize, nframes), spec)
+    }
+
     /// The output file, if its frames can be continued part-way: a single
-    /// RLE file holding an animation cannot.
+    /// RLE file holding an animation cannot (its tiles can).
     fn resumable_output(&self) -> Option<&'s Path> {
         let out = &self.settings.output;
-        out.file
-            .as_deref()
-            .filter(|_| !(out.format.holds_animation() && self.settings.render.frames > 1))
+        out.file.as_deref().filter(|_| {
+            self.settings.work.tile.is_some()
+                || !(out.format.holds_animation() && self.settings.render.frames > 1)
+        })
+    }
+
+    /// Where this run keeps the state of an interrupted frame for `-c`:
+    /// beside the output, named after what this process writes (a task's
+    /// own frame or tile, so that the tasks of an array job never share
+    /// one).
+    fn resume_file(&self) -> Option<PathBuf> {
+        let out = self.resumable_output()?;
+        let work = &self.settings.work;
+        let nframes = self.settings.render.frames as usize;
+        let own = match (work.task, work.tile) {
+            (Some(_), Some(spec)) => self.tile_file(out, work.frames.start, spec),
+            (Some(_), None) => frame_path(out, work.frames.start as usize, nframes),
+            (None, Some(spec)) => tile_path(out, spec),
+            (None, None) => out.to_path_buf(),
+        };
+        Some(checkpoint::resume_path(&own))
+    }
+
+    /// The state to continue from: `-c` insists on one; with
+    /// `--continue-if-saved` a state that is missing starts the render
+    /// afresh, and so does one that is not this render's (with a notice).
+    fn resume_state(
+        &self,
+        events: &(dyn Fn(Event<'_>) + Sync),
+    ) -> Result<Option<Checkpoint>, JobError> {
+        if self.settings.resume {
+            return self.load_resume().map(Some);
+        }
+        if !self.settings.resume_if_saved {
+            return Ok(None);
+        }
+        match self.resume_file() {
+            Some(path) if path.exists() => match self.load_resume() {
+                Ok(ck) => Ok(Some(ck)),
+                Err(e) => {
+                    events(Event::Notice(&format!("{e}; starting afresh")));
+                    Ok(None)
+                }
+            },
+            _ => Ok(None),
+        }
     }
 
     /// What the picture depends on: the scene's text, the settings, and
@@ -240,20 +385,47 @@ impl<'s> Job<'s> {
             .iter()
             .map(|p| std::fs::read(p).unwrap_or_default())
             .collect();
-        let settings = format!("{:?}", self.settings.render);
+        let mut settings = format!("{:?}", self.settings.render);
+        if let Some(t) = self.settings.work.tile {
+            // A tile's state holds its band and margins.
+            settings += &format!(" tile {t:?} margin {}", self.settings.work.margin);
+        }
         let mut parts = vec![self.source.text.as_bytes(), settings.as_bytes()];
         parts.extend(data.iter().map(Vec::as_slice));
         checkpoint::fingerprint(&parts)
     }
 
+    /// What a tile records of its scene: the text and the contents of the
+    /// files it read.
+    fn scene_hash(&self) -> u64 {
+        let data: Vec<Vec<u8>> = self
+            .source
+            .parsed
+            .inputs
+            .iter()
+            .map(|p| std::fs::read(p).unwrap_or_default())
+            .collect();
+        let mut parts = vec![self.source.text.as_bytes()];
+        parts.extend(data.iter().map(Vec::as_slice));
+        checkpoint::fingerprint(&parts)
+    }
+
+    /// What a tile records of the settings that decide its pixels.
+    fn settings_hash(&self) -> u64 {
+        checkpoint::fingerprint(&[format!("{:?}", self.settings.render).as_bytes()])
+    }
+
     /// The state an earlier, interrupted run left for `-c`.
     fn load_resume(&self) -> Result<Checkpoint, JobError> {
-        let Some(out) = self.resumable_output() else {
+        let (Some(out), Some(path)) = (self.resumable_output(), self.resume_file()) else {
             return Err(UsageError::NotResumable.into());
         };
         let s = &self.settings.render;
-        let path = checkpoint::resume_path(out);
-        let limit = checkpoint::max_len(s.width(), s.height());
+        let rows = match self.settings.work.tile {
+            Some(t) => t.band(s.height(), self.settings.work.margin).held().len(),
+            None => s.height(),
+        };
+        let limit = checkpoint::max_len(s.width(), rows);
         let bytes = match crate::fileio::read_bounded(&path, limit) {
             Ok(b) => b,
             Err(source) => {
@@ -265,7 +437,7 @@ impl<'s> Job<'s> {
                 .into());
             }
         };
-        checkpoint::decode(&bytes, self.fingerprint(), s.width(), s.height())
+        checkpoint::decode(&bytes, self.fingerprint(), s.width(), rows)
             .map_err(|source| UsageError::Resume { path, source }.into())
     }
 
@@ -275,23 +447,33 @@ impl<'s> Job<'s> {
         let stopped = |saved| {
             JobError::Interrupted(Interrupted {
                 frame: ck.frame,
+                tile: self.settings.work.tile,
                 done: how_far(ck),
                 saved,
             })
         };
-        let Some(out) = self.resumable_output() else {
+        let (Some(out), Some(state_file)) = (self.resumable_output(), self.resume_file()) else {
             return stopped(Saved::Nothing);
         };
+        let save_state = || {
+            let state = checkpoint::encode(ck, self.fingerprint());
+            image::write_atomically(&state_file, |f| {
+                f.write_all(&state).map_err(image::ImageError::Io)
+            })
+        };
+        if self.settings.work.tile.is_some() {
+            // A tile's part is no picture; its state is all there is.
+            return stopped(match save_state() {
+                Ok(()) => Saved::State(state_file.clone()),
+                Err(e) => Saved::Failed(e),
+            });
+        }
         let nframes = self.settings.render.frames as usize;
         let part = partial_path(&frame_path(out, ck.frame as usize, nframes));
         let pic = picture(ck.partial_frame(), self.settings.samplemap);
         let format = self.settings.output.format;
-        let saved = image::write_picture(&part, format, &pic, &self.write).and_then(|()| {
-            let state = checkpoint::encode(ck, self.fingerprint());
-            image::write_atomically(&checkpoint::resume_path(out), |f| {
-                f.write_all(&state).map_err(image::ImageError::Io)
-            })
-        });
+        let saved =
+            image::write_picture(&part, format, &pic, &self.write).and_then(|()| save_state());
         stopped(match saved {
             Ok(()) => Saved::Part(part),
             Err(e) => Saved::Failed(e),
@@ -300,18 +482,28 @@ impl<'s> Job<'s> {
 }
 
 /// Every file a run may write, to be checked against its inputs: the
-/// report, and for an output file its resume file and each frame's
-/// picture and partial picture.
+/// report, and for an output file the resume files and each frame's
+/// picture and partial picture, or its tile.
 fn outputs(settings: &JobSettings) -> Vec<PathBuf> {
     let s = &settings.render;
+    let work = &settings.work;
     let mut outputs: Vec<PathBuf> = settings.report_file.iter().map(PathBuf::from).collect();
     if let Some(p) = &settings.output.file {
         outputs.push(checkpoint::resume_path(p));
-        if settings.output.format.holds_animation() {
+        let nframes = s.frames as usize;
+        if let Some(spec) = work.tile {
+            outputs.push(checkpoint::resume_path(&tile_path(p, spec)));
+            for f in work.frames.clone() {
+                let file = tile_path(&frame_path(p, f as usize, nframes), spec);
+                outputs.push(checkpoint::resume_path(&file));
+                outputs.push(file);
+            }
+        } else if settings.output.format.holds_animation() {
             outputs.push(p.clone());
         } else {
-            for f in s.start_frame..s.start_frame + s.frames {
-                let file = frame_path(p, f as usize, s.frames as usize);
+            for f in work.frames.clone() {
+                let file = frame_path(p, f as usize, nframes);
+                outputs.push(checkpoint::resume_path(&file));
                 outputs.push(partial_path(&file));
                 outputs.push(file);
             }
@@ -339,7 +531,7 @@ fn how_far(ck: &Checkpoint) -> String {
 
 /// The frame as the image writers take it; with `samplemap`, its alpha is
 /// rayshade's sample map: opaque where the pixel was supersampled.
-fn picture(mut frame: Frame, samplemap: bool) -> Picture {
+pub(crate) fn picture(mut frame: Frame, samplemap: bool) -> Picture {
     let supersampled = std::mem::take(&mut frame.supersampled);
     let mut pic = frame_to_picture(frame);
     if samplemap {

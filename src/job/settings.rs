@@ -3,11 +3,15 @@
 //! `render::settings`'s; this adds what the run decides around the render:
 //! how much it says, where the pictures go, the report's file, alpha.
 
+use std::ops::Range;
+
 use crate::image::Format;
+use crate::render::band::DEFAULT_MARGIN;
 use crate::render::settings::{Overrides, RenderSettings};
 use crate::scene::FileSettings;
 
 use super::output::{Output, choose_output};
+use super::tile::TileSpec;
 use super::{JobError, UsageError};
 
 /// What the command line asked for, as plain data: the command's parser
@@ -33,6 +37,18 @@ pub struct CommandLine {
     pub samplemap: bool,
     /// `-c`: continue an interrupted render.
     pub resume: bool,
+    /// `--continue-if-saved`: continue an interrupted render if its state
+    /// was saved and is this render's, else start afresh.
+    pub resume_if_saved: bool,
+    /// `--tile I/N`: render tile I of N of each frame.
+    pub tile: Option<TileSpec>,
+    /// `--tiles N`: with `task`, each frame is cut into N tiles.
+    pub tiles: Option<usize>,
+    /// `--task K`: render only the K-th (from 0) of the run's frames, or
+    /// of its tiles, frame by frame.
+    pub task: Option<u64>,
+    /// `--tile-margin`: rows rendered beyond each side of a tile.
+    pub tile_margin: Option<usize>,
 }
 
 impl CommandLine {
@@ -58,7 +74,90 @@ pub struct JobSettings {
     /// Whether the pictures have an alpha channel.
     pub alpha: bool,
     pub samplemap: bool,
+    /// How often `-a` was given (a tile records it: the merged picture's
+    /// format decides the alpha it toggles).
+    pub alpha_toggles: u32,
     pub resume: bool,
+    pub resume_if_saved: bool,
+    pub work: Work,
+}
+
+/// What part of the run this process renders: the run's frames, or one of
+/// them (a task of an array job), each whole or one tile of it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Work {
+    /// The frames rendered.
+    pub frames: Range<i32>,
+    /// The task that picked them, if one did: its files are then its own
+    /// (the resume file too), so that tasks never share one.
+    pub task: Option<u64>,
+    /// The tile of each frame rendered; `None` for whole frames.
+    pub tile: Option<TileSpec>,
+    /// Rows rendered beyond each side of a tile.
+    pub margin: usize,
+}
+
+impl Work {
+    /// The run's frames, whole.
+    pub fn all(render: &RenderSettings) -> Work {
+        Work {
+            frames: render.start_frame..render.start_frame + render.frames,
+            task: None,
+            tile: None,
+            margin: DEFAULT_MARGIN,
+        }
+    }
+
+    /// Picks the work from what the command line asked: `--task` picks a
+    /// frame (and the tile, with `--tiles`), `--tile` a tile of each frame.
+    fn resolve(
+        cli: &CommandLine,
+        render: &RenderSettings,
+        output: &Output,
+    ) -> Result<Work, UsageError> {
+        let mut work = Work {
+            margin: cli.tile_margin.unwrap_or(DEFAULT_MARGIN),
+            tile: cli.tile,
+            ..Work::all(render)
+        };
+        let count = cli.tile.map(|t| t.count).or(cli.tiles);
+        if let Some(count) = count {
+            let rows = render.height();
+            if count == 0 || count > rows {
+                return Err(UsageError::TooManyTiles { tiles: count, rows });
+            }
+            if output.file.is_none() {
+                return Err(UsageError::TileNeedsFile);
+            }
+        }
+        if let Some(task) = cli.task {
+            let tiles = count.unwrap_or(1) as u64;
+            let total = render.frames as u64 * tiles;
+            if task >= total {
+                return Err(UsageError::TaskOutOfRange {
+                    task,
+                    frames: render.frames as u64,
+                    tiles,
+                });
+            }
+            if output.file.is_none() {
+                return Err(UsageError::TaskNeedsFile);
+            }
+            if count.is_none() && output.format.holds_animation() && render.frames > 1 {
+                return Err(UsageError::TaskInOneFile);
+            }
+            let frame = render.start_frame + (task / tiles) as i32;
+            work.frames = frame..frame + 1;
+            work.task = Some(task);
+            if let Some(count) = cli.tiles {
+                work.tile = Some(TileSpec {
+                    index: (task % tiles) as usize + 1,
+                    count,
+                });
+            }
+        }
+        Ok(work)
+    }
 }
 
 impl JobSettings {
@@ -84,7 +183,8 @@ impl JobSettings {
             render.frames as usize,
         )
         .map_err(UsageError::Output)?;
-        let alpha = cli.samplemap || default_alpha(output.format) ^ (cli.alpha_toggles % 2 == 1);
+        let alpha = alpha_for(output.format, cli.alpha_toggles, cli.samplemap);
+        let work = Work::resolve(cli, &render, &output)?;
         Ok(JobSettings {
             render,
             quiet,
@@ -93,9 +193,18 @@ impl JobSettings {
             output,
             alpha,
             samplemap: cli.samplemap,
+            alpha_toggles: cli.alpha_toggles,
             resume: cli.resume,
+            resume_if_saved: cli.resume_if_saved,
+            work,
         })
     }
+}
+
+/// Whether pictures in `format` have an alpha channel when `-a` was given
+/// `toggles` times (and `-m` asks for the sample map, which is alpha).
+pub fn alpha_for(format: Format, toggles: u32, samplemap: bool) -> bool {
+    samplemap || default_alpha(format) ^ (toggles % 2 == 1)
 }
 
 /// Rayshade writes alpha in its RLE files by default (and `-a` toggles

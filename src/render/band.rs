@@ -73,9 +73,11 @@ use std::sync::atomic::AtomicBool;
 use super::{Checkpoint, Observer, PixState, Pixel, RenderStats, Renderer};
 
 /// Margin rows a band renders on either side unless told otherwise: the
-/// frame's refinement may then last 7 passes (rayshade's scenes take 2 to
-/// 5 at their sizes).
-pub const DEFAULT_MARGIN: usize = 16;
+/// frame's refinement may then last 15 passes. Rayshade's example scenes
+/// take 2 to 5 at their sizes, but a few pixels along an edge can go on
+/// longer, the more so the larger the picture (`examples/showcase.ray`
+/// takes 6 passes at 200 x 150, 9 at 1200 x 900, 10 at 2400 x 1800).
+pub const DEFAULT_MARGIN: usize = 32;
 
 /// A band of whole rows of a frame, rendered with `margin` rows more on
 /// either side (within the frame).

@@ -69,7 +69,7 @@ impl Checkpoint {
 /// `n` default (black, transparent) pixels, from memory the system hands
 /// over already zeroed: the pages are then first touched by the threads
 /// that render into them, in parallel, rather than filled here on one.
-fn black_pixels(n: usize) -> Vec<Pixel> {
+pub(crate) fn black_pixels(n: usize) -> Vec<Pixel> {
     const { assert!(std::mem::size_of::<Pixel>() == 4 * std::mem::size_of::<f64>()) };
     let Ok(layout) = std::alloc::Layout::array::<Pixel>(n) else {
         return vec![Pixel::default(); n];

@@ -64,6 +64,12 @@ fn main() -> ExitCode {
         }
         Err(msg) => return usage_error(&msg),
     };
+    let farm = &opts.job;
+    if farm.tile.is_some() || farm.task.is_some() || farm.resume_if_saved {
+        return usage_error(
+            "--tile, --task and --continue-if-saved are for rayshade on a render farm; raypaint renders whole frames",
+        );
+    }
     match run(&opts, &args, &net) {
         Ok(()) => ExitCode::SUCCESS,
         Err((message, code)) => {
@@ -436,7 +442,7 @@ fn render_parsed(ctx: &Context, resume: bool, text: &str, parsed: &Parsed) -> Ou
         Event::FrameStarted(f) => live.frame_started(f),
         Event::Progress(p) => live.progress(p),
         Event::Pixels { first, pixels } => live.pixels(first, pixels),
-        Event::FrameFinished(_) => {}
+        Event::FrameFinished(_) | Event::Notice(_) => {}
     };
     let result = job.run_steered(
         ctx.pool,
@@ -474,7 +480,7 @@ fn render_parsed(ctx: &Context, resume: bool, text: &str, parsed: &Parsed) -> Ou
             );
             if !settings.quiet {
                 let line = cli::summary_line(
-                    &cli::written(&settings.output, s),
+                    &cli::written(&settings),
                     s,
                     &summary.stats,
                     started.elapsed().as_secs_f64(),
