@@ -9,12 +9,12 @@
 #
 # Cost on the project's 2-core machine: installing cargo-fuzz ~1.5-4 min
 # (once per machine), building the targets ~3-5 min from scratch, then
-# 4 x FUZZ_SECONDS.
+# 5 x FUZZ_SECONDS.
 set -uo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 seconds="${FUZZ_SECONDS:-25}"
-targets="${FUZZ_TARGETS:-cpp parse render raster}"
+targets="${FUZZ_TARGETS:-cpp parse render raster tile}"
 
 export PATH="$HOME/.cargo/bin:$PATH"
 if ! command -v cargo >/dev/null 2>&1; then

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Run one fuzz target for a while: fuzz/run.sh TARGET SECONDS [libFuzzer options...]
 #
-# TARGET is cpp, parse, render or raster. The corpus is fuzz/corpus/TARGET,
-# seeded with the conformance scenes (or, for raster, their image files) and
-# the inputs kept in tests/fuzz-regressions. Crashes, timeouts and
+# TARGET is cpp, parse, render, raster or tile. The corpus is
+# fuzz/corpus/TARGET, seeded with the conformance scenes (or, for raster,
+# their image files; for tile, tiles rendered here) and the inputs kept in
+# tests/fuzz-regressions. Crashes, timeouts and
 # out-of-memory inputs go to fuzz/artifacts/TARGET/. The fuzzer runs at the
 # lowest priority, in fuzz/work/, which holds copies of the data files the
 # scenes name (hill.hf, planet.map, pattern.mtv, ...) so that mutated scenes
@@ -20,9 +21,9 @@ seconds="${2:?usage: fuzz/run.sh TARGET SECONDS [libFuzzer options]}"
 shift 2
 
 case "$target" in
-cpp | parse | render | raster) ;;
+cpp | parse | render | raster | tile) ;;
 *)
-    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster)" >&2
+    echo "fuzz/run.sh: unknown target $target (cpp, parse, render, raster, tile)" >&2
     exit 2
     ;;
 esac
@@ -60,7 +61,7 @@ seed() { # copy $1 into the corpus under a content name (no duplicates)
 if [ -n "$scenes" ]; then
     for f in "$scenes"/*/*; do
         case "$f" in
-        *.ray) [ "$target" != raster ] && seed "$f" ;;
+        *.ray) [ "$target" != raster ] && [ "$target" != tile ] && seed "$f" ;;
         *.mtv) [ "$target" = raster ] && seed "$f" ;;
         esac
         cp "$f" "$work/" 2>/dev/null
@@ -69,7 +70,7 @@ else
     echo "fuzz/run.sh: no conformance scenes found; seeding from tests/ only" >&2
 fi
 for f in "$repo"/tests/bad/*.ray "$repo"/examples/*.ray; do
-    [ "$target" != raster ] && seed "$f"
+    [ "$target" != raster ] && [ "$target" != tile ] && seed "$f"
 done
 for f in "$repo"/tests/fuzz-regressions/"$target"/*; do
     seed "$f"
@@ -83,8 +84,24 @@ if [ "$target" = raster ]; then
     done
 fi
 
+if [ "$target" = tile ]; then
+    # Tiles of a tiny frame, with and without supersampling and alpha.
+    printf 'screen 6 5\nsample 2\nlight 1 point 5 -5 5\nsphere 1 0 0 0\n' >"$work/seed-scene.ray"
+    for args in "--tile 1/2" "--tile 2/2 -a -m" "-S 1 -G 2.2 --tile 3/3"; do
+        # shellcheck disable=SC2086
+        (cd "$work" && "$repo/target/release/rayshade" -q $args -O seed.png seed-scene.ray 2>/dev/null)
+    done
+    for f in "$work"/seed.tile-*.rstile; do
+        seed "$f"
+    done
+fi
+
 dict=()
-[ "$target" != raster ] && dict=(-dict="$here/rayshade.dict")
+case "$target" in
+raster) ;;
+tile) dict=(-dict="$here/tile.dict") ;;
+*) dict=(-dict="$here/rayshade.dict") ;;
+esac
 
 log="$artifacts/last-run.log"
 echo "fuzz/run.sh: $target for ${seconds}s (corpus $(ls "$corpus" | wc -l) files, log $log)"

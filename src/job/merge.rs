@@ -497,6 +497,85 @@ mod tests {
         );
     }
 
+    /// Tile `index` of 4 of a frame 100 rows high.
+    fn part(index: usize, margin: usize, passes: u32) -> Part {
+        let tile = TileSpec { index, count: 4 };
+        let band = tile.band(100, margin);
+        Part {
+            path: PathBuf::from(format!("t{index}.rstile")),
+            info: TileInfo {
+                scene: "s.ray".into(),
+                scene_hash: 1,
+                settings_hash: 2,
+                command: vec!["rayshade".into()],
+                picture: "p.png".into(),
+                first_frame: 0,
+                frames: 1,
+                frame: 0,
+                width: 10,
+                height: 100,
+                tile,
+                rows: band.rows,
+                margin,
+                passes,
+                gamma: 1.0,
+                origin: (0, 0),
+                alpha_toggles: 0,
+                samplemap: false,
+                stats: RenderStats::default(),
+            },
+            header_len: 0,
+        }
+    }
+
+    #[test]
+    fn the_longest_refinement_of_a_frame_decides_for_every_tile() {
+        // Each tile's own refinement fits its margin...
+        let tiles = [
+            part(1, 32, 3),
+            part(2, 12, 5),
+            part(3, 32, 9),
+            part(4, 20, 2),
+        ];
+        for t in &tiles {
+            assert!(t.info.band().margin_keeps(t.info.passes));
+        }
+        // ... but tile 3's 9 passes need 20 rows from every tile.
+        let e = check_margins(0, &tiles).unwrap_err();
+        let MergeError::Margin {
+            passes,
+            longest,
+            short,
+            ..
+        } = &e
+        else {
+            panic!("{e:?}")
+        };
+        assert_eq!((*passes, longest.as_path()), (9, Path::new("t3.rstile")));
+        assert_eq!(short, &[PathBuf::from("t2.rstile")]);
+        assert_eq!(
+            e.to_string(),
+            "frame 0 cannot be merged exactly: its refinement went on until pass 9 (in t3.rstile), \
+             longer than the margins of t2.rstile keep a tile exact; render it again with --tile-margin 20 (or more)"
+        );
+        let fine = [
+            part(1, 20, 9),
+            part(2, 20, 1),
+            part(3, 20, 4),
+            part(4, 20, 1),
+        ];
+        assert!(check_margins(0, &fine).is_ok());
+        // A tile holding the whole frame is exact whatever its margin; the
+        // others still need theirs.
+        let whole = [
+            part(1, 100, 40),
+            part(2, 100, 40),
+            part(3, 100, 40),
+            part(4, 100, 40),
+        ];
+        assert!(check_margins(0, &whole).is_ok());
+    }
+
     #[test]
     fn missing_tiles_are_listed_a_line_each() {
         let m = |frame, index| Missing {

@@ -322,6 +322,59 @@ mod tests {
     }
 
     #[test]
+    fn a_task_picks_a_frame_and_with_tiles_a_tile_of_it() {
+        let cli = |task, tiles| CommandLine {
+            render: Overrides {
+                start_frame: Some(5),
+                frames: Some(3),
+                ..Default::default()
+            },
+            task: Some(task),
+            tiles,
+            ..to("a.png")
+        };
+        let (s, _) = resolve(&FileSettings::default(), &cli(6, Some(4)));
+        assert_eq!(s.work.frames, 6..7, "task 6 of 3 frames x 4 tiles");
+        assert_eq!(s.work.tile, Some(TileSpec { index: 3, count: 4 }));
+        assert_eq!(
+            (s.render.start_frame, s.render.frames),
+            (5, 3),
+            "the run's frames stay"
+        );
+        let (s, _) = resolve(&FileSettings::default(), &cli(2, None));
+        assert_eq!((s.work.frames, s.work.tile), (7..8, None));
+        let e = JobSettings::resolve(&FileSettings::default(), &cli(12, Some(4)), &mut |_| {})
+            .unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                JobError::Usage(UsageError::TaskOutOfRange {
+                    task: 12,
+                    frames: 3,
+                    tiles: 4
+                })
+            ),
+            "{e:?}"
+        );
+        let rle = CommandLine {
+            output: Some("a.rle".into()),
+            ..cli(1, None)
+        };
+        let e = JobSettings::resolve(&FileSettings::default(), &rle, &mut |_| {}).unwrap_err();
+        assert!(
+            matches!(&e, JobError::Usage(UsageError::TaskInOneFile)),
+            "{e:?}"
+        );
+        let all = CommandLine {
+            tile: Some(TileSpec { index: 2, count: 2 }),
+            tile_margin: Some(8),
+            ..to("a.png")
+        };
+        let (s, _) = resolve(&FileSettings::default(), &all);
+        assert_eq!((s.work.frames, s.work.margin), (0..1, 8));
+    }
+
+    #[test]
     fn a_wrong_setting_is_a_usage_error() {
         let cli = CommandLine {
             render: Overrides {

@@ -48,6 +48,7 @@ use crate::fileio::ReadError;
 use crate::lang::diag::{Diagnostic, Location};
 use crate::math::rgb;
 use crate::render::band::Band;
+use crate::render::settings::MAX_PIXELS;
 use crate::render::{Pixel, RenderStats};
 
 /// The first line of every tile file.
@@ -321,6 +322,13 @@ impl Checksum {
     }
 }
 
+/// The checksum a tile file ends with, of all the bytes before it.
+pub fn checksum(body: &[u8]) -> u64 {
+    let mut c = Checksum::new();
+    c.update(body);
+    c.finish()
+}
+
 /// `s` quoted for the header.
 fn quote(s: &str) -> String {
     let mut q = String::with_capacity(s.len() + 2);
@@ -502,9 +510,7 @@ fn decode_data(
     let (body, sum) = bytes
         .split_last_chunk::<8>()
         .ok_or_else(|| problem(DataProblem::Checksum))?;
-    let mut check = Checksum::new();
-    check.update(body);
-    if check.finish() != u64::from_le_bytes(*sum) {
+    if checksum(body) != u64::from_le_bytes(*sum) {
         return Err(problem(DataProblem::Checksum));
     }
     let n = pixels.len();
@@ -854,6 +860,14 @@ fn parse_header(name: &str, bytes: &[u8]) -> Result<(TileInfo, usize), TileError
             format!("a frame of {width} x {height} pixels is empty"),
         ));
     }
+    if (width as u128 * height as u128) > MAX_PIXELS as u128 {
+        return Err(whole(
+            size,
+            format!(
+                "a frame of {width} x {height} pixels is larger than rayshade renders ({MAX_PIXELS} pixels)"
+            ),
+        ));
+    }
     if !(1..=count).contains(&index) {
         return Err(whole(
             tile_field,
@@ -1072,6 +1086,11 @@ mod tests {
         let e = header_error(&swap("\nframe 4\n", "\nframe 5\n"));
         assert!(
             e.contains("frame 5 is not among the run's frames (2 and the 2 after it)"),
+            "{e}"
+        );
+        let e = header_error(&swap("\nsize 3 7\n", "\nsize 18446744073709551615 7\n"));
+        assert!(
+            e.contains(":9:6: error: a frame of 18446744073709551615 x 7 pixels is larger than rayshade renders"),
             "{e}"
         );
         let e = header_error(&swap("\nsize 3 7\n", "\nsize 3\n"));

@@ -287,15 +287,21 @@ mod tests {
     ";
 
     fn render_whole_and_bands(margin: usize, count: usize) -> Vec<Result<BandFrame, u32>> {
+        bands_of(margin, count, &Overrides::default())
+    }
+
+    fn bands_of(margin: usize, count: usize, o: &Overrides) -> Vec<Result<BandFrame, u32>> {
         let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
-        let s = RenderSettings::resolve(&parsed.scene.settings, &Overrides::default()).unwrap();
+        let s = RenderSettings::resolve(&parsed.scene.settings, o).unwrap();
         let r = Renderer::new(&parsed.scene, &s).unwrap();
-        let (whole, _) = r.render_frame(0, &|_| {});
+        // The run's last frame.
+        let frame = s.start_frame + s.frames - 1;
+        let (whole, _) = r.render_frame(frame, &|_| {});
         let never = AtomicBool::new(false);
         (0..count)
             .map(|i| {
                 let band = Band::nth(s.height(), i, count, margin);
-                match r.render_band(0, &band, &|_| {}, &never, None) {
+                match r.render_band(frame, &band, &|_| {}, &never, None) {
                     Ok((b, _)) => {
                         let own = band.rows.start * b.width..band.rows.end * b.width;
                         assert_eq!(b.pixels, whole.pixels[own.clone()], "band {i}");
@@ -316,6 +322,30 @@ mod tests {
         // Refinement went on for more than a pass somewhere.
         assert!(passes.iter().any(|&t| t >= 3), "{passes:?}");
         assert!(passes.iter().all(|&t| Band::margin_needed(t) <= 16));
+    }
+
+    #[test]
+    fn bands_are_exact_without_jitter_and_in_later_frames_too() {
+        // Without jitter, a pixel's first sample slot comes from rayshade's
+        // own sequence through the whole frame (and the frames before).
+        let o = Overrides {
+            jitter_toggles: 1,
+            start_frame: Some(1),
+            frames: Some(2),
+            ..Overrides::default()
+        };
+        assert!(bands_of(32, 3, &o).iter().all(Result::is_ok));
+        // One sample per pixel: nothing to refine, nothing to check.
+        let one = Overrides {
+            samples: Some(1),
+            ..Overrides::default()
+        };
+        let bands = bands_of(0, 4, &one);
+        assert!(
+            bands
+                .iter()
+                .all(|b| b.as_ref().is_ok_and(|b| b.passes == 0))
+        );
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! - `cpp/`: the built-in preprocessor;
 //! - `parse/`: lexer and parser with the preprocessor off;
 //! - `render/`: the whole pipeline at 8x8, every output format in memory;
-//! - `raster/`: the image-texture decoders.
+//! - `raster/`: the image-texture decoders;
+//! - `tile/`: the tile-file reader, also with the checksum made right.
 //!
 //! An input passes when it gives a value or an error within the time limit,
 //! without a panic. Each runs on a thread with the main thread's 8 MiB
@@ -95,6 +96,28 @@ fn raster(data: &[u8]) {
     }
 }
 
+fn tile(data: &[u8]) {
+    use rayshade::job::tile::{checksum, decode, write_tile};
+    let mut sealed;
+    let mut input = data;
+    if decode("fuzz.rstile", data).is_err() && data.len() >= 8 {
+        sealed = data[..data.len() - 8].to_vec();
+        let sum = checksum(&sealed);
+        sealed.extend_from_slice(&sum.to_le_bytes());
+        input = &sealed;
+    }
+    match decode("fuzz.rstile", input) {
+        Ok(tile) => {
+            let mut again = Vec::new();
+            write_tile(&mut again, &tile.info, &tile.pixels, &tile.supersampled).unwrap();
+            let back = decode("again.rstile", &again).unwrap();
+            assert_eq!(back.info, tile.info);
+            assert_eq!(back.supersampled, tile.supersampled);
+        }
+        Err(e) => drop(e.to_string()),
+    }
+}
+
 fn inputs(target: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fuzz-regressions")
@@ -166,4 +189,10 @@ fn render_inputs() {
 #[test]
 fn raster_inputs() {
     run_all("raster", raster);
+}
+
+#[test]
+fn tile_inputs() {
+    assert!(!inputs("tile").is_empty());
+    run_all("tile", tile);
 }
