@@ -9,7 +9,8 @@
 //!
 //! Without Slurm (the Debian packages slurm-wlm and munge) or root, the
 //! test says so in one line and skips, unless RAYSHADE_REQUIRE_SLURM is
-//! set (CI sets it), when it fails instead.
+//! set to something (CI sets it where it runs as root), when it fails
+//! instead.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -54,7 +55,7 @@ impl Cluster {
     fn start(dir: &Path) -> Option<Cluster> {
         if let Some(why) = slurm_missing() {
             assert!(
-                std::env::var_os("RAYSHADE_REQUIRE_SLURM").is_none(),
+                std::env::var_os("RAYSHADE_REQUIRE_SLURM").is_none_or(|v| v.is_empty()),
                 "RAYSHADE_REQUIRE_SLURM is set, but {why}"
             );
             let _ = writeln!(std::io::stderr(), "slurm: {why}; the Slurm test is skipped");

@@ -7,12 +7,15 @@
 //! Usage: bench [--scene NAME[,NAME...]] [--threads LIST] [--size N]
 //!              [--repeat N] [--out DIR] [--no-micro | --micro-only]
 //!              [--micro-scale X]
+//!        bench --farm [--size N] [--repeat N] [--out DIR]
 //!
 //! Build in release mode (`cargo run --release --bin bench`): debug
 //! timings mean nothing. Nothing here asserts on times.
 
 #[path = "bench/child.rs"]
 mod child;
+#[path = "bench/farm.rs"]
+mod farm;
 #[path = "bench/micro.rs"]
 mod micro;
 #[path = "bench/paint.rs"]
@@ -85,6 +88,13 @@ fn cli() -> clap::Command {
                 .conflicts_with("micro-only")
                 .help("Compare raypaint with rayshade on the scenes: time to the first and the final picture, and the overhead"),
         )
+        .arg(
+            Arg::new("farm")
+                .long("farm")
+                .action(ArgAction::SetTrue)
+                .conflicts_with_all(["raypaint", "micro-only", "scene", "threads"])
+                .help("One frame on a local Slurm cluster as 1, 2 and 4 tiles (root and Slurm needed), and rayshade-merge on a 4096x4096 frame"),
+        )
         .arg(Arg::new("no-micro").long("no-micro").action(ArgAction::SetTrue).help("Skip the micro-benchmarks"))
         .arg(
             Arg::new("micro-only")
@@ -133,6 +143,22 @@ fn main() -> ExitCode {
         };
     }
 
+    if m.get_flag("farm") {
+        let out = m
+            .get_one::<PathBuf>("out")
+            .cloned()
+            .unwrap_or_else(|| Path::new(CRATE_ROOT).join("target/bench"));
+        let size = m.get_one::<u32>("size").copied().unwrap_or(400);
+        let repeat = *m.get_one::<u32>("repeat").expect("has a default");
+        return match farm::run(Path::new(CRATE_ROOT), &out, size, repeat) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::FAILURE,
+            Err(e) => {
+                eprintln!("bench: {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
     let micro_scale = *m.get_one::<f64>("micro-scale").expect("has a default");
     if !(micro_scale > 0.0 && micro_scale.is_finite()) {
         eprintln!("bench: --micro-scale must be a positive number");

@@ -478,6 +478,7 @@ fn check_length(name: &str, info: &TileInfo, header_len: usize, len: u64) -> Res
 
 /// Reads the pixels of the tile file `path`, whose header `read_info`
 /// gave, into `pixels` and `supersampled` (the tile's rows of its frame).
+/// The file is read in pieces, straight into place.
 pub fn read_pixels(
     path: &Path,
     info: &TileInfo,
@@ -485,52 +486,74 @@ pub fn read_pixels(
     pixels: &mut [Pixel],
     supersampled: &mut [bool],
 ) -> Result<(), TileError> {
-    let limit = (header_len as u64).saturating_add(data_len(info));
-    let bytes = crate::fileio::read_bounded(path, limit).map_err(|source| TileError::Read {
+    let io = |e: io::Error| TileError::Read {
         path: path.to_path_buf(),
-        source,
-    })?;
+        source: e.into(),
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
     let name = path.display().to_string();
-    check_length(&name, info, header_len, bytes.len() as u64)?;
-    decode_data(&name, &bytes, header_len, pixels, supersampled)
+    check_length(&name, info, header_len, file.metadata().map_err(io)?.len())?;
+    let mut header = vec![0; header_len];
+    file.read_exact(&mut header).map_err(io)?;
+    let mut sum = Checksum::new();
+    sum.update(&header);
+    read_data(&name, &mut file, sum, pixels, supersampled, &io)
 }
 
-/// Checks the checksum and decodes the pixels after the header.
-fn decode_data(
+/// Reads the pixels and flags after the header from `input` in pieces,
+/// checking the checksum (`sum` has had the header); a bad flag is told
+/// only once the checksum says that the file is not merely damaged.
+fn read_data(
     name: &str,
-    bytes: &[u8],
-    header_len: usize,
+    input: &mut dyn Read,
+    mut sum: Checksum,
     pixels: &mut [Pixel],
     supersampled: &mut [bool],
+    io: &dyn Fn(io::Error) -> TileError,
 ) -> Result<(), TileError> {
+    const RUN: usize = 1 << 15;
+    let mut buf = vec![0u8; RUN * 32];
+    let f = |b: &[u8]| f64::from_le_bytes(b.try_into().expect("8 bytes"));
+    for run in pixels.chunks_mut(RUN) {
+        let bytes = &mut buf[..run.len() * 32];
+        input.read_exact(bytes).map_err(io)?;
+        sum.update(bytes);
+        for (p, v) in run.iter_mut().zip(bytes.chunks_exact(32)) {
+            *p = Pixel {
+                color: rgb(f(&v[0..8]), f(&v[8..16]), f(&v[16..24])),
+                alpha: f(&v[24..32]),
+            };
+        }
+    }
+    let mut bad_flag = None;
+    let flags_run = buf.len();
+    for (k, run) in supersampled.chunks_mut(flags_run).enumerate() {
+        let bytes = &mut buf[..run.len()];
+        input.read_exact(bytes).map_err(io)?;
+        sum.update(bytes);
+        for (i, (s, &b)) in run.iter_mut().zip(bytes.iter()).enumerate() {
+            *s = b == 1;
+            if b > 1 && bad_flag.is_none() {
+                bad_flag = Some(DataProblem::Flag {
+                    index: k * flags_run + i,
+                    value: b,
+                });
+            }
+        }
+    }
+    let mut stored = [0u8; 8];
+    input.read_exact(&mut stored).map_err(io)?;
     let problem = |problem| TileError::Data {
         name: name.to_string(),
         problem,
     };
-    let (body, sum) = bytes
-        .split_last_chunk::<8>()
-        .ok_or_else(|| problem(DataProblem::Checksum))?;
-    if checksum(body) != u64::from_le_bytes(*sum) {
+    if sum.finish() != u64::from_le_bytes(stored) {
         return Err(problem(DataProblem::Checksum));
     }
-    let n = pixels.len();
-    let values = &body[header_len..header_len + n * 32];
-    let f = |b: &[u8]| f64::from_le_bytes(b.try_into().expect("8 bytes"));
-    for (p, v) in pixels.iter_mut().zip(values.chunks_exact(32)) {
-        *p = Pixel {
-            color: rgb(f(&v[0..8]), f(&v[8..16]), f(&v[16..24])),
-            alpha: f(&v[24..32]),
-        };
+    match bad_flag {
+        Some(p) => Err(problem(p)),
+        None => Ok(()),
     }
-    let flags = &body[header_len + n * 32..];
-    for (index, (s, &b)) in supersampled.iter_mut().zip(flags).enumerate() {
-        *s = match b {
-            0 => false,
-            1 => true,
-            value => return Err(problem(DataProblem::Flag { index, value })),
-        };
-    }
-    Ok(())
 }
 
 /// Reads a whole tile file from its bytes; `name` is what messages call it.
@@ -540,7 +563,21 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Tile, TileError> {
     let n = info.pixel_count();
     let mut pixels = vec![Pixel::default(); n];
     let mut supersampled = vec![false; n];
-    decode_data(name, bytes, header_len, &mut pixels, &mut supersampled)?;
+    let mut sum = Checksum::new();
+    sum.update(&bytes[..header_len]);
+    // The length was checked: reading from memory cannot fail.
+    let io = |e: io::Error| TileError::Read {
+        path: PathBuf::from(name),
+        source: e.into(),
+    };
+    read_data(
+        name,
+        &mut &bytes[header_len..],
+        sum,
+        &mut pixels,
+        &mut supersampled,
+        &io,
+    )?;
     Ok(Tile {
         info,
         pixels,
