@@ -36,7 +36,7 @@ pub enum JobError {
     Output(ImageError),
     /// Stopped by the interrupt flag, after the work done was saved (or
     /// not) as `Interrupted` says.
-    Interrupted(Interrupted),
+    Interrupted(Box<Interrupted>),
 }
 
 impl From<UsageError> for JobError {
@@ -227,11 +227,10 @@ impl std::error::Error for JobError {
         match self {
             JobError::Usage(e) => Some(e),
             JobError::Output(e) => Some(e),
-            JobError::Interrupted(Interrupted {
-                saved: Saved::Failed(e),
-                ..
-            }) => Some(e),
-            _ => None,
+            JobError::Interrupted(i) => match &i.saved {
+                Saved::Failed(e) => Some(e),
+                _ => None,
+            },
         }
     }
 }

@@ -445,12 +445,12 @@ impl<'s> Job<'s> {
     /// frame's, and the state `-c` continues from.
     fn save_interrupted(&self, ck: &Checkpoint) -> JobError {
         let stopped = |saved| {
-            JobError::Interrupted(Interrupted {
+            JobError::Interrupted(Box::new(Interrupted {
                 frame: ck.frame,
                 tile: self.settings.work.tile,
                 done: how_far(ck),
                 saved,
-            })
+            }))
         };
         let (Some(out), Some(state_file)) = (self.resumable_output(), self.resume_file()) else {
             return stopped(Saved::Nothing);

@@ -51,14 +51,14 @@
 //!
 //! Now let `K` be the largest `t` over all the bands of a frame, and
 //! suppose `2K + 2 <= M` for every band that does not hold the whole
-//! frame (a band that does *is* the whole frame's render). If some band
-//! holds the whole frame, the frame's refinement ends at its `t <= K`.
-//! Otherwise, take the first pass `k > K` that refines anything; by (2),
-//! `T_{K+1}` is not empty unless `k` is `K + 1` itself, and either way
-//! `T_{K+1}` has a pixel in some band `L`, whose `t_L <= K`, so `2(K + 1)
-//! >= M_L + 1` by the chain argument: a contradiction. So the frame's
-//! refinement is over by pass `K + 1`, and every pass `k > t_J` that could
-//! touch band `J` has `2k <= 2K < M_J + 1`: none does. Every band is exact.
+//! frame (a band that does *is* the whole frame's render, whose
+//! refinement then ends at its `t <= K`). No pass after `K` refines
+//! anything: if pass `k > K` did, a chain as in (2) would run back from it
+//! through a pixel of `T_{K+1}`, in some band `L`; as `K + 1 > t_L`, the
+//! chain argument gives `2(K + 1) >= M_L + 1`, against `2K + 2 <= M_L`.
+//! So a pass `k > t_J` that touches band `J` is at most `K`, while the
+//! chain argument wants `2k >= M_J + 1 > 2K`: none does, and every band
+//! holds the whole frame's pixels.
 //!
 //! The condition is over all the bands of a frame, not one: a band of
 //! flat sky whose refinement stops at once can still be reached by a long

@@ -1,0 +1,178 @@
+//! `rayshade-farm slurm --dry-run`: the batch scripts it would submit, and
+//! the mistakes it finds before submitting anything (no Slurm needed; the
+//! submission itself is tested on a real cluster in `tests/slurm.rs`).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const SCENE: &str = include_str!("scenes/farm/flight.ray");
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rayshade-farm-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("flight.ray"), SCENE).unwrap();
+    d
+}
+
+fn farm(dir: &Path, args: &[&str]) -> Output {
+    let o = Command::new(env!("CARGO_BIN_EXE_rayshade-farm"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    o
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn a_dry_run_prints_the_array_and_merge_scripts_and_writes_nothing() {
+    let dir = scratch("dry");
+    let o = farm(
+        &dir,
+        &[
+            "slurm",
+            "flight.ray",
+            "-S",
+            "2",
+            "--frames",
+            "0-2",
+            "--tiles",
+            "4",
+            "--out",
+            "out",
+            "--time",
+            "1:00:00",
+            "--cpus",
+            "2",
+            "--max-running",
+            "5",
+            "--dry-run",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let out = dir.join("out");
+    for line in [
+        "#SBATCH --job-name=render-flight".to_string(),
+        "#SBATCH --array=0-11%5".to_string(),
+        "#SBATCH --signal=B:TERM@60".to_string(),
+        "#SBATCH --requeue".to_string(),
+        "#SBATCH --time=1:00:00".to_string(),
+        "#SBATCH --cpus-per-task=2".to_string(),
+        format!("#SBATCH --output={}/logs/render-%A_%a.log", out.display()),
+        format!(
+            " flight.ray -S 2 -A 0 -N 3 --tiles 4 -O {}/tiles/flight.png \\",
+            out.display()
+        ),
+        "--task \"$SLURM_ARRAY_TASK_ID\" --continue-if-saved".to_string(),
+        "scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"".to_string(),
+        "#SBATCH --job-name=merge-flight".to_string(),
+        format!("-O {}/flight.png {}/tiles", out.display(), out.display()),
+        "sbatch --parsable --dependency=afterok:JOB --kill-on-invalid-dep=yes".to_string(),
+        "# would run (12 tasks: 3 frames x 4 tiles):".to_string(),
+    ] {
+        assert!(text.contains(&line), "no `{line}` in:\n{text}");
+    }
+    assert!(!out.exists(), "a dry run writes nothing");
+    // Without tiles, a task is a frame and there is nothing to merge; the
+    // frames and picture's name come from the scene and -O.
+    let o = farm(
+        &dir,
+        &[
+            "slurm",
+            "flight.ray",
+            "-O",
+            "x/anim.exr",
+            "--out",
+            "o",
+            "--dry-run",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("#SBATCH --array=0-2\n"), "{text}");
+    assert!(
+        text.contains(&format!(" flight.ray -O {}/o/anim.exr \\", dir.display())),
+        "{text}"
+    );
+    assert!(!text.contains("merge"), "{text}");
+}
+
+#[test]
+fn mistakes_are_found_before_anything_is_submitted() {
+    let dir = scratch("mistakes");
+    std::fs::write(dir.join("bad.ray"), "screen 40 48\nsphere eyep 1 2 3\n").unwrap();
+    let o = farm(&dir, &["slurm", "bad.ray", "--tiles", "2", "--out", "o"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).starts_with("rayshade-farm: bad.ray:2:8: error: expected a number"),
+        "{}",
+        stderr(&o)
+    );
+    let usage = |args: &[&str], says: &str| {
+        let o = farm(&dir, args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(!dir.join("o").exists());
+    };
+    usage(
+        &["slurm", "flight.ray", "--tiles", "0", "--out", "o"],
+        "--tiles takes a number of tiles, from 1, not `0`",
+    );
+    usage(
+        &["slurm", "flight.ray", "--tiles", "2"],
+        "--out DIR is needed",
+    );
+    usage(
+        &["slurm", "flight.ray", "-c", "--out", "o"],
+        "-c is not needed",
+    );
+    usage(
+        &[
+            "slurm",
+            "flight.ray",
+            "--frames",
+            "1-2",
+            "-N",
+            "2",
+            "--out",
+            "o",
+        ],
+        "not both",
+    );
+    usage(
+        &["slurm", "flight.ray", "--tiles", "49", "--out", "o"],
+        "49 tiles cannot be cut from a frame 48 rows high",
+    );
+    usage(
+        &[
+            "slurm",
+            "flight.ray",
+            "--frames",
+            "0-5",
+            "-O",
+            "a.rle",
+            "--out",
+            "o",
+        ],
+        "RLE file",
+    );
+    usage(&["slurm", "flight.ray", "-Z", "--out", "o"], "-Z");
+    usage(&["condor", "flight.ray"], "unknown scheduler `condor`");
+    let o = farm(&dir, &["slurm", "missing.ray", "--out", "o"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("cannot read missing.ray"),
+        "{}",
+        stderr(&o)
+    );
+}
