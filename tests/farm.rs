@@ -62,7 +62,7 @@ fn a_dry_run_prints_the_array_and_merge_scripts_and_writes_nothing() {
     let text = stdout(&o);
     let out = dir.join("out");
     for line in [
-        "#SBATCH --job-name=render-flight".to_string(),
+        "#SBATCH --job-name=flight\n".to_string(),
         "#SBATCH --array=0-11%5".to_string(),
         "#SBATCH --signal=B:TERM@60".to_string(),
         "#SBATCH --requeue".to_string(),
@@ -75,7 +75,7 @@ fn a_dry_run_prints_the_array_and_merge_scripts_and_writes_nothing() {
         ),
         "--task \"$SLURM_ARRAY_TASK_ID\" --continue-if-saved".to_string(),
         "scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"".to_string(),
-        "#SBATCH --job-name=merge-flight".to_string(),
+        "#SBATCH --job-name=flight-merge\n".to_string(),
         format!("-O {}/flight.png {}/tiles", out.display(), out.display()),
         "sbatch --parsable --dependency=afterok:JOB --kill-on-invalid-dep=yes".to_string(),
         "# would run (12 tasks: 3 frames x 4 tiles):".to_string(),

@@ -166,18 +166,20 @@ fn farm(cluster: &Cluster, dir: &Path, args: &[&str]) -> (String, String) {
         .output()
         .unwrap());
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
-    let job = |name: &str| {
-        let line = out
-            .lines()
-            .find(|l| l.contains(&format!("submitted {name}")))
-            .unwrap_or_else(|| panic!("no {name} job in:\n{out}"));
-        let rest = &line[line.find(" as job ").expect("a job number") + 8..];
-        rest.split(|c: char| !c.is_ascii_digit())
-            .next()
-            .unwrap()
-            .to_string()
-    };
-    (job("render-"), job("merge-"))
+    // "submitted NAME as job N ...", then "submitted NAME-merge as job M".
+    let jobs: Vec<String> = out
+        .lines()
+        .filter_map(|l| {
+            let rest = &l[l.find(" as job ")? + 8..];
+            Some(
+                rest.split(|c: char| !c.is_ascii_digit())
+                    .next()?
+                    .to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(jobs.len(), 2, "{out}");
+    (jobs[0].clone(), jobs[1].clone())
 }
 
 fn read(path: &Path) -> Vec<u8> {
@@ -219,8 +221,8 @@ fn an_animation_in_tiles_on_a_slurm_cluster() {
             "farm",
         ],
     );
-    assert_eq!(cluster.job_field(&render, "JobName"), "render-flight");
-    assert_eq!(cluster.job_field(&merge, "JobName"), "merge-flight");
+    assert_eq!(cluster.job_field(&render, "JobName"), "flight");
+    assert_eq!(cluster.job_field(&merge, "JobName"), "flight-merge");
     assert_eq!(
         cluster.wait_for(&merge, &["COMPLETED", "FAILED", "CANCELLED"]),
         "COMPLETED",

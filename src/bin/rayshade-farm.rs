@@ -36,7 +36,7 @@ rayshade process writes.
   --tiles N           cut each frame into N tiles (bands of rows) [default: 1]
   --out DIR           where the pictures, tiles, scripts and logs go
   --dry-run           print the batch scripts and the sbatch commands; submit nothing
-  --name NAME         job names render-NAME and merge-NAME [default: the scene's name]
+  --name NAME         job names NAME and NAME-merge [default: the scene's name]
   --cpus N            CPUs (and rayshade threads) per task [default: 1]
   --time T            each task's time limit (sbatch --time)
   --partition P       the partition (sbatch --partition)
@@ -402,7 +402,7 @@ fn render_script(farm: &Farm, plan: &Plan, task_args: &[String]) -> String {
     format!(
         r#"#!/bin/bash
 # Written by rayshade-farm: {what}.
-#SBATCH --job-name=render-{name}
+#SBATCH --job-name={name}
 #SBATCH --array=0-{last}{throttle}
 #SBATCH --output={logs}/render-%A_%a.log
 #SBATCH --open-mode=append
@@ -448,9 +448,9 @@ fn merge_script(farm: &Farm, plan: &Plan) -> String {
         .unwrap_or_else(|| beside_me("rayshade-merge"));
     format!(
         r#"#!/bin/bash
-# Written by rayshade-farm: merges the tiles of render-{name} into the
+# Written by rayshade-farm: merges the tiles of {name} into the
 # pictures, once every task of it has succeeded.
-#SBATCH --job-name=merge-{name}
+#SBATCH --job-name={name}-merge
 #SBATCH --output={logs}/merge-%j.log
 {common}
 exec {merge} --threads "${{SLURM_CPUS_PER_TASK:-1}}" -O {picture} {tiles}
@@ -555,7 +555,7 @@ fn submit(plan: &Plan, dry_run: bool) -> Result<(), Failure> {
     }
     let job = sbatch(&[render.display().to_string()])?;
     println!(
-        "rayshade-farm: submitted render-{} as job {job} ({tasks})",
+        "rayshade-farm: submitted {} as job {job} ({tasks})",
         plan.name
     );
     let mut watch = job.clone();
@@ -566,7 +566,7 @@ fn submit(plan: &Plan, dry_run: bool) -> Result<(), Failure> {
             merge.display().to_string(),
         ])?;
         println!(
-            "rayshade-farm: submitted merge-{} as job {merge_job}, to run once job {job} has succeeded",
+            "rayshade-farm: submitted {}-merge as job {merge_job}, to run once job {job} has succeeded",
             plan.name
         );
         watch = format!("{job},{merge_job}");
