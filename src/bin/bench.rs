@@ -148,7 +148,7 @@ fn main() -> ExitCode {
             .get_one::<PathBuf>("out")
             .cloned()
             .unwrap_or_else(|| Path::new(CRATE_ROOT).join("target/bench"));
-        let size = m.get_one::<u32>("size").copied().unwrap_or(400);
+        let size = m.get_one::<u32>("size").copied().unwrap_or(800);
         let repeat = *m.get_one::<u32>("repeat").expect("has a default");
         return match farm::run(Path::new(CRATE_ROOT), &out, size, repeat) {
             Ok(true) => ExitCode::SUCCESS,

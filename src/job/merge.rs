@@ -18,13 +18,13 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::image::{Format, FrameSink, ImageError, WriteOptions, frame_path};
+use crate::image::{Format, FrameSink, ImageError, Picture, WriteOptions, frame_path};
+use crate::render::RenderStats;
 use crate::render::band::Band;
-use crate::render::checkpoint::black_pixels;
-use crate::render::{Frame, RenderStats};
+use crate::render::checkpoint::black_rgba;
 
 use super::output::{OutputError, choose_output};
-use super::run::picture;
+use super::run::sample_map;
 use super::settings::alpha_for;
 use super::tile::{self, EXTENSION, TileError, TileInfo, TileSpec, tile_path};
 
@@ -433,7 +433,7 @@ impl Plan {
         let (w, h) = (self.width, self.height);
         for (&frame_no, tiles) in &self.frames {
             let start = Instant::now();
-            let mut pixels = black_pixels(w * h);
+            let mut pixels = black_rgba(w * h);
             let mut flags = vec![false; w * h];
             // Each tile's rows of the frame, filled in parallel.
             let mut places = Vec::with_capacity(tiles.len());
@@ -457,13 +457,14 @@ impl Plan {
             summary.tiles += tiles.len();
             // The tiles' own counts include their margins'.
             summary.stats.supersampled += flags.iter().filter(|&&s| s).count() as u64;
-            let frame = Frame {
+            if self.samplemap {
+                sample_map(&mut pixels, &flags);
+            }
+            let pic = Picture {
                 width: w,
                 height: h,
                 pixels,
-                supersampled: flags,
             };
-            let pic = picture(frame, self.samplemap);
             summary.read += start.elapsed();
             let start = Instant::now();
             sink.write_frame(frame_no as usize, &pic)?;

@@ -535,11 +535,17 @@ pub(crate) fn picture(mut frame: Frame, samplemap: bool) -> Picture {
     let supersampled = std::mem::take(&mut frame.supersampled);
     let mut pic = frame_to_picture(frame);
     if samplemap {
-        for (p, s) in pic.pixels.iter_mut().zip(&supersampled) {
-            p[3] = if *s { 1.0 } else { 0.0 };
-        }
+        sample_map(&mut pic.pixels, &supersampled);
     }
     pic
+}
+
+/// Rayshade's sample map (`-m`) in the alpha channel: opaque where the
+/// pixel was supersampled.
+pub(crate) fn sample_map(pixels: &mut [[f64; 4]], supersampled: &[bool]) {
+    for (p, s) in pixels.iter_mut().zip(supersampled) {
+        p[3] = if *s { 1.0 } else { 0.0 };
+    }
 }
 
 #[cfg(test)]

@@ -270,55 +270,73 @@ fn stats_from(v: [u64; 12]) -> RenderStats {
     s
 }
 
-/// A fast checksum of 8-byte words (the data is large; a bytewise hash
+/// A fast checksum of 8-byte words in four independent lanes (the data is
+/// large: a bytewise hash, or one lane waiting on its multiplications,
 /// would cost the merge a tenth of a second per tile of a 4K frame).
 #[derive(Clone, Copy)]
 struct Checksum {
-    hash: u64,
-    /// Bytes not yet making a word.
-    tail: [u8; 8],
+    lanes: [u64; 4],
+    /// Bytes not yet making a block of four words.
+    tail: [u8; 32],
     filled: usize,
+}
+
+fn mix(hash: u64, word: u64) -> u64 {
+    (hash.rotate_left(5) ^ word).wrapping_mul(0x517c_c1b7_2722_0a95)
 }
 
 impl Checksum {
     fn new() -> Checksum {
         Checksum {
-            hash: 0x243f_6a88_85a3_08d3,
-            tail: [0; 8],
+            lanes: [
+                0x243f_6a88_85a3_08d3,
+                0x1319_8a2e_0370_7344,
+                0xa409_3822_299f_31d0,
+                0x082e_fa98_ec4e_6c89,
+            ],
+            tail: [0; 32],
             filled: 0,
         }
     }
 
-    fn word(&mut self, w: u64) {
-        self.hash = (self.hash.rotate_left(5) ^ w).wrapping_mul(0x517c_c1b7_2722_0a95);
+    fn block(&mut self, block: &[u8]) {
+        for (lane, word) in self.lanes.iter_mut().zip(block.chunks_exact(8)) {
+            *lane = mix(*lane, u64::from_le_bytes(word.try_into().expect("8 bytes")));
+        }
     }
 
     fn update(&mut self, mut bytes: &[u8]) {
-        while self.filled > 0 && !bytes.is_empty() {
-            self.tail[self.filled] = bytes[0];
-            self.filled = (self.filled + 1) % 8;
-            bytes = &bytes[1..];
-            if self.filled == 0 {
-                self.word(u64::from_le_bytes(self.tail));
+        if self.filled > 0 {
+            let take = (32 - self.filled).min(bytes.len());
+            self.tail[self.filled..self.filled + take].copy_from_slice(&bytes[..take]);
+            self.filled += take;
+            bytes = &bytes[take..];
+            if self.filled < 32 {
+                return;
             }
+            let tail = self.tail;
+            self.block(&tail);
+            self.filled = 0;
         }
-        let mut words = bytes.chunks_exact(8);
-        for w in &mut words {
-            self.word(u64::from_le_bytes(w.try_into().expect("8 bytes")));
+        let mut blocks = bytes.chunks_exact(32);
+        for b in &mut blocks {
+            self.block(b);
         }
-        for &b in words.remainder() {
-            self.tail[self.filled] = b;
-            self.filled += 1;
-        }
+        let rest = blocks.remainder();
+        self.tail[..rest.len()].copy_from_slice(rest);
+        self.filled = rest.len();
     }
 
     fn finish(mut self) -> u64 {
         self.tail[self.filled..].fill(0);
+        let tail = self.tail;
+        self.block(&tail);
         // The length of the tail counts, so that trailing zeros do too.
-        let tail = u64::from_le_bytes(self.tail) ^ ((self.filled as u64) << 56);
-        self.word(tail);
-        self.word(0x9e37_79b9_7f4a_7c15);
-        self.hash
+        let mut hash = mix(0x9e37_79b9_7f4a_7c15, self.filled as u64);
+        for lane in self.lanes {
+            hash = mix(hash, lane);
+        }
+        hash
     }
 }
 
@@ -477,13 +495,13 @@ fn check_length(name: &str, info: &TileInfo, header_len: usize, len: u64) -> Res
 }
 
 /// Reads the pixels of the tile file `path`, whose header `read_info`
-/// gave, into `pixels` and `supersampled` (the tile's rows of its frame).
-/// The file is read in pieces, straight into place.
+/// gave, into `pixels` (RGBA) and `supersampled` (the tile's rows of its
+/// frame). The file is read in pieces, straight into place.
 pub fn read_pixels(
     path: &Path,
     info: &TileInfo,
     header_len: usize,
-    pixels: &mut [Pixel],
+    pixels: &mut [[f64; 4]],
     supersampled: &mut [bool],
 ) -> Result<(), TileError> {
     let io = |e: io::Error| TileError::Read {
@@ -500,6 +518,14 @@ pub fn read_pixels(
     read_data(&name, &mut file, sum, pixels, supersampled, &io)
 }
 
+/// The bytes of RGBA values, to be read into (see `read_data`).
+fn bytes_of(values: &mut [[f64; 4]]) -> &mut [u8] {
+    // SAFETY: `[f64; 4]` is 32 bytes without padding, every byte is a
+    // valid u8 and every 8 bytes a valid f64, and the view borrows
+    // `values` mutably for as long as it lives.
+    unsafe { std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<u8>(), values.len() * 32) }
+}
+
 /// Reads the pixels and flags after the header from `input` in pieces,
 /// checking the checksum (`sum` has had the header); a bad flag is told
 /// only once the checksum says that the file is not merely damaged.
@@ -507,25 +533,25 @@ fn read_data(
     name: &str,
     input: &mut dyn Read,
     mut sum: Checksum,
-    pixels: &mut [Pixel],
+    pixels: &mut [[f64; 4]],
     supersampled: &mut [bool],
     io: &dyn Fn(io::Error) -> TileError,
 ) -> Result<(), TileError> {
     const RUN: usize = 1 << 15;
-    let mut buf = vec![0u8; RUN * 32];
-    let f = |b: &[u8]| f64::from_le_bytes(b.try_into().expect("8 bytes"));
     for run in pixels.chunks_mut(RUN) {
-        let bytes = &mut buf[..run.len() * 32];
+        // The file's little-endian f64s are read straight into the values
+        // (and turned round on a big-endian machine).
+        let bytes = bytes_of(run);
         input.read_exact(bytes).map_err(io)?;
         sum.update(bytes);
-        for (p, v) in run.iter_mut().zip(bytes.chunks_exact(32)) {
-            *p = Pixel {
-                color: rgb(f(&v[0..8]), f(&v[8..16]), f(&v[16..24])),
-                alpha: f(&v[24..32]),
-            };
+        if cfg!(target_endian = "big") {
+            for v in run.iter_mut().flatten() {
+                *v = f64::from_bits(u64::from_le(v.to_bits()));
+            }
         }
     }
     let mut bad_flag = None;
+    let mut buf = vec![0u8; RUN * 32];
     let flags_run = buf.len();
     for (k, run) in supersampled.chunks_mut(flags_run).enumerate() {
         let bytes = &mut buf[..run.len()];
@@ -561,7 +587,7 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Tile, TileError> {
     let (info, header_len) = parse_header(name, bytes)?;
     check_length(name, &info, header_len, bytes.len() as u64)?;
     let n = info.pixel_count();
-    let mut pixels = vec![Pixel::default(); n];
+    let mut rgba = vec![[0.0; 4]; n];
     let mut supersampled = vec![false; n];
     let mut sum = Checksum::new();
     sum.update(&bytes[..header_len]);
@@ -574,10 +600,17 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Tile, TileError> {
         name,
         &mut &bytes[header_len..],
         sum,
-        &mut pixels,
+        &mut rgba,
         &mut supersampled,
         &io,
     )?;
+    let pixels = rgba
+        .into_iter()
+        .map(|[r, g, b, a]| Pixel {
+            color: rgb(r, g, b),
+            alpha: a,
+        })
+        .collect();
     Ok(Tile {
         info,
         pixels,

@@ -90,6 +90,27 @@ pub(crate) fn black_pixels(n: usize) -> Vec<Pixel> {
     }
 }
 
+/// `n` transparent black RGBA values, as `black_pixels` makes them: the
+/// merge's frames, read into place by several threads.
+pub(crate) fn black_rgba(n: usize) -> Vec<[f64; 4]> {
+    let Ok(layout) = std::alloc::Layout::array::<[f64; 4]>(n) else {
+        return vec![[0.0; 4]; n];
+    };
+    if layout.size() == 0 {
+        return Vec::new();
+    }
+    // SAFETY: all-zero bytes are 0.0 in each f64; the allocation has the
+    // layout of `n` arrays, as `from_raw_parts` requires, and is checked
+    // for failure.
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout).cast::<[f64; 4]>();
+        if p.is_null() {
+            std::alloc::handle_alloc_error(layout);
+        }
+        Vec::from_raw_parts(p, n, n)
+    }
+}
+
 /// Version 2 added the checksum.
 const MAGIC: &[u8; 16] = b"rayshade-resume\x02";
 
@@ -286,6 +307,7 @@ mod tests {
         assert!(ck.pixels.iter().all(|p| *p == Pixel::default()));
         assert!(ck.states.iter().all(|s| *s == PixState::Todo));
         assert!(black_pixels(0).is_empty());
+        assert!(black_rgba(3).iter().all(|p| *p == [0.0; 4]) && black_rgba(0).is_empty());
     }
 
     #[test]
