@@ -350,27 +350,87 @@ fn merge_refuses_tiles_that_do_not_make_the_frames_and_writes_nothing() {
 }
 
 #[test]
-fn a_margin_too_small_fails_the_tile_with_advice() {
+fn small_margins_leave_the_end_of_the_refinement_to_the_merge() {
     let dir = scratch("margin");
-    let o = rayshade(
+    let opts = ["-q", "-N", "1", "--tile-margin", "4"];
+    ok(rayshade(
+        &dir,
+        &["-q", "-N", "1", "-O", "whole.png", "flight.ray"],
+    ));
+    std::fs::create_dir_all(dir.join("t")).unwrap();
+    for i in 1..=3 {
+        let tile = format!("{i}/3");
+        ok(rayshade(
+            &dir,
+            &[&opts[..], &["--tile", &tile, "-O", "t/a.png", "flight.ray"]].concat(),
+        ));
+    }
+    // From another folder: the merge goes on in the tiles' own, with the
+    // scene their command names.
+    let elsewhere = dir.join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let o = ok(merge(&elsewhere, &["-O", "merged.png", "../t"]));
+    let e = stderr(&o);
+    assert!(
+        e.contains("rayshade-merge: frame 0: its refinement may go on past pass 2, where the tiles' margins leave it: going on from there with flight.ray"),
+        "{e}"
+    );
+    assert!(e.contains(", refining "), "{e}");
+    assert!(read(&elsewhere, "merged.png") == read(&dir, "whole.png"));
+
+    // Tiles with margins that leave them at different passes.
+    std::fs::create_dir_all(dir.join("mixed")).unwrap();
+    ok(rayshade(
         &dir,
         &[
             "-q",
             "-N",
             "1",
-            "--tile",
-            "2/3",
             "--tile-margin",
             "4",
+            "--tile",
+            "1/2",
             "-O",
-            "a.png",
+            "mixed/a.png",
             "flight.ray",
         ],
+    ));
+    ok(rayshade(
+        &dir,
+        &[
+            "-q",
+            "-N",
+            "1",
+            "--tile-margin",
+            "8",
+            "--tile",
+            "2/2",
+            "-O",
+            "mixed/a.png",
+            "flight.ray",
+        ],
+    ));
+    let o = merge(&dir, &["-O", "mixed.png", "mixed"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("frame 0 cannot be merged: its tiles hold it as different passes of its refinement left it (mixed/a.tile-1-of-2.rstile: pass 2, mixed/a.tile-2-of-2.rstile: passes 3 to 4)"), "{}", stderr(&o));
+
+    // The scene changed since: the merge cannot go on with it.
+    std::fs::write(
+        dir.join("flight.ray"),
+        SCENE.replace("diffuse .7 .2 .2", "diffuse .2 .7 .2"),
+    )
+    .unwrap();
+    let o = merge(&dir, &["-O", "changed.png", "t"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains(
+            "the scene or a file it reads changed since the tiles were rendered (flight.ray in "
+        ),
+        "{}",
+        stderr(&o)
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(e.contains("rayshade: tile 2 of 3 of frame 0: refinement goes on for 2 passes or more, longer than a margin of 4 rows keeps a tile exact; render it again with --tile-margin 8 (or more)"), "{e}");
-    assert!(files_with(&dir, "rstile").is_empty());
+    assert!(files_with(&dir, "changed").is_empty());
+
     let o = rayshade(&dir, &["--tile", "1/49", "-O", "a.png", "flight.ray"]);
     assert!(
         stderr(&o).contains("49 tiles cannot be cut from a frame 48 rows high"),

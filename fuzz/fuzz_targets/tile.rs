@@ -20,11 +20,11 @@ fuzz_target!(|data: &[u8]| {
     match decode("fuzz.rstile", input) {
         Ok(tile) => {
             let mut again = Vec::new();
-            write_tile(&mut again, &tile.info, &tile.pixels, &tile.supersampled)
+            write_tile(&mut again, &tile.info, &tile.pixels, &tile.states)
                 .expect("writing to memory");
             let back = decode("again.rstile", &again).expect("a tile written reads back");
             assert_eq!(back.info, tile.info);
-            assert_eq!(back.supersampled, tile.supersampled);
+            assert_eq!(back.states, tile.states);
         }
         Err(e) => drop(e.to_string()),
     }

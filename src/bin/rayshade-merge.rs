@@ -12,9 +12,14 @@ use std::time::Instant;
 
 use clap::{Arg, ArgAction, Command, value_parser};
 use rayshade::image::Format;
-use rayshade::job::merge::{MergeError, MergeRequest, plan};
+use rayshade::job::JobSettings;
+use rayshade::job::merge::{MergeError, MergeRequest, Plan, plan, rendering_command};
+use rayshade::job::run::{scene_hash, settings_hash};
+use rayshade::job::tile::TileInfo;
+use rayshade::lang::parser::Parsed;
+use rayshade::{Renderer, load_scene};
 
-use cli::{EXIT_OUTPUT_ERROR, EXIT_SCENE_ERROR, EXIT_USAGE};
+use cli::{EXIT_OUTPUT_ERROR, EXIT_SCENE_ERROR, EXIT_USAGE, MAX_SCENE_BYTES};
 
 fn command() -> Command {
     Command::new("rayshade-merge")
@@ -132,7 +137,7 @@ fn main() -> ExitCode {
     let (quiet, verbose) = (m.get_flag("quiet"), m.get_flag("verbose"));
     match merge(&request, &pool, quiet, verbose) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(Failure::Merge(e)) => {
             eprintln!("rayshade-merge: {e}");
             ExitCode::from(match e {
                 MergeError::Frames { .. } | MergeError::Output(_) => EXIT_USAGE,
@@ -141,7 +146,132 @@ fn main() -> ExitCode {
                 _ => EXIT_SCENE_ERROR,
             })
         }
+        Err(Failure::Scene(message)) => {
+            eprintln!("rayshade-merge: {message}");
+            ExitCode::from(EXIT_SCENE_ERROR)
+        }
     }
+}
+
+enum Failure {
+    Merge(MergeError),
+    /// The scene a frame's refinement goes on with could not be had.
+    Scene(String),
+}
+
+impl From<MergeError> for Failure {
+    fn from(e: MergeError) -> Failure {
+        Failure::Merge(e)
+    }
+}
+
+/// The scene the tiles were rendered from, loaded again as their command
+/// loaded it (in its folder), to go on with a frame's refinement.
+struct Scene {
+    parsed: Parsed,
+    settings: JobSettings,
+}
+
+fn load_tiles_scene(info: &TileInfo) -> Result<Scene, String> {
+    let command = rendering_command(&info.command);
+    let opts = match cli::parse(&command) {
+        Ok(cli::Parse::Run(o)) => o,
+        _ => {
+            return Err(format!(
+                "cannot read the tiles' command again: {}",
+                command.join(" ")
+            ));
+        }
+    };
+    std::env::set_current_dir(&info.folder)
+        .map_err(|e| format!("cannot go to the tiles' folder {}: {e}", info.folder))?;
+    let Some(file) = opts.input.clone() else {
+        return Err("the tiles' scene came from standard input, which cannot be read again".into());
+    };
+    let bytes = rayshade::fileio::read_bounded(std::path::Path::new(&file), MAX_SCENE_BYTES)
+        .map_err(|e| format!("cannot read {file} (in {}): {e}", info.folder))?;
+    let (text, _) = rayshade::lang::cpp::decode_lossy_owned(&file, bytes);
+    let never = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let parsed = load_scene(
+        &file,
+        &text,
+        &opts.load_options(rayshade::cancel::Cancel::new(never)),
+    )
+    .map_err(|d| d.to_string())?;
+    let settings = JobSettings::resolve(&parsed.scene.settings, &opts.job, &mut |_| {})
+        .map_err(|e| e.to_string())?;
+    let changed = if scene_hash(&text, &parsed) != info.scene_hash {
+        Some("the scene or a file it reads")
+    } else if settings_hash(&settings.render) != info.settings_hash {
+        Some("the settings its command gives")
+    } else {
+        None
+    };
+    if let Some(what) = changed {
+        return Err(format!(
+            "{what} changed since the tiles were rendered ({file} in {}): render the tiles again",
+            info.folder
+        ));
+    }
+    Ok(Scene { parsed, settings })
+}
+
+/// Writes the plan's frames, going on with the refinement of those whose
+/// tiles did not end it.
+fn write_frames(
+    plan: &mut Plan,
+    pool: &rayon::ThreadPool,
+    quiet: bool,
+    verbose: bool,
+) -> Result<rayshade::job::merge::MergeSummary, Failure> {
+    let written = |plan: &Plan, frame| match plan.frame_file(frame) {
+        Some(p) => p.display().to_string(),
+        None => "standard output".to_string(),
+    };
+    let Some((info, frames)) = plan.continues() else {
+        return Ok(pool.install(|| {
+            plan.write(None, &mut |frame| {
+                if verbose {
+                    eprintln!(
+                        "rayshade-merge: frame {frame}: wrote {}",
+                        written(plan, frame)
+                    );
+                }
+            })
+        })?);
+    };
+    let info = info.clone();
+    if !quiet {
+        for (frame, level) in &frames {
+            eprintln!(
+                "rayshade-merge: frame {frame}: its refinement may go on past pass {level}, \
+                 where the tiles' margins leave it: going on from there with {}",
+                info.scene
+            );
+        }
+    }
+    // The tiles' and pictures' names were given from here.
+    plan.make_paths_absolute();
+    let scene = load_tiles_scene(&info).map_err(Failure::Scene)?;
+    let renderer = Renderer::new(&scene.parsed.scene, &scene.settings.render)
+        .map_err(|e| Failure::Scene(e.to_string()))?;
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let go_on =
+        |frame: i32, ck| match renderer.render_frame_resumable(frame, &|_| {}, &never, Some(ck)) {
+            Ok(done) => done,
+            Err(_) => unreachable!("a render that is never cancelled completes"),
+        };
+    let plan = &*plan;
+    Ok(pool.install(|| {
+        plan.write(Some(&go_on), &mut |frame| {
+            if verbose {
+                eprintln!(
+                    "rayshade-merge: frame {frame}: wrote {}",
+                    written(plan, frame)
+                );
+            }
+        })
+    })?)
 }
 
 fn merge(
@@ -149,20 +279,14 @@ fn merge(
     pool: &rayon::ThreadPool,
     quiet: bool,
     verbose: bool,
-) -> Result<(), MergeError> {
+) -> Result<(), Failure> {
     let started = Instant::now();
-    let plan = plan(request)?;
+    let mut plan = plan(request)?;
+    let summary = write_frames(&mut plan, pool, quiet, verbose)?;
     let written = |frame| match plan.frame_file(frame) {
         Some(p) => p.display().to_string(),
         None => "standard output".to_string(),
     };
-    let summary = pool.install(|| {
-        plan.write(&mut |frame| {
-            if verbose {
-                eprintln!("rayshade-merge: frame {frame}: wrote {}", written(frame));
-            }
-        })
-    })?;
     let frames: Vec<i32> = plan.frames().collect();
     let s = &summary.stats.shade;
     let rays = s.eye_rays + s.shadow_rays + s.reflect_rays + s.refract_rays;
@@ -190,9 +314,14 @@ fn merge(
         } else {
             format!(", {n} frames")
         };
+        let refined = if summary.continued > 0 {
+            format!(", refining {:.2} s", summary.refine.as_secs_f64())
+        } else {
+            String::new()
+        };
         eprintln!(
             "rayshade-merge: wrote {what} ({w}x{h}{count}) from {} tiles in {:.2} s \
-             (reading {:.2} s, writing {:.2} s); the tiles traced {} rays",
+             (reading {:.2} s{refined}, writing {:.2} s); {} rays traced",
             summary.tiles,
             started.elapsed().as_secs_f64(),
             summary.read.as_secs_f64(),

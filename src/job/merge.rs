@@ -3,12 +3,17 @@
 //! Everything that can be checked from the tiles' headers is checked
 //! before any picture is written ([`plan`]): that the tiles were rendered
 //! from the same scene with the same settings, that no two hold the same
-//! rows, that every frame has all its tiles (the missing ones are named),
-//! and that the frame's refinement ended soon enough for every tile's
-//! margin to keep it exact (see `render::band`). Then each frame's pixels
-//! are read into place and the frame is written by the same writers, with
-//! the same options, as the whole frame's render: the picture is the same
-//! bytes (but for the date an RLE header records).
+//! rows, and that every frame has all its tiles (the missing ones are
+//! named). Then each frame's pixels are read into place and the frame is
+//! written by the same writers, with the same options, as the whole
+//! frame's render: the picture is the same bytes (but for the date an RLE
+//! header records).
+//!
+//! The tiles hold their frame's final pixels when its refinement ended
+//! soon enough for every tile's margin (see `render::band`). When it did
+//! not, they hold the frame as one of its refinement passes left it, and
+//! the merge goes on from there with the scene's renderer, which the
+//! caller provides ([`Plan::continues`]).
 
 use std::collections::BTreeMap;
 use std::ops::RangeInclusive;
@@ -19,12 +24,13 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::image::{Format, FrameSink, ImageError, Picture, WriteOptions, frame_path};
-use crate::render::RenderStats;
-use crate::render::band::Band;
+use crate::math::rgb;
+use crate::render::band::{Band, frame_is_final};
 use crate::render::checkpoint::black_rgba;
+use crate::render::{Checkpoint, Frame, Pixel, RenderStats};
 
 use super::output::{OutputError, choose_output};
-use super::run::sample_map;
+use super::run::{picture, sample_map};
 use super::settings::alpha_for;
 use super::tile::{self, EXTENSION, TileError, TileInfo, TileSpec, tile_path};
 
@@ -85,22 +91,21 @@ pub enum MergeError {
     /// Holes: tiles that are not there.
     #[error("{}", missing_list(missing))]
     Missing { missing: Vec<Missing> },
-    /// The frame's refinement lasted longer than some tiles' margins keep
-    /// them exact.
+    /// The tiles of a frame hold it as different passes of its
+    /// refinement left it (different margins), and its refinement may go
+    /// on past them.
     #[error(
-        "frame {frame} cannot be merged exactly: its refinement went on until pass {passes} (in {}), \
-         longer than the margins of {} keep a tile exact; render {} again with --tile-margin {} (or more)",
-        longest.display(),
-        list(short), if short.len() == 1 { "it" } else { "them" },
-        Band::margin_needed(*passes)
+        "frame {frame} cannot be merged: its tiles hold it as different passes of its refinement \
+         left it ({}), and the refinement may go on from there; render them with the same --tile-margin",
+        levels.iter().map(|(p, l)| format!("{}: {l}", p.display())).collect::<Vec<_>>().join(", ")
     )]
-    Margin {
+    Levels {
         frame: i32,
-        passes: u32,
-        longest: PathBuf,
-        /// The tiles whose margins are too small.
-        short: Vec<PathBuf>,
+        levels: Vec<(PathBuf, String)>,
     },
+    /// `Plan::write` was not given the renderer a frame needs.
+    #[error("frame {frame}'s refinement goes on past pass {level}: merging it needs its scene")]
+    NeedsScene { frame: i32, level: u32 },
     #[error("--frames {} to {} is not within the run's frames {first} to {last}", asked.start(), asked.end())]
     Frames {
         asked: RangeInclusive<i32>,
@@ -146,20 +151,6 @@ fn missing_list(missing: &[Missing]) -> String {
     s
 }
 
-fn list(paths: &[PathBuf]) -> String {
-    let shown: Vec<String> = paths
-        .iter()
-        .take(6)
-        .map(|p| p.display().to_string())
-        .collect();
-    let more = paths.len().saturating_sub(6);
-    if more > 0 {
-        format!("{} and {more} more", shown.join(", "))
-    } else {
-        shown.join(", ")
-    }
-}
-
 fn command(args: &[String]) -> String {
     args.join(" ")
 }
@@ -172,10 +163,32 @@ struct Part {
     header_len: usize,
 }
 
+/// How a frame's tiles make the frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Ending {
+    /// They hold its final pixels.
+    Final,
+    /// They hold it as refinement pass `L` left it; the refinement goes on.
+    After(u32),
+}
+
+/// A frame's tiles, in order.
+#[derive(Clone, Debug)]
+struct FrameTiles {
+    tiles: Vec<Part>,
+    ending: Ending,
+}
+
+/// Continues a frame's render from the checkpoint its tiles make: the
+/// frame's number and the checkpoint in, the frame and the statistics of
+/// that work out (`Renderer::render_frame_resumable` with the scene's
+/// renderer).
+pub type Continue<'c> = &'c (dyn Fn(i32, Checkpoint) -> (Frame, RenderStats) + Sync);
+
 /// Tiles checked and ready to be merged.
 pub struct Plan {
     /// The tiles of each frame merged, in order of frame then tile.
-    frames: BTreeMap<i32, Vec<Part>>,
+    frames: BTreeMap<i32, FrameTiles>,
     output: Option<PathBuf>,
     format: Format,
     write: WriteOptions,
@@ -191,11 +204,15 @@ pub struct Plan {
 pub struct MergeSummary {
     pub frames: usize,
     pub tiles: usize,
+    /// Frames whose refinement the merge went on with.
+    pub continued: usize,
     /// The tiles' work summed (margins included), but for the number of
     /// supersampled pixels, which is the frames' own.
     pub stats: RenderStats,
     /// Reading and assembling the tiles.
     pub read: Duration,
+    /// Going on with the refinement of frames whose tiles did not end it.
+    pub refine: Duration,
     /// Converting and writing the pictures.
     pub write: Duration,
 }
@@ -296,9 +313,12 @@ pub fn plan(request: &MergeRequest) -> Result<Plan, MergeError> {
     if !missing.is_empty() {
         return Err(MergeError::Missing { missing });
     }
-    for (&frame, tiles) in &frames {
-        check_margins(frame, tiles)?;
+    let mut ended = BTreeMap::new();
+    for (frame, tiles) in frames {
+        let ending = ending(frame, &tiles)?;
+        ended.insert(frame, FrameTiles { tiles, ending });
     }
+    let frames = ended;
     let output = choose_output(
         request.output.as_deref(),
         Some(&run.picture),
@@ -352,32 +372,57 @@ fn agree(first: &Part, other: &Part) -> Result<(), MergeError> {
     })
 }
 
-/// Whether the frame's refinement ended early enough for every tile's
-/// margin (the module notes of `render::band` say why it must).
-fn check_margins(frame: i32, tiles: &[Part]) -> Result<(), MergeError> {
-    let Some(longest) = tiles.iter().max_by_key(|p| p.info.passes) else {
-        return Ok(());
-    };
-    let passes = longest.info.passes;
-    let short: Vec<PathBuf> = tiles
+/// How a frame's tiles make it (the module notes of `render::band` say
+/// why): its final pixels when its refinement ended early enough for every
+/// tile's margin, else the frame as the latest pass at which every tile
+/// holds it left it.
+fn ending(frame: i32, tiles: &[Part]) -> Result<Ending, MergeError> {
+    let bands: Vec<Band> = tiles.iter().map(|p| p.info.band()).collect();
+    let quiet: Vec<(&Band, Option<u32>)> = bands
         .iter()
-        .filter(|p| !p.info.band().margin_keeps(passes))
-        .map(|p| p.path.clone())
+        .zip(tiles.iter().map(|p| p.info.settled))
         .collect();
-    if short.is_empty() {
-        return Ok(());
+    if frame_is_final(&quiet) {
+        return Ok(Ending::Final);
     }
-    Err(MergeError::Margin {
+    // A tile holds the frame as any pass from its quiet one to its level
+    // left it (only at its level if refinement was never quiet in it); a
+    // tile of the whole frame, as any pass from its end on.
+    let span = |(band, settled): &(&Band, Option<u32>)| match band.level() {
+        Some(level) => (settled.map_or(level, |t| t.min(level)), level),
+        None => (settled.unwrap_or(u32::MAX), u32::MAX),
+    };
+    let (first, last) = quiet
+        .iter()
+        .map(span)
+        .fold((0, u32::MAX), |(lo, hi), (a, b)| (lo.max(a), hi.min(b)));
+    if first <= last {
+        return Ok(Ending::After(last));
+    }
+    Err(MergeError::Levels {
         frame,
-        passes,
-        longest: longest.path.clone(),
-        short,
+        levels: tiles
+            .iter()
+            .zip(&quiet)
+            .map(|(p, q)| {
+                let (a, b) = span(q);
+                let l = if b == u32::MAX {
+                    format!("passes {a} to the end")
+                } else if a == b {
+                    format!("pass {b}")
+                } else {
+                    format!("passes {a} to {b}")
+                };
+                (p.path.clone(), l)
+            })
+            .collect(),
     })
 }
 
 /// The tile's command without the options that made it a tile: how the
-/// whole picture is rendered (recorded in an RLE file's history).
-fn rendering_command(command: &[String]) -> Vec<String> {
+/// whole picture is rendered (recorded in an RLE file's history, and read
+/// again to go on with a frame's refinement).
+pub fn rendering_command(command: &[String]) -> Vec<String> {
     const WITH_VALUE: [&str; 4] = ["--tile", "--tiles", "--task", "--tile-margin"];
     let mut out = Vec::with_capacity(command.len());
     let mut args = command.iter();
@@ -398,6 +443,38 @@ impl Plan {
     /// The frames merged, in order.
     pub fn frames(&self) -> impl Iterator<Item = i32> + '_ {
         self.frames.keys().copied()
+    }
+
+    /// When some frame's refinement goes on past what its tiles hold: a
+    /// tile, whose header says how the scene was rendered (its command and
+    /// folder, and the hashes the scene and settings must have), and the
+    /// frames with the pass from which each goes on. `write` then needs a
+    /// renderer of that scene.
+    pub fn continues(&self) -> Option<(&TileInfo, Vec<(i32, u32)>)> {
+        let frames: Vec<(i32, u32)> = self
+            .frames
+            .iter()
+            .filter_map(|(&f, t)| match t.ending {
+                Ending::After(level) => Some((f, level)),
+                Ending::Final => None,
+            })
+            .collect();
+        let first = self.frames.values().next()?.tiles.first()?;
+        (!frames.is_empty()).then_some((&first.info, frames))
+    }
+
+    /// Makes the tiles' and the output's names absolute, so that the
+    /// caller may change the working folder (to load the scene).
+    pub fn make_paths_absolute(&mut self) {
+        let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        for t in self.frames.values_mut() {
+            for part in &mut t.tiles {
+                part.path = absolute(&part.path);
+            }
+        }
+        if let Some(out) = &self.output {
+            self.output = Some(absolute(out));
+        }
     }
 
     /// The picture's file (`None`: standard output) and format.
@@ -421,8 +498,14 @@ impl Plan {
     }
 
     /// Reads each frame's tiles and writes the frame, calling `done` after
-    /// each. Call it on the thread pool that should do the work.
-    pub fn write(&self, done: &mut dyn FnMut(i32)) -> Result<MergeSummary, MergeError> {
+    /// each; a frame whose refinement goes on is continued with
+    /// `continue_render` (see `continues`). Call it on the thread pool that
+    /// should do the work.
+    pub fn write(
+        &self,
+        continue_render: Option<Continue<'_>>,
+        done: &mut dyn FnMut(i32),
+    ) -> Result<MergeSummary, MergeError> {
         let mut sink = FrameSink::new(
             self.output.as_deref(),
             self.format,
@@ -431,13 +514,19 @@ impl Plan {
         )?;
         let mut summary = MergeSummary::default();
         let (w, h) = (self.width, self.height);
-        for (&frame_no, tiles) in &self.frames {
+        for (&frame_no, FrameTiles { tiles, ending }) in &self.frames {
+            if let (Ending::After(level), None) = (ending, continue_render) {
+                return Err(MergeError::NeedsScene {
+                    frame: frame_no,
+                    level: *level,
+                });
+            }
             let start = Instant::now();
             let mut pixels = black_rgba(w * h);
-            let mut flags = vec![false; w * h];
+            let mut states = vec![0u8; w * h];
             // Each tile's rows of the frame, filled in parallel.
             let mut places = Vec::with_capacity(tiles.len());
-            let (mut rest_p, mut rest_f) = (&mut pixels[..], &mut flags[..]);
+            let (mut rest_p, mut rest_f) = (&mut pixels[..], &mut states[..]);
             for part in tiles {
                 let n = part.info.pixel_count();
                 let (p, more_p) = rest_p.split_at_mut(n);
@@ -455,17 +544,50 @@ impl Plan {
                 summary.stats.shade.add(&part.info.stats.shade);
             }
             summary.tiles += tiles.len();
-            // The tiles' own counts include their margins'.
-            summary.stats.supersampled += flags.iter().filter(|&&s| s).count() as u64;
-            if self.samplemap {
-                sample_map(&mut pixels, &flags);
-            }
-            let pic = Picture {
-                width: w,
-                height: h,
-                pixels,
-            };
             summary.read += start.elapsed();
+            let pic = match (ending, continue_render) {
+                (Ending::After(level), Some(go_on)) => {
+                    // The tiles make the frame's checkpoint after pass
+                    // `level`, from which its render goes on.
+                    let ck = Checkpoint {
+                        frame: frame_no,
+                        width: w,
+                        height: h,
+                        pixels: pixels
+                            .into_iter()
+                            .map(|[r, g, b, a]| Pixel {
+                                color: rgb(r, g, b),
+                                alpha: a,
+                            })
+                            .collect(),
+                        states: states.into_iter().map(tile::pixel_state).collect(),
+                        round: level + 1,
+                        todo: Vec::new(),
+                        stats: RenderStats::default(),
+                    };
+                    let start = Instant::now();
+                    let (frame, stats) = go_on(frame_no, ck);
+                    summary.refine += start.elapsed();
+                    summary.stats.shade.add(&stats.shade);
+                    summary.continued += 1;
+                    summary.stats.supersampled +=
+                        frame.supersampled.iter().filter(|&&s| s).count() as u64;
+                    picture(frame, self.samplemap)
+                }
+                _ => {
+                    // The tiles' own counts include their margins'.
+                    let flags: Vec<bool> = states.iter().map(|&s| s == 1).collect();
+                    summary.stats.supersampled += flags.iter().filter(|&&s| s).count() as u64;
+                    if self.samplemap {
+                        sample_map(&mut pixels, &flags);
+                    }
+                    Picture {
+                        width: w,
+                        height: h,
+                        pixels,
+                    }
+                }
+            };
             let start = Instant::now();
             sink.write_frame(frame_no as usize, &pic)?;
             summary.write += start.elapsed();
@@ -499,7 +621,7 @@ mod tests {
     }
 
     /// Tile `index` of 4 of a frame 100 rows high.
-    fn part(index: usize, margin: usize, passes: u32) -> Part {
+    fn part(index: usize, margin: usize, settled: Option<u32>) -> Part {
         let tile = TileSpec { index, count: 4 };
         let band = tile.band(100, margin);
         Part {
@@ -509,6 +631,7 @@ mod tests {
                 scene_hash: 1,
                 settings_hash: 2,
                 command: vec!["rayshade".into()],
+                folder: "/".into(),
                 picture: "p.png".into(),
                 first_frame: 0,
                 frames: 1,
@@ -518,7 +641,7 @@ mod tests {
                 tile,
                 rows: band.rows,
                 margin,
-                passes,
+                settled,
                 gamma: 1.0,
                 origin: (0, 0),
                 alpha_toggles: 0,
@@ -530,51 +653,63 @@ mod tests {
     }
 
     #[test]
-    fn the_longest_refinement_of_a_frame_decides_for_every_tile() {
-        // Each tile's own refinement fits its margin...
+    fn the_tiles_make_the_final_frame_or_a_pass_from_which_it_goes_on() {
+        // Refinement quiet everywhere early enough: final.
         let tiles = [
-            part(1, 32, 3),
-            part(2, 12, 5),
-            part(3, 32, 9),
-            part(4, 20, 2),
+            part(1, 20, Some(9)),
+            part(2, 20, Some(1)),
+            part(3, 20, Some(4)),
+            part(4, 20, Some(1)),
         ];
-        for t in &tiles {
-            assert!(t.info.band().margin_keeps(t.info.passes));
-        }
-        // ... but tile 3's 9 passes need 20 rows from every tile.
-        let e = check_margins(0, &tiles).unwrap_err();
-        let MergeError::Margin {
-            passes,
-            longest,
-            short,
-            ..
-        } = &e
-        else {
-            panic!("{e:?}")
-        };
-        assert_eq!((*passes, longest.as_path()), (9, Path::new("t3.rstile")));
-        assert_eq!(short, &[PathBuf::from("t2.rstile")]);
+        assert_eq!(ending(0, &tiles).unwrap(), Ending::Final);
+        // Tile 3's 6 passes need 14 rows from every tile; tile 2 holds the
+        // frame as pass 5 or 6 (its level) left it, the others from their
+        // quiet pass to their level: pass 6 for all.
+        let tiles = [
+            part(1, 32, Some(3)),
+            part(2, 12, Some(5)),
+            part(3, 32, Some(6)),
+            part(4, 20, Some(2)),
+        ];
+        assert_eq!(ending(0, &tiles).unwrap(), Ending::After(6));
+        // Tile 3 quiet only at pass 9, past tile 2's level: no pass holds.
+        let tiles = [
+            part(1, 32, Some(3)),
+            part(2, 12, Some(5)),
+            part(3, 32, Some(9)),
+            part(4, 20, Some(2)),
+        ];
+        assert!(matches!(ending(0, &tiles), Err(MergeError::Levels { .. })));
+        // No tile quiet by its level: the frame goes on after it.
+        let tiles = [
+            part(1, 8, None),
+            part(2, 8, None),
+            part(3, 8, Some(2)),
+            part(4, 8, None),
+        ];
+        assert_eq!(ending(0, &tiles).unwrap(), Ending::After(4));
+        // Levels that do not meet.
+        let tiles = [
+            part(1, 8, None),
+            part(2, 12, None),
+            part(3, 8, None),
+            part(4, 8, None),
+        ];
+        let e = ending(0, &tiles).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "frame 0 cannot be merged exactly: its refinement went on until pass 9 (in t3.rstile), \
-             longer than the margins of t2.rstile keep a tile exact; render it again with --tile-margin 20 (or more)"
+            "frame 0 cannot be merged: its tiles hold it as different passes of its refinement left it \
+             (t1.rstile: pass 4, t2.rstile: pass 6, t3.rstile: pass 4, t4.rstile: pass 4), \
+             and the refinement may go on from there; render them with the same --tile-margin"
         );
-        let fine = [
-            part(1, 20, 9),
-            part(2, 20, 1),
-            part(3, 20, 4),
-            part(4, 20, 1),
-        ];
-        assert!(check_margins(0, &fine).is_ok());
-        // A tile holding the whole frame is exact whatever its margin; the
-        // others still need theirs.
+        // Tiles that hold the whole frame are its end.
         let whole = [
-            part(1, 100, 40),
-            part(2, 100, 40),
-            part(3, 100, 40),
-            part(4, 100, 40),
+            part(1, 100, Some(40)),
+            part(2, 100, Some(40)),
+            part(3, 100, Some(40)),
+            part(4, 100, Some(40)),
         ];
-        assert!(check_margins(0, &whole).is_ok());
+        assert_eq!(ending(0, &whole).unwrap(), Ending::Final);
     }
 
     #[test]

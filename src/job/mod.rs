@@ -46,7 +46,7 @@ impl From<UsageError> for JobError {
 }
 
 /// A mistake in what a run asks for, found before any work (the command's
-/// status 2), or, for a tile's margin, as soon as the render shows it.
+/// status 2).
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum UsageError {
@@ -132,18 +132,6 @@ pub enum UsageError {
          write numbered files (-O NAME.png) or tiles (--tiles N)"
     )]
     TaskInOneFile,
-    /// A tile's refinement goes on longer than its margin keeps it exact
-    /// (see `render::band`).
-    #[error(
-        "{tile}: refinement goes on for {passes} passes or more, longer than a margin of {margin} rows \
-         keeps a tile exact; render it again with --tile-margin {suggested} (or more)",
-        suggested = (2 * margin).max(crate::render::band::Band::margin_needed(*passes + 1))
-    )]
-    TileMargin {
-        tile: String,
-        passes: u32,
-        margin: usize,
-    },
 }
 
 fn bytes(b: &u64) -> String {

@@ -13,7 +13,6 @@ use rayon::ThreadPool;
 
 use crate::image::{self, Format, FrameSink, ImageError, Picture, WriteOptions, frame_path};
 use crate::lang::parser::Parsed;
-use crate::render::band::BandStop;
 use crate::render::checkpoint::{self, Checkpoint};
 use crate::render::{
     Frame, Observer, Pixel, Progress, RenderStats, Renderer, Steering, frame_to_picture,
@@ -246,7 +245,15 @@ impl<'s> Job<'s> {
         image::check_writable(&self.tile_file(out, work.frames.start, spec))
             .map_err(JobError::Output)?;
         let mut resume = self.resume_state(events)?;
-        let (scene_hash, settings_hash) = (self.scene_hash(), self.settings_hash());
+        let (scene_hash, settings_hash) = (
+            scene_hash(self.source.text, self.source.parsed),
+            settings_hash(s),
+        );
+        // Where the scene's relative names start, for a merge that goes on
+        // with the frame's refinement.
+        let folder = std::env::current_dir()
+            .map(|d| d.display().to_string())
+            .unwrap_or_default();
         let mut summary = Summary::default();
         let started = Instant::now();
         for frame_no in work.frames.clone() {
@@ -262,18 +269,7 @@ impl<'s> Job<'s> {
             });
             summary.render += render_start.elapsed();
             events(Event::FrameFinished(frame_no));
-            let (done, stats) = match result {
-                Ok(done) => done,
-                Err(BandStop::Interrupted(ck)) => return Err(self.save_interrupted(&ck)),
-                Err(BandStop::Margin { passes }) => {
-                    return Err(UsageError::TileMargin {
-                        tile: format!("tile {} of {} of frame {frame_no}", spec.index, spec.count),
-                        passes,
-                        margin: work.margin,
-                    }
-                    .into());
-                }
-            };
+            let (done, stats) = result.map_err(|ck| self.save_interrupted(&ck))?;
             summary.stats.add(&stats);
             let write_start = Instant::now();
             let info = TileInfo {
@@ -284,6 +280,7 @@ impl<'s> Job<'s> {
                 scene_hash,
                 settings_hash,
                 command: self.write.command_line.clone(),
+                folder: folder.clone(),
                 picture: out.display().to_string(),
                 first_frame: s.start_frame,
                 frames: s.frames,
@@ -293,7 +290,7 @@ impl<'s> Job<'s> {
                 tile: spec,
                 rows: band.rows.clone(),
                 margin: work.margin,
-                passes: done.passes,
+                settled: done.settled,
                 gamma: s.gamma,
                 origin: self.write.origin,
                 alpha_toggles: self.settings.alpha_toggles,
@@ -302,7 +299,7 @@ impl<'s> Job<'s> {
             };
             let path = self.tile_file(out, frame_no, spec);
             image::write_atomically(&path, |f| {
-                tile::write_tile(f, &info, &done.pixels, &done.supersampled).map_err(ImageError::Io)
+                tile::write_tile(f, &info, &done.pixels, &done.states).map_err(ImageError::Io)
             })
             .map_err(|e| JobError::Output(e.writing(&path)))?;
             summary.write += write_start.elapsed();
@@ -395,26 +392,6 @@ impl<'s> Job<'s> {
         checkpoint::fingerprint(&parts)
     }
 
-    /// What a tile records of its scene: the text and the contents of the
-    /// files it read.
-    fn scene_hash(&self) -> u64 {
-        let data: Vec<Vec<u8>> = self
-            .source
-            .parsed
-            .inputs
-            .iter()
-            .map(|p| std::fs::read(p).unwrap_or_default())
-            .collect();
-        let mut parts = vec![self.source.text.as_bytes()];
-        parts.extend(data.iter().map(Vec::as_slice));
-        checkpoint::fingerprint(&parts)
-    }
-
-    /// What a tile records of the settings that decide its pixels.
-    fn settings_hash(&self) -> u64 {
-        checkpoint::fingerprint(&[format!("{:?}", self.settings.render).as_bytes()])
-    }
-
     /// The state an earlier, interrupted run left for `-c`.
     fn load_resume(&self) -> Result<Checkpoint, JobError> {
         let (Some(out), Some(path)) = (self.resumable_output(), self.resume_file()) else {
@@ -479,6 +456,24 @@ impl<'s> Job<'s> {
             Err(e) => Saved::Failed(e),
         })
     }
+}
+
+/// What a tile records of its scene: a hash of the text and of the
+/// contents of the files it read.
+pub fn scene_hash(text: &str, parsed: &Parsed) -> u64 {
+    let data: Vec<Vec<u8>> = parsed
+        .inputs
+        .iter()
+        .map(|p| std::fs::read(p).unwrap_or_default())
+        .collect();
+    let mut parts = vec![text.as_bytes()];
+    parts.extend(data.iter().map(Vec::as_slice));
+    checkpoint::fingerprint(&parts)
+}
+
+/// What a tile records of the settings that decide its pixels.
+pub fn settings_hash(render: &crate::render::settings::RenderSettings) -> u64 {
+    checkpoint::fingerprint(&[format!("{render:?}").as_bytes()])
 }
 
 /// Every file a run may write, to be checked against its inputs: the

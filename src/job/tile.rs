@@ -5,10 +5,13 @@
 //! that says which scene, settings, frame and rows it holds; a line
 //! `pixels N` ends it. Then come the band's N pixels as the renderer left
 //! them (four little-endian f64 each: red, green, blue, alpha), one byte
-//! per pixel saying whether it was supersampled, and a checksum of all
-//! before it (8 bytes). The values are the renderer's own, so a merged
-//! frame is written exactly as the whole frame's render would be, in any
-//! format and with any gamma.
+//! per pixel for its state (1: supersampled, 2 + slot: one sample, in
+//! that slot of the sample grid), and a checksum of all before it (8
+//! bytes). The values are the renderer's own, so a merged frame is written
+//! exactly as the whole frame's render would be, in any format and with
+//! any gamma; with the states they are also a checkpoint of the frame's
+//! render, from which the merge can continue its refinement (see
+//! `render::band`).
 //!
 //! ```text
 //! rayshade-tile 1
@@ -16,6 +19,7 @@
 //! scene-hash 3f6c0b1d22a4e987
 //! settings-hash 91b2c3d4e5f60718
 //! command "rayshade" "--tile" "2/4" "-O" "out.png" "scene.ray"
+//! folder "/home/me/scenes"
 //! picture "out.png"
 //! frames 0 1
 //! frame 0
@@ -23,7 +27,7 @@
 //! tile 2 4
 //! rows 120 240
 //! margin 16
-//! passes 5
+//! settled 5
 //! gamma 1
 //! origin 0 0
 //! alpha-toggles 0
@@ -49,7 +53,7 @@ use crate::lang::diag::{Diagnostic, Location};
 use crate::math::rgb;
 use crate::render::band::Band;
 use crate::render::settings::MAX_PIXELS;
-use crate::render::{Pixel, RenderStats};
+use crate::render::{PixState, Pixel, RenderStats};
 
 /// The first line of every tile file.
 const MAGIC: &str = "rayshade-tile 1";
@@ -57,7 +61,7 @@ const MAGIC: &str = "rayshade-tile 1";
 /// The header is read at most this far (command lines can be long).
 pub const HEADER_LIMIT: u64 = 1 << 20;
 
-/// Bytes per pixel after the header: four f64 and the supersampled flag.
+/// Bytes per pixel after the header: four f64 and the state.
 const BYTES_PER_PIXEL: u64 = 4 * 8 + 1;
 
 /// The extension of tile files.
@@ -128,6 +132,8 @@ pub struct TileInfo {
     pub settings_hash: u64,
     /// The command that rendered the tile.
     pub command: Vec<String>,
+    /// The folder it ran in (where the scene's relative names start).
+    pub folder: String,
     /// The picture the tiles make (as `-O` named it; numbered per frame
     /// when the run has several).
     pub picture: String,
@@ -141,8 +147,8 @@ pub struct TileInfo {
     pub rows: Range<usize>,
     pub margin: usize,
     /// The refinement pass that found nothing left to refine in the rows
-    /// exact then (see `render::band`).
-    pub passes: u32,
+    /// exact then, if one did by the band's level (see `render::band`).
+    pub settled: Option<u32>,
     pub gamma: f64,
     /// The picture's lower left corner on the screen (RLE's header).
     pub origin: (i32, i32),
@@ -180,7 +186,7 @@ impl TileInfo {
 pub struct Tile {
     pub info: TileInfo,
     pub pixels: Vec<Pixel>,
-    pub supersampled: Vec<bool>,
+    pub states: Vec<PixState>,
 }
 
 /// Why a tile file could not be read.
@@ -210,8 +216,8 @@ pub enum DataProblem {
     TooLong { extra: u64 },
     #[error("the file is damaged (its checksum does not match)")]
     Checksum,
-    #[error("pixel {index}'s supersampled flag is {value}, not 0 or 1")]
-    Flag { index: usize, value: u8 },
+    #[error("pixel {index}'s state is {value}, not 1 (supersampled) or 2 to 65 (a sample slot)")]
+    State { index: usize, value: u8 },
 }
 
 /// The order of the counts on the `stats` line.
@@ -391,6 +397,7 @@ fn header_text(info: &TileInfo) -> String {
             .collect::<Vec<_>>()
             .join(" "),
     );
+    line("folder", quote(&info.folder));
     line("picture", quote(&info.picture));
     line("frames", format!("{} {}", info.first_frame, info.frames));
     line("frame", info.frame.to_string());
@@ -398,7 +405,11 @@ fn header_text(info: &TileInfo) -> String {
     line("tile", format!("{} {}", info.tile.index, info.tile.count));
     line("rows", format!("{} {}", info.rows.start, info.rows.end));
     line("margin", info.margin.to_string());
-    line("passes", info.passes.to_string());
+    line(
+        "settled",
+        info.settled
+            .map_or_else(|| "-".to_string(), |t| t.to_string()),
+    );
     // Rust writes the shortest text that reads back as the same f64.
     line("gamma", info.gamma.to_string());
     line("origin", format!("{} {}", info.origin.0, info.origin.1));
@@ -421,10 +432,10 @@ pub fn write_tile(
     out: &mut dyn Write,
     info: &TileInfo,
     pixels: &[Pixel],
-    supersampled: &[bool],
+    states: &[PixState],
 ) -> io::Result<()> {
     debug_assert_eq!(pixels.len(), info.pixel_count());
-    debug_assert_eq!(supersampled.len(), pixels.len());
+    debug_assert_eq!(states.len(), pixels.len());
     let mut sum = Checksum::new();
     let mut put = |out: &mut dyn Write, bytes: &[u8]| {
         sum.update(bytes);
@@ -442,13 +453,33 @@ pub fn write_tile(
         }
         put(out, &buf)?;
     }
-    for run in supersampled.chunks(1 << 16) {
+    for run in states.chunks(1 << 16) {
         buf.clear();
-        buf.extend(run.iter().map(|&s| u8::from(s)));
+        buf.extend(run.iter().map(|&s| state_byte(s)));
         put(out, &buf)?;
     }
     out.write_all(&sum.finish().to_le_bytes())
 }
+
+/// A pixel's state as a tile stores it; a tile has no pixel left to do.
+fn state_byte(s: PixState) -> u8 {
+    match s {
+        PixState::Todo => 0,
+        PixState::Super => 1,
+        PixState::Single(slot) => 2u8.saturating_add(slot),
+    }
+}
+
+/// The state a tile's byte stands for (see `read_pixels`).
+pub fn pixel_state(byte: u8) -> PixState {
+    match byte {
+        1 => PixState::Super,
+        b => PixState::Single(b.saturating_sub(2)),
+    }
+}
+
+/// The largest state byte: slot 63 of an 8 x 8 grid.
+const LAST_STATE: u8 = 2 + 63;
 
 /// The header of the tile file `path`, and its length in bytes; the file's
 /// size is checked against it, the pixels are not read.
@@ -495,14 +526,15 @@ fn check_length(name: &str, info: &TileInfo, header_len: usize, len: u64) -> Res
 }
 
 /// Reads the pixels of the tile file `path`, whose header `read_info`
-/// gave, into `pixels` (RGBA) and `supersampled` (the tile's rows of its
-/// frame). The file is read in pieces, straight into place.
+/// gave, into `pixels` (RGBA) and `states` (the tile's rows of its frame;
+/// 1 is supersampled, 2 + slot one sample, see `pixel_state`). The file
+/// is read in pieces, straight into place.
 pub fn read_pixels(
     path: &Path,
     info: &TileInfo,
     header_len: usize,
     pixels: &mut [[f64; 4]],
-    supersampled: &mut [bool],
+    states: &mut [u8],
 ) -> Result<(), TileError> {
     let io = |e: io::Error| TileError::Read {
         path: path.to_path_buf(),
@@ -515,7 +547,7 @@ pub fn read_pixels(
     file.read_exact(&mut header).map_err(io)?;
     let mut sum = Checksum::new();
     sum.update(&header);
-    read_data(&name, &mut file, sum, pixels, supersampled, &io)
+    read_data(&name, &mut file, sum, pixels, states, &io)
 }
 
 /// The bytes of RGBA values, to be read into (see `read_data`).
@@ -526,15 +558,15 @@ fn bytes_of(values: &mut [[f64; 4]]) -> &mut [u8] {
     unsafe { std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<u8>(), values.len() * 32) }
 }
 
-/// Reads the pixels and flags after the header from `input` in pieces,
-/// checking the checksum (`sum` has had the header); a bad flag is told
+/// Reads the pixels and states after the header from `input` in pieces,
+/// checking the checksum (`sum` has had the header); a bad state is told
 /// only once the checksum says that the file is not merely damaged.
 fn read_data(
     name: &str,
     input: &mut dyn Read,
     mut sum: Checksum,
     pixels: &mut [[f64; 4]],
-    supersampled: &mut [bool],
+    states: &mut [u8],
     io: &dyn Fn(io::Error) -> TileError,
 ) -> Result<(), TileError> {
     const RUN: usize = 1 << 15;
@@ -550,23 +582,15 @@ fn read_data(
             }
         }
     }
-    let mut bad_flag = None;
-    let mut buf = vec![0u8; RUN * 32];
-    let flags_run = buf.len();
-    for (k, run) in supersampled.chunks_mut(flags_run).enumerate() {
-        let bytes = &mut buf[..run.len()];
-        input.read_exact(bytes).map_err(io)?;
-        sum.update(bytes);
-        for (i, (s, &b)) in run.iter_mut().zip(bytes.iter()).enumerate() {
-            *s = b == 1;
-            if b > 1 && bad_flag.is_none() {
-                bad_flag = Some(DataProblem::Flag {
-                    index: k * flags_run + i,
-                    value: b,
-                });
-            }
-        }
-    }
+    input.read_exact(states).map_err(io)?;
+    sum.update(states);
+    let bad_state = states
+        .iter()
+        .position(|&b| !(1..=LAST_STATE).contains(&b))
+        .map(|index| DataProblem::State {
+            index,
+            value: states[index],
+        });
     let mut stored = [0u8; 8];
     input.read_exact(&mut stored).map_err(io)?;
     let problem = |problem| TileError::Data {
@@ -576,7 +600,7 @@ fn read_data(
     if sum.finish() != u64::from_le_bytes(stored) {
         return Err(problem(DataProblem::Checksum));
     }
-    match bad_flag {
+    match bad_state {
         Some(p) => Err(problem(p)),
         None => Ok(()),
     }
@@ -588,7 +612,7 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Tile, TileError> {
     check_length(name, &info, header_len, bytes.len() as u64)?;
     let n = info.pixel_count();
     let mut rgba = vec![[0.0; 4]; n];
-    let mut supersampled = vec![false; n];
+    let mut state_bytes = vec![0u8; n];
     let mut sum = Checksum::new();
     sum.update(&bytes[..header_len]);
     // The length was checked: reading from memory cannot fail.
@@ -601,7 +625,7 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Tile, TileError> {
         &mut &bytes[header_len..],
         sum,
         &mut rgba,
-        &mut supersampled,
+        &mut state_bytes,
         &io,
     )?;
     let pixels = rgba
@@ -614,7 +638,7 @@ pub fn decode(name: &str, bytes: &[u8]) -> Result<Tile, TileError> {
     Ok(Tile {
         info,
         pixels,
-        supersampled,
+        states: state_bytes.into_iter().map(pixel_state).collect(),
     })
 }
 
@@ -797,6 +821,15 @@ impl Field<'_> {
             .collect()
     }
 
+    /// A pass number, or `-` for none.
+    fn settled(&self) -> Result<Option<u32>, TileError> {
+        let v = self.values(1, "a pass number or `-`")?;
+        if v[0].text == "-" && !v[0].quoted {
+            return Ok(None);
+        }
+        self.number(&v[0], "a pass number or `-`").map(Some)
+    }
+
     fn hash(&self) -> Result<u64, TileError> {
         let v = self.values(1, "a hash of 16 hexadecimal digits")?;
         let w = &v[0];
@@ -807,11 +840,12 @@ impl Field<'_> {
     }
 }
 
-const FIELDS: [&str; 18] = [
+const FIELDS: [&str; 19] = [
     "scene",
     "scene-hash",
     "settings-hash",
     "command",
+    "folder",
     "picture",
     "frames",
     "frame",
@@ -819,7 +853,7 @@ const FIELDS: [&str; 18] = [
     "tile",
     "rows",
     "margin",
-    "passes",
+    "settled",
     "gamma",
     "origin",
     "alpha-toggles",
@@ -994,6 +1028,7 @@ fn parse_header(name: &str, bytes: &[u8]) -> Result<(TileInfo, usize), TileError
         scene_hash: get("scene-hash")?.hash()?,
         settings_hash: get("settings-hash")?.hash()?,
         command: get("command")?.strings()?,
+        folder: get("folder")?.string()?,
         picture: get("picture")?.string()?,
         first_frame,
         frames,
@@ -1003,7 +1038,7 @@ fn parse_header(name: &str, bytes: &[u8]) -> Result<(TileInfo, usize), TileError
         tile: TileSpec { index, count },
         rows: band.rows,
         margin: get("margin")?.one("a number of rows")?,
-        passes: get("passes")?.one("a number of passes")?,
+        settled: get("settled")?.settled()?,
         gamma,
         origin: get("origin")?.two("the picture's lower left corner")?,
         alpha_toggles: get("alpha-toggles")?.one("a count")?,
@@ -1028,6 +1063,7 @@ mod tests {
                 "2/3".into(),
                 "x y".into(),
             ],
+            folder: "/home/me".into(),
             picture: "out/anim.png".into(),
             first_frame: 2,
             frames: 3,
@@ -1037,7 +1073,7 @@ mod tests {
             tile: TileSpec { index: 2, count: 3 },
             rows: 2..4,
             margin: 16,
-            passes: 5,
+            settled: Some(5),
             gamma: 2.2,
             origin: (0, -3),
             alpha_toggles: 1,
@@ -1046,7 +1082,7 @@ mod tests {
         }
     }
 
-    fn sample_tile() -> (TileInfo, Vec<Pixel>, Vec<bool>) {
+    fn sample_tile() -> (TileInfo, Vec<Pixel>, Vec<PixState>) {
         let info = sample_info();
         let pixels: Vec<Pixel> = (0..6)
             .map(|i| Pixel {
@@ -1054,11 +1090,18 @@ mod tests {
                 alpha: 1.0 / (i as f64 + 1.0),
             })
             .collect();
-        let flags = vec![true, false, false, true, true, false];
+        let flags = vec![
+            PixState::Super,
+            PixState::Single(0),
+            PixState::Single(8),
+            PixState::Super,
+            PixState::Super,
+            PixState::Single(63),
+        ];
         (info, pixels, flags)
     }
 
-    fn encode(info: &TileInfo, pixels: &[Pixel], flags: &[bool]) -> Vec<u8> {
+    fn encode(info: &TileInfo, pixels: &[Pixel], flags: &[PixState]) -> Vec<u8> {
         let mut out = Vec::new();
         write_tile(&mut out, info, pixels, flags).unwrap();
         out
@@ -1077,7 +1120,7 @@ mod tests {
         let bytes = encode(&info, &pixels, &flags);
         let tile = decode("t.rstile", &bytes).unwrap();
         assert_eq!(tile.info, info);
-        assert_eq!(tile.supersampled, flags);
+        assert_eq!(tile.states, flags);
         let bits = |p: &[Pixel]| -> Vec<u64> {
             p.iter()
                 .flat_map(|p| [p.color.r, p.color.g, p.color.b, p.alpha].map(f64::to_bits))
@@ -1139,17 +1182,17 @@ mod tests {
         let swap = |from: &str, to: &str| good.replacen(from, to, 1).into_bytes();
         let e = header_error(&swap("\nmargin 16\n", "\nmargin sixteen\n"));
         assert!(
-            e.starts_with("t.rstile:12:8: error: expected a number of rows, found `sixteen`"),
+            e.starts_with("t.rstile:13:8: error: expected a number of rows, found `sixteen`"),
             "{e}"
         );
         assert!(
-            e.ends_with("   12 | margin sixteen\n      |        ^^^^^^^"),
+            e.ends_with("   13 | margin sixteen\n      |        ^^^^^^^"),
             "{e}"
         );
         let e = header_error(&swap("\nrows 2 4\n", "\nrows 2 5\n"));
         assert!(
             e.contains(
-                ":11:6: error: tile 2 of 3 of a frame 7 rows high holds rows 2 to 4, not 2 to 5"
+                ":12:6: error: tile 2 of 3 of a frame 7 rows high holds rows 2 to 4, not 2 to 5"
             ),
             "{e}"
         );
@@ -1160,24 +1203,29 @@ mod tests {
         );
         let e = header_error(&swap("\nsize 3 7\n", "\nsize 18446744073709551615 7\n"));
         assert!(
-            e.contains(":9:6: error: a frame of 18446744073709551615 x 7 pixels is larger than rayshade renders"),
+            e.contains(":10:6: error: a frame of 18446744073709551615 x 7 pixels is larger than rayshade renders"),
             "{e}"
         );
         let e = header_error(&swap("\nsize 3 7\n", "\nsize 3\n"));
-        assert!(e.contains(":9:8: error: `size` takes two numbers"), "{e}");
+        assert!(e.contains(":10:8: error: `size` takes two numbers"), "{e}");
         let e = header_error(&swap("\nmargin 16\n", "\nmargin 16\nmargin 17\n"));
-        assert!(e.contains(":13:1: error: `margin` is given twice"), "{e}");
-        let e = header_error(&swap("\npasses 5\n", "\n\n"));
+        assert!(e.contains(":14:1: error: `margin` is given twice"), "{e}");
+        let e = header_error(&swap("\nsettled 5\n", "\n\n"));
         assert!(e.contains("error: an empty line in the header"), "{e}");
-        let e = header_error(&swap("\npasses 5\n", "\nspeed 5\n"));
-        assert!(e.contains(":13:1: error: unknown field `speed`"), "{e}");
+        let e = header_error(&swap("\nsettled 5\n", "\nspeed 5\n"));
+        assert!(e.contains(":14:1: error: unknown field `speed`"), "{e}");
+        let e = header_error(&swap("\nsettled 5\n", "\nsettled never\n"));
+        assert!(
+            e.contains(":14:9: error: expected a pass number or `-`, found `never`"),
+            "{e}"
+        );
         let e = header_error(&swap("\npicture \"out/anim.png\"\n", "\npicture \"out\n"));
         assert!(
-            e.contains(":6:9: error: a string without its closing quote"),
+            e.contains(":7:9: error: a string without its closing quote"),
             "{e}"
         );
         let e = header_error(&swap("\npicture \"out/anim.png\"\n", "\npicture out\n"));
-        assert!(e.contains(":6:9: error: expected a quoted string"), "{e}");
+        assert!(e.contains(":7:9: error: expected a quoted string"), "{e}");
         let e = header_error(b"P6\n3 2\n255\n");
         assert!(e.starts_with("t.rstile:1:1: error: not a tile file"), "{e}");
         let e = header_error(b"rayshade-tile 1\nscene \"s\"\n");

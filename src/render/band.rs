@@ -49,34 +49,50 @@
 //! - 2t + 1`, so `2k >= M + 1`. A change can reach `B` from outside only
 //! at pass `(M + 1) / 2` or later.
 //!
-//! Now let `K` be the largest `t` over all the bands of a frame, and
-//! suppose `2K + 2 <= M` for every band that does not hold the whole
-//! frame (a band that does *is* the whole frame's render, whose
-//! refinement then ends at its `t <= K`). No pass after `K` refines
-//! anything: if pass `k > K` did, a chain as in (2) would run back from it
-//! through a pixel of `T_{K+1}`, in some band `L`; as `K + 1 > t_L`, the
-//! chain argument gives `2(K + 1) >= M_L + 1`, against `2K + 2 <= M_L`.
-//! So a pass `k > t_J` that touches band `J` is at most `K`, while the
-//! chain argument wants `2k >= M_J + 1 > 2K`: none does, and every band
-//! holds the whole frame's pixels.
+//! So whatever happens elsewhere, the band's rows are the whole frame's
+//! *as pass `L = M / 2` (rounded down) leaves them*: if the band found its
+//! `t <= L`, nothing changes them between `t` and `L`; if not, it computed
+//! the passes up to `L`, for which `B` lies inside `E_L`. That is all a
+//! band renders ([`Band::level`]). The bands of a frame, put together, are
+//! the whole frame as a pass `L` left it when `L` lies, for each band,
+//! between its `t` (or its level, if it found none) and its level (all
+//! bands of the same margin have the same level); a band that holds the
+//! whole frame is its end.
 //!
-//! The condition is over all the bands of a frame, not one: a band of
-//! flat sky whose refinement stops at once can still be reached by a long
-//! chain from its neighbour's edge. So each band checks `2t + 2 <= M` for
-//! itself ([`Band::margin_keeps`]) and records `t` and `M`, and the merge
-//! checks the largest `t` of the frame against every band's `M`. Without
-//! refinement (one sample per pixel) there is nothing to check.
+//! When is that the end for every band? Let `K` be the largest `t` over
+//! the bands of a frame (each band found one), and suppose `2K + 2 <= M`
+//! for every band that does not hold the whole frame (a band that does
+//! *is* the whole frame's render, whose refinement then ends at its `t <=
+//! K`). No pass after `K` refines anything: if pass `k > K` did, a chain
+//! as in (2) would run back from it through a pixel of `T_{K+1}`, in some
+//! band `L`; as `K + 1 > t_L`, the chain argument gives `2(K + 1) >= M_L +
+//! 1`, against `2K + 2 <= M_L`. So a pass `k > t_J` that touches band `J`
+//! is at most `K`, while the chain argument wants `2k >= M_J + 1 > 2K`:
+//! none does, and every band holds the whole frame's final pixels
+//! ([`frame_is_final`]). The condition is over all the bands of a frame,
+//! not one: a band of flat sky whose refinement stops at once can still be
+//! reached by a long chain from its neighbour's edge.
+//!
+//! Otherwise refinement may go on past the bands' level, and whoever puts
+//! them together continues it from there over the whole frame: the bands'
+//! pixels and states make the checkpoint of the whole frame's render after
+//! pass `L` (`rayshade-merge` does this; the long chains that need it are
+//! a few pixels, so it costs little). Without refinement (one sample per
+//! pixel) there is nothing to check: every band's `t` is 0.
 
 use std::ops::Range;
 use std::sync::atomic::AtomicBool;
 
 use super::{Checkpoint, Observer, PixState, Pixel, RenderStats, Renderer};
 
-/// Margin rows a band renders on either side unless told otherwise: the
-/// frame's refinement may then last 15 passes. Rayshade's example scenes
-/// take 2 to 5 at their sizes, but a few pixels along an edge can go on
-/// longer, the more so the larger the picture (`examples/showcase.ray`
-/// takes 6 passes at 200 x 150, 9 at 1200 x 900, 10 at 2400 x 1800).
+/// Margin rows a band renders on either side unless told otherwise: its
+/// pixels are then final when the frame's refinement ends within 15
+/// passes, and otherwise exact through pass 16, from which the merge goes
+/// on. Rayshade's example scenes take 2 to 5 passes at their sizes, but a
+/// few pixels along an edge can go on longer, the more so the larger the
+/// picture (`examples/showcase.ray` takes 6 passes at 200 x 150, 9 at
+/// 1200 x 900, 10 at 2400 x 1800; a checker under a contrast threshold of
+/// 0.05, 16 at 800 x 800).
 pub const DEFAULT_MARGIN: usize = 32;
 
 /// A band of whole rows of a frame, rendered with `margin` rows more on
@@ -138,50 +154,63 @@ impl Band {
         start..end.max(start)
     }
 
-    /// Whether the margin keeps the band exact when the frame's refinement
-    /// ends by pass `passes` (see the module's notes): `2 passes + 2 <=
-    /// margin`, unless the band holds the whole frame or nothing is refined.
+    /// Whether the margin keeps the band's pixels final when the frame's
+    /// refinement ends by pass `passes` (see the module's notes): when
+    /// `2 passes + 2 <= margin`, unless the band holds the whole frame or
+    /// nothing is refined.
     pub fn margin_keeps(&self, passes: u32) -> bool {
         passes == 0 || self.holds_whole_frame() || 2u64 * passes as u64 + 2 <= self.margin as u64
     }
 
-    /// The smallest margin that keeps a band exact when the frame's
-    /// refinement ends by pass `passes`.
+    /// The smallest margin that keeps a band's pixels final when the
+    /// frame's refinement ends by pass `passes`.
     pub fn margin_needed(passes: u32) -> usize {
         2 * passes as usize + 2
     }
+
+    /// The refinement pass through which the band's rows are the whole
+    /// frame's (`L` in the module's notes); `None` when it holds the whole
+    /// frame, which it renders to the end.
+    pub fn level(&self) -> Option<u32> {
+        (!self.holds_whole_frame()).then(|| u32::try_from(self.margin / 2).unwrap_or(u32::MAX))
+    }
 }
 
-/// A band's rows as the whole frame's render has them.
+/// Whether bands of a frame, each with the pass at which refinement left
+/// it quiet (its `t`, `None` if it found none), hold the whole frame's
+/// final pixels (see the module's notes).
+pub fn frame_is_final(bands: &[(&Band, Option<u32>)]) -> bool {
+    let mut longest = 0;
+    for (_, t) in bands {
+        match t {
+            Some(t) => longest = longest.max(*t),
+            None => return false,
+        }
+    }
+    bands.iter().all(|(b, _)| b.margin_keeps(longest))
+}
+
+/// A band's rows as the whole frame's render has them after pass
+/// `band.level()`, or at its end.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BandFrame {
     pub width: usize,
     /// The band's pixels, row by row from its top row.
     pub pixels: Vec<Pixel>,
-    /// Which of them were supersampled.
-    pub supersampled: Vec<bool>,
+    /// Their states: the sample slot of a single sample, or supersampled.
+    pub states: Vec<PixState>,
     /// The refinement pass that found nothing to refine in the rows exact
-    /// then (`t` in the module's notes); 0 when nothing is refined (one
-    /// sample per pixel).
-    pub passes: u32,
-}
-
-/// Why a band's render stopped before its end.
-#[derive(Debug)]
-pub enum BandStop {
-    /// Cancelled: the work so far, from which the band can be continued.
-    Interrupted(Box<Checkpoint>),
-    /// Refinement goes on for at least `passes` passes, more than the
-    /// band's margin keeps exact.
-    Margin { passes: u32 },
+    /// then (`t` in the module's notes), if one did by the band's level;
+    /// 0 when nothing is refined (one sample per pixel).
+    pub settled: Option<u32>,
 }
 
 impl Renderer<'_> {
     /// Renders the rows of `band` of frame number `frame` exactly as the
-    /// whole frame's render has them (see the module's notes), stopping
-    /// soon after `cancel` is set. `resume` is what an interrupted render
-    /// of the same band returned. The statistics count all the work,
-    /// margins included.
+    /// whole frame's render has them after pass `band.level()` (see the
+    /// module's notes), stopping soon after `cancel` is set with the work
+    /// so far. `resume` is what an interrupted render of the same band
+    /// returned. The statistics count all the work, margins included.
     pub fn render_band(
         &self,
         frame: i32,
@@ -189,7 +218,7 @@ impl Renderer<'_> {
         observer: &dyn Observer,
         cancel: &AtomicBool,
         resume: Option<Checkpoint>,
-    ) -> Result<(BandFrame, RenderStats), BandStop> {
+    ) -> Result<(BandFrame, RenderStats), Box<Checkpoint>> {
         let w = self.settings.width();
         let held = band.held();
         let top = held.start;
@@ -203,30 +232,29 @@ impl Renderer<'_> {
             }
             _ => Checkpoint::new(frame, w, held.len()),
         };
-        let stopped = |ck| BandStop::Interrupted(Box::new(ck));
         if ck.round == 0 && !self.first_pass(&shader, &timing, &mut ck, top, observer, cancel, None)
         {
-            return Err(stopped(ck));
+            return Err(Box::new(ck));
         }
-        let mut passes = 0;
+        let mut settled = Some(0);
         if self.sampling.side > 1 {
+            settled = None;
+            let level = band.level().unwrap_or(u32::MAX);
             loop {
                 if ck.todo.is_empty() {
                     let pass = ck.round;
+                    if pass > level {
+                        break;
+                    }
                     let exact = band.exact_rows(pass);
                     ck.todo = self.contrast_pass(&ck, top, band.frame_height, exact);
-                    // Known now: refinement lasts until this pass, or longer.
-                    let at_least = pass + u32::from(!ck.todo.is_empty());
-                    if !band.margin_keeps(at_least) {
-                        return Err(BandStop::Margin { passes: at_least });
-                    }
                     if ck.todo.is_empty() {
-                        passes = pass;
+                        settled = Some(pass);
                         break;
                     }
                 }
                 if !self.supersample_pass(&shader, &timing, &mut ck, top, observer, cancel) {
-                    return Err(stopped(ck));
+                    return Err(Box::new(ck));
                 }
             }
         }
@@ -234,11 +262,8 @@ impl Renderer<'_> {
         let frame = BandFrame {
             width: w,
             pixels: ck.pixels[own.clone()].to_vec(),
-            supersampled: ck.states[own]
-                .iter()
-                .map(|s| *s == PixState::Super)
-                .collect(),
-            passes,
+            states: ck.states[own].to_vec(),
+            settled,
         };
         Ok((frame, ck.stats))
     }
@@ -248,6 +273,7 @@ impl Renderer<'_> {
 mod tests {
     use super::*;
     use crate::load::{LoadOptions, load_scene};
+    use crate::render::Progress;
     use crate::render::settings::{Overrides, RenderSettings};
 
     #[test]
@@ -259,6 +285,7 @@ mod tests {
         assert_eq!(b.exact_rows(0), 9..66);
         assert_eq!(b.exact_rows(3), 15..60);
         assert_eq!(b.exact_rows(40), 89..89, "empty, not reversed");
+        assert_eq!(b.level(), Some(8));
         // The top band's first rows are the frame's: they never shrink.
         let top = Band::nth(100, 0, 4, 16);
         assert_eq!((top.held(), top.exact_rows(5)), (0..41, 0..31));
@@ -266,9 +293,38 @@ mod tests {
         assert!(top.margin_keeps(0));
         let whole = Band::nth(20, 1, 2, 16);
         assert!(whole.holds_whole_frame() && whole.margin_keeps(1000));
-        assert_eq!(whole.exact_rows(9), 0..20);
+        assert_eq!((whole.exact_rows(9), whole.level()), (0..20, None));
         assert_eq!(Band::margin_needed(7), 16);
         assert!(Band::nth(3, 0, 5, 0).rows.is_empty());
+    }
+
+    #[test]
+    fn the_longest_refinement_of_a_frame_decides_for_every_band() {
+        let b = |i, margin| Band::nth(100, i, 4, margin);
+        let (b0, b1, b2, b3) = (b(0, 32), b(1, 12), b(2, 32), b(3, 20));
+        // Each band's own refinement fits its margin, but band 2's 9 passes
+        // need 20 rows from every band.
+        let bands = [
+            (&b0, Some(3)),
+            (&b1, Some(5)),
+            (&b2, Some(9)),
+            (&b3, Some(2)),
+        ];
+        assert!(!frame_is_final(&bands));
+        let b1 = Band { margin: 20, ..b1 };
+        let bands = [
+            (&b0, Some(3)),
+            (&b1, Some(5)),
+            (&b2, Some(9)),
+            (&b3, Some(2)),
+        ];
+        assert!(frame_is_final(&bands));
+        // A band that found no quiet pass by its level says nothing of the
+        // end.
+        assert!(!frame_is_final(&[(&b0, Some(1)), (&b1, None)]));
+        // Bands holding the whole frame are its end, whatever the passes.
+        let w = Band::nth(10, 0, 2, 16);
+        assert!(frame_is_final(&[(&w, Some(40)), (&w, Some(40))]));
     }
 
     /// A checkered floor seen at a grazing angle under an area light, with
@@ -286,42 +342,104 @@ mod tests {
         sphere diffuse .7 .2 .2 1 0 0 1 translate 0 0 (time)
     ";
 
-    fn render_whole_and_bands(margin: usize, count: usize) -> Vec<Result<BandFrame, u32>> {
+    fn render_whole_and_bands(margin: usize, count: usize) -> (Vec<BandFrame>, bool) {
         bands_of(margin, count, &Overrides::default())
     }
 
-    fn bands_of(margin: usize, count: usize, o: &Overrides) -> Vec<Result<BandFrame, u32>> {
+    /// Renders the whole frame and `count` bands of it, and checks each
+    /// band against the whole frame: its final pixels when the bands are
+    /// final (the second value), else the whole frame as the pass of the
+    /// bands' level left it.
+    fn bands_of(margin: usize, count: usize, o: &Overrides) -> (Vec<BandFrame>, bool) {
         let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
         let s = RenderSettings::resolve(&parsed.scene.settings, o).unwrap();
         let r = Renderer::new(&parsed.scene, &s).unwrap();
         // The run's last frame.
         let frame = s.start_frame + s.frames - 1;
-        let (whole, _) = r.render_frame(frame, &|_| {});
         let never = AtomicBool::new(false);
-        (0..count)
-            .map(|i| {
-                let band = Band::nth(s.height(), i, count, margin);
-                match r.render_band(frame, &band, &|_| {}, &never, None) {
-                    Ok((b, _)) => {
-                        let own = band.rows.start * b.width..band.rows.end * b.width;
-                        assert_eq!(b.pixels, whole.pixels[own.clone()], "band {i}");
-                        assert_eq!(b.supersampled, whole.supersampled[own], "band {i}");
-                        Ok(b)
-                    }
-                    Err(BandStop::Margin { passes }) => Err(passes),
-                    Err(BandStop::Interrupted(_)) => panic!("never cancelled"),
+        let specs: Vec<Band> = (0..count)
+            .map(|i| Band::nth(s.height(), i, count, margin))
+            .collect();
+        let bands: Vec<BandFrame> = specs
+            .iter()
+            .map(|band| r.render_band(frame, band, &|_| {}, &never, None).unwrap().0)
+            .collect();
+        let quiet: Vec<(&Band, Option<u32>)> =
+            specs.iter().zip(bands.iter().map(|b| b.settled)).collect();
+        let last = frame_is_final(&quiet);
+        let (pixels, states) = if last {
+            let (whole, _) = r.render_frame(frame, &|_| {});
+            let states = whole
+                .supersampled
+                .iter()
+                .map(|&s| s.then_some(PixState::Super))
+                .collect::<Vec<_>>();
+            (whole.pixels, states)
+        } else {
+            // The whole frame as pass `level` left it: its render stopped
+            // as the pass after begins (that pass's pixels left to do).
+            let level = specs[0].level().expect("bands of the frame");
+            let stop = AtomicBool::new(false);
+            let watch = |p: Progress| {
+                if p.pass > level {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
-            })
-            .collect()
+            };
+            match r.render_frame_resumable(frame, &watch, &stop, None) {
+                Err(ck) => {
+                    assert_eq!(ck.round, level + 1, "stopped as pass {} began", level + 1);
+                    (ck.pixels, ck.states.into_iter().map(Some).collect())
+                }
+                // It ended by then: that is the frame as pass `level` left it.
+                Ok((whole, _)) => {
+                    let states = whole
+                        .supersampled
+                        .iter()
+                        .map(|&s| s.then_some(PixState::Super))
+                        .collect::<Vec<_>>();
+                    (whole.pixels, states)
+                }
+            }
+        };
+        for (i, (band, b)) in specs.iter().zip(&bands).enumerate() {
+            let own = band.rows.start * b.width..band.rows.end * b.width;
+            assert_eq!(b.pixels, pixels[own.clone()], "band {i}");
+            for (st, want) in b.states.iter().zip(&states[own]) {
+                // The whole frame's render says only which were
+                // supersampled.
+                match want {
+                    Some(w) => assert_eq!(st, w, "band {i}"),
+                    None => assert_ne!(*st, PixState::Super, "band {i}"),
+                }
+            }
+        }
+        (bands, last)
     }
 
     #[test]
     fn bands_are_the_whole_frames_rows() {
-        let bands = render_whole_and_bands(16, 5);
-        let passes: Vec<u32> = bands.iter().map(|b| b.as_ref().unwrap().passes).collect();
+        let (bands, last) = render_whole_and_bands(16, 5);
+        assert!(last, "refinement ends within a margin of 16");
+        let settled: Vec<Option<u32>> = bands.iter().map(|b| b.settled).collect();
         // Refinement went on for more than a pass somewhere.
-        assert!(passes.iter().any(|&t| t >= 3), "{passes:?}");
-        assert!(passes.iter().all(|&t| Band::margin_needed(t) <= 16));
+        assert!(
+            settled.iter().any(|t| t.is_some_and(|t| t >= 3)),
+            "{settled:?}"
+        );
+    }
+
+    #[test]
+    fn bands_with_small_margins_are_the_frame_as_their_level_left_it() {
+        let mut unfinished = 0;
+        for margin in [4, 6, 8, 11] {
+            for count in [2, 3, 7] {
+                unfinished += usize::from(!render_whole_and_bands(margin, count).1);
+            }
+        }
+        assert!(
+            unfinished > 0,
+            "small margins leave refinement to the merge"
+        );
     }
 
     #[test]
@@ -334,44 +452,13 @@ mod tests {
             frames: Some(2),
             ..Overrides::default()
         };
-        assert!(bands_of(32, 3, &o).iter().all(Result::is_ok));
+        assert!(bands_of(32, 3, &o).1);
         // One sample per pixel: nothing to refine, nothing to check.
         let one = Overrides {
             samples: Some(1),
             ..Overrides::default()
         };
-        let bands = bands_of(0, 4, &one);
-        assert!(
-            bands
-                .iter()
-                .all(|b| b.as_ref().is_ok_and(|b| b.passes == 0))
-        );
-    }
-
-    #[test]
-    fn every_band_rendered_is_exact_whatever_its_margin_and_count() {
-        // Each band that is not refused is checked against the whole frame
-        // (in `render_whole_and_bands`); small margins refuse some.
-        let mut refused = 0;
-        for margin in [6, 8, 11] {
-            for count in [2, 3, 7] {
-                refused += render_whole_and_bands(margin, count)
-                    .iter()
-                    .filter(|b| b.is_err())
-                    .count();
-            }
-        }
-        assert!(refused > 0);
-    }
-
-    #[test]
-    fn a_margin_too_small_for_the_refinement_is_refused() {
-        let bands = render_whole_and_bands(4, 3);
-        // A margin of 4 keeps a band exact only when nothing is refined in
-        // the first refinement pass.
-        assert!(
-            bands.iter().any(|b| matches!(b, Err(t) if *t >= 2)),
-            "{bands:?}"
-        );
+        let (bands, last) = bands_of(0, 4, &one);
+        assert!(last && bands.iter().all(|b| b.settled == Some(0)));
     }
 }

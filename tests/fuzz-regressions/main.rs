@@ -109,10 +109,10 @@ fn tile(data: &[u8]) {
     match decode("fuzz.rstile", input) {
         Ok(tile) => {
             let mut again = Vec::new();
-            write_tile(&mut again, &tile.info, &tile.pixels, &tile.supersampled).unwrap();
+            write_tile(&mut again, &tile.info, &tile.pixels, &tile.states).unwrap();
             let back = decode("again.rstile", &again).unwrap();
             assert_eq!(back.info, tile.info);
-            assert_eq!(back.supersampled, tile.supersampled);
+            assert_eq!(back.states, tile.states);
         }
         Err(e) => drop(e.to_string()),
     }
