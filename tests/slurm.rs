@@ -292,7 +292,16 @@ fn an_animation_in_tiles_on_a_slurm_cluster() {
     );
     let task = format!("{render}_1");
     cluster.wait_for(&task, &["RUNNING"]);
-    std::thread::sleep(Duration::from_millis(700));
+    // Once its first rows are done, mid-render.
+    let start = Instant::now();
+    let task_log = dir.join(format!("big/logs/render-{render}_1.log"));
+    while !std::fs::read_to_string(&task_log)
+        .unwrap_or_default()
+        .contains("Finished line 10 ")
+    {
+        assert!(start.elapsed() < JOB_TIMEOUT, "task {task} does not render");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     ok(cluster.run("scancel", &["--signal=TERM", "--batch", &task]));
     // Requeued tasks wait two minutes before they may start again; this
     // one need not.
@@ -309,11 +318,14 @@ fn an_animation_in_tiles_on_a_slurm_cluster() {
         "scontrol",
         &["update", &format!("JobId={task}"), "StartTime=now"],
     );
+    let state = cluster.wait_for(&merge, &["COMPLETED", "FAILED", "CANCELLED"]);
     assert_eq!(
-        cluster.wait_for(&merge, &["COMPLETED", "FAILED", "CANCELLED"]),
+        state,
         "COMPLETED",
-        "{}",
-        log_of(&dir.join("big/logs"), "")
+        "{}\n{}\n{}",
+        log_of(&dir.join("big/logs"), ""),
+        cluster.job(&merge),
+        cluster.job(&task)
     );
     let log = log_of(&dir.join("big/logs"), &format!("render-{render}_1"));
     assert!(
@@ -322,7 +334,7 @@ fn an_animation_in_tiles_on_a_slurm_cluster() {
         "{log}"
     );
     assert!(
-        log.contains("rayshade-farm: task 1 saved its work; requeueing it to continue"),
+        log.contains("rayshade-farm: task 1 stopped (status 130); requeueing it to continue"),
         "{log}"
     );
     assert!(read(&dir.join("big/flight.png")) == read(&dir.join("big.png")));

@@ -412,10 +412,13 @@ fn render_script(farm: &Farm, plan: &Plan, task_args: &[String]) -> String {
 # Slurm sends SIGTERM to this script 60 s before the time limit (--signal),
 # and when it preempts or cancels the job. rayshade then saves its work, and
 # the task requeues itself; run again, it continues (--continue-if-saved).
+stop=
+trap 'stop=1; [ -n "${{pid:-}}" ] && kill -TERM "$pid" 2>/dev/null' TERM INT
 {command} \
     --task "$SLURM_ARRAY_TASK_ID" --continue-if-saved --threads "${{SLURM_CPUS_PER_TASK:-1}}" &
 pid=$!
-trap 'kill -TERM "$pid" 2>/dev/null' TERM INT
+# A signal that came before rayshade was started.
+[ -n "$stop" ] && kill -TERM "$pid" 2>/dev/null
 # A signal cuts the wait short while rayshade saves its work: wait again
 # until it has ended, then take its own status (bash keeps it).
 while :; do
@@ -427,8 +430,9 @@ if [ "$status" -gt 128 ]; then
     wait "$pid"
     status=$?
 fi
-if [ "$status" -eq 130 ]; then
-    echo "rayshade-farm: task $SLURM_ARRAY_TASK_ID saved its work; requeueing it to continue"
+# 130: rayshade saved its work; 143: the signal came before it could listen.
+if [ -n "$stop" ] && {{ [ "$status" -eq 130 ] || [ "$status" -eq 143 ]; }}; then
+    echo "rayshade-farm: task $SLURM_ARRAY_TASK_ID stopped (status $status); requeueing it to continue"
     scontrol requeue "${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"
 fi
 exit "$status"
