@@ -377,6 +377,19 @@ fn small_margins_leave_the_end_of_the_refinement_to_the_merge() {
     );
     assert!(e.contains(", refining "), "{e}");
     assert!(read(&elsewhere, "merged.png") == read(&dir, "whole.png"));
+    // A picture over one of its tiles is refused.
+    let o = merge(
+        &dir,
+        &["-O", "t/a.tile-2-of-3.rstile", "--format", "png", "t"],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains(
+            "refusing to write t/a.tile-2-of-3.rstile: it is the tile t/a.tile-2-of-3.rstile"
+        ),
+        "{}",
+        stderr(&o)
+    );
 
     // Tiles with margins that leave them at different passes.
     std::fs::create_dir_all(dir.join("mixed")).unwrap();

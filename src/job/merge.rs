@@ -29,6 +29,8 @@ use crate::render::band::{Band, frame_is_final};
 use crate::render::checkpoint::black_rgba;
 use crate::render::{Checkpoint, Frame, Pixel, RenderStats};
 
+use super::UsageError;
+use super::checks::check_not_inputs;
 use super::output::{OutputError, choose_output};
 use super::run::{picture, sample_map};
 use super::settings::alpha_for;
@@ -103,6 +105,9 @@ pub enum MergeError {
         frame: i32,
         levels: Vec<(PathBuf, String)>,
     },
+    /// A picture would be written over one of the tiles.
+    #[error("refusing to write {}: it is the tile {}", picture.display(), tile.display())]
+    OverTile { picture: PathBuf, tile: PathBuf },
     /// `Plan::write` was not given the renderer a frame needs.
     #[error("frame {frame}'s refinement goes on past pass {level}: merging it needs its scene")]
     NeedsScene { frame: i32, level: u32 },
@@ -325,6 +330,27 @@ pub fn plan(request: &MergeRequest) -> Result<Plan, MergeError> {
         request.format,
         frames.len(),
     )?;
+    if let Some(out) = &output.file {
+        // No picture may be written over a tile it is made of.
+        let pictures: Vec<PathBuf> = if output.format.holds_animation() {
+            vec![out.clone()]
+        } else {
+            frames
+                .keys()
+                .map(|&f| frame_path(out, f as usize, nframes))
+                .collect()
+        };
+        let tiles: Vec<PathBuf> = frames
+            .values()
+            .flat_map(|t| t.tiles.iter().map(|p| p.path.clone()))
+            .collect();
+        if let Err(UsageError::SameFile { output, input }) = check_not_inputs(&pictures, &tiles) {
+            return Err(MergeError::OverTile {
+                picture: output,
+                tile: input,
+            });
+        }
+    }
     let write = WriteOptions {
         gamma: run.gamma,
         alpha: alpha_for(output.format, run.alpha_toggles, run.samplemap),
