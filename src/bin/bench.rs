@@ -9,12 +9,15 @@
 //!              [--micro-scale X]
 //!        bench --obj [--repeat N]   (the OBJ converter on a generated
 //!                                    million-triangle mesh)
+//!        bench --farm [--size N] [--repeat N] [--out DIR]
 //!
 //! Build in release mode (`cargo run --release --bin bench`): debug
 //! timings mean nothing. Nothing here asserts on times.
 
 #[path = "bench/child.rs"]
 mod child;
+#[path = "bench/farm.rs"]
+mod farm;
 #[path = "bench/micro.rs"]
 mod micro;
 #[path = "bench/obj.rs"]
@@ -96,6 +99,13 @@ fn cli() -> clap::Command {
                 .conflicts_with_all(["scene", "raypaint", "micro-only", "threads", "size"])
                 .help("Time the OBJ converter (obj2shade) on a generated mesh of a million triangles, and nothing else"),
         )
+        .arg(
+            Arg::new("farm")
+                .long("farm")
+                .action(ArgAction::SetTrue)
+                .conflicts_with_all(["raypaint", "micro-only", "scene", "threads"])
+                .help("One frame on a local Slurm cluster as 1, 2 and 4 tiles (root and Slurm needed), and rayshade-merge on a 4096x4096 frame"),
+        )
         .arg(Arg::new("no-micro").long("no-micro").action(ArgAction::SetTrue).help("Skip the micro-benchmarks"))
         .arg(
             Arg::new("micro-only")
@@ -154,6 +164,23 @@ fn main() -> ExitCode {
             Err(e) => {
                 eprintln!("bench: --obj: {e}");
                 ExitCode::FAILURE
+            }
+        };
+    }
+
+    if m.get_flag("farm") {
+        let out = m
+            .get_one::<PathBuf>("out")
+            .cloned()
+            .unwrap_or_else(|| Path::new(CRATE_ROOT).join("target/bench"));
+        let size = m.get_one::<u32>("size").copied().unwrap_or(800);
+        let repeat = *m.get_one::<u32>("repeat").expect("has a default");
+        return match farm::run(Path::new(CRATE_ROOT), &out, size, repeat) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::FAILURE,
+            Err(e) => {
+                eprintln!("bench: {e}");
+                ExitCode::from(2)
             }
         };
     }

@@ -5,9 +5,11 @@
 //! `-c` (`run`).
 
 pub mod checks;
+pub mod merge;
 pub mod output;
 pub mod run;
 pub mod settings;
+pub mod tile;
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -21,7 +23,7 @@ use crate::render::{CheckpointError, RenderError};
 
 pub use output::{Output, OutputError};
 pub use run::{Event, Job, Source, Summary};
-pub use settings::{CommandLine, JobSettings};
+pub use settings::{CommandLine, JobSettings, Work};
 
 /// Why a run ended without its pictures. Which kind it is decides the
 /// command's exit status.
@@ -34,7 +36,7 @@ pub enum JobError {
     Output(ImageError),
     /// Stopped by the interrupt flag, after the work done was saved (or
     /// not) as `Interrupted` says.
-    Interrupted(Interrupted),
+    Interrupted(Box<Interrupted>),
 }
 
 impl From<UsageError> for JobError {
@@ -103,6 +105,33 @@ pub enum UsageError {
         #[source]
         source: CheckpointError,
     },
+    /// More tiles than the frame has rows (or none).
+    #[error(
+        "{tiles} tiles cannot be cut from a frame {rows} rows high (a tile is a band of whole rows)"
+    )]
+    TooManyTiles { tiles: usize, rows: usize },
+    /// Tiles go to files named after the picture's.
+    #[error(
+        "tiles are written to files named after the picture's: give its name with -O (or outfile)"
+    )]
+    TileNeedsFile,
+    /// `--task` beyond the run's frames and tiles.
+    #[error(
+        "task {task} is not in this run: it has {} tasks ({frames} frames x {tiles} tiles), numbered from 0",
+        frames * tiles
+    )]
+    TaskOutOfRange { task: u64, frames: u64, tiles: u64 },
+    /// `--task` writes its frame to its own file.
+    #[error(
+        "--task writes its frame to a file of its own: give the picture's name with -O (or outfile)"
+    )]
+    TaskNeedsFile,
+    /// `--task` of an animation written as one RLE file.
+    #[error(
+        "--task renders one frame, which cannot be written into the RLE file that holds the whole animation: \
+         write numbered files (-O NAME.png) or tiles (--tiles N)"
+    )]
+    TaskInOneFile,
 }
 
 fn bytes(b: &u64) -> String {
@@ -121,6 +150,8 @@ fn which_input(output: &Path, input: &Path) -> String {
 #[derive(Debug)]
 pub struct Interrupted {
     pub frame: i32,
+    /// The tile of the frame, when a tile was rendered.
+    pub tile: Option<tile::TileSpec>,
     /// How far the frame had got, in words ("the first pass and ...").
     pub done: String,
     pub saved: Saved,
@@ -133,6 +164,9 @@ pub enum Saved {
     Nothing,
     /// The finished part is in this picture, and `-c` continues.
     Part(PathBuf),
+    /// The work done is in this resume file (of a tile), and `-c`
+    /// continues.
+    State(PathBuf),
     /// Saving failed, for this reason.
     Failed(ImageError),
 }
@@ -149,15 +183,26 @@ impl std::fmt::Display for JobError {
 
 impl std::fmt::Display for Interrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let Interrupted { frame, done, saved } = self;
+        let Interrupted {
+            frame,
+            tile,
+            done,
+            saved,
+        } = self;
+        let of = match tile {
+            Some(t) => format!("tile {} of {} of frame {frame}", t.index, t.count),
+            None => format!("frame {frame}"),
+        };
         match saved {
-            Saved::Nothing => write!(
-                f,
-                "interrupted after {done} of frame {frame}; nothing was written"
-            ),
+            Saved::Nothing => write!(f, "interrupted after {done} of {of}; nothing was written"),
             Saved::Part(p) => write!(
                 f,
-                "interrupted after {done} of frame {frame}; the finished part is in {}.",
+                "interrupted after {done} of {of}; the finished part is in {}.",
+                p.display()
+            ),
+            Saved::State(p) => write!(
+                f,
+                "interrupted after {done} of {of}; the work done is kept in {}.",
                 p.display()
             ),
             Saved::Failed(e) => write!(f, "interrupted, and the work done could not be saved: {e}"),
@@ -170,11 +215,10 @@ impl std::error::Error for JobError {
         match self {
             JobError::Usage(e) => Some(e),
             JobError::Output(e) => Some(e),
-            JobError::Interrupted(Interrupted {
-                saved: Saved::Failed(e),
-                ..
-            }) => Some(e),
-            _ => None,
+            JobError::Interrupted(i) => match &i.saved {
+                Saved::Failed(e) => Some(e),
+                _ => None,
+            },
         }
     }
 }

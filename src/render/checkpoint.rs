@@ -69,7 +69,7 @@ impl Checkpoint {
 /// `n` default (black, transparent) pixels, from memory the system hands
 /// over already zeroed: the pages are then first touched by the threads
 /// that render into them, in parallel, rather than filled here on one.
-fn black_pixels(n: usize) -> Vec<Pixel> {
+pub(crate) fn black_pixels(n: usize) -> Vec<Pixel> {
     const { assert!(std::mem::size_of::<Pixel>() == 4 * std::mem::size_of::<f64>()) };
     let Ok(layout) = std::alloc::Layout::array::<Pixel>(n) else {
         return vec![Pixel::default(); n];
@@ -83,6 +83,27 @@ fn black_pixels(n: usize) -> Vec<Pixel> {
     // checked for failure.
     unsafe {
         let p = std::alloc::alloc_zeroed(layout).cast::<Pixel>();
+        if p.is_null() {
+            std::alloc::handle_alloc_error(layout);
+        }
+        Vec::from_raw_parts(p, n, n)
+    }
+}
+
+/// `n` transparent black RGBA values, as `black_pixels` makes them: the
+/// merge's frames, read into place by several threads.
+pub(crate) fn black_rgba(n: usize) -> Vec<[f64; 4]> {
+    let Ok(layout) = std::alloc::Layout::array::<[f64; 4]>(n) else {
+        return vec![[0.0; 4]; n];
+    };
+    if layout.size() == 0 {
+        return Vec::new();
+    }
+    // SAFETY: all-zero bytes are 0.0 in each f64; the allocation has the
+    // layout of `n` arrays, as `from_raw_parts` requires, and is checked
+    // for failure.
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout).cast::<[f64; 4]>();
         if p.is_null() {
             std::alloc::handle_alloc_error(layout);
         }
@@ -286,6 +307,7 @@ mod tests {
         assert!(ck.pixels.iter().all(|p| *p == Pixel::default()));
         assert!(ck.states.iter().all(|s| *s == PixState::Todo));
         assert!(black_pixels(0).is_empty());
+        assert!(black_rgba(3).iter().all(|p| *p == [0.0; 4]) && black_rgba(0).is_empty());
     }
 
     #[test]

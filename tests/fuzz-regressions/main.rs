@@ -10,7 +10,8 @@
 //! - `rs3/`: the Rayshade 3.0 converter, then the parser on its output;
 //! - `nff/`: the NFF converter, then the parser on what it wrote;
 //! - `obj/`: the OBJ converter, its output read back (the input up to its
-//!   first NUL byte is the OBJ file, the rest every `mtllib`'s library).
+//!   first NUL byte is the OBJ file, the rest every `mtllib`'s library);
+//! - `tile/`: the tile-file reader, also with the checksum made right.
 //!
 //! An input passes when it gives a value or an error within the time limit,
 //! without a panic. Each runs on a thread with the main thread's 8 MiB
@@ -162,6 +163,28 @@ fn obj(data: &[u8]) {
     }
 }
 
+fn tile(data: &[u8]) {
+    use rayshade::job::tile::{checksum, decode, write_tile};
+    let mut sealed;
+    let mut input = data;
+    if decode("fuzz.rstile", data).is_err() && data.len() >= 8 {
+        sealed = data[..data.len() - 8].to_vec();
+        let sum = checksum(&sealed);
+        sealed.extend_from_slice(&sum.to_le_bytes());
+        input = &sealed;
+    }
+    match decode("fuzz.rstile", input) {
+        Ok(tile) => {
+            let mut again = Vec::new();
+            write_tile(&mut again, &tile.info, &tile.pixels, &tile.states).unwrap();
+            let back = decode("again.rstile", &again).unwrap();
+            assert_eq!(back.info, tile.info);
+            assert_eq!(back.states, tile.states);
+        }
+        Err(e) => drop(e.to_string()),
+    }
+}
+
 fn inputs(target: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fuzz-regressions")
@@ -249,4 +272,10 @@ fn nff_inputs() {
 fn obj_inputs() {
     assert!(!inputs("obj").is_empty());
     run_all("obj", obj);
+}
+
+#[test]
+fn tile_inputs() {
+    assert!(!inputs("tile").is_empty());
+    run_all("tile", tile);
 }
