@@ -36,6 +36,8 @@ struct Ball {
 pub struct Blob {
     pub threshold: f64,
     balls: Vec<Ball>,
+    /// Worked out once: the hierarchy's cull test asks for it per ray.
+    bounds: Bounds,
 }
 
 /// Where the ray enters or leaves one ball's sphere of influence, with the
@@ -84,7 +86,7 @@ pub const SYNTAX: Syntax = Syntax {
                 center: a.vector(),
             })
             .collect();
-        Blob::new(threshold, &balls).map(Prim::Blob)
+        Blob::new(threshold, &balls).map(|b| Prim::Blob(Box::new(b)))
     },
 };
 
@@ -112,10 +114,13 @@ impl Blob {
                 c4: m.strength / (rsq * rsq),
             });
         }
-        Ok(Blob {
+        let mut blob = Blob {
             threshold,
             balls: list,
-        })
+            bounds: Bounds::EMPTY,
+        };
+        blob.bounds = blob.influence_bounds();
+        Ok(blob)
     }
 
     pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
@@ -259,8 +264,12 @@ impl Blob {
         UvInfo::default()
     }
 
-    /// The union of the spheres of influence.
     pub fn bounds(&self) -> Bounds {
+        self.bounds
+    }
+
+    /// The union of the spheres of influence.
+    fn influence_bounds(&self) -> Bounds {
         let mut b = Bounds::EMPTY;
         for m in &self.balls {
             let r = m.rsq.sqrt();

@@ -16,6 +16,8 @@ use std::f64::consts::TAU;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cone {
     canon: Canon,
+    /// Worked out once: the hierarchy's cull test asks for it per ray.
+    bounds: Bounds,
     /// Canonical z where the cone starts (ratio of the radii).
     start: f64,
 }
@@ -34,7 +36,7 @@ pub const SYNTAX: Syntax = Syntax {
         let (base_radius, base, apex_radius, apex) =
             (a.number(), a.vector(), a.number(), a.vector());
         if equal(base_radius, apex_radius) {
-            Cylinder::new(base_radius, base, apex).map(Prim::Cylinder)
+            Cylinder::new(base_radius, base, apex).map(|c| Prim::Cylinder(Box::new(c)))
         } else {
             Cone::new(base_radius, base, apex_radius, apex).map(|c| Prim::Cone(Box::new(c)))
         }
@@ -69,9 +71,13 @@ impl Cone {
         let lprime = br / tantheta;
         let origin = axis * -lprime + bot;
         let tlen = lprime + len;
+        let canon = Canon::new(origin, axis, ar, tlen)?;
+        let start = lprime / tlen;
+        let bounds = canon.bounds_out(Bounds::new(vec3(-1.0, -1.0, start), vec3(1.0, 1.0, 1.0)));
         Ok(Cone {
-            canon: Canon::new(origin, axis, ar, tlen)?,
-            start: lprime / tlen,
+            canon,
+            bounds,
+            start,
         })
     }
 
@@ -151,10 +157,7 @@ impl Cone {
     }
 
     pub fn bounds(&self) -> Bounds {
-        self.canon.bounds_out(Bounds::new(
-            vec3(-1.0, -1.0, self.start),
-            vec3(1.0, 1.0, 1.0),
-        ))
+        self.bounds
     }
 
     pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {

@@ -13,6 +13,8 @@ use std::f64::consts::TAU;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cylinder {
     canon: Canon,
+    /// Worked out once: the hierarchy's cull test asks for it per ray.
+    bounds: Bounds,
 }
 
 /// `cylinder [SURFACE] RADIUS BASE APEX`.
@@ -23,7 +25,7 @@ pub const SYNTAX: Syntax = Syntax {
         Param::Vector("the base"),
         Param::Vector("the apex"),
     ],
-    build: |a, _| Cylinder::new(a.number(), a.vector(), a.vector()).map(Prim::Cylinder),
+    build: |a, _| Cylinder::new(a.number(), a.vector(), a.vector()).map(|c| Prim::Cylinder(Box::new(c))),
 };
 
 impl Cylinder {
@@ -36,9 +38,9 @@ impl Cylinder {
         if len < EPSILON {
             return Err(BuildError::Degenerate("Degenerate cylinder.".into()));
         }
-        Ok(Cylinder {
-            canon: Canon::new(base, axis, radius, len)?,
-        })
+        let canon = Canon::new(base, axis, radius, len)?;
+        let bounds = canon.bounds_out(Bounds::new(vec3(-1.0, -1.0, 0.0), vec3(1.0, 1.0, 1.0)));
+        Ok(Cylinder { canon, bounds })
     }
 
     pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
@@ -105,8 +107,7 @@ impl Cylinder {
     }
 
     pub fn bounds(&self) -> Bounds {
-        self.canon
-            .bounds_out(Bounds::new(vec3(-1.0, -1.0, 0.0), vec3(1.0, 1.0, 1.0)))
+        self.bounds
     }
 
     pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {

@@ -228,12 +228,13 @@ primitives! {
         name: "disc", closed: false, bounded: true, box_test_first: false,
         syntax: [disc::SYNTAX],
     }
-    Cylinder(Cylinder) {
+    Cylinder(Box<Cylinder>) {
         name: "cylinder", closed: false, bounded: true, box_test_first: true,
         syntax: [cylinder::SYNTAX],
     }
-    /// Boxed, as the torus: the two largest primitives would otherwise set
-    /// the size of every primitive of a million-triangle mesh.
+    /// Boxed, as the torus and every primitive larger than a flat
+    /// triangle: the largest would otherwise set the size of every
+    /// primitive of a million-triangle mesh.
     Cone(Box<Cone>) {
         name: "cone", closed: false, bounded: true, box_test_first: true,
         syntax: [cone::SYNTAX],
@@ -242,7 +243,7 @@ primitives! {
         name: "torus", closed: true, bounded: true, box_test_first: true,
         syntax: [torus::SYNTAX],
     }
-    Blob(Blob) {
+    Blob(Box<Blob>) {
         name: "blob", closed: true, bounded: true, box_test_first: true,
         syntax: [blob::SYNTAX],
     }
@@ -250,7 +251,7 @@ primitives! {
         name: "triangle", closed: false, bounded: true, box_test_first: false,
         syntax: [triangle::SYNTAX, triangle::UV_SYNTAX],
     }
-    Polygon(Polygon) {
+    Polygon(Box<Polygon>) {
         name: "polygon", closed: false, bounded: true, box_test_first: false,
         syntax: [poly::SYNTAX],
     }
@@ -261,7 +262,7 @@ primitives! {
     }
     // The worked example of ARCHITECTURE.md's "Adding a primitive".
     #[cfg(test)]
-    Parallelogram(parallelogram::Parallelogram) {
+    Parallelogram(Box<parallelogram::Parallelogram>) {
         name: "parallelogram", closed: false, bounded: true, box_test_first: false,
         syntax: [parallelogram::SYNTAX],
     }

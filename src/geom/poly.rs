@@ -165,7 +165,7 @@ pub const SYNTAX: Syntax = Syntax {
     }],
     build: |a, opts| {
         let points: Vec<Vec3> = (0..a.count()).map(|_| a.vector()).collect();
-        Polygon::new(&points, opts.flip).map(Prim::Polygon)
+        Polygon::new(&points, opts.flip).map(|p| Prim::Polygon(Box::new(p)))
     },
 };
 

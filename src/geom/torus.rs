@@ -20,6 +20,8 @@ pub struct Torus {
     aa: f64,
     bb: f64,
     canon: Canon,
+    /// Worked out once: the hierarchy's cull test asks for it per ray.
+    bounds: Bounds,
 }
 
 /// `torus [SURFACE] SWEPT_RADIUS TUBE_RADIUS CENTER NORMAL`.
@@ -45,12 +47,16 @@ impl Torus {
         if n.normalize() == 0.0 {
             return Err(BuildError::Degenerate("Degenerate torus normal.".into()));
         }
+        let canon = Canon::new(pos, n, 1.0, 1.0)?;
+        let r = swept + tube;
+        let bounds = canon.bounds_out(Bounds::new(vec3(-r, -r, -tube), vec3(r, r, tube)));
         Ok(Torus {
             a: swept,
             b: tube,
             aa: swept * swept,
             bb: tube * tube,
-            canon: Canon::new(pos, n, 1.0, 1.0)?,
+            canon,
+            bounds,
         })
     }
 
@@ -135,9 +141,7 @@ impl Torus {
     }
 
     pub fn bounds(&self) -> Bounds {
-        let r = self.a + self.b;
-        self.canon
-            .bounds_out(Bounds::new(vec3(-r, -r, -self.b), vec3(r, r, self.b)))
+        self.bounds
     }
 
     pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {

@@ -67,20 +67,6 @@ pub struct Bvh {
     bounds: Option<Bounds>,
 }
 
-struct BuildItem {
-    index: u32,
-    bounds: Bounds,
-}
-
-impl BuildItem {
-    /// Worked out when needed rather than stored: a million items are
-    /// 24 MB smaller, and the sums are cheap next to the memory traffic.
-    #[inline]
-    fn centroid(&self) -> Vec3 {
-        self.bounds.centroid()
-    }
-}
-
 /// A ray set up for box tests: near and far planes chosen by the signs of
 /// its direction once, rather than per box.
 struct BoxRay {
@@ -208,79 +194,47 @@ struct Pending {
 impl Bvh {
     /// Builds over `(child index, bounds)` pairs.
     pub fn build(entries: &[(usize, Bounds)]) -> Bvh {
-        let mut items: Vec<BuildItem> = entries
-            .iter()
-            .map(|&(i, b)| BuildItem {
-                index: i as u32,
-                bounds: b,
-            })
-            .collect();
-        let mut bvh = Bvh {
-            nodes: Vec::with_capacity(items.len() / 2 + 1),
-            items: Vec::with_capacity(items.len()),
-            bounds: None,
-        };
-        if items.is_empty() {
-            return bvh;
+        let mut bvh = Bvh::build_with((0..entries.len() as u32).collect(), |h| {
+            entries[h as usize].1
+        });
+        for item in &mut bvh.items {
+            *item = entries[*item as usize].0 as u32;
         }
-        // The tree is built with the halves of large nodes in parallel, then
-        // laid out flat. Partitioning leaves the items in leaf order.
-        let all_axes = items.len() <= ALL_AXES_LIST;
-        let tree = build_subtree(&mut items, 0, 0, all_axes);
-        bvh.items.extend(items.iter().map(|it| it.index));
-        bvh.bounds = Some(*tree.bounds());
-        bvh.nodes.push(Node::EMPTY);
-        bvh.flatten(0, &tree);
         bvh
+    }
+
+    /// Builds over `handles`, whose boxes `bounds_of` gives (asked again
+    /// as often as needed rather than stored: the boxes of a million
+    /// items would take 48 MB more while the hierarchy is built). The
+    /// handles become the leaves' items, in leaf order.
+    pub fn build_with<F>(mut handles: Vec<u32>, bounds_of: F) -> Bvh
+    where
+        F: Fn(u32) -> Bounds + Sync,
+    {
+        if handles.is_empty() {
+            return Bvh::default();
+        }
+        let b = Builder {
+            bounds_of,
+            all_axes: handles.len() <= ALL_AXES_LIST,
+        };
+        let root = b.part(&mut handles, 0, 0);
+        let bounds = root.bounds;
+        let mut nodes = Vec::new();
+        b.node(&mut handles, root, &mut nodes);
+        nodes.shrink_to_fit();
+        Bvh {
+            nodes,
+            items: handles,
+            bounds: Some(bounds),
+        }
     }
 
     pub fn bounds(&self) -> Bounds {
         self.bounds.unwrap_or(Bounds::EMPTY)
     }
 
-    /// Writes the children of `tree` (up to four of them, taken from as
-    /// many levels below it as fit) into node `at`, then their nodes after.
-    fn flatten(&mut self, at: usize, tree: &BuildNode) {
-        let mut lanes: Vec<&BuildNode> = vec![tree];
-        // Open the largest interior lane until four lanes are used; a leaf
-        // root stays a single lane.
-        while lanes.len() < WIDTH {
-            let widest = lanes
-                .iter()
-                .enumerate()
-                .filter(|(_, n)| matches!(n, BuildNode::Split { .. }))
-                .max_by(|a, b| {
-                    a.1.bounds()
-                        .surface_area()
-                        .total_cmp(&b.1.bounds().surface_area())
-                })
-                .map(|(i, _)| i);
-            let Some(i) = widest else { break };
-            let BuildNode::Split { children, .. } = lanes[i] else {
-                unreachable!("only interior lanes are opened")
-            };
-            lanes[i] = &children[0];
-            lanes.insert(i + 1, &children[1]);
-        }
-        self.nodes[at].lanes = lanes.len() as u32;
-        for (lane, n) in lanes.into_iter().enumerate() {
-            match n {
-                BuildNode::Leaf {
-                    bounds,
-                    start,
-                    count,
-                } => self.nodes[at].set_lane(lane, bounds, *start as u32, *count as u32),
-                BuildNode::Split { bounds, .. } => {
-                    let index = self.nodes.len();
-                    self.nodes.push(Node::EMPTY);
-                    self.nodes[at].set_lane(lane, bounds, index as u32, 0);
-                    self.flatten(index, n);
-                }
-            }
-        }
-    }
-
-    /// Calls `test(child, maxdist, stats)` for every child whose box the ray
+    /// Calls `test(item, maxdist, stats)` for every child whose box the ray
     /// crosses before `*maxdist`, nearest boxes first. Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
     /// that only ask whether something is in the way). `inv` is
@@ -377,27 +331,6 @@ impl Bvh {
     }
 }
 
-/// A node of the hierarchy while it is built.
-enum BuildNode {
-    Leaf {
-        bounds: Bounds,
-        start: usize,
-        count: usize,
-    },
-    Split {
-        bounds: Bounds,
-        children: Box<[BuildNode; 2]>,
-    },
-}
-
-impl BuildNode {
-    fn bounds(&self) -> &Bounds {
-        match self {
-            BuildNode::Leaf { bounds, .. } | BuildNode::Split { bounds, .. } => bounds,
-        }
-    }
-}
-
 /// Splits are sought along all three axes in hierarchies over at most this
 /// many items, along the widest one only beyond: the three-axis search
 /// renders 3-8% faster but builds a million-triangle list 25% slower and
@@ -461,6 +394,347 @@ impl Bin {
     /// Surface area, as `Bounds::surface_area` computes it.
     fn area(&self) -> f64 {
         self.bounds().surface_area()
+    }
+}
+
+/// A range of items while the hierarchy is built: where it starts in the
+/// final item order, its box, and the size of its first part when it is
+/// split (`None`: a leaf). It is a node of the binary tree the surface
+/// area heuristic makes, which the four-wide nodes are cut from.
+#[derive(Clone, Copy)]
+struct Part {
+    offset: usize,
+    len: usize,
+    depth: usize,
+    bounds: Bounds,
+    split: Option<usize>,
+}
+
+struct Builder<F> {
+    bounds_of: F,
+    all_axes: bool,
+}
+
+impl<F: Fn(u32) -> Bounds + Sync> Builder<F> {
+    /// Finds the box of `items` (at `offset` in the final order) and how
+    /// they split, leaving them partitioned for it.
+    fn part(&self, items: &mut [u32], offset: usize, depth: usize) -> Part {
+        // The box of the items and the box of their centroids, in one pass.
+        let (mut boxes, mut centres) = (Bin::EMPTY, Bin::EMPTY);
+        for &h in items.iter() {
+            let b = (self.bounds_of)(h);
+            boxes.add(&b.min, &b.max);
+            let c = b.centroid();
+            centres.add(&c, &c);
+        }
+        let (bounds, centroids) = (boxes.bounds(), centres.bounds());
+        let split = if items.len() <= MAX_LEAF {
+            None
+        } else {
+            self.choose_split(items, &bounds, &centroids, depth)
+        };
+        Part {
+            offset,
+            len: items.len(),
+            depth,
+            bounds,
+            split,
+        }
+    }
+
+    /// The two parts of split part `p`, whose items are `items`.
+    fn halves(&self, items: &mut [u32], p: &Part) -> (Part, Part) {
+        let mid = p.split.expect("only split parts are opened");
+        let (l, r) = items.split_at_mut(mid);
+        let (lo, ro, d) = (p.offset, p.offset + mid, p.depth + 1);
+        if p.len > PARALLEL_ITEMS {
+            rayon::join(|| self.part(l, lo, d), || self.part(r, ro, d))
+        } else {
+            (self.part(l, lo, d), self.part(r, ro, d))
+        }
+    }
+
+    /// Appends the node of part `p` (whose items are `items`) to `out`, then
+    /// the nodes below it, depth first. A node's lanes are `p` opened
+    /// (its largest split part replaced by its two halves) until four
+    /// are used; a leaf root stays a single lane. Child node indices count
+    /// from the start of `out`.
+    fn node(&self, items: &mut [u32], p: Part, out: &mut Vec<Node>) {
+        let base = p.offset;
+        let mut lanes = vec![p];
+        while lanes.len() < WIDTH {
+            // `max_by` keeps the last of equal areas.
+            let widest = lanes
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| l.split.is_some())
+                .max_by(|a, b| {
+                    a.1.bounds
+                        .surface_area()
+                        .total_cmp(&b.1.bounds.surface_area())
+                })
+                .map(|(i, _)| i);
+            let Some(i) = widest else { break };
+            let l = lanes[i];
+            let range = l.offset - base..l.offset - base + l.len;
+            let (a, b) = self.halves(&mut items[range], &l);
+            lanes[i] = a;
+            lanes.insert(i + 1, b);
+        }
+        let at = out.len();
+        out.push(Node::EMPTY);
+        out[at].lanes = lanes.len() as u32;
+        // The lanes' items, in order, each lane's own slice.
+        let mut rest = items;
+        let mut jobs = Vec::new();
+        for (lane, l) in lanes.iter().enumerate() {
+            let (mine, after) = rest.split_at_mut(l.len);
+            rest = after;
+            match l.split {
+                None => out[at].set_lane(lane, &l.bounds, l.offset as u32, l.len as u32),
+                Some(_) => jobs.push((lane, mine, *l)),
+            }
+        }
+        if p.len > PARALLEL_ITEMS && jobs.len() > 1 {
+            // Each lane's subtree on its own, then moved into place.
+            use rayon::prelude::*;
+            let subtrees: Vec<Vec<Node>> = jobs
+                .par_iter_mut()
+                .map(|(_, items, l)| {
+                    let mut v = Vec::new();
+                    self.node(items, *l, &mut v);
+                    v
+                })
+                .collect();
+            for ((lane, _, l), sub) in jobs.iter().zip(subtrees) {
+                let first = out.len() as u32;
+                out[at].set_lane(*lane, &l.bounds, first, 0);
+                out.extend(sub.into_iter().map(|mut n| {
+                    for k in 0..n.lanes as usize {
+                        if n.count[k] == 0 {
+                            n.child[k] += first;
+                        }
+                    }
+                    n
+                }));
+            }
+        } else {
+            for (lane, items, l) in jobs {
+                let first = out.len() as u32;
+                out[at].set_lane(lane, &l.bounds, first, 0);
+                self.node(items, l, out);
+            }
+        }
+    }
+
+    /// Partitions `items` (whose box is `bounds`, their centroids' `cb`) for a
+    /// split and returns the size of the first part, or `None` when a leaf is
+    /// cheaper.
+    fn choose_split(
+        &self,
+        items: &mut [u32],
+        bounds: &Bounds,
+        cb: &Bounds,
+        depth: usize,
+    ) -> Option<usize> {
+        let all_axes = self.all_axes;
+        let centroid = |h: u32| (self.bounds_of)(h).centroid();
+        let ext = cb.max - cb.min;
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
+        let median = |items: &mut [u32]| {
+            let mid = items.len() / 2;
+            if ext[axis] > 0.0 {
+                items.select_nth_unstable_by(mid, |&a, &b| {
+                    centroid(a)[axis].total_cmp(&centroid(b)[axis])
+                });
+            }
+            Some(mid)
+        };
+        if ext[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
+            // All centroids coincide, or SAH has produced a deep lopsided tree:
+            // halve the list, which bounds the depth (and so the traversal
+            // stack) by MEDIAN_DEPTH + log2(n).
+            return median(items);
+        }
+        // Binned SAH on every axis along which the centroids spread (or the
+        // widest only, see ALL_AXES_LIST), binned in one pass over the items;
+        // the cheapest split wins.
+        let tried = |a: usize| ext[a] > 0.0 && (all_axes || a == axis);
+        let mut bins = [[Bin::EMPTY; BINS]; 3];
+        let scale = [0, 1, 2].map(|a| if tried(a) { BINS as f64 / ext[a] } else { 0.0 });
+        let bin_of = |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
+        for &h in items.iter() {
+            let b = (self.bounds_of)(h);
+            let c = b.centroid();
+            for a in (0..3).filter(|&a| tried(a)) {
+                bins[a][bin_of(c, a)].add(&b.min, &b.max);
+            }
+        }
+        // (cost, axis, last bin of the left part)
+        let mut best = (f64::INFINITY, axis, 0);
+        for a in (0..3).filter(|&a| tried(a)) {
+            let bins = &bins[a];
+            let mut right_area = [0.0; BINS];
+            let mut right_count = [0usize; BINS];
+            let mut acc = Bin::EMPTY;
+            for i in (1..BINS).rev() {
+                acc.merge(&bins[i]);
+                right_area[i] = acc.area();
+                right_count[i] = acc.count;
+            }
+            let mut acc = Bin::EMPTY;
+            for i in 0..BINS - 1 {
+                acc.merge(&bins[i]);
+                let n = acc.count;
+                let cost = acc.area() * n as f64 + right_area[i + 1] * right_count[i + 1] as f64;
+                if n > 0 && right_count[i + 1] > 0 && cost < best.0 {
+                    best = (cost, a, i);
+                }
+            }
+        }
+        if best.0.is_infinite() {
+            return median(items);
+        }
+        let leaf_cost = bounds.surface_area() * items.len() as f64;
+        if items.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost {
+            return None;
+        }
+        let mut left = 0;
+        for i in 0..items.len() {
+            if bin_of(centroid(items[i]), best.1) <= best.2 {
+                items.swap(i, left);
+                left += 1;
+            }
+        }
+        Some(left)
+    }
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::vec3;
+
+    /// The hierarchy as it was first built: the whole binary tree, then
+    /// collapsed. The four-wide build must give the very same nodes.
+    mod reference {
+        use super::super::*;
+
+struct BuildItem {
+    index: u32,
+    bounds: Bounds,
+}
+
+impl BuildItem {
+    /// Worked out when needed rather than stored: a million items are
+    /// 24 MB smaller, and the sums are cheap next to the memory traffic.
+    #[inline]
+    fn centroid(&self) -> Vec3 {
+        self.bounds.centroid()
+    }
+}
+
+
+        pub struct Flat {
+            pub nodes: Vec<Node>,
+            pub items: Vec<u32>,
+        }
+
+        impl Flat {
+    pub fn build(entries: &[(usize, Bounds)]) -> Flat {
+        let mut items: Vec<BuildItem> = entries
+            .iter()
+            .map(|&(i, b)| BuildItem {
+                index: i as u32,
+                bounds: b,
+            })
+            .collect();
+        let mut bvh = Flat {
+            nodes: Vec::with_capacity(items.len() / 2 + 1),
+            items: Vec::with_capacity(items.len()),
+        };
+        if items.is_empty() {
+            return bvh;
+        }
+        // The tree is built with the halves of large nodes in parallel, then
+        // laid out flat. Partitioning leaves the items in leaf order.
+        let all_axes = items.len() <= ALL_AXES_LIST;
+        let tree = build_subtree(&mut items, 0, 0, all_axes);
+        bvh.items.extend(items.iter().map(|it| it.index));
+        bvh.nodes.push(Node::EMPTY);
+        bvh.flatten(0, &tree);
+        bvh
+    }
+
+    /// Writes the children of `tree` (up to four of them, taken from as
+    /// many levels below it as fit) into node `at`, then their nodes after.
+    fn flatten(&mut self, at: usize, tree: &BuildNode) {
+        let mut lanes: Vec<&BuildNode> = vec![tree];
+        // Open the largest interior lane until four lanes are used; a leaf
+        // root stays a single lane.
+        while lanes.len() < WIDTH {
+            let widest = lanes
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| matches!(n, BuildNode::Split { .. }))
+                .max_by(|a, b| {
+                    a.1.bounds()
+                        .surface_area()
+                        .total_cmp(&b.1.bounds().surface_area())
+                })
+                .map(|(i, _)| i);
+            let Some(i) = widest else { break };
+            let BuildNode::Split { children, .. } = lanes[i] else {
+                unreachable!("only interior lanes are opened")
+            };
+            lanes[i] = &children[0];
+            lanes.insert(i + 1, &children[1]);
+        }
+        self.nodes[at].lanes = lanes.len() as u32;
+        for (lane, n) in lanes.into_iter().enumerate() {
+            match n {
+                BuildNode::Leaf {
+                    bounds,
+                    start,
+                    count,
+                } => self.nodes[at].set_lane(lane, bounds, *start as u32, *count as u32),
+                BuildNode::Split { bounds, .. } => {
+                    let index = self.nodes.len();
+                    self.nodes.push(Node::EMPTY);
+                    self.nodes[at].set_lane(lane, bounds, index as u32, 0);
+                    self.flatten(index, n);
+                }
+            }
+        }
+    }
+
+        }
+
+/// A node of the hierarchy while it is built.
+enum BuildNode {
+    Leaf {
+        bounds: Bounds,
+        start: usize,
+        count: usize,
+    },
+    Split {
+        bounds: Bounds,
+        children: Box<[BuildNode; 2]>,
+    },
+}
+
+impl BuildNode {
+    fn bounds(&self) -> &Bounds {
+        match self {
+            BuildNode::Leaf { bounds, .. } | BuildNode::Split { bounds, .. } => bounds,
+        }
     }
 }
 
@@ -594,10 +868,8 @@ fn choose_split(
     Some(left)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::math::vec3;
+
+    }
 
     fn unit_box_at(x: f64) -> Bounds {
         Bounds::new(vec3(x - 0.5, -0.5, -0.5), vec3(x + 0.5, 0.5, 0.5))
@@ -749,5 +1021,46 @@ mod tests {
             },
         );
         assert_eq!(count, 50);
+    }
+
+    /// The four-wide build makes the nodes and item order the binary
+    /// build collapsed to four made, bit for bit: over random boxes
+    /// (enough for the parallel paths), boxes sharing centroids, and tiny
+    /// lists.
+    #[test]
+    fn four_wide_build_matches_the_collapsed_binary_tree() {
+        let mut rng = crate::random::Drand48::new(3);
+        let mut r = move || rng.next_f64();
+        let mut cases: Vec<Vec<(usize, Bounds)>> = Vec::new();
+        for n in [1usize, 3, 5, 9, 40, 3000, 20_000] {
+            cases.push(
+                (0..n)
+                    .map(|i| {
+                        let c = vec3(r() * 100.0, r() * 10.0, r());
+                        let e = vec3(r(), r() * 3.0, r() * 0.1);
+                        (i, Bounds::new(c - e, c + e))
+                    })
+                    .collect(),
+            );
+        }
+        cases.push((0..700).map(|i| (i, unit_box_at((i % 7) as f64))).collect());
+        cases.push((0..300).map(|i| (i, unit_box_at(0.0))).collect());
+        for entries in &cases {
+            let new = Bvh::build(entries);
+            let old = reference::Flat::build(entries);
+            assert_eq!(new.items, old.items, "{} items", entries.len());
+            assert_eq!(new.nodes.len(), old.nodes.len());
+            for (a, b) in new.nodes.iter().zip(&old.nodes) {
+                let bits = |n: &Node| {
+                    let mut v: Vec<u64> = Vec::new();
+                    for ax in 0..3 {
+                        v.extend(n.lo[ax].map(f64::to_bits));
+                        v.extend(n.hi[ax].map(f64::to_bits));
+                    }
+                    (v, n.child, n.count, n.lanes)
+                };
+                assert_eq!(bits(a), bits(b));
+            }
+        }
     }
 }

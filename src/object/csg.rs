@@ -8,7 +8,7 @@
 //! intersection of all of them, a difference of the first and all the
 //! others (see `Csg::of`).
 
-use super::{Enter, HitList, Object, TraceStats, intersect};
+use super::{Enter, HitList, HitNode, Object, TraceStats};
 use crate::math::{Bounds, EPSILON, FAR_AWAY, Ray};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,6 +23,10 @@ pub struct Csg {
     pub op: CsgOp,
     pub a: Object,
     pub b: Object,
+    /// Worked out once, as the operands cannot change: a box test starts
+    /// every ray's visit.
+    bounds: Option<Bounds>,
+    depth: u32,
 }
 
 fn set_enter(h: &mut HitList, entering: bool) {
@@ -35,7 +39,27 @@ fn set_enter(h: &mut HitList, entering: bool) {
 
 impl Csg {
     pub fn new(op: CsgOp, a: Object, b: Object) -> Csg {
-        Csg { op, a, b }
+        let bounds = match op {
+            CsgOp::Union => a.bounds().zip(b.bounds()).map(|(x, y)| x.union(&y)),
+            CsgOp::Intersect => match (a.bounds(), b.bounds()) {
+                (Some(x), Some(y)) => Some(x.intersection(&y)),
+                (x, y) => x.or(y),
+            },
+            CsgOp::Difference => a.bounds(),
+        };
+        let depth = 1 + a.depth().max(b.depth()) as u32;
+        Csg {
+            op,
+            a,
+            b,
+            bounds,
+            depth,
+        }
+    }
+
+    /// How deep the tree below the combination goes.
+    pub fn depth(&self) -> usize {
+        self.depth as usize
     }
 
     /// The combination of two or more operands, as a balanced tree so that
@@ -55,14 +79,7 @@ impl Csg {
     }
 
     pub fn bounds(&self) -> Option<Bounds> {
-        match self.op {
-            CsgOp::Union => Some(self.a.bounds?.union(&self.b.bounds?)),
-            CsgOp::Intersect => match (self.a.bounds, self.b.bounds) {
-                (Some(x), Some(y)) => Some(x.intersection(&y)),
-                (x, y) => x.or(y),
-            },
-            CsgOp::Difference => self.a.bounds,
-        }
+        self.bounds
     }
 
     pub(super) fn intersect<'a>(
@@ -77,11 +94,11 @@ impl Csg {
         let mut h2 = HitList::new();
         let mut d1 = FAR_AWAY;
         let mut d2 = FAR_AWAY;
-        let hit1 = intersect(&self.a, ray, &mut h1, mindist, &mut d1, stats);
+        let hit1 = super::intersect(&self.a, ray, &mut h1, mindist, &mut d1, stats);
         if !hit1 && self.op != CsgOp::Union {
             return false;
         }
-        let hit2 = intersect(&self.b, ray, &mut h2, mindist, &mut d2, stats);
+        let hit2 = super::intersect(&self.b, ray, &mut h2, mindist, &mut d2, stats);
         if !hit2 && (self.op == CsgOp::Intersect || (h1.is_empty() && self.op == CsgOp::Union)) {
             return false;
         }
@@ -118,14 +135,16 @@ fn balanced(op: CsgOp, mut operands: Vec<Object>) -> Object {
 
 /// The operand's next hit beyond `from`, as a fresh hit list.
 fn next_hit<'a>(
-    operand: &'a Object,
+    operand: HitNode<'a>,
     ray: &Ray,
     from: f64,
     stats: &mut TraceStats,
 ) -> Option<(HitList<'a>, f64)> {
     let mut h = HitList::new();
     let mut d = FAR_AWAY;
-    intersect(operand, ray, &mut h, from + EPSILON, &mut d, stats).then_some((h, d))
+    operand
+        .intersect(ray, &mut h, from + EPSILON, &mut d, stats)
+        .then_some((h, d))
 }
 
 fn union<'a>(

@@ -6,9 +6,16 @@
 //! object's space (its direction renormalized, distances rescaled), and the
 //! path of objects from the primitive hit up to the World is recorded in a
 //! `HitList` for shading.
+//!
+//! An object is kept small, since scenes hold millions: what most objects
+//! lack (textures, the box of a transformed object) is out of line, and
+//! what can be derived (the box of an untransformed object, the depth) is
+//! derived. Large aggregates store their plain spheres and triangles by
+//! kind (`packed`), which shading sees through `HitNode`.
 
 pub mod bvh;
 pub mod csg;
+mod packed;
 
 use std::mem::MaybeUninit;
 use std::sync::Arc;
@@ -21,31 +28,49 @@ use crate::model::xform::Xform;
 use crate::texture::TextureInstance;
 use bvh::Bvh;
 use csg::Csg;
+use packed::{PackBuilder, Packed, Taken};
+pub use packed::PackedRef;
 
 /// Deepest object nesting rayshade allows (MAXMODELDEPTH).
 pub const MAX_MODEL_DEPTH: usize = 32;
 
+/// An object's name (`name` definitions): one pointer, since most objects
+/// have none and a scene can hold millions of objects.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ObjName(Arc<String>);
+
+impl From<&str> for ObjName {
+    fn from(s: &str) -> ObjName {
+        ObjName(Arc::new(s.to_string()))
+    }
+}
+
+impl std::ops::Deref for ObjName {
+    type Target = str;
+    fn deref(&self) -> &str {
+        &self.0
+    }
+}
+
 #[derive(Debug)]
 pub struct Object {
-    pub name: Option<Arc<str>>,
     pub kind: ObjKind,
     pub surf: Option<Arc<Surface>>,
     /// Boxed: most objects have none, and lists of millions of
     /// primitives should not pay for the space.
     pub xform: Option<Box<Xform>>,
-    /// Boxed for the same reason as `xform`; `None` when there are none.
-    #[allow(clippy::box_collection)] // one pointer, not a Vec's three words
-    textures: Option<Box<Vec<TextureInstance>>>,
-    /// Bounds in the parent's space (after `xform`); `None` when unbounded
-    /// (planes, or anything animated, whose extent changes with time).
-    pub bounds: Option<Bounds>,
-    /// How deep the tree below this object goes (1 for a primitive), kept
-    /// so that checking it as objects are built costs nothing.
-    depth: u32,
-    /// Test `bounds` before anything else: worth it where the contents
-    /// cost more than a box test (transformed objects, CSG, instances and
-    /// the costlier primitives), as rayshade's `checkbounds` does.
-    check_bounds: bool,
+    pub name: Option<ObjName>,
+    /// Textures and the transformed box; `None` for most objects.
+    extra: Option<Box<Extra>>,
+}
+
+/// What few objects have.
+#[derive(Debug, Default)]
+struct Extra {
+    textures: Vec<TextureInstance>,
+    /// The bounds in the parent's space of a transformed object, worked
+    /// out by `update_bounds` (`None`: unbounded or animated).
+    xform_bounds: Option<Option<Bounds>>,
 }
 
 #[derive(Debug)]
@@ -58,38 +83,140 @@ pub enum ObjKind {
     Instance(Arc<Object>),
 }
 
+/// Aggregates smaller than this keep every child an object: packing pays
+/// for large lists, and small ones stay simple to look at.
+const PACK_MIN: usize = 16;
+
+/// The shrinking copy of the children is released every this many.
+const RELEASE_EVERY: usize = 1 << 16;
+
 #[derive(Debug)]
 pub struct Aggregate {
+    /// The children kept as objects, in the order written: all of them in
+    /// an aggregate of fewer than `PACK_MIN` plain primitives, the others
+    /// than plain spheres and triangles in a larger one.
     pub children: Vec<Object>,
-    /// Children with bounds, organized for fast traversal.
+    /// Out of line, so that an aggregate costs an object no more than a
+    /// primitive does.
+    parts: Box<AggregateParts>,
+}
+
+#[derive(Debug)]
+struct AggregateParts {
+    /// The plain primitives stored by kind.
+    packed: Packed,
+    /// Children with bounds, organized for fast traversal. Its handles
+    /// below `children.len()` are children; the others, less that count,
+    /// are handles into `packed`.
     bvh: Bvh,
     /// Children without bounds, always tested.
-    unbounded: Vec<usize>,
+    unbounded: Vec<u32>,
+    depth: u32,
 }
 
 impl Aggregate {
     pub fn new(children: Vec<Object>) -> Aggregate {
-        let mut bounded = Vec::new();
+        let packable = children.iter().filter(|c| PackBuilder::accepts(c)).count();
+        Aggregate::build(children, packable >= PACK_MIN)
+    }
+
+    /// The aggregate, with its plain primitives packed or not (which
+    /// finds the same hits either way).
+    fn build(mut children: Vec<Object>, pack: bool) -> Aggregate {
+        let mut kept = Vec::new();
+        let mut builder = PackBuilder::default();
+        // What each child became, in the order written.
+        let mut taken = Vec::new();
+        if pack {
+            // Taken from the end, releasing the copy as it shrinks, so that
+            // the objects and their packed form are not both held whole.
+            taken = vec![Taken::Kept; children.len()];
+            let mut i = children.len();
+            while let Some(c) = children.pop() {
+                i -= 1;
+                let c = if builder.has_room() {
+                    match builder.take(c) {
+                        Ok(t) => {
+                            taken[i] = t;
+                            continue;
+                        }
+                        Err(c) => c,
+                    }
+                } else {
+                    c
+                };
+                kept.push(c);
+                if children.len() % RELEASE_EVERY == 0 {
+                    children.shrink_to_fit();
+                }
+            }
+            kept.reverse();
+        } else {
+            kept = children;
+        }
+        let packed = builder.finish(true);
+        let nobj = kept.len() as u32;
+        let mut handles = Vec::with_capacity(kept.len() + packed.len());
         let mut unbounded = Vec::new();
-        for (i, c) in children.iter().enumerate() {
-            match c.bounds {
-                Some(b) if b.is_finite() => bounded.push((i, b)),
-                _ => unbounded.push(i),
+        let mut next = [0u32, packed.first_smooth(), packed.first_sphere()];
+        let mut obj = 0u32;
+        let mut push_obj = |handles: &mut Vec<u32>, i: u32| match kept[i as usize].bounds() {
+            Some(b) if b.is_finite() => handles.push(i),
+            _ => unbounded.push(i),
+        };
+        if taken.is_empty() {
+            for i in 0..nobj {
+                push_obj(&mut handles, i);
+            }
+        } else {
+            for t in &taken {
+                let kind = match t {
+                    Taken::Kept => {
+                        push_obj(&mut handles, obj);
+                        obj += 1;
+                        continue;
+                    }
+                    Taken::Flat => 0,
+                    Taken::Smooth => 1,
+                    Taken::Sphere => 2,
+                };
+                handles.push(nobj + next[kind]);
+                next[kind] += 1;
             }
         }
+        drop(taken);
+        let bvh = Bvh::build_with(handles, |h| {
+            if h < nobj {
+                kept[h as usize].bounds().expect("bounded children only")
+            } else {
+                packed.bounds(h - nobj)
+            }
+        });
+        let depth = 1 + kept.iter().map(|c| c.depth() as u32).max().unwrap_or(0).max(
+            u32::from(packed.len() > 0),
+        );
         Aggregate {
-            bvh: Bvh::build(&bounded),
-            children,
-            unbounded,
+            children: kept,
+            parts: Box::new(AggregateParts {
+                packed,
+                bvh,
+                unbounded,
+                depth,
+            }),
         }
     }
 
     /// Bounds of all children, or `None` if any child is unbounded.
     pub fn bounds(&self) -> Option<Bounds> {
-        if !self.unbounded.is_empty() {
+        if !self.parts.unbounded.is_empty() {
             return None;
         }
-        Some(self.bvh.bounds())
+        Some(self.parts.bvh.bounds())
+    }
+
+    /// How many primitives are stored packed rather than as objects.
+    pub fn packed_count(&self) -> usize {
+        self.parts.packed.len()
     }
 
     fn intersect<'a>(
@@ -101,24 +228,41 @@ impl Aggregate {
         stats: &mut TraceStats,
     ) -> bool {
         let mut hit = false;
-        for &i in &self.unbounded {
-            hit |= intersect(&self.children[i], ray, hits, mindist, maxdist, stats);
+        for &i in &self.parts.unbounded {
+            hit |= intersect(&self.children[i as usize], ray, hits, mindist, maxdist, stats);
         }
         let children = &self.children;
+        let nobj = children.len();
+        let packed = &self.parts.packed;
         let inv = ray.inv_dir();
-        hit |=
-            self.bvh
-                .traverse::<false>(ray, inv, mindist, maxdist, stats, |i, maxdist, stats| {
-                    let child = &children[i];
-                    match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
-                        PlainPrim::Miss => false,
-                        PlainPrim::Hit(d) => {
+        hit |= self.parts.bvh.traverse::<false>(
+            ray,
+            inv,
+            mindist,
+            maxdist,
+            stats,
+            |h, maxdist, stats| {
+                if h >= nobj {
+                    let h = (h - nobj) as u32;
+                    return match packed_hit(packed, h, ray, mindist, *maxdist, hits, stats) {
+                        Some(d) => {
                             *maxdist = d;
                             true
                         }
-                        PlainPrim::Other => intersect(child, ray, hits, mindist, maxdist, stats),
+                        None => false,
+                    };
+                }
+                let child = &children[h];
+                match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
+                    PlainPrim::Miss => false,
+                    PlainPrim::Hit(d) => {
+                        *maxdist = d;
+                        true
                     }
-                });
+                    PlainPrim::Other => intersect(child, ray, hits, mindist, maxdist, stats),
+                }
+            },
+        );
         hit
     }
 
@@ -130,17 +274,24 @@ impl Aggregate {
         maxdist: f64,
         stats: &mut TraceStats,
     ) -> bool {
-        for &i in &self.unbounded {
-            if occluded(&self.children[i], ray, hits, mindist, maxdist, stats) {
+        for &i in &self.parts.unbounded {
+            if occluded(&self.children[i as usize], ray, hits, mindist, maxdist, stats) {
                 return true;
             }
         }
         let mut m = maxdist;
         let children = &self.children;
+        let nobj = children.len();
+        let packed = &self.parts.packed;
         let inv = ray.inv_dir();
-        self.bvh
-            .traverse::<true>(ray, inv, mindist, &mut m, stats, |i, maxdist, stats| {
-                let child = &children[i];
+        self.parts
+            .bvh
+            .traverse::<true>(ray, inv, mindist, &mut m, stats, |h, maxdist, stats| {
+                if h >= nobj {
+                    let h = (h - nobj) as u32;
+                    return packed_hit(packed, h, ray, mindist, *maxdist, hits, stats).is_some();
+                }
+                let child = &children[h];
                 match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
                     PlainPrim::Miss => false,
                     PlainPrim::Hit(_) => true,
@@ -148,6 +299,25 @@ impl Aggregate {
                 }
             })
     }
+}
+
+/// Tests packed primitive `h` and, on a hit, starts the hit path there, as
+/// `plain_prim` does for a plain primitive kept as an object.
+#[inline(always)]
+fn packed_hit<'a>(
+    packed: &'a Packed,
+    h: u32,
+    ray: &Ray,
+    mindist: f64,
+    maxdist: f64,
+    hits: &mut HitList<'a>,
+    stats: &mut TraceStats,
+) -> Option<f64> {
+    stats.prim_tests += 1;
+    let d = packed.intersect(h, ray, mindist, maxdist)?;
+    stats.prim_hits += 1;
+    hits.start_at_packed(ray, mindist, d, PackedRef { packed, handle: h });
+    Some(d)
 }
 
 /// An aggregate's child as the fast path for plain primitives in lists,
@@ -177,11 +347,9 @@ fn plain_prim<'a>(
     let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
         return PlainPrim::Other;
     };
-    if child.check_bounds
-        && let Some(b) = &child.bounds
-    {
+    if p.box_test_first() && !p.is_unbounded() {
         stats.bv_tests += 1;
-        if b.ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
+        if p.bounds().ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
             return PlainPrim::Miss;
         }
     }
@@ -219,6 +387,92 @@ pub enum Enter {
     Entering,
 }
 
+/// One level of a hit path: an object, or (at the bottom only) a
+/// primitive stored packed in an aggregate, which is a primitive with a
+/// surface and nothing else.
+#[derive(Clone, Copy, Debug)]
+pub enum HitNode<'a> {
+    Object(&'a Object),
+    Packed(PackedRef<'a>),
+}
+
+impl<'a> HitNode<'a> {
+    pub fn surf(&self) -> Option<&'a Arc<Surface>> {
+        match self {
+            HitNode::Object(o) => o.surf.as_ref(),
+            HitNode::Packed(p) => p.surf(),
+        }
+    }
+    pub fn xform(&self) -> Option<&'a Xform> {
+        match self {
+            HitNode::Object(o) => o.xform.as_deref(),
+            HitNode::Packed(_) => None,
+        }
+    }
+    pub fn textures(&self) -> &'a [TextureInstance] {
+        match self {
+            HitNode::Object(o) => o.textures(),
+            HitNode::Packed(_) => &[],
+        }
+    }
+    /// The transformation at the ray's instant, if any.
+    pub fn transform_at(&self, ray: &Ray) -> Option<Transform> {
+        match self {
+            HitNode::Object(o) => o.transform_at(ray),
+            HitNode::Packed(_) => None,
+        }
+    }
+    pub fn is_csg(&self) -> bool {
+        matches!(self, HitNode::Object(Object { kind: ObjKind::Csg(_), .. }))
+    }
+    /// The object, unless this is a packed primitive.
+    pub fn object(&self) -> Option<&'a Object> {
+        match self {
+            HitNode::Object(o) => Some(o),
+            HitNode::Packed(_) => None,
+        }
+    }
+    /// `intersect` on this level (a packed primitive is untransformed).
+    pub fn intersect(
+        &self,
+        ray: &Ray,
+        hits: &mut HitList<'a>,
+        mindist: f64,
+        maxdist: &mut f64,
+        stats: &mut TraceStats,
+    ) -> bool {
+        match *self {
+            HitNode::Object(o) => intersect(o, ray, hits, mindist, maxdist, stats),
+            HitNode::Packed(p) => {
+                match packed_hit(p.packed, p.handle, ray, mindist, *maxdist, hits, stats) {
+                    Some(d) => {
+                        *maxdist = d;
+                        true
+                    }
+                    None => false,
+                }
+            }
+        }
+    }
+}
+
+/// The primitive at the bottom of a hit path: borrowed from its object,
+/// or reassembled from its packed form.
+pub enum PrimView<'a> {
+    Borrowed(&'a Prim),
+    Owned(Prim),
+}
+
+impl std::ops::Deref for PrimView<'_> {
+    type Target = Prim;
+    fn deref(&self) -> &Prim {
+        match self {
+            PrimView::Borrowed(p) => p,
+            PrimView::Owned(p) => p,
+        }
+    }
+}
+
 /// The path from the primitive hit (index 0) up to the outermost object
 /// tested, plus the primitive-space ray and distance.
 #[derive(Clone, Copy)]
@@ -227,6 +481,8 @@ pub struct HitList<'a> {
     /// hit list is made for every ray and rarely holds more than a few.
     path: [MaybeUninit<&'a Object>; MAX_MODEL_DEPTH + 1],
     len: usize,
+    /// A packed primitive below `path`, which is then the path above it.
+    packed: Option<PackedRef<'a>>,
     /// The ray in the primitive's space (unit direction).
     pub ray: Ray,
     pub mindist: f64,
@@ -240,6 +496,7 @@ impl<'a> HitList<'a> {
         HitList {
             path: [MaybeUninit::uninit(); MAX_MODEL_DEPTH + 1],
             len: 0,
+            packed: None,
             ray: Ray::new(Default::default(), Default::default(), 0.0),
             mindist: 0.0,
             dist: 0.0,
@@ -247,28 +504,37 @@ impl<'a> HitList<'a> {
         }
     }
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.len() == 0
     }
     pub fn len(&self) -> usize {
-        self.len
+        self.len + usize::from(self.packed.is_some())
     }
-    /// Object `i` on the path; 0 is the primitive.
-    pub fn node(&self, i: usize) -> &'a Object {
+    /// Level `i` of the path; 0 is the primitive.
+    pub fn node(&self, i: usize) -> HitNode<'a> {
+        let i = match self.packed {
+            Some(p) if i == 0 => return HitNode::Packed(p),
+            Some(_) => i - 1,
+            None => i,
+        };
         assert!(i < self.len, "hit path index {i} out of range {}", self.len);
         // SAFETY: entries below `len` were written by `push`.
-        unsafe { self.path[i].assume_init() }
+        HitNode::Object(unsafe { self.path[i].assume_init() })
     }
-    pub fn nodes(&self) -> impl Iterator<Item = &'a Object> + '_ {
-        (0..self.len).map(|i| self.node(i))
+    pub fn nodes(&self) -> impl Iterator<Item = HitNode<'a>> + '_ {
+        (0..self.len()).map(|i| self.node(i))
     }
-    /// The outermost object of the path.
-    pub fn top(&self) -> &'a Object {
-        self.node(self.len - 1)
+    /// The outermost level of the path.
+    pub fn top(&self) -> HitNode<'a> {
+        self.node(self.len() - 1)
     }
-    pub fn prim(&self) -> &'a Prim {
-        match &self.node(0).kind {
-            ObjKind::Prim(p) => p,
-            _ => unreachable!("hit paths start at a primitive"),
+    pub fn prim(&self) -> PrimView<'a> {
+        match self.node(0) {
+            HitNode::Packed(p) => PrimView::Owned(p.prim()),
+            HitNode::Object(Object {
+                kind: ObjKind::Prim(p),
+                ..
+            }) => PrimView::Borrowed(p),
+            HitNode::Object(_) => unreachable!("hit paths start at a primitive"),
         }
     }
     /// Starts a new path at a primitive hit at `dist` along `ray` (in the
@@ -276,10 +542,17 @@ impl<'a> HitList<'a> {
     /// intersection returns up the tree.
     fn start_at_prim(&mut self, ray: &Ray, mindist: f64, dist: f64) {
         self.len = 0;
+        self.packed = None;
         self.ray = *ray;
         self.mindist = mindist;
         self.dist = dist;
         self.enter = Enter::Unknown;
+    }
+
+    /// `start_at_prim` for a packed primitive, which is its own bottom level.
+    fn start_at_packed(&mut self, ray: &Ray, mindist: f64, dist: f64, p: PackedRef<'a>) {
+        self.start_at_prim(ray, mindist, dist);
+        self.packed = Some(p);
     }
 
     fn push(&mut self, obj: &'a Object) {
@@ -304,7 +577,7 @@ impl<'a> HitList<'a> {
 impl std::fmt::Debug for HitList<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("HitList")
-            .field("len", &self.len)
+            .field("len", &self.len())
             .field("dist", &self.dist)
             .field("enter", &self.enter)
             .finish()
@@ -344,24 +617,13 @@ impl TraceStats {
 
 impl Object {
     pub fn new(kind: ObjKind) -> Object {
-        let mut o = Object {
-            name: None,
+        Object {
             kind,
             surf: None,
             xform: None,
-            textures: None,
-            bounds: None,
-            depth: 0,
-            check_bounds: false,
-        };
-        o.depth = 1 + match &o.kind {
-            ObjKind::Prim(_) => 0,
-            ObjKind::Aggregate(a) => a.children.iter().map(|c| c.depth).max().unwrap_or(0),
-            ObjKind::Csg(c) => c.a.depth.max(c.b.depth),
-            ObjKind::Instance(inner) => inner.depth,
-        };
-        o.update_bounds();
-        o
+            name: None,
+            extra: None,
+        }
     }
 
     /// The bounds of the object's contents in its own space.
@@ -376,35 +638,67 @@ impl Object {
             }
             ObjKind::Aggregate(a) => a.bounds(),
             ObjKind::Csg(c) => c.bounds(),
-            ObjKind::Instance(o) => o.bounds,
+            ObjKind::Instance(o) => o.bounds(),
         }
     }
 
-    /// Recomputes `bounds` from the contents and the transformation.
-    pub fn update_bounds(&mut self) {
-        let local = self.local_bounds();
-        self.bounds = match (&self.xform, local) {
-            (_, None) => None,
-            (None, Some(b)) => Some(b),
-            (Some(x), Some(b)) if !x.is_animated() => {
-                Some(b.transformed(&x.at(Instant::default()).fwd))
-            }
+    /// Bounds in the parent's space (after `xform`); `None` when unbounded
+    /// (planes, or anything animated, whose extent changes with time).
+    pub fn bounds(&self) -> Option<Bounds> {
+        match &self.xform {
+            None => self.local_bounds(),
+            Some(x) => match self.extra.as_ref().and_then(|e| e.xform_bounds) {
+                Some(b) => b,
+                None => Self::transformed_bounds(x, self.local_bounds()),
+            },
+        }
+    }
+
+    fn transformed_bounds(x: &Xform, local: Option<Bounds>) -> Option<Bounds> {
+        match local {
+            Some(b) if !x.is_animated() => Some(b.transformed(&x.at(Instant::default()).fwd)),
             _ => None,
-        };
-        // Skipped for primitives as cheap as the box test itself, and for
-        // untransformed aggregates, whose hierarchy starts with that test.
-        let worth_it = self.xform.is_some()
+        }
+    }
+
+    /// Works out the bounds again after the transformation changed (kept
+    /// for transformed objects, whose box is costly to find).
+    pub fn update_bounds(&mut self) {
+        let cached = self
+            .xform
+            .as_ref()
+            .map(|x| Self::transformed_bounds(x, self.local_bounds()));
+        match (cached, &mut self.extra) {
+            (None, None) => {}
+            (None, Some(e)) => e.xform_bounds = None,
+            (Some(b), Some(e)) => e.xform_bounds = Some(b),
+            (Some(b), e @ None) => {
+                *e = Some(Box::new(Extra {
+                    textures: Vec::new(),
+                    xform_bounds: Some(b),
+                }))
+            }
+        }
+    }
+
+    /// Whether to test `bounds` before anything else: worth it where the
+    /// contents cost more than a box test (transformed objects, CSG,
+    /// instances and the costlier primitives), as rayshade's
+    /// `checkbounds` does. Skipped for primitives as cheap as the box test
+    /// itself, and for untransformed aggregates, whose hierarchy starts
+    /// with that test.
+    fn check_bounds(&self) -> bool {
+        self.xform.is_some()
             || match &self.kind {
                 ObjKind::Prim(p) => p.box_test_first(),
                 ObjKind::Aggregate(_) => false,
                 ObjKind::Csg(_) | ObjKind::Instance(_) => true,
-            };
-        self.check_bounds = self.bounds.is_some() && worth_it;
+            }
     }
 
     /// The object's textures, in the order they are applied.
     pub fn textures(&self) -> &[TextureInstance] {
-        self.textures.as_deref().map_or(&[], |t| t.as_slice())
+        self.extra.as_deref().map_or(&[], |e| e.textures.as_slice())
     }
 
     /// Appends textures, applied after those already there.
@@ -412,15 +706,20 @@ impl Object {
         if more.is_empty() {
             return;
         }
-        match &mut self.textures {
-            Some(t) => t.extend(more),
-            None => self.textures = Some(Box::new(more)),
-        }
+        self.extra
+            .get_or_insert_with(Default::default)
+            .textures
+            .extend(more);
     }
 
     /// How deep the tree below this object goes (1 for a primitive).
     pub fn depth(&self) -> usize {
-        self.depth as usize
+        match &self.kind {
+            ObjKind::Prim(_) => 1,
+            ObjKind::Aggregate(a) => a.parts.depth as usize,
+            ObjKind::Csg(c) => c.depth(),
+            ObjKind::Instance(inner) => 1 + inner.depth(),
+        }
     }
 
     /// The ray and distance range carried into this object's space, or
@@ -434,8 +733,8 @@ impl Object {
         maxdist: f64,
         stats: &mut TraceStats,
     ) -> Option<Local> {
-        if self.check_bounds
-            && let Some(b) = &self.bounds
+        if self.check_bounds()
+            && let Some(b) = &self.bounds()
         {
             stats.bv_tests += 1;
             b.ray_interval(ray, mindist, maxdist)?;
@@ -484,7 +783,9 @@ impl Object {
             ObjKind::Aggregate(a) => a
                 .children
                 .iter()
-                .fold(0u64, |n, c| n.saturating_add(c.count_prims(named))),
+                .fold(a.packed_count() as u64, |n, c| {
+                    n.saturating_add(c.count_prims(named))
+                }),
             ObjKind::Csg(c) => {
                 c.a.count_prims(named)
                     .saturating_add(c.b.count_prims(named))
@@ -549,7 +850,9 @@ pub fn any_transparent(obj: &Object) -> bool {
         }
         match &o.kind {
             ObjKind::Prim(_) => false,
-            ObjKind::Aggregate(a) => a.children.iter().any(|c| walk(c, seen)),
+            ObjKind::Aggregate(a) => {
+                a.parts.packed.any_transparent() || a.children.iter().any(|c| walk(c, seen))
+            }
             ObjKind::Csg(c) => walk(&c.a, seen) || walk(&c.b, seen),
             ObjKind::Instance(inner) => seen.insert(Arc::as_ptr(inner)) && walk(inner, seen),
         }
@@ -649,11 +952,105 @@ mod tests {
             assert_eq!(maxdist, if hit { brute } else { FAR_AWAY });
             if hit {
                 let p = ray.at(maxdist);
-                let ObjKind::Prim(Prim::Sphere(s)) = &hits.node(0).kind else {
+                let prim = hits.prim();
+                let Prim::Sphere(s) = &*prim else {
                     panic!("the path starts at the sphere hit")
                 };
                 assert!((s.bounds().centroid() - p).length() < 0.3 + 1e-9);
             }
         }
+    }
+
+    /// An object is what a parsed scene holds per primitive until its
+    /// aggregate packs them: its size sets the parse's share of the peak
+    /// memory of a large mesh.
+    #[test]
+    fn objects_stay_small() {
+        use std::mem::size_of;
+        assert!(size_of::<Prim>() <= 88, "{}", size_of::<Prim>());
+        assert!(size_of::<Object>() <= 120, "{}", size_of::<Object>());
+    }
+
+    /// A packed aggregate finds what the same children kept as objects
+    /// find, bit for bit: distances, the surface and normal shaded, the
+    /// path's length, and shadow tests, over spheres, flat and Phong
+    /// triangles with repeated vertices and several surfaces, mixed with
+    /// objects that stay objects (transformed, a plane).
+    #[test]
+    fn packed_aggregate_matches_objects() {
+        use crate::geom::{Plane, Triangle};
+        use crate::math::Vec3;
+        use crate::model::xform::XformStep;
+        let mut rng = crate::random::Drand48::new(11);
+        let mut r = move || rng.next_f64() * 2.0 - 1.0;
+        let surfs: Vec<Arc<Surface>> = (0..3)
+            .map(|i| {
+                let mut s = Surface::fallback();
+                s.diff = crate::math::rgb(0.1 * i as f64, 0.5, 0.5);
+                Arc::new(s)
+            })
+            .collect();
+        let grid = |i: usize, j: usize| vec3(i as f64 * 0.5 - 4.0, j as f64 * 0.5 - 4.0, 0.0);
+        let mut specs = Vec::new();
+        for k in 0..400 {
+            let (i, j) = (k % 16, k / 16);
+            let z = |v: Vec3| vec3(v.x, v.y, ((v.x * 3.1).sin() + (v.y * 1.7).cos()) * 0.3);
+            let (a, b, c) = (z(grid(i, j)), z(grid(i + 1, j)), z(grid(i, j + 1)));
+            specs.push((k, a, b, c, vec3(r(), r(), r())));
+        }
+        let make = |specs: &Vec<(usize, Vec3, Vec3, Vec3, Vec3)>| {
+            let mut out = Vec::new();
+            for &(k, a, b, c, q) in specs {
+                let prim = match k % 5 {
+                    0 => Prim::Sphere(Sphere::new(0.2, q * 4.0).unwrap()),
+                    1 => Prim::Triangle(
+                        Triangle::phong([a, b, c], [vec3(q.x, q.y, 1.0); 3], false).unwrap(),
+                    ),
+                    _ => Prim::Triangle(Triangle::flat(a, b, c, k % 7 == 0).unwrap()),
+                };
+                let mut o = Object::new(ObjKind::Prim(prim));
+                o.surf = (k % 4 != 3).then(|| Arc::clone(&surfs[k % 3]));
+                if k % 50 == 7 {
+                    let t = XformStep::Translate([0.5, 0.0, 0.25].map(crate::model::expr::Expr::Num));
+                    o.xform = Some(Box::new(Xform::new(vec![t]).unwrap()));
+                    o.update_bounds();
+                }
+                out.push(o);
+            }
+            let plane = Plane::new(vec3(0.0, 0.0, -2.0), vec3(0.0, 0.0, 1.0)).unwrap();
+            out.push(Object::new(ObjKind::Prim(Prim::Plane(plane))));
+            out
+        };
+        let packed = Object::new(ObjKind::Aggregate(Aggregate::build(make(&specs), true)));
+        let plain = Object::new(ObjKind::Aggregate(Aggregate::build(make(&specs), false)));
+        let ObjKind::Aggregate(a) = &packed.kind else {
+            unreachable!()
+        };
+        assert!(a.packed_count() > 350 && a.children.len() < 20);
+        assert_eq!(packed.prim_count(), plain.prim_count());
+        assert_eq!(packed.bounds(), plain.bounds());
+        let mut stats = TraceStats::default();
+        let mut hits_seen = 0;
+        for _ in 0..3000 {
+            let from = vec3(r() * 6.0, r() * 6.0, 3.0 + r());
+            let ray = Ray::new(from, (vec3(r() * 5.0, r() * 5.0, -1.0) - from).normalized(), 0.0);
+            let mut results = Vec::new();
+            for world in [&packed, &plain] {
+                let mut hits = HitList::new();
+                let mut maxdist = crate::math::FAR_AWAY;
+                let hit = intersect(world, &ray, &mut hits, crate::math::EPSILON, &mut maxdist, &mut stats);
+                let shaded = hit.then(|| {
+                    let pos = hits.ray.at(hits.dist);
+                    let surf = (0..hits.len()).find_map(|i| hits.node(i).surf()).map(|s| s.diff);
+                    (hits.len(), hits.dist.to_bits(), hits.prim().normal(pos), surf, hits.entering())
+                });
+                let mut shadow = HitList::new();
+                let blocked = occluded(world, &ray, &mut shadow, crate::math::EPSILON, 50.0, &mut stats);
+                results.push((maxdist.to_bits(), shaded, blocked));
+            }
+            hits_seen += usize::from(results[0].1.is_some());
+            assert_eq!(results[0], results[1], "{ray:?}");
+        }
+        assert!(hits_seen > 1000);
     }
 }

@@ -13,13 +13,13 @@
 //! of each pixel of a supersampling pass.
 
 use crate::math::{Ray, Transform};
-use crate::object::{HitList, ObjKind, Object, TraceStats, intersect};
+use crate::object::{HitList, HitNode, TraceStats};
 
 /// An object that blocked light, with the transformation from world space
 /// into its space.
 #[derive(Clone, Copy, Debug)]
 pub struct Occluder<'s> {
-    pub obj: &'s Object,
+    pub obj: HitNode<'s>,
     pub world_to_obj: Option<Transform>,
 }
 
@@ -33,10 +33,10 @@ impl<'s> Occluder<'s> {
         let mut bottom = 0;
         for i in 0..levels {
             let o = hits.node(i);
-            if o.xform.as_ref().is_some_and(|x| x.is_animated()) {
+            if o.xform().is_some_and(|x| x.is_animated()) {
                 return None;
             }
-            if matches!(o.kind, ObjKind::Csg(_)) {
+            if o.is_csg() {
                 bottom = i;
             }
         }
@@ -45,7 +45,7 @@ impl<'s> Occluder<'s> {
         // `intersect` itself.
         let mut to_obj: Option<Transform> = None;
         for i in (bottom + 1..levels).rev() {
-            if let Some(x) = &hits.node(i).xform {
+            if let Some(x) = hits.node(i).xform() {
                 let inv = x.at(Default::default()).inverted();
                 to_obj = Some(match to_obj {
                     Some(t) => t.then(&inv),
@@ -74,14 +74,8 @@ impl<'s> Occluder<'s> {
             None => (*ray, 1.0),
         };
         let mut d = maxdist * f;
-        intersect(
-            self.obj,
-            &r,
-            &mut HitList::new(),
-            mindist * f,
-            &mut d,
-            stats,
-        )
+        self.obj
+            .intersect(&r, &mut HitList::new(), mindist * f, &mut d, stats)
     }
 }
 

@@ -17,7 +17,7 @@ static FALLBACK: LazyLock<Surface> = LazyLock::new(Surface::fallback);
 /// (the World itself never has one), else rayshade's default surface.
 pub fn shading_surface<'a>(hits: &HitList<'a>) -> &'a Surface {
     for i in 0..hits.len().saturating_sub(1) {
-        if let Some(s) = &hits.node(i).surf {
+        if let Some(s) = hits.node(i).surf() {
             return s;
         }
     }
@@ -123,7 +123,7 @@ pub fn compute_surf_props(
         }
         if !obj.textures().is_empty() {
             let mut pt = ShadePoint {
-                prim,
+                prim: &prim,
                 ray: model_ray,
                 pos,
                 norm,

@@ -284,7 +284,7 @@ fn the_converted_transforms_move_points_as_3_0_did() {
          sphere s .1 1 0 0 rotate 0 0 1 90\n"
     ));
     let centre = |i: usize| {
-        let b = s.world_children()[i].bounds.unwrap();
+        let b = s.world_children()[i].bounds().unwrap();
         (b.min + b.max) * 0.5
     };
     let a = centre(0);

@@ -1,0 +1,430 @@
+//! The plain primitives of a large aggregate, stored by kind.
+//!
+//! A flat list of a million triangles is mostly plain primitives: no
+//! transformation, no texture, no name, only a surface (usually one for
+//! all). Kept as `Object`s, each would carry the object's fields and the
+//! largest primitive's size. Here they are stored compactly instead: each
+//! triangle as the frame its test reads (normal, plane constant, scale),
+//! its vertices as indices into a table where a vertex the file repeats
+//! is stored once, and its surface as an index into a table of the
+//! distinct surfaces; each sphere as it is, with its surface index.
+//!
+//! Every test is the primitive's own (`geom::triangle::hit`, `Sphere::intersect`)
+//! on exactly the values the primitive would have used, so hits are bit for
+//! bit those of the objects. Shading asks for the primitive as a `Prim`,
+//! which `PackedRef::prim` reassembles from the same values.
+
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+use std::sync::Arc;
+
+use super::{ObjKind, Object};
+use crate::geom::triangle::{self, Axis, Frame, Smooth};
+use crate::geom::{Prim, Sphere, Triangle};
+use crate::math::{Bounds, Ray, Vec3};
+use crate::model::surface::Surface;
+
+/// A triangle as its test reads it. The vertex indices point into
+/// `Packed::verts`; `meta` holds the surface index (low 29 bits), the
+/// dominant axis (2 bits) and rayshade's -f flag (top bit).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PackedTri {
+    nrm: Vec3,
+    d: f64,
+    k: f64,
+    v: [u32; 3],
+    meta: u32,
+}
+
+const SURF_BITS: u32 = 29;
+const SURF_MASK: u32 = (1 << SURF_BITS) - 1;
+
+impl PackedTri {
+    #[inline(always)]
+    fn axis(&self) -> Axis {
+        Axis::from_index(((self.meta >> SURF_BITS) & 3) as usize)
+    }
+    fn flip(&self) -> bool {
+        self.meta >> 31 != 0
+    }
+    fn surf(&self) -> u32 {
+        self.meta & SURF_MASK
+    }
+    #[inline(always)]
+    fn frame(&self) -> Frame {
+        Frame {
+            nrm: self.nrm,
+            d: self.d,
+            k: self.k,
+        }
+    }
+}
+
+/// What kind of primitive a packed handle refers to, and its index there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Slot {
+    Flat(usize),
+    Smooth(usize),
+    Sphere(usize),
+}
+
+/// A hash for vertex bit patterns: the keys are floating-point numbers,
+/// not an adversary's, and the default hasher would cost more than the
+/// rest of the conversion.
+#[derive(Default)]
+struct VertexHasher(u64);
+
+impl Hasher for VertexHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut w = [0u8; 8];
+            w[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+    }
+    #[inline]
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<VertexHasher>>;
+
+#[derive(Debug, Default)]
+pub(crate) struct Packed {
+    verts: Vec<Vec3>,
+    /// Flat triangles, then Phong triangles (with their vertex data in
+    /// `smooth`, index for index), then spheres: a handle counts through
+    /// the three in that order.
+    flat: Vec<PackedTri>,
+    smooth_tris: Vec<PackedTri>,
+    smooth: Vec<Arc<Smooth>>,
+    spheres: Vec<Sphere>,
+    sphere_surf: Vec<u32>,
+    /// The distinct surfaces (compared by address), `None` included.
+    surfs: Vec<Option<Arc<Surface>>>,
+}
+
+/// What a child became when an aggregate was packed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Taken {
+    /// It stays an object.
+    Kept,
+    Flat,
+    Smooth,
+    Sphere,
+}
+
+/// Fills a `Packed`, deduplicating vertices and surfaces as it goes.
+#[derive(Default)]
+pub(crate) struct PackBuilder {
+    packed: Packed,
+    vert_index: FastMap<[u64; 3], u32>,
+    surf_index: FastMap<usize, u32>,
+}
+
+impl PackBuilder {
+    /// Whether `obj` can be stored packed: an untransformed, untextured,
+    /// unnamed sphere or triangle with a finite box.
+    pub(crate) fn accepts(obj: &Object) -> bool {
+        obj.xform.is_none()
+            && obj.name.is_none()
+            && obj.textures().is_empty()
+            && match &obj.kind {
+                ObjKind::Prim(p @ (Prim::Sphere(_) | Prim::Triangle(_))) => p.bounds().is_finite(),
+                _ => false,
+            }
+    }
+
+    /// Stores `obj` if it is accepted, else gives it back.
+    pub(crate) fn take(&mut self, obj: Object) -> Result<Taken, Object> {
+        if !Self::accepts(&obj) {
+            return Err(obj);
+        }
+        let surf = self.surface(obj.surf);
+        let ObjKind::Prim(prim) = obj.kind else {
+            unreachable!("accepted objects are primitives")
+        };
+        Ok(match prim {
+            Prim::Sphere(s) => {
+                self.packed.spheres.push(s);
+                self.packed.sphere_surf.push(surf);
+                Taken::Sphere
+            }
+            Prim::Triangle(t) => {
+                let f = t.frame();
+                let v = t.p.map(|p| self.vertex(p));
+                let meta = surf
+                    | (t.axis().index() as u32) << SURF_BITS
+                    | u32::from(t.flipped()) << 31;
+                let packed = PackedTri {
+                    nrm: f.nrm,
+                    d: f.d,
+                    k: f.k,
+                    v,
+                    meta,
+                };
+                match t.smooth_data() {
+                    None => {
+                        self.packed.flat.push(packed);
+                        Taken::Flat
+                    }
+                    Some(s) => {
+                        self.packed.smooth_tris.push(packed);
+                        self.packed.smooth.push(Arc::clone(s));
+                        Taken::Smooth
+                    }
+                }
+            }
+            _ => unreachable!("accepted objects are spheres or triangles"),
+        })
+    }
+
+    /// Whether another surface still fits the index bits.
+    pub(crate) fn has_room(&self) -> bool {
+        self.packed.surfs.len() < SURF_MASK as usize && self.packed.verts.len() < u32::MAX as usize - 3
+    }
+
+    fn surface(&mut self, s: Option<Arc<Surface>>) -> u32 {
+        let key = s.as_ref().map_or(0, |a| Arc::as_ptr(a) as usize);
+        let surfs = &mut self.packed.surfs;
+        *self.surf_index.entry(key).or_insert_with(|| {
+            surfs.push(s);
+            (surfs.len() - 1) as u32
+        })
+    }
+
+    fn vertex(&mut self, p: Vec3) -> u32 {
+        let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+        let verts = &mut self.packed.verts;
+        *self.vert_index.entry(key).or_insert_with(|| {
+            verts.push(p);
+            (verts.len() - 1) as u32
+        })
+    }
+
+    /// The store, its lists in the order the children were taken in
+    /// (`reversed`: taken from the last child to the first).
+    pub(crate) fn finish(self, reversed: bool) -> Packed {
+        let mut p = self.packed;
+        if reversed {
+            p.flat.reverse();
+            p.smooth_tris.reverse();
+            p.smooth.reverse();
+            p.spheres.reverse();
+            p.sphere_surf.reverse();
+        }
+        p.verts.shrink_to_fit();
+        p.flat.shrink_to_fit();
+        p.smooth_tris.shrink_to_fit();
+        p.smooth.shrink_to_fit();
+        p.spheres.shrink_to_fit();
+        p.sphere_surf.shrink_to_fit();
+        p.surfs.shrink_to_fit();
+        p
+    }
+}
+
+impl Packed {
+    pub(crate) fn len(&self) -> usize {
+        self.flat.len() + self.smooth_tris.len() + self.spheres.len()
+    }
+
+    /// The first handle of each kind: flat triangles start at 0.
+    pub(crate) fn first_smooth(&self) -> u32 {
+        self.flat.len() as u32
+    }
+    pub(crate) fn first_sphere(&self) -> u32 {
+        (self.flat.len() + self.smooth_tris.len()) as u32
+    }
+
+    #[inline(always)]
+    fn slot(&self, h: u32) -> Slot {
+        let h = h as usize;
+        let nf = self.flat.len();
+        if h < nf {
+            return Slot::Flat(h);
+        }
+        let ns = self.smooth_tris.len();
+        if h < nf + ns {
+            Slot::Smooth(h - nf)
+        } else {
+            Slot::Sphere(h - nf - ns)
+        }
+    }
+
+    #[inline(always)]
+    fn vertices(&self, t: &PackedTri) -> [Vec3; 3] {
+        t.v.map(|i| self.verts[i as usize])
+    }
+
+    #[inline(always)]
+    fn tri_hit(&self, t: &PackedTri, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+        triangle::hit(
+            &t.frame(),
+            t.axis(),
+            &self.vertices(t),
+            ray,
+            mindist,
+            maxdist,
+        )
+    }
+
+    /// The primitive's own test.
+    #[inline(always)]
+    pub(crate) fn intersect(&self, h: u32, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+        match self.slot(h) {
+            Slot::Flat(i) => self.tri_hit(&self.flat[i], ray, mindist, maxdist),
+            Slot::Smooth(i) => self.tri_hit(&self.smooth_tris[i], ray, mindist, maxdist),
+            Slot::Sphere(i) => self.spheres[i].intersect(ray, mindist, maxdist),
+        }
+    }
+
+    /// The primitive's box, as the primitive computes it.
+    #[inline]
+    pub(crate) fn bounds(&self, h: u32) -> Bounds {
+        match self.slot(h) {
+            Slot::Flat(i) => triangle::vertex_bounds(&self.vertices(&self.flat[i])),
+            Slot::Smooth(i) => triangle::vertex_bounds(&self.vertices(&self.smooth_tris[i])),
+            Slot::Sphere(i) => self.spheres[i].bounds(),
+        }
+    }
+
+    pub(crate) fn surf(&self, h: u32) -> Option<&Arc<Surface>> {
+        let i = match self.slot(h) {
+            Slot::Flat(i) => self.flat[i].surf(),
+            Slot::Smooth(i) => self.smooth_tris[i].surf(),
+            Slot::Sphere(i) => self.sphere_surf[i],
+        };
+        self.surfs[i as usize].as_ref()
+    }
+
+    /// The primitive itself, reassembled.
+    pub(crate) fn prim(&self, h: u32) -> Prim {
+        let tri = |t: &PackedTri, smooth: Option<Arc<Smooth>>| {
+            Prim::Triangle(Triangle::from_parts(
+                self.vertices(t),
+                t.flip(),
+                t.axis(),
+                smooth,
+            ))
+        };
+        match self.slot(h) {
+            Slot::Flat(i) => tri(&self.flat[i], None),
+            Slot::Smooth(i) => tri(&self.smooth_tris[i], Some(Arc::clone(&self.smooth[i]))),
+            Slot::Sphere(i) => Prim::Sphere(self.spheres[i].clone()),
+        }
+    }
+
+    /// Whether any surface lets light through.
+    pub(crate) fn any_transparent(&self) -> bool {
+        self.surfs
+            .iter()
+            .flatten()
+            .any(|s| s.transp >= crate::math::EPSILON)
+    }
+}
+
+/// A packed primitive: its store and handle.
+#[derive(Clone, Copy, Debug)]
+pub struct PackedRef<'a> {
+    pub(crate) packed: &'a Packed,
+    pub(crate) handle: u32,
+}
+
+impl<'a> PackedRef<'a> {
+    pub fn surf(&self) -> Option<&'a Arc<Surface>> {
+        self.packed.surf(self.handle)
+    }
+    pub fn prim(&self) -> Prim {
+        self.packed.prim(self.handle)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{EPSILON, vec3};
+    use crate::random::Drand48;
+
+    fn obj(p: Prim) -> Object {
+        Object::new(ObjKind::Prim(p))
+    }
+
+    /// Packed triangles and spheres give the primitives' own hits, boxes
+    /// and (reassembled) normals, bit for bit, on random rays; shared
+    /// vertices are stored once.
+    #[test]
+    fn packed_primitives_match_their_objects() {
+        let mut rng = Drand48::new(7);
+        let mut r = move || rng.next_f64() * 4.0 - 2.0;
+        let mut prims = Vec::new();
+        let corner = vec3(0.5, 0.5, 0.5);
+        for i in 0..300 {
+            let a = if i % 3 == 0 { corner } else { vec3(r(), r(), r()) };
+            let (b, c) = (vec3(r(), r(), r()), vec3(r(), r(), r()));
+            let made = match i % 4 {
+                0 => Triangle::flat(a, b, c, false),
+                1 => Triangle::flat(a, b, c, true),
+                2 => Triangle::phong([a, b, c], [vec3(r(), r(), 1.0); 3], false),
+                _ => Triangle::phong([a, b, c], [vec3(r(), r(), -1.0); 3], i % 8 == 3),
+            };
+            if let Ok(t) = made {
+                prims.push(Prim::Triangle(t));
+            }
+            prims.push(Prim::Sphere(
+                Sphere::new(r().abs() * 0.3 + 0.01, vec3(r(), r(), r())).unwrap(),
+            ));
+        }
+        let mut b = PackBuilder::default();
+        let mut order = Vec::new();
+        for p in &prims {
+            let taken = b.take(obj(p.clone())).expect("plain primitives are taken");
+            order.push(taken);
+        }
+        let packed = b.finish(false);
+        assert!(packed.verts.len() < 3 * (packed.flat.len() + packed.smooth_tris.len()));
+        // Handles in the order of the store: flat, smooth, spheres.
+        let mut by_kind: Vec<(Taken, &Prim)> = order.iter().copied().zip(&prims).collect();
+        by_kind.sort_by_key(|(t, _)| match t {
+            Taken::Flat => 0,
+            Taken::Smooth => 1,
+            _ => 2,
+        });
+        assert_eq!(packed.len(), prims.len());
+        for (h, (_, p)) in by_kind.iter().enumerate() {
+            let h = h as u32;
+            assert_eq!(packed.bounds(h), p.bounds());
+            let q = packed.prim(h);
+            for _ in 0..40 {
+                let ray = Ray::new(vec3(r(), r(), r()) * 3.0, vec3(r(), r(), r()).normalized(), 0.0);
+                let want = p.intersect(&ray, EPSILON, 100.0);
+                assert_eq!(
+                    packed.intersect(h, &ray, EPSILON, 100.0).map(f64::to_bits),
+                    want.map(f64::to_bits)
+                );
+                if let Some(t) = want {
+                    let pos = ray.at(t);
+                    assert_eq!(q.normal(pos), p.normal(pos));
+                    assert_eq!(q.uv(pos, q.normal(pos).shading), p.uv(pos, p.normal(pos).shading));
+                    assert_eq!(q.enter(&ray, EPSILON, t), p.enter(&ray, EPSILON, t));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn objects_with_more_than_a_primitive_stay_objects() {
+        let s = || Prim::Sphere(Sphere::new(1.0, Vec3::ZERO).unwrap());
+        let mut named = obj(s());
+        named.name = Some("n".into());
+        let mut b = PackBuilder::default();
+        assert!(b.take(named).is_err());
+        let far = Prim::Sphere(Sphere::new(1.0, vec3(f64::INFINITY, 0.0, 0.0)).unwrap());
+        assert!(b.take(obj(far)).is_err());
+        assert_eq!(b.take(obj(s())).ok(), Some(Taken::Sphere));
+    }
+}
