@@ -543,17 +543,6 @@ pub struct Triangle {
 }
 
 
-        #[derive(Clone, Debug, PartialEq)]
-        pub struct Triangle {
-            pub nrm: Vec3,
-            pub p: [Vec3; 3],
-            d: f64,
-            axis: Axis,
-            eu: [f64; 3],
-            ev: [f64; 3],
-            e0: Vec3,
-            smooth: Option<Box<Smooth>>,
-        }
 
 impl Triangle {
     /// `triangle p1 p2 p3`. `flip` is rayshade's -f option (flip normals).
@@ -988,7 +977,8 @@ impl Triangle {
                 _ => (Triangle::phong_uv(p, n, uv, flip).ok(), reference::Triangle::phong_uv(p, n, uv, flip)),
             };
             let (Some(t), Some(o)) = (new, old) else {
-                panic!("both build or neither");
+                assert_eq!(new.is_some(), old.is_some(), "both build or neither");
+                continue;
             };
             assert_eq!(t.bounds(), o.bounds());
             assert_eq!(t.nrm().map_bits(), o.nrm.map_bits());

@@ -125,6 +125,9 @@ impl Aggregate {
     fn build(mut children: Vec<Object>, pack: bool) -> Aggregate {
         let mut kept = Vec::new();
         let mut builder = PackBuilder::default();
+        if pack {
+            builder.reserve_for(&children);
+        }
         // What each child became, in the order written.
         let mut taken = Vec::new();
         if pack {
@@ -134,6 +137,9 @@ impl Aggregate {
             let mut i = children.len();
             while let Some(c) = children.pop() {
                 i -= 1;
+                if children.len() % RELEASE_EVERY == 0 {
+                    children.shrink_to_fit();
+                }
                 let c = if builder.has_room() {
                     match builder.take(c) {
                         Ok(t) => {
@@ -146,15 +152,18 @@ impl Aggregate {
                     c
                 };
                 kept.push(c);
-                if children.len() % RELEASE_EVERY == 0 {
-                    children.shrink_to_fit();
-                }
             }
             kept.reverse();
         } else {
             kept = children;
         }
-        let packed = builder.finish(true);
+        Aggregate::assemble(kept, builder.finish(true), taken)
+    }
+
+    /// The aggregate of the children kept as objects, the packed ones,
+    /// and what each child became in the order written (empty when none
+    /// was packed), with its hierarchy.
+    fn assemble(kept: Vec<Object>, packed: Packed, taken: Vec<Taken>) -> Aggregate {
         let nobj = kept.len() as u32;
         let mut handles = Vec::with_capacity(kept.len() + packed.len());
         let mut unbounded = Vec::new();
@@ -298,6 +307,78 @@ impl Aggregate {
                     PlainPrim::Other => occluded(child, ray, hits, mindist, *maxdist, stats),
                 }
             })
+    }
+}
+
+/// The children of a `list` or `grid` as they are read, for an aggregate:
+/// once `PACK_MIN` plain primitives have come, they are packed as they
+/// come, so that the objects of a large mesh are never all held at once
+/// (`Aggregate::new` packs a whole list it is given, releasing it as it
+/// goes, but the list was whole first). The aggregate is the same either
+/// way.
+#[derive(Default)]
+pub struct ChildList {
+    /// The children kept as objects (all of them until packing starts).
+    objects: Vec<Object>,
+    builder: PackBuilder,
+    /// Once packing has started: what each child became.
+    taken: Vec<Taken>,
+    /// Plain primitives among `objects` before packing starts.
+    plain: usize,
+}
+
+impl ChildList {
+    pub fn new() -> ChildList {
+        ChildList::default()
+    }
+
+    pub fn push(&mut self, obj: Object) {
+        if self.taken.is_empty() {
+            self.plain += usize::from(PackBuilder::accepts(&obj));
+            self.objects.push(obj);
+            if self.plain >= PACK_MIN {
+                for o in std::mem::take(&mut self.objects) {
+                    self.pack(o);
+                }
+            }
+        } else {
+            self.pack(obj);
+        }
+    }
+
+    fn pack(&mut self, obj: Object) {
+        let obj = if self.builder.has_room() {
+            match self.builder.take(obj) {
+                Ok(t) => {
+                    self.taken.push(t);
+                    return;
+                }
+                Err(o) => o,
+            }
+        } else {
+            obj
+        };
+        self.taken.push(Taken::Kept);
+        self.objects.push(obj);
+    }
+
+    /// How many children have been pushed.
+    pub fn len(&self) -> usize {
+        if self.taken.is_empty() {
+            self.objects.len()
+        } else {
+            self.taken.len()
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn into_aggregate(self) -> Aggregate {
+        let mut taken = self.taken;
+        taken.shrink_to_fit();
+        Aggregate::assemble(self.objects, self.builder.finish(false), taken)
     }
 }
 
@@ -1052,5 +1133,52 @@ mod tests {
             assert_eq!(results[0], results[1], "{ray:?}");
         }
         assert!(hits_seen > 1000);
+    }
+
+    /// Children pushed one by one into a `ChildList` make the aggregate
+    /// `Aggregate::new` makes of them all: the same objects kept, the same
+    /// packed primitives and the same hierarchy, so the same hits.
+    #[test]
+    fn child_list_makes_the_same_aggregate() {
+        use crate::geom::Triangle;
+        let make = |k: usize| {
+            let f = k as f64;
+            let prim = if k % 3 == 0 {
+                Prim::Sphere(Sphere::new(0.3, vec3(f.sin() * 4.0, f.cos() * 4.0, f * 0.01)).unwrap())
+            } else {
+                let a = vec3(f * 0.1, (f * 0.7).sin(), 0.0);
+                Prim::Triangle(Triangle::flat(a, a + vec3(0.5, 0.0, 0.1), a + vec3(0.0, 0.5, 0.2), false).unwrap())
+            };
+            let mut o = Object::new(ObjKind::Prim(prim));
+            if k % 40 == 5 {
+                o.name = Some("kept".into());
+            }
+            o
+        };
+        for n in [3usize, 15, 16, 17, 200] {
+            let whole = Aggregate::new((0..n).map(make).collect());
+            let mut list = ChildList::new();
+            for k in 0..n {
+                list.push(make(k));
+            }
+            assert_eq!(list.len(), n);
+            let pushed = list.into_aggregate();
+            assert_eq!(pushed.children.len(), whole.children.len());
+            assert_eq!(pushed.packed_count(), whole.packed_count());
+            assert_eq!(pushed.parts.bvh.items_for_tests(), whole.parts.bvh.items_for_tests());
+            let (a, b) = (Object::new(ObjKind::Aggregate(pushed)), Object::new(ObjKind::Aggregate(whole)));
+            for k in 0..200 {
+                let f = k as f64;
+                let from = vec3(20.0 * (f * 0.3).cos(), 20.0 * (f * 0.3).sin(), 1.0);
+                let ray = Ray::new(from, (vec3(f * 0.05, 0.0, 0.0) - from).normalized(), 0.0);
+                let hit = |o: &Object| {
+                    let mut hits = HitList::new();
+                    let mut d = FAR_AWAY;
+                    intersect(o, &ray, &mut hits, EPSILON, &mut d, &mut TraceStats::default())
+                        .then(|| (d.to_bits(), hits.len()))
+                };
+                assert_eq!(hit(&a), hit(&b));
+            }
+        }
     }
 }

@@ -139,6 +139,31 @@ impl PackBuilder {
             }
     }
 
+    /// Reserves room for the accepted ones of `objs` at once: grown by
+    /// doubling, each list would leave its earlier copies behind in the
+    /// process's heap. The vertex list gets room for every vertex (the
+    /// pages of what is not used are never touched, and `finish` gives
+    /// them back), the vertex index for the half that a mesh's
+    /// triangles, each vertex shared by about six, have.
+    pub(crate) fn reserve_for(&mut self, objs: &[Object]) {
+        let (mut flat, mut smooth, mut spheres) = (0, 0, 0);
+        for o in objs.iter().filter(|o| Self::accepts(o)) {
+            match &o.kind {
+                ObjKind::Prim(Prim::Triangle(t)) if t.is_smooth() => smooth += 1,
+                ObjKind::Prim(Prim::Triangle(_)) => flat += 1,
+                _ => spheres += 1,
+            }
+        }
+        let p = &mut self.packed;
+        p.flat.reserve_exact(flat);
+        p.smooth_tris.reserve_exact(smooth);
+        p.smooth.reserve_exact(smooth);
+        p.spheres.reserve_exact(spheres);
+        p.sphere_surf.reserve_exact(spheres);
+        p.verts.reserve_exact(3 * (flat + smooth));
+        self.vert_index.reserve((flat + smooth) / 2);
+    }
+
     /// Stores `obj` if it is accepted, else gives it back.
     pub(crate) fn take(&mut self, obj: Object) -> Result<Taken, Object> {
         if !Self::accepts(&obj) {
