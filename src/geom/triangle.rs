@@ -182,12 +182,14 @@ fn weight(axis: Axis, k: f64, p: &[Vec3; 3], q1: f64, q2: f64, i: usize) -> f64 
 }
 
 /// The triangle test on a derived or stored frame: the one definition
-/// the plain and the packed triangles share.
+/// the plain and the packed triangles share. The vertices are asked for
+/// only once the plane is hit within range, which most tests of a mesh's
+/// leaves are not.
 #[inline(always)]
 pub(crate) fn hit(
     f: &Frame,
     axis: Axis,
-    p: &[Vec3; 3],
+    vertices: impl FnOnce() -> [Vec3; 3],
     ray: &Ray,
     mindist: f64,
     maxdist: f64,
@@ -200,11 +202,12 @@ pub(crate) fn hit(
     if s < mindist || s > maxdist {
         return None;
     }
+    let p = vertices();
     let (o1, o2) = project(axis, ray.pos);
     let (d1, d2) = project(axis, ray.dir);
     let (q1, q2) = (o1 + s * d1, o2 + s * d2);
     for i in 0..3 {
-        let b = weight(axis, f.k, p, q1, q2, i);
+        let b = weight(axis, f.k, &p, q1, q2, i);
         // Not `contains`: like rayshade, a NaN weight does not reject.
         #[allow(clippy::manual_range_contains)]
         if b < 0.0 || b > 1.0 {
@@ -371,7 +374,7 @@ impl Triangle {
 
     #[inline]
     pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-        hit(&self.frame(), self.axis, &self.p, ray, mindist, maxdist)
+        hit(&self.frame(), self.axis, || self.p, ray, mindist, maxdist)
     }
 
     pub fn normal(&self, pos: Vec3) -> Normal {
@@ -976,8 +979,9 @@ impl Triangle {
                 1 => (Triangle::phong(p, n, flip).ok(), reference::Triangle::phong(p, n, flip)),
                 _ => (Triangle::phong_uv(p, n, uv, flip).ok(), reference::Triangle::phong_uv(p, n, uv, flip)),
             };
+            let built = (new.is_some(), old.is_some());
             let (Some(t), Some(o)) = (new, old) else {
-                assert_eq!(new.is_some(), old.is_some(), "both build or neither");
+                assert_eq!(built.0, built.1, "both build or neither");
                 continue;
             };
             assert_eq!(t.bounds(), o.bounds());

@@ -272,6 +272,11 @@ impl Bvh {
         &self.items
     }
 
+    /// The leaves' items, for a caller that renumbers what they refer to.
+    pub(crate) fn items_mut(&mut self) -> &mut [u32] {
+        &mut self.items
+    }
+
     /// Calls `test(item, maxdist, stats)` for every child whose box the ray
     /// crosses before `*maxdist`, nearest boxes first. Returns whether any
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
@@ -1144,43 +1149,15 @@ fn choose_split(
             assert_eq!(new.nodes.len(), old.nodes.len());
             for (a, b) in new.nodes.iter().zip(&old.nodes) {
                 let bits = |n: &Node| {
-                    let mut v: Vec<u64> = Vec::new();
+                    let mut v: Vec<u32> = Vec::new();
                     for ax in 0..3 {
-                        v.extend(n.lo[ax].map(f64::to_bits));
-                        v.extend(n.hi[ax].map(f64::to_bits));
+                        v.extend(n.lo[ax].map(f32::to_bits));
+                        v.extend(n.hi[ax].map(f32::to_bits));
                     }
                     (v, n.child, n.count, n.lanes)
                 };
                 assert_eq!(bits(a), bits(b));
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod node_count_probe {
-    use super::*;
-    #[test]
-    fn print_node_counts() {
-        let n = 708usize;
-        let mut entries = Vec::new();
-        let h = |i: usize, j: usize| ((i * 7919 + j * 104729) % 1000) as f64 * 0.001;
-        for j in 0..n {
-            for i in 0..n {
-                let p = |a: usize, b: usize| vec3(a as f64, b as f64, h(a, b));
-                let (a, b, c, d) = (p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1));
-                let mut t1 = Bounds::new(a, a);
-                t1.include(b);
-                t1.include(c);
-                let mut t2 = Bounds::new(a, a);
-                t2.include(c);
-                t2.include(d);
-                entries.push((entries.len(), t1));
-                entries.push((entries.len(), t2));
-            }
-        }
-        let bvh = Bvh::build(&entries);
-        let leaves: usize = bvh.nodes.iter().map(|n| (0..n.lanes as usize).filter(|&l| n.count[l] > 0).count()).sum();
-        eprintln!("items {} nodes {} leaves {} node bytes {}", entries.len(), bvh.nodes.len(), leaves, std::mem::size_of::<Node>());
     }
 }

@@ -194,13 +194,17 @@ impl Aggregate {
             }
         }
         drop(taken);
-        let bvh = Bvh::build_with(handles, |h| {
+        let mut bvh = Bvh::build_with(handles, |h| {
             if h < nobj {
                 kept[h as usize].bounds().expect("bounded children only")
             } else {
                 packed.bounds(h - nobj)
             }
         });
+        let mut packed = packed;
+        if packed.len() > 0 {
+            packed.reorder_for(bvh.items_mut(), nobj);
+        }
         let depth = 1 + kept.iter().map(|c| c.depth() as u32).max().unwrap_or(0).max(
             u32::from(packed.len() > 0),
         );

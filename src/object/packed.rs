@@ -291,7 +291,7 @@ impl Packed {
         triangle::hit(
             &t.frame(),
             t.axis(),
-            &self.vertices(t),
+            || self.vertices(t),
             ray,
             mindist,
             maxdist,
@@ -344,12 +344,81 @@ impl Packed {
         }
     }
 
+    /// Stores the primitives in the order the hierarchy's leaves reach
+    /// them, and the vertices in the order those triangles first use
+    /// them, so that the primitives a ray tests together sit together in
+    /// memory. `items` (the hierarchy's, where handles from `first` on are
+    /// this store's) is rewritten to match. The same primitives are tested
+    /// in the same order, on the same numbers.
+    pub(crate) fn reorder_for(&mut self, items: &mut [u32], first: u32) {
+        let n = self.len();
+        let (nf, ns) = (self.flat.len(), self.smooth_tris.len());
+        let mut dest = vec![u32::MAX; n];
+        let mut next = [0, nf as u32, (nf + ns) as u32];
+        for it in items.iter_mut().filter(|it| **it >= first) {
+            let h = *it - first;
+            let kind = match self.slot(h) {
+                Slot::Flat(_) => 0,
+                Slot::Smooth(_) => 1,
+                Slot::Sphere(_) => 2,
+            };
+            dest[h as usize] = next[kind];
+            *it = first + next[kind];
+            next[kind] += 1;
+        }
+        // Every packed primitive has a finite box, so is in a leaf once.
+        debug_assert!(dest.iter().all(|&d| d != u32::MAX));
+        let (flat, rest) = dest.split_at_mut(nf);
+        let (smooth, spheres) = rest.split_at_mut(ns);
+        for d in smooth.iter_mut() {
+            *d -= nf as u32;
+        }
+        for d in spheres.iter_mut() {
+            *d -= (nf + ns) as u32;
+        }
+        permute(flat, |i, j| self.flat.swap(i, j));
+        permute(smooth, |i, j| {
+            self.smooth_tris.swap(i, j);
+            self.smooth.swap(i, j);
+        });
+        permute(spheres, |i, j| {
+            self.spheres.swap(i, j);
+            self.sphere_surf.swap(i, j);
+        });
+        drop(dest);
+        let mut vdest = vec![u32::MAX; self.verts.len()];
+        let mut next = 0;
+        for t in self.flat.iter_mut().chain(self.smooth_tris.iter_mut()) {
+            for v in &mut t.v {
+                let d = &mut vdest[*v as usize];
+                if *d == u32::MAX {
+                    *d = next;
+                    next += 1;
+                }
+                *v = *d;
+            }
+        }
+        permute(&mut vdest, |i, j| self.verts.swap(i, j));
+    }
+
     /// Whether any surface lets light through.
     pub(crate) fn any_transparent(&self) -> bool {
         self.surfs
             .iter()
             .flatten()
             .any(|s| s.transp >= crate::math::EPSILON)
+    }
+}
+
+/// Moves each element `i` to `dest[i]` (a permutation) with the swaps
+/// `swap` makes, following its cycles; `dest` is left the identity.
+fn permute(dest: &mut [u32], mut swap: impl FnMut(usize, usize)) {
+    for i in 0..dest.len() {
+        while dest[i] as usize != i {
+            let j = dest[i] as usize;
+            swap(i, j);
+            dest.swap(i, j);
+        }
     }
 }
 
@@ -451,5 +520,17 @@ mod tests {
         let far = Prim::Sphere(Sphere::new(1.0, vec3(f64::INFINITY, 0.0, 0.0)).unwrap());
         assert!(b.take(obj(far)).is_err());
         assert_eq!(b.take(obj(s())).ok(), Some(Taken::Sphere));
+    }
+
+    #[test]
+    fn permute_moves_each_element_to_its_place() {
+        let mut v: Vec<u32> = (0..50).collect();
+        let mut dest: Vec<u32> = (0..50).map(|i| (i * 17 + 3) % 50).collect();
+        let want = dest.clone();
+        permute(&mut dest, |i, j| v.swap(i, j));
+        for (old, &d) in want.iter().enumerate() {
+            assert_eq!(v[d as usize], old as u32);
+        }
+        assert!(dest.iter().enumerate().all(|(i, &d)| d as usize == i));
     }
 }
