@@ -25,7 +25,9 @@ pub const SYNTAX: Syntax = Syntax {
         Param::Vector("the base"),
         Param::Vector("the apex"),
     ],
-    build: |a, _| Cylinder::new(a.number(), a.vector(), a.vector()).map(|c| Prim::Cylinder(Box::new(c))),
+    build: |a, _| {
+        Cylinder::new(a.number(), a.vector(), a.vector()).map(|c| Prim::Cylinder(Box::new(c)))
+    },
 };
 
 impl Cylinder {

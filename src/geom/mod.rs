@@ -251,7 +251,7 @@ primitives! {
         name: "triangle", closed: false, bounded: true, box_test_first: false,
         syntax: [triangle::SYNTAX, triangle::UV_SYNTAX],
     }
-    Polygon(Box<Polygon>) {
+    Polygon(Polygon) {
         name: "polygon", closed: false, bounded: true, box_test_first: false,
         syntax: [poly::SYNTAX],
     }

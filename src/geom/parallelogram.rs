@@ -29,7 +29,10 @@ pub const SYNTAX: Syntax = Syntax {
         Param::Vector("the first edge"),
         Param::Vector("the second edge"),
     ],
-    build: |a, _| Parallelogram::new(a.vector(), a.vector(), a.vector()).map(|p| Prim::Parallelogram(Box::new(p))),
+    build: |a, _| {
+        Parallelogram::new(a.vector(), a.vector(), a.vector())
+            .map(|p| Prim::Parallelogram(Box::new(p)))
+    },
 };
 
 impl Parallelogram {

@@ -22,9 +22,11 @@ pub struct Polygon {
     pub norm: Vec3,
     d: f64,
     axis: Axis,
-    points: Vec<Vec3>,
+    /// Boxed slices rather than vectors: small enough to stay inline in
+    /// the primitive enum, and so in the object, without a pointer more.
+    points: Box<[Vec3]>,
     /// The vertices projected on the dominant plane, for the inside test.
-    proj: Vec<(f64, f64)>,
+    proj: Box<[(f64, f64)]>,
     /// For polygons with many vertices, their edges sorted into bands.
     bands: Option<Box<Bands>>,
 }
@@ -165,7 +167,7 @@ pub const SYNTAX: Syntax = Syntax {
     }],
     build: |a, opts| {
         let points: Vec<Vec3> = (0..a.count()).map(|_| a.vector()).collect();
-        Polygon::new(&points, opts.flip).map(|p| Prim::Polygon(Box::new(p)))
+        Polygon::new(&points, opts.flip).map(Prim::Polygon)
     },
 };
 
@@ -214,8 +216,8 @@ impl Polygon {
             norm: n,
             d: n.dot(points[0]),
             axis,
-            points: points.to_vec(),
-            proj,
+            points: points.into(),
+            proj: proj.into_boxed_slice(),
             bands,
         })
     }
@@ -242,7 +244,7 @@ impl Polygon {
         if let Some(b) = &self.bands {
             return b.inside(&self.proj, cu, cv).then_some(dist);
         }
-        let winding = match self.proj.as_slice() {
+        let winding = match &*self.proj {
             // Meshes are mostly triangles: a known length lets the compiler
             // unroll the walk (the same operations in the same order).
             &[a, b, c] => winding_number(&[a, b, c], cu, cv),

@@ -509,287 +509,283 @@ mod tests {
         use crate::geom::{Normal, UvInfo};
         use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Axis {
-    X,
-    Y,
-    Z,
-}
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct Smooth {
-    vnorm: [Vec3; 3],
-    /// Vertex (u, v) with the derived surface directions.
-    uv: Option<([Vec2; 3], Vec3, Vec3)>,
-    /// The vertex normals pointed against the vertex order, and the
-    /// triangle was turned to follow them.
-    turned: bool,
-}
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct Triangle {
-    /// Unit geometric normal.
-    pub nrm: Vec3,
-    pub p: [Vec3; 3],
-    d: f64,
-    axis: Axis,
-    /// Per vertex i: the projected edge leaving the next vertex (edges
-    /// divided by the dominant normal component, signs folded in so that
-    /// one formula serves every axis), with (pu, pv) that vertex projected:
-    /// weight_i = eu[i] (q2 - pv) - ev[i] (q1 - pu). The projected
-    /// vertices are not stored: a million-triangle mesh is smaller without.
-    eu: [f64; 3],
-    ev: [f64; 3],
-    /// First scaled edge, rayshade's default dpdu.
-    e0: Vec3,
-    smooth: Option<Box<Smooth>>,
-}
-
-
-
-impl Triangle {
-    /// `triangle p1 p2 p3`. `flip` is rayshade's -f option (flip normals).
-    pub fn flat(p1: Vec3, p2: Vec3, p3: Vec3, flip: bool) -> Option<Triangle> {
-        Triangle::build([p1, p2, p3], None, None, flip)
-    }
-
-    /// `triangle p1 n1 p2 n2 p3 n3`.
-    pub fn phong(p: [Vec3; 3], n: [Vec3; 3], flip: bool) -> Option<Triangle> {
-        Triangle::build(p, Some(n), None, flip)
-    }
-
-    /// `triangleuv p1 n1 uv1 p2 n2 uv2 p3 n3 uv3`.
-    pub fn phong_uv(
-        p: [Vec3; 3],
-        n: [Vec3; 3],
-        uv: [Vec2; 3],
-        flip: bool,
-    ) -> Option<Triangle> {
-        Triangle::build(p, Some(n), Some(uv), flip)
-    }
-
-    fn build(
-        p: [Vec3; 3],
-        vnorm: Option<[Vec3; 3]>,
-        uv: Option<[Vec2; 3]>,
-        flip: bool,
-    ) -> Option<Triangle> {
-        let mut e = [p[1] - p[0], p[2] - p[1], p[0] - p[2]];
-        let mut ptmp = e[0].cross(e[1]);
-        let mut nrm = ptmp;
-        if nrm.normalize() == 0.0 {
-            return None;
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        enum Axis {
+            X,
+            Y,
+            Z,
         }
-        if flip {
-            nrm *= -1.0;
-        }
-        let mut d = nrm.dot(p[0]);
 
-        let smooth = match vnorm {
-            None => None,
-            Some(mut vn) => {
-                for n in &mut vn {
-                    if n.normalize() == 0.0 {
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct Smooth {
+            vnorm: [Vec3; 3],
+            /// Vertex (u, v) with the derived surface directions.
+            uv: Option<([Vec2; 3], Vec3, Vec3)>,
+            /// The vertex normals pointed against the vertex order, and the
+            /// triangle was turned to follow them.
+            turned: bool,
+        }
+
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct Triangle {
+            /// Unit geometric normal.
+            pub nrm: Vec3,
+            pub p: [Vec3; 3],
+            d: f64,
+            axis: Axis,
+            /// Per vertex i: the projected edge leaving the next vertex (edges
+            /// divided by the dominant normal component, signs folded in so that
+            /// one formula serves every axis), with (pu, pv) that vertex projected:
+            /// weight_i = eu[i] (q2 - pv) - ev[i] (q1 - pu). The projected
+            /// vertices are not stored: a million-triangle mesh is smaller without.
+            eu: [f64; 3],
+            ev: [f64; 3],
+            /// First scaled edge, rayshade's default dpdu.
+            e0: Vec3,
+            smooth: Option<Box<Smooth>>,
+        }
+
+        impl Triangle {
+            /// `triangle p1 p2 p3`. `flip` is rayshade's -f option (flip normals).
+            pub fn flat(p1: Vec3, p2: Vec3, p3: Vec3, flip: bool) -> Option<Triangle> {
+                Triangle::build([p1, p2, p3], None, None, flip)
+            }
+
+            /// `triangle p1 n1 p2 n2 p3 n3`.
+            pub fn phong(p: [Vec3; 3], n: [Vec3; 3], flip: bool) -> Option<Triangle> {
+                Triangle::build(p, Some(n), None, flip)
+            }
+
+            /// `triangleuv p1 n1 uv1 p2 n2 uv2 p3 n3 uv3`.
+            pub fn phong_uv(
+                p: [Vec3; 3],
+                n: [Vec3; 3],
+                uv: [Vec2; 3],
+                flip: bool,
+            ) -> Option<Triangle> {
+                Triangle::build(p, Some(n), Some(uv), flip)
+            }
+
+            fn build(
+                p: [Vec3; 3],
+                vnorm: Option<[Vec3; 3]>,
+                uv: Option<[Vec2; 3]>,
+                flip: bool,
+            ) -> Option<Triangle> {
+                let mut e = [p[1] - p[0], p[2] - p[1], p[0] - p[2]];
+                let mut ptmp = e[0].cross(e[1]);
+                let mut nrm = ptmp;
+                if nrm.normalize() == 0.0 {
+                    return None;
+                }
+                if flip {
+                    nrm *= -1.0;
+                }
+                let mut d = nrm.dot(p[0]);
+
+                let smooth = match vnorm {
+                    None => None,
+                    Some(mut vn) => {
+                        for n in &mut vn {
+                            if n.normalize() == 0.0 {
+                                return None;
+                            }
+                        }
+                        let mut turned = false;
+                        if flip {
+                            for n in &mut vn {
+                                *n *= -1.0;
+                            }
+                        } else if vn[0].dot(nrm) < 0.0 {
+                            // Rayshade trusts the vertex normals over the vertex
+                            // order ("Inconsistant triangle normals"): turn the
+                            // triangle around.
+                            nrm *= -1.0;
+                            ptmp *= -1.0;
+                            d = -d;
+                            for x in &mut e {
+                                *x *= -1.0;
+                            }
+                            turned = true;
+                        }
+                        let uv = uv.map(|t| {
+                            let (du, dv) = uv_axes(&p, &t);
+                            (t, du, dv)
+                        });
+                        Some(Box::new(Smooth {
+                            vnorm: vn,
+                            uv,
+                            turned,
+                        }))
+                    }
+                };
+
+                // Dominant normal component (ties go to the later axis, as in rayshade).
+                let a = Vec3 {
+                    x: ptmp.x.abs(),
+                    y: ptmp.y.abs(),
+                    z: ptmp.z.abs(),
+                };
+                let (axis, k) = if a.x > a.y && a.x > a.z {
+                    (Axis::X, 1.0 / ptmp.x)
+                } else if a.y > a.z {
+                    (Axis::Y, 1.0 / ptmp.y)
+                } else {
+                    (Axis::Z, 1.0 / ptmp.z)
+                };
+                for x in &mut e {
+                    *x *= k;
+                }
+                let mut tri = Triangle {
+                    nrm,
+                    p,
+                    d,
+                    axis,
+                    eu: [0.0; 3],
+                    ev: [0.0; 3],
+                    e0: e[0],
+                    smooth,
+                };
+                for i in 0..3 {
+                    let ej = e[(i + 1) % 3];
+                    // The Y-axis formula is the negation of the X/Z one: negated
+                    // factors give bit-identical results (IEEE negation is exact).
+                    (tri.eu[i], tri.ev[i]) = match axis {
+                        Axis::X => (ej.y, ej.z),
+                        Axis::Y => (-ej.x, -ej.z),
+                        Axis::Z => (ej.x, ej.y),
+                    };
+                }
+                Some(tri)
+            }
+
+            /// Whether rayshade turned this Phong triangle because its vertex
+            /// normals pointed against its vertex order (it says "Inconsistent
+            /// triangle normals"). Never under -f, which skips the comparison.
+            pub fn turned_by_normals(&self) -> bool {
+                self.smooth.as_ref().is_some_and(|s| s.turned)
+            }
+
+            /// Barycentric weight of vertex `i` at projected point (q1, q2), not
+            /// normalized: the three sum to 1 only up to rounding.
+            #[inline(always)]
+            fn bary_at(&self, q1: f64, q2: f64, i: usize) -> f64 {
+                let (pu, pv) = self.project(self.p[(i + 1) % 3]);
+                self.eu[i] * (q2 - pv) - self.ev[i] * (q1 - pu)
+            }
+
+            #[inline(always)]
+            fn project(&self, v: Vec3) -> (f64, f64) {
+                match self.axis {
+                    Axis::X => (v.y, v.z),
+                    Axis::Y => (v.x, v.z),
+                    Axis::Z => (v.x, v.y),
+                }
+            }
+
+            fn bary(&self, pos: Vec3) -> [f64; 3] {
+                let (q1, q2) = self.project(pos);
+                [
+                    self.bary_at(q1, q2, 0),
+                    self.bary_at(q1, q2, 1),
+                    self.bary_at(q1, q2, 2),
+                ]
+            }
+
+            #[inline]
+            pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+                let k = self.nrm.dot(ray.dir);
+                if k.abs() < EPSILON {
+                    return None;
+                }
+                let s = (self.d - self.nrm.dot(ray.pos)) / k;
+                if s < mindist || s > maxdist {
+                    return None;
+                }
+                let (o1, o2) = self.project(ray.pos);
+                let (d1, d2) = self.project(ray.dir);
+                let (q1, q2) = (o1 + s * d1, o2 + s * d2);
+                for i in 0..3 {
+                    let b = self.bary_at(q1, q2, i);
+                    // Not `contains`: like rayshade, a NaN weight does not reject.
+                    #[allow(clippy::manual_range_contains)]
+                    if b < 0.0 || b > 1.0 {
                         return None;
                     }
                 }
-                let mut turned = false;
-                if flip {
-                    for n in &mut vn {
-                        *n *= -1.0;
+                Some(s)
+            }
+
+            pub fn normal(&self, pos: Vec3) -> Normal {
+                match &self.smooth {
+                    None => Normal::flat(self.nrm),
+                    Some(sm) => {
+                        let b = self.bary(pos);
+                        let v = &sm.vnorm;
+                        let n = Vec3 {
+                            x: b[0] * v[0].x + b[1] * v[1].x + b[2] * v[2].x,
+                            y: b[0] * v[0].y + b[1] * v[1].y + b[2] * v[2].y,
+                            z: b[0] * v[0].z + b[1] * v[1].z + b[2] * v[2].z,
+                        };
+                        Normal {
+                            shading: n.normalized(),
+                            geometric: self.nrm,
+                            smooth: true,
+                        }
                     }
-                } else if vn[0].dot(nrm) < 0.0 {
-                    // Rayshade trusts the vertex normals over the vertex
-                    // order ("Inconsistant triangle normals"): turn the
-                    // triangle around.
-                    nrm *= -1.0;
-                    ptmp *= -1.0;
-                    d = -d;
-                    for x in &mut e {
-                        *x *= -1.0;
+                }
+            }
+
+            /// With vertex (u, v): their barycentric blend. Without: v is the
+            /// weight of the third vertex and u the share of the second among the
+            /// first two (so the first vertex is (0, 0), the second (1, 0), the
+            /// third (0, 1)).
+            pub fn uv(&self, pos: Vec3, _norm: Vec3) -> UvInfo {
+                let mut b = self.bary(pos);
+                let sum = b[0] + b[1] + b[2];
+                for x in &mut b {
+                    *x /= sum;
+                }
+                match self.smooth.as_deref().and_then(|s| s.uv.as_ref()) {
+                    Some((t, du, dv)) => UvInfo {
+                        uv: Vec2 {
+                            u: b[0] * t[0].u + b[1] * t[1].u + b[2] * t[2].u,
+                            v: b[0] * t[0].v + b[1] * t[1].v + b[2] * t[2].v,
+                        },
+                        dpdu: *du,
+                        dpdv: *dv,
+                    },
+                    None => {
+                        let v = b[2];
+                        let u = if equal(v, 1.0) {
+                            0.0
+                        } else {
+                            b[1] / (b[0] + b[1])
+                        };
+                        UvInfo {
+                            uv: Vec2 { u, v },
+                            dpdu: self.e0.normalized(),
+                            dpdv: (self.p[0] - pos).normalized(),
+                        }
                     }
-                    turned = true;
-                }
-                let uv = uv.map(|t| {
-                    let (du, dv) = uv_axes(&p, &t);
-                    (t, du, dv)
-                });
-                Some(Box::new(Smooth {
-                    vnorm: vn,
-                    uv,
-                    turned,
-                }))
-            }
-        };
-
-        // Dominant normal component (ties go to the later axis, as in rayshade).
-        let a = Vec3 {
-            x: ptmp.x.abs(),
-            y: ptmp.y.abs(),
-            z: ptmp.z.abs(),
-        };
-        let (axis, k) = if a.x > a.y && a.x > a.z {
-            (Axis::X, 1.0 / ptmp.x)
-        } else if a.y > a.z {
-            (Axis::Y, 1.0 / ptmp.y)
-        } else {
-            (Axis::Z, 1.0 / ptmp.z)
-        };
-        for x in &mut e {
-            *x *= k;
-        }
-        let mut tri = Triangle {
-            nrm,
-            p,
-            d,
-            axis,
-            eu: [0.0; 3],
-            ev: [0.0; 3],
-            e0: e[0],
-            smooth,
-        };
-        for i in 0..3 {
-            let ej = e[(i + 1) % 3];
-            // The Y-axis formula is the negation of the X/Z one: negated
-            // factors give bit-identical results (IEEE negation is exact).
-            (tri.eu[i], tri.ev[i]) = match axis {
-                Axis::X => (ej.y, ej.z),
-                Axis::Y => (-ej.x, -ej.z),
-                Axis::Z => (ej.x, ej.y),
-            };
-        }
-        Some(tri)
-    }
-
-    /// Whether rayshade turned this Phong triangle because its vertex
-    /// normals pointed against its vertex order (it says "Inconsistent
-    /// triangle normals"). Never under -f, which skips the comparison.
-    pub fn turned_by_normals(&self) -> bool {
-        self.smooth.as_ref().is_some_and(|s| s.turned)
-    }
-
-    /// Barycentric weight of vertex `i` at projected point (q1, q2), not
-    /// normalized: the three sum to 1 only up to rounding.
-    #[inline(always)]
-    fn bary_at(&self, q1: f64, q2: f64, i: usize) -> f64 {
-        let (pu, pv) = self.project(self.p[(i + 1) % 3]);
-        self.eu[i] * (q2 - pv) - self.ev[i] * (q1 - pu)
-    }
-
-    #[inline(always)]
-    fn project(&self, v: Vec3) -> (f64, f64) {
-        match self.axis {
-            Axis::X => (v.y, v.z),
-            Axis::Y => (v.x, v.z),
-            Axis::Z => (v.x, v.y),
-        }
-    }
-
-    fn bary(&self, pos: Vec3) -> [f64; 3] {
-        let (q1, q2) = self.project(pos);
-        [
-            self.bary_at(q1, q2, 0),
-            self.bary_at(q1, q2, 1),
-            self.bary_at(q1, q2, 2),
-        ]
-    }
-
-    #[inline]
-    pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-        let k = self.nrm.dot(ray.dir);
-        if k.abs() < EPSILON {
-            return None;
-        }
-        let s = (self.d - self.nrm.dot(ray.pos)) / k;
-        if s < mindist || s > maxdist {
-            return None;
-        }
-        let (o1, o2) = self.project(ray.pos);
-        let (d1, d2) = self.project(ray.dir);
-        let (q1, q2) = (o1 + s * d1, o2 + s * d2);
-        for i in 0..3 {
-            let b = self.bary_at(q1, q2, i);
-            // Not `contains`: like rayshade, a NaN weight does not reject.
-            #[allow(clippy::manual_range_contains)]
-            if b < 0.0 || b > 1.0 {
-                return None;
-            }
-        }
-        Some(s)
-    }
-
-    pub fn normal(&self, pos: Vec3) -> Normal {
-        match &self.smooth {
-            None => Normal::flat(self.nrm),
-            Some(sm) => {
-                let b = self.bary(pos);
-                let v = &sm.vnorm;
-                let n = Vec3 {
-                    x: b[0] * v[0].x + b[1] * v[1].x + b[2] * v[2].x,
-                    y: b[0] * v[0].y + b[1] * v[1].y + b[2] * v[2].y,
-                    z: b[0] * v[0].z + b[1] * v[1].z + b[2] * v[2].z,
-                };
-                Normal {
-                    shading: n.normalized(),
-                    geometric: self.nrm,
-                    smooth: true,
                 }
             }
-        }
-    }
 
-    /// With vertex (u, v): their barycentric blend. Without: v is the
-    /// weight of the third vertex and u the share of the second among the
-    /// first two (so the first vertex is (0, 0), the second (1, 0), the
-    /// third (0, 1)).
-    pub fn uv(&self, pos: Vec3, _norm: Vec3) -> UvInfo {
-        let mut b = self.bary(pos);
-        let sum = b[0] + b[1] + b[2];
-        for x in &mut b {
-            *x /= sum;
-        }
-        match self.smooth.as_deref().and_then(|s| s.uv.as_ref()) {
-            Some((t, du, dv)) => UvInfo {
-                uv: Vec2 {
-                    u: b[0] * t[0].u + b[1] * t[1].u + b[2] * t[2].u,
-                    v: b[0] * t[0].v + b[1] * t[1].v + b[2] * t[2].v,
-                },
-                dpdu: *du,
-                dpdv: *dv,
-            },
-            None => {
-                let v = b[2];
-                let u = if equal(v, 1.0) {
-                    0.0
-                } else {
-                    b[1] / (b[0] + b[1])
-                };
-                UvInfo {
-                    uv: Vec2 { u, v },
-                    dpdu: self.e0.normalized(),
-                    dpdv: (self.p[0] - pos).normalized(),
-                }
+            pub fn bounds(&self) -> Bounds {
+                let mut b = Bounds::new(self.p[0], self.p[0]);
+                b.include(self.p[1]);
+                b.include(self.p[2]);
+                b
+            }
+
+            pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {
+                enter_by_normal(ray, hitdist, |p| self.normal(p))
+            }
+
+            pub fn is_smooth(&self) -> bool {
+                self.smooth.is_some()
             }
         }
-    }
-
-    pub fn bounds(&self) -> Bounds {
-        let mut b = Bounds::new(self.p[0], self.p[0]);
-        b.include(self.p[1]);
-        b.include(self.p[2]);
-        b
-    }
-
-    pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {
-        enter_by_normal(ray, hitdist, |p| self.normal(p))
-    }
-
-    pub fn is_smooth(&self) -> bool {
-        self.smooth.is_some()
-    }
-}
-
-
     }
 
     fn close(a: f64, b: f64) -> bool {
@@ -971,13 +967,26 @@ impl Triangle {
             let scale = [1.0, 1e-3, 1e3][k % 3];
             let mut v = || vec3(r(), r(), r()) * scale;
             let p = [v(), v(), v()];
-            let n = [vec3(r(), r(), r()), vec3(r(), r(), r()), vec3(r(), r(), r())];
+            let n = [
+                vec3(r(), r(), r()),
+                vec3(r(), r(), r()),
+                vec3(r(), r(), r()),
+            ];
             let uv = [uv2(r(), r()), uv2(r(), r()), uv2(r(), r())];
             let flip = k % 5 == 0;
             let (new, old) = match k % 3 {
-                0 => (Triangle::flat(p[0], p[1], p[2], flip).ok(), reference::Triangle::flat(p[0], p[1], p[2], flip)),
-                1 => (Triangle::phong(p, n, flip).ok(), reference::Triangle::phong(p, n, flip)),
-                _ => (Triangle::phong_uv(p, n, uv, flip).ok(), reference::Triangle::phong_uv(p, n, uv, flip)),
+                0 => (
+                    Triangle::flat(p[0], p[1], p[2], flip).ok(),
+                    reference::Triangle::flat(p[0], p[1], p[2], flip),
+                ),
+                1 => (
+                    Triangle::phong(p, n, flip).ok(),
+                    reference::Triangle::phong(p, n, flip),
+                ),
+                _ => (
+                    Triangle::phong_uv(p, n, uv, flip).ok(),
+                    reference::Triangle::phong_uv(p, n, uv, flip),
+                ),
             };
             let built = (new.is_some(), old.is_some());
             let (Some(t), Some(o)) = (new, old) else {
@@ -1013,8 +1022,18 @@ impl Triangle {
                     );
                     let (ua, ub) = (t.uv(pos, na.shading), o.uv(pos, nb.shading));
                     assert_eq!(
-                        (ua.uv.u.to_bits(), ua.uv.v.to_bits(), ua.dpdu.map_bits(), ua.dpdv.map_bits()),
-                        (ub.uv.u.to_bits(), ub.uv.v.to_bits(), ub.dpdu.map_bits(), ub.dpdv.map_bits())
+                        (
+                            ua.uv.u.to_bits(),
+                            ua.uv.v.to_bits(),
+                            ua.dpdu.map_bits(),
+                            ua.dpdv.map_bits()
+                        ),
+                        (
+                            ub.uv.u.to_bits(),
+                            ub.uv.v.to_bits(),
+                            ub.dpdu.map_bits(),
+                            ub.dpdv.map_bits()
+                        )
                     );
                     assert_eq!(t.enter(&ray, EPSILON, d), o.enter(&ray, EPSILON, d));
                 }

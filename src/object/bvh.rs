@@ -659,7 +659,6 @@ impl<F: Fn(u32) -> Bounds + Sync> Builder<F> {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -670,20 +669,19 @@ mod tests {
     mod reference {
         use super::super::*;
 
-struct BuildItem {
-    index: u32,
-    bounds: Bounds,
-}
+        struct BuildItem {
+            index: u32,
+            bounds: Bounds,
+        }
 
-impl BuildItem {
-    /// Worked out when needed rather than stored: a million items are
-    /// 24 MB smaller, and the sums are cheap next to the memory traffic.
-    #[inline]
-    fn centroid(&self) -> Vec3 {
-        self.bounds.centroid()
-    }
-}
-
+        impl BuildItem {
+            /// Worked out when needed rather than stored: a million items are
+            /// 24 MB smaller, and the sums are cheap next to the memory traffic.
+            #[inline]
+            fn centroid(&self) -> Vec3 {
+                self.bounds.centroid()
+            }
+        }
 
         pub struct Flat {
             pub nodes: Vec<Node>,
@@ -691,227 +689,226 @@ impl BuildItem {
         }
 
         impl Flat {
-    pub fn build(entries: &[(usize, Bounds)]) -> Flat {
-        let mut items: Vec<BuildItem> = entries
-            .iter()
-            .map(|&(i, b)| BuildItem {
-                index: i as u32,
-                bounds: b,
-            })
-            .collect();
-        let mut bvh = Flat {
-            nodes: Vec::with_capacity(items.len() / 2 + 1),
-            items: Vec::with_capacity(items.len()),
-        };
-        if items.is_empty() {
-            return bvh;
-        }
-        // The tree is built with the halves of large nodes in parallel, then
-        // laid out flat. Partitioning leaves the items in leaf order.
-        let all_axes = items.len() <= ALL_AXES_LIST;
-        let tree = build_subtree(&mut items, 0, 0, all_axes);
-        bvh.items.extend(items.iter().map(|it| it.index));
-        bvh.nodes.push(Node::EMPTY);
-        bvh.flatten(0, &tree);
-        bvh
-    }
+            pub fn build(entries: &[(usize, Bounds)]) -> Flat {
+                let mut items: Vec<BuildItem> = entries
+                    .iter()
+                    .map(|&(i, b)| BuildItem {
+                        index: i as u32,
+                        bounds: b,
+                    })
+                    .collect();
+                let mut bvh = Flat {
+                    nodes: Vec::with_capacity(items.len() / 2 + 1),
+                    items: Vec::with_capacity(items.len()),
+                };
+                if items.is_empty() {
+                    return bvh;
+                }
+                // The tree is built with the halves of large nodes in parallel, then
+                // laid out flat. Partitioning leaves the items in leaf order.
+                let all_axes = items.len() <= ALL_AXES_LIST;
+                let tree = build_subtree(&mut items, 0, 0, all_axes);
+                bvh.items.extend(items.iter().map(|it| it.index));
+                bvh.nodes.push(Node::EMPTY);
+                bvh.flatten(0, &tree);
+                bvh
+            }
 
-    /// Writes the children of `tree` (up to four of them, taken from as
-    /// many levels below it as fit) into node `at`, then their nodes after.
-    fn flatten(&mut self, at: usize, tree: &BuildNode) {
-        let mut lanes: Vec<&BuildNode> = vec![tree];
-        // Open the largest interior lane until four lanes are used; a leaf
-        // root stays a single lane.
-        while lanes.len() < WIDTH {
-            let widest = lanes
-                .iter()
-                .enumerate()
-                .filter(|(_, n)| matches!(n, BuildNode::Split { .. }))
-                .max_by(|a, b| {
-                    a.1.bounds()
-                        .surface_area()
-                        .total_cmp(&b.1.bounds().surface_area())
-                })
-                .map(|(i, _)| i);
-            let Some(i) = widest else { break };
-            let BuildNode::Split { children, .. } = lanes[i] else {
-                unreachable!("only interior lanes are opened")
-            };
-            lanes[i] = &children[0];
-            lanes.insert(i + 1, &children[1]);
-        }
-        self.nodes[at].lanes = lanes.len() as u8;
-        for (lane, n) in lanes.into_iter().enumerate() {
-            match n {
-                BuildNode::Leaf {
-                    bounds,
-                    start,
-                    count,
-                } => self.nodes[at].set_lane(lane, bounds, *start as u32, *count as u32),
-                BuildNode::Split { bounds, .. } => {
-                    let index = self.nodes.len();
-                    self.nodes.push(Node::EMPTY);
-                    self.nodes[at].set_lane(lane, bounds, index as u32, 0);
-                    self.flatten(index, n);
+            /// Writes the children of `tree` (up to four of them, taken from as
+            /// many levels below it as fit) into node `at`, then their nodes after.
+            fn flatten(&mut self, at: usize, tree: &BuildNode) {
+                let mut lanes: Vec<&BuildNode> = vec![tree];
+                // Open the largest interior lane until four lanes are used; a leaf
+                // root stays a single lane.
+                while lanes.len() < WIDTH {
+                    let widest = lanes
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, n)| matches!(n, BuildNode::Split { .. }))
+                        .max_by(|a, b| {
+                            a.1.bounds()
+                                .surface_area()
+                                .total_cmp(&b.1.bounds().surface_area())
+                        })
+                        .map(|(i, _)| i);
+                    let Some(i) = widest else { break };
+                    let BuildNode::Split { children, .. } = lanes[i] else {
+                        unreachable!("only interior lanes are opened")
+                    };
+                    lanes[i] = &children[0];
+                    lanes.insert(i + 1, &children[1]);
+                }
+                self.nodes[at].lanes = lanes.len() as u8;
+                for (lane, n) in lanes.into_iter().enumerate() {
+                    match n {
+                        BuildNode::Leaf {
+                            bounds,
+                            start,
+                            count,
+                        } => self.nodes[at].set_lane(lane, bounds, *start as u32, *count as u32),
+                        BuildNode::Split { bounds, .. } => {
+                            let index = self.nodes.len();
+                            self.nodes.push(Node::EMPTY);
+                            self.nodes[at].set_lane(lane, bounds, index as u32, 0);
+                            self.flatten(index, n);
+                        }
+                    }
                 }
             }
         }
-    }
 
+        /// A node of the hierarchy while it is built.
+        enum BuildNode {
+            Leaf {
+                bounds: Bounds,
+                start: usize,
+                count: usize,
+            },
+            Split {
+                bounds: Bounds,
+                children: Box<[BuildNode; 2]>,
+            },
         }
 
-/// A node of the hierarchy while it is built.
-enum BuildNode {
-    Leaf {
-        bounds: Bounds,
-        start: usize,
-        count: usize,
-    },
-    Split {
-        bounds: Bounds,
-        children: Box<[BuildNode; 2]>,
-    },
-}
-
-impl BuildNode {
-    fn bounds(&self) -> &Bounds {
-        match self {
-            BuildNode::Leaf { bounds, .. } | BuildNode::Split { bounds, .. } => bounds,
-        }
-    }
-}
-
-/// Builds the subtree over `items`, which start at `offset` in the final
-/// item order.
-fn build_subtree(
-    items: &mut [BuildItem],
-    offset: usize,
-    depth: usize,
-    all_axes: bool,
-) -> BuildNode {
-    // The box of the items and the box of their centroids, in one pass.
-    let (mut boxes, mut centres) = (Bin::EMPTY, Bin::EMPTY);
-    for it in items.iter() {
-        boxes.add(&it.bounds.min, &it.bounds.max);
-        let c = it.centroid();
-        centres.add(&c, &c);
-    }
-    let (bounds, centroids) = (boxes.bounds(), centres.bounds());
-    let leaf = BuildNode::Leaf {
-        bounds,
-        start: offset,
-        count: items.len(),
-    };
-    if items.len() <= MAX_LEAF {
-        return leaf;
-    }
-    let Some(mid) = choose_split(items, &bounds, &centroids, depth, all_axes) else {
-        return leaf;
-    };
-    let (l, r) = items.split_at_mut(mid);
-    let (left, right) = if l.len() + r.len() > PARALLEL_ITEMS {
-        rayon::join(
-            || build_subtree(l, offset, depth + 1, all_axes),
-            || build_subtree(r, offset + mid, depth + 1, all_axes),
-        )
-    } else {
-        (
-            build_subtree(l, offset, depth + 1, all_axes),
-            build_subtree(r, offset + mid, depth + 1, all_axes),
-        )
-    };
-    BuildNode::Split {
-        bounds,
-        children: Box::new([left, right]),
-    }
-}
-
-/// Partitions `items` (whose box is `bounds`, their centroids' `cb`) for a
-/// split and returns the size of the first part, or `None` when a leaf is
-/// cheaper.
-fn choose_split(
-    items: &mut [BuildItem],
-    bounds: &Bounds,
-    cb: &Bounds,
-    depth: usize,
-    all_axes: bool,
-) -> Option<usize> {
-    let ext = cb.max - cb.min;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z {
-        0
-    } else if ext.y >= ext.z {
-        1
-    } else {
-        2
-    };
-    let median = |items: &mut [BuildItem]| {
-        let mid = items.len() / 2;
-        if ext[axis] > 0.0 {
-            items.select_nth_unstable_by(mid, |a, b| {
-                a.centroid()[axis].total_cmp(&b.centroid()[axis])
-            });
-        }
-        Some(mid)
-    };
-    if ext[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
-        // All centroids coincide, or SAH has produced a deep lopsided tree:
-        // halve the list, which bounds the depth (and so the traversal
-        // stack) by MEDIAN_DEPTH + log2(n).
-        return median(items);
-    }
-    // Binned SAH on every axis along which the centroids spread (or the
-    // widest only, see ALL_AXES_LIST), binned in one pass over the items;
-    // the cheapest split wins.
-    let tried = |a: usize| ext[a] > 0.0 && (all_axes || a == axis);
-    let mut bins = [[Bin::EMPTY; BINS]; 3];
-    let scale = [0, 1, 2].map(|a| if tried(a) { BINS as f64 / ext[a] } else { 0.0 });
-    let bin_of = |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
-    for it in items.iter() {
-        let c = it.centroid();
-        for a in (0..3).filter(|&a| tried(a)) {
-            bins[a][bin_of(c, a)].add(&it.bounds.min, &it.bounds.max);
-        }
-    }
-    // (cost, axis, last bin of the left part)
-    let mut best = (f64::INFINITY, axis, 0);
-    for a in (0..3).filter(|&a| tried(a)) {
-        let bins = &bins[a];
-        let mut right_area = [0.0; BINS];
-        let mut right_count = [0usize; BINS];
-        let mut acc = Bin::EMPTY;
-        for i in (1..BINS).rev() {
-            acc.merge(&bins[i]);
-            right_area[i] = acc.area();
-            right_count[i] = acc.count;
-        }
-        let mut acc = Bin::EMPTY;
-        for i in 0..BINS - 1 {
-            acc.merge(&bins[i]);
-            let n = acc.count;
-            let cost = acc.area() * n as f64 + right_area[i + 1] * right_count[i + 1] as f64;
-            if n > 0 && right_count[i + 1] > 0 && cost < best.0 {
-                best = (cost, a, i);
+        impl BuildNode {
+            fn bounds(&self) -> &Bounds {
+                match self {
+                    BuildNode::Leaf { bounds, .. } | BuildNode::Split { bounds, .. } => bounds,
+                }
             }
         }
-    }
-    if best.0.is_infinite() {
-        return median(items);
-    }
-    let leaf_cost = bounds.surface_area() * items.len() as f64;
-    if items.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost {
-        return None;
-    }
-    let mut left = 0;
-    for i in 0..items.len() {
-        if bin_of(items[i].centroid(), best.1) <= best.2 {
-            items.swap(i, left);
-            left += 1;
+
+        /// Builds the subtree over `items`, which start at `offset` in the final
+        /// item order.
+        fn build_subtree(
+            items: &mut [BuildItem],
+            offset: usize,
+            depth: usize,
+            all_axes: bool,
+        ) -> BuildNode {
+            // The box of the items and the box of their centroids, in one pass.
+            let (mut boxes, mut centres) = (Bin::EMPTY, Bin::EMPTY);
+            for it in items.iter() {
+                boxes.add(&it.bounds.min, &it.bounds.max);
+                let c = it.centroid();
+                centres.add(&c, &c);
+            }
+            let (bounds, centroids) = (boxes.bounds(), centres.bounds());
+            let leaf = BuildNode::Leaf {
+                bounds,
+                start: offset,
+                count: items.len(),
+            };
+            if items.len() <= MAX_LEAF {
+                return leaf;
+            }
+            let Some(mid) = choose_split(items, &bounds, &centroids, depth, all_axes) else {
+                return leaf;
+            };
+            let (l, r) = items.split_at_mut(mid);
+            let (left, right) = if l.len() + r.len() > PARALLEL_ITEMS {
+                rayon::join(
+                    || build_subtree(l, offset, depth + 1, all_axes),
+                    || build_subtree(r, offset + mid, depth + 1, all_axes),
+                )
+            } else {
+                (
+                    build_subtree(l, offset, depth + 1, all_axes),
+                    build_subtree(r, offset + mid, depth + 1, all_axes),
+                )
+            };
+            BuildNode::Split {
+                bounds,
+                children: Box::new([left, right]),
+            }
         }
-    }
-    Some(left)
-}
 
-
+        /// Partitions `items` (whose box is `bounds`, their centroids' `cb`) for a
+        /// split and returns the size of the first part, or `None` when a leaf is
+        /// cheaper.
+        fn choose_split(
+            items: &mut [BuildItem],
+            bounds: &Bounds,
+            cb: &Bounds,
+            depth: usize,
+            all_axes: bool,
+        ) -> Option<usize> {
+            let ext = cb.max - cb.min;
+            let axis = if ext.x >= ext.y && ext.x >= ext.z {
+                0
+            } else if ext.y >= ext.z {
+                1
+            } else {
+                2
+            };
+            let median = |items: &mut [BuildItem]| {
+                let mid = items.len() / 2;
+                if ext[axis] > 0.0 {
+                    items.select_nth_unstable_by(mid, |a, b| {
+                        a.centroid()[axis].total_cmp(&b.centroid()[axis])
+                    });
+                }
+                Some(mid)
+            };
+            if ext[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
+                // All centroids coincide, or SAH has produced a deep lopsided tree:
+                // halve the list, which bounds the depth (and so the traversal
+                // stack) by MEDIAN_DEPTH + log2(n).
+                return median(items);
+            }
+            // Binned SAH on every axis along which the centroids spread (or the
+            // widest only, see ALL_AXES_LIST), binned in one pass over the items;
+            // the cheapest split wins.
+            let tried = |a: usize| ext[a] > 0.0 && (all_axes || a == axis);
+            let mut bins = [[Bin::EMPTY; BINS]; 3];
+            let scale = [0, 1, 2].map(|a| if tried(a) { BINS as f64 / ext[a] } else { 0.0 });
+            let bin_of =
+                |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
+            for it in items.iter() {
+                let c = it.centroid();
+                for a in (0..3).filter(|&a| tried(a)) {
+                    bins[a][bin_of(c, a)].add(&it.bounds.min, &it.bounds.max);
+                }
+            }
+            // (cost, axis, last bin of the left part)
+            let mut best = (f64::INFINITY, axis, 0);
+            for a in (0..3).filter(|&a| tried(a)) {
+                let bins = &bins[a];
+                let mut right_area = [0.0; BINS];
+                let mut right_count = [0usize; BINS];
+                let mut acc = Bin::EMPTY;
+                for i in (1..BINS).rev() {
+                    acc.merge(&bins[i]);
+                    right_area[i] = acc.area();
+                    right_count[i] = acc.count;
+                }
+                let mut acc = Bin::EMPTY;
+                for i in 0..BINS - 1 {
+                    acc.merge(&bins[i]);
+                    let n = acc.count;
+                    let cost =
+                        acc.area() * n as f64 + right_area[i + 1] * right_count[i + 1] as f64;
+                    if n > 0 && right_count[i + 1] > 0 && cost < best.0 {
+                        best = (cost, a, i);
+                    }
+                }
+            }
+            if best.0.is_infinite() {
+                return median(items);
+            }
+            let leaf_cost = bounds.surface_area() * items.len() as f64;
+            if items.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost {
+                return None;
+            }
+            let mut left = 0;
+            for i in 0..items.len() {
+                if bin_of(items[i].centroid(), best.1) <= best.2 {
+                    items.swap(i, left);
+                    left += 1;
+                }
+            }
+            Some(left)
+        }
     }
 
     fn unit_box_at(x: f64) -> Bounds {
@@ -1019,23 +1016,36 @@ fn choose_split(
         for k in 0..20_000 {
             let scale = [1.0 / 3.0, 1e-7, 1e30, 7.0][k % 4];
             let c = vec3(r(), r(), r()) * scale;
-            let e = vec3(r().abs(), r().abs(), if k % 5 == 0 { 0.0 } else { r().abs() }) * scale;
+            let e = vec3(
+                r().abs(),
+                r().abs(),
+                if k % 5 == 0 { 0.0 } else { r().abs() },
+            ) * scale;
             let b = Bounds::new(c - e, c + e);
             let mut node = Node::EMPTY;
             node.set_lane(0, &b, 0, 1);
             for a in 0..3 {
-                assert!(f64::from(node.lo[a][0]) <= b.min[a] && f64::from(node.hi[a][0]) >= b.max[a]);
+                assert!(
+                    f64::from(node.lo[a][0]) <= b.min[a] && f64::from(node.hi[a][0]) >= b.max[a]
+                );
             }
             let mut d = vec3(r(), r(), r());
             if k % 3 == 0 {
                 d.y = 0.0;
             }
-            let org = if k % 7 == 0 { b.min } else { vec3(r(), r(), r()) * (3.0 * scale) };
+            let org = if k % 7 == 0 {
+                b.min
+            } else {
+                vec3(r(), r(), r()) * (3.0 * scale)
+            };
             let ray = Ray::new(org, d.normalized(), 0.0);
             let br = BoxRay::new(&ray, ray.inv_dir());
             for (tmin, tmax) in [(0.0, f64::INFINITY), (1e-3 * scale, scale)] {
                 let got = br.enter(&node, tmin, tmax)[0];
-                assert_eq!(got.to_bits(), br.enter_scalar(&node, tmin, tmax)[0].to_bits());
+                assert_eq!(
+                    got.to_bits(),
+                    br.enter_scalar(&node, tmin, tmax)[0].to_bits()
+                );
                 if let Some(t) = exact_enter(&b, &ray, tmin, tmax) {
                     entered += 1;
                     assert!(got <= t, "{b:?} {ray:?}: {got} > {t}");

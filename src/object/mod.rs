@@ -28,8 +28,8 @@ use crate::model::xform::Xform;
 use crate::texture::TextureInstance;
 use bvh::Bvh;
 use csg::Csg;
-use packed::{PackBuilder, Packed, Taken};
 pub use packed::PackedRef;
+use packed::{PackBuilder, Packed, Taken};
 
 /// Deepest object nesting rayshade allows (MAXMODELDEPTH).
 pub const MAX_MODEL_DEPTH: usize = 32;
@@ -194,20 +194,32 @@ impl Aggregate {
             }
         }
         drop(taken);
+        // The objects' boxes are kept while the hierarchy is built, which
+        // asks for each many times (a polygon's is worked out from all its
+        // vertices); the packed primitives' are quick to derive, and would
+        // be most of the memory.
+        let kept_bounds: Vec<Bounds> = kept
+            .iter()
+            .map(|c| c.bounds().unwrap_or(Bounds::EMPTY))
+            .collect();
         let mut bvh = Bvh::build_with(handles, |h| {
             if h < nobj {
-                kept[h as usize].bounds().expect("bounded children only")
+                kept_bounds[h as usize]
             } else {
                 packed.bounds(h - nobj)
             }
         });
+        drop(kept_bounds);
         let mut packed = packed;
         if packed.len() > 0 {
             packed.reorder_for(bvh.items_mut(), nobj);
         }
-        let depth = 1 + kept.iter().map(|c| c.depth() as u32).max().unwrap_or(0).max(
-            u32::from(packed.len() > 0),
-        );
+        let depth = 1 + kept
+            .iter()
+            .map(|c| c.depth() as u32)
+            .max()
+            .unwrap_or(0)
+            .max(u32::from(packed.len() > 0));
         Aggregate {
             children: kept,
             parts: Box::new(AggregateParts {
@@ -242,7 +254,14 @@ impl Aggregate {
     ) -> bool {
         let mut hit = false;
         for &i in &self.parts.unbounded {
-            hit |= intersect(&self.children[i as usize], ray, hits, mindist, maxdist, stats);
+            hit |= intersect(
+                &self.children[i as usize],
+                ray,
+                hits,
+                mindist,
+                maxdist,
+                stats,
+            );
         }
         let children = &self.children;
         let nobj = children.len();
@@ -288,7 +307,14 @@ impl Aggregate {
         stats: &mut TraceStats,
     ) -> bool {
         for &i in &self.parts.unbounded {
-            if occluded(&self.children[i as usize], ray, hits, mindist, maxdist, stats) {
+            if occluded(
+                &self.children[i as usize],
+                ray,
+                hits,
+                mindist,
+                maxdist,
+                stats,
+            ) {
                 return true;
             }
         }
@@ -434,7 +460,10 @@ fn plain_prim<'a>(
     };
     if p.box_test_first() && !p.is_unbounded() {
         stats.bv_tests += 1;
-        if p.bounds().ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
+        if p.bounds()
+            .ray_interval_inv(ray, inv, mindist, maxdist)
+            .is_none()
+        {
             return PlainPrim::Miss;
         }
     }
@@ -508,7 +537,13 @@ impl<'a> HitNode<'a> {
         }
     }
     pub fn is_csg(&self) -> bool {
-        matches!(self, HitNode::Object(Object { kind: ObjKind::Csg(_), .. }))
+        matches!(
+            self,
+            HitNode::Object(Object {
+                kind: ObjKind::Csg(_),
+                ..
+            })
+        )
     }
     /// The object, unless this is a packed primitive.
     pub fn object(&self) -> Option<&'a Object> {
@@ -865,12 +900,9 @@ impl Object {
     fn count_prims(&self, named: &mut std::collections::HashMap<*const Object, u64>) -> u64 {
         match &self.kind {
             ObjKind::Prim(_) => 1,
-            ObjKind::Aggregate(a) => a
-                .children
-                .iter()
-                .fold(a.packed_count() as u64, |n, c| {
-                    n.saturating_add(c.count_prims(named))
-                }),
+            ObjKind::Aggregate(a) => a.children.iter().fold(a.packed_count() as u64, |n, c| {
+                n.saturating_add(c.count_prims(named))
+            }),
             ObjKind::Csg(c) => {
                 c.a.count_prims(named)
                     .saturating_add(c.b.count_prims(named))
@@ -1096,7 +1128,8 @@ mod tests {
                 let mut o = Object::new(ObjKind::Prim(prim));
                 o.surf = (k % 4 != 3).then(|| Arc::clone(&surfs[k % 3]));
                 if k % 50 == 7 {
-                    let t = XformStep::Translate([0.5, 0.0, 0.25].map(crate::model::expr::Expr::Num));
+                    let t =
+                        XformStep::Translate([0.5, 0.0, 0.25].map(crate::model::expr::Expr::Num));
                     o.xform = Some(Box::new(Xform::new(vec![t]).unwrap()));
                     o.update_bounds();
                 }
@@ -1118,19 +1151,45 @@ mod tests {
         let mut hits_seen = 0;
         for _ in 0..3000 {
             let from = vec3(r() * 6.0, r() * 6.0, 3.0 + r());
-            let ray = Ray::new(from, (vec3(r() * 5.0, r() * 5.0, -1.0) - from).normalized(), 0.0);
+            let ray = Ray::new(
+                from,
+                (vec3(r() * 5.0, r() * 5.0, -1.0) - from).normalized(),
+                0.0,
+            );
             let mut results = Vec::new();
             for world in [&packed, &plain] {
                 let mut hits = HitList::new();
                 let mut maxdist = crate::math::FAR_AWAY;
-                let hit = intersect(world, &ray, &mut hits, crate::math::EPSILON, &mut maxdist, &mut stats);
+                let hit = intersect(
+                    world,
+                    &ray,
+                    &mut hits,
+                    crate::math::EPSILON,
+                    &mut maxdist,
+                    &mut stats,
+                );
                 let shaded = hit.then(|| {
                     let pos = hits.ray.at(hits.dist);
-                    let surf = (0..hits.len()).find_map(|i| hits.node(i).surf()).map(|s| s.diff);
-                    (hits.len(), hits.dist.to_bits(), hits.prim().normal(pos), surf, hits.entering())
+                    let surf = (0..hits.len())
+                        .find_map(|i| hits.node(i).surf())
+                        .map(|s| s.diff);
+                    (
+                        hits.len(),
+                        hits.dist.to_bits(),
+                        hits.prim().normal(pos),
+                        surf,
+                        hits.entering(),
+                    )
                 });
                 let mut shadow = HitList::new();
-                let blocked = occluded(world, &ray, &mut shadow, crate::math::EPSILON, 50.0, &mut stats);
+                let blocked = occluded(
+                    world,
+                    &ray,
+                    &mut shadow,
+                    crate::math::EPSILON,
+                    50.0,
+                    &mut stats,
+                );
                 results.push((maxdist.to_bits(), shaded, blocked));
             }
             hits_seen += usize::from(results[0].1.is_some());
@@ -1148,10 +1207,15 @@ mod tests {
         let make = |k: usize| {
             let f = k as f64;
             let prim = if k % 3 == 0 {
-                Prim::Sphere(Sphere::new(0.3, vec3(f.sin() * 4.0, f.cos() * 4.0, f * 0.01)).unwrap())
+                Prim::Sphere(
+                    Sphere::new(0.3, vec3(f.sin() * 4.0, f.cos() * 4.0, f * 0.01)).unwrap(),
+                )
             } else {
                 let a = vec3(f * 0.1, (f * 0.7).sin(), 0.0);
-                Prim::Triangle(Triangle::flat(a, a + vec3(0.5, 0.0, 0.1), a + vec3(0.0, 0.5, 0.2), false).unwrap())
+                Prim::Triangle(
+                    Triangle::flat(a, a + vec3(0.5, 0.0, 0.1), a + vec3(0.0, 0.5, 0.2), false)
+                        .unwrap(),
+                )
             };
             let mut o = Object::new(ObjKind::Prim(prim));
             if k % 40 == 5 {
@@ -1169,8 +1233,14 @@ mod tests {
             let pushed = list.into_aggregate();
             assert_eq!(pushed.children.len(), whole.children.len());
             assert_eq!(pushed.packed_count(), whole.packed_count());
-            assert_eq!(pushed.parts.bvh.items_for_tests(), whole.parts.bvh.items_for_tests());
-            let (a, b) = (Object::new(ObjKind::Aggregate(pushed)), Object::new(ObjKind::Aggregate(whole)));
+            assert_eq!(
+                pushed.parts.bvh.items_for_tests(),
+                whole.parts.bvh.items_for_tests()
+            );
+            let (a, b) = (
+                Object::new(ObjKind::Aggregate(pushed)),
+                Object::new(ObjKind::Aggregate(whole)),
+            );
             for k in 0..200 {
                 let f = k as f64;
                 let from = vec3(20.0 * (f * 0.3).cos(), 20.0 * (f * 0.3).sin(), 1.0);
@@ -1178,8 +1248,15 @@ mod tests {
                 let hit = |o: &Object| {
                     let mut hits = HitList::new();
                     let mut d = FAR_AWAY;
-                    intersect(o, &ray, &mut hits, EPSILON, &mut d, &mut TraceStats::default())
-                        .then(|| (d.to_bits(), hits.len()))
+                    intersect(
+                        o,
+                        &ray,
+                        &mut hits,
+                        EPSILON,
+                        &mut d,
+                        &mut TraceStats::default(),
+                    )
+                    .then(|| (d.to_bits(), hits.len()))
                 };
                 assert_eq!(hit(&a), hit(&b));
             }

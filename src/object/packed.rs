@@ -182,9 +182,8 @@ impl PackBuilder {
             Prim::Triangle(t) => {
                 let f = t.frame();
                 let v = t.p.map(|p| self.vertex(p));
-                let meta = surf
-                    | (t.axis().index() as u32) << SURF_BITS
-                    | u32::from(t.flipped()) << 31;
+                let meta =
+                    surf | (t.axis().index() as u32) << SURF_BITS | u32::from(t.flipped()) << 31;
                 let packed = PackedTri {
                     nrm: f.nrm,
                     d: f.d,
@@ -210,7 +209,8 @@ impl PackBuilder {
 
     /// Whether another surface still fits the index bits.
     pub(crate) fn has_room(&self) -> bool {
-        self.packed.surfs.len() < SURF_MASK as usize && self.packed.verts.len() < u32::MAX as usize - 3
+        self.packed.surfs.len() < SURF_MASK as usize
+            && self.packed.verts.len() < u32::MAX as usize - 3
     }
 
     fn surface(&mut self, s: Option<Arc<Surface>>) -> u32 {
@@ -458,7 +458,11 @@ mod tests {
         let mut prims = Vec::new();
         let corner = vec3(0.5, 0.5, 0.5);
         for i in 0..300 {
-            let a = if i % 3 == 0 { corner } else { vec3(r(), r(), r()) };
+            let a = if i % 3 == 0 {
+                corner
+            } else {
+                vec3(r(), r(), r())
+            };
             let (b, c) = (vec3(r(), r(), r()), vec3(r(), r(), r()));
             let made = match i % 4 {
                 0 => Triangle::flat(a, b, c, false),
@@ -494,7 +498,11 @@ mod tests {
             assert_eq!(packed.bounds(h), p.bounds());
             let q = packed.prim(h);
             for _ in 0..40 {
-                let ray = Ray::new(vec3(r(), r(), r()) * 3.0, vec3(r(), r(), r()).normalized(), 0.0);
+                let ray = Ray::new(
+                    vec3(r(), r(), r()) * 3.0,
+                    vec3(r(), r(), r()).normalized(),
+                    0.0,
+                );
                 let want = p.intersect(&ray, EPSILON, 100.0);
                 assert_eq!(
                     packed.intersect(h, &ray, EPSILON, 100.0).map(f64::to_bits),
@@ -503,7 +511,10 @@ mod tests {
                 if let Some(t) = want {
                     let pos = ray.at(t);
                     assert_eq!(q.normal(pos), p.normal(pos));
-                    assert_eq!(q.uv(pos, q.normal(pos).shading), p.uv(pos, p.normal(pos).shading));
+                    assert_eq!(
+                        q.uv(pos, q.normal(pos).shading),
+                        p.uv(pos, p.normal(pos).shading)
+                    );
                     assert_eq!(q.enter(&ray, EPSILON, t), p.enter(&ray, EPSILON, t));
                 }
             }

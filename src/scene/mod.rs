@@ -4,7 +4,7 @@ pub mod atmosphere;
 
 use crate::light::Light;
 use crate::math::{Color, Vec3, vec3};
-use crate::object::{Aggregate, MAX_MODEL_DEPTH, ObjKind, Object};
+use crate::object::{Aggregate, ChildList, MAX_MODEL_DEPTH, ObjKind, Object};
 use atmosphere::Atmosphere;
 
 /// Camera as the scene file describes it.
@@ -157,7 +157,21 @@ impl Scene {
         if objects.is_empty() {
             return Err(SceneError::Empty);
         }
-        let mut world = Object::new(ObjKind::Aggregate(Aggregate::new(objects)));
+        Scene::assemble_world(parts, Aggregate::new(objects))
+    }
+
+    /// `assemble` for top-level objects gathered in a `ChildList` as they
+    /// were read (which packs a large list's plain primitives as they
+    /// come, instead of holding them all as objects first).
+    pub fn assemble_list(parts: SceneParts, objects: ChildList) -> Result<Scene, SceneError> {
+        if objects.is_empty() {
+            return Err(SceneError::Empty);
+        }
+        Scene::assemble_world(parts, objects.into_aggregate())
+    }
+
+    fn assemble_world(parts: SceneParts, world: Aggregate) -> Result<Scene, SceneError> {
+        let mut world = Object::new(ObjKind::Aggregate(world));
         world.name = Some("World".into());
         let depth = world.depth();
         if depth > MAX_MODEL_DEPTH {
