@@ -26,48 +26,24 @@ const MAX_DEPTH: usize = MEDIAN_DEPTH + 66;
 /// A visit pushes at most WIDTH - 1 entries more than it pops.
 const STACK_SIZE: usize = (WIDTH - 1) * MAX_DEPTH + 1;
 
-/// Four child boxes, per axis and lane, and what each child is: two
-/// cache lines.
-///
-/// The boxes are single precision, rounded outward (minimum down, maximum
-/// up), which halves the hierarchy. A box test is only a cull: the
-/// rounded box contains the exact one, and the test's arithmetic (in
-/// double precision on the widened values) is monotonic in the box's
-/// planes, so every ray the exact box let through still gets through and
-/// every primitive hit is still found; the primitives' own tests are
-/// unchanged. What can differ is the order in which children are
-/// visited, which decides only between hits at exactly the same distance.
+/// Four child boxes, per axis and lane, and what each child is.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node {
-    lo: [[f32; WIDTH]; 3],
-    hi: [[f32; WIDTH]; 3],
+    lo: [[f64; WIDTH]; 3],
+    hi: [[f64; WIDTH]; 3],
     /// A leaf lane: first entry in `items`. An interior lane: node index.
     child: [u32; WIDTH],
-    /// Items in a leaf lane (at most 2 * MAX_LEAF); 0 for an interior lane.
-    count: [u8; WIDTH],
+    /// Items in a leaf lane; 0 for an interior lane.
+    count: [u32; WIDTH],
     /// Lanes in use (the rest hold empty boxes, which no ray enters).
-    lanes: u8,
-}
-
-const _: () = assert!(2 * MAX_LEAF <= u8::MAX as usize);
-
-/// The largest `f32` not above `x`.
-fn f32_down(x: f64) -> f32 {
-    let f = x as f32;
-    if f64::from(f) > x { f.next_down() } else { f }
-}
-
-/// The smallest `f32` not below `x`.
-fn f32_up(x: f64) -> f32 {
-    let f = x as f32;
-    if f64::from(f) < x { f.next_up() } else { f }
+    lanes: u32,
 }
 
 impl Node {
     const EMPTY: Node = Node {
-        lo: [[f32::INFINITY; WIDTH]; 3],
-        hi: [[f32::NEG_INFINITY; WIDTH]; 3],
+        lo: [[f64::INFINITY; WIDTH]; 3],
+        hi: [[f64::NEG_INFINITY; WIDTH]; 3],
         child: [0; WIDTH],
         count: [0; WIDTH],
         lanes: 0,
@@ -75,11 +51,11 @@ impl Node {
 
     fn set_lane(&mut self, lane: usize, b: &Bounds, child: u32, count: u32) {
         for a in 0..3 {
-            self.lo[a][lane] = f32_down(b.min[a]);
-            self.hi[a][lane] = f32_up(b.max[a]);
+            self.lo[a][lane] = b.min[a];
+            self.hi[a][lane] = b.max[a];
         }
         self.child[lane] = child;
-        self.count[lane] = count as u8;
+        self.count[lane] = count;
     }
 }
 
@@ -144,15 +120,10 @@ impl BoxRay {
                 };
                 let o = _mm_set1_pd(self.org[a]);
                 let iv = _mm_set1_pd(self.inv[a]);
-                // Four planes widened to two pairs of doubles (exactly).
-                let n4 = _mm_loadu_ps(near.as_ptr());
-                let f4 = _mm_loadu_ps(far.as_ptr());
-                let (na, nb) = (_mm_cvtps_pd(n4), _mm_cvtps_pd(_mm_movehl_ps(n4, n4)));
-                let (fa, fb) = (_mm_cvtps_pd(f4), _mm_cvtps_pd(_mm_movehl_ps(f4, f4)));
-                let tna = _mm_mul_pd(_mm_sub_pd(na, o), iv);
-                let tnb = _mm_mul_pd(_mm_sub_pd(nb, o), iv);
-                let tfa = _mm_mul_pd(_mm_sub_pd(fa, o), iv);
-                let tfb = _mm_mul_pd(_mm_sub_pd(fb, o), iv);
+                let tna = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr()), o), iv);
+                let tnb = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr().add(2)), o), iv);
+                let tfa = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(far.as_ptr()), o), iv);
+                let tfb = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(far.as_ptr().add(2)), o), iv);
                 t0a = _mm_max_pd(tna, t0a);
                 t0b = _mm_max_pd(tnb, t0b);
                 t1a = _mm_min_pd(tfa, t1a);
@@ -190,8 +161,8 @@ impl BoxRay {
                 (&n.lo[a], &n.hi[a])
             };
             for l in 0..WIDTH {
-                let tn = (f64::from(near[l]) - self.org[a]) * self.inv[a];
-                let tf = (f64::from(far[l]) - self.org[a]) * self.inv[a];
+                let tn = (near[l] - self.org[a]) * self.inv[a];
+                let tf = (far[l] - self.org[a]) * self.inv[a];
                 // Written so that NaN (0 * inf: a ray parallel to and on a
                 // slab boundary) leaves the interval unchanged.
                 t0[l] = if tn > t0[l] { tn } else { t0[l] };
@@ -308,7 +279,7 @@ impl Bvh {
         let mut node = 0usize;
         loop {
             let n = &self.nodes[node];
-            stats.bv_tests += u64::from(n.lanes);
+            stats.bv_tests += n.lanes as u64;
             let t = br.enter(n, mindist, *maxdist);
             // The lanes entered, nearest last, pushed so that the nearest is
             // popped first.
@@ -335,7 +306,7 @@ impl Bvh {
             for &l in &order[..pushed] {
                 stack[sp] = MaybeUninit::new(Pending {
                     child: n.child[l],
-                    count: u32::from(n.count[l]),
+                    count: n.count[l],
                     tnear: t[l],
                 });
                 sp += 1;
@@ -526,7 +497,7 @@ impl<F: Fn(u32) -> Bounds + Sync> Builder<F> {
         }
         let at = out.len();
         out.push(Node::EMPTY);
-        out[at].lanes = lanes.len() as u8;
+        out[at].lanes = lanes.len() as u32;
         // The lanes' items, in order, each lane's own slice.
         let mut rest = items;
         let mut jobs = Vec::new();
@@ -738,7 +709,7 @@ mod tests {
                     lanes[i] = &children[0];
                     lanes.insert(i + 1, &children[1]);
                 }
-                self.nodes[at].lanes = lanes.len() as u8;
+                self.nodes[at].lanes = lanes.len() as u32;
                 for (lane, n) in lanes.into_iter().enumerate() {
                     match n {
                         BuildNode::Leaf {
@@ -988,73 +959,6 @@ mod tests {
         }
     }
 
-    /// Boxes rounded outward to single precision hold the exact ones: a
-    /// ray the double-precision slab test lets into the exact box enters
-    /// the node's lane, no later, whatever the box's coordinates (thirds,
-    /// tiny, huge, negative) and the ray's direction (along the axes too).
-    #[test]
-    fn rounded_boxes_hold_the_exact_ones() {
-        let exact_enter = |b: &Bounds, ray: &Ray, tmin: f64, tmax: f64| {
-            let (org, inv) = (ray.pos, ray.inv_dir());
-            let (mut t0, mut t1) = (tmin, tmax);
-            for a in 0..3 {
-                let (near, far) = if inv[a] < 0.0 {
-                    (b.max[a], b.min[a])
-                } else {
-                    (b.min[a], b.max[a])
-                };
-                let tn = (near - org[a]) * inv[a];
-                let tf = (far - org[a]) * inv[a];
-                t0 = if tn > t0 { tn } else { t0 };
-                t1 = if tf < t1 { tf } else { t1 };
-            }
-            (t0 <= t1 + 1e-9 * (1.0 + t1.abs())).then_some(t0)
-        };
-        let mut rng = crate::random::Drand48::new(9);
-        let mut r = move || rng.next_f64() * 2.0 - 1.0;
-        let mut entered = 0;
-        for k in 0..20_000 {
-            let scale = [1.0 / 3.0, 1e-7, 1e30, 7.0][k % 4];
-            let c = vec3(r(), r(), r()) * scale;
-            let e = vec3(
-                r().abs(),
-                r().abs(),
-                if k % 5 == 0 { 0.0 } else { r().abs() },
-            ) * scale;
-            let b = Bounds::new(c - e, c + e);
-            let mut node = Node::EMPTY;
-            node.set_lane(0, &b, 0, 1);
-            for a in 0..3 {
-                assert!(
-                    f64::from(node.lo[a][0]) <= b.min[a] && f64::from(node.hi[a][0]) >= b.max[a]
-                );
-            }
-            let mut d = vec3(r(), r(), r());
-            if k % 3 == 0 {
-                d.y = 0.0;
-            }
-            let org = if k % 7 == 0 {
-                b.min
-            } else {
-                vec3(r(), r(), r()) * (3.0 * scale)
-            };
-            let ray = Ray::new(org, d.normalized(), 0.0);
-            let br = BoxRay::new(&ray, ray.inv_dir());
-            for (tmin, tmax) in [(0.0, f64::INFINITY), (1e-3 * scale, scale)] {
-                let got = br.enter(&node, tmin, tmax)[0];
-                assert_eq!(
-                    got.to_bits(),
-                    br.enter_scalar(&node, tmin, tmax)[0].to_bits()
-                );
-                if let Some(t) = exact_enter(&b, &ray, tmin, tmax) {
-                    entered += 1;
-                    assert!(got <= t, "{b:?} {ray:?}: {got} > {t}");
-                }
-            }
-        }
-        assert!(entered > 5000, "{entered}");
-    }
-
     /// The vector box test agrees bit for bit with the scalar one,
     /// including rays along the axes (infinite reciprocals, NaN products),
     /// rays starting on a face, and empty lanes.
@@ -1159,10 +1063,10 @@ mod tests {
             assert_eq!(new.nodes.len(), old.nodes.len());
             for (a, b) in new.nodes.iter().zip(&old.nodes) {
                 let bits = |n: &Node| {
-                    let mut v: Vec<u32> = Vec::new();
+                    let mut v: Vec<u64> = Vec::new();
                     for ax in 0..3 {
-                        v.extend(n.lo[ax].map(f32::to_bits));
-                        v.extend(n.hi[ax].map(f32::to_bits));
+                        v.extend(n.lo[ax].map(f64::to_bits));
+                        v.extend(n.hi[ax].map(f64::to_bits));
                     }
                     (v, n.child, n.count, n.lanes)
                 };

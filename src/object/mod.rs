@@ -194,19 +194,27 @@ impl Aggregate {
             }
         }
         drop(taken);
-        // The objects' boxes are kept while the hierarchy is built, which
-        // asks for each many times (a polygon's is worked out from all its
-        // vertices); the packed primitives' are quick to derive, and would
-        // be most of the memory.
-        let kept_bounds: Vec<Bounds> = kept
+        // The build asks for each box many times. Every box is quick to
+        // work out but a polygon's, found from all its vertices: where
+        // there are polygons, the objects' boxes are kept meanwhile (the
+        // packed primitives' would be most of the memory).
+        let has_polygons = kept
             .iter()
-            .map(|c| c.bounds().unwrap_or(Bounds::EMPTY))
-            .collect();
+            .any(|c| matches!(c.kind, ObjKind::Prim(Prim::Polygon(_))));
+        let kept_bounds: Vec<Bounds> = if has_polygons {
+            kept.iter()
+                .map(|c| c.bounds().unwrap_or(Bounds::EMPTY))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let mut bvh = Bvh::build_with(handles, |h| {
-            if h < nobj {
+            if h >= nobj {
+                packed.bounds(h - nobj)
+            } else if has_polygons {
                 kept_bounds[h as usize]
             } else {
-                packed.bounds(h - nobj)
+                kept[h as usize].bounds().expect("bounded children only")
             }
         });
         drop(kept_bounds);
