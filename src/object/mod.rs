@@ -137,7 +137,7 @@ impl Aggregate {
             let mut i = children.len();
             while let Some(c) = children.pop() {
                 i -= 1;
-                if children.len() % RELEASE_EVERY == 0 {
+                if children.len().is_multiple_of(RELEASE_EVERY) {
                     children.shrink_to_fit();
                 }
                 let c = if builder.has_room() {
@@ -1214,7 +1214,7 @@ mod tests {
         use crate::geom::Triangle;
         let make = |k: usize| {
             let f = k as f64;
-            let prim = if k % 3 == 0 {
+            let prim = if k.is_multiple_of(3) {
                 Prim::Sphere(
                     Sphere::new(0.3, vec3(f.sin() * 4.0, f.cos() * 4.0, f * 0.01)).unwrap(),
                 )
