@@ -222,11 +222,17 @@ impl Bvh {
         let bounds = root.bounds;
         // At most one node per item (each node but the root has two lanes
         // or more, each leading to an item at least): reserved so that no
-        // copy is left behind as it grows; the pages never used are never
-        // touched, and are given back below.
+        // copy is left behind as it grows. In a large reservation the pages
+        // never used are never touched, so they take no memory, and
+        // shrinking would copy the nodes (they are over-aligned, which
+        // `realloc` cannot keep): for a million items, 33 MB more at the
+        // build's peak. A small one is shrunk, as many small aggregates'
+        // spare room would add up.
         let mut nodes = Vec::with_capacity(handles.len() + 1);
         b.node(&mut handles, root, &mut nodes);
-        nodes.shrink_to_fit();
+        if nodes.capacity() * std::mem::size_of::<Node>() < SMALL_RESERVATION {
+            nodes.shrink_to_fit();
+        }
         Bvh {
             nodes,
             items: handles,
@@ -350,6 +356,9 @@ impl Bvh {
 /// renders 3-8% faster but builds a million-triangle list 25% slower and
 /// larger, and such lists are built for few rays.
 const ALL_AXES_LIST: usize = 1 << 18;
+
+/// Node lists reserved smaller than this many bytes are shrunk to fit.
+const SMALL_RESERVATION: usize = 1 << 20;
 
 /// Below this many items a subtree is built on the current thread.
 const PARALLEL_ITEMS: usize = 1024;
