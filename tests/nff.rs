@@ -425,3 +425,37 @@ fn the_pictures_are_those_of_the_awk_script() {
     assert!(compared > 0, "no scene compared");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// README's NFF example, `rayshade -O ring.png examples/ring.nff`: every
+/// entity it has arrives (a floor polygon, nine spheres, a cone and a
+/// cylinder; two lights besides the ambient one), and it renders.
+#[test]
+fn the_example_scene_renders() {
+    let dir = scratch("example");
+    let nff = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/ring.nff");
+    let text = std::fs::read_to_string(&nff).unwrap();
+    let parsed = rayshade::load_scene(
+        &nff.to_string_lossy(),
+        &text,
+        &rayshade::LoadOptions {
+            format: Some(rayshade::load::InputFormat::Nff),
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|d| panic!("{d}"));
+    assert_eq!(parsed.scene.world.prim_count(), 12);
+    let png = dir.join("ring.png");
+    run_ok(
+        rayshade()
+            .args(["-R", "48", "36", "-O"])
+            .arg(&png)
+            .arg(&nff),
+    );
+    let img = image::open(&png).unwrap().to_rgb8();
+    // The sky above, the floor below, the red sphere in front.
+    let sky = img.get_pixel(24, 1);
+    assert!(sky[2] > sky[0] && sky[2] > 100, "sky {sky:?}");
+    let front = img.get_pixel(24, 28);
+    assert!(front[0] > 2 * front[1], "front sphere {front:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}

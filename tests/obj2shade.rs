@@ -313,3 +313,47 @@ fn command_line_mistakes_are_usage_errors() {
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("--scene"));
 }
+
+/// README's OBJ example, `obj2shade --scene examples/knot.obj`: its 2,160
+/// quads arrive as 4,320 triangles in two groups with two materials, and
+/// the scene renders with both materials showing.
+#[test]
+fn the_example_knot_converts_and_renders() {
+    let dir = scratch("knot");
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/knot.obj");
+    let scene = dir.join("knot.ray");
+    let o = obj2shade()
+        .arg("--scene")
+        .arg(&mesh)
+        .arg("-o")
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(
+            "2160 faces in, 4320 triangles out (0 degenerate left out), 2 groups, 2 materials"
+        ),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(primitives(&std::fs::read_to_string(&scene).unwrap()), 4320);
+    let png = dir.join("knot.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_rayshade"))
+        .args(["-q", "-R", "48", "36", "-O"])
+        .arg(&png)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&png).unwrap().to_rgb8();
+    let (copper, jade) = img.pixels().fold((0, 0), |(c, j), p| {
+        let [r, g, b] = p.0;
+        (
+            c + usize::from(r > g + 30 && r > b + 30),
+            j + usize::from(g > r + 30),
+        )
+    });
+    assert!(copper > 50 && jade > 50, "copper {copper}, jade {jade}");
+    std::fs::remove_dir_all(&dir).ok();
+}
