@@ -40,6 +40,19 @@ fn primitives(text: &str) -> u64 {
     parsed.scene.world.prim_count()
 }
 
+/// `scene` rendered by `rayshade` at `width` x `height`, beside it.
+fn render(scene: &Path, width: u32, height: u32) -> image::RgbImage {
+    let png = scene.with_extension("png");
+    let o = Command::new(env!("CARGO_BIN_EXE_rayshade"))
+        .args(["-q", "-R", &width.to_string(), &height.to_string(), "-O"])
+        .arg(&png)
+        .arg(scene)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    image::open(&png).unwrap().to_rgb8()
+}
+
 #[test]
 fn every_face_of_the_sample_meshes_arrives_as_triangles() {
     // mesh, faces, triangles, groups, materials
@@ -124,15 +137,7 @@ fn the_converted_cube_renders() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    let png = dir.join("cube.png");
-    let o = Command::new(env!("CARGO_BIN_EXE_rayshade"))
-        .args(["-q", "-R", "40", "40", "-O"])
-        .arg(&png)
-        .arg(&scene)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
-    let img = image::open(&png).unwrap().to_rgb8();
+    let img = render(&scene, 40, 40);
     // The red front face in the lower left of the middle, the white top
     // above it, the background in the corner.
     let front = img.get_pixel(15, 25);
@@ -338,15 +343,7 @@ fn the_example_knot_converts_and_renders() {
         stderr(&o)
     );
     assert_eq!(primitives(&std::fs::read_to_string(&scene).unwrap()), 4320);
-    let png = dir.join("knot.png");
-    let o = Command::new(env!("CARGO_BIN_EXE_rayshade"))
-        .args(["-q", "-R", "48", "36", "-O"])
-        .arg(&png)
-        .arg(&scene)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
-    let img = image::open(&png).unwrap().to_rgb8();
+    let img = render(&scene, 48, 36);
     let (copper, jade) = img.pixels().fold((0, 0), |(c, j), p| {
         let [r, g, b] = p.0;
         (
