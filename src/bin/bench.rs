@@ -10,20 +10,31 @@
 //!        bench --obj [--repeat N]   (the OBJ converter on a generated
 //!                                    million-triangle mesh)
 //!        bench --farm [--size N] [--repeat N] [--out DIR]
+//!        bench --scale [--scene NAME] [--threads LIST] [--out DIR]
+//!                                   (ten million triangles, two million
+//!                                    atoms; files kept between runs)
+//!        bench --embree [--threads LIST] [--repeat N] [--out DIR]
+//!                                   (against Embree 3, if installed)
 //!
 //! Build in release mode (`cargo run --release --bin bench`): debug
 //! timings mean nothing. Nothing here asserts on times.
 
 #[path = "bench/child.rs"]
 mod child;
+#[path = "bench/embree.rs"]
+mod embree;
 #[path = "bench/farm.rs"]
 mod farm;
 #[path = "bench/micro.rs"]
 mod micro;
+#[path = "bench/molecule.rs"]
+mod molecule;
 #[path = "bench/obj.rs"]
 mod obj;
 #[path = "bench/paint.rs"]
 mod paint;
+#[path = "bench/scale.rs"]
+mod scale;
 #[path = "bench/scenes.rs"]
 mod scenes;
 #[path = "bench/table.rs"]
@@ -33,6 +44,7 @@ mod teapot;
 #[path = "bench/writer.rs"]
 mod writer;
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -106,6 +118,20 @@ fn cli() -> clap::Command {
                 .conflicts_with_all(["raypaint", "micro-only", "scene", "threads"])
                 .help("One frame on a local Slurm cluster as 1, 2 and 4 tiles (root and Slurm needed), and rayshade-merge on a 4096x4096 frame"),
         )
+        .arg(
+            Arg::new("scale")
+                .long("scale")
+                .action(ArgAction::SetTrue)
+                .conflicts_with_all(["raypaint", "micro-only", "obj", "farm", "size"])
+                .help("Parse, build and render the scale scenes (ten million triangles, a molecule of two million atoms; --scene picks one) at 512x512 on all cores, and nothing else"),
+        )
+        .arg(
+            Arg::new("embree")
+                .long("embree")
+                .action(ArgAction::SetTrue)
+                .conflicts_with_all(["raypaint", "micro-only", "obj", "farm", "scale", "scene", "size"])
+                .help("Compare the ray rate with Embree 3's on the same rays (terrains of 32,768 and 524,288 triangles; needs libembree-dev, else skipped) on 1 thread and all, and nothing else"),
+        )
         .arg(Arg::new("no-micro").long("no-micro").action(ArgAction::SetTrue).help("Skip the micro-benchmarks"))
         .arg(
             Arg::new("micro-only")
@@ -135,10 +161,10 @@ fn cli() -> clap::Command {
 
 fn main() -> ExitCode {
     let m = cli().get_matches();
-    let threads: Vec<usize> = m
+    let given_threads: Option<Vec<usize>> = m
         .get_many::<u32>("threads")
-        .map(|t| t.map(|&n| n as usize).collect())
-        .unwrap_or_else(|| vec![1, 2]);
+        .map(|t| t.map(|&n| n as usize).collect());
+    let threads = given_threads.clone().unwrap_or_else(|| vec![1, 2]);
 
     if let Some(scene) = m.get_one::<PathBuf>("run-one") {
         let png = m.get_one::<PathBuf>("png").expect("required by clap");
@@ -176,6 +202,43 @@ fn main() -> ExitCode {
         let size = m.get_one::<u32>("size").copied().unwrap_or(800);
         let repeat = *m.get_one::<u32>("repeat").expect("has a default");
         return match farm::run(Path::new(CRATE_ROOT), &out, size, repeat) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::FAILURE,
+            Err(e) => {
+                eprintln!("bench: {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
+    if m.get_flag("scale") || m.get_flag("embree") {
+        if cfg!(debug_assertions) {
+            eprintln!("bench: warning: a debug build; build with --release for meaningful numbers");
+        }
+        let out = m
+            .get_one::<PathBuf>("out")
+            .cloned()
+            .unwrap_or_else(|| Path::new(CRATE_ROOT).join("target/bench"));
+        let all = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let result = std::env::current_exe()
+            .map_err(|e| format!("cannot find this program: {e}"))
+            .and_then(|exe| {
+                if m.get_flag("scale") {
+                    let only: Vec<String> = m
+                        .get_many::<String>("scene")
+                        .map(|n| n.cloned().collect())
+                        .unwrap_or_default();
+                    let threads = given_threads.unwrap_or_else(|| vec![all]);
+                    scale::run(&out, &exe, &threads, &only)
+                } else {
+                    let mut threads = given_threads.unwrap_or_else(|| vec![1, all]);
+                    threads.dedup();
+                    let repeat = *m.get_one::<u32>("repeat").expect("has a default");
+                    std::fs::create_dir_all(&out)
+                        .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+                    embree::run(Path::new(CRATE_ROOT), &out, &exe, &threads, repeat)
+                }
+            });
+        return match result {
             Ok(true) => ExitCode::SUCCESS,
             Ok(false) => ExitCode::FAILURE,
             Err(e) => {
@@ -266,23 +329,28 @@ fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
         let path = out.join(format!("{}.ray", g.name));
         std::fs::write(&path, &g.text)
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        generated.push((g.name, path, g.prims));
+        generated.push((g.name, path, g.prims, g.res));
     }
     if cfg!(debug_assertions) {
         eprintln!("bench: warning: a debug build; build with --release for meaningful numbers");
     }
     let list: Vec<String> = generated
         .iter()
-        .map(|(n, _, p)| format!("{n} ({p} prims)"))
+        .map(|(n, _, p, _)| format!("{n} ({p} prims)"))
         .collect();
     println!("scenes written to {}: {}", out.display(), list.join(", "));
     if m.get_flag("raypaint") {
-        return paint_table(&generated, &out, repeat);
+        let scenes: Vec<_> = generated
+            .iter()
+            .map(|(n, p, c, _)| (*n, p.clone(), *c))
+            .collect();
+        return paint_table(&scenes, &out, repeat);
     }
+    let baselines = baselines(&exe, &out, &generated, threads);
     table::print_header();
     let mut rows = Vec::new();
     let mut all_ok = true;
-    for (name, path, _) in &generated {
+    for (name, path, _, res) in &generated {
         let mut first: Option<Measured> = None;
         for &n in threads {
             let png = out.join(format!("{name}-t{n}.png"));
@@ -293,6 +361,7 @@ fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
                         process,
                         base: first.clone(),
                         m: measured.clone(),
+                        baseline_kb: baselines.get(&(*res, n)).copied(),
                     };
                     table::print_row(&row);
                     first.get_or_insert(measured);
@@ -307,6 +376,38 @@ fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
     }
     table::print_summary(&rows);
     Ok(all_ok)
+}
+
+/// Peak memory of the almost empty scene for each picture size and thread
+/// count the scenes use, printed in one line.
+fn baselines(
+    exe: &Path,
+    out: &Path,
+    generated: &[(&str, PathBuf, usize, u32)],
+    threads: &[usize],
+) -> BTreeMap<(u32, usize), u64> {
+    let mut kb = BTreeMap::new();
+    for &(_, _, _, res) in generated {
+        for &t in threads {
+            if let std::collections::btree_map::Entry::Vacant(e) = kb.entry((res, t)) {
+                match child::baseline_kb(exe, out, res, t) {
+                    Ok(k) => {
+                        e.insert(k);
+                    }
+                    Err(err) => eprintln!("bench: the empty scene's memory: {err}"),
+                }
+            }
+        }
+    }
+    let list: Vec<String> = kb
+        .iter()
+        .map(|((res, t), k)| format!("{res}x{res} {t} thr {:.1} MB", *k as f64 / 1024.0))
+        .collect();
+    println!(
+        "peak memory of an almost empty scene (one sphere): {}",
+        list.join(", ")
+    );
+    kb
 }
 
 /// The run with the shortest total time of `n` runs; the first error stops.

@@ -30,6 +30,8 @@ pub struct Measured {
     pub total: f64,
     pub eye: u64,
     pub shadow: u64,
+    /// Shadow rays that found the light blocked.
+    pub shadow_hits: u64,
     pub reflect: u64,
     pub refract: u64,
     /// Peak resident memory of the process (VmHWM), if the system says.
@@ -40,7 +42,7 @@ impl Measured {
     pub fn to_line(&self) -> String {
         format!(
             "{TAG} prims={} threads={} parse={:.6} build={:.6} render={:.6} write={:.6} total={:.6} \
-             eye={} shadow={} reflect={} refract={} peak_kb={}",
+             eye={} shadow={} shadow_hits={} reflect={} refract={} peak_kb={}",
             self.prims,
             self.threads,
             self.parse,
@@ -50,6 +52,7 @@ impl Measured {
             self.total,
             self.eye,
             self.shadow,
+            self.shadow_hits,
             self.reflect,
             self.refract,
             self.peak_kb.map_or("-".to_string(), |k| k.to_string())
@@ -84,11 +87,34 @@ impl Measured {
             total: float("total")?,
             eye: int("eye")?,
             shadow: int("shadow")?,
+            shadow_hits: int("shadow_hits")?,
             reflect: int("reflect")?,
             refract: int("refract")?,
             peak_kb: get("peak_kb")?.parse().ok(),
         })
     }
+}
+
+/// An almost empty scene (rayshade renders nothing without an object: one
+/// small sphere) at `res` x `res`: its peak memory is what a render costs
+/// before the scene's objects.
+pub fn baseline_scene(res: u32) -> String {
+    format!(
+        "/* bench: the baseline of memory */\nscreen {res} {res}\nsample 1 nojitter\n\
+         surface s diffuse 0.5 0.5 0.5\nsphere s 0.001 0 0 0\n"
+    )
+}
+
+/// Peak memory in kB of a child process rendering `baseline_scene(res)`
+/// with `threads` threads; the scene and its picture go to `dir`.
+pub fn baseline_kb(bench: &Path, dir: &Path, res: u32, threads: usize) -> Result<u64, String> {
+    let scene = dir.join(format!("baseline-{res}.ray"));
+    std::fs::write(&scene, baseline_scene(res))
+        .map_err(|e| format!("cannot write {}: {e}", scene.display()))?;
+    let png = dir.join(format!("baseline-{res}-t{threads}.png"));
+    let (m, _) = crate::run_child(bench, &scene, threads, &png)?;
+    m.peak_kb
+        .ok_or_else(|| "no peak memory on this system".to_string())
 }
 
 /// Peak resident set size from /proc/self/status (Linux).
@@ -152,6 +178,7 @@ pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, Str
         total: secs(&total),
         eye: s.eye_rays,
         shadow: s.shadow_rays,
+        shadow_hits: s.shadow_hits,
         reflect: s.reflect_rays,
         refract: s.refract_rays,
         peak_kb: peak_kb(),
@@ -174,6 +201,7 @@ mod tests {
             total: 1.75,
             eye: 262_144,
             shadow: 1_000_000,
+            shadow_hits: 250_000,
             reflect: 5,
             refract: 0,
             peak_kb: Some(51_200),
@@ -183,6 +211,15 @@ mod tests {
         let none = Measured { peak_kb: None, ..m };
         assert_eq!(Measured::from_output(&none.to_line()), Ok(none));
         assert!(Measured::from_output("nothing here").is_err());
+    }
+
+    #[test]
+    fn the_baseline_scene_has_one_object() {
+        let text = baseline_scene(128);
+        let parsed = load_scene("baseline", &text, &LoadOptions::default())
+            .unwrap_or_else(|d| panic!("does not parse: {d}"));
+        assert_eq!(parsed.scene.world.prim_count(), 1);
+        assert_eq!(parsed.scene.settings.resolution, Some((128, 128)));
     }
 
     #[test]

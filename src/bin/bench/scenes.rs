@@ -2,8 +2,9 @@
 //!
 //! Seven mirror Eric Haines' Standard Procedural Databases at their default
 //! sizes (the same kinds of primitive, about the same counts, a flat list,
-//! `sample 1 nojitter`, point lights, reflection where SPD has it); two are
-//! plain flat lists of many primitives, to time the hierarchy build. The
+//! `sample 1 nojitter`, point lights, reflection where SPD has it); three
+//! are plain flat lists of many primitives, to time the hierarchy build,
+//! and one is a molecule as VMD writes it (see `molecule`). The
 //! constructions are written from the descriptions of the databases, not
 //! from their code, so the pictures differ in detail.
 
@@ -12,6 +13,7 @@ use std::f64::consts::{PI, TAU};
 use rayshade::math::{Vec3, vec3};
 use rayshade::random::Drand48;
 
+use crate::molecule;
 use crate::teapot;
 use crate::writer::{RayWriter, Surf, View, frame, rotate};
 
@@ -21,10 +23,12 @@ pub struct Generated {
     pub text: String,
     /// Primitives written (what the parsed World should count).
     pub prims: usize,
+    /// The picture's width and height.
+    pub res: u32,
 }
 
 /// Scene names in the order of a default run.
-pub const NAMES: [&str; 10] = [
+pub const NAMES: [&str; 11] = [
     "balls",
     "gears",
     "mount",
@@ -35,7 +39,11 @@ pub const NAMES: [&str; 10] = [
     "spheres10k",
     "tris100k",
     "terrain1m",
+    "molecule200k",
 ];
+
+/// The scenes rendered at `FLAT_RES`.
+const FLAT: [&str; 3] = ["spheres10k", "tris100k", "terrain1m"];
 
 /// Resolution of the SPD scenes (SPD's `screen 512 512`).
 const SPD_RES: u32 = 512;
@@ -58,9 +66,17 @@ pub fn generate(name: &str, res: Option<u32>) -> Option<Generated> {
         "spheres10k" => ("spheres10k", spheres(flat, 10_000)),
         "tris100k" => ("tris100k", torus_mesh(flat, 250, 200)),
         "terrain1m" => ("terrain1m", terrain(flat, 708, 707)),
+        // VMD writes the window's size; the SPD size stands for it.
+        "molecule200k" => ("molecule200k", molecule::text(200_000, spd)),
         _ => return None,
     };
-    Some(Generated { name, text, prims })
+    let res = if FLAT.contains(&name) { flat } else { spd };
+    Some(Generated {
+        name,
+        text,
+        prims,
+        res,
+    })
 }
 
 const Z_UP: Vec3 = vec3(0.0, 0.0, 1.0);
@@ -546,15 +562,33 @@ pub fn torus_mesh(res: u32, around: usize, tube: usize) -> (String, usize) {
 /// `nx` x `ny` cells, two triangles each, ten units across (small enough
 /// cells would be dropped as degenerate, as rayshade drops them).
 pub fn terrain(res: u32, nx: usize, ny: usize) -> (String, usize) {
-    let view = View {
+    let mut w = RayWriter::new("terrain1m (flat list of triangles)", &terrain_view(res));
+    terrain_into(&mut w, nx, ny);
+    w.finish()
+}
+
+/// The view of `terrain`, lit by one light.
+pub fn terrain_view(res: u32) -> View {
+    View {
         eye: vec3(-16.0, 16.0, 17.0),
         look: Vec3::ZERO,
         up: Z_UP,
         fov: 45.0,
         res,
         lights: vec![vec3(-100.0, -100.0, 100.0)],
-    };
-    let mut w = RayWriter::new("terrain1m (flat list of triangles)", &view);
+    }
+}
+
+/// Writes `terrain`'s surface and triangles to `w`.
+pub fn terrain_into(w: &mut RayWriter, nx: usize, ny: usize) {
+    w.surface("rock", &Surf::matte([0.5, 0.45, 0.35]));
+    for_terrain_triangle(nx, ny, |t| w.triangle("rock", t));
+}
+
+/// Calls `each` with the triangles of `terrain`, in the order written: a
+/// fractal terrain of `nx` x `ny` cells twenty units across, two triangles
+/// a cell.
+pub fn for_terrain_triangle(nx: usize, ny: usize, mut each: impl FnMut([Vec3; 3])) {
     let n = nx.max(ny).next_power_of_two();
     let h = midpoint_heights(n, 4.0, 0.5, 11);
     let s = 20.0 / nx.max(ny) as f64;
@@ -565,15 +599,13 @@ pub fn terrain(res: u32, nx: usize, ny: usize) -> (String, usize) {
             h[j * (n + 1) + i],
         )
     };
-    w.surface("rock", &Surf::matte([0.5, 0.45, 0.35]));
     for j in 0..ny {
         for i in 0..nx {
             let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-            w.triangle("rock", [a, b, c]);
-            w.triangle("rock", [a, c, d]);
+            each([a, b, c]);
+            each([a, c, d]);
         }
     }
-    w.finish()
 }
 
 #[cfg(test)]
@@ -681,7 +713,15 @@ mod tests {
             name: "terrain1m",
             text,
             prims,
+            res: 64,
         });
+    }
+
+    #[test]
+    fn molecule_has_four_objects_an_atom() {
+        let g = gen_small("molecule200k");
+        assert_eq!(g.prims, 800_000);
+        check_parses(&g);
     }
 
     #[test]
@@ -690,6 +730,10 @@ mod tests {
         assert!(g.text.contains("screen 512 512\nsample 1 nojitter\n"));
         let g = generate("spheres10k", None).expect("known");
         assert!(g.text.contains("screen 256 256\n"));
+        assert_eq!(g.res, 256);
+        let g = generate("molecule200k", None).expect("known");
+        assert!(g.text.contains("screen 512 512\n"));
+        assert_eq!(g.res, 512);
         assert!(generate("nonesuch", None).is_none());
         for n in NAMES {
             assert!(generate(n, Some(8)).is_some(), "{n}");

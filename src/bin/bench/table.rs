@@ -12,6 +12,8 @@ pub struct Row {
     /// The scene's first run (the speed-up is relative to it).
     pub base: Option<Measured>,
     pub m: Measured,
+    /// Peak memory of an empty scene rendered the same way, in kB.
+    pub baseline_kb: Option<u64>,
 }
 
 pub fn print_header() {
@@ -20,7 +22,11 @@ pub fn print_header() {
          proc = the whole child process"
     );
     println!(
-        "{:<11} {:>7} {:>3} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} | {:>6} {:>6} {:>6} {:>6} Mrays/s | {:>7} {:>7}",
+        "rays: millions a second of render time per thread, by kind, and of all kinds on all threads; \
+         B/prim = peak memory per primitive, +B/prim = the same above an empty scene's peak"
+    );
+    println!(
+        "{:<12} {:>7} {:>3} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} | {:>6} {:>6} {:>6} {:>6} {:>6} | {:>7} {:>7} {:>7} | {:>7}",
         "scene",
         "prims",
         "thr",
@@ -34,7 +40,10 @@ pub fn print_header() {
         "shadow",
         "refl",
         "refr",
+        "all",
         "peak MB",
+        "B/prim",
+        "+B/prim",
         "speedup"
     );
 }
@@ -45,6 +54,23 @@ pub fn mrays(count: u64, seconds: f64) -> String {
         format!("{:.2}", count as f64 / seconds / 1e6)
     } else {
         "-".to_string()
+    }
+}
+
+/// Millions of rays per second per thread: the rate divided by the
+/// threads that rendered.
+pub fn mrays_per_core(count: u64, seconds: f64, threads: usize) -> String {
+    mrays(count, seconds * threads.max(1) as f64)
+}
+
+/// Bytes of `kb` kilobytes (less `baseline_kb`, if given) per primitive.
+pub fn bytes_per_prim(kb: Option<u64>, baseline_kb: Option<u64>, prims: u64) -> String {
+    match kb {
+        Some(k) if prims > 0 => {
+            let bytes = k as f64 * 1024.0 - baseline_kb.map_or(0.0, |b| b as f64 * 1024.0);
+            format!("{:.0}", bytes / prims as f64)
+        }
+        _ => "-".to_string(),
     }
 }
 
@@ -61,8 +87,13 @@ pub fn format_row(r: &Row) -> String {
     let peak = m
         .peak_kb
         .map_or("-".to_string(), |k| format!("{:.1}", k as f64 / 1024.0));
+    let per_core = |count| mrays_per_core(count, m.render, m.threads);
+    let marginal = match r.baseline_kb {
+        Some(b) => bytes_per_prim(m.peak_kb, Some(b), m.prims),
+        None => "-".to_string(),
+    };
     format!(
-        "{:<11} {:>7} {:>3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} | {:>6} {:>6} {:>6} {:>6}         | {:>7} {:>7}",
+        "{:<12} {:>7} {:>3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} | {:>6} {:>6} {:>6} {:>6} {:>6} | {:>7} {:>7} {:>7} | {:>7}",
         r.scene,
         m.prims,
         m.threads,
@@ -72,11 +103,14 @@ pub fn format_row(r: &Row) -> String {
         m.write,
         m.total,
         r.process,
-        mrays(m.eye, m.render),
-        mrays(m.shadow, m.render),
-        mrays(m.reflect, m.render),
-        mrays(m.refract, m.render),
+        per_core(m.eye),
+        per_core(m.shadow),
+        per_core(m.reflect),
+        per_core(m.refract),
+        mrays(m.eye + m.shadow + m.reflect + m.refract, m.render),
         peak,
+        bytes_per_prim(m.peak_kb, None, m.prims),
+        marginal,
         speedup(r)
     )
 }
@@ -114,6 +148,13 @@ mod tests {
         // 3 million rays in 1.5 s is 2 Mrays/s.
         assert_eq!(mrays(3_000_000, 1.5), "2.00");
         assert_eq!(mrays(5, 0.0), "-");
+        // Two threads: half the rate each.
+        assert_eq!(mrays_per_core(3_000_000, 1.5, 2), "1.00");
+        // 2 MB over 1024 primitives, and 1 MB of it above the baseline.
+        assert_eq!(bytes_per_prim(Some(2048), None, 1024), "2048");
+        assert_eq!(bytes_per_prim(Some(2048), Some(1024), 1024), "1024");
+        assert_eq!(bytes_per_prim(None, Some(1024), 1024), "-");
+        assert_eq!(bytes_per_prim(Some(2048), None, 0), "-");
         let base = Measured {
             render: 2.0,
             threads: 1,
@@ -127,12 +168,20 @@ mod tests {
                 render: 1.25,
                 threads: 2,
                 peak_kb: Some(2048),
+                prims: 512,
+                eye: 2_500_000,
                 ..Measured::default()
             },
+            baseline_kb: Some(1024),
         };
         assert_eq!(speedup(&row), "x1.60");
         let line = format_row(&row);
         assert!(line.starts_with("x "));
         assert!(line.contains("    2.0 "), "{line}");
+        // 2.5 million eye rays in 1.25 s on two threads: 1 a thread, 2 in all.
+        assert!(line.contains("|   1.00 "), "{line}");
+        assert!(line.contains("   2.00 |"), "{line}");
+        // 4096 bytes a primitive, 2048 above the empty scene.
+        assert!(line.contains("    4096    2048 |"), "{line}");
     }
 }

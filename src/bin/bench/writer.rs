@@ -2,6 +2,7 @@
 //! generators share.
 
 use std::fmt::Write;
+use std::io;
 
 use rayshade::math::{Vec3, vec3};
 
@@ -45,11 +46,19 @@ impl Surf {
     }
 }
 
-/// Accumulates scene text and counts the primitives written.
+/// Accumulates scene text and counts the primitives written. A writer
+/// made with `streaming` passes its text on to a sink a megabyte at a time,
+/// so that scenes of a gigabyte are never held whole.
 pub struct RayWriter {
     text: String,
     prims: usize,
+    sink: Option<Box<dyn io::Write>>,
+    /// The sink's first error, reported by `finish_stream`.
+    error: Option<io::Error>,
 }
+
+/// How much text a streaming writer keeps before it writes it out.
+const SPILL_AT: usize = 1 << 20;
 
 /// A number as the scene language reads it: at most six decimals, no
 /// trailing zeros, and no `-0`.
@@ -82,6 +91,8 @@ impl RayWriter {
         let mut w = RayWriter {
             text: String::new(),
             prims: 0,
+            sink: None,
+            error: None,
         };
         let _ = writeln!(
             w.text,
@@ -104,6 +115,30 @@ impl RayWriter {
         w
     }
 
+    /// A writer whose text goes to `sink` as it is made; end it with
+    /// `finish_stream`.
+    pub fn streaming(title: &str, view: &View, sink: Box<dyn io::Write>) -> RayWriter {
+        let mut w = RayWriter::new(title, view);
+        w.text.reserve(SPILL_AT + 4096);
+        w.sink = Some(sink);
+        w
+    }
+
+    /// Writes the text so far to the sink once there is enough of it.
+    fn spill(&mut self) {
+        if self.text.len() < SPILL_AT {
+            return;
+        }
+        if let Some(sink) = &mut self.sink {
+            if self.error.is_none()
+                && let Err(e) = io::Write::write_all(sink, self.text.as_bytes())
+            {
+                self.error = Some(e);
+            }
+            self.text.clear();
+        }
+    }
+
     pub fn surface(&mut self, name: &str, s: &Surf) {
         let t = &mut self.text;
         let _ = writeln!(t, "surface {name}");
@@ -123,6 +158,7 @@ impl RayWriter {
     pub fn sphere(&mut self, surf: &str, r: f64, c: Vec3) {
         self.prims += 1;
         let _ = writeln!(self.text, "sphere {surf} {} {}", num(r), v(c));
+        self.spill();
     }
 
     pub fn triangle(&mut self, surf: &str, p: [Vec3; 3]) {
@@ -134,6 +170,7 @@ impl RayWriter {
             v(p[1]),
             v(p[2])
         );
+        self.spill();
     }
 
     /// A Phong triangle: each vertex followed by its normal.
@@ -149,6 +186,7 @@ impl RayWriter {
             v(p[2]),
             v(n[2])
         );
+        self.spill();
     }
 
     pub fn polygon(&mut self, surf: &str, pts: &[Vec3]) {
@@ -158,6 +196,7 @@ impl RayWriter {
             let _ = write!(self.text, " {}", v(*p));
         }
         self.text.push('\n');
+        self.spill();
     }
 
     pub fn cone(&mut self, surf: &str, r0: f64, base: Vec3, r1: f64, apex: Vec3) {
@@ -170,6 +209,7 @@ impl RayWriter {
             num(r1),
             v(apex)
         );
+        self.spill();
     }
 
     pub fn cylinder(&mut self, surf: &str, r: f64, base: Vec3, apex: Vec3) {
@@ -181,6 +221,7 @@ impl RayWriter {
             v(base),
             v(apex)
         );
+        self.spill();
     }
 
     /// A square in the plane z = `z`, centred on the origin.
@@ -197,8 +238,25 @@ impl RayWriter {
         );
     }
 
+    /// The text and the count of primitives (of a writer without a sink).
     pub fn finish(self) -> (String, usize) {
+        debug_assert!(
+            self.sink.is_none(),
+            "a streaming writer ends with finish_stream"
+        );
         (self.text, self.prims)
+    }
+
+    /// Writes the rest of the text to the sink and flushes it; returns the
+    /// count of primitives.
+    pub fn finish_stream(mut self) -> io::Result<usize> {
+        let mut sink = self.sink.take().expect("a streaming writer");
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        io::Write::write_all(&mut sink, self.text.as_bytes())?;
+        io::Write::flush(&mut sink)?;
+        Ok(self.prims)
     }
 }
 
@@ -275,5 +333,48 @@ mod tests {
         assert_eq!(n, 2);
         assert!(text.contains("sphere s 1 0 0 0\n"));
         assert!(text.contains("light 1 point 1 1 1\n"));
+    }
+
+    /// A sink that keeps what it is given where the test can still see it.
+    #[derive(Clone, Default)]
+    struct Shared(std::rc::Rc<std::cell::RefCell<Vec<u8>>>);
+
+    impl io::Write for Shared {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            self.0.borrow_mut().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_streaming_writer_writes_the_same_text() {
+        let view = View {
+            eye: vec3(0.0, -5.0, 0.0),
+            look: Vec3::ZERO,
+            up: vec3(0.0, 0.0, 1.0),
+            fov: 45.0,
+            res: 32,
+            lights: vec![vec3(1.0, 1.0, 1.0)],
+        };
+        let write = |w: &mut RayWriter| {
+            w.surface("s", &Surf::matte([1.0, 0.0, 0.0]));
+            // Enough text to spill several times.
+            for k in 0..40_000 {
+                let p = vec3(k as f64, 1.5, -2.25);
+                w.triangle("s", [p, p + vec3(1.0, 0.0, 0.0), p + vec3(0.0, 1.0, 0.0)]);
+            }
+        };
+        let mut mem = RayWriter::new("t", &view);
+        write(&mut mem);
+        let (text, n) = mem.finish();
+        assert!(text.len() > 2 * SPILL_AT);
+        let sink = Shared::default();
+        let mut streamed = RayWriter::streaming("t", &view, Box::new(sink.clone()));
+        write(&mut streamed);
+        assert_eq!(streamed.finish_stream().expect("no I/O error"), n);
+        assert_eq!(String::from_utf8(sink.0.take()).expect("text"), text);
     }
 }
