@@ -500,6 +500,22 @@ mod tests {
                 .try_get_matches_from(["bench", "--repeat", "0"])
                 .is_err()
         );
+        // The scale runs pick their scenes by name; the comparison with
+        // Embree has its own.
+        let m = cli()
+            .try_get_matches_from(["bench", "--scale", "--scene", "molecule2m"])
+            .expect("valid");
+        assert!(m.get_flag("scale"));
+        assert!(
+            cli()
+                .try_get_matches_from(["bench", "--embree", "--scene", "tetra"])
+                .is_err()
+        );
+        assert!(
+            cli()
+                .try_get_matches_from(["bench", "--embree", "--scale"])
+                .is_err()
+        );
     }
 
     #[test]

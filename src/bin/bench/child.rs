@@ -36,13 +36,16 @@ pub struct Measured {
     pub refract: u64,
     /// Peak resident memory of the process (VmHWM), if the system says.
     pub peak_kb: Option<u64>,
+    /// CPU time of the whole process, user and system, if the system says:
+    /// on a busy machine it tells what the wall times cannot.
+    pub cpu: Option<f64>,
 }
 
 impl Measured {
     pub fn to_line(&self) -> String {
         format!(
             "{TAG} prims={} threads={} parse={:.6} build={:.6} render={:.6} write={:.6} total={:.6} \
-             eye={} shadow={} shadow_hits={} reflect={} refract={} peak_kb={}",
+             eye={} shadow={} shadow_hits={} reflect={} refract={} peak_kb={} cpu={}",
             self.prims,
             self.threads,
             self.parse,
@@ -55,7 +58,8 @@ impl Measured {
             self.shadow_hits,
             self.reflect,
             self.refract,
-            self.peak_kb.map_or("-".to_string(), |k| k.to_string())
+            self.peak_kb.map_or("-".to_string(), |k| k.to_string()),
+            self.cpu.map_or("-".to_string(), |c| format!("{c:.2}"))
         )
     }
 
@@ -91,6 +95,7 @@ impl Measured {
             reflect: int("reflect")?,
             refract: int("refract")?,
             peak_kb: get("peak_kb")?.parse().ok(),
+            cpu: get("cpu")?.parse().ok(),
         })
     }
 }
@@ -115,6 +120,19 @@ pub fn baseline_kb(bench: &Path, dir: &Path, res: u32, threads: usize) -> Result
     let (m, _) = crate::run_child(bench, &scene, threads, &png)?;
     m.peak_kb
         .ok_or_else(|| "no peak memory on this system".to_string())
+}
+
+/// CPU time of this process so far (user and system), from
+/// /proc/self/stat on Linux, whose clock ticks are a hundredth of a second
+/// there.
+pub fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command's parenthesis: state is the 3rd, utime the
+    // 14th and stime the 15th of the whole line.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i - 3)?.parse::<f64>().ok();
+    Some((ticks(14)? + ticks(15)?) / 100.0)
 }
 
 /// Peak resident set size from /proc/self/status (Linux).
@@ -182,6 +200,7 @@ pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, Str
         reflect: s.reflect_rays,
         refract: s.refract_rays,
         peak_kb: peak_kb(),
+        cpu: cpu_seconds(),
     })
 }
 
@@ -205,10 +224,15 @@ mod tests {
             reflect: 5,
             refract: 0,
             peak_kb: Some(51_200),
+            cpu: Some(3.25),
         };
         let out = format!("noise\n{}\nmore noise\n", m.to_line());
         assert_eq!(Measured::from_output(&out), Ok(m.clone()));
-        let none = Measured { peak_kb: None, ..m };
+        let none = Measured {
+            peak_kb: None,
+            cpu: None,
+            ..m
+        };
         assert_eq!(Measured::from_output(&none.to_line()), Ok(none));
         assert!(Measured::from_output("nothing here").is_err());
     }

@@ -215,14 +215,13 @@ pub fn build(root: &Path, out: &Path) -> Result<PathBuf, String> {
         Err(e) => Err(format!("no C compiler (`{cc}`: {e})")),
         Ok(o) if !o.status.success() => {
             let err = String::from_utf8_lossy(&o.stderr);
-            let first = err
+            let why = err
                 .lines()
                 .find(|l| l.contains("error"))
-                .unwrap_or("")
-                .trim()
-                .to_string();
+                .map(|l| format!(": {}", l.trim()))
+                .unwrap_or_default();
             Err(format!(
-                "Embree 3 not found (`apt-get install libembree-dev`): {first}"
+                "Embree 3 not found (`apt-get install libembree-dev`){why}"
             ))
         }
         Ok(_) => Ok(exe),

@@ -16,6 +16,8 @@ use rayshade::cancel::Cancel;
 use rayshade::convert::obj::{self, WriteOptions};
 use rayshade::{LoadOptions, load_scene};
 
+use crate::child::cpu_seconds;
+
 /// An `n` x `n` grid of vertices: 2 (n - 1)^2 triangles.
 pub fn terrain_obj(n: usize) -> (String, u64) {
     let mut s = String::with_capacity(n * n * 90 + (n - 1) * (n - 1) * 100);
@@ -55,19 +57,6 @@ pub fn terrain_obj(n: usize) -> (String, u64) {
         }
     }
     (s, faces)
-}
-
-/// CPU time of this process so far (user and system), from
-/// /proc/self/stat on Linux, whose clock ticks are a hundredth of a second
-/// there: on a shared machine it says what the wall time cannot.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the command's parenthesis: state is the 3rd, utime the
-    // 14th and stime the 15th of the whole line.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i - 3)?.parse::<f64>().ok();
-    Some((ticks(14)? + ticks(15)?) / 100.0)
 }
 
 /// Grid side for a million triangles.

@@ -115,16 +115,17 @@ pub fn ensure_file(
 
 pub fn print_header() {
     println!(
-        "times in seconds; proc = the whole child process, read to PNG written; parse excludes the build; \
+        "times in seconds; proc = the whole child process, read to PNG written, cpu = its CPU time; parse excludes the build; \
          B/obj = peak memory per object, +B/obj = the same above an almost empty scene's peak"
     );
     println!(
-        "{:<12} {:>8} {:>8} {:>3} | {:>7} {:>7} {:>7} {:>7} {:>7} | {:>8} {:>7} | {:>8} {:>6} {:>6}",
+        "{:<12} {:>8} {:>8} {:>3} | {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} | {:>10} {:>7} | {:>8} {:>6} {:>6}",
         "scene",
         "objects",
         "text MB",
         "thr",
         "proc",
+        "cpu",
         "parse",
         "build",
         "render",
@@ -153,12 +154,13 @@ pub fn format_row(
     };
     let rays = m.eye + m.shadow + m.reflect + m.refract;
     format!(
-        "{:<12} {:>8} {:>8.1} {:>3} | {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} | {:>10} {:>7} | {:>8} {:>6} {:>6}",
+        "{:<12} {:>8} {:>8.1} {:>3} | {:>7.2} {:>7} {:>7.2} {:>7.2} {:>7.2} {:>7.2} | {:>10} {:>7} | {:>8} {:>6} {:>6}",
         name,
         m.prims,
         mb,
         m.threads,
         process,
+        m.cpu.map_or("-".to_string(), |c| format!("{c:.2}")),
         m.parse,
         m.build,
         m.render,
