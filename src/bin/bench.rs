@@ -65,7 +65,11 @@ fn cli() -> clap::Command {
                 .value_name("NAME")
                 .value_delimiter(',')
                 .action(ArgAction::Append)
-                .help(format!("Scenes to run (default: all): {}", scenes::NAMES.join(", "))),
+                .help(format!(
+                    "Scenes to run (default: all but {}): {}",
+                    scenes::OPT_IN.join(", "),
+                    scenes::NAMES.join(", ")
+                )),
         )
         .arg(
             Arg::new("threads")
@@ -307,7 +311,11 @@ fn paint_table(
 fn run_scenes(m: &ArgMatches, threads: &[usize]) -> Result<bool, String> {
     let names: Vec<String> = match m.get_many::<String>("scene") {
         Some(n) => n.cloned().collect(),
-        None => scenes::NAMES.iter().map(|s| s.to_string()).collect(),
+        None => scenes::NAMES
+            .iter()
+            .filter(|n| !scenes::OPT_IN.contains(n))
+            .map(|s| s.to_string())
+            .collect(),
     };
     let out = m
         .get_one::<PathBuf>("out")

@@ -27,7 +27,12 @@ pub struct Generated {
     pub res: u32,
 }
 
-/// Scene names in the order of a default run.
+/// Scenes run only when asked for by name: the molecule's render at
+/// rayshade's default sampling (VMD writes no `sample` line) would double
+/// the time of a default run.
+pub const OPT_IN: [&str; 1] = ["molecule200k"];
+
+/// Scene names in the order of a run; a default run leaves out `OPT_IN`.
 pub const NAMES: [&str; 11] = [
     "balls",
     "gears",
