@@ -292,7 +292,11 @@ pub fn run(
         let tris = export(cells, RES, &mut file)?;
         file.flush()
             .map_err(|e| format!("cannot write {}: {e}", tri.display()))?;
-        assert_eq!(tris, prims, "the export has the scene's triangles");
+        if tris != prims {
+            return Err(format!(
+                "{name}: the export has {tris} triangles, the scene {prims}"
+            ));
+        }
         for &t in threads {
             let png = out.join(format!("{name}-t{t}.png"));
             let mut ours: Option<Measured> = None;

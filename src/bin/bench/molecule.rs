@@ -75,7 +75,7 @@ pub fn write(out: &mut dyn Write, atoms: usize, res: u32) -> io::Result<usize> {
                     continue;
                 }
                 let (colour, vdw) = ELEMENTS[(lattice_hash(i, j, k) % 8) as usize];
-                let axis = (written % 3) as usize;
+                let axis = written % 3;
                 let step = [(1, 0, 0), (0, 1, 0), (0, 0, 1)][axis];
                 let q = site(i + step.0, j + step.1, k + step.2, spacing);
                 let mid = (p + q) * 0.5;
