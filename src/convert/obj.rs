@@ -82,6 +82,16 @@
 //! `mg`, `lod`, ...) and unknown ones are reported once each, with their
 //! count and first line, and skipped. Numbers are written in the shortest
 //! form that reads back as the same double.
+//!
+//! # Why the reader is the project's own
+//!
+//! The OBJ crates read meshes well but cannot report as rayshade does:
+//! `tobj`'s errors name a kind (`FaceParseError`) and no place, `obj`'s a
+//! line and no column, and both stop at statements they do not know,
+//! where a converter should warn and go on. They also build every group's
+//! vertex arrays in memory before a line is written. The scanner here
+//! (`scan`) is a few hundred lines over bytes, gives each error its line,
+//! column and caret, and reads a million faces in under a second.
 
 mod mtl;
 mod number;
