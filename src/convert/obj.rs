@@ -89,10 +89,9 @@
 //! `tobj`'s errors name a kind (`FaceParseError`) and no place, `obj`'s a
 //! line and no column; `obj` stops at statements it does not know and
 //! `tobj` passes over them without a word, where a converter should warn
-//! once and go on. They also build every group's
-//! vertex arrays in memory before a line is written. The scanner here
-//! (`scan`) is a few hundred lines over bytes, gives each error its line,
-//! column and caret, and reads a million faces in under a second.
+//! once and go on. The scanner here (`scan`) is a few hundred lines over
+//! bytes, gives each error its line, column and caret, and reads a million
+//! faces in under a second.
 
 mod mtl;
 mod number;
