@@ -10,6 +10,8 @@
 //!        bench --obj [--repeat N]   (the OBJ converter on a generated
 //!                                    million-triangle mesh)
 //!        bench --farm [--size N] [--repeat N] [--out DIR]
+//!        bench --parse [--repeat N] [--out DIR]   (scene text to objects
+//!                                    on one core, MB/s)
 //!
 //! Build in release mode (`cargo run --release --bin bench`): debug
 //! timings mean nothing. Nothing here asserts on times.
@@ -24,6 +26,8 @@ mod micro;
 mod obj;
 #[path = "bench/paint.rs"]
 mod paint;
+#[path = "bench/parse.rs"]
+mod parse;
 #[path = "bench/scenes.rs"]
 mod scenes;
 #[path = "bench/table.rs"]
@@ -100,6 +104,13 @@ fn cli() -> clap::Command {
                 .help("Time the OBJ converter (obj2shade) on a generated mesh of a million triangles, and nothing else"),
         )
         .arg(
+            Arg::new("parse")
+                .long("parse")
+                .action(ArgAction::SetTrue)
+                .conflicts_with_all(["scene", "raypaint", "obj", "farm", "micro-only", "threads", "size"])
+                .help("Time loading scene text on one core (a million triangles, a VMD-style molecule, each also with preprocessor directives), and nothing else; best of --repeat (default 5)"),
+        )
+        .arg(
             Arg::new("farm")
                 .long("farm")
                 .action(ArgAction::SetTrue)
@@ -168,6 +179,10 @@ fn main() -> ExitCode {
         };
     }
 
+    if m.get_flag("parse") {
+        return run_parse(&m);
+    }
+
     if m.get_flag("farm") {
         let out = m
             .get_one::<PathBuf>("out")
@@ -209,6 +224,28 @@ fn main() -> ExitCode {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
+    }
+}
+
+/// `bench --parse`: five runs unless `--repeat` says otherwise.
+fn run_parse(m: &ArgMatches) -> ExitCode {
+    if cfg!(debug_assertions) {
+        eprintln!("bench: warning: a debug build; build with --release for meaningful numbers");
+    }
+    let repeat = match m.value_source("repeat") {
+        Some(clap::parser::ValueSource::DefaultValue) | None => 5,
+        Some(_) => *m.get_one::<u32>("repeat").expect("has a default"),
+    };
+    let out = m
+        .get_one::<PathBuf>("out")
+        .cloned()
+        .unwrap_or_else(|| Path::new(CRATE_ROOT).join("target/bench"));
+    match parse::run(&out, repeat, 200_000) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("bench: --parse: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
 

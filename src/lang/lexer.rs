@@ -12,17 +12,19 @@
 use super::diag::{Diagnostic, Location};
 use super::keywords::Keyword;
 
-#[derive(Clone, Debug, PartialEq)]
-pub enum Tok {
+/// A token. Names and file names are slices of the text being lexed, so
+/// tokens are copied, never allocated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Tok<'a> {
     Num(f64),
-    Name(String),
-    FileName(String),
+    Name(&'a str),
+    FileName(&'a str),
     Kw(Keyword),
     Punct(char),
     Eof,
 }
 
-impl Tok {
+impl Tok<'_> {
     /// How the token reads in a message.
     pub fn describe(&self) -> String {
         match self {
@@ -44,9 +46,9 @@ pub struct Pos {
     pub len: u32,
 }
 
-#[derive(Clone, Debug, PartialEq)]
-pub struct Token {
-    pub tok: Tok,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Token<'a> {
+    pub tok: Tok<'a>,
     pub pos: Pos,
 }
 
@@ -61,38 +63,86 @@ const POW10: [f64; 23] = [
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
-/// The value of a plain decimal (`123`, `0.49859`, `.5`) with at most 15
-/// significant digits and 22 after the point, or `None` for anything else
-/// (exponents, longer numbers). The digits as an integer and the power of
-/// ten are then both exact doubles, so one division rounds correctly, as
-/// the full parser would: this is the common case of generated scenes,
-/// several times faster.
+/// Integers up to this are exact doubles.
+const EXACT_INT: u64 = 1 << 53;
+
+/// The value of the digits `mantissa` times ten to `exp10`, when both
+/// the mantissa and the power of ten are exact doubles: one
+/// multiplication or division of exact operands then rounds correctly,
+/// giving what a correctly rounding parser gives (Clinger's fast path).
+/// `None` otherwise, for the full parser.
+fn exact_decimal(mantissa: u64, exp10: i64) -> Option<f64> {
+    if mantissa > EXACT_INT || exp10.unsigned_abs() as usize >= POW10.len() {
+        return None;
+    }
+    let m = mantissa as f64;
+    Some(if exp10 >= 0 {
+        m * POW10[exp10 as usize]
+    } else {
+        m / POW10[(-exp10) as usize]
+    })
+}
+
+/// The value of a plain decimal (`123`, `0.49859`, `.5`) whose digits
+/// form an integer of at most 2^53 and that has at most 22 digits after
+/// the point, or `None` for anything else (exponents, longer numbers).
+#[cfg(test)]
 fn short_decimal(s: &[u8]) -> Option<f64> {
     let mut mantissa: u64 = 0;
     let mut digits = 0;
-    let mut significant = 0;
     let mut point = None;
     for (i, &c) in s.iter().enumerate() {
         match c {
             b'0'..=b'9' => {
-                mantissa = mantissa * 10 + u64::from(c - b'0');
+                mantissa = mantissa.checked_mul(10)?.checked_add(u64::from(c - b'0'))?;
                 digits += 1;
-                if mantissa != 0 {
-                    significant += 1;
-                    if significant > 15 {
-                        return None;
-                    }
-                }
             }
             b'.' if point.is_none() => point = Some(i),
             _ => return None,
         }
     }
     let fraction = point.map_or(0, |dot| s.len() - dot - 1);
-    if digits == 0 || fraction >= POW10.len() {
+    if digits == 0 {
         return None;
     }
-    Some(mantissa as f64 / POW10[fraction])
+    exact_decimal(mantissa, -(fraction as i64))
+}
+
+/// What a byte can be, from a table: one lookup per byte in the loops
+/// that scan names, numbers and blanks.
+const DIGIT: u8 = 1;
+const NAME_START: u8 = 2;
+const NAME_CHAR: u8 = 4;
+const BLANK: u8 = 8;
+
+const fn byte_classes() -> [u8; 256] {
+    let mut t = [0u8; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        let mut k = 0;
+        if c.is_ascii_digit() {
+            k |= DIGIT | NAME_CHAR;
+        }
+        if c.is_ascii_alphabetic() {
+            k |= NAME_START | NAME_CHAR;
+        }
+        if matches!(c, b'.' | b'_' | b'-') {
+            k |= NAME_CHAR;
+        }
+        if matches!(c, b' ' | b'\t' | b'\r' | 0x0c | 0x0b) {
+            k |= BLANK;
+        }
+        t[b] = k;
+        b += 1;
+    }
+    t
+}
+
+static CLASS: [u8; 256] = byte_classes();
+
+fn is(c: u8, class: u8) -> bool {
+    CLASS[c as usize] & class != 0
 }
 
 pub struct Lexer<'a> {
@@ -101,6 +151,10 @@ pub struct Lexer<'a> {
     i: usize,
     line: u32,
     line_start: usize,
+    /// Whether the current line holds only ASCII so far: then a column is
+    /// a byte offset, and a token's width its length in bytes. Tokens are
+    /// ASCII; other characters come only in comments and line markers.
+    ascii_line: bool,
     map: &'a dyn SourceMap,
     /// Columns count characters, not bytes: the characters between a
     /// line's start and a byte position, remembered as (line start, byte
@@ -115,14 +169,6 @@ fn char_count(bytes: &[u8]) -> u32 {
     bytes.iter().filter(|&&b| b & 0xC0 != 0x80).count() as u32
 }
 
-fn is_name_start(c: u8) -> bool {
-    c.is_ascii_alphabetic()
-}
-
-fn is_name_char(c: u8) -> bool {
-    c.is_ascii_alphanumeric() || matches!(c, b'.' | b'_' | b'-')
-}
-
 impl<'a> Lexer<'a> {
     pub fn new(src: &'a str, map: &'a dyn SourceMap) -> Lexer<'a> {
         Lexer {
@@ -131,6 +177,7 @@ impl<'a> Lexer<'a> {
             i: 0,
             line: 1,
             line_start: 0,
+            ascii_line: true,
             columns: std::cell::Cell::new((0, 0, 0)),
             map,
         }
@@ -141,6 +188,13 @@ impl<'a> Lexer<'a> {
     }
 
     fn pos_at(&self, start: usize, line: u32, line_start: usize) -> Pos {
+        if self.ascii_line && line_start == self.line_start {
+            return Pos {
+                line,
+                col: (start - line_start) as u32 + 1,
+                len: (self.i.max(start) - start).max(1) as u32,
+            };
+        }
         let (cached_line, at, chars) = self.columns.get();
         let before = if cached_line == line_start && at <= start {
             chars + char_count(&self.src[at..start])
@@ -162,6 +216,7 @@ impl<'a> Lexer<'a> {
     fn newline(&mut self) {
         self.line += 1;
         self.line_start = self.i;
+        self.ascii_line = true;
     }
 
     /// Skips blanks, comments and line markers.
@@ -173,7 +228,12 @@ impl<'a> Lexer<'a> {
                     self.i += 1;
                     self.newline();
                 }
-                b' ' | b'\t' | b'\r' | 0x0c | 0x0b => self.i += 1,
+                _ if is(c, BLANK) => {
+                    self.i += 1;
+                    while is(self.peek(0), BLANK) {
+                        self.i += 1;
+                    }
+                }
                 b'/' if self.peek(1) == b'*' => {
                     let (start, line, ls) = (self.i, self.line, self.line_start);
                     self.i += 2;
@@ -185,15 +245,16 @@ impl<'a> Lexer<'a> {
                                 self.pos_at(start, line, ls),
                             ));
                         }
-                        if self.src[self.i] == b'*' && self.peek(1) == b'/' {
+                        let b = self.src[self.i];
+                        if b == b'*' && self.peek(1) == b'/' {
                             self.i += 2;
                             break;
                         }
-                        if self.src[self.i] == b'\n' {
-                            self.i += 1;
+                        self.i += 1;
+                        if b == b'\n' {
                             self.newline();
-                        } else {
-                            self.i += 1;
+                        } else if b >= 0x80 {
+                            self.ascii_line = false;
                         }
                     }
                 }
@@ -202,8 +263,10 @@ impl<'a> Lexer<'a> {
                     // has already consumed directives and kept line numbers
                     // in its own map, so the marker itself is skipped.
                     let start = self.i;
-                    while self.i < self.src.len() && self.src[self.i] != b'\n' {
-                        self.i += 1;
+                    self.i +=
+                        memchr::memchr(b'\n', &self.src[start..]).unwrap_or(self.src.len() - start);
+                    if !self.src[start..self.i].is_ascii() {
+                        self.ascii_line = false;
                     }
                     let text = String::from_utf8_lossy(&self.src[start + 1..self.i]);
                     let t = text.trim_start();
@@ -223,20 +286,20 @@ impl<'a> Lexer<'a> {
         }
     }
 
-    pub fn next_token(&mut self) -> Result<Token, Diagnostic> {
+    pub fn next_token(&mut self) -> Result<Token<'a>, Diagnostic> {
         self.skip_trivia()?;
         let start = self.i;
         let (line, ls) = (self.line, self.line_start);
-        let c = self.peek(0);
         if self.i >= self.src.len() {
             return Ok(Token {
                 tok: Tok::Eof,
                 pos: self.pos_at(start, line, ls),
             });
         }
-        let tok = if c.is_ascii_digit() || (c == b'.' && self.peek(1).is_ascii_digit()) {
+        let c = self.src[self.i];
+        let tok = if is(c, DIGIT) || (c == b'.' && is(self.peek(1), DIGIT)) {
             self.number()
-        } else if is_name_start(c)
+        } else if is(c, NAME_START)
             || c == b'/'
             || (c == b'.' && (self.peek(1) == b'/' || self.peek(1) == b'.'))
         {
@@ -252,6 +315,7 @@ impl<'a> Lexer<'a> {
             Tok::Punct(c as char)
         } else {
             // A UTF-8 sequence: report the whole character.
+            self.ascii_line = false;
             let rest = std::str::from_utf8(&self.src[self.i..]).ok();
             let ch = rest.and_then(|s| s.chars().next()).unwrap_or('\u{fffd}');
             self.i += ch.len_utf8().max(1);
@@ -266,56 +330,92 @@ impl<'a> Lexer<'a> {
         })
     }
 
-    fn number(&mut self) -> Tok {
+    /// Digits from `self.i` on, accumulated into `mantissa` while it stays
+    /// exact; returns how many there were.
+    fn digits(&mut self, mantissa: &mut u64, exact: &mut bool) -> usize {
         let start = self.i;
-        while self.peek(0).is_ascii_digit() {
+        while let Some(&c) = self.src.get(self.i) {
+            if !is(c, DIGIT) {
+                break;
+            }
+            match mantissa
+                .checked_mul(10)
+                .and_then(|m| m.checked_add(u64::from(c - b'0')))
+            {
+                Some(m) => *mantissa = m,
+                None => *exact = false,
+            }
             self.i += 1;
         }
+        self.i - start
+    }
+
+    /// A number: `12`, `1.`, `1.5e3`, `.5`, `3e-2`. Read in one pass; the
+    /// value comes from the digits when they and the power of ten are
+    /// exact (`exact_decimal`), else from the standard parser, which
+    /// rounds correctly too.
+    fn number(&mut self) -> Tok<'a> {
+        let start = self.i;
+        let mut mantissa = 0u64;
+        let mut exact = true;
+        self.digits(&mut mantissa, &mut exact);
+        let mut fraction = 0;
         if self.peek(0) == b'.' {
             self.i += 1;
-            while self.peek(0).is_ascii_digit() {
-                self.i += 1;
-            }
+            fraction = self.digits(&mut mantissa, &mut exact);
         }
+        let mut exp10: i64 = 0;
         if matches!(self.peek(0), b'e' | b'E') {
             let save = self.i;
             self.i += 1;
+            let negative = self.peek(0) == b'-';
             if matches!(self.peek(0), b'+' | b'-') {
                 self.i += 1;
             }
-            if self.peek(0).is_ascii_digit() {
-                while self.peek(0).is_ascii_digit() {
-                    self.i += 1;
-                }
+            if is(self.peek(0), DIGIT) {
+                let mut e = 0u64;
+                let mut e_exact = true;
+                self.digits(&mut e, &mut e_exact);
+                // Beyond this the fast path is out of reach anyway.
+                let e = if e_exact {
+                    e.min(1 << 20) as i64
+                } else {
+                    1 << 20
+                };
+                exp10 = if negative { -e } else { e };
             } else {
                 self.i = save;
             }
         }
+        let fast = if exact {
+            exact_decimal(mantissa, exp10 - fraction as i64)
+        } else {
+            None
+        };
         // Digits, `.`, `e` and signs only: a slice on character boundaries.
         // `1.` parses in Rust too; the forms above are all valid floats.
-        let digits = &self.text[start..self.i];
-        Tok::Num(short_decimal(digits.as_bytes()).unwrap_or_else(|| digits.parse().unwrap_or(0.0)))
+        Tok::Num(fast.unwrap_or_else(|| self.text[start..self.i].parse().unwrap_or(0.0)))
     }
 
     /// A name, or a file name when it contains `/`. Returns `None` when the
     /// characters form neither (a lone `/` or `.`), leaving them punctuation.
-    fn name_or_file(&mut self) -> Option<Tok> {
+    fn name_or_file(&mut self) -> Option<Tok<'a>> {
         let start = self.i;
+        let at = |j: usize| self.src.get(j).copied().unwrap_or(0);
         // Optional leading "/" or "//".
         let mut j = self.i;
         let mut slashes = 0;
-        while slashes < 2 && self.src.get(j) == Some(&b'/') {
+        while slashes < 2 && at(j) == b'/' {
             j += 1;
             slashes += 1;
         }
-        let mut last_seg_is_name;
         let mut any_slash = slashes > 0;
         loop {
             // A segment: ".", "..", or a name.
-            let seg_start = j;
-            if self.src.get(j).copied().is_some_and(is_name_start) {
+            let last_seg_is_name;
+            if is(at(j), NAME_START) {
                 j += 1;
-                while self.src.get(j).copied().is_some_and(is_name_char) {
+                while is(at(j), NAME_CHAR) {
                     j += 1;
                 }
                 last_seg_is_name = true;
@@ -326,16 +426,9 @@ impl<'a> Lexer<'a> {
                 j += 1;
                 last_seg_is_name = false;
             } else {
-                break;
+                return None;
             }
-            let _ = seg_start;
-            if self.src.get(j) == Some(&b'/')
-                && self
-                    .src
-                    .get(j + 1)
-                    .copied()
-                    .is_some_and(|c| is_name_start(c) || c == b'.')
-            {
+            if at(j) == b'/' && (is(at(j + 1), NAME_START) || at(j + 1) == b'.') {
                 j += 1;
                 any_slash = true;
                 continue;
@@ -344,20 +437,20 @@ impl<'a> Lexer<'a> {
                 return None;
             }
             self.i = j;
-            let text = String::from_utf8_lossy(&self.src[start..j]).into_owned();
+            // Names are ASCII: the slice is on character boundaries.
+            let text = &self.text[start..j];
             return Some(if any_slash {
                 Tok::FileName(text)
-            } else if let Some(k) = Keyword::from_text(&text) {
+            } else if let Some(k) = Keyword::from_text(text) {
                 Tok::Kw(k)
             } else {
                 Tok::Name(text)
             });
         }
-        None
     }
 
     /// Lexes the whole input.
-    pub fn tokenize(mut self) -> Result<Vec<Token>, Diagnostic> {
+    pub fn tokenize(mut self) -> Result<Vec<Token<'a>>, Diagnostic> {
         let mut out = Vec::new();
         loop {
             let t = self.next_token()?;
@@ -496,12 +589,44 @@ mod tests {
 
 #[cfg(test)]
 mod number_tests {
-    use super::short_decimal;
+    use super::*;
 
-    /// The fast path gives exactly what the full parser gives.
+    struct NoMap;
+    impl SourceMap for NoMap {
+        fn location(&self, _: Pos) -> Location {
+            Location {
+                file: "t".into(),
+                line: 0,
+                col: 0,
+                len: 0,
+                text: None,
+            }
+        }
+    }
+
+    /// The value the lexer reads for `s`, which must lex as one number.
+    fn lexed(s: &str) -> f64 {
+        let mut lx = Lexer::new(s, &NoMap);
+        let t = lx.next_token().unwrap();
+        assert_eq!(lx.next_token().unwrap().tok, Tok::Eof, "{s} is one token");
+        match t.tok {
+            Tok::Num(v) => v,
+            other => panic!("{s}: {other:?}"),
+        }
+    }
+
+    /// Bit for bit what the standard (correctly rounding) parser gives.
+    fn check(s: &str) {
+        let want: f64 = s.parse().unwrap();
+        let got = lexed(s);
+        assert_eq!(got.to_bits(), want.to_bits(), "{s}: {got:e} vs {want:e}");
+    }
+
+    /// Pseudo-random numbers of every length, point position and
+    /// exponent, and the edges of the fast path.
     #[test]
-    fn short_decimals_parse_as_the_standard_parser_does() {
-        let mut cases: Vec<String> = [
+    fn numbers_read_exactly_as_the_standard_parser_reads_them() {
+        for s in [
             "0",
             "1",
             "12",
@@ -510,38 +635,108 @@ mod number_tests {
             "5.",
             "0.49859",
             "3.14159265358979",
+            "3.141592653589793",
+            "3.1415926535897932384626433832795",
             "123456789012345",
+            "1234567890123456",
+            "9007199254740992",
+            "9007199254740993",
+            "9007199254740994",
+            "18446744073709551615",
+            "18446744073709551616",
+            "123456789012345678901234567890",
             "0.000000000000001",
-            "1.7976931348623",
+            "0.0000000000000000000001",
+            "0.00000000000000000000001",
+            "1.7976931348623157e308",
+            "1.7976931348623159e308",
+            "1e308",
+            "1e309",
+            "2.2250738585072014e-308",
+            "2.2250738585072011e-308",
+            "4.9406564584124654e-324",
+            "2.4703282292062327e-324",
+            "2.4703282292062328e-324",
+            "1e-400",
+            "0e999999999999999999999",
+            "1e22",
+            "1e23",
+            "1e-22",
+            "1e-23",
+            "9007199254740993e22",
+            "9007199254740992e22",
+            "9007199254740992e-22",
+            "1.5e3",
+            "1.5E+3",
+            "3e-2",
             "0.1",
             "0.2",
             "0.3",
             "9.99999999999999",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        // Pseudo-random decimals of every length and point position.
+            "0.000001",
+            "123.456e-7",
+            "1e00000000000000000000000000000000000001",
+            "00000000000000000000000000000000000000001.5",
+            "8.589973e9",
+        ] {
+            check(s);
+        }
         let mut x: u64 = 12345;
-        for _ in 0..20_000 {
+        let mut next = || {
             x = x
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
-            let len = 1 + (x >> 60) as usize % 15;
+            x >> 16
+        };
+        for _ in 0..200_000 {
+            let len = 1 + next() as usize % 20;
             let digits: String = (0..len)
-                .map(|k| char::from(b'0' + ((x >> (k * 4 % 56)) % 10) as u8))
+                .map(|_| char::from(b'0' + (next() % 10) as u8))
                 .collect();
-            let dot = (x >> 8) as usize % (len + 1);
-            cases.push(format!("{}.{}", &digits[..dot], &digits[dot..]));
+            let dot = next() as usize % (len + 1);
+            let mut s = format!("{}.{}", &digits[..dot], &digits[dot..]);
+            if s == "." {
+                continue;
+            }
+            match next() % 4 {
+                0 => {}
+                1 => s += &format!("e{}", next() % 30),
+                2 => s += &format!("e-{}", next() % 30),
+                _ => s += &format!("E+{}", next() % 330),
+            }
+            check(&s);
         }
-        for s in &cases {
-            let want: f64 = s.parse().unwrap();
-            assert_eq!(short_decimal(s.as_bytes()), Some(want), "{s}");
+        // Doubles written as Rust writes them (shortest round trip), and
+        // as `%.6f` writes them.
+        for _ in 0..100_000 {
+            let v = f64::from_bits(next() << 16 | next() & 0xffff);
+            if v.is_finite() && v > 0.0 {
+                check(&format!("{v}"));
+                check(&format!("{v:e}"));
+                if v < 1e15 {
+                    check(&format!("{v:.6}"));
+                }
+            }
         }
-        // Left to the full parser.
+    }
+
+    /// Plain decimals take the fast path, the rest the standard parser.
+    #[test]
+    fn the_fast_path_takes_plain_decimals_only() {
+        for s in [
+            "0",
+            "12",
+            "0.5",
+            ".5",
+            "5.",
+            "1234567890123456",
+            "9007199254740992",
+        ] {
+            assert_eq!(short_decimal(s.as_bytes()), Some(s.parse().unwrap()), "{s}");
+        }
         for s in [
             "1e5",
-            "1234567890123456",
+            "9007199254740993",
             "123456789012345678901234567890",
             "1.2.3",
             "",

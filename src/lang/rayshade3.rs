@@ -91,7 +91,7 @@ fn shows_rayshade3(window: &str) -> bool {
                     && numbers(&rest[1..]) >= SURFACE_NUMBERS
             }
             Tok::Kw(Keyword::Define) => matches!(rest, [(_, Tok::Name(_)), (_, Tok::Kw(_)), ..]),
-            Tok::Name(word) => *first_on_line && GONE_WORDS.contains(&word.as_str()),
+            Tok::Name(word) => *first_on_line && GONE_WORDS.contains(word),
             _ => false,
         }
     })

@@ -209,7 +209,7 @@ impl Parser<'_> {
     /// with an optional origin and two axes.
     fn mapping(&mut self) -> PResult<MappingSpec> {
         const WHAT: &str = "`uv`, `planar`, `cylindrical` or `spherical`";
-        let Tok::Kw(k) = self.peek().clone() else {
+        let Tok::Kw(k) = *self.peek() else {
             return Err(self.expected(WHAT, "map"));
         };
         let axes = |p: &mut Self, ctx: &str| -> PResult<Option<(Vec3, Vec3, Vec3)>> {

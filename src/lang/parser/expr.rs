@@ -76,6 +76,22 @@ impl Parser<'_> {
 
     /// An `Expr` for the value `name`.
     pub(super) fn expr_of(&mut self, name: Option<&str>, ctx: &str) -> PResult<f64> {
+        // A number, perhaps signed: most values of generated scenes. What
+        // `anim_expr_of` would make of it, without a tree or its checks
+        // (a number's value is finite unless it overflowed, which the
+        // general path below reports).
+        match (*self.peek(), *self.peek2()) {
+            (Tok::Num(v), _) if v.is_finite() => {
+                self.bump();
+                return Ok(v);
+            }
+            (Tok::Punct(s @ ('-' | '+')), Tok::Num(v)) if v.is_finite() => {
+                self.bump();
+                self.bump();
+                return Ok(if s == '-' { -v } else { v });
+            }
+            _ => {}
+        }
         let pos = self.pos();
         let e = self.anim_expr_of(name, ctx)?;
         let v = e.constant().ok_or_else(|| {
@@ -222,7 +238,7 @@ impl Parser<'_> {
     }
     pub(super) fn m_primary(&mut self, depth: usize) -> PResult<Expr> {
         let pos = self.pos();
-        match self.peek().clone() {
+        match *self.peek() {
             Tok::Num(v) => {
                 self.bump();
                 Ok(Expr::Num(v))
@@ -236,7 +252,7 @@ impl Parser<'_> {
             Tok::Name(name) => {
                 self.bump();
                 if *self.peek() == Tok::Punct('(') {
-                    let f = Func::by_name(&name).ok_or_else(|| {
+                    let f = Func::by_name(name).ok_or_else(|| {
                         self.err_at(pos, format!("`{name}` is not a built-in function"))
                     })?;
                     self.bump();
@@ -257,10 +273,10 @@ impl Parser<'_> {
                     }
                     return Ok(Expr::Call(f, args));
                 }
-                if let Some(e) = self.symbols.get(&name) {
+                if let Some(e) = self.symbols.get(name) {
                     return Ok(e.clone());
                 }
-                if Func::by_name(&name).is_some() {
+                if Func::by_name(name).is_some() {
                     return Err(
                         self.err_at(pos, format!("`{name}` is a function: write `{name}(...)`"))
                     );

@@ -72,7 +72,7 @@ pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Pa
     // A token the lexer could not read ends the stream early; a parse
     // error found there is really the lexer's.
     if let Some(e) = p.lex_error.take()
-        && (result.is_ok() || p.look.len() == 1)
+        && (result.is_ok() || p.cur.tok == Tok::Eof)
     {
         return Err(e);
     }
@@ -85,8 +85,15 @@ pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Pa
     p.finish()
 }
 
-/// Tokens of lookahead the grammar needs.
-const LOOKAHEAD: usize = 2;
+/// What the lookahead holds before the first token is read.
+const EOF: Token<'static> = Token {
+    tok: Tok::Eof,
+    pos: Pos {
+        line: 0,
+        col: 0,
+        len: 0,
+    },
+};
 
 /// Most operations an animated expression may keep as a tree (it is
 /// evaluated, recursively, for every ray).
@@ -100,8 +107,9 @@ struct Parser<'a> {
     /// Tokens are read as parsing goes, never all at once: generated scenes
     /// can hold tens of millions of them.
     lexer: Lexer<'a>,
-    /// The current token and the next; ends with Eof once the input is done.
-    look: std::collections::VecDeque<Token>,
+    /// The current token and the next (Eof again once the input is done).
+    cur: Token<'a>,
+    next: Token<'a>,
     lex_error: Option<Diagnostic>,
     /// Operations on `time` or `frame` in the expression being read.
     animated_ops: usize,
@@ -115,6 +123,9 @@ struct Parser<'a> {
     opts: ParseOptions,
     symbols: HashMap<String, Expr>,
     surfaces: HashMap<String, Arc<Surface>>,
+    /// The surface `surfaces` gave last, by its name: looked up again
+    /// without hashing while the scene keeps naming it.
+    last_surface: Option<(&'a str, Arc<Surface>)>,
     objects: HashMap<String, Arc<Object>>,
     /// The surface `applysurf` made current, one entry per open aggregate.
     cursurf: Vec<Option<Arc<Surface>>>,
@@ -169,7 +180,8 @@ impl<'a> Parser<'a> {
     fn new(lexer: Lexer<'a>, map: &'a dyn SourceMap, opts: ParseOptions) -> Parser<'a> {
         let mut p = Parser {
             lexer,
-            look: std::collections::VecDeque::with_capacity(LOOKAHEAD + 1),
+            cur: EOF,
+            next: EOF,
             lex_error: None,
             animated_ops: 0,
             inputs: Vec::new(),
@@ -179,6 +191,7 @@ impl<'a> Parser<'a> {
             opts,
             symbols: predefined_symbols(),
             surfaces: HashMap::new(),
+            last_surface: None,
             objects: HashMap::new(),
             cursurf: vec![None],
             parts: SceneParts::default(),
@@ -189,52 +202,61 @@ impl<'a> Parser<'a> {
             args: Args::default(),
             build_time: std::time::Duration::ZERO,
         };
-        p.fill();
+        p.cur = p.lex();
+        p.next = if p.cur.tok == Tok::Eof {
+            p.cur
+        } else {
+            p.lex()
+        };
         p
     }
 
     // ---- token access and diagnostics ----
 
-    /// Reads tokens until LOOKAHEAD are buffered or the input ends.
-    fn fill(&mut self) {
-        while self.look.len() < LOOKAHEAD && self.look.back().is_none_or(|t| t.tok != Tok::Eof) {
-            self.tokens_read = self.tokens_read.wrapping_add(1);
-            if self.tokens_read.is_multiple_of(CANCEL_CHECK_TOKENS) && self.opts.cancel.is_set() {
-                // Ends the stream here; `parse` reports the interrupt.
-                self.interrupted = true;
-                let pos = self.look.back().map(|t| t.pos).unwrap_or_default();
-                self.look.push_back(Token { tok: Tok::Eof, pos });
-                break;
-            }
-            match self.lexer.next_token() {
-                Ok(t) => self.look.push_back(t),
-                Err(e) => {
-                    let pos = Pos {
-                        line: e.loc.as_ref().map_or(0, |l| l.line),
-                        ..Pos::default()
-                    };
-                    self.lex_error = Some(e);
-                    self.look.push_back(Token { tok: Tok::Eof, pos });
-                }
+    /// The next token from the lexer: Eof after a lexical error (kept for
+    /// `parse` to report) or once `opts.cancel` is set.
+    fn lex(&mut self) -> Token<'a> {
+        self.tokens_read = self.tokens_read.wrapping_add(1);
+        if self.tokens_read.is_multiple_of(CANCEL_CHECK_TOKENS) && self.opts.cancel.is_set() {
+            // Ends the stream here; `parse` reports the interrupt.
+            self.interrupted = true;
+            let pos = if self.next.tok == Tok::Eof {
+                self.cur.pos
+            } else {
+                self.next.pos
+            };
+            return Token { tok: Tok::Eof, pos };
+        }
+        match self.lexer.next_token() {
+            Ok(t) => t,
+            Err(e) => {
+                let pos = Pos {
+                    line: e.loc.as_ref().map_or(0, |l| l.line),
+                    ..Pos::default()
+                };
+                self.lex_error = Some(e);
+                Token { tok: Tok::Eof, pos }
             }
         }
     }
-    fn peek(&self) -> &Tok {
-        &self.look[0].tok
+    fn peek(&self) -> &Tok<'a> {
+        &self.cur.tok
     }
-    fn peek2(&self) -> &Tok {
-        &self.look.get(1).unwrap_or(&self.look[0]).tok
+    fn peek2(&self) -> &Tok<'a> {
+        &self.next.tok
     }
     fn pos(&self) -> Pos {
-        self.look[0].pos
+        self.cur.pos
     }
-    fn bump(&mut self) -> Token {
+    fn bump(&mut self) -> Token<'a> {
         // The final Eof stays, so the parser can look at it any number of times.
-        if self.look.len() == 1 && self.look[0].tok == Tok::Eof {
-            return self.look[0].clone();
+        let t = self.cur;
+        if t.tok != Tok::Eof {
+            self.cur = self.next;
+            if self.cur.tok != Tok::Eof {
+                self.next = self.lex();
+            }
         }
-        let t = self.look.pop_front().expect("lookahead is never empty");
-        self.fill();
         t
     }
     /// Keeps the name of a data file the scene reads, for `Parsed::inputs`.
@@ -262,7 +284,7 @@ impl<'a> Parser<'a> {
             format!("expected {what} after `{after}`, found {found}")
         };
         let mut d = self.err_at(self.pos(), msg);
-        if let Tok::Name(n) = self.peek()
+        if let Tok::Name(n) = *self.peek()
             && self.symbols.contains_key(n)
         {
             d.message.push_str(&format!(
@@ -296,19 +318,19 @@ impl<'a> Parser<'a> {
     }
 
     fn filename(&mut self, ctx: &str) -> PResult<String> {
-        match self.peek().clone() {
+        match *self.peek() {
             Tok::Name(s) | Tok::FileName(s) => {
                 self.bump();
-                Ok(s)
+                Ok(s.to_string())
             }
             _ => Err(self.expected("a file name", ctx)),
         }
     }
     fn name(&mut self, ctx: &str) -> PResult<String> {
-        match self.peek().clone() {
+        match *self.peek() {
             Tok::Name(s) => {
                 self.bump();
-                Ok(s)
+                Ok(s.to_string())
             }
             _ => Err(self.expected("a name", ctx)),
         }

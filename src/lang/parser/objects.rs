@@ -54,7 +54,7 @@ impl Parser<'_> {
         let start = self.pos();
         let mut steps = Vec::new();
         loop {
-            let t = self.peek().clone();
+            let t = *self.peek();
             let Tok::Kw(k @ (K::Translate | K::Scale | K::Rotate | K::Transform)) = t else {
                 break;
             };
@@ -141,7 +141,7 @@ impl Parser<'_> {
 
     pub(super) fn object(&mut self) -> PResult<Option<Object>> {
         let pos = self.pos();
-        let Tok::Kw(k) = self.peek().clone() else {
+        let Tok::Kw(k) = *self.peek() else {
             return Err(self.expected("an object", ""));
         };
         match k {
@@ -253,7 +253,7 @@ impl Parser<'_> {
         let mut children = Vec::new();
         loop {
             let ipos = self.pos();
-            match self.peek().clone() {
+            match *self.peek() {
                 Tok::Kw(K::End) => {
                     self.bump();
                     break;

@@ -16,7 +16,7 @@ impl Parser<'_> {
     pub(super) fn items(&mut self) -> PResult<()> {
         loop {
             let pos = self.pos();
-            let t = self.peek().clone();
+            let t = *self.peek();
             match t {
                 Tok::Eof => return Ok(()),
                 Tok::Kw(k) => {
@@ -232,6 +232,7 @@ impl Parser<'_> {
                     self.warn_at(pos, Warning::SurfaceRedefined(name.clone()));
                 }
                 self.surfaces.insert(name, Arc::new(s));
+                self.last_surface = None;
             }
             K::Applysurf => {
                 self.bump();

@@ -8,13 +8,23 @@ use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::{Pos, Tok};
 use crate::model::surface::Surface;
 
-impl Parser<'_> {
+impl<'a> Parser<'a> {
     pub(super) fn current_surf(&self) -> Option<Arc<Surface>> {
         self.cursurf.last().cloned().flatten()
     }
 
-    pub(super) fn named_surface(&self, name: &str, pos: Pos) -> PResult<Arc<Surface>> {
-        self.surfaces.get(name).cloned().ok_or_else(|| {
+    pub(super) fn named_surface(&mut self, name: &'a str, pos: Pos) -> PResult<Arc<Surface>> {
+        // Generated scenes name the same surface object after object.
+        if let Some((last, s)) = &self.last_surface
+            && *last == name
+        {
+            return Ok(s.clone());
+        }
+        let found = self.surfaces.get(name).cloned();
+        if let Some(s) = &found {
+            self.last_surface = Some((name, s.clone()));
+        }
+        found.ok_or_else(|| {
             let hint = if self.symbols.contains_key(name) {
                 format!(" (`{name}` is a defined value: write `({name})` to use it as a number)")
             } else {
@@ -28,21 +38,17 @@ impl Parser<'_> {
     /// else `None`.
     pub(super) fn opt_surface(&mut self) -> PResult<Option<Arc<Surface>>> {
         let pos = self.pos();
-        // Matched by reference: most primitives name their surface, and a
-        // clone of the token would copy the name.
-        let base = match self.peek() {
-            Tok::Name(_) => {
-                let Tok::Name(n) = self.bump().tok else {
-                    unreachable!("just peeked")
-                };
-                self.named_surface(&n, pos)?
+        let base = match *self.peek() {
+            Tok::Name(n) => {
+                self.bump();
+                self.named_surface(n, pos)?
             }
             Tok::Kw(K::Cursurf) => {
                 self.bump();
                 self.current_surf()
                     .unwrap_or_else(|| Arc::new(Surface::fallback()))
             }
-            t if is_surf_component(t) => Arc::new(Surface::default()),
+            t if is_surf_component(&t) => Arc::new(Surface::default()),
             _ => return Ok(None),
         };
         if !is_surf_component(self.peek()) {
