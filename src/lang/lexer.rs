@@ -480,7 +480,7 @@ mod tests {
         }
     }
 
-    fn toks(s: &str) -> Vec<Tok> {
+    fn toks(s: &str) -> Vec<Tok<'_>> {
         Lexer::new(s, &NoMap)
             .tokenize()
             .unwrap()

@@ -56,11 +56,11 @@ pub(crate) fn line_starts(text: &str) -> Vec<usize> {
     if !text.is_empty() {
         starts.push(0);
     }
-    for (i, b) in text.bytes().enumerate() {
-        if b == b'\n' && i + 1 < text.len() {
-            starts.push(i + 1);
-        }
-    }
+    starts.extend(
+        memchr::memchr_iter(b'\n', text.as_bytes())
+            .map(|i| i + 1)
+            .filter(|&s| s < text.len()),
+    );
     starts
 }
 
@@ -79,6 +79,46 @@ enum State {
     Literal(u8),
     Block,
     LineComment,
+}
+
+impl State {
+    /// Which of `STOPS` ends a plain run in this state.
+    fn stops(self) -> usize {
+        match self {
+            State::Code | State::Literal(_) => 0,
+            State::Block => 1,
+            State::LineComment => 2,
+        }
+    }
+}
+
+/// The bytes at which `clean` must look at each character, by state: in
+/// code and literals, line ends, comment starts, quotes and backslashes;
+/// in a block comment, line ends and the `*` of its end; in a line
+/// comment, line ends and the backslash of a splice.
+static STOPS: [[bool; 256]; 3] = {
+    let mut t = [[false; 256]; 3];
+    let mut k = 0;
+    while k < 3 {
+        t[k][b'\n' as usize] = true;
+        t[k][b'\r' as usize] = true;
+        k += 1;
+    }
+    t[0][b'/' as usize] = true;
+    t[0][b'"' as usize] = true;
+    t[0][b'\'' as usize] = true;
+    t[0][b'\\' as usize] = true;
+    t[1][b'*' as usize] = true;
+    t[2][b'\\' as usize] = true;
+    t
+};
+
+/// Where the run of bytes from `i` that `stops` does not stop ends.
+fn run_end(b: &[u8], mut i: usize, stops: &[bool; 256]) -> usize {
+    while i < b.len() && !stops[b[i] as usize] {
+        i += 1;
+    }
+    i
 }
 
 /// Length of the line ending at byte `i` (`\n` or `\r\n`), if there is one.
@@ -102,6 +142,26 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
     let mut open = OpenComment { line: 0, col: 0 };
     let mut i = 0;
     while i < b.len() {
+        // A run of bytes that need nothing but copying (or blanking), in
+        // one step: most of a file is such runs.
+        let end = run_end(b, i, &STOPS[state.stops()]);
+        if end > i {
+            let run = &raw[i..end];
+            let chars = if run.is_ascii() {
+                run.len()
+            } else {
+                run.chars().count()
+            };
+            match state {
+                State::Code | State::Literal(_) => out.push_str(run),
+                State::Block | State::LineComment => {
+                    out.extend(std::iter::repeat_n(' ', chars));
+                }
+            }
+            col += chars as u32;
+            i = end;
+            continue;
+        }
         if let Some(n) = newline_at(b, i) {
             out.push('\n');
             i += n;
@@ -353,7 +413,10 @@ pub(super) fn token_at(s: &str, i: usize) -> (Kind, usize, bool) {
         let (end, closed) = literal_end(b, i);
         return (kind, end.min(b.len()), !closed);
     }
-    if let Some(p) = PUNCTS.iter().find(|p| s[i..].starts_with(**p)) {
+    if let Some(p) = PUNCTS
+        .iter()
+        .find(|p| p.as_bytes()[0] == c && s[i..].starts_with(**p))
+    {
         return (Kind::Punct, i + p.len(), false);
     }
     if b"[](){}.&*+-~!/%<>^|?:;=,#".contains(&c) {

@@ -11,7 +11,9 @@ use std::sync::Arc;
 
 use super::super::diag::{Diagnostic, Location};
 use super::macros::{Expander, Feed, Macro, MacroKind, Macros, Pos, Problem, Tok, parse_define};
-use super::source::{Cleaned, Join, Kind, Logical, Span, clean, column, lex, logical_lines};
+use super::source::{
+    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, logical_lines, token_at,
+};
 use super::table::LineTable;
 use output::{Out, OutSink};
 
@@ -56,6 +58,47 @@ struct Cond {
     what: &'static str,
     line: u32,
     col: u32,
+}
+
+fn is_space_char(c: char) -> bool {
+    c.is_ascii() && is_space(c as u8)
+}
+
+/// What a text line (not a directive) needs.
+enum TextLine {
+    /// Blanks only: no output line of its own.
+    Empty,
+    /// No macro name and no literal: copied as it is.
+    Untouched,
+    /// Anything else: cut into tokens and expanded.
+    Other,
+}
+
+/// Reads `text`'s tokens as `lex` would, stopping at the first that needs
+/// more than a copy.
+fn scan_text_line(text: &str, macros: &Macros) -> TextLine {
+    let b = text.as_bytes();
+    let mut i = 0;
+    let mut any = false;
+    while i < b.len() {
+        if is_space(b[i]) {
+            i += 1;
+            continue;
+        }
+        any = true;
+        let (kind, end, _) = token_at(text, i);
+        match kind {
+            Kind::Ident if macros.contains_key(&text[i..end]) => return TextLine::Other,
+            Kind::Str | Kind::Char => return TextLine::Other,
+            _ => {}
+        }
+        i = end;
+    }
+    if any {
+        TextLine::Untouched
+    } else {
+        TextLine::Empty
+    }
 }
 
 /// Tokens of a logical line, with their source positions.
@@ -315,6 +358,27 @@ impl Engine {
             // ends the work within moments of an interrupt.
             if self.cancel.is_set() {
                 return Err(Diagnostic::error(crate::cancel::INTERRUPTED, None));
+            }
+            // Most lines of a large file are text that no macro touches
+            // (or skipped text): told apart without cutting them into
+            // tokens first.
+            let active = conds.last().is_none_or(|c| c.active);
+            if !line.text.trim_start_matches(is_space_char).starts_with('#') {
+                if !active {
+                    continue;
+                }
+                if line.first == line.last {
+                    match scan_text_line(&line.text, &self.macros) {
+                        TextLine::Empty => continue,
+                        TextLine::Untouched => {
+                            self.out.goto(&mut f, line.first);
+                            self.out.push(f.clean.line(line.first as usize).trim_end());
+                            self.out.check().map_err(|p| self.problem(&f, line, None, p))?;
+                            continue;
+                        }
+                        TextLine::Other => {}
+                    }
+                }
             }
             let spans = lex(&line.text);
             let Some(first) = spans.first() else {
