@@ -16,12 +16,11 @@ macro_rules! keywords {
             /// Every keyword, in the table's order.
             pub const ALL: &[Keyword] = &[$($(#[cfg($cfg)])? Keyword::$variant,)*];
 
-            pub fn from_text(s: &str) -> Option<Keyword> {
-                Some(match s {
-                    $($(#[cfg($cfg)])? $text $(| $synonym)* => Keyword::$variant,)*
-                    _ => return None,
-                })
-            }
+            /// Every spelling with its keyword, synonyms included.
+            const SPELLINGS: &[(&str, Keyword)] = &[
+                $($(#[cfg($cfg)])? ($text, Keyword::$variant),)*
+                $($(($synonym, Keyword::$variant),)*)*
+            ];
 
             /// The keyword as written (its main spelling).
             pub fn text(self) -> &'static str {
@@ -31,6 +30,41 @@ macro_rules! keywords {
             }
         }
     };
+}
+
+/// Spellings by length and first letter: a name is compared with the
+/// few keywords that could be it (every name the lexer reads is looked up).
+struct Buckets(Vec<Vec<(&'static str, Keyword)>>);
+
+const MAX_LEN: usize = 15;
+
+fn bucket(len: usize, first: u8) -> usize {
+    (len << 5) | (first & 31) as usize
+}
+
+fn buckets() -> &'static Buckets {
+    static B: std::sync::OnceLock<Buckets> = std::sync::OnceLock::new();
+    B.get_or_init(|| {
+        let mut b = vec![Vec::new(); (MAX_LEN + 1) << 5];
+        for &(text, k) in Keyword::SPELLINGS {
+            assert!(text.len() <= MAX_LEN && text.bytes().all(|c| c.is_ascii_lowercase()));
+            b[bucket(text.len(), text.as_bytes()[0])].push((text, k));
+        }
+        Buckets(b)
+    })
+}
+
+impl Keyword {
+    pub fn from_text(s: &str) -> Option<Keyword> {
+        let b = s.as_bytes();
+        if b.is_empty() || b.len() > MAX_LEN || !b[0].is_ascii_lowercase() {
+            return None;
+        }
+        buckets().0[bucket(b.len(), b[0])]
+            .iter()
+            .find(|(text, _)| *text == s)
+            .map(|&(_, k)| k)
+    }
 }
 
 keywords! {
@@ -159,6 +193,12 @@ mod tests {
     fn every_keyword_reads_back_from_its_spelling() {
         for &k in Keyword::ALL {
             assert_eq!(Keyword::from_text(k.text()), Some(k));
+        }
+        for &(text, k) in Keyword::SPELLINGS {
+            assert_eq!(Keyword::from_text(text), Some(k));
+        }
+        for other in ["", "Sphere", "spher", "spheress", "x", "surfaces", "é", "abcdefghijklmnopq"] {
+            assert_eq!(Keyword::from_text(other), None, "{other}");
         }
     }
 }

@@ -156,6 +156,8 @@ pub struct Lexer<'a> {
     /// ASCII; other characters come only in comments and line markers.
     ascii_line: bool,
     map: &'a dyn SourceMap,
+    /// Digits read into the number being lexed (`digits`).
+    mantissa_digits: usize,
     /// Columns count characters, not bytes: the characters between a
     /// line's start and a byte position, remembered as (line start, byte
     /// position, characters) so that tokens along a long line are counted
@@ -178,6 +180,7 @@ impl<'a> Lexer<'a> {
             line: 1,
             line_start: 0,
             ascii_line: true,
+            mantissa_digits: 0,
             columns: std::cell::Cell::new((0, 0, 0)),
             map,
         }
@@ -330,24 +333,28 @@ impl<'a> Lexer<'a> {
         })
     }
 
-    /// Digits from `self.i` on, accumulated into `mantissa` while it stays
-    /// exact; returns how many there were.
+    /// Digits from `self.i` on, accumulated into `mantissa`; `exact`
+    /// is cleared when the digits so far may not fit in it. Returns how
+    /// many there were.
     fn digits(&mut self, mantissa: &mut u64, exact: &mut bool) -> usize {
         let start = self.i;
+        let mut m = *mantissa;
         while let Some(&c) = self.src.get(self.i) {
             if !is(c, DIGIT) {
                 break;
             }
-            match mantissa
-                .checked_mul(10)
-                .and_then(|m| m.checked_add(u64::from(c - b'0')))
-            {
-                Some(m) => *mantissa = m,
-                None => *exact = false,
-            }
+            m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
             self.i += 1;
         }
-        self.i - start
+        let n = self.i - start;
+        // Nineteen digits always fit in 64 bits; past that the count of
+        // digits read into `m` decides (leading zeros count too: rare).
+        self.mantissa_digits += n;
+        if self.mantissa_digits > 19 {
+            *exact = false;
+        }
+        *mantissa = m;
+        n
     }
 
     /// A number: `12`, `1.`, `1.5e3`, `.5`, `3e-2`. Read in one pass; the
@@ -358,6 +365,7 @@ impl<'a> Lexer<'a> {
         let start = self.i;
         let mut mantissa = 0u64;
         let mut exact = true;
+        self.mantissa_digits = 0;
         self.digits(&mut mantissa, &mut exact);
         let mut fraction = 0;
         if self.peek(0) == b'.' {
@@ -375,6 +383,7 @@ impl<'a> Lexer<'a> {
             if is(self.peek(0), DIGIT) {
                 let mut e = 0u64;
                 let mut e_exact = true;
+                self.mantissa_digits = 0;
                 self.digits(&mut e, &mut e_exact);
                 // Beyond this the fast path is out of reach anyway.
                 let e = if e_exact {
