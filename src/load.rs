@@ -107,14 +107,21 @@ impl SourceMap for Plain<'_> {
     }
 }
 
+/// No `#`, `//`, `__`, or backslash at a line's end: nothing for the
+/// preprocessor to do.
 fn nothing_to_preprocess(text: &str) -> bool {
-    // Scenes to which this applies can be large: each search is a fast
-    // scan for one byte or a short pattern.
-    !(text.contains('#')
-        || text.contains("//")
-        || text.contains("__")
-        || text.contains("\\\n")
-        || text.contains("\\\r"))
+    // Scenes to which this applies can be large: two fast scans, for one
+    // byte and then for the first bytes of the pairs.
+    let b = text.as_bytes();
+    if memchr::memchr(b'#', b).is_some() {
+        return false;
+    }
+    !memchr::memchr3_iter(b'/', b'_', b'\\', b).any(|i| {
+        matches!(
+            (b[i], b.get(i + 1)),
+            (b'/', Some(b'/')) | (b'_', Some(b'_')) | (b'\\', Some(b'\n' | b'\r'))
+        )
+    })
 }
 
 /// Preprocesses and parses scene `text`; `name` is the file name used in
@@ -232,11 +239,16 @@ mod tests {
     #[test]
     fn plain_text_skips_the_preprocessor_with_the_same_result() {
         assert!(nothing_to_preprocess("sphere 1 0 0 0 /* c */\n"));
+        assert!(nothing_to_preprocess(
+            "sphere my_surf 1 0 0 0 /* a/b */ _x\\y\n"
+        ));
         for busy in [
             "#define X 1\n",
             "sphere 1 0 0 0 // c\n",
             "sph\\\nere\n",
+            "sph\\\r\nere\n",
             "sphere (__LINE__) 0 0 0\n",
+            "sphere 1 0 0 0 /* a */ __\n",
         ] {
             assert!(!nothing_to_preprocess(busy), "{busy:?}");
         }

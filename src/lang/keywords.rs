@@ -197,7 +197,16 @@ mod tests {
         for &(text, k) in Keyword::SPELLINGS {
             assert_eq!(Keyword::from_text(text), Some(k));
         }
-        for other in ["", "Sphere", "spher", "spheress", "x", "surfaces", "é", "abcdefghijklmnopq"] {
+        for other in [
+            "",
+            "Sphere",
+            "spher",
+            "spheress",
+            "x",
+            "surfaces",
+            "é",
+            "abcdefghijklmnopq",
+        ] {
             assert_eq!(Keyword::from_text(other), None, "{other}");
         }
     }

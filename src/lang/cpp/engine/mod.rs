@@ -373,7 +373,9 @@ impl Engine {
                         TextLine::Untouched => {
                             self.out.goto(&mut f, line.first);
                             self.out.push(f.clean.line(line.first as usize).trim_end());
-                            self.out.check().map_err(|p| self.problem(&f, line, None, p))?;
+                            self.out
+                                .check()
+                                .map_err(|p| self.problem(&f, line, None, p))?;
                             continue;
                         }
                         TextLine::Other => {}
