@@ -20,7 +20,10 @@
 //! - `cpp`: the preprocessor alone on the same text (skipped for text
 //!   with nothing for it to do, as `load_scene` skips it);
 //! - `lex`: the lexer alone over the text the parser reads;
-//! - `parse`: `load - build - cpp`: lexing, parsing and the primitives.
+//! - `parse`: `load - build - cpp`: lexing, parsing and the primitives;
+//! - `cpu`: `load` as time on the CPU of its thread (from
+//!   `/proc/thread-self/schedstat`): on a shared machine the clock also
+//!   counts the time other programs had the core.
 //!
 //! MB/s are 10^6 bytes of the file (the included file not counted) per
 //! second, of `read + load - build` ("text to objects") and of
