@@ -539,11 +539,11 @@ mod tests {
             toks("sphere spheres planet.map my-surf ../tex/a.rle /abs/x"),
             vec![
                 Tok::Kw(Keyword::Sphere),
-                Tok::Name("spheres".into()),
-                Tok::Name("planet.map".into()),
-                Tok::Name("my-surf".into()),
-                Tok::FileName("../tex/a.rle".into()),
-                Tok::FileName("/abs/x".into()),
+                Tok::Name("spheres"),
+                Tok::Name("planet.map"),
+                Tok::Name("my-surf"),
+                Tok::FileName("../tex/a.rle"),
+                Tok::FileName("/abs/x"),
                 Tok::Eof
             ]
         );

@@ -66,7 +66,7 @@ impl Times {
     fn parse(&self) -> f64 {
         (self.load - self.build - self.cpp.unwrap_or(0.0)).max(0.0)
     }
-    fn to_objects(&self) -> f64 {
+    fn text_to_objects(&self) -> f64 {
         self.read + self.load - self.build
     }
     fn min(self, o: Times) -> Times {
@@ -240,6 +240,10 @@ fn terrain(directives: bool) -> (String, String, usize) {
     (head.to_string(), body, prims)
 }
 
+/// Makes a scene's header, body and primitive count, plain or with
+/// preprocessor directives.
+type SceneText<'a> = dyn Fn(bool) -> (String, String, usize) + 'a;
+
 /// Writes the cases under `dir`: each scene plain (header and body in one
 /// file) and with directives (the header `#include`d).
 fn write_cases(dir: &Path, atoms: usize) -> Result<Vec<Case>, String> {
@@ -250,7 +254,7 @@ fn write_cases(dir: &Path, atoms: usize) -> Result<Vec<Case>, String> {
         Ok(path)
     };
     let mut cases = Vec::new();
-    let scenes: [(&str, &dyn Fn(bool) -> (String, String, usize)); 2] = [
+    let scenes: [(&str, &SceneText<'_>); 2] = [
         ("terrain1m", &terrain),
         ("molecule", &|d| molecule(atoms, d)),
     ];
@@ -415,7 +419,7 @@ pub fn run(out: &Path, repeat: u32, atoms: usize) -> Result<(), String> {
             t.build,
             t.load,
             t.load_cpu,
-            mbps(case.bytes, t.to_objects()),
+            mbps(case.bytes, t.text_to_objects()),
             mbps(case.bytes, t.read + t.load),
         );
     }
@@ -426,7 +430,7 @@ pub fn run(out: &Path, repeat: u32, atoms: usize) -> Result<(), String> {
         let scene = plain.label.split(' ').next().unwrap_or("");
         println!(
             "{scene}: with directives / plain, text to objects: {:.2}x ({} vs {} bytes)",
-            b.to_objects() / a.to_objects(),
+            b.text_to_objects() / a.text_to_objects(),
             directives.bytes,
             plain.bytes
         );
