@@ -934,3 +934,22 @@ fn marked_output_is_mapped() {
     assert_eq!(p.origin(9), ("a.ray".into(), 5));
     assert_eq!(p.source_line(2), None);
 }
+
+/// Lines that name no macro are copied without being cut into tokens:
+/// they come out exactly as written (blanks, tabs, comments blanked), on
+/// their own lines, and names defined further down are still expanded
+/// from their definition on.
+#[test]
+fn untouched_lines_are_copied_as_written() {
+    let text = "sphere  1\t0 0 0 /* c */\n\n   \nbox X 0 0 1 1 1\n#define X 7\nbox X 0.00specpow\n#if 0\nX skipped\n#endif\n  ## x\n'a' X\n";
+    let out = pp(text);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "sphere  1\t0 0 0");
+    assert_eq!((lines[1], lines[2]), ("", ""));
+    assert_eq!(lines[3], "box X 0 0 1 1 1", "not yet a macro");
+    assert_eq!(lines[5], "box 7 0.00specpow", "a pp-number is no name");
+    assert_eq!(lines[7], "", "skipped");
+    assert_eq!(lines[9].trim(), "## x");
+    assert_eq!(lines[10], "'a' 7");
+    assert_eq!(lines.len(), 11);
+}
