@@ -78,6 +78,15 @@ impl Out {
         if prev.ends_with('/') && (next.starts_with('/') || next.starts_with('*')) {
             return true;
         }
+        // A punctuator (as `-` before a number) never runs on into a name
+        // or a number: no punctuator holds a letter or digit, and only `.`
+        // starts a number.
+        let is_punct = |b: u8| b"[](){}&*+-~!/%<>^|?:;=,#".contains(&b);
+        let (first, last) = (prev.as_bytes()[0], prev.as_bytes()[prev.len() - 1]);
+        let word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b == b'$';
+        if is_punct(first) && is_punct(last) && word(next.as_bytes()[0]) {
+            return false;
+        }
         if token_at(prev, 0).1 != prev.len() {
             return false;
         }
