@@ -36,10 +36,9 @@ use std::time::{Duration, Instant};
 use rayshade::lang::cpp::{self, CppOptions};
 use rayshade::lang::diag::Location;
 use rayshade::lang::lexer::{Lexer, Pos, SourceMap, Tok};
-use rayshade::random::Drand48;
 use rayshade::{LoadOptions, load_scene};
 
-use crate::scenes;
+use crate::{molecule, scenes};
 
 /// One scene text on disk, and what loading it must make.
 struct Case {
@@ -98,118 +97,47 @@ impl SourceMap for NoMap {
     }
 }
 
-/// VMD's `%5f` of a float: six decimals.
-fn f6(x: f32) -> String {
-    format!("{x:.6}")
-}
-
-/// A VMD-style molecule of `atoms` atoms: a random walk of bonded atoms
-/// in a box, each with a sphere and a bond half (cylinder and its two
-/// discs) toward the next, coloured by element. Returns the header (view,
-/// lights, background), the body and the primitive count.
+/// The molecule of `molecule::text` split after its header (the view,
+/// lights and background, then the objects); with `directives`, each
+/// distinct `applysurf` line is a macro, the spheres use a function-like
+/// macro, and the objects sit in an `#if`.
 fn molecule(atoms: usize, directives: bool) -> (String, String, usize) {
-    let mut head = String::new();
-    head.push_str("/* Rayshade input script: vmdscene.ray\n   Creation date: (bench)\n  ---------------------------- */\n\n");
-    head.push_str("\n/* Define current view */\neyep 0.000000 0.000000 2.400000\nlookp 0.000000 0.000000 -1.000000\nup 0.000000 1.000000 0.000000\nfov 45.000000\nmaxdepth 10\nscreen 512 512\n");
-    head.push_str("\n/* Light Definitions */\nlight 1.00 1.00 1.00 directional -0.100000 0.100000 1.000000\nlight 1.00 1.00 1.00 directional 1.000000 2.000000 -0.500000\n");
-    head.push_str("\n/* Set background color */\nbackground 0.00 0.00 0.00\n\n/* Start object descriptions */\n");
-    // Carbon, oxygen, nitrogen, sulphur: diffuse 0.65 and specular 0.5
-    // of each colour, as VMD's default material writes them.
-    const ELEMENTS: [(&str, [f32; 3]); 4] = [
-        ("C", [0.8, 0.8, 0.8]),
-        ("O", [1.0, 0.0, 0.0]),
-        ("N", [0.0, 0.0, 1.0]),
-        ("S", [1.0, 1.0, 0.0]),
-    ];
-    let surf = |c: [f32; 3]| {
-        format!(
-            "applysurf diffuse {:.2} {:.2} {:.2} specular {:.2} {:.2} {:.2} transp {:.2}specpow {:.2}",
-            0.65 * c[0],
-            0.65 * c[1],
-            0.65 * c[2],
-            0.5 * c[0],
-            0.5 * c[1],
-            0.5 * c[2],
-            0.0,
-            50.0
-        )
-    };
-    let mut body = String::with_capacity(atoms * 440);
-    if directives {
-        body.push_str("#ifndef VMD_RADIUS_SCALE\n#define VMD_RADIUS_SCALE 1\n#endif\n");
-        for (name, c) in ELEMENTS {
-            let _ = writeln!(body, "#define SURF_{name} {}", surf(c));
-        }
-        body.push_str("#define ATOM(r, x, y, z) sphere r x y z\n");
-        body.push_str("#if VMD_RADIUS_SCALE > 0\n");
+    let (text, objects) = molecule::text(atoms, 512);
+    const START: &str = "/* Start object descriptions */\n";
+    let first = text.find(START).map_or(0, |i| i + START.len());
+    let (head, objs) = text.split_at(first);
+    if !directives {
+        return (head.to_string(), objs.to_string(), objects);
     }
-    let mut rng = Drand48::new(7);
-    let mut p = [0.0f32; 3];
-    let step = 0.03f32;
-    let (radius, bond) = (0.012f32, 0.004f32);
-    for i in 0..atoms {
-        let mut d = [0.0f32; 3];
-        loop {
-            for x in &mut d {
-                *x = (2.0 * rng.next_f64() - 1.0) as f32;
-            }
-            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            if len > 0.2 && len <= 1.0 {
-                for x in &mut d {
-                    *x *= step / len;
-                }
-                break;
-            }
-        }
-        let mut next = [0.0f32; 3];
-        for k in 0..3 {
-            next[k] = p[k] + d[k];
-            // Reflected at the walls of a box 2.4 across.
-            if next[k].abs() > 1.2 {
-                next[k] = p[k] - d[k];
-            }
-        }
-        let mid = [
-            (p[0] + next[0]) / 2.0,
-            (p[1] + next[1]) / 2.0,
-            (p[2] + next[2]) / 2.0,
-        ];
-        let (name, c) = ELEMENTS[(i * 7 + i / 3) % ELEMENTS.len()];
-        let at = |v: [f32; 3]| format!("{} {} {}", f6(v[0]), f6(v[1]), f6(v[2]));
-        let axis = |a: [f32; 3], b: [f32; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-        if directives {
+    let mut surfaces: Vec<&str> = Vec::new();
+    let mut lines = String::with_capacity(objs.len());
+    for line in objs.lines() {
+        if line.starts_with("applysurf ") {
+            let k = surfaces.iter().position(|s| *s == line).unwrap_or_else(|| {
+                surfaces.push(line);
+                surfaces.len() - 1
+            });
+            let _ = writeln!(lines, "SURF_{k}");
+        } else if let Some(args) = line.strip_prefix("sphere ") {
             let _ = writeln!(
-                body,
-                "SURF_{name}\nATOM({}, {}, {}, {})\nSURF_{name}",
-                f6(radius),
-                f6(p[0]),
-                f6(p[1]),
-                f6(p[2])
+                lines,
+                "ATOM({})",
+                args.split(' ').collect::<Vec<_>>().join(", ")
             );
         } else {
-            let s = surf(c);
-            let _ = writeln!(body, "{s}\nsphere {} {}\n{s}", f6(radius), at(p));
+            lines.push_str(line);
+            lines.push('\n');
         }
-        let _ = writeln!(
-            body,
-            "cylinder {} {} {}\ndisc {} {} {}\ndisc {} {} {}",
-            f6(bond),
-            at(p),
-            at(mid),
-            f6(bond),
-            at(p),
-            at(axis(p, mid)),
-            f6(bond),
-            at(mid),
-            at(axis(mid, p)),
-        );
-        p = next;
     }
-    if directives {
-        body.push_str("#endif\n");
+    let mut body = String::with_capacity(lines.len() + 4096);
+    body.push_str("#ifndef VMD_RADIUS_SCALE\n#define VMD_RADIUS_SCALE 1\n#endif\n");
+    for (k, s) in surfaces.iter().enumerate() {
+        let _ = writeln!(body, "#define SURF_{k} {s}");
     }
-    body.push_str("\n/* End of File */\n");
-    (head, body, atoms * 4)
+    body.push_str("#define ATOM(r, x, y, z) sphere r x y z\n#if VMD_RADIUS_SCALE > 0\n");
+    body.push_str(&lines);
+    body.push_str("#endif\n");
+    (head.to_string(), body, objects)
 }
 
 /// The terrain's text split after its surface (the view, lights and the
