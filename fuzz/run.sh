@@ -59,10 +59,15 @@ seed() { # copy $1 into the corpus under a content name (no duplicates)
     [ -f "$1" ] || return 0
     cp "$1" "$corpus/seed-$(sha1sum <"$1" | cut -c1-16)"
 }
+# The targets that read rayshade text are seeded with rayshade scenes.
+case "$target" in
+cpp | parse | render | rs3) reads_scenes=yes ;;
+*) reads_scenes=no ;;
+esac
 if [ -n "$scenes" ]; then
     for f in "$scenes"/*/*; do
         case "$f" in
-        *.ray) [ "$target" != raster ] && [ "$target" != nff ] && [ "$target" != obj ] && [ "$target" != tile ] && seed "$f" ;;
+        *.ray) [ "$reads_scenes" = yes ] && seed "$f" ;;
         *.mtv) [ "$target" = raster ] && seed "$f" ;;
         esac
         cp "$f" "$work/" 2>/dev/null
@@ -71,7 +76,7 @@ else
     echo "fuzz/run.sh: no conformance scenes found; seeding from tests/ only" >&2
 fi
 for f in "$repo"/tests/bad/*.ray "$repo"/examples/*.ray; do
-    [ "$target" != raster ] && [ "$target" != nff ] && [ "$target" != obj ] && [ "$target" != tile ] && seed "$f"
+    [ "$reads_scenes" = yes ] && seed "$f"
 done
 if [ "$target" = rs3 ]; then
     for f in "$repo"/tests/scenes/rs3/*; do
