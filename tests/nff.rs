@@ -426,9 +426,9 @@ fn the_pictures_are_those_of_the_awk_script() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// README's NFF example, `rayshade -O ring.png examples/ring.nff`: every
-/// entity it has arrives (a floor polygon, nine spheres, a cone and a
-/// cylinder; two lights besides the ambient one), and it renders.
+/// README's NFF example, `rayshade -O ring.png examples/ring.nff`: all its
+/// primitives arrive (a floor polygon, nine spheres, a cone and a
+/// cylinder), and it renders.
 #[test]
 fn the_example_scene_renders() {
     let dir = scratch("example");
