@@ -406,6 +406,82 @@ impl<'a> Lexer<'a> {
         Tok::Num(fast.unwrap_or_else(|| self.text[start..self.i].parse().unwrap_or(0.0)))
     }
 
+    /// A number written plainly at the current position, after blanks
+    /// and line ends only, perhaps signed (`-` or `+` with only blanks
+    /// between it and the digits): its value, finite, as the parser reads
+    /// the tokens `Num` or `-` `Num`. `None`, with nothing consumed, when
+    /// anything else comes first (a comment, a line marker, a name, an
+    /// expression, a number that overflows): the tokens are then read
+    /// one by one as usual. Generated scenes are mostly such numbers;
+    /// reading them without making tokens is most of the parser's speed.
+    pub fn plain_number(&mut self) -> Option<f64> {
+        let saved = (self.i, self.line, self.line_start, self.ascii_line);
+        self.skip_blank_lines();
+        let negative = match self.peek(0) {
+            b'-' => true,
+            b'+' => false,
+            _ => return self.plain_unsigned().or_else(|| self.restore(saved)),
+        };
+        self.i += 1;
+        self.skip_blank_lines();
+        match self.plain_unsigned() {
+            Some(v) => Some(if negative { -v } else { v }),
+            None => self.restore(saved),
+        }
+    }
+
+    /// A number (unsigned) after blanks and line ends, as `plain_number`
+    /// reads the number after a sign.
+    pub fn plain_unsigned_after_blanks(&mut self) -> Option<f64> {
+        let saved = (self.i, self.line, self.line_start, self.ascii_line);
+        self.skip_blank_lines();
+        self.plain_unsigned().or_else(|| self.restore(saved))
+    }
+
+    /// A number (unsigned) at the current position, if one starts there
+    /// and its value is finite; otherwise `None`, with the position where
+    /// it was.
+    fn plain_unsigned(&mut self) -> Option<f64> {
+        let c = self.peek(0);
+        if !(is(c, DIGIT) || (c == b'.' && is(self.peek(1), DIGIT))) {
+            return None;
+        }
+        let start = self.i;
+        match self.number() {
+            Tok::Num(v) if v.is_finite() => Some(v),
+            _ => {
+                self.i = start;
+                None
+            }
+        }
+    }
+
+    /// Blanks and line ends, as `skip_trivia` skips them.
+    fn skip_blank_lines(&mut self) {
+        loop {
+            let c = self.peek(0);
+            if c == b'\n' {
+                self.i += 1;
+                self.newline();
+            } else if is(c, BLANK) {
+                self.i += 1;
+            } else {
+                return;
+            }
+        }
+    }
+
+    fn restore(
+        &mut self,
+        (i, line, line_start, ascii_line): (usize, u32, usize, bool),
+    ) -> Option<f64> {
+        self.i = i;
+        self.line = line;
+        self.line_start = line_start;
+        self.ascii_line = ascii_line;
+        None
+    }
+
     /// A name, or a file name when it contains `/`. Returns `None` when the
     /// characters form neither (a lone `/` or `.`), leaving them punctuation.
     fn name_or_file(&mut self) -> Option<Tok<'a>> {

@@ -158,6 +158,26 @@ impl Macro {
             has_paste: false,
         }
     }
+    /// Whether this is an object-like macro whose expansion is its body
+    /// as written: nothing pasted, and no name in it that is a macro, so
+    /// that rescanning it (with what follows) expands nothing.
+    pub fn verbatim(&self, macros: &Macros) -> bool {
+        self.kind == MacroKind::Object
+            && !self.has_paste
+            && self.body.iter().all(|b| match b {
+                Body::Tok(t) => t.kind != Kind::Ident || !macros.contains_key(&*t.text),
+                _ => false,
+            })
+    }
+
+    /// The tokens of a body made of tokens only (`verbatim`).
+    pub fn body_tokens(&self) -> impl Iterator<Item = &Tok> {
+        self.body.iter().filter_map(|b| match b {
+            Body::Tok(t) => Some(t),
+            _ => None,
+        })
+    }
+
     /// Same definition in the sense of C's redefinition rule.
     pub fn same_as(&self, o: &Macro) -> bool {
         self.kind == o.kind && self.params == o.params && self.body == o.body

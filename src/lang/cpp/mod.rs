@@ -281,7 +281,33 @@ pub fn preprocess(
     text: &str,
     opts: &CppOptions,
 ) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
+    run_engine(
+        name,
+        text,
+        opts,
+        engine::Engine::new(opts.include_dirs.clone()),
+    )
+}
+
+/// `preprocess` with every line through the general expansion, to test
+/// the shortcuts against.
+#[cfg(test)]
+fn preprocess_without_shortcuts(
+    name: &str,
+    text: &str,
+    opts: &CppOptions,
+) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
     let mut e = engine::Engine::new(opts.include_dirs.clone());
+    e.without_shortcuts();
+    run_engine(name, text, opts, e)
+}
+
+fn run_engine(
+    name: &str,
+    text: &str,
+    opts: &CppOptions,
+    mut e: engine::Engine,
+) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
     e.set_cancel(opts.cancel.clone());
     e.command_line(opts)?;
     let dir = if name == "-" || name == "<stdin>" {

@@ -953,3 +953,79 @@ fn untouched_lines_are_copied_as_written() {
     assert_eq!(lines[10], "'a' 7");
     assert_eq!(lines.len(), 11);
 }
+
+/// Lines whose macros expand to their bodies as written are written
+/// straight to the output: the text, its line table and the warnings are
+/// the general expansion's, over lines mixing such macros with others
+/// (function-like, self-referring, pasting, naming macros), literals,
+/// comments, splices and odd spacing.
+#[test]
+fn verbatim_expansions_are_the_general_ones() {
+    let defines = "#define TRI triangle rock\n#define E\n#define ONE 1\n#define SELF SELF x\n\
+        #define F(a) a + a\n#define G F\n#define P a ## b\n#define N ONE\n#define S \"s\" 'c'\n\
+        #define LONG a b c d e f g h\n";
+    let words = [
+        "TRI",
+        "E",
+        "ONE",
+        "SELF",
+        "F",
+        "F(2)",
+        "G(3)",
+        "P",
+        "N",
+        "S",
+        "LONG",
+        "x",
+        "-1.5",
+        "(",
+        ")",
+        ",",
+        "\"str\"",
+        "'q'",
+        "/* c */",
+        "/* a\n b */",
+        "\\\n",
+        "+",
+        "-",
+        "__LINE__",
+        "#x",
+        "é",
+        "\"open",
+        "a.b",
+        "..",
+        ".5",
+        "1e3",
+    ];
+    let gaps = [" ", "", "  ", "\t", " \t "];
+    let mut x: u64 = 7;
+    let mut next = |n: usize| {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 33) as usize % n
+    };
+    for _ in 0..300 {
+        let mut text = String::from(defines);
+        for _ in 0..1 + next(12) {
+            text.push_str(gaps[next(gaps.len())]);
+            for _ in 0..next(8) {
+                text.push_str(words[next(words.len())]);
+                text.push_str(gaps[next(gaps.len())]);
+            }
+            text.push('\n');
+        }
+        let opts = CppOptions::default();
+        let general = preprocess_without_shortcuts("t.ray", &text, &opts);
+        let fast = preprocess("t.ray", &text, &opts);
+        match (general, fast) {
+            (Ok((g, gw)), Ok((f, fw))) => {
+                assert_eq!(g.text, f.text, "{text}");
+                assert_eq!(format!("{:?}", g.lines), format!("{:?}", f.lines), "{text}");
+                assert_eq!(format!("{gw:?}"), format!("{fw:?}"), "{text}");
+            }
+            (Err(g), Err(f)) => assert_eq!(format!("{g:?}"), format!("{f:?}"), "{text}"),
+            (g, f) => panic!("{text}: {g:?} vs {f:?}"),
+        }
+    }
+}

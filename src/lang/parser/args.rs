@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use super::{PResult, Parser, starts_expr};
 use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::{Pos, Tok};
-use crate::math::Vec3;
+use crate::math::{Vec2, Vec3, rgb, vec3};
 use crate::model::syntax::{Args, MappingSpec, Param, Value, check_octaves};
 
 /// The descriptions by keyword, for a lookup per object without comparing
@@ -68,6 +68,20 @@ pub(super) fn effect(k: K) -> Option<&'static crate::scene::atmosphere::Syntax> 
     vocabulary().effects[k as usize]
 }
 
+/// The most numbers `read_numbers` reads at once (a `triangleuv` has 24).
+const MAX_RUN: usize = 32;
+
+/// How many numbers `param` is written as, when it is numbers only (as
+/// `expr_of` reads them): 0 for any other kind.
+fn numbers_in(param: &Param) -> usize {
+    match param {
+        Param::Number(_) => 1,
+        Param::Uv(_) => 2,
+        Param::Vector(_) | Param::Color(_) => 3,
+        _ => 0,
+    }
+}
+
 impl Parser<'_> {
     /// Reads the values of `params`, written after the keyword `ctx` at
     /// `kpos`, into the buffer the parser reuses for every description.
@@ -105,8 +119,69 @@ impl Parser<'_> {
         kpos: Pos,
         args: &mut Args,
     ) -> PResult<()> {
+        let mut i = 0;
+        while i < params.len() {
+            // A run of parameters that are numbers only (a triangle's
+            // vertices, a sphere's radius and center) is read at once.
+            let mut total = 0;
+            let run = params[i..]
+                .iter()
+                .take_while(|p| {
+                    let n = numbers_in(p);
+                    total += n;
+                    n > 0 && total <= MAX_RUN
+                })
+                .count();
+            if run == 0 {
+                self.read_param(&params[i], ctx, kpos, args)?;
+                i += 1;
+            } else {
+                self.read_numbers(&params[i..i + run], ctx, args)?;
+                i += run;
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads `params`, each a number or a few (`numbers_in`), as
+    /// `read_param` would: what is written plainly without making tokens
+    /// (`plain_numbers`), the rest one by one by the general path, each
+    /// value with its parameter's name for messages.
+    fn read_numbers(
+        &mut self,
+        params: &'static [Param],
+        ctx: &'static str,
+        args: &mut Args,
+    ) -> PResult<()> {
+        let mut values = [0.0; MAX_RUN];
+        let total: usize = params.iter().map(numbers_in).sum();
+        let plain = self.plain_numbers(&mut values[..total]);
+        let mut j = 0;
         for p in params {
-            self.read_param(p, ctx, kpos, args)?;
+            let (Param::Number(name) | Param::Vector(name) | Param::Color(name) | Param::Uv(name)) =
+                p
+            else {
+                unreachable!("numbers only")
+            };
+            for _ in 0..numbers_in(p) {
+                if j >= plain {
+                    values[j] = self.expr_of(Some(name), ctx)?;
+                }
+                j += 1;
+            }
+        }
+        let mut v = values.into_iter();
+        let mut next = || v.next().expect("a value per number");
+        for p in params {
+            args.push(match p {
+                Param::Number(_) => Value::Number(next()),
+                Param::Vector(_) => Value::Vector(vec3(next(), next(), next())),
+                Param::Color(_) => Value::Color(rgb(next(), next(), next())),
+                _ => Value::Uv(Vec2 {
+                    u: next(),
+                    v: next(),
+                }),
+            });
         }
         Ok(())
     }

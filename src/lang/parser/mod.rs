@@ -117,6 +117,9 @@ struct Parser<'a> {
     inputs: Vec<PathBuf>,
     /// Tokens read, to look at `opts.cancel` every so many.
     tokens_read: u32,
+    /// Numbers read without tokens (`plain_numbers`) since `opts.cancel`
+    /// was last looked at.
+    numbers_read: u32,
     /// The stream was cut short by `opts.cancel`.
     interrupted: bool,
     map: &'a dyn SourceMap,
@@ -127,6 +130,8 @@ struct Parser<'a> {
     /// without hashing while the scene keeps naming it.
     last_surface: Option<(&'a str, Arc<Surface>)>,
     objects: HashMap<String, Arc<Object>>,
+    /// Surfaces written out, shared between identical ones.
+    written_surfaces: surface::SharedSurfaces,
     /// The surface `applysurf` made current, one entry per open aggregate.
     cursurf: Vec<Option<Arc<Surface>>>,
     /// The camera, settings, lights and atmosphere as written so far.
@@ -186,6 +191,7 @@ impl<'a> Parser<'a> {
             animated_ops: 0,
             inputs: Vec::new(),
             tokens_read: 0,
+            numbers_read: 0,
             interrupted: false,
             map,
             opts,
@@ -193,6 +199,7 @@ impl<'a> Parser<'a> {
             surfaces: HashMap::new(),
             last_surface: None,
             objects: HashMap::new(),
+            written_surfaces: surface::SharedSurfaces::default(),
             cursurf: vec![None],
             parts: SceneParts::default(),
             world: Vec::new(),
@@ -217,7 +224,12 @@ impl<'a> Parser<'a> {
     /// `parse` to report) or once `opts.cancel` is set.
     fn lex(&mut self) -> Token<'a> {
         self.tokens_read = self.tokens_read.wrapping_add(1);
-        if self.tokens_read.is_multiple_of(CANCEL_CHECK_TOKENS) && self.opts.cancel.is_set() {
+        let due = self.tokens_read.is_multiple_of(CANCEL_CHECK_TOKENS)
+            || self.numbers_read >= CANCEL_CHECK_TOKENS;
+        if due {
+            self.numbers_read = 0;
+        }
+        if due && self.opts.cancel.is_set() {
             // Ends the stream here; `parse` reports the interrupt.
             self.interrupted = true;
             let pos = if self.next.tok == Tok::Eof {
@@ -238,6 +250,77 @@ impl<'a> Parser<'a> {
                 Token { tok: Tok::Eof, pos }
             }
         }
+    }
+    /// Reads up to `out.len()` values written as plain numbers (`Num`,
+    /// or `-`/`+` and `Num`, as `expr_of` reads them without a tree),
+    /// the first from the lookahead, the rest straight from the text
+    /// without making tokens. Returns how many it read; it stops at the
+    /// first value written otherwise, which is then the current token,
+    /// for the general path.
+    fn plain_numbers(&mut self, out: &mut [f64]) -> usize {
+        let finite = |t: &Tok| matches!(t, Tok::Num(v) if v.is_finite());
+        let sign = |t: &Tok| matches!(t, Tok::Punct('-' | '+'));
+        let value = |s: &Tok, n: &Tok| match (s, n) {
+            (Tok::Punct('-'), Tok::Num(v)) => -v,
+            (_, Tok::Num(v)) => *v,
+            _ => unreachable!("a number"),
+        };
+        let (cur, next) = (self.cur, self.next);
+        // What of the lookahead is left: both tokens, `next` only, or
+        // nothing (the lexer is then where the values go on).
+        let (mut k, mut left) = if out.is_empty() || cur.tok == Tok::Eof || next.tok == Tok::Eof {
+            return 0;
+        } else if finite(&cur.tok) && finite(&next.tok) && out.len() >= 2 {
+            out[0] = value(&cur.tok, &cur.tok);
+            out[1] = value(&next.tok, &next.tok);
+            (2, 0)
+        } else if finite(&cur.tok) {
+            out[0] = value(&cur.tok, &cur.tok);
+            (1, 1)
+        } else if sign(&cur.tok) && finite(&next.tok) {
+            out[0] = value(&cur.tok, &next.tok);
+            (1, 0)
+        } else {
+            return 0;
+        };
+        if left == 1 && k < out.len() && sign(&next.tok) {
+            // A sign already read: its number comes next in the text.
+            let Tok::Punct(s) = next.tok else {
+                unreachable!("a sign")
+            };
+            if let Some(v) = self.lexer.plain_unsigned_after_blanks() {
+                out[k] = if s == '-' { -v } else { v };
+                k += 1;
+                left = 0;
+            }
+        }
+        if left == 0 {
+            while k < out.len() {
+                let Some(v) = self.lexer.plain_number() else {
+                    break;
+                };
+                out[k] = v;
+                k += 1;
+            }
+            self.numbers_read += k as u32;
+        }
+        // The lookahead again.
+        match left {
+            2 => {}
+            1 => {
+                self.cur = next;
+                self.next = self.lex();
+            }
+            _ => {
+                self.cur = self.lex();
+                self.next = if self.cur.tok == Tok::Eof {
+                    self.cur
+                } else {
+                    self.lex()
+                };
+            }
+        }
+        k
     }
     fn peek(&self) -> &Tok<'a> {
         &self.cur.tok

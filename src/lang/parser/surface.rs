@@ -1,12 +1,104 @@
 //! Surfaces: named, current (`cursurf`), or written out component by
 //! component.
 
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
 use super::{PResult, Parser, is_surf_component};
 use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::{Pos, Tok};
 use crate::model::surface::Surface;
+
+/// Surfaces written out component by component, shared between identical
+/// ones: a molecule from VMD writes the same few surfaces before each of
+/// its hundreds of thousands of objects. Surfaces are compared bit for bit
+/// (shading reads their values only, never their addresses, so sharing
+/// changes no picture), and only so many are remembered, so that a scene
+/// of all different surfaces does not fill a table.
+#[derive(Default)]
+pub(super) struct SharedSurfaces {
+    known: HashMap<[u64; SURFACE_WORDS], Arc<Surface>, BuildHasherDefault<WordHasher>>,
+}
+
+/// A quick hash of whole words (a surface's key is 23 of them, looked up
+/// for every `applysurf`); the table is small and its keys are not chosen
+/// against it.
+#[derive(Default)]
+struct WordHasher(u64);
+
+impl Hasher for WordHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.0 = (self.0.rotate_left(5) ^ u64::from_le_bytes(word))
+                .wrapping_mul(0x51_7cc1_b727_220a_95);
+        }
+    }
+}
+
+/// The words of `SharedSurfaces`' key: every field of a surface.
+const SURFACE_WORDS: usize = 23;
+
+/// The most distinct surfaces `SharedSurfaces` remembers.
+const MAX_SHARED_SURFACES: usize = 4096;
+
+impl SharedSurfaces {
+    /// `s`, or a surface identical to it made before.
+    pub(super) fn share(&mut self, s: Surface) -> Arc<Surface> {
+        let key = Self::key(&s);
+        if let Some(known) = self.known.get(&key) {
+            return known.clone();
+        }
+        let s = Arc::new(s);
+        if self.known.len() < MAX_SHARED_SURFACES {
+            self.known.insert(key, s.clone());
+        }
+        s
+    }
+
+    fn key(s: &Surface) -> [u64; SURFACE_WORDS] {
+        // Destructured, so that a field added to `Surface` cannot be left
+        // out of the comparison.
+        let Surface {
+            amb,
+            diff,
+            spec,
+            translu,
+            body,
+            srexp,
+            stexp,
+            statten,
+            index,
+            reflect,
+            transp,
+            translucency,
+            noshadow,
+        } = s;
+        let mut key = [0u64; SURFACE_WORDS];
+        let values = [amb, diff, spec, translu, body]
+            .into_iter()
+            .flat_map(|c| [c.r, c.g, c.b])
+            .chain([
+                *srexp,
+                *stexp,
+                *statten,
+                *index,
+                *reflect,
+                *transp,
+                *translucency,
+            ]);
+        for (k, v) in key.iter_mut().zip(values) {
+            *k = v.to_bits();
+        }
+        key[SURFACE_WORDS - 1] = u64::from(*noshadow);
+        key
+    }
+}
 
 impl<'a> Parser<'a> {
     pub(super) fn current_surf(&self) -> Option<Arc<Surface>> {
@@ -58,7 +150,7 @@ impl<'a> Parser<'a> {
         while is_surf_component(self.peek()) {
             self.surf_component(&mut s)?;
         }
-        Ok(Some(Arc::new(s)))
+        Ok(Some(self.written_surfaces.share(s)))
     }
 
     pub(super) fn surface(&mut self, ctx: &str) -> PResult<Arc<Surface>> {

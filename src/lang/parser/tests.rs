@@ -416,3 +416,105 @@ fn a_refused_light_is_an_error_at_its_type() {
         e.message
     );
 }
+
+/// Numbers written plainly are read without tokens (`plain_numbers`):
+/// the objects, warnings and errors are those of the same values read
+/// through the general path (written in parentheses), whatever the
+/// spelling, the signs and what stands between the numbers.
+#[test]
+fn plain_numbers_read_as_the_general_path_reads_them() {
+    let numbers = [
+        "1",
+        "-2.5",
+        "- 3",
+        "+4",
+        "-\n5",
+        ".5",
+        "1e3",
+        "-1e-2",
+        "0.00",
+        "7.",
+        "12345678901234567890",
+    ];
+    let gaps = [" ", "  ", "\t", "\n", " /* c */ ", "\n\n  "];
+    let prims = [
+        ("sphere", 4),
+        ("triangle", 9),
+        ("triangle", 18),
+        ("cylinder", 7),
+        ("disc", 7),
+        ("box", 6),
+        ("cone", 8),
+    ];
+    let mut x: u64 = 99;
+    let mut next = |n: usize| {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 33) as usize % n
+    };
+    for _ in 0..400 {
+        let (mut plain, mut general) = (String::new(), String::new());
+        for _ in 0..1 + next(6) {
+            let (kw, n) = prims[next(prims.len())];
+            // Sometimes a number short or one too many: an error there.
+            let n = match next(20) {
+                0 => n - 1,
+                1 => n + 1,
+                _ => n,
+            };
+            plain.push_str(kw);
+            general.push_str(kw);
+            if next(3) == 0 {
+                plain.push_str(" diffuse 1 0 0");
+                general.push_str(" diffuse 1 0 0");
+            }
+            for _ in 0..n {
+                let gap = gaps[next(gaps.len())];
+                // Degenerate objects now and then, for their warnings.
+                let num = if next(8) == 0 {
+                    "0"
+                } else {
+                    numbers[next(numbers.len())]
+                };
+                plain.push_str(gap);
+                general.push_str(gap);
+                plain.push_str(num);
+                general.push_str(&format!("({num})"));
+            }
+            // The next keyword where it is in both texts.
+            let end = ["\n", " translate 1 2 3\n", "\n/* x */"][next(3)];
+            plain.push_str(end);
+            general.push_str(end);
+        }
+        let describe = |r: PResult<Parsed>| match r {
+            Ok(p) => format!(
+                "{:?}\n{:?}",
+                p.scene.world_children(),
+                p.warnings
+                    .iter()
+                    .map(|w| (&w.message, w.loc.as_ref().map(|l| (l.line, l.col))))
+                    .collect::<Vec<_>>()
+            ),
+            // The general text is longer, so only the line is the same.
+            Err(e) => format!("error on line {:?}", e.loc.map(|l| l.line)),
+        };
+        assert_eq!(
+            describe(parse_text(&plain)),
+            describe(parse_text(&general)),
+            "{plain}\n---\n{general}"
+        );
+    }
+}
+
+/// An error just after numbers read without tokens points where it is.
+#[test]
+fn errors_after_plain_numbers_keep_their_place() {
+    let e = parse_text("sphere 1 2\n  3 4 5 oops\n").unwrap_err();
+    let loc = e.loc.expect("a location");
+    assert_eq!((loc.line, loc.col, loc.len), (2, 7, 1), "{}", e.message);
+    assert!(e.message.contains("the number `5`"), "{}", e.message);
+    let e = parse_text("triangle 1 2 3 4 5 6 7 8 -\n  -9\n").unwrap_err();
+    let loc = e.loc.expect("a location");
+    assert_eq!((loc.line, loc.col), (1, 26), "{}", e.message);
+}

@@ -10,7 +10,9 @@ use std::rc::Rc;
 use std::sync::Arc;
 
 use super::super::diag::{Diagnostic, Location};
-use super::macros::{Expander, Feed, Macro, MacroKind, Macros, Pos, Problem, Tok, parse_define};
+use super::macros::{
+    Expander, Feed, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem, Tok, parse_define,
+};
 use super::source::{
     Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, logical_lines, token_at,
 };
@@ -101,35 +103,57 @@ fn scan_text_line(text: &str, macros: &Macros) -> TextLine {
     }
 }
 
-/// Tokens of a logical line, with their source positions.
-fn to_toks(line: &Logical, spans: &[Span], clean: &Cleaned) -> Vec<Tok> {
-    let mut out = Vec::with_capacity(spans.len());
-    // Columns are counted incrementally so long lines stay linear.
-    let (mut at_line, mut at_off, mut at_col) = (u32::MAX, 0usize, 1u32);
-    for s in spans {
+/// The source positions of the tokens of a logical line, in order:
+/// columns are counted on from the previous token, so that long lines
+/// stay linear.
+struct Places {
+    line: u32,
+    off: usize,
+    col: u32,
+}
+
+impl Places {
+    fn new() -> Places {
+        Places {
+            line: u32::MAX,
+            off: 0,
+            col: 1,
+        }
+    }
+
+    /// The position of `s`, the token after the one asked for last.
+    fn of(&mut self, line: &Logical, s: &Span, clean: &Cleaned) -> Pos {
         let (pl, off) = line.place(s.start);
-        if pl != at_line || off < at_off {
-            at_line = pl;
-            at_off = 0;
-            at_col = 1;
+        if pl != self.line || off < self.off {
+            self.line = pl;
+            self.off = 0;
+            self.col = 1;
         }
         let text = clean.line(pl as usize);
         let off = off.min(text.len());
-        at_col += column(&text[at_off..], off - at_off) - 1;
-        at_off = off;
-        out.push(Tok {
+        self.col += column(&text[self.off..], off - self.off) - 1;
+        self.off = off;
+        Pos {
+            line: pl,
+            off: off as u32,
+            col: self.col,
+        }
+    }
+}
+
+/// Tokens of a logical line, with their source positions.
+fn to_toks(line: &Logical, spans: &[Span], clean: &Cleaned) -> Vec<Tok> {
+    let mut places = Places::new();
+    spans
+        .iter()
+        .map(|s| Tok {
             kind: s.kind,
             text: Rc::from(&line.text[s.start..s.end]),
             space: s.space,
-            pos: Some(Pos {
-                line: pl,
-                off: off as u32,
-                col: at_col,
-            }),
+            pos: Some(places.of(line, s, clean)),
             hide: None,
-        });
-    }
-    out
+        })
+        .collect()
 }
 
 /// Lines after a text line, for a macro invocation that runs on.
@@ -183,6 +207,10 @@ pub(super) struct Engine {
     /// `#include` directives carried out so far.
     includes_done: u64,
     cancel: crate::cancel::Cancel,
+    /// Lines whose macros expand to their bodies go straight to the
+    /// output (`expand_verbatim`); off only to test that against the
+    /// general expansion.
+    shortcuts: bool,
 }
 
 impl Engine {
@@ -208,7 +236,14 @@ impl Engine {
             source_ids: std::collections::HashMap::new(),
             includes_done: 0,
             cancel: crate::cancel::Cancel::default(),
+            shortcuts: true,
         }
+    }
+
+    /// Every line through the general expansion.
+    #[cfg(test)]
+    pub fn without_shortcuts(&mut self) {
+        self.shortcuts = false;
     }
 
     /// Work stops with an error at the next line once `cancel` is set.
@@ -437,6 +472,9 @@ impl Engine {
             }
             return self.out.check().map_err(|p| self.problem(f, line, None, p));
         }
+        if self.shortcuts && !spliced && self.expand_verbatim(f, line, spans)? {
+            return Ok(());
+        }
         let toks = to_toks(line, spans, f.clean);
         let mut feed = LineFeed {
             lines,
@@ -467,6 +505,57 @@ impl Engine {
             ));
         }
         r.map_err(|p| self.problem(f, line, None, p))
+    }
+
+    /// A line whose macros are all object-like ones that expand to their
+    /// bodies as written (`Macro::verbatim`), expanded straight to the
+    /// output: what `Expander::expand` would write, token for token, but
+    /// without making a token of each word. Returns false, having done
+    /// nothing, for any other line.
+    fn expand_verbatim(
+        &mut self,
+        f: &mut File,
+        line: &Logical,
+        spans: &[Span],
+    ) -> Result<bool, Diagnostic> {
+        let text = &*line.text;
+        let macros = &self.macros;
+        let macro_at = |s: &Span| match s.kind {
+            Kind::Ident => macros.get(&text[s.start..s.end]),
+            _ => None,
+        };
+        let mut work = 0u64;
+        for s in spans {
+            if let Some(m) = macro_at(s) {
+                if !m.verbatim(macros) {
+                    return Ok(false);
+                }
+                work += m.body.len() as u64;
+            }
+        }
+        if work > MAX_EXPANSION_TOKENS {
+            return Ok(false);
+        }
+        let mut places = Places::new();
+        for s in spans {
+            let pos = places.of(line, s, f.clean);
+            let r = match macro_at(s) {
+                // The expansion stands where the macro's name stood.
+                Some(m) => m.body_tokens().enumerate().try_for_each(|(j, t)| {
+                    let (space, pos) = if j == 0 {
+                        (s.space, Some(pos))
+                    } else {
+                        (t.space, None)
+                    };
+                    self.out.put_text(f, &t.text, space, pos)
+                }),
+                None => self
+                    .out
+                    .put_text(f, &text[s.start..s.end], s.space, Some(pos)),
+            };
+            r.map_err(|p| self.problem(f, line, None, p))?;
+        }
+        Ok(true)
     }
 
     /// Expand the tokens of a directive's operand (for `#if`, `#line`,

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use super::File;
-use crate::lang::cpp::macros::{Problem, Sink, Tok};
+use crate::lang::cpp::macros::{Pos, Problem, Sink, Tok};
 use crate::lang::cpp::source::{is_space, token_at};
 use crate::lang::cpp::table::LineTable;
 
@@ -100,12 +100,24 @@ impl Out {
     /// precedes them, their column; others follow with the spacing they
     /// had.
     pub(super) fn put(&mut self, f: &mut File, t: &Tok) -> Result<(), Problem> {
+        self.put_text(f, &t.text, t.space, t.pos)
+    }
+
+    /// `put` of a token given by its parts: its text, whether whitespace
+    /// precedes it, and its place in the source if it comes from there.
+    pub(super) fn put_text(
+        &mut self,
+        f: &mut File,
+        text: &str,
+        space: bool,
+        pos: Option<Pos>,
+    ) -> Result<(), Problem> {
         let mut padded = false;
-        if let Some(p) = t.pos {
+        if let Some(p) = pos {
             if p.line >= f.done {
                 self.goto(f, p.line);
             }
-            if self.col < p.col && (t.space || self.col == 1) && self.cur == (f.src, p.line + 1) {
+            if self.col < p.col && (space || self.col == 1) && self.cur == (f.src, p.line + 1) {
                 // Copy the blanked source gap (it may hold tabs) when
                 // nothing else took its place, else pad with spaces.
                 let line = f.clean.line(p.line as usize);
@@ -125,12 +137,12 @@ impl Out {
                 padded = true;
             }
         }
-        if !padded && self.col > 1 && (t.space || self.glues(&t.text)) {
+        if !padded && self.col > 1 && (space || self.glues(text)) {
             self.push(" ");
         }
-        self.push(&t.text);
+        self.push(text);
         self.prev.clear();
-        self.prev.push_str(&t.text);
+        self.prev.push_str(text);
         self.check()
     }
 }
