@@ -225,7 +225,7 @@ impl Engine {
                 table: LineTable::default(),
                 col: 1,
                 cur: (u32::MAX, 0),
-                prev: String::new(),
+                prev: 0..0,
                 scratch: String::new(),
                 limit: BASE_OUTPUT_LIMIT,
             },

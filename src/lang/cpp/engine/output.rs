@@ -15,9 +15,10 @@ pub(super) struct Out {
     pub(super) col: u32,
     /// The current output line's source and physical line.
     pub(super) cur: (u32, u32),
-    /// The last token written on the current line, to avoid gluing the next
-    /// one onto it.
-    pub(super) prev: String,
+    /// Where the last token written on the current line is in `text`
+    /// (empty for none), to avoid gluing the next one onto it. The text
+    /// only grows, so the range holds that token until the next.
+    pub(super) prev: std::ops::Range<usize>,
     pub(super) scratch: String,
     pub(super) limit: usize,
 }
@@ -40,7 +41,7 @@ impl Out {
         self.table.push(name, line, src, phys);
         self.col = 1;
         self.cur = (src, phys);
-        self.prev.clear();
+        self.prev = 0..0;
     }
 
     /// Give output lines to the file's physical lines up to `phys0`.
@@ -71,7 +72,7 @@ impl Out {
     /// Would `next` written right after the previous token read as
     /// something else?
     pub(super) fn glues(&mut self, next: &str) -> bool {
-        let prev = &self.prev;
+        let prev = &self.text[self.prev.clone()];
         if prev.is_empty() || next.is_empty() {
             return false;
         }
@@ -140,9 +141,9 @@ impl Out {
         if !padded && self.col > 1 && (space || self.glues(text)) {
             self.push(" ");
         }
+        let start = self.text.len();
         self.push(text);
-        self.prev.clear();
-        self.prev.push_str(text);
+        self.prev = start..self.text.len();
         self.check()
     }
 }
