@@ -127,27 +127,30 @@ impl Parser<'_> {
         self.vector_of(None, ctx)
     }
     pub(super) fn vector_of(&mut self, name: Option<&str>, ctx: &str) -> PResult<Vec3> {
-        Ok(vec3(
-            self.expr_of(name, ctx)?,
-            self.expr_of(name, ctx)?,
-            self.expr_of(name, ctx)?,
-        ))
+        let [x, y, z] = self.numbers_of(name, ctx)?;
+        Ok(vec3(x, y, z))
     }
     pub(super) fn color(&mut self, ctx: &str) -> PResult<Color> {
         self.color_of(None, ctx)
     }
     pub(super) fn color_of(&mut self, name: Option<&str>, ctx: &str) -> PResult<Color> {
-        Ok(rgb(
-            self.expr_of(name, ctx)?,
-            self.expr_of(name, ctx)?,
-            self.expr_of(name, ctx)?,
-        ))
+        let [r, g, b] = self.numbers_of(name, ctx)?;
+        Ok(rgb(r, g, b))
     }
     pub(super) fn vec2_of(&mut self, name: Option<&str>, ctx: &str) -> PResult<Vec2> {
-        Ok(Vec2 {
-            u: self.expr_of(name, ctx)?,
-            v: self.expr_of(name, ctx)?,
-        })
+        let [u, v] = self.numbers_of(name, ctx)?;
+        Ok(Vec2 { u, v })
+    }
+
+    /// `N` values read by `expr_of` one after the other: those written
+    /// plainly without tokens (`plain_numbers`), the rest by `expr_of`.
+    fn numbers_of<const N: usize>(&mut self, name: Option<&str>, ctx: &str) -> PResult<[f64; N]> {
+        let mut values = [0.0; N];
+        let plain = self.plain_numbers(&mut values);
+        for v in &mut values[plain..] {
+            *v = self.expr_of(name, ctx)?;
+        }
+        Ok(values)
     }
     /// One value for all three channels, or three.
     pub(super) fn intensity(&mut self, ctx: &str) -> PResult<Color> {
