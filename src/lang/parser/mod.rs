@@ -10,7 +10,7 @@
 //! (`statements`), objects and their transformations and textures
 //! (`objects`), the arguments of primitives and textures as their
 //! descriptions give them (`args`), lights and the atmosphere (`lights`).
-//! What the parser gathers is made into a scene by `Scene::assemble`.
+//! What the parser gathers is made into a scene by `Scene::assemble_list`.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -24,7 +24,7 @@ use super::warnings::{Warning, Warnings};
 use crate::model::expr::Expr;
 use crate::model::surface::Surface;
 use crate::model::syntax::Args;
-use crate::object::Object;
+use crate::object::{ChildList, Object};
 use crate::scene::{Scene, SceneError, SceneParts};
 use crate::texture::ImageCache;
 
@@ -131,7 +131,8 @@ struct Parser<'a> {
     cursurf: Vec<Option<Arc<Surface>>>,
     /// The camera, settings, lights and atmosphere as written so far.
     parts: SceneParts,
-    world: Vec<Object>,
+    /// The top-level objects, packed as they come once there are many.
+    world: ChildList,
     warnings: Warnings,
     prints: Vec<f64>,
     images: ImageCache,
@@ -195,7 +196,7 @@ impl<'a> Parser<'a> {
             objects: HashMap::new(),
             cursurf: vec![None],
             parts: SceneParts::default(),
-            world: Vec::new(),
+            world: ChildList::new(),
             warnings: Warnings::default(),
             prints: Vec::new(),
             images: ImageCache::default(),
@@ -341,7 +342,7 @@ impl<'a> Parser<'a> {
         let objects = std::mem::take(&mut self.world);
         let t = std::time::Instant::now();
         let parts = std::mem::take(&mut self.parts);
-        let scene = Scene::assemble(parts, objects).map_err(|e| match e {
+        let scene = Scene::assemble_list(parts, objects).map_err(|e| match e {
             SceneError::Empty => self.err_at(end, e.to_string()),
             SceneError::TooDeep(_) => Diagnostic::error(e.to_string(), None),
         })?;

@@ -11,7 +11,7 @@ use crate::model::expr::Expr;
 use crate::model::syntax::Param;
 use crate::model::xform::{Xform, XformStep};
 use crate::object::csg::{Csg, CsgOp};
-use crate::object::{Aggregate, MAX_MODEL_DEPTH, ObjKind, Object};
+use crate::object::{Aggregate, ChildList, MAX_MODEL_DEPTH, ObjKind, Object};
 use crate::texture::TextureInstance;
 
 impl Parser<'_> {
@@ -250,6 +250,10 @@ impl Parser<'_> {
             ));
         }
         self.cursurf.push(None);
+        // A list's children go to a `ChildList`, which packs a large
+        // list's plain primitives as they are read; CSG keeps its operands.
+        let is_list = matches!(k, K::List | K::Grid);
+        let mut list = ChildList::new();
         let mut children = Vec::new();
         loop {
             let ipos = self.pos();
@@ -267,7 +271,11 @@ impl Parser<'_> {
                 }
                 Tok::Kw(kk) if Self::starts_object(kk) => {
                     if let Some(o) = self.trans_text_obj()? {
-                        children.push(o);
+                        if is_list {
+                            list.push(o);
+                        } else {
+                            children.push(o);
+                        }
                     }
                 }
                 Tok::Eof => {
@@ -283,12 +291,12 @@ impl Parser<'_> {
         }
         self.cursurf.pop();
         let enclosing = self.current_surf();
-        if children.is_empty() {
+        if list.is_empty() && children.is_empty() {
             self.warn_at(pos, Warning::EmptyAggregate);
             return Ok(None);
         }
         let kind = match k {
-            K::List | K::Grid => ObjKind::Aggregate(self.aggregate_of(children)),
+            K::List | K::Grid => ObjKind::Aggregate(self.aggregate_of(list)),
             _ => {
                 let op = match k {
                     K::Union => CsgOp::Union,
@@ -320,9 +328,9 @@ impl Parser<'_> {
     }
 
     /// An aggregate with its hierarchy, timing the build for reports.
-    pub(super) fn aggregate_of(&mut self, children: Vec<Object>) -> Aggregate {
+    pub(super) fn aggregate_of(&mut self, children: ChildList) -> Aggregate {
         let t = std::time::Instant::now();
-        let a = Aggregate::new(children);
+        let a = children.into_aggregate();
         self.build_time += t.elapsed();
         a
     }
