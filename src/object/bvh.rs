@@ -203,19 +203,26 @@ impl Bvh {
         bvh
     }
 
-    /// Builds over `handles`, whose boxes `bounds_of` gives (asked again
-    /// as often as needed rather than stored: the boxes of a million
-    /// items would take 48 MB more while the hierarchy is built). The
-    /// handles become the leaves' items, in leaf order.
+    /// Builds over `handles`, whose boxes `bounds_of` gives. The handles
+    /// become the leaves' items, in leaf order. Each box is asked for once
+    /// and kept in a table while the hierarchy is built (the build reads
+    /// every box a few times per level: worked out again each time, a
+    /// million triangles' boxes took three times as long to build), then
+    /// the table is freed.
     pub fn build_with<F>(mut handles: Vec<u32>, bounds_of: F) -> Bvh
     where
-        F: Fn(u32) -> Bounds + Sync,
+        F: Fn(u32) -> Bounds,
     {
         if handles.is_empty() {
             return Bvh::default();
         }
+        let top = handles.iter().max().map_or(0, |&h| h as usize + 1);
+        let mut boxes = vec![Bounds::EMPTY; top];
+        for &h in &handles {
+            boxes[h as usize] = bounds_of(h);
+        }
         let b = Builder {
-            bounds_of,
+            boxes,
             all_axes: handles.len() <= ALL_AXES_LIST,
         };
         let root = b.part(&mut handles, 0, 0);
@@ -230,6 +237,7 @@ impl Bvh {
         // spare room would add up.
         let mut nodes = Vec::with_capacity(handles.len() + 1);
         b.node(&mut handles, root, &mut nodes);
+        drop(b);
         if nodes.capacity() * std::mem::size_of::<Node>() < SMALL_RESERVATION {
             nodes.shrink_to_fit();
         }
@@ -433,19 +441,25 @@ struct Part {
     split: Option<usize>,
 }
 
-struct Builder<F> {
-    bounds_of: F,
+struct Builder {
+    /// The items' boxes, by handle.
+    boxes: Vec<Bounds>,
     all_axes: bool,
 }
 
-impl<F: Fn(u32) -> Bounds + Sync> Builder<F> {
+impl Builder {
+    #[inline(always)]
+    fn bounds_of(&self, h: u32) -> Bounds {
+        self.boxes[h as usize]
+    }
+
     /// Finds the box of `items` (at `offset` in the final order) and how
     /// they split, leaving them partitioned for it.
     fn part(&self, items: &mut [u32], offset: usize, depth: usize) -> Part {
         // The box of the items and the box of their centroids, in one pass.
         let (mut boxes, mut centres) = (Bin::EMPTY, Bin::EMPTY);
         for &h in items.iter() {
-            let b = (self.bounds_of)(h);
+            let b = self.bounds_of(h);
             boxes.add(&b.min, &b.max);
             let c = b.centroid();
             centres.add(&c, &c);
@@ -561,7 +575,7 @@ impl<F: Fn(u32) -> Bounds + Sync> Builder<F> {
         depth: usize,
     ) -> Option<usize> {
         let all_axes = self.all_axes;
-        let centroid = |h: u32| (self.bounds_of)(h).centroid();
+        let centroid = |h: u32| self.bounds_of(h).centroid();
         let ext = cb.max - cb.min;
         let axis = if ext.x >= ext.y && ext.x >= ext.z {
             0
@@ -593,7 +607,7 @@ impl<F: Fn(u32) -> Bounds + Sync> Builder<F> {
         let scale = [0, 1, 2].map(|a| if tried(a) { BINS as f64 / ext[a] } else { 0.0 });
         let bin_of = |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
         for &h in items.iter() {
-            let b = (self.bounds_of)(h);
+            let b = self.bounds_of(h);
             let c = b.centroid();
             for a in (0..3).filter(|&a| tried(a)) {
                 bins[a][bin_of(c, a)].add(&b.min, &b.max);

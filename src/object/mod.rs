@@ -194,30 +194,14 @@ impl Aggregate {
             }
         }
         drop(taken);
-        // The build asks for each box many times. Every box is quick to
-        // work out but a polygon's, found from all its vertices: where
-        // there are polygons, the objects' boxes are kept meanwhile (the
-        // packed primitives' would be most of the memory).
-        let has_polygons = kept
-            .iter()
-            .any(|c| matches!(c.kind, ObjKind::Prim(Prim::Polygon(_))));
-        let kept_bounds: Vec<Bounds> = if has_polygons {
-            kept.iter()
-                .map(|c| c.bounds().unwrap_or(Bounds::EMPTY))
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let mut bvh = Bvh::build_with(handles, |h| {
+        let bvh_of = |h: u32| {
             if h >= nobj {
                 packed.bounds(h - nobj)
-            } else if has_polygons {
-                kept_bounds[h as usize]
             } else {
                 kept[h as usize].bounds().expect("bounded children only")
             }
-        });
-        drop(kept_bounds);
+        };
+        let mut bvh = Bvh::build_with(handles, bvh_of);
         let mut packed = packed;
         if packed.len() > 0 {
             packed.reorder_for(bvh.items_mut(), nobj);

@@ -93,6 +93,75 @@ impl Hasher for VertexHasher {
 
 type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<VertexHasher>>;
 
+/// Where each distinct vertex is in a vertex list, found by its bit
+/// pattern: an open-addressing table of the vertices' numbers alone,
+/// which compares against the list itself. A map from the coordinates to
+/// the number would hold each vertex a second time: for a million
+/// triangles' half a million vertices, 33 MB where this takes 4.
+#[derive(Debug, Default)]
+struct VertexIndex {
+    /// Vertex numbers, `EMPTY_SLOT` where none; a power of two long.
+    slots: Vec<u32>,
+    len: usize,
+}
+
+const EMPTY_SLOT: u32 = u32::MAX;
+
+impl VertexIndex {
+    fn key(p: &Vec3) -> [u64; 3] {
+        [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+    }
+
+    fn hash(key: &[u64; 3]) -> usize {
+        let mut h = VertexHasher::default();
+        for &k in key {
+            h.write_u64(k);
+        }
+        // The multiply leaves its best bits at the top.
+        (h.finish() >> 32) as usize
+    }
+
+    /// The slot of `key`'s vertex, or the empty slot where it would go.
+    fn find(&self, verts: &[Vec3], key: &[u64; 3]) -> usize {
+        let mask = self.slots.len() - 1;
+        let mut i = Self::hash(key) & mask;
+        loop {
+            let v = self.slots[i];
+            if v == EMPTY_SLOT || Self::key(&verts[v as usize]) == *key {
+                return i;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+
+    /// Room for `n` vertices without growing: at most half the slots used.
+    fn reserve(&mut self, verts: &[Vec3], n: usize) {
+        let want = (2 * n).next_power_of_two().max(16);
+        if want > self.slots.len() {
+            self.slots = vec![EMPTY_SLOT; want];
+            for (k, p) in verts.iter().enumerate().take(self.len) {
+                let i = self.find(verts, &Self::key(p));
+                self.slots[i] = k as u32;
+            }
+        }
+    }
+
+    /// The number of vertex `p`, appended to `verts` if it is new there.
+    fn vertex(&mut self, verts: &mut Vec<Vec3>, p: Vec3) -> u32 {
+        if 2 * (self.len + 1) > self.slots.len() {
+            self.reserve(verts, self.len + 1);
+        }
+        let key = Self::key(&p);
+        let i = self.find(verts, &key);
+        if self.slots[i] == EMPTY_SLOT {
+            self.slots[i] = verts.len() as u32;
+            verts.push(p);
+            self.len += 1;
+        }
+        self.slots[i]
+    }
+}
+
 #[derive(Debug, Default)]
 pub(crate) struct Packed {
     verts: Vec<Vec3>,
@@ -122,7 +191,7 @@ pub(crate) enum Taken {
 #[derive(Default)]
 pub(crate) struct PackBuilder {
     packed: Packed,
-    vert_index: FastMap<[u64; 3], u32>,
+    vert_index: VertexIndex,
     surf_index: FastMap<usize, u32>,
 }
 
@@ -161,7 +230,8 @@ impl PackBuilder {
         p.spheres.reserve_exact(spheres);
         p.sphere_surf.reserve_exact(spheres);
         p.verts.reserve_exact(3 * (flat + smooth));
-        self.vert_index.reserve((flat + smooth) / 2);
+        self.vert_index
+            .reserve(&self.packed.verts, (flat + smooth) / 2);
     }
 
     /// Stores `obj` if it is accepted, else gives it back.
@@ -223,12 +293,7 @@ impl PackBuilder {
     }
 
     fn vertex(&mut self, p: Vec3) -> u32 {
-        let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
-        let verts = &mut self.packed.verts;
-        *self.vert_index.entry(key).or_insert_with(|| {
-            verts.push(p);
-            (verts.len() - 1) as u32
-        })
+        self.vert_index.vertex(&mut self.packed.verts, p)
     }
 
     /// The store, its lists in the order the children were taken in
@@ -531,6 +596,29 @@ mod tests {
         let far = Prim::Sphere(Sphere::new(1.0, vec3(f64::INFINITY, 0.0, 0.0)).unwrap());
         assert!(b.take(obj(far)).is_err());
         assert_eq!(b.take(obj(s())).ok(), Some(Taken::Sphere));
+    }
+
+    /// The vertex index numbers each distinct bit pattern once, in first
+    /// use order, through its growth (and tells 0 from -0, as the bits do).
+    #[test]
+    fn vertex_index_numbers_each_distinct_vertex_once() {
+        let mut index = VertexIndex::default();
+        let mut verts = Vec::new();
+        let p = |k: usize| vec3((k % 37) as f64 * 0.25, (k / 37) as f64, -1.5);
+        for round in 0..2 {
+            for k in 0..5000 {
+                assert_eq!(index.vertex(&mut verts, p(k)), k as u32, "round {round}");
+            }
+        }
+        assert_eq!(verts.len(), 5000);
+        assert!(verts.iter().enumerate().all(|(k, v)| *v == p(k)));
+        let zero = index.vertex(&mut verts, vec3(0.0, 0.0, 0.0));
+        let negative_zero = index.vertex(&mut verts, vec3(-0.0, 0.0, 0.0));
+        assert_ne!(zero, negative_zero);
+        assert_eq!(
+            index.vertex(&mut verts, vec3(-0.0, 0.0, 0.0)),
+            negative_zero
+        );
     }
 
     #[test]
