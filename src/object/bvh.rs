@@ -204,28 +204,58 @@ impl Bvh {
     }
 
     /// Builds over `handles`, whose boxes `bounds_of` gives. The handles
-    /// become the leaves' items, in leaf order. Each box is asked for once
-    /// and kept in a table while the hierarchy is built (the build reads
-    /// every box a few times per level: worked out again each time, a
-    /// million triangles' boxes took three times as long to build), then
-    /// the table is freed.
+    /// become the leaves' items, in leaf order.
+    ///
+    /// The build reads every box a few times per level of the tree. Worked
+    /// out again each time from a large list's primitives, scattered in
+    /// memory, a million triangles' boxes made the build three times as
+    /// long; kept all through the build, they would add their 48 MB to the
+    /// nodes' at its peak. So the top of the tree, the splits of parts of
+    /// more than `TOP_ITEMS` items, is found first from a table of all the
+    /// boxes, which is then freed before the nodes are made; each part of
+    /// at most `TOP_ITEMS` then gets a table of its own items' boxes while
+    /// its subtree is built. The tree is the same either way, as the boxes
+    /// and the order of the work on each part are.
     pub fn build_with<F>(mut handles: Vec<u32>, bounds_of: F) -> Bvh
     where
-        F: Fn(u32) -> Bounds,
+        F: Fn(u32) -> Bounds + Sync,
     {
         if handles.is_empty() {
             return Bvh::default();
         }
-        let top = handles.iter().max().map_or(0, |&h| h as usize + 1);
-        let mut boxes = vec![Bounds::EMPTY; top];
-        for &h in &handles {
-            boxes[h as usize] = bounds_of(h);
-        }
-        let b = Builder {
-            boxes,
-            all_axes: handles.len() <= ALL_AXES_LIST,
+        let all_axes = handles.len() <= ALL_AXES_LIST;
+        let (root, top) = if handles.len() > TOP_ITEMS {
+            let len = handles.iter().max().map_or(0, |&h| h as usize + 1);
+            let mut table = vec![Bounds::EMPTY; len];
+            for &h in &handles {
+                table[h as usize] = bounds_of(h);
+            }
+            let b = Builder {
+                boxes: Table(table),
+                all_axes,
+                top: TopSplits::new(),
+                tabled: true,
+            };
+            let root = b.part(&mut handles, 0, 0);
+            let top = std::sync::Mutex::new(TopSplits::new());
+            b.split_top(&mut handles, root, &top);
+
+            (root, top.into_inner().expect("no thread panicked"))
+        } else {
+            let b = Builder {
+                boxes: Computed(&bounds_of),
+                all_axes,
+                top: TopSplits::new(),
+                tabled: false,
+            };
+            (b.part(&mut handles, 0, 0), TopSplits::new())
         };
-        let root = b.part(&mut handles, 0, 0);
+        let b = Builder {
+            boxes: Computed(bounds_of),
+            all_axes,
+            top,
+            tabled: false,
+        };
         let bounds = root.bounds;
         // At most one node per item (each node but the root has two lanes
         // or more, each leading to an item at least): reserved so that no
@@ -236,8 +266,7 @@ impl Bvh {
         // build's peak. A small one is shrunk, as many small aggregates'
         // spare room would add up.
         let mut nodes = Vec::with_capacity(handles.len() + 1);
-        b.node(&mut handles, root, &mut nodes);
-        drop(b);
+        b.subtree(&mut handles, root, &mut nodes);
         if nodes.capacity() * std::mem::size_of::<Node>() < SMALL_RESERVATION {
             nodes.shrink_to_fit();
         }
@@ -368,8 +397,41 @@ const ALL_AXES_LIST: usize = 1 << 18;
 /// Node lists reserved smaller than this many bytes are shrunk to fit.
 const SMALL_RESERVATION: usize = 1 << 20;
 
+/// Parts of more than this many items are split from a table of all the
+/// boxes, smaller ones built from a table of their own (3 MB at most; see
+/// `Bvh::build_with`).
+const TOP_ITEMS: usize = 1 << 16;
+
+/// Above this many items a node's lanes get their subtrees built on
+/// threads of their own, each in a list of its own then copied into
+/// place: the copies, not the work, are what cost below it.
+const PARALLEL_NODES: usize = 1 << 14;
+
 /// Below this many items a subtree is built on the current thread.
 const PARALLEL_ITEMS: usize = 1024;
+
+/// Above this many items, a pass of the build over them is shared out.
+const PARALLEL_PASS: usize = 1 << 15;
+
+/// `pass` over `items`, in chunks on the pool's threads where there are
+/// many, the chunks' results combined in order by `merge`. Boxes combined
+/// by `Bin::merge` come out the same in any grouping: it keeps the first
+/// of equal coordinates (0 and -0), and grouping keeps the order.
+fn in_chunks<T: Send>(
+    items: &[u32],
+    pass: impl Fn(&[u32]) -> T + Sync,
+    merge: impl Fn(T, T) -> T + Sync,
+) -> T {
+    use rayon::prelude::*;
+    if items.len() <= PARALLEL_PASS {
+        return pass(items);
+    }
+    items
+        .par_chunks(PARALLEL_PASS / 2)
+        .map(&pass)
+        .reduce_with(&merge)
+        .expect("items to pass over")
+}
 
 /// A box and the number of items in it, while splits are sought. The
 /// build's coordinates are finite, so plain comparisons (one instruction
@@ -441,29 +503,106 @@ struct Part {
     split: Option<usize>,
 }
 
-struct Builder {
-    /// The items' boxes, by handle.
-    boxes: Vec<Bounds>,
-    all_axes: bool,
+/// Where the build finds an item's box.
+trait Boxes: Sync {
+    fn get(&self, h: u32) -> Bounds;
 }
 
-impl Builder {
+/// Boxes worked out when asked for.
+struct Computed<F>(F);
+
+impl<F: Fn(u32) -> Bounds + Sync> Boxes for Computed<F> {
+    #[inline(always)]
+    fn get(&self, h: u32) -> Bounds {
+        (self.0)(h)
+    }
+}
+
+/// Boxes in a table, by handle.
+struct Table(Vec<Bounds>);
+
+impl Boxes for Table {
+    #[inline(always)]
+    fn get(&self, h: u32) -> Bounds {
+        self.0[h as usize]
+    }
+}
+
+/// The halves of the top parts (see `Bvh::build_with`), by the offset
+/// and size of the part split.
+type TopSplits = std::collections::HashMap<(usize, usize), (Part, Part)>;
+
+struct Builder<B> {
+    boxes: B,
+    all_axes: bool,
+    /// Splits already made.
+    top: TopSplits,
+    /// Whether `boxes` is a table (else the boxes are worked out).
+    tabled: bool,
+}
+
+impl<B: Boxes> Builder<B> {
     #[inline(always)]
     fn bounds_of(&self, h: u32) -> Bounds {
-        self.boxes[h as usize]
+        self.boxes.get(h)
+    }
+
+    /// `node`, from a table of the items' boxes where there are at most
+    /// `TOP_ITEMS` (see `build_with`).
+    fn subtree(&self, items: &mut [u32], p: Part, out: &mut Vec<Node>) {
+        if self.tabled || items.len() > TOP_ITEMS {
+            return self.node(items, p, out);
+        }
+        // Built over the items' places, then the places turned back into
+        // items: the same partitions of the same boxes.
+        let table = Builder {
+            boxes: Table(items.iter().map(|&h| self.bounds_of(h)).collect()),
+            all_axes: self.all_axes,
+            top: TopSplits::new(),
+            tabled: true,
+        };
+        let mut places: Vec<u32> = (0..items.len() as u32).collect();
+        table.node(&mut places, p, out);
+        drop(table);
+        let handles = items.to_vec();
+        for (item, &place) in items.iter_mut().zip(&places) {
+            *item = handles[place as usize];
+        }
+    }
+
+    /// Splits `p` and its parts while they have more than `TOP_ITEMS`
+    /// items, recording each split in `top`.
+    fn split_top(&self, items: &mut [u32], p: Part, top: &std::sync::Mutex<TopSplits>) {
+        if p.split.is_none() || p.len <= TOP_ITEMS {
+            return;
+        }
+        let (a, b) = self.halves(items, &p);
+        top.lock()
+            .expect("no thread panicked")
+            .insert((p.offset, p.len), (a, b));
+        let (l, r) = items.split_at_mut(a.len);
+        rayon::join(|| self.split_top(l, a, top), || self.split_top(r, b, top));
     }
 
     /// Finds the box of `items` (at `offset` in the final order) and how
     /// they split, leaving them partitioned for it.
     fn part(&self, items: &mut [u32], offset: usize, depth: usize) -> Part {
         // The box of the items and the box of their centroids, in one pass.
-        let (mut boxes, mut centres) = (Bin::EMPTY, Bin::EMPTY);
-        for &h in items.iter() {
-            let b = self.bounds_of(h);
-            boxes.add(&b.min, &b.max);
-            let c = b.centroid();
-            centres.add(&c, &c);
-        }
+        let pass = |items: &[u32]| {
+            let (mut boxes, mut centres) = (Bin::EMPTY, Bin::EMPTY);
+            for &h in items {
+                let b = self.bounds_of(h);
+                boxes.add(&b.min, &b.max);
+                let c = b.centroid();
+                centres.add(&c, &c);
+            }
+            (boxes, centres)
+        };
+        let (boxes, centres) = in_chunks(items, pass, |(mut b, mut c), (b2, c2)| {
+            b.merge(&b2);
+            c.merge(&c2);
+            (b, c)
+        });
         let (bounds, centroids) = (boxes.bounds(), centres.bounds());
         let split = if items.len() <= MAX_LEAF {
             None
@@ -481,6 +620,9 @@ impl Builder {
 
     /// The two parts of split part `p`, whose items are `items`.
     fn halves(&self, items: &mut [u32], p: &Part) -> (Part, Part) {
+        if let Some(&halves) = self.top.get(&(p.offset, p.len)) {
+            return halves;
+        }
         let mid = p.split.expect("only split parts are opened");
         let (l, r) = items.split_at_mut(mid);
         let (lo, ro, d) = (p.offset, p.offset + mid, p.depth + 1);
@@ -532,14 +674,14 @@ impl Builder {
                 Some(_) => jobs.push((lane, mine, *l)),
             }
         }
-        if p.len > PARALLEL_ITEMS && jobs.len() > 1 {
+        if p.len > PARALLEL_NODES && jobs.len() > 1 {
             // Each lane's subtree on its own, then moved into place.
             use rayon::prelude::*;
             let subtrees: Vec<Vec<Node>> = jobs
                 .par_iter_mut()
                 .map(|(_, items, l)| {
                     let mut v = Vec::with_capacity(items.len());
-                    self.node(items, *l, &mut v);
+                    self.subtree(items, *l, &mut v);
                     v
                 })
                 .collect();
@@ -559,7 +701,7 @@ impl Builder {
             for (lane, items, l) in jobs {
                 let first = out.len() as u32;
                 out[at].set_lane(lane, &l.bounds, first, 0);
-                self.node(items, l, out);
+                self.subtree(items, l, out);
             }
         }
     }
@@ -603,16 +745,27 @@ impl Builder {
         // widest only, see ALL_AXES_LIST), binned in one pass over the items;
         // the cheapest split wins.
         let tried = |a: usize| ext[a] > 0.0 && (all_axes || a == axis);
-        let mut bins = [[Bin::EMPTY; BINS]; 3];
         let scale = [0, 1, 2].map(|a| if tried(a) { BINS as f64 / ext[a] } else { 0.0 });
         let bin_of = |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
-        for &h in items.iter() {
-            let b = self.bounds_of(h);
-            let c = b.centroid();
-            for a in (0..3).filter(|&a| tried(a)) {
-                bins[a][bin_of(c, a)].add(&b.min, &b.max);
+        let pass = |items: &[u32]| {
+            let mut bins = [[Bin::EMPTY; BINS]; 3];
+            for &h in items {
+                let b = self.bounds_of(h);
+                let c = b.centroid();
+                for a in (0..3).filter(|&a| tried(a)) {
+                    bins[a][bin_of(c, a)].add(&b.min, &b.max);
+                }
             }
-        }
+            bins
+        };
+        let bins = in_chunks(items, pass, |mut bins, other| {
+            for (axis, o) in bins.iter_mut().zip(&other) {
+                for (b, o) in axis.iter_mut().zip(o) {
+                    b.merge(o);
+                }
+            }
+            bins
+        });
         // (cost, axis, last bin of the left part)
         let mut best = (f64::INFINITY, axis, 0);
         for a in (0..3).filter(|&a| tried(a)) {
@@ -1066,7 +1219,8 @@ mod tests {
         let mut rng = crate::random::Drand48::new(3);
         let mut r = move || rng.next_f64();
         let mut cases: Vec<Vec<(usize, Bounds)>> = Vec::new();
-        for n in [1usize, 3, 5, 9, 40, 3000, 20_000] {
+        // Beyond TOP_ITEMS, PARALLEL_PASS and ALL_AXES_LIST too.
+        for n in [1usize, 3, 5, 9, 40, 3000, 20_000, 100_000, 300_000] {
             cases.push(
                 (0..n)
                     .map(|i| {
@@ -1078,6 +1232,16 @@ mod tests {
             );
         }
         cases.push((0..700).map(|i| (i, unit_box_at((i % 7) as f64))).collect());
+        // Zeros of both signs: equal coordinates, of which the first is kept.
+        cases.push(
+            (0..150_000)
+                .map(|i| {
+                    let z = if i % 3 == 0 { -0.0 } else { 0.0 };
+                    let c = vec3(r() * 100.0, r() * 10.0, r());
+                    (i, Bounds::new(vec3(z, c.y, -z), vec3(c.x, c.y + 1.0, c.z)))
+                })
+                .collect(),
+        );
         cases.push((0..300).map(|i| (i, unit_box_at(0.0))).collect());
         for entries in &cases {
             let new = Bvh::build(entries);
