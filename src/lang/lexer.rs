@@ -361,6 +361,7 @@ impl<'a> Lexer<'a> {
     /// value comes from the digits when they and the power of ten are
     /// exact (`exact_decimal`), else from the standard parser, which
     /// rounds correctly too.
+    #[inline(always)]
     fn number(&mut self) -> Tok<'a> {
         let start = self.i;
         let mut mantissa = 0u64;
