@@ -8,6 +8,7 @@ pub mod cancel;
 pub mod convert;
 #[cfg(test)]
 mod corpus;
+pub mod fasthash;
 pub mod fileio;
 pub mod geom;
 pub mod image;

@@ -14,11 +14,11 @@
 //! bit those of the objects. Shading asks for the primitive as a `Prim`,
 //! which `PackedRef::prim` reassembles from the same values.
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::Hasher;
 use std::sync::Arc;
 
 use super::{ObjKind, Object};
+use crate::fasthash::{FastMap, WordHasher};
 use crate::geom::triangle::{self, Axis, Frame, Smooth};
 use crate::geom::{Prim, Sphere, Triangle};
 use crate::math::{Bounds, Ray, Vec3};
@@ -68,31 +68,6 @@ enum Slot {
     Sphere(usize),
 }
 
-/// A hash for vertex bit patterns: the keys are floating-point numbers,
-/// not an adversary's, and the default hasher would cost more than the
-/// rest of the conversion.
-#[derive(Default)]
-struct VertexHasher(u64);
-
-impl Hasher for VertexHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut w = [0u8; 8];
-            w[..chunk.len()].copy_from_slice(chunk);
-            self.write_u64(u64::from_le_bytes(w));
-        }
-    }
-    #[inline]
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-}
-
-type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<VertexHasher>>;
-
 /// Where each distinct vertex is in a vertex list, found by its bit
 /// pattern: an open-addressing table of the vertices' numbers alone,
 /// which compares against the list itself. A map from the coordinates to
@@ -113,7 +88,7 @@ impl VertexIndex {
     }
 
     fn hash(key: &[u64; 3]) -> usize {
-        let mut h = VertexHasher::default();
+        let mut h = WordHasher::default();
         for &k in key {
             h.write_u64(k);
         }

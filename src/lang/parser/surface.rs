@@ -1,11 +1,10 @@
 //! Surfaces: named, current (`cursurf`), or written out component by
 //! component.
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
 use super::{PResult, Parser, is_surf_component};
+use crate::fasthash::FastMap;
 use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::{Pos, Tok};
 use crate::model::surface::Surface;
@@ -18,27 +17,7 @@ use crate::model::surface::Surface;
 /// of all different surfaces does not fill a table.
 #[derive(Default)]
 pub(super) struct SharedSurfaces {
-    known: HashMap<[u64; SURFACE_WORDS], Arc<Surface>, BuildHasherDefault<WordHasher>>,
-}
-
-/// A quick hash of whole words (a surface's key is 23 of them, looked up
-/// for every `applysurf`); the table is small and its keys are not chosen
-/// against it.
-#[derive(Default)]
-struct WordHasher(u64);
-
-impl Hasher for WordHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut word = [0u8; 8];
-            word[..chunk.len()].copy_from_slice(chunk);
-            self.0 = (self.0.rotate_left(5) ^ u64::from_le_bytes(word))
-                .wrapping_mul(0x517c_c1b7_2722_0a95);
-        }
-    }
+    known: FastMap<[u64; SURFACE_WORDS], Arc<Surface>>,
 }
 
 /// The words of `SharedSurfaces`' key: every field of a surface.
