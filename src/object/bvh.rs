@@ -234,7 +234,6 @@ impl Bvh {
                 boxes: Table(table),
                 all_axes,
                 top: TopSplits::new(),
-                tabled: true,
             };
             let root = b.part(&mut handles, 0, 0);
             let top = std::sync::Mutex::new(TopSplits::new());
@@ -246,7 +245,6 @@ impl Bvh {
                 boxes: Computed(&bounds_of),
                 all_axes,
                 top: TopSplits::new(),
-                tabled: false,
             };
             (b.part(&mut handles, 0, 0), TopSplits::new())
         };
@@ -254,7 +252,6 @@ impl Bvh {
             boxes: Computed(bounds_of),
             all_axes,
             top,
-            tabled: false,
         };
         let bounds = root.bounds;
         // At most one node per item (each node but the root has two lanes
@@ -505,6 +502,8 @@ struct Part {
 
 /// Where the build finds an item's box.
 trait Boxes: Sync {
+    /// Whether the boxes are in a table (else they are worked out).
+    const TABLE: bool;
     fn get(&self, h: u32) -> Bounds;
 }
 
@@ -512,6 +511,7 @@ trait Boxes: Sync {
 struct Computed<F>(F);
 
 impl<F: Fn(u32) -> Bounds + Sync> Boxes for Computed<F> {
+    const TABLE: bool = false;
     #[inline(always)]
     fn get(&self, h: u32) -> Bounds {
         (self.0)(h)
@@ -522,6 +522,7 @@ impl<F: Fn(u32) -> Bounds + Sync> Boxes for Computed<F> {
 struct Table(Vec<Bounds>);
 
 impl Boxes for Table {
+    const TABLE: bool = true;
     #[inline(always)]
     fn get(&self, h: u32) -> Bounds {
         self.0[h as usize]
@@ -537,8 +538,6 @@ struct Builder<B> {
     all_axes: bool,
     /// Splits already made.
     top: TopSplits,
-    /// Whether `boxes` is a table (else the boxes are worked out).
-    tabled: bool,
 }
 
 impl<B: Boxes> Builder<B> {
@@ -550,7 +549,7 @@ impl<B: Boxes> Builder<B> {
     /// `node`, from a table of the items' boxes where there are at most
     /// `TOP_ITEMS` (see `build_with`).
     fn subtree(&self, items: &mut [u32], p: Part, out: &mut Vec<Node>) {
-        if self.tabled || items.len() > TOP_ITEMS {
+        if B::TABLE || items.len() > TOP_ITEMS {
             return self.node(items, p, out);
         }
         // Built over the items' places, then the places turned back into
@@ -559,7 +558,6 @@ impl<B: Boxes> Builder<B> {
             boxes: Table(items.iter().map(|&h| self.bounds_of(h)).collect()),
             all_axes: self.all_axes,
             top: TopSplits::new(),
-            tabled: true,
         };
         let mut places: Vec<u32> = (0..items.len() as u32).collect();
         table.node(&mut places, p, out);
