@@ -210,16 +210,22 @@ impl<'a> Parser<'a> {
             args: Args::default(),
             build_time: std::time::Duration::ZERO,
         };
-        p.cur = p.lex();
-        p.next = if p.cur.tok == Tok::Eof {
-            p.cur
-        } else {
-            p.lex()
-        };
+        p.fill_lookahead();
         p
     }
 
     // ---- token access and diagnostics ----
+
+    /// Both tokens of lookahead read afresh from the lexer (an Eof is
+    /// not read past).
+    fn fill_lookahead(&mut self) {
+        self.cur = self.lex();
+        self.next = if self.cur.tok == Tok::Eof {
+            self.cur
+        } else {
+            self.lex()
+        };
+    }
 
     /// The next token from the lexer: Eof after a lexical error (kept for
     /// `parse` to report) or once `opts.cancel` is set.
@@ -312,14 +318,7 @@ impl<'a> Parser<'a> {
                 self.cur = next;
                 self.next = self.lex();
             }
-            _ => {
-                self.cur = self.lex();
-                self.next = if self.cur.tok == Tok::Eof {
-                    self.cur
-                } else {
-                    self.lex()
-                };
-            }
+            _ => self.fill_lookahead(),
         }
         k
     }
