@@ -140,18 +140,10 @@ impl Aggregate {
                 if children.len().is_multiple_of(RELEASE_EVERY) {
                     children.shrink_to_fit();
                 }
-                let c = if builder.has_room() {
-                    match builder.take(c) {
-                        Ok(t) => {
-                            taken[i] = t;
-                            continue;
-                        }
-                        Err(c) => c,
-                    }
-                } else {
-                    c
-                };
-                kept.push(c);
+                match builder.take(c) {
+                    Ok(t) => taken[i] = t,
+                    Err(c) => kept.push(c),
+                }
             }
             kept.reverse();
         } else {
@@ -369,19 +361,13 @@ impl ChildList {
     }
 
     fn pack(&mut self, obj: Object) {
-        let obj = if self.builder.has_room() {
-            match self.builder.take(obj) {
-                Ok(t) => {
-                    self.taken.push(t);
-                    return;
-                }
-                Err(o) => o,
+        match self.builder.take(obj) {
+            Ok(t) => self.taken.push(t),
+            Err(o) => {
+                self.taken.push(Taken::Kept);
+                self.objects.push(o);
             }
-        } else {
-            obj
-        };
-        self.taken.push(Taken::Kept);
-        self.objects.push(obj);
+        }
     }
 
     /// How many children have been pushed.

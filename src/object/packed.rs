@@ -209,9 +209,10 @@ impl PackBuilder {
             .reserve(&self.packed.verts, (flat + smooth) / 2);
     }
 
-    /// Stores `obj` if it is accepted, else gives it back.
+    /// Stores `obj` if it is accepted and the store has room for it, else
+    /// gives it back.
     pub(crate) fn take(&mut self, obj: Object) -> Result<Taken, Object> {
-        if !Self::accepts(&obj) {
+        if !Self::accepts(&obj) || !self.has_room() {
             return Err(obj);
         }
         let surf = self.surface(obj.surf);
@@ -252,8 +253,9 @@ impl PackBuilder {
         })
     }
 
-    /// Whether another surface still fits the index bits.
-    pub(crate) fn has_room(&self) -> bool {
+    /// Whether another surface still fits the index bits, and another
+    /// triangle's vertices the vertex numbers.
+    fn has_room(&self) -> bool {
         self.packed.surfs.len() < SURF_MASK as usize
             && self.packed.verts.len() < u32::MAX as usize - 3
     }
