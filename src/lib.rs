@@ -31,7 +31,7 @@ pub mod texture;
 pub struct ReadmeDoctests;
 
 pub use lang::diag::Diagnostic;
-pub use load::{InputFormat, LoadOptions, Preprocessor, load_scene};
+pub use load::{InputFormat, LoadOptions, Loaded, Preprocessor, load_scene, load_scene_owned};
 pub use render::settings::{Overrides, RenderSettings};
 pub use render::{Frame, Renderer, frame_to_picture};
 pub use scene::Scene;

@@ -2,6 +2,7 @@
 //! library user calls first.
 
 use crate::lang::cpp::{self, CppOptions, Preprocessed};
+use std::borrow::Cow;
 use std::sync::{Arc, OnceLock};
 
 use crate::lang::diag::{Diagnostic, Location};
@@ -131,7 +132,43 @@ fn nothing_to_preprocess(text: &str) -> bool {
 /// point into its own text.
 pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     // Editors on some systems start UTF-8 files with a byte-order mark.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let text = text.strip_prefix(BOM).unwrap_or(text);
+    load_text(name, Cow::Borrowed(text), opts)
+}
+
+const BOM: char = '\u{feff}';
+
+/// A scene loaded by `load_scene_owned`: what was parsed, and the hash of
+/// the text it was parsed from (`render::checkpoint::text_hash`), which
+/// is what a resume file or a tile keeps of the text.
+#[derive(Debug)]
+pub struct Loaded {
+    pub parsed: Parsed,
+    pub text_hash: u64,
+}
+
+/// `load_scene` for a text it may free as soon as it is done with it:
+/// before the World's hierarchy is built (and, when the text goes
+/// through the preprocessor, before the preprocessor's output is parsed),
+/// the moment when loading a large generated scene needs the most memory.
+/// The hash of the text, all that a render needs of it afterwards, is
+/// taken first.
+pub fn load_scene_owned(
+    name: &str,
+    mut text: String,
+    opts: &LoadOptions,
+) -> Result<Loaded, Diagnostic> {
+    let text_hash = crate::render::checkpoint::text_hash(&text);
+    if text.starts_with(BOM) {
+        text.drain(..BOM.len_utf8());
+    }
+    let parsed = load_text(name, Cow::Owned(text), opts)?;
+    Ok(Loaded { parsed, text_hash })
+}
+
+/// Loads `text` (without a byte-order mark) in its format, dropping an
+/// owned text as soon as it is no longer needed.
+fn load_text(name: &str, text: Cow<'_, str>, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     match opts.format.unwrap_or_else(|| InputFormat::of_file(name)) {
         InputFormat::Ray => load_ray(name, text, opts),
         InputFormat::Nff => load_nff(name, text, opts),
@@ -141,35 +178,41 @@ pub fn load_scene(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, 
 
 /// NFF converted to rayshade text, which is parsed as it is: NFF has no
 /// preprocessor, and the converter writes nothing for one to do.
-fn load_nff(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
-    let converted = crate::convert::nff::convert(name, text, &opts.parse.cancel)?;
-    let map = converted.source_map(name, text);
-    let mut parsed = parser::parse(&converted.text, &map, &opts.parse)?;
+fn load_nff(name: &str, text: Cow<'_, str>, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    let converted = crate::convert::nff::convert(name, &text, &opts.parse.cancel)?;
+    let map = converted.source_map(name, &text);
+    let unbuilt = parser::parse_unbuilt(&converted.text, &map, &opts.parse)?;
+    drop(map);
     let mut warnings = converted.warnings;
+    drop((converted.text, text));
+    let mut parsed = unbuilt.build()?;
     warnings.append(&mut parsed.warnings);
     parsed.warnings = warnings;
     Ok(parsed)
 }
 
-fn load_ray(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+fn load_ray(name: &str, text: Cow<'_, str>, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
     let plain = match &opts.preprocessor {
         // Text with nothing for the preprocessor to do (no directive, no
         // `//` comment, no line splice, no predefined macro, no -D) is passed
         // through as is: generated scenes are often large and plain.
-        Preprocessor::Builtin(c) => c.defines.is_empty() && nothing_to_preprocess(text),
+        Preprocessor::Builtin(c) => c.defines.is_empty() && nothing_to_preprocess(&text),
         Preprocessor::External(..) => false,
         Preprocessor::Off => true,
     };
     if plain {
         let map = Plain {
             name: name.into(),
-            text,
+            text: &text,
             line_starts: OnceLock::new(),
         };
-        return parser::parse(text, &map, &opts.parse);
+        let unbuilt = parser::parse_unbuilt(&text, &map, &opts.parse)?;
+        drop(map);
+        drop(text);
+        return unbuilt.build();
     }
-    let (pre, mut warnings) = match &opts.preprocessor {
-        Preprocessor::Builtin(c) => cpp::preprocess(name, text, c)?,
+    let (mut pre, mut warnings) = match &opts.preprocessor {
+        Preprocessor::Builtin(c) => cpp::preprocess(name, &text, c)?,
         Preprocessor::External(prog, c) => {
             if name == "-" {
                 return Err(Diagnostic::error(
@@ -184,11 +227,15 @@ fn load_ray(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagno
         }
         Preprocessor::Off => unreachable!("plain text is parsed above"),
     };
-    let mut parsed = parser::parse(&pre.text, &pre, &opts.parse)?;
+    drop(text);
+    let unbuilt = parser::parse_unbuilt(&pre.text, &pre, &opts.parse)?;
+    let includes = std::mem::take(&mut pre.includes);
+    drop(pre);
+    let mut parsed = unbuilt.build()?;
     warnings.append(&mut parsed.warnings);
     parsed.warnings = warnings;
     let data_files = std::mem::take(&mut parsed.inputs);
-    parsed.inputs = pre.includes;
+    parsed.inputs = includes;
     parsed.inputs.extend(data_files);
     Ok(parsed)
 }
@@ -197,13 +244,14 @@ fn load_ray(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagno
 /// name (so that `#include` finds its files), with the conversion's
 /// warnings first. Messages of the conversion point into the 3.0 file;
 /// those of the 4.0 text say where it came from.
-fn load_rs3(name: &str, text: &str, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
-    let converted = crate::convert::rs3::convert(name, text)?;
+fn load_rs3(name: &str, text: Cow<'_, str>, opts: &LoadOptions) -> Result<Parsed, Diagnostic> {
+    let converted = crate::convert::rs3::convert(name, &text)?;
+    drop(text);
     let opts = LoadOptions {
         format: Some(InputFormat::Ray),
         ..opts.clone()
     };
-    let mut parsed = load_scene(name, &converted.text, &opts).map_err(|mut d| {
+    let mut parsed = load_text(name, Cow::Owned(converted.text), &opts).map_err(|mut d| {
         d.note = Some(format!(
             "in the 4.0 text converted from the 3.0 scene (`rsconvert {name}` shows it)"
         ));

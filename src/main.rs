@@ -10,9 +10,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use rayshade::Diagnostic;
 use rayshade::job::{Job, JobError, JobSettings, Saved, Source};
-use rayshade::lang::parser::Parsed;
-use rayshade::{Diagnostic, load_scene};
+use rayshade::load::{Loaded, load_scene_owned};
 
 use cli::{EXIT_INTERRUPTED, EXIT_OUTPUT_ERROR, EXIT_SCENE_ERROR, EXIT_USAGE, MAX_SCENE_BYTES};
 
@@ -109,24 +109,26 @@ fn read_input(opts: &cli::Options) -> Result<(String, String), Failure> {
 }
 
 /// Preprocesses and parses the scene, stopping when `interrupted` is set.
+/// The text is freed as soon as it is parsed: only its hash is kept.
 fn load(
     opts: &cli::Options,
     name: &str,
-    text: &str,
+    text: String,
     pool: &rayon::ThreadPool,
     interrupted: &Arc<AtomicBool>,
-) -> Result<Parsed, Failure> {
+) -> Result<Loaded, Failure> {
     let load = opts.load_options(rayshade::cancel::Cancel::new(interrupted.clone()));
     // In the pool, so that hierarchies are built on its threads (and as
     // many as asked for) rather than on a second set of threads that would
     // still be spinning down when rendering starts.
-    pool.install(|| load_scene(name, text, &load)).map_err(|d| {
-        if interrupted.load(Ordering::SeqCst) {
-            Failure::stopped_loading()
-        } else {
-            Failure::scene(d)
-        }
-    })
+    pool.install(|| load_scene_owned(name, text, &load))
+        .map_err(|d| {
+            if interrupted.load(Ordering::SeqCst) {
+                Failure::stopped_loading()
+            } else {
+                Failure::scene(d)
+            }
+        })
 }
 
 fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
@@ -146,7 +148,9 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     let pool = cli::thread_pool(opts.threads).map_err(Failure::usage)?;
     // Never dropped: the process ends soon after the render, and freeing
     // a million objects one by one would only delay that.
-    let parsed = std::mem::ManuallyDrop::new(load(opts, &name, &text, &pool, &interrupted)?);
+    let loaded = load(opts, &name, text, &pool, &interrupted)?;
+    let text_hash = loaded.text_hash;
+    let parsed = std::mem::ManuallyDrop::new(loaded.parsed);
     if interrupted.load(Ordering::SeqCst) {
         return Err(Failure::stopped_loading());
     }
@@ -158,7 +162,7 @@ fn run(opts: &cli::Options, args: &[String]) -> Result<(), Failure> {
     .map_err(Failure::job)?;
     let source = Source {
         file: opts.input.as_deref().map(Path::new),
-        text: &text,
+        text_hash,
         parsed: &parsed,
     };
     let job = Job::prepare(source, &settings, args).map_err(Failure::job)?;

@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
 use rayshade::job::JobSettings;
-use rayshade::load_scene;
+use rayshade::load_scene_owned;
 
 use cli::{EXIT_SCENE_ERROR, EXIT_USAGE, MAX_SCENE_BYTES};
 
@@ -293,10 +293,12 @@ fn plan(farm: &Farm) -> Result<Plan, Failure> {
     let (text, _) = rayshade::lang::cpp::decode_lossy_owned(&scene_file, bytes);
     let never = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let load = opts.load_options(rayshade::cancel::Cancel::new(never));
-    let parsed = load_scene(&scene_file, &text, &load).map_err(|d| Failure {
-        message: d.to_string(),
-        code: EXIT_SCENE_ERROR,
-    })?;
+    let parsed = load_scene_owned(&scene_file, text, &load)
+        .map_err(|d| Failure {
+            message: d.to_string(),
+            code: EXIT_SCENE_ERROR,
+        })?
+        .parsed;
     let stem = Path::new(&scene_file)
         .file_stem()
         .map_or("scene".to_string(), |s| s.to_string_lossy().into_owned());

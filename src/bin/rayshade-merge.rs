@@ -11,13 +11,14 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Arg, ArgAction, Command, value_parser};
+use rayshade::Renderer;
 use rayshade::image::Format;
 use rayshade::job::JobSettings;
 use rayshade::job::merge::{MergeError, MergeRequest, Plan, plan, rendering_command};
 use rayshade::job::run::{scene_hash, settings_hash};
 use rayshade::job::tile::TileInfo;
 use rayshade::lang::parser::Parsed;
-use rayshade::{Renderer, load_scene};
+use rayshade::load::load_scene_owned;
 
 use cli::{EXIT_OUTPUT_ERROR, EXIT_SCENE_ERROR, EXIT_USAGE, MAX_SCENE_BYTES};
 
@@ -192,15 +193,16 @@ fn load_tiles_scene(info: &TileInfo) -> Result<Scene, String> {
         .map_err(|e| format!("cannot read {file} (in {}): {e}", info.folder))?;
     let (text, _) = rayshade::lang::cpp::decode_lossy_owned(&file, bytes);
     let never = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let parsed = load_scene(
+    let loaded = load_scene_owned(
         &file,
-        &text,
+        text,
         &opts.load_options(rayshade::cancel::Cancel::new(never)),
     )
     .map_err(|d| d.to_string())?;
+    let parsed = loaded.parsed;
     let settings = JobSettings::resolve(&parsed.scene.settings, &opts.job, &mut |_| {})
         .map_err(|e| e.to_string())?;
-    let changed = if scene_hash(&text, &parsed) != info.scene_hash {
+    let changed = if scene_hash(loaded.text_hash, &parsed) != info.scene_hash {
         Some("the scene or a file it reads")
     } else if settings_hash(&settings.render) != info.settings_hash {
         Some("the settings its command gives")

@@ -28,9 +28,12 @@ use super::{Interrupted, JobError, JobSettings, Saved, UsageError};
 pub struct Source<'s> {
     /// The scene's file; `None` for standard input.
     pub file: Option<&'s Path>,
-    /// The text as read: with the settings and the files the scene read,
-    /// it tells an interrupted render's scene from another (`-c`).
-    pub text: &'s str,
+    /// The hash of the text as read (`render::checkpoint::text_hash`;
+    /// `load::load_scene_owned` takes it): with the settings and the files
+    /// the scene read, it tells an interrupted render's scene from another
+    /// (`-c`), and a tile's scene from another's. The text itself need not
+    /// be kept while the scene renders.
+    pub text_hash: u64,
     pub parsed: &'s Parsed,
 }
 
@@ -246,7 +249,7 @@ impl<'s> Job<'s> {
             .map_err(JobError::Output)?;
         let mut resume = self.resume_state(events)?;
         let (scene_hash, settings_hash) = (
-            scene_hash(self.source.text, self.source.parsed),
+            scene_hash(self.source.text_hash, self.source.parsed),
             settings_hash(s),
         );
         // Where the scene's relative names start, for a merge that goes on
@@ -369,11 +372,11 @@ impl<'s> Job<'s> {
         }
     }
 
-    /// What the picture depends on: the scene's text, the settings, and
-    /// the contents of every file the scene read (a texture image changed
-    /// between the interrupt and `-c` would otherwise give a picture of
-    /// two images). Only made when continuing or interrupted: hashing a
-    /// large scene is not free.
+    /// What the picture depends on: the scene's text (by its hash), the
+    /// settings, and the contents of every file the scene read (a texture
+    /// image changed between the interrupt and `-c` would otherwise give a
+    /// picture of two images). Only made when continuing or interrupted:
+    /// reading and hashing large images is not free.
     fn fingerprint(&self) -> u64 {
         let data: Vec<Vec<u8>> = self
             .source
@@ -387,7 +390,8 @@ impl<'s> Job<'s> {
             // A tile's state holds its band and margins.
             settings += &format!(" tile {t:?} margin {}", self.settings.work.margin);
         }
-        let mut parts = vec![self.source.text.as_bytes(), settings.as_bytes()];
+        let text = self.source.text_hash.to_le_bytes();
+        let mut parts = vec![&text[..], settings.as_bytes()];
         parts.extend(data.iter().map(Vec::as_slice));
         checkpoint::fingerprint(&parts)
     }
@@ -458,15 +462,17 @@ impl<'s> Job<'s> {
     }
 }
 
-/// What a tile records of its scene: a hash of the text and of the
-/// contents of the files it read.
-pub fn scene_hash(text: &str, parsed: &Parsed) -> u64 {
+/// What a tile records of its scene: a hash of the text's hash
+/// (`render::checkpoint::text_hash`) and of the contents of the files it
+/// read.
+pub fn scene_hash(text_hash: u64, parsed: &Parsed) -> u64 {
     let data: Vec<Vec<u8>> = parsed
         .inputs
         .iter()
         .map(|p| std::fs::read(p).unwrap_or_default())
         .collect();
-    let mut parts = vec![text.as_bytes()];
+    let text = text_hash.to_le_bytes();
+    let mut parts = vec![&text[..]];
     parts.extend(data.iter().map(Vec::as_slice));
     checkpoint::fingerprint(&parts)
 }
@@ -577,7 +583,7 @@ mod tests {
         let settings = settings(&parsed, &out, false);
         let source = Source {
             file: None,
-            text: SCENE,
+            text_hash: checkpoint::text_hash(SCENE),
             parsed: &parsed,
         };
         let job = Job::prepare(source, &settings, &[]).unwrap();
@@ -651,7 +657,7 @@ mod tests {
         let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
         let source = Source {
             file: None,
-            text: SCENE,
+            text_hash: checkpoint::text_hash(SCENE),
             parsed: &parsed,
         };
         let pool = rayon::ThreadPoolBuilder::new()
@@ -689,7 +695,7 @@ mod tests {
         let parsed = load_scene("s.ray", SCENE, &LoadOptions::default()).unwrap();
         let source = Source {
             file: None,
-            text: SCENE,
+            text_hash: checkpoint::text_hash(SCENE),
             parsed: &parsed,
         };
         let pool = rayon::ThreadPoolBuilder::new()
@@ -711,7 +717,9 @@ mod tests {
         job.run(&pool, &AtomicBool::new(true), &|_| {}).unwrap_err();
         // Another scene's text: its fingerprint differs.
         let other = Source {
-            text: "screen 24 16\nlight 1 point 5 -5 5\nsphere 2 0 0 0\n",
+            text_hash: checkpoint::text_hash(
+                "screen 24 16\nlight 1 point 5 -5 5\nsphere 2 0 0 0\n",
+            ),
             ..source
         };
         let s = settings(&parsed, &out, true);

@@ -14,7 +14,7 @@
 //! `render::band`).
 //!
 //! ```text
-//! rayshade-tile 1
+//! rayshade-tile 2
 //! scene "scene.ray"
 //! scene-hash 3f6c0b1d22a4e987
 //! settings-hash 91b2c3d4e5f60718
@@ -52,11 +52,13 @@ use crate::fileio::ReadError;
 use crate::lang::diag::{Diagnostic, Location};
 use crate::math::rgb;
 use crate::render::band::Band;
+use crate::render::checkpoint::ContentHash as Checksum;
 use crate::render::settings::MAX_PIXELS;
 use crate::render::{PixState, Pixel, RenderStats};
 
-/// The first line of every tile file.
-const MAGIC: &str = "rayshade-tile 1";
+/// The first line of every tile file. Version 2: the scene hash is of
+/// the text's `checkpoint::text_hash`, not of the text itself.
+const MAGIC: &str = "rayshade-tile 2";
 
 /// The header is read at most this far (command lines can be long).
 pub const HEADER_LIMIT: u64 = 1 << 20;
@@ -276,81 +278,9 @@ fn stats_from(v: [u64; 12]) -> RenderStats {
     s
 }
 
-/// A fast checksum of 8-byte words in four independent lanes (the data is
-/// large: a bytewise hash, or one lane waiting on its multiplications,
-/// would cost the merge a tenth of a second per tile of a 4K frame).
-#[derive(Clone, Copy)]
-struct Checksum {
-    lanes: [u64; 4],
-    /// Bytes not yet making a block of four words.
-    tail: [u8; 32],
-    filled: usize,
-}
-
-fn mix(hash: u64, word: u64) -> u64 {
-    (hash.rotate_left(5) ^ word).wrapping_mul(0x517c_c1b7_2722_0a95)
-}
-
-impl Checksum {
-    fn new() -> Checksum {
-        Checksum {
-            lanes: [
-                0x243f_6a88_85a3_08d3,
-                0x1319_8a2e_0370_7344,
-                0xa409_3822_299f_31d0,
-                0x082e_fa98_ec4e_6c89,
-            ],
-            tail: [0; 32],
-            filled: 0,
-        }
-    }
-
-    fn block(&mut self, block: &[u8]) {
-        for (lane, word) in self.lanes.iter_mut().zip(block.chunks_exact(8)) {
-            *lane = mix(*lane, u64::from_le_bytes(word.try_into().expect("8 bytes")));
-        }
-    }
-
-    fn update(&mut self, mut bytes: &[u8]) {
-        if self.filled > 0 {
-            let take = (32 - self.filled).min(bytes.len());
-            self.tail[self.filled..self.filled + take].copy_from_slice(&bytes[..take]);
-            self.filled += take;
-            bytes = &bytes[take..];
-            if self.filled < 32 {
-                return;
-            }
-            let tail = self.tail;
-            self.block(&tail);
-            self.filled = 0;
-        }
-        let mut blocks = bytes.chunks_exact(32);
-        for b in &mut blocks {
-            self.block(b);
-        }
-        let rest = blocks.remainder();
-        self.tail[..rest.len()].copy_from_slice(rest);
-        self.filled = rest.len();
-    }
-
-    fn finish(mut self) -> u64 {
-        self.tail[self.filled..].fill(0);
-        let tail = self.tail;
-        self.block(&tail);
-        // The length of the tail counts, so that trailing zeros do too.
-        let mut hash = mix(0x9e37_79b9_7f4a_7c15, self.filled as u64);
-        for lane in self.lanes {
-            hash = mix(hash, lane);
-        }
-        hash
-    }
-}
-
 /// The checksum a tile file ends with, of all the bytes before it.
 pub fn checksum(body: &[u8]) -> u64 {
-    let mut c = Checksum::new();
-    c.update(body);
-    c.finish()
+    Checksum::of(body)
 }
 
 /// `s` quoted for the header.
@@ -1128,7 +1058,7 @@ mod tests {
         };
         assert_eq!(bits(&tile.pixels), bits(&pixels), "NaN and -0 too");
         let text = String::from_utf8_lossy(&bytes);
-        assert!(text.starts_with("rayshade-tile 1\nscene \"a \\\"b\\\"\\\\c\\n.ray\"\n"));
+        assert!(text.starts_with("rayshade-tile 2\nscene \"a \\\"b\\\"\\\\c\\n.ray\"\n"));
         assert!(text.contains("\ngamma 2.2\n") && text.contains("\npixels 6\n"));
     }
 
@@ -1228,12 +1158,12 @@ mod tests {
         assert!(e.contains(":7:9: error: expected a quoted string"), "{e}");
         let e = header_error(b"P6\n3 2\n255\n");
         assert!(e.starts_with("t.rstile:1:1: error: not a tile file"), "{e}");
-        let e = header_error(b"rayshade-tile 1\nscene \"s\"\n");
+        let e = header_error(b"rayshade-tile 2\nscene \"s\"\n");
         assert!(
             e.contains(":3: error: the header ends without its `pixels` line"),
             "{e}"
         );
-        let e = header_error(b"rayshade-tile 1\npixels 0\n");
+        let e = header_error(b"rayshade-tile 2\npixels 0\n");
         assert!(
             e.contains(":2: error: the header has no `frames` line"),
             "{e}"

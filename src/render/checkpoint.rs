@@ -111,8 +111,10 @@ pub(crate) fn black_rgba(n: usize) -> Vec<[f64; 4]> {
     }
 }
 
-/// Version 2 added the checksum.
-const MAGIC: &[u8; 16] = b"rayshade-resume\x02";
+/// Version 2 added the checksum; version 3 made it and the fingerprint
+/// the word-wise `ContentHash` (with the scene's text in the fingerprint
+/// by its `text_hash`).
+const MAGIC: &[u8; 16] = b"rayshade-resume\x03";
 
 /// Bytes per pixel: four f64 channels, a u16 state, and at most one u32
 /// entry in the list of pixels still to supersample.
@@ -139,16 +141,110 @@ pub fn resume_path(output: &Path) -> PathBuf {
     output.with_file_name(name)
 }
 
-/// FNV-1a over the pieces that decide the picture.
-pub fn fingerprint(parts: &[&[u8]]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for &b in p.iter().chain(&[0xffu8]) {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
+/// A fast hash of a stream of bytes: 8-byte words in four independent
+/// lanes, each word mixed in by a rotation, an exclusive or and one
+/// multiply. Data hashed here is large (a scene's text, a tile of a
+/// poster, a frame's resume state): a bytewise hash, or one lane waiting
+/// on its multiplications, would cost a tenth of a second per hundred
+/// megabytes. Each step is a bijection of a lane's state for a given
+/// word, so a change of any one word always changes the hash.
+#[derive(Clone, Copy)]
+pub struct ContentHash {
+    lanes: [u64; 4],
+    /// Bytes not yet making a block of four words.
+    tail: [u8; 32],
+    filled: usize,
+}
+
+fn mix(hash: u64, word: u64) -> u64 {
+    (hash.rotate_left(5) ^ word).wrapping_mul(0x517c_c1b7_2722_0a95)
+}
+
+impl Default for ContentHash {
+    fn default() -> ContentHash {
+        ContentHash::new()
+    }
+}
+
+impl ContentHash {
+    pub fn new() -> ContentHash {
+        ContentHash {
+            lanes: [
+                0x243f_6a88_85a3_08d3,
+                0x1319_8a2e_0370_7344,
+                0xa409_3822_299f_31d0,
+                0x082e_fa98_ec4e_6c89,
+            ],
+            tail: [0; 32],
+            filled: 0,
         }
     }
-    h
+
+    fn block(&mut self, block: &[u8]) {
+        for (lane, word) in self.lanes.iter_mut().zip(block.chunks_exact(8)) {
+            *lane = mix(*lane, u64::from_le_bytes(word.try_into().expect("8 bytes")));
+        }
+    }
+
+    pub fn update(&mut self, mut bytes: &[u8]) {
+        if self.filled > 0 {
+            let take = (32 - self.filled).min(bytes.len());
+            self.tail[self.filled..self.filled + take].copy_from_slice(&bytes[..take]);
+            self.filled += take;
+            bytes = &bytes[take..];
+            if self.filled < 32 {
+                return;
+            }
+            let tail = self.tail;
+            self.block(&tail);
+            self.filled = 0;
+        }
+        let mut blocks = bytes.chunks_exact(32);
+        for b in &mut blocks {
+            self.block(b);
+        }
+        let rest = blocks.remainder();
+        self.tail[..rest.len()].copy_from_slice(rest);
+        self.filled = rest.len();
+    }
+
+    pub fn finish(mut self) -> u64 {
+        self.tail[self.filled..].fill(0);
+        let tail = self.tail;
+        self.block(&tail);
+        // The length of the tail counts, so that trailing zeros do too.
+        let mut hash = mix(0x9e37_79b9_7f4a_7c15, self.filled as u64);
+        for lane in self.lanes {
+            hash = mix(hash, lane);
+        }
+        hash
+    }
+
+    /// The hash of `bytes` alone.
+    pub fn of(bytes: &[u8]) -> u64 {
+        let mut h = ContentHash::new();
+        h.update(bytes);
+        h.finish()
+    }
+}
+
+/// What a scene's text contributes to a resume file's fingerprint and a
+/// tile's scene hash. Taken once, as the text is loaded
+/// (`load::load_scene_owned`), so that the text need not be kept while
+/// the scene renders.
+pub fn text_hash(text: &str) -> u64 {
+    ContentHash::of(text.as_bytes())
+}
+
+/// The hash of the pieces that decide the picture, each with its length
+/// (so that `["a", "bc"]` and `["ab", "c"]` differ).
+pub fn fingerprint(parts: &[&[u8]]) -> u64 {
+    let mut h = ContentHash::new();
+    for p in parts {
+        h.update(&(p.len() as u64).to_le_bytes());
+        h.update(p);
+    }
+    h.finish()
 }
 
 pub fn encode(ck: &Checkpoint, fingerprint: u64) -> Vec<u8> {
@@ -177,7 +273,7 @@ pub fn encode(ck: &Checkpoint, fingerprint: u64) -> Vec<u8> {
     for t in &ck.todo {
         out.extend_from_slice(&t.to_le_bytes());
     }
-    let sum = self::fingerprint(&[&out]);
+    let sum = ContentHash::of(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
 }
@@ -229,7 +325,7 @@ pub fn decode(
     let Some((body, sum)) = bytes.split_last_chunk::<8>() else {
         return Err(CheckpointError::Truncated);
     };
-    if self::fingerprint(&[body]) != u64::from_le_bytes(*sum) {
+    if ContentHash::of(body) != u64::from_le_bytes(*sum) {
         return Err(CheckpointError::Checksum);
     }
     let mut r = Reader {
@@ -352,7 +448,7 @@ mod tests {
         let body = &bytes[..bytes.len() - 8];
         for cut in [MAGIC.len() + 4, 60, body.len() - 6] {
             let mut short = body[..cut].to_vec();
-            let sum = fingerprint(&[&short]);
+            let sum = ContentHash::of(&short);
             short.extend_from_slice(&sum.to_le_bytes());
             assert_eq!(
                 decode(&short, 42, 4, 2).unwrap_err(),
@@ -373,5 +469,28 @@ mod tests {
             Path::new("/a/b/out.png.rayshade-resume")
         );
         assert_ne!(fingerprint(&[b"a", b"bc"]), fingerprint(&[b"ab", b"c"]));
+    }
+
+    #[test]
+    fn the_content_hash_covers_every_byte_and_the_length() {
+        let mut split = ContentHash::new();
+        split.update(b"abc");
+        split.update(b"defghijklm");
+        assert_eq!(split.finish(), ContentHash::of(b"abcdefghijklm"));
+        assert_ne!(ContentHash::of(b"abc"), ContentHash::of(b"abc\0"));
+        assert_ne!(ContentHash::of(&[0; 8]), ContentHash::of(&[0; 16]));
+        assert_ne!(ContentHash::of(&[0; 32]), ContentHash::of(&[]));
+        // One changed byte anywhere in a long text changes the hash.
+        let text: Vec<u8> = (0..1000u32).map(|i| (i * 7 % 251) as u8).collect();
+        let whole = ContentHash::of(&text);
+        for at in [0, 31, 32, 500, 999] {
+            let mut other = text.clone();
+            other[at] ^= 1;
+            assert_ne!(ContentHash::of(&other), whole, "byte {at}");
+        }
+        assert_eq!(
+            text_hash("sphere 1 0 0 0\n"),
+            ContentHash::of(b"sphere 1 0 0 0\n")
+        );
     }
 }

@@ -7,9 +7,10 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
+use rayshade::LoadOptions;
 use rayshade::image::Format;
 use rayshade::job::{CommandLine, Job, JobSettings, Source};
-use rayshade::{LoadOptions, load_scene};
+use rayshade::load::load_scene_owned;
 
 /// Marks the result line among anything else the child prints.
 pub const TAG: &str = "BENCH-RESULT";
@@ -156,9 +157,11 @@ pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, Str
     let text = std::fs::read_to_string(scene)
         .map_err(|e| format!("cannot read {}: {e}", scene.display()))?;
     let name = scene.to_string_lossy();
-    let parsed = pool
-        .install(|| load_scene(&name, &text, &LoadOptions::default()))
+    // As the command loads it: the text freed once parsed.
+    let load = pool
+        .install(|| load_scene_owned(&name, text, &LoadOptions::default()))
         .map_err(|d| d.to_string())?;
+    let (parsed, text_hash) = (load.parsed, load.text_hash);
     let loaded = start.elapsed();
     for w in &parsed.warnings {
         eprintln!("bench: {w}");
@@ -175,7 +178,7 @@ pub fn run_one(scene: &Path, threads: usize, png: &Path) -> Result<Measured, Str
     .map_err(|e| e.to_string())?;
     let source = Source {
         file: Some(scene),
-        text: &text,
+        text_hash,
         parsed: &parsed,
     };
     let job = Job::prepare(source, &settings, &[]).map_err(|e| e.to_string())?;
@@ -240,7 +243,7 @@ mod tests {
     #[test]
     fn the_baseline_scene_has_one_object() {
         let text = baseline_scene(128);
-        let parsed = load_scene("baseline", &text, &LoadOptions::default())
+        let parsed = rayshade::load_scene("baseline", &text, &LoadOptions::default())
             .unwrap_or_else(|d| panic!("does not parse: {d}"));
         assert_eq!(parsed.scene.world.prim_count(), 1);
         assert_eq!(parsed.scene.settings.resolution, Some((128, 128)));

@@ -26,12 +26,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 
+use rayshade::Diagnostic;
 use rayshade::image::{Format, frame_path};
 use rayshade::job::output::partial_path;
 use rayshade::job::{Event, Job, JobError, JobSettings, Saved, Source};
 use rayshade::lang::parser::Parsed;
+use rayshade::load::{Loaded, load_scene_owned};
 use rayshade::render::checkpoint::resume_path;
-use rayshade::{Diagnostic, load_scene};
 
 use stream::{Live, Picture};
 
@@ -367,8 +368,8 @@ fn render_once(ctx: &Context, resume: bool, stdin_text: Option<&str>) -> (Vec<Pa
         (None, Some(t)) => ("-".to_string(), t.to_string()),
         (None, None) => unreachable!("standard input is read before the loop"),
     };
-    let parsed = match load(ctx.opts, &name, &text, ctx.pool, interrupted) {
-        Ok(p) => p,
+    let (parsed, text_hash) = match load(ctx.opts, &name, text, ctx.pool, interrupted) {
+        Ok(l) => (l.parsed, l.text_hash),
         Err(d) => {
             if interrupted.load(Ordering::SeqCst) {
                 return (
@@ -383,13 +384,13 @@ fn render_once(ctx: &Context, resume: bool, stdin_text: Option<&str>) -> (Vec<Pa
     };
     let mut inputs = scene_file;
     inputs.extend(parsed.inputs.iter().cloned());
-    let outcome = render_parsed(ctx, resume, &text, &parsed);
+    let outcome = render_parsed(ctx, resume, text_hash, &parsed);
     // Freeing a large scene takes a while: not on the way to the next one.
     std::thread::spawn(move || drop(parsed));
     (inputs, outcome)
 }
 
-fn render_parsed(ctx: &Context, resume: bool, text: &str, parsed: &Parsed) -> Outcome {
+fn render_parsed(ctx: &Context, resume: bool, text_hash: u64, parsed: &Parsed) -> Outcome {
     let live = ctx.live;
     let opts = ctx.opts;
     let scene = &parsed.scene;
@@ -428,7 +429,7 @@ fn render_parsed(ctx: &Context, resume: bool, text: &str, parsed: &Parsed) -> Ou
     }
     let source = Source {
         file: opts.input.as_deref().map(Path::new),
-        text,
+        text_hash,
         parsed,
     };
     let job = match Job::prepare(source, &settings, ctx.args) {
@@ -538,15 +539,15 @@ fn read_stdin() -> Result<String, Failure> {
     Ok(rayshade::lang::cpp::decode_lossy_owned("-", b).0)
 }
 
-/// Preprocesses and parses the scene (as the `rayshade` command does),
-/// stopping when `interrupted` is set.
+/// Preprocesses and parses the scene (as the `rayshade` command does,
+/// freeing the text once parsed), stopping when `interrupted` is set.
 fn load(
     opts: &cli::Options,
     name: &str,
-    text: &str,
+    text: String,
     pool: &rayon::ThreadPool,
     interrupted: &Arc<AtomicBool>,
-) -> Result<Parsed, Diagnostic> {
+) -> Result<Loaded, Diagnostic> {
     let load = opts.load_options(rayshade::cancel::Cancel::new(interrupted.clone()));
-    pool.install(|| load_scene(name, text, &load))
+    pool.install(|| load_scene_owned(name, text, &load))
 }

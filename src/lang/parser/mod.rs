@@ -64,6 +64,24 @@ type PResult<T> = Result<T, Diagnostic>;
 /// Parses preprocessed scene text. `map` turns positions in `text` into
 /// locations in the original files.
 pub fn parse(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Parsed> {
+    parse_unbuilt(text, map, opts)?.build()
+}
+
+/// A parsed scene whose World's hierarchy is still to be built
+/// (`Unbuilt::build`). It holds nothing of the text, so that a caller can
+/// free the text first: for a large generated scene the build is the
+/// load's peak of memory.
+pub struct Unbuilt {
+    parts: SceneParts,
+    world: ChildList,
+    warnings: Vec<Diagnostic>,
+    prints: Vec<f64>,
+    build_time: std::time::Duration,
+    inputs: Vec<PathBuf>,
+}
+
+/// `parse`, all but the World's hierarchy.
+pub fn parse_unbuilt(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Unbuilt> {
     let mut p = Parser::new(Lexer::new(text, map), map, opts.clone());
     let result = p.items();
     if p.interrupted {
@@ -419,22 +437,33 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn finish(mut self) -> PResult<Parsed> {
-        let end = self.pos();
-        let objects = std::mem::take(&mut self.world);
-        let t = std::time::Instant::now();
-        let parts = std::mem::take(&mut self.parts);
-        let scene = Scene::assemble_list(parts, objects).map_err(|e| match e {
-            SceneError::Empty => self.err_at(end, e.to_string()),
-            SceneError::TooDeep(_) => Diagnostic::error(e.to_string(), None),
-        })?;
-        // The World's hierarchy is built there.
-        self.build_time += t.elapsed();
-        Ok(Parsed {
-            scene,
+    fn finish(self) -> PResult<Unbuilt> {
+        // Found here, where the end of the text can still be shown.
+        if self.world.is_empty() {
+            return Err(self.err_at(self.pos(), SceneError::Empty.to_string()));
+        }
+        Ok(Unbuilt {
+            parts: self.parts,
+            world: self.world,
             warnings: self.warnings.finish(),
             prints: self.prints,
             build_time: self.build_time,
+            inputs: self.inputs,
+        })
+    }
+}
+
+impl Unbuilt {
+    /// The scene, with the World's hierarchy.
+    pub fn build(self) -> PResult<Parsed> {
+        let t = std::time::Instant::now();
+        let scene = Scene::assemble_list(self.parts, self.world)
+            .map_err(|e| Diagnostic::error(e.to_string(), None))?;
+        Ok(Parsed {
+            scene,
+            warnings: self.warnings,
+            prints: self.prints,
+            build_time: self.build_time + t.elapsed(),
             inputs: self.inputs,
         })
     }
