@@ -17,6 +17,7 @@ pub mod lang;
 pub mod light;
 pub mod load;
 pub mod math;
+pub mod memory;
 pub mod model;
 pub mod object;
 pub mod random;

@@ -17,6 +17,7 @@ use rayshade::load::{Loaded, load_scene_owned};
 use cli::{EXIT_INTERRUPTED, EXIT_OUTPUT_ERROR, EXIT_SCENE_ERROR, EXIT_USAGE, MAX_SCENE_BYTES};
 
 fn main() -> ExitCode {
+    rayshade::memory::return_large_blocks();
     let args: Vec<String> = std::env::args().collect();
     let opts = match cli::parse(&args) {
         Ok(cli::Parse::Run(o)) => o,

@@ -175,6 +175,7 @@ fn cli() -> clap::Command {
 }
 
 fn main() -> ExitCode {
+    rayshade::memory::return_large_blocks();
     let m = cli().get_matches();
     let given_threads: Option<Vec<usize>> = m
         .get_many::<u32>("threads")

@@ -586,6 +586,7 @@ fn submit(plan: &Plan, dry_run: bool) -> Result<(), Failure> {
 }
 
 fn main() -> ExitCode {
+    rayshade::memory::return_large_blocks();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(first) = args.first() else {
         eprintln!("{USAGE}");

@@ -87,6 +87,7 @@ fn frame_range(text: &str) -> Result<std::ops::RangeInclusive<i32>, String> {
 }
 
 fn main() -> ExitCode {
+    rayshade::memory::return_large_blocks();
     let m = match command().try_get_matches() {
         Ok(m) => m,
         Err(e) => {

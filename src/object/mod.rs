@@ -94,7 +94,7 @@ const RELEASE_EVERY: usize = 1 << 16;
 pub struct Aggregate {
     /// The children kept as objects, in the order written: all of them in
     /// an aggregate of fewer than `PACK_MIN` plain primitives, the others
-    /// than plain spheres and triangles in a larger one.
+    /// than plain spheres, triangles, discs and cylinders in a larger one.
     pub children: Vec<Object>,
     /// Out of line, so that an aggregate costs an object no more than a
     /// primitive does.
@@ -159,7 +159,7 @@ impl Aggregate {
         let nobj = kept.len() as u32;
         let mut handles = Vec::with_capacity(kept.len() + packed.len());
         let mut unbounded = Vec::new();
-        let mut next = [0u32, packed.first_smooth(), packed.first_sphere()];
+        let mut next = packed.handles();
         let mut obj = 0u32;
         let mut push_obj = |handles: &mut Vec<u32>, i: u32| match kept[i as usize].bounds() {
             Some(b) if b.is_finite() => handles.push(i),
@@ -171,18 +171,13 @@ impl Aggregate {
             }
         } else {
             for t in &taken {
-                let kind = match t {
+                match *t {
                     Taken::Kept => {
                         push_obj(&mut handles, obj);
                         obj += 1;
-                        continue;
                     }
-                    Taken::Flat => 0,
-                    Taken::Smooth => 1,
-                    Taken::Sphere => 2,
-                };
-                handles.push(nobj + next[kind]);
-                next[kind] += 1;
+                    Taken::Packed(kind) => handles.push(nobj + next.next(kind)),
+                }
             }
         }
         drop(taken);
@@ -260,7 +255,7 @@ impl Aggregate {
             |h, maxdist, stats| {
                 if h >= nobj {
                     let h = (h - nobj) as u32;
-                    return match packed_hit(packed, h, ray, mindist, *maxdist, hits, stats) {
+                    return match packed_hit(packed, h, ray, &inv, mindist, *maxdist, hits, stats) {
                         Some(d) => {
                             *maxdist = d;
                             true
@@ -312,7 +307,8 @@ impl Aggregate {
             .traverse::<true>(ray, inv, mindist, &mut m, stats, |h, maxdist, stats| {
                 if h >= nobj {
                     let h = (h - nobj) as u32;
-                    return packed_hit(packed, h, ray, mindist, *maxdist, hits, stats).is_some();
+                    return packed_hit(packed, h, ray, &inv, mindist, *maxdist, hits, stats)
+                        .is_some();
                 }
                 let child = &children[h];
                 match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
@@ -391,17 +387,26 @@ impl ChildList {
 }
 
 /// Tests packed primitive `h` and, on a hit, starts the hit path there, as
-/// `plain_prim` does for a plain primitive kept as an object.
+/// `plain_prim` does for a plain primitive kept as an object (with the
+/// box test first where it makes one; `inv` is `ray.inv_dir()`).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn packed_hit<'a>(
     packed: &'a Packed,
     h: u32,
     ray: &Ray,
+    inv: &[f64; 3],
     mindist: f64,
     maxdist: f64,
     hits: &mut HitList<'a>,
     stats: &mut TraceStats,
 ) -> Option<f64> {
+    if packed.box_test_first(h) {
+        stats.bv_tests += 1;
+        packed
+            .bounds(h)
+            .ray_interval_inv(ray, inv, mindist, maxdist)?;
+    }
     stats.prim_tests += 1;
     let d = packed.intersect(h, ray, mindist, maxdist)?;
     stats.prim_hits += 1;
@@ -542,7 +547,10 @@ impl<'a> HitNode<'a> {
         match *self {
             HitNode::Object(o) => intersect(o, ray, hits, mindist, maxdist, stats),
             HitNode::Packed(p) => {
-                match packed_hit(p.packed, p.handle, ray, mindist, *maxdist, hits, stats) {
+                let inv = ray.inv_dir();
+                match packed_hit(
+                    p.packed, p.handle, ray, &inv, mindist, *maxdist, hits, stats,
+                ) {
                     Some(d) => {
                         *maxdist = d;
                         true

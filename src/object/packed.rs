@@ -4,34 +4,70 @@
 //! transformation, no texture, no name, only a surface (usually one for
 //! all). Kept as `Object`s, each would carry the object's fields and the
 //! largest primitive's size. Here they are stored compactly instead: each
-//! triangle as the frame its test reads (normal, plane constant, scale),
-//! its vertices as indices into a table where a vertex the file repeats
-//! is stored once, and its surface as an index into a table of the
-//! distinct surfaces; each sphere as it is, with its surface index.
+//! triangle as its vertices' indices into a table where a vertex the file
+//! repeats is stored once, with its surface as an index into a table of
+//! the distinct surfaces, and the frame its test reads (normal, plane
+//! constant, scale) beside it; each sphere, disc and cylinder as it is,
+//! with its surface index.
 //!
-//! Every test is the primitive's own (`geom::triangle::hit`, `Sphere::intersect`)
-//! on exactly the values the primitive would have used, so hits are bit for
-//! bit those of the objects. Shading asks for the primitive as a `Prim`,
-//! which `PackedRef::prim` reassembles from the same values.
+//! The frames are worked out when the store is finished, from the stored
+//! vertices, by the triangle's own code: while a scene is parsed, and its
+//! text held, a triangle takes 16 bytes rather than 56.
+//!
+//! Every test is the primitive's own (`geom::triangle::hit`,
+//! `Sphere::intersect`...) on exactly the values the primitive would have
+//! used, after the box test where the primitive's object would have made
+//! one (`Prim::box_test_first`), so hits are bit for bit those of the
+//! objects. Shading asks for the primitive as a `Prim`, which
+//! `PackedRef::prim` reassembles from the same values.
 
 use std::hash::Hasher;
 use std::sync::Arc;
 
+use rayon::prelude::*;
+
 use super::{ObjKind, Object};
 use crate::fasthash::{FastMap, WordHasher};
 use crate::geom::triangle::{self, Axis, Frame, Smooth};
-use crate::geom::{Prim, Sphere, Triangle};
+use crate::geom::{Cylinder, Disc, Prim, Sphere, Triangle};
 use crate::math::{Bounds, Ray, Vec3};
 use crate::model::surface::Surface;
 
-/// A triangle as its test reads it. The vertex indices point into
-/// `Packed::verts`; `meta` holds the surface index (low 29 bits), the
-/// dominant axis (2 bits) and rayshade's -f flag (top bit).
+/// The kinds of primitive a store holds, in the order its handles count
+/// through them (flat triangles first, from 0): the one place that order
+/// is decided.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Kind {
+    Flat,
+    /// Phong triangles, with their vertex data in `Packed::smooth`.
+    Smooth,
+    Sphere,
+    Disc,
+    Cylinder,
+}
+
+const KINDS: usize = 5;
+
+/// The kinds whose objects test their box before the primitive
+/// (`Prim::box_test_first`) come last in `Kind::ALL`, from this one on, so
+/// that one comparison tells a handle's.
+const BOX_TESTED_FROM: Kind = Kind::Cylinder;
+
+impl Kind {
+    const ALL: [Kind; KINDS] = [
+        Kind::Flat,
+        Kind::Smooth,
+        Kind::Sphere,
+        Kind::Disc,
+        Kind::Cylinder,
+    ];
+}
+
+/// A triangle's vertex indices into `Packed::verts`; `meta` holds the
+/// surface index (low 29 bits), the dominant axis (2 bits) and rayshade's
+/// -f flag (top bit).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PackedTri {
-    nrm: Vec3,
-    d: f64,
-    k: f64,
     v: [u32; 3],
     meta: u32,
 }
@@ -50,22 +86,6 @@ impl PackedTri {
     fn surf(&self) -> u32 {
         self.meta & SURF_MASK
     }
-    #[inline(always)]
-    fn frame(&self) -> Frame {
-        Frame {
-            nrm: self.nrm,
-            d: self.d,
-            k: self.k,
-        }
-    }
-}
-
-/// What kind of primitive a packed handle refers to, and its index there.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Slot {
-    Flat(usize),
-    Smooth(usize),
-    Sphere(usize),
 }
 
 /// Where each distinct vertex is in a vertex list, found by its bit
@@ -140,16 +160,22 @@ impl VertexIndex {
 #[derive(Debug, Default)]
 pub(crate) struct Packed {
     verts: Vec<Vec3>,
-    /// Flat triangles, then Phong triangles (with their vertex data in
-    /// `smooth`, index for index), then spheres: a handle counts through
-    /// the three in that order.
     flat: Vec<PackedTri>,
+    /// The frame of each of `flat`, index for index (made by `finish`).
+    flat_frames: Vec<Frame>,
     smooth_tris: Vec<PackedTri>,
+    smooth_frames: Vec<Frame>,
     smooth: Vec<Arc<Smooth>>,
     spheres: Vec<Sphere>,
     sphere_surf: Vec<u32>,
+    discs: Vec<Disc>,
+    disc_surf: Vec<u32>,
+    cylinders: Vec<Cylinder>,
+    cylinder_surf: Vec<u32>,
     /// The distinct surfaces (compared by address), `None` included.
     surfs: Vec<Option<Arc<Surface>>>,
+    /// One past the last handle of each kind, in `Kind` order.
+    ends: [u32; KINDS],
 }
 
 /// What a child became when an aggregate was packed.
@@ -157,9 +183,21 @@ pub(crate) struct Packed {
 pub(crate) enum Taken {
     /// It stays an object.
     Kept,
-    Flat,
-    Smooth,
-    Sphere,
+    Packed(Kind),
+}
+
+/// Hands out a store's handles kind by kind, each kind's in the order
+/// its primitives were taken (or are to be stored).
+pub(crate) struct Handles {
+    next: [u32; KINDS],
+}
+
+impl Handles {
+    pub(crate) fn next(&mut self, kind: Kind) -> u32 {
+        let h = self.next[kind as usize];
+        self.next[kind as usize] += 1;
+        h
+    }
 }
 
 /// Fills a `Packed`, deduplicating vertices and surfaces as it goes.
@@ -170,15 +208,27 @@ pub(crate) struct PackBuilder {
     surf_index: FastMap<usize, u32>,
 }
 
+/// The kind a plain primitive is stored as, if it is one that is.
+fn kind_of(p: &Prim) -> Option<Kind> {
+    Some(match p {
+        Prim::Triangle(t) if t.is_smooth() => Kind::Smooth,
+        Prim::Triangle(_) => Kind::Flat,
+        Prim::Sphere(_) => Kind::Sphere,
+        Prim::Disc(_) => Kind::Disc,
+        Prim::Cylinder(_) => Kind::Cylinder,
+        _ => return None,
+    })
+}
+
 impl PackBuilder {
     /// Whether `obj` can be stored packed: an untransformed, untextured,
-    /// unnamed sphere or triangle with a finite box.
+    /// unnamed sphere, triangle, disc or cylinder with a finite box.
     pub(crate) fn accepts(obj: &Object) -> bool {
         obj.xform.is_none()
             && obj.name.is_none()
             && obj.textures().is_empty()
             && match &obj.kind {
-                ObjKind::Prim(p @ (Prim::Sphere(_) | Prim::Triangle(_))) => p.bounds().is_finite(),
+                ObjKind::Prim(p) => kind_of(p).is_some() && p.bounds().is_finite(),
                 _ => false,
             }
     }
@@ -190,20 +240,25 @@ impl PackBuilder {
     /// them back), the vertex index for the half that a mesh's
     /// triangles, each vertex shared by about six, have.
     pub(crate) fn reserve_for(&mut self, objs: &[Object]) {
-        let (mut flat, mut smooth, mut spheres) = (0, 0, 0);
+        let mut count = [0usize; KINDS];
         for o in objs.iter().filter(|o| Self::accepts(o)) {
-            match &o.kind {
-                ObjKind::Prim(Prim::Triangle(t)) if t.is_smooth() => smooth += 1,
-                ObjKind::Prim(Prim::Triangle(_)) => flat += 1,
-                _ => spheres += 1,
+            if let ObjKind::Prim(p) = &o.kind
+                && let Some(k) = kind_of(p)
+            {
+                count[k as usize] += 1;
             }
         }
+        let [flat, smooth, spheres, discs, cylinders] = count;
         let p = &mut self.packed;
         p.flat.reserve_exact(flat);
         p.smooth_tris.reserve_exact(smooth);
         p.smooth.reserve_exact(smooth);
         p.spheres.reserve_exact(spheres);
         p.sphere_surf.reserve_exact(spheres);
+        p.discs.reserve_exact(discs);
+        p.disc_surf.reserve_exact(discs);
+        p.cylinders.reserve_exact(cylinders);
+        p.cylinder_surf.reserve_exact(cylinders);
         p.verts.reserve_exact(3 * (flat + smooth));
         self.vert_index
             .reserve(&self.packed.verts, (flat + smooth) / 2);
@@ -219,38 +274,43 @@ impl PackBuilder {
         let ObjKind::Prim(prim) = obj.kind else {
             unreachable!("accepted objects are primitives")
         };
-        Ok(match prim {
+        let p = &mut self.packed;
+        Ok(Taken::Packed(match prim {
             Prim::Sphere(s) => {
-                self.packed.spheres.push(s);
-                self.packed.sphere_surf.push(surf);
-                Taken::Sphere
+                p.spheres.push(s);
+                p.sphere_surf.push(surf);
+                Kind::Sphere
+            }
+            Prim::Disc(d) => {
+                p.discs.push(d);
+                p.disc_surf.push(surf);
+                Kind::Disc
+            }
+            Prim::Cylinder(c) => {
+                p.cylinders.push(*c);
+                p.cylinder_surf.push(surf);
+                Kind::Cylinder
             }
             Prim::Triangle(t) => {
-                let f = t.frame();
                 let v = t.p.map(|p| self.vertex(p));
                 let meta =
                     surf | (t.axis().index() as u32) << SURF_BITS | u32::from(t.flipped()) << 31;
-                let packed = PackedTri {
-                    nrm: f.nrm,
-                    d: f.d,
-                    k: f.k,
-                    v,
-                    meta,
-                };
+                let packed = PackedTri { v, meta };
+                let p = &mut self.packed;
                 match t.smooth_data() {
                     None => {
-                        self.packed.flat.push(packed);
-                        Taken::Flat
+                        p.flat.push(packed);
+                        Kind::Flat
                     }
                     Some(s) => {
-                        self.packed.smooth_tris.push(packed);
-                        self.packed.smooth.push(Arc::clone(s));
-                        Taken::Smooth
+                        p.smooth_tris.push(packed);
+                        p.smooth.push(Arc::clone(s));
+                        Kind::Smooth
                     }
                 }
             }
-            _ => unreachable!("accepted objects are spheres or triangles"),
-        })
+            _ => unreachable!("accepted objects are of the kinds stored"),
+        }))
     }
 
     /// Whether another surface still fits the index bits, and another
@@ -274,15 +334,21 @@ impl PackBuilder {
     }
 
     /// The store, its lists in the order the children were taken in
-    /// (`reversed`: taken from the last child to the first).
+    /// (`reversed`: taken from the last child to the first), with the
+    /// triangles' frames.
     pub(crate) fn finish(self, reversed: bool) -> Packed {
         let mut p = self.packed;
+        drop(self.vert_index);
         if reversed {
             p.flat.reverse();
             p.smooth_tris.reverse();
             p.smooth.reverse();
             p.spheres.reverse();
             p.sphere_surf.reverse();
+            p.discs.reverse();
+            p.disc_surf.reverse();
+            p.cylinders.reverse();
+            p.cylinder_surf.reverse();
         }
         p.verts.shrink_to_fit();
         p.flat.shrink_to_fit();
@@ -290,37 +356,77 @@ impl PackBuilder {
         p.smooth.shrink_to_fit();
         p.spheres.shrink_to_fit();
         p.sphere_surf.shrink_to_fit();
+        p.discs.shrink_to_fit();
+        p.disc_surf.shrink_to_fit();
+        p.cylinders.shrink_to_fit();
+        p.cylinder_surf.shrink_to_fit();
         p.surfs.shrink_to_fit();
+        let mut end = 0;
+        for k in Kind::ALL {
+            end += p.len_of(k) as u32;
+            p.ends[k as usize] = end;
+        }
+        p.flat_frames = p.frames(&p.flat, None);
+        p.smooth_frames = p.frames(&p.smooth_tris, Some(&p.smooth));
         p
     }
 }
 
+/// Lists this long or longer have their triangles' frames made on
+/// several threads.
+const PARALLEL_FRAMES: usize = 1 << 14;
+
 impl Packed {
     pub(crate) fn len(&self) -> usize {
-        self.flat.len() + self.smooth_tris.len() + self.spheres.len()
+        self.ends[KINDS - 1] as usize
     }
 
-    /// The first handle of each kind: flat triangles start at 0.
-    pub(crate) fn first_smooth(&self) -> u32 {
-        self.flat.len() as u32
-    }
-    pub(crate) fn first_sphere(&self) -> u32 {
-        (self.flat.len() + self.smooth_tris.len()) as u32
-    }
-
-    #[inline(always)]
-    fn slot(&self, h: u32) -> Slot {
-        let h = h as usize;
-        let nf = self.flat.len();
-        if h < nf {
-            return Slot::Flat(h);
+    fn len_of(&self, kind: Kind) -> usize {
+        match kind {
+            Kind::Flat => self.flat.len(),
+            Kind::Smooth => self.smooth_tris.len(),
+            Kind::Sphere => self.spheres.len(),
+            Kind::Disc => self.discs.len(),
+            Kind::Cylinder => self.cylinders.len(),
         }
-        let ns = self.smooth_tris.len();
-        if h < nf + ns {
-            Slot::Smooth(h - nf)
+    }
+
+    /// The first handle of each kind, counting on as handles are taken.
+    pub(crate) fn handles(&self) -> Handles {
+        let mut next = [0; KINDS];
+        for k in Kind::ALL {
+            next[k as usize] = self.ends[k as usize] - self.len_of(k) as u32;
+        }
+        Handles { next }
+    }
+
+    /// The frames of `tris` (Phong triangles with their `smooth` data), as
+    /// the triangles themselves work them out.
+    fn frames(&self, tris: &[PackedTri], smooth: Option<&[Arc<Smooth>]>) -> Vec<Frame> {
+        let frame = |i: usize| {
+            let t = &tris[i];
+            let s = smooth.map(|s| Arc::clone(&s[i]));
+            Triangle::from_parts(self.vertices(t), t.flip(), t.axis(), s).frame()
+        };
+        if tris.len() >= PARALLEL_FRAMES {
+            (0..tris.len()).into_par_iter().map(frame).collect()
         } else {
-            Slot::Sphere(h - nf - ns)
+            (0..tris.len()).map(frame).collect()
         }
+    }
+
+    /// The kind of handle `h` and its index among that kind's.
+    #[inline(always)]
+    fn slot(&self, h: u32) -> (Kind, usize) {
+        let mut start = 0;
+        for k in Kind::ALL {
+            let end = self.ends[k as usize];
+            if h < end {
+                return (k, (h - start) as usize);
+            }
+            start = end;
+        }
+        unreachable!("handle {h} is beyond the store's {start}")
     }
 
     #[inline(always)]
@@ -329,24 +435,42 @@ impl Packed {
     }
 
     #[inline(always)]
-    fn tri_hit(&self, t: &PackedTri, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-        triangle::hit(
-            &t.frame(),
-            t.axis(),
-            || self.vertices(t),
-            ray,
-            mindist,
-            maxdist,
-        )
+    fn tri_hit(
+        &self,
+        t: &PackedTri,
+        f: &Frame,
+        ray: &Ray,
+        mindist: f64,
+        maxdist: f64,
+    ) -> Option<f64> {
+        triangle::hit(f, t.axis(), || self.vertices(t), ray, mindist, maxdist)
+    }
+
+    /// Whether the primitive's object would test its box first
+    /// (`Prim::box_test_first`): then so must its packed form, for the
+    /// same hits.
+    #[inline(always)]
+    pub(crate) fn box_test_first(&self, h: u32) -> bool {
+        h >= self.ends[BOX_TESTED_FROM as usize - 1]
     }
 
     /// The primitive's own test.
     #[inline(always)]
     pub(crate) fn intersect(&self, h: u32, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
         match self.slot(h) {
-            Slot::Flat(i) => self.tri_hit(&self.flat[i], ray, mindist, maxdist),
-            Slot::Smooth(i) => self.tri_hit(&self.smooth_tris[i], ray, mindist, maxdist),
-            Slot::Sphere(i) => self.spheres[i].intersect(ray, mindist, maxdist),
+            (Kind::Flat, i) => {
+                self.tri_hit(&self.flat[i], &self.flat_frames[i], ray, mindist, maxdist)
+            }
+            (Kind::Smooth, i) => self.tri_hit(
+                &self.smooth_tris[i],
+                &self.smooth_frames[i],
+                ray,
+                mindist,
+                maxdist,
+            ),
+            (Kind::Sphere, i) => self.spheres[i].intersect(ray, mindist, maxdist),
+            (Kind::Disc, i) => self.discs[i].intersect(ray, mindist, maxdist),
+            (Kind::Cylinder, i) => self.cylinders[i].intersect(ray, mindist, maxdist),
         }
     }
 
@@ -354,17 +478,21 @@ impl Packed {
     #[inline]
     pub(crate) fn bounds(&self, h: u32) -> Bounds {
         match self.slot(h) {
-            Slot::Flat(i) => triangle::vertex_bounds(&self.vertices(&self.flat[i])),
-            Slot::Smooth(i) => triangle::vertex_bounds(&self.vertices(&self.smooth_tris[i])),
-            Slot::Sphere(i) => self.spheres[i].bounds(),
+            (Kind::Flat, i) => triangle::vertex_bounds(&self.vertices(&self.flat[i])),
+            (Kind::Smooth, i) => triangle::vertex_bounds(&self.vertices(&self.smooth_tris[i])),
+            (Kind::Sphere, i) => self.spheres[i].bounds(),
+            (Kind::Disc, i) => self.discs[i].bounds(),
+            (Kind::Cylinder, i) => self.cylinders[i].bounds(),
         }
     }
 
     pub(crate) fn surf(&self, h: u32) -> Option<&Arc<Surface>> {
         let i = match self.slot(h) {
-            Slot::Flat(i) => self.flat[i].surf(),
-            Slot::Smooth(i) => self.smooth_tris[i].surf(),
-            Slot::Sphere(i) => self.sphere_surf[i],
+            (Kind::Flat, i) => self.flat[i].surf(),
+            (Kind::Smooth, i) => self.smooth_tris[i].surf(),
+            (Kind::Sphere, i) => self.sphere_surf[i],
+            (Kind::Disc, i) => self.disc_surf[i],
+            (Kind::Cylinder, i) => self.cylinder_surf[i],
         };
         self.surfs[i as usize].as_ref()
     }
@@ -380,9 +508,11 @@ impl Packed {
             ))
         };
         match self.slot(h) {
-            Slot::Flat(i) => tri(&self.flat[i], None),
-            Slot::Smooth(i) => tri(&self.smooth_tris[i], Some(Arc::clone(&self.smooth[i]))),
-            Slot::Sphere(i) => Prim::Sphere(self.spheres[i].clone()),
+            (Kind::Flat, i) => tri(&self.flat[i], None),
+            (Kind::Smooth, i) => tri(&self.smooth_tris[i], Some(Arc::clone(&self.smooth[i]))),
+            (Kind::Sphere, i) => Prim::Sphere(self.spheres[i].clone()),
+            (Kind::Disc, i) => Prim::Disc(self.discs[i].clone()),
+            (Kind::Cylinder, i) => Prim::Cylinder(Box::new(self.cylinders[i].clone())),
         }
     }
 
@@ -394,38 +524,51 @@ impl Packed {
     /// in the same order, on the same numbers.
     pub(crate) fn reorder_for(&mut self, items: &mut [u32], first: u32) {
         let n = self.len();
-        let (nf, ns) = (self.flat.len(), self.smooth_tris.len());
         let mut dest = vec![u32::MAX; n];
-        let mut next = [0, nf as u32, (nf + ns) as u32];
+        let mut handles = self.handles();
         for it in items.iter_mut().filter(|it| **it >= first) {
             let h = *it - first;
-            let kind = match self.slot(h) {
-                Slot::Flat(_) => 0,
-                Slot::Smooth(_) => 1,
-                Slot::Sphere(_) => 2,
-            };
-            dest[h as usize] = next[kind];
-            *it = first + next[kind];
-            next[kind] += 1;
+            let new = handles.next(self.slot(h).0);
+            dest[h as usize] = new;
+            *it = first + new;
         }
         // Every packed primitive has a finite box, so is in a leaf once.
         debug_assert!(dest.iter().all(|&d| d != u32::MAX));
-        let (flat, rest) = dest.split_at_mut(nf);
-        let (smooth, spheres) = rest.split_at_mut(ns);
-        for d in smooth.iter_mut() {
-            *d -= nf as u32;
+        // Each kind's part of `dest`, made to count from 0.
+        let mut parts: Vec<&mut [u32]> = Vec::with_capacity(KINDS);
+        let mut rest = &mut dest[..];
+        let mut start = 0;
+        for k in Kind::ALL {
+            let (part, after) = rest.split_at_mut(self.len_of(k));
+            for d in part.iter_mut() {
+                *d -= start;
+            }
+            start += part.len() as u32;
+            parts.push(part);
+            rest = after;
         }
-        for d in spheres.iter_mut() {
-            *d -= (nf + ns) as u32;
-        }
-        permute(flat, |i, j| self.flat.swap(i, j));
+        let [flat, smooth, spheres, discs, cylinders]: [&mut [u32]; KINDS] =
+            parts.try_into().expect("a part per kind");
+        permute(flat, |i, j| {
+            self.flat.swap(i, j);
+            self.flat_frames.swap(i, j);
+        });
         permute(smooth, |i, j| {
             self.smooth_tris.swap(i, j);
+            self.smooth_frames.swap(i, j);
             self.smooth.swap(i, j);
         });
         permute(spheres, |i, j| {
             self.spheres.swap(i, j);
             self.sphere_surf.swap(i, j);
+        });
+        permute(discs, |i, j| {
+            self.discs.swap(i, j);
+            self.disc_surf.swap(i, j);
+        });
+        permute(cylinders, |i, j| {
+            self.cylinders.swap(i, j);
+            self.cylinder_surf.swap(i, j);
         });
         drop(dest);
         let mut vdest = vec![u32::MAX; self.verts.len()];
@@ -490,8 +633,9 @@ mod tests {
         Object::new(ObjKind::Prim(p))
     }
 
-    /// Packed triangles and spheres give the primitives' own hits, boxes
-    /// and (reassembled) normals, bit for bit, on random rays; shared
+    /// Packed triangles, spheres, discs and cylinders give the primitives'
+    /// own hits, boxes and (reassembled) normals, bit for bit, on random
+    /// rays, and are box-tested first where their objects are; shared
     /// vertices are stored once.
     #[test]
     fn packed_primitives_match_their_objects() {
@@ -518,6 +662,21 @@ mod tests {
             prims.push(Prim::Sphere(
                 Sphere::new(r().abs() * 0.3 + 0.01, vec3(r(), r(), r())).unwrap(),
             ));
+            if i % 2 == 0 {
+                let d = Disc::new(
+                    r().abs() * 0.5 + 0.01,
+                    vec3(r(), r(), r()),
+                    vec3(r(), r(), r()),
+                );
+                prims.extend(d.ok().map(Prim::Disc));
+            } else {
+                let c = Cylinder::new(
+                    r().abs() * 0.3 + 0.01,
+                    vec3(r(), r(), r()),
+                    vec3(r(), r(), r()),
+                );
+                prims.extend(c.ok().map(|c| Prim::Cylinder(Box::new(c))));
+            }
         }
         let mut b = PackBuilder::default();
         let mut order = Vec::new();
@@ -530,14 +689,15 @@ mod tests {
         // Handles in the order of the store: flat, smooth, spheres.
         let mut by_kind: Vec<(Taken, &Prim)> = order.iter().copied().zip(&prims).collect();
         by_kind.sort_by_key(|(t, _)| match t {
-            Taken::Flat => 0,
-            Taken::Smooth => 1,
-            _ => 2,
+            Taken::Packed(k) => *k as usize,
+            Taken::Kept => unreachable!("all are taken"),
         });
         assert_eq!(packed.len(), prims.len());
+        assert!(Kind::ALL.iter().all(|&k| packed.len_of(k) > 20));
         for (h, (_, p)) in by_kind.iter().enumerate() {
             let h = h as u32;
             assert_eq!(packed.bounds(h), p.bounds());
+            assert_eq!(packed.box_test_first(h), p.box_test_first());
             let q = packed.prim(h);
             for _ in 0..40 {
                 let ray = Ray::new(
@@ -572,7 +732,7 @@ mod tests {
         assert!(b.take(named).is_err());
         let far = Prim::Sphere(Sphere::new(1.0, vec3(f64::INFINITY, 0.0, 0.0)).unwrap());
         assert!(b.take(obj(far)).is_err());
-        assert_eq!(b.take(obj(s())).ok(), Some(Taken::Sphere));
+        assert_eq!(b.take(obj(s())).ok(), Some(Taken::Packed(Kind::Sphere)));
     }
 
     /// The vertex index numbers each distinct bit pattern once, in first

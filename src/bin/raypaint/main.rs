@@ -45,6 +45,7 @@ struct Net {
 }
 
 fn main() -> ExitCode {
+    rayshade::memory::return_large_blocks();
     let args: Vec<String> = std::env::args().collect();
     let (args, net) = match split_net_args(&args) {
         Ok(x) => x,
