@@ -284,6 +284,62 @@ mod tests {
         assert!(load_scene("old.ray", old, &LoadOptions::default()).is_err());
     }
 
+    /// A text handed over (and freed before the hierarchy is built) loads
+    /// as the same text lent does, in every format, with the same
+    /// warnings and errors, and the hash of the text as it was given.
+    #[test]
+    fn an_owned_text_loads_as_a_lent_one() {
+        let opts = LoadOptions::default();
+        let rs3 = LoadOptions {
+            format: Some(InputFormat::Rs3),
+            ..Default::default()
+        };
+        for (name, text, opts) in [
+            (
+                "a.ray",
+                "sphere 1 0 0 0\nbox 0 0 0 1 1 1\nsurface s\nsurface s\n",
+                &opts,
+            ),
+            (
+                "b.ray",
+                "#define R 2\nsphere R 0 0 0 // c\ntriangle 0 0 0 1 0 0 0 1 0\n",
+                &opts,
+            ),
+            ("c.nff", "l 1 2 3\ns 0 0 0 1\n", &opts),
+            ("d.ray", "\u{feff}sphere 1 0 0 0\n", &opts),
+            (
+                "e.ray",
+                "surface red .1 0 0 .8 0 0 0 0 0 0 0 0 1\nsphere red 1 0 0 0\n",
+                &rs3,
+            ),
+        ] {
+            let lent = load_scene(name, text, opts).unwrap();
+            let owned = load_scene_owned(name, text.to_string(), opts).unwrap();
+            assert_eq!(owned.text_hash, crate::render::checkpoint::text_hash(text));
+            let p = &owned.parsed;
+            assert_eq!(
+                p.scene.world.prim_count(),
+                lent.scene.world.prim_count(),
+                "{name}"
+            );
+            assert_eq!(p.scene.world.bounds(), lent.scene.world.bounds(), "{name}");
+            assert_eq!(p.scene.lights.len(), lent.scene.lights.len(), "{name}");
+            let said = |w: &[Diagnostic]| w.iter().map(|d| d.to_string()).collect::<Vec<_>>();
+            assert_eq!(said(&p.warnings), said(&lent.warnings), "{name}");
+            assert_eq!(p.inputs, lent.inputs, "{name}");
+        }
+        for (name, text) in [
+            ("f.ray", "light 1 point 0 0 1\n\n"),
+            ("g.ray", "#define X\nlight 1 point 0 0 1\n"),
+            ("h.ray", "sphere 1 0 0 0\nbox 1 2\n"),
+        ] {
+            let lent = load_scene(name, text, &opts).unwrap_err();
+            let owned = load_scene_owned(name, text.to_string(), &opts).unwrap_err();
+            assert_eq!(owned.to_string(), lent.to_string(), "{name}");
+            assert!(owned.loc.is_some(), "{name}: {owned}");
+        }
+    }
+
     #[test]
     fn plain_text_skips_the_preprocessor_with_the_same_result() {
         assert!(nothing_to_preprocess("sphere 1 0 0 0 /* c */\n"));

@@ -10,8 +10,8 @@
 //! An object is kept small, since scenes hold millions: what most objects
 //! lack (textures, the box of a transformed object) is out of line, and
 //! what can be derived (the box of an untransformed object, the depth) is
-//! derived. Large aggregates store their plain spheres and triangles by
-//! kind (`packed`), which shading sees through `HitNode`.
+//! derived. Large aggregates store their plain spheres, triangles, discs
+//! and cylinders by kind (`packed`), which shading sees through `HitNode`.
 
 pub mod bvh;
 pub mod csg;

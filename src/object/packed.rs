@@ -65,17 +65,25 @@ impl Kind {
 
 /// A triangle's vertex indices into `Packed::verts`; `meta` holds the
 /// surface index (low 29 bits), the dominant axis (2 bits) and rayshade's
-/// -f flag (top bit).
+/// -f flag (top bit). All that is kept of a triangle while its list is
+/// read.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct PackedTri {
+struct TriVerts {
     v: [u32; 3],
     meta: u32,
+}
+
+/// A stored triangle: the frame its test reads first, then its vertices.
+#[derive(Clone, Copy, Debug)]
+struct PackedTri {
+    frame: Frame,
+    at: TriVerts,
 }
 
 const SURF_BITS: u32 = 29;
 const SURF_MASK: u32 = (1 << SURF_BITS) - 1;
 
-impl PackedTri {
+impl TriVerts {
     #[inline(always)]
     fn axis(&self) -> Axis {
         Axis::from_index(((self.meta >> SURF_BITS) & 3) as usize)
@@ -161,10 +169,9 @@ impl VertexIndex {
 pub(crate) struct Packed {
     verts: Vec<Vec3>,
     flat: Vec<PackedTri>,
-    /// The frame of each of `flat`, index for index (made by `finish`).
-    flat_frames: Vec<Frame>,
+    /// Phong triangles, with their vertex data in `smooth`, index for
+    /// index.
     smooth_tris: Vec<PackedTri>,
-    smooth_frames: Vec<Frame>,
     smooth: Vec<Arc<Smooth>>,
     spheres: Vec<Sphere>,
     sphere_surf: Vec<u32>,
@@ -203,7 +210,10 @@ impl Handles {
 /// Fills a `Packed`, deduplicating vertices and surfaces as it goes.
 #[derive(Default)]
 pub(crate) struct PackBuilder {
+    /// Everything but the triangles, which `finish` adds.
     packed: Packed,
+    flat: Vec<TriVerts>,
+    smooth_tris: Vec<TriVerts>,
     vert_index: VertexIndex,
     surf_index: FastMap<usize, u32>,
 }
@@ -249,9 +259,9 @@ impl PackBuilder {
             }
         }
         let [flat, smooth, spheres, discs, cylinders] = count;
+        self.flat.reserve_exact(flat);
+        self.smooth_tris.reserve_exact(smooth);
         let p = &mut self.packed;
-        p.flat.reserve_exact(flat);
-        p.smooth_tris.reserve_exact(smooth);
         p.smooth.reserve_exact(smooth);
         p.spheres.reserve_exact(spheres);
         p.sphere_surf.reserve_exact(spheres);
@@ -295,16 +305,15 @@ impl PackBuilder {
                 let v = t.p.map(|p| self.vertex(p));
                 let meta =
                     surf | (t.axis().index() as u32) << SURF_BITS | u32::from(t.flipped()) << 31;
-                let packed = PackedTri { v, meta };
-                let p = &mut self.packed;
+                let tri = TriVerts { v, meta };
                 match t.smooth_data() {
                     None => {
-                        p.flat.push(packed);
+                        self.flat.push(tri);
                         Kind::Flat
                     }
                     Some(s) => {
-                        p.smooth_tris.push(packed);
-                        p.smooth.push(Arc::clone(s));
+                        self.smooth_tris.push(tri);
+                        self.packed.smooth.push(Arc::clone(s));
                         Kind::Smooth
                     }
                 }
@@ -337,11 +346,11 @@ impl PackBuilder {
     /// (`reversed`: taken from the last child to the first), with the
     /// triangles' frames.
     pub(crate) fn finish(self, reversed: bool) -> Packed {
-        let mut p = self.packed;
+        let (mut p, mut flat, mut smooth_tris) = (self.packed, self.flat, self.smooth_tris);
         drop(self.vert_index);
         if reversed {
-            p.flat.reverse();
-            p.smooth_tris.reverse();
+            flat.reverse();
+            smooth_tris.reverse();
             p.smooth.reverse();
             p.spheres.reverse();
             p.sphere_surf.reverse();
@@ -351,8 +360,6 @@ impl PackBuilder {
             p.cylinder_surf.reverse();
         }
         p.verts.shrink_to_fit();
-        p.flat.shrink_to_fit();
-        p.smooth_tris.shrink_to_fit();
         p.smooth.shrink_to_fit();
         p.spheres.shrink_to_fit();
         p.sphere_surf.shrink_to_fit();
@@ -361,13 +368,15 @@ impl PackBuilder {
         p.cylinders.shrink_to_fit();
         p.cylinder_surf.shrink_to_fit();
         p.surfs.shrink_to_fit();
+        p.flat = p.framed(&flat, None);
+        drop(flat);
+        p.smooth_tris = p.framed(&smooth_tris, Some(&p.smooth));
+        drop(smooth_tris);
         let mut end = 0;
         for k in Kind::ALL {
             end += p.len_of(k) as u32;
             p.ends[k as usize] = end;
         }
-        p.flat_frames = p.frames(&p.flat, None);
-        p.smooth_frames = p.frames(&p.smooth_tris, Some(&p.smooth));
         p
     }
 }
@@ -400,13 +409,14 @@ impl Packed {
         Handles { next }
     }
 
-    /// The frames of `tris` (Phong triangles with their `smooth` data), as
-    /// the triangles themselves work them out.
-    fn frames(&self, tris: &[PackedTri], smooth: Option<&[Arc<Smooth>]>) -> Vec<Frame> {
+    /// `tris` (Phong triangles with their `smooth` data) with their
+    /// frames, as the triangles themselves work them out.
+    fn framed(&self, tris: &[TriVerts], smooth: Option<&[Arc<Smooth>]>) -> Vec<PackedTri> {
         let frame = |i: usize| {
-            let t = &tris[i];
+            let t = tris[i];
             let s = smooth.map(|s| Arc::clone(&s[i]));
-            Triangle::from_parts(self.vertices(t), t.flip(), t.axis(), s).frame()
+            let frame = Triangle::from_parts(self.vertices(&t), t.flip(), t.axis(), s).frame();
+            PackedTri { frame, at: t }
         };
         if tris.len() >= PARALLEL_FRAMES {
             (0..tris.len()).into_par_iter().map(frame).collect()
@@ -430,20 +440,21 @@ impl Packed {
     }
 
     #[inline(always)]
-    fn vertices(&self, t: &PackedTri) -> [Vec3; 3] {
+    fn vertices(&self, t: &TriVerts) -> [Vec3; 3] {
         t.v.map(|i| self.verts[i as usize])
     }
 
     #[inline(always)]
-    fn tri_hit(
-        &self,
-        t: &PackedTri,
-        f: &Frame,
-        ray: &Ray,
-        mindist: f64,
-        maxdist: f64,
-    ) -> Option<f64> {
-        triangle::hit(f, t.axis(), || self.vertices(t), ray, mindist, maxdist)
+    fn tri_hit(&self, t: &PackedTri, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+        let at = &t.at;
+        triangle::hit(
+            &t.frame,
+            at.axis(),
+            || self.vertices(at),
+            ray,
+            mindist,
+            maxdist,
+        )
     }
 
     /// Whether the primitive's object would test its box first
@@ -458,16 +469,8 @@ impl Packed {
     #[inline(always)]
     pub(crate) fn intersect(&self, h: u32, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
         match self.slot(h) {
-            (Kind::Flat, i) => {
-                self.tri_hit(&self.flat[i], &self.flat_frames[i], ray, mindist, maxdist)
-            }
-            (Kind::Smooth, i) => self.tri_hit(
-                &self.smooth_tris[i],
-                &self.smooth_frames[i],
-                ray,
-                mindist,
-                maxdist,
-            ),
+            (Kind::Flat, i) => self.tri_hit(&self.flat[i], ray, mindist, maxdist),
+            (Kind::Smooth, i) => self.tri_hit(&self.smooth_tris[i], ray, mindist, maxdist),
             (Kind::Sphere, i) => self.spheres[i].intersect(ray, mindist, maxdist),
             (Kind::Disc, i) => self.discs[i].intersect(ray, mindist, maxdist),
             (Kind::Cylinder, i) => self.cylinders[i].intersect(ray, mindist, maxdist),
@@ -478,8 +481,8 @@ impl Packed {
     #[inline]
     pub(crate) fn bounds(&self, h: u32) -> Bounds {
         match self.slot(h) {
-            (Kind::Flat, i) => triangle::vertex_bounds(&self.vertices(&self.flat[i])),
-            (Kind::Smooth, i) => triangle::vertex_bounds(&self.vertices(&self.smooth_tris[i])),
+            (Kind::Flat, i) => triangle::vertex_bounds(&self.vertices(&self.flat[i].at)),
+            (Kind::Smooth, i) => triangle::vertex_bounds(&self.vertices(&self.smooth_tris[i].at)),
             (Kind::Sphere, i) => self.spheres[i].bounds(),
             (Kind::Disc, i) => self.discs[i].bounds(),
             (Kind::Cylinder, i) => self.cylinders[i].bounds(),
@@ -488,8 +491,8 @@ impl Packed {
 
     pub(crate) fn surf(&self, h: u32) -> Option<&Arc<Surface>> {
         let i = match self.slot(h) {
-            (Kind::Flat, i) => self.flat[i].surf(),
-            (Kind::Smooth, i) => self.smooth_tris[i].surf(),
+            (Kind::Flat, i) => self.flat[i].at.surf(),
+            (Kind::Smooth, i) => self.smooth_tris[i].at.surf(),
             (Kind::Sphere, i) => self.sphere_surf[i],
             (Kind::Disc, i) => self.disc_surf[i],
             (Kind::Cylinder, i) => self.cylinder_surf[i],
@@ -499,7 +502,7 @@ impl Packed {
 
     /// The primitive itself, reassembled.
     pub(crate) fn prim(&self, h: u32) -> Prim {
-        let tri = |t: &PackedTri, smooth: Option<Arc<Smooth>>| {
+        let tri = |t: &TriVerts, smooth: Option<Arc<Smooth>>| {
             Prim::Triangle(Triangle::from_parts(
                 self.vertices(t),
                 t.flip(),
@@ -508,8 +511,8 @@ impl Packed {
             ))
         };
         match self.slot(h) {
-            (Kind::Flat, i) => tri(&self.flat[i], None),
-            (Kind::Smooth, i) => tri(&self.smooth_tris[i], Some(Arc::clone(&self.smooth[i]))),
+            (Kind::Flat, i) => tri(&self.flat[i].at, None),
+            (Kind::Smooth, i) => tri(&self.smooth_tris[i].at, Some(Arc::clone(&self.smooth[i]))),
             (Kind::Sphere, i) => Prim::Sphere(self.spheres[i].clone()),
             (Kind::Disc, i) => Prim::Disc(self.discs[i].clone()),
             (Kind::Cylinder, i) => Prim::Cylinder(Box::new(self.cylinders[i].clone())),
@@ -549,13 +552,9 @@ impl Packed {
         }
         let [flat, smooth, spheres, discs, cylinders]: [&mut [u32]; KINDS] =
             parts.try_into().expect("a part per kind");
-        permute(flat, |i, j| {
-            self.flat.swap(i, j);
-            self.flat_frames.swap(i, j);
-        });
+        permute(flat, |i, j| self.flat.swap(i, j));
         permute(smooth, |i, j| {
             self.smooth_tris.swap(i, j);
-            self.smooth_frames.swap(i, j);
             self.smooth.swap(i, j);
         });
         permute(spheres, |i, j| {
@@ -574,7 +573,7 @@ impl Packed {
         let mut vdest = vec![u32::MAX; self.verts.len()];
         let mut next = 0;
         for t in self.flat.iter_mut().chain(self.smooth_tris.iter_mut()) {
-            for v in &mut t.v {
+            for v in &mut t.at.v {
                 let d = &mut vdest[*v as usize];
                 if *d == u32::MAX {
                     *d = next;
