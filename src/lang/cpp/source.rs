@@ -345,10 +345,37 @@ pub(super) struct Span {
     pub open: bool,
 }
 
-const PUNCTS: [&str; 23] = [
-    "...", "<<=", ">>=", "->", "++", "--", "<<", ">>", "<=", ">=", "==", "!=", "&&", "||", "*=",
-    "/=", "%=", "+=", "-=", "&=", "^=", "|=", "##",
-];
+/// The length of the punctuator at the start of `b` (the longest one
+/// written there: `...`, `<<=`, `->`, `##`, `-`...), 0 if `b` starts
+/// with none. Decided by the first byte and the next two, so that the
+/// `-` before each negative number costs a `match`, not a search.
+fn punct_len(b: &[u8]) -> usize {
+    let at = |k: usize| b.get(k).copied().unwrap_or(0);
+    let (c, n) = (at(0), at(1));
+    match c {
+        b'.' => {
+            if n == b'.' && at(2) == b'.' {
+                3
+            } else {
+                1
+            }
+        }
+        b'<' | b'>' if n == c => {
+            if at(2) == b'=' {
+                3
+            } else {
+                2
+            }
+        }
+        b'<' | b'>' | b'=' | b'!' | b'*' | b'/' | b'%' | b'^' if n == b'=' => 2,
+        b'-' if matches!(n, b'>' | b'-' | b'=') => 2,
+        b'+' | b'&' | b'|' if n == c || n == b'=' => 2,
+        b'#' if n == b'#' => 2,
+        b'[' | b']' | b'(' | b')' | b'{' | b'}' | b'&' | b'*' | b'+' | b'-' | b'~' | b'!'
+        | b'/' | b'%' | b'<' | b'>' | b'^' | b'|' | b'?' | b':' | b';' | b'=' | b',' | b'#' => 1,
+        _ => 0,
+    }
+}
 
 pub(super) fn is_space(b: u8) -> bool {
     matches!(b, b' ' | b'\t' | b'\x0b' | b'\x0c' | b'\r')
@@ -413,14 +440,9 @@ pub(super) fn token_at(s: &str, i: usize) -> (Kind, usize, bool) {
         let (end, closed) = literal_end(b, i);
         return (kind, end.min(b.len()), !closed);
     }
-    if let Some(p) = PUNCTS
-        .iter()
-        .find(|p| p.as_bytes()[0] == c && s[i..].starts_with(**p))
-    {
-        return (Kind::Punct, i + p.len(), false);
-    }
-    if b"[](){}.&*+-~!/%<>^|?:;=,#".contains(&c) {
-        return (Kind::Punct, i + 1, false);
+    let n = punct_len(&b[i..]);
+    if n > 0 {
+        return (Kind::Punct, i + n, false);
     }
     let len = s[i..].chars().next().map_or(1, char::len_utf8);
     (Kind::Other, i + len, false)
@@ -428,8 +450,16 @@ pub(super) fn token_at(s: &str, i: usize) -> (Kind, usize, bool) {
 
 /// Cut a logical line into tokens.
 pub(super) fn lex(s: &str) -> Vec<Span> {
-    let b = s.as_bytes();
     let mut out = Vec::new();
+    lex_into(s, &mut out);
+    out
+}
+
+/// `lex` into `out` (emptied first): the line loop reuses one buffer
+/// rather than allocating one per line.
+pub(super) fn lex_into(s: &str, out: &mut Vec<Span>) {
+    out.clear();
+    let b = s.as_bytes();
     let mut i = 0;
     let mut space = false;
     while i < b.len() {
@@ -449,7 +479,6 @@ pub(super) fn lex(s: &str) -> Vec<Span> {
         space = false;
         i = end;
     }
-    out
 }
 
 /// Number of characters in `s[..byte]`, plus one: a 1-based column.
@@ -459,5 +488,63 @@ pub(super) fn column(s: &str, byte: usize) -> u32 {
         head.len() as u32 + 1
     } else {
         String::from_utf8_lossy(head).chars().count() as u32 + 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The punctuators as a list searched in order, as they were found
+    /// before `punct_len`: the reference it is checked against.
+    fn punct_len_by_search(s: &str) -> usize {
+        const PUNCTS: [&str; 23] = [
+            "...", "<<=", ">>=", "->", "++", "--", "<<", ">>", "<=", ">=", "==", "!=", "&&", "||",
+            "*=", "/=", "%=", "+=", "-=", "&=", "^=", "|=", "##",
+        ];
+        let c = s.as_bytes()[0];
+        if let Some(p) = PUNCTS.iter().find(|p| s.starts_with(**p)) {
+            return p.len();
+        }
+        usize::from(b"[](){}.&*+-~!/%<>^|?:;=,#".contains(&c))
+    }
+
+    /// Every string of up to three bytes from the punctuators' bytes and
+    /// a few others, and random longer ones: the same length either way.
+    #[test]
+    fn punctuators_are_read_as_the_list_reads_them() {
+        let alphabet = b"[](){}.&*+-~!/%<>^|?:;=,#a1 \"@";
+        let check = |s: &str| assert_eq!(punct_len(s.as_bytes()), punct_len_by_search(s), "{s:?}");
+        for &a in alphabet {
+            for &b in alphabet {
+                for &c in alphabet {
+                    let t = [a, b, c];
+                    let s = std::str::from_utf8(&t).unwrap();
+                    check(s);
+                    check(&s[..2]);
+                    check(&s[..1]);
+                }
+            }
+        }
+        let mut x: u64 = 7;
+        for _ in 0..20_000 {
+            let s: String = (0..6)
+                .map(|_| {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    alphabet[(x >> 33) as usize % alphabet.len()] as char
+                })
+                .collect();
+            check(&s);
+            let spans = lex(&s);
+            let mut reused = vec![Span {
+                kind: Kind::Other,
+                start: 9,
+                end: 9,
+                space: true,
+                open: true,
+            }];
+            lex_into(&s, &mut reused);
+            assert_eq!(format!("{spans:?}"), format!("{reused:?}"));
+        }
     }
 }

@@ -14,7 +14,8 @@ use super::macros::{
     Expander, Feed, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem, Tok, parse_define,
 };
 use super::source::{
-    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, logical_lines, token_at,
+    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, lex_into, logical_lines,
+    token_at,
 };
 use super::table::LineTable;
 use output::{Out, OutSink};
@@ -386,6 +387,8 @@ impl Engine {
             done: 0,
         };
         let mut conds: Vec<Cond> = Vec::new();
+        // The tokens of the line at hand, in one buffer for all lines.
+        let mut spans = Vec::new();
         let mut i = 0;
         while let Some(line) = lines.get(i) {
             i += 1;
@@ -417,7 +420,7 @@ impl Engine {
                     }
                 }
             }
-            let spans = lex(&line.text);
+            lex_into(&line.text, &mut spans);
             let Some(first) = spans.first() else {
                 continue;
             };
