@@ -963,7 +963,7 @@ fn untouched_lines_are_copied_as_written() {
 fn verbatim_expansions_are_the_general_ones() {
     let defines = "#define TRI triangle rock\n#define E\n#define ONE 1\n#define SELF SELF x\n\
         #define F(a) a + a\n#define G F\n#define P a ## b\n#define N ONE\n#define S \"s\" 'c'\n\
-        #define LONG a b c d e f g h\n";
+        #define LONG a b c d e f g h\n#define A_WIDE_NAME y\n";
     let words = [
         "TRI",
         "E",
@@ -976,7 +976,14 @@ fn verbatim_expansions_are_the_general_ones() {
         "N",
         "S",
         "LONG",
+        "A_WIDE_NAME",
         "x",
+        "...",
+        ".",
+        "<",
+        "=",
+        "0.00specpow",
+        "7",
         "-1.5",
         "(",
         ")",
@@ -1005,7 +1012,7 @@ fn verbatim_expansions_are_the_general_ones() {
             .wrapping_add(1442695040888963407);
         (x >> 33) as usize % n
     };
-    for _ in 0..300 {
+    for _ in 0..3000 {
         let mut text = String::from(defines);
         for _ in 0..1 + next(12) {
             text.push_str(gaps[next(gaps.len())]);

@@ -528,20 +528,36 @@ impl Engine {
             _ => None,
         };
         let mut work = 0u64;
-        for s in spans {
+        let mut last_macro = 0;
+        for (k, s) in spans.iter().enumerate() {
             if let Some(m) = macro_at(s) {
                 if !m.verbatim(macros) {
                     return Ok(false);
                 }
                 work += m.body.len() as u64;
+                last_macro = k;
             }
         }
         if work > MAX_EXPANSION_TOKENS {
             return Ok(false);
         }
         let mut places = Places::new();
-        for s in spans {
+        for (k, s) in spans.iter().enumerate() {
             let pos = places.of(line, s, f.clean);
+            if k == last_macro + 1 {
+                // The first token after the last macro.
+                self.out
+                    .put_text(f, &text[s.start..s.end], s.space, Some(pos))
+                    .map_err(|p| self.problem(f, line, None, p))?;
+                let one_line = line.first == line.last;
+                if self.out.copy_tail(text, one_line, &spans[k..], pos) {
+                    self.out
+                        .check()
+                        .map_err(|p| self.problem(f, line, None, p))?;
+                    return Ok(true);
+                }
+                continue;
+            }
             let r = match macro_at(s) {
                 // The expansion stands where the macro's name stood.
                 Some(m) => m.body_tokens().enumerate().try_for_each(|(j, t)| {

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use super::File;
 use crate::lang::cpp::macros::{Pos, Problem, Sink, Tok};
-use crate::lang::cpp::source::{is_space, token_at};
+use crate::lang::cpp::source::{Span, is_space, token_at};
 use crate::lang::cpp::table::LineTable;
 
 /// The output text and its line table, built line by line.
@@ -145,6 +145,49 @@ impl Out {
         self.push(text);
         self.prev = start..self.text.len();
         self.check()
+    }
+}
+
+impl Out {
+    /// The rest of a line `text` after its last macro, `tail` (whose
+    /// first token, at `first`, is written already), copied as it stands
+    /// when that is what writing its tokens one by one would give: an
+    /// ASCII line, of one physical line (`one_line`), whose blanks there
+    /// are single spaces, and the output no further left than the source.
+    /// Each spaced token is then written after one space (padding it to
+    /// its column would copy that same space), and each token next to the
+    /// one before it without one (two tokens the source holds side by
+    /// side do not run together). Returns false, having written nothing,
+    /// otherwise.
+    pub(super) fn copy_tail(
+        &mut self,
+        text: &str,
+        one_line: bool,
+        tail: &[Span],
+        first: Pos,
+    ) -> bool {
+        let (Some(head), Some(last)) = (tail.first(), tail.last()) else {
+            return true;
+        };
+        if tail.len() == 1 {
+            return true;
+        }
+        let rest = &text[head.end..last.end];
+        let ahead = self.col >= first.col + (head.end - head.start) as u32;
+        let single_spaces = rest
+            .as_bytes()
+            .windows(2)
+            .all(|w| w[0] != b' ' || w[1] != b' ')
+            && rest
+                .bytes()
+                .all(|c| c == b' ' || (!is_space(c) && c.is_ascii()));
+        if !ahead || !one_line || !single_spaces || !text.is_ascii() {
+            return false;
+        }
+        let start = self.text.len() + (last.start - head.end);
+        self.push(rest);
+        self.prev = start..self.text.len();
+        true
     }
 }
 
