@@ -147,6 +147,11 @@ pub(super) struct Macro {
     pub params: Vec<Rc<str>>,
     pub body: Vec<Body>,
     has_paste: bool,
+    /// For a `verbatim` macro, its body after the first token as the
+    /// output writes it (each token after a space where one comes before
+    /// it or where it would run on into the one before), and the length
+    /// of its last token: made once, at its first use, by the engine.
+    pub written_rest: std::cell::OnceCell<(String, usize)>,
 }
 
 impl Macro {
@@ -156,6 +161,7 @@ impl Macro {
             params: Vec::new(),
             body: Vec::new(),
             has_paste: false,
+            written_rest: std::cell::OnceCell::new(),
         }
     }
     /// Whether this is an object-like macro whose expansion is its body
@@ -331,6 +337,7 @@ pub(super) fn parse_define(toks: &[Tok]) -> Result<(Rc<str>, Macro, bool), (Stri
         params,
         body,
         has_paste,
+        written_rest: std::cell::OnceCell::new(),
     };
     Ok((name.text.clone(), m, no_space))
 }

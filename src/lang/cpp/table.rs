@@ -12,7 +12,9 @@ pub(super) const NO_SOURCE: u32 = u32::MAX;
 #[derive(Clone, Debug)]
 struct SourceText {
     text: String,
-    starts: Vec<usize>,
+    /// Where its lines start: found for the first message that shows one
+    /// (a large file's table is a pass over it and 8 bytes a line).
+    starts: std::sync::OnceLock<Vec<usize>>,
 }
 
 #[derive(Clone, Debug)]
@@ -37,8 +39,10 @@ pub(super) struct LineTable {
 impl LineTable {
     /// Keep a file's text; the index names it in `push`.
     pub fn add_source(&mut self, text: String) -> u32 {
-        let starts = super::source::line_starts(&text);
-        self.sources.push(SourceText { text, starts });
+        self.sources.push(SourceText {
+            text,
+            starts: std::sync::OnceLock::new(),
+        });
         (self.sources.len() - 1) as u32
     }
 
@@ -94,6 +98,7 @@ impl LineTable {
     /// Physical line `phys` (1-based) of source `src`.
     pub fn source_text(&self, src: u32, phys: u32) -> Option<Arc<str>> {
         let s = self.sources.get(src as usize)?;
-        super::source::line_text(&s.text, &s.starts, phys)
+        let starts = s.starts.get_or_init(|| super::source::line_starts(&s.text));
+        super::source::line_text(&s.text, starts, phys)
     }
 }

@@ -560,14 +560,20 @@ impl Engine {
             }
             let r = match macro_at(s) {
                 // The expansion stands where the macro's name stood.
-                Some(m) => m.body_tokens().enumerate().try_for_each(|(j, t)| {
-                    let (space, pos) = if j == 0 {
-                        (s.space, Some(pos))
-                    } else {
-                        (t.space, None)
-                    };
-                    self.out.put_text(f, &t.text, space, pos)
-                }),
+                // The first token at the name's place, then the rest as
+                // written once for every use.
+                Some(m) => match m.body_tokens().next() {
+                    Some(t) => self
+                        .out
+                        .put_text(f, &t.text, s.space, Some(pos))
+                        .and_then(|()| {
+                            let rest = m.written_rest.get_or_init(|| {
+                                output::written_rest(&m.body_tokens().collect::<Vec<_>>())
+                            });
+                            self.out.put_rest(rest)
+                        }),
+                    None => Ok(()),
+                },
                 None => self
                     .out
                     .put_text(f, &text[s.start..s.end], s.space, Some(pos)),

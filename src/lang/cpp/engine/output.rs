@@ -72,31 +72,38 @@ impl Out {
     /// Would `next` written right after the previous token read as
     /// something else?
     pub(super) fn glues(&mut self, next: &str) -> bool {
-        let prev = &self.text[self.prev.clone()];
-        if prev.is_empty() || next.is_empty() {
-            return false;
-        }
-        if prev.ends_with('/') && (next.starts_with('/') || next.starts_with('*')) {
-            return true;
-        }
-        // A punctuator (as `-` before a number) never runs on into a name
-        // or a number: no punctuator holds a letter or digit, and only `.`
-        // starts a number.
-        let is_punct = |b: u8| b"[](){}&*+-~!/%<>^|?:;=,#".contains(&b);
-        let (first, last) = (prev.as_bytes()[0], prev.as_bytes()[prev.len() - 1]);
-        let word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b == b'$';
-        if is_punct(first) && is_punct(last) && word(next.as_bytes()[0]) {
-            return false;
-        }
-        if token_at(prev, 0).1 != prev.len() {
-            return false;
-        }
-        self.scratch.clear();
-        self.scratch.push_str(prev);
-        self.scratch.push_str(next);
-        token_at(&self.scratch, 0).1 > prev.len()
+        runs_on(&self.text[self.prev.clone()], next, &mut self.scratch)
     }
+}
 
+/// Would `next` written right after `prev` read as something else?
+/// (`scratch` holds the two together.)
+fn runs_on(prev: &str, next: &str, scratch: &mut String) -> bool {
+    if prev.is_empty() || next.is_empty() {
+        return false;
+    }
+    if prev.ends_with('/') && (next.starts_with('/') || next.starts_with('*')) {
+        return true;
+    }
+    // A punctuator (as `-` before a number) never runs on into a name
+    // or a number: no punctuator holds a letter or digit, and only `.`
+    // starts a number.
+    let is_punct = |b: u8| b"[](){}&*+-~!/%<>^|?:;=,#".contains(&b);
+    let (first, last) = (prev.as_bytes()[0], prev.as_bytes()[prev.len() - 1]);
+    let word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b == b'$';
+    if is_punct(first) && is_punct(last) && word(next.as_bytes()[0]) {
+        return false;
+    }
+    if token_at(prev, 0).1 != prev.len() {
+        return false;
+    }
+    scratch.clear();
+    scratch.push_str(prev);
+    scratch.push_str(next);
+    token_at(scratch, 0).1 > prev.len()
+}
+
+impl Out {
     /// Write a token: source tokens go back to their line and, when space
     /// precedes them, their column; others follow with the spacing they
     /// had.
@@ -148,7 +155,35 @@ impl Out {
     }
 }
 
+/// A `verbatim` macro's body after its first token, as `Out::put`
+/// writes those tokens one by one after the first (none of them has a
+/// place in the source, so each is written after a space or right on),
+/// and the length of the last.
+pub(super) fn written_rest(body: &[&Tok]) -> (String, usize) {
+    let mut text = String::new();
+    let mut scratch = String::new();
+    for w in body.windows(2) {
+        let (prev, t) = (&w[0].text, &w[1].text);
+        if w[1].space || runs_on(prev, t, &mut scratch) {
+            text.push(' ');
+        }
+        text.push_str(t);
+    }
+    (text, body.last().map_or(0, |t| t.text.len()))
+}
+
 impl Out {
+    /// Writes `rest`, made by `written_rest`, after the first token of
+    /// its macro's body.
+    pub(super) fn put_rest(&mut self, (rest, last): &(String, usize)) -> Result<(), Problem> {
+        if rest.is_empty() {
+            return Ok(());
+        }
+        self.push(rest);
+        self.prev = self.text.len() - last..self.text.len();
+        self.check()
+    }
+
     /// The rest of a line `text` after its last macro, `tail` (whose
     /// first token, at `first`, is written already), copied as it stands
     /// when that is what writing its tokens one by one would give: an
@@ -174,15 +209,16 @@ impl Out {
         }
         let rest = &text[head.end..last.end];
         let ahead = self.col >= first.col + (head.end - head.start) as u32;
-        let single_spaces = rest
-            .as_bytes()
-            .windows(2)
-            .all(|w| w[0] != b' ' || w[1] != b' ')
-            && rest
-                .bytes()
-                .all(|c| c == b' ' || (!is_space(c) && c.is_ascii()));
-        if !ahead || !one_line || !single_spaces || !text.is_ascii() {
+        if !ahead || !one_line || !text.is_ascii() {
             return false;
+        }
+        let mut after_space = false;
+        for &c in rest.as_bytes() {
+            let space = c == b' ';
+            if (space && after_space) || (!space && is_space(c)) {
+                return false;
+            }
+            after_space = space;
         }
         let start = self.text.len() + (last.start - head.end);
         self.push(rest);
