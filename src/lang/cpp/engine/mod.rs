@@ -285,6 +285,9 @@ impl Engine {
     }
 
     pub fn run_main(&mut self, name: &str, dir: PathBuf, text: String) -> Result<(), Diagnostic> {
+        // Room for output about as long as the input at once, rather than
+        // copies of it as it doubles (pages not written are never touched).
+        self.out.text.reserve(text.len() + text.len() / 4);
         self.run_file(name.into(), dir, None, text, 0)
     }
 

@@ -155,6 +155,45 @@ impl Out {
     }
 }
 
+const ONES: u64 = 0x0101_0101_0101_0101;
+
+/// The high bit of each byte of `w` (ASCII) that is below `limit`.
+fn bytes_below(w: u64, limit: u8) -> u64 {
+    // No byte's sum carries into the next: each is at most 0x7F + 0x7F.
+    !((w & (0x7F * ONES)).wrapping_add(u64::from(0x80 - limit) * ONES) | w) & (0x80 * ONES)
+}
+
+/// The high bit of each byte of `w` (ASCII) that is a space.
+fn spaces(w: u64) -> u64 {
+    let t = w ^ (0x20 * ONES);
+    !((t & (0x7F * ONES)).wrapping_add(0x7F * ONES) | t) & (0x80 * ONES)
+}
+
+/// Whether ASCII `b` has no two spaces in a row and no control byte
+/// (tabs and other blanks among them), eight bytes at a time.
+fn single_spaced(b: &[u8]) -> bool {
+    let mut chunks = b.chunks_exact(8);
+    // Whether the byte before the chunk was a space.
+    let mut carry = 0u64;
+    for c in &mut chunks {
+        let w = u64::from_le_bytes(c.try_into().expect("eight bytes"));
+        let sp = spaces(w);
+        if bytes_below(w, 0x20) != 0 || sp & ((sp << 8) | carry) != 0 {
+            return false;
+        }
+        carry = (sp >> 56) & 0x80;
+    }
+    let mut after_space = carry != 0;
+    for &c in chunks.remainder() {
+        let space = c == b' ';
+        if (space && after_space) || c < 0x20 {
+            return false;
+        }
+        after_space = space;
+    }
+    true
+}
+
 /// A `verbatim` macro's body after its first token, as `Out::put`
 /// writes those tokens one by one after the first (none of them has a
 /// place in the source, so each is written after a space or right on),
@@ -188,7 +227,7 @@ impl Out {
     /// first token, at `first`, is written already), copied as it stands
     /// when that is what writing its tokens one by one would give: an
     /// ASCII line, of one physical line (`one_line`), whose blanks there
-    /// are single spaces, and the output no further left than the source.
+    /// are single spaces (and no other control byte), and the output no further left than the source.
     /// Each spaced token is then written after one space (padding it to
     /// its column would copy that same space), and each token next to the
     /// one before it without one (two tokens the source holds side by
@@ -212,13 +251,8 @@ impl Out {
         if !ahead || !one_line || !text.is_ascii() {
             return false;
         }
-        let mut after_space = false;
-        for &c in rest.as_bytes() {
-            let space = c == b' ';
-            if (space && after_space) || (!space && is_space(c)) {
-                return false;
-            }
-            after_space = space;
+        if !single_spaced(rest.as_bytes()) {
+            return false;
         }
         let start = self.text.len() + (last.start - head.end);
         self.push(rest);
@@ -236,5 +270,32 @@ pub(super) struct OutSink<'o, 'f, 'a> {
 impl Sink for OutSink<'_, '_, '_> {
     fn put(&mut self, t: Tok) -> Result<(), Problem> {
         self.out.put(self.file, &t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Eight bytes at a time, as one at a time: over random ASCII of
+    /// spaces, tabs, other control bytes and letters, of every length.
+    #[test]
+    fn single_spacing_is_told_as_byte_by_byte() {
+        let by_bytes = |b: &[u8]| b.iter().all(|&c| c >= 0x20) && !b.windows(2).any(|w| w == b"  ");
+        let alphabet = b"  ab\t\x0b\x0c\r\x01\x1f!~\x7f";
+        let mut x: u64 = 3;
+        for _ in 0..100_000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let len = (x >> 59) as usize + (x >> 40) as usize % 3;
+            let b: Vec<u8> = (0..len)
+                .map(|k| {
+                    let r = x.rotate_left(7 * k as u32) ^ (k as u64).wrapping_mul(0x9E37_79B9);
+                    alphabet[(r >> 3) as usize % alphabet.len()]
+                })
+                .collect();
+            assert_eq!(single_spaced(&b), by_bytes(&b), "{b:?}");
+        }
     }
 }
