@@ -14,7 +14,8 @@ use super::macros::{
     Expander, Feed, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem, Tok, parse_define,
 };
 use super::source::{
-    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, logical_lines, token_at,
+    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, lex_into, logical_lines,
+    token_at,
 };
 use super::table::LineTable;
 use output::{Out, OutSink};
@@ -284,6 +285,9 @@ impl Engine {
     }
 
     pub fn run_main(&mut self, name: &str, dir: PathBuf, text: String) -> Result<(), Diagnostic> {
+        // Room for output about as long as the input at once, rather than
+        // copies of it as it doubles (pages not written are never touched).
+        self.out.text.reserve(text.len() + text.len() / 4);
         self.run_file(name.into(), dir, None, text, 0)
     }
 
@@ -386,6 +390,8 @@ impl Engine {
             done: 0,
         };
         let mut conds: Vec<Cond> = Vec::new();
+        // The tokens of the line at hand, in one buffer for all lines.
+        let mut spans = Vec::new();
         let mut i = 0;
         while let Some(line) = lines.get(i) {
             i += 1;
@@ -417,7 +423,7 @@ impl Engine {
                     }
                 }
             }
-            let spans = lex(&line.text);
+            lex_into(&line.text, &mut spans);
             let Some(first) = spans.first() else {
                 continue;
             };
@@ -525,30 +531,52 @@ impl Engine {
             _ => None,
         };
         let mut work = 0u64;
-        for s in spans {
+        let mut last_macro = 0;
+        for (k, s) in spans.iter().enumerate() {
             if let Some(m) = macro_at(s) {
                 if !m.verbatim(macros) {
                     return Ok(false);
                 }
                 work += m.body.len() as u64;
+                last_macro = k;
             }
         }
         if work > MAX_EXPANSION_TOKENS {
             return Ok(false);
         }
         let mut places = Places::new();
-        for s in spans {
+        for (k, s) in spans.iter().enumerate() {
             let pos = places.of(line, s, f.clean);
+            if k == last_macro + 1 {
+                // The first token after the last macro.
+                self.out
+                    .put_text(f, &text[s.start..s.end], s.space, Some(pos))
+                    .map_err(|p| self.problem(f, line, None, p))?;
+                let one_line = line.first == line.last;
+                if self.out.copy_tail(text, one_line, &spans[k..], pos) {
+                    self.out
+                        .check()
+                        .map_err(|p| self.problem(f, line, None, p))?;
+                    return Ok(true);
+                }
+                continue;
+            }
             let r = match macro_at(s) {
                 // The expansion stands where the macro's name stood.
-                Some(m) => m.body_tokens().enumerate().try_for_each(|(j, t)| {
-                    let (space, pos) = if j == 0 {
-                        (s.space, Some(pos))
-                    } else {
-                        (t.space, None)
-                    };
-                    self.out.put_text(f, &t.text, space, pos)
-                }),
+                // The first token at the name's place, then the rest as
+                // written once for every use.
+                Some(m) => match m.body_tokens().next() {
+                    Some(t) => self
+                        .out
+                        .put_text(f, &t.text, s.space, Some(pos))
+                        .and_then(|()| {
+                            let rest = m.written_rest.get_or_init(|| {
+                                output::written_rest(&m.body_tokens().collect::<Vec<_>>())
+                            });
+                            self.out.put_rest(rest)
+                        }),
+                    None => Ok(()),
+                },
                 None => self
                     .out
                     .put_text(f, &text[s.start..s.end], s.space, Some(pos)),
