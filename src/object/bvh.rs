@@ -206,14 +206,18 @@ impl Bvh {
     /// Builds over `handles`, whose boxes `bounds_of` gives. The handles
     /// become the leaves' items, in leaf order.
     ///
-    /// The build reads every box a few times per level of the tree. Worked
-    /// out again each time from a large list's primitives, scattered in
-    /// memory, a million triangles' boxes made the build three times as
-    /// long; kept all through the build, they would add their 48 MB to the
-    /// nodes' at its peak. So the top of the tree, the splits of parts of
-    /// more than `TOP_ITEMS` items, is found first from a table of all the
-    /// boxes, which is then freed before the nodes are made; each part of
-    /// at most `TOP_ITEMS` then gets a table of its own items' boxes while
+    /// The build reads every box twice per level of the tree: once to bin
+    /// it, once to partition. Worked out again each time from a large
+    /// list's primitives, scattered in memory, a million triangles' boxes
+    /// made the build three times as long; so the boxes are copied into an
+    /// array that is partitioned along with the handles, and every pass
+    /// reads them in order. Kept all through the build, that array would
+    /// add its 48 bytes an item to the nodes' at the build's peak. So the
+    /// top of the tree, the splits of parts of more than `TOP_ITEMS` items
+    /// and of the parts the nodes over them open (see `RECORDED_LEVELS`),
+    /// is found first with an array of all the boxes, which is then freed
+    /// before the nodes are made; each part of at most `TOP_ITEMS` that
+    /// the nodes then reach gets an array of its own items' boxes while
     /// its subtree is built. The tree is the same either way, as the boxes
     /// and the order of the work on each part are.
     pub fn build_with<F>(mut handles: Vec<u32>, bounds_of: F) -> Bvh
@@ -223,37 +227,8 @@ impl Bvh {
         if handles.is_empty() {
             return Bvh::default();
         }
-        let all_axes = handles.len() <= ALL_AXES_LIST;
-        let (root, top) = if handles.len() > TOP_ITEMS {
-            let len = handles.iter().max().map_or(0, |&h| h as usize + 1);
-            let mut table = vec![Bounds::EMPTY; len];
-            for &h in &handles {
-                table[h as usize] = bounds_of(h);
-            }
-            let b = Builder {
-                boxes: Table(table),
-                all_axes,
-                top: TopSplits::new(),
-            };
-            let root = b.part(&mut handles, 0, 0);
-            let top = std::sync::Mutex::new(TopSplits::new());
-            b.split_top(&mut handles, root, &top);
-
-            (root, top.into_inner().expect("no thread panicked"))
-        } else {
-            let b = Builder {
-                boxes: Computed(&bounds_of),
-                all_axes,
-                top: TopSplits::new(),
-            };
-            (b.part(&mut handles, 0, 0), TopSplits::new())
-        };
-        let b = Builder {
-            boxes: Computed(bounds_of),
-            all_axes,
-            top,
-        };
-        let bounds = root.bounds;
+        let n = handles.len();
+        let all_axes = n <= ALL_AXES_LIST;
         // At most one node per item (each node but the root has two lanes
         // or more, each leading to an item at least): reserved so that no
         // copy is left behind as it grows. In a large reservation the pages
@@ -262,8 +237,40 @@ impl Bvh {
         // `realloc` cannot keep): for a million items, 33 MB more at the
         // build's peak. A small one is shrunk, as many small aggregates'
         // spare room would add up.
-        let mut nodes = Vec::with_capacity(handles.len() + 1);
-        b.subtree(&mut handles, root, &mut nodes);
+        let mut nodes = Vec::with_capacity(n + 1);
+        let bounds = if n > TOP_ITEMS {
+            let mut boxes = gather(&handles, &bounds_of);
+            let mut b = Builder {
+                all_axes,
+                top: TopSplits::new(),
+            };
+            let whole = extent(&boxes);
+            let root = b.part(&mut boxes, &mut handles, 0, 0, 0, whole);
+            let top = std::sync::Mutex::new(TopSplits::new());
+            b.split_top(&mut boxes, &mut handles, &root, &top);
+            drop(boxes);
+            b.top = top.into_inner().expect("no thread panicked");
+            let items = Items {
+                handles: &mut handles,
+                boxes: None,
+            };
+            b.node(items, &root, &mut nodes, &bounds_of);
+            root.bounds
+        } else {
+            let mut boxes = gather(&handles, &bounds_of);
+            let b = Builder {
+                all_axes,
+                top: TopSplits::new(),
+            };
+            let whole = extent(&boxes);
+            let root = b.part(&mut boxes, &mut handles, 0, 0, RECORDED_LEVELS + 1, whole);
+            let items = Items {
+                handles: &mut handles,
+                boxes: Some(&mut boxes),
+            };
+            b.node(items, &root, &mut nodes, &bounds_of);
+            root.bounds
+        };
         if nodes.capacity() * std::mem::size_of::<Node>() < SMALL_RESERVATION {
             nodes.shrink_to_fit();
         }
@@ -394,10 +401,16 @@ const ALL_AXES_LIST: usize = 1 << 18;
 /// Node lists reserved smaller than this many bytes are shrunk to fit.
 const SMALL_RESERVATION: usize = 1 << 20;
 
-/// Parts of more than this many items are split from a table of all the
-/// boxes, smaller ones built from a table of their own (3 MB at most; see
+/// Parts of more than this many items are split with an array of all the
+/// boxes, smaller ones with an array of their own (3 MB at most; see
 /// `Bvh::build_with`).
 const TOP_ITEMS: usize = 1 << 16;
+
+/// A node opens its part up to three times (to four lanes), so the nodes
+/// over parts of more than `TOP_ITEMS` items, made without the boxes, may
+/// ask for the halves of parts up to two levels below such a part: those
+/// are found with the top splits and recorded too.
+const RECORDED_LEVELS: usize = 2;
 
 /// Above this many items a node's lanes get their subtrees built on
 /// threads of their own, each in a list of its own then copied into
@@ -414,9 +427,9 @@ const PARALLEL_PASS: usize = 1 << 15;
 /// many, the chunks' results combined in order by `merge`. Boxes combined
 /// by `Bin::merge` come out the same in any grouping: it keeps the first
 /// of equal coordinates (0 and -0), and grouping keeps the order.
-fn in_chunks<T: Send>(
-    items: &[u32],
-    pass: impl Fn(&[u32]) -> T + Sync,
+fn in_chunks<I: Sync, T: Send>(
+    items: &[I],
+    pass: impl Fn(&[I]) -> T + Sync,
     merge: impl Fn(T, T) -> T + Sync,
 ) -> T {
     use rayon::prelude::*;
@@ -428,6 +441,19 @@ fn in_chunks<T: Send>(
         .map(&pass)
         .reduce_with(&merge)
         .expect("items to pass over")
+}
+
+/// The boxes of `handles`, in their order.
+fn gather<F: Fn(u32) -> Bounds + Sync>(handles: &[u32], bounds_of: &F) -> Vec<Bounds> {
+    use rayon::prelude::*;
+    if handles.len() <= PARALLEL_PASS {
+        return handles.iter().map(|&h| bounds_of(h)).collect();
+    }
+    handles
+        .par_iter()
+        .with_min_len(PARALLEL_PASS / 2)
+        .map(|&h| bounds_of(h))
+        .collect()
 }
 
 /// A box and the number of items in it, while splits are sought. The
@@ -485,160 +511,248 @@ impl Bin {
     fn area(&self) -> f64 {
         self.bounds().surface_area()
     }
+
+    /// Whether a coordinate of the box is zero, of either sign: the one
+    /// case where two equal coordinates differ in their bits.
+    fn touches_zero(&self) -> bool {
+        self.lo.iter().chain(&self.hi).any(|&v| v == 0.0)
+    }
+}
+
+/// The box of some items, and the box of their centroids.
+///
+/// The box goes into the nodes, so it is worked out exactly as a pass
+/// over the items in their order does: of equal coordinates (0 and -0)
+/// the first is kept. The centroids' box only chooses the axis and the
+/// bins, where 0 and -0 give the same, and is worked out in any order.
+#[derive(Clone, Copy)]
+struct Extent {
+    bounds: Bounds,
+    centroids: Bounds,
+}
+
+/// The extent of `boxes`, in one pass over them.
+fn extent(boxes: &[Bounds]) -> Extent {
+    let pass = |boxes: &[Bounds]| {
+        let (mut b, mut c) = (Bin::EMPTY, Bin::EMPTY);
+        for x in boxes {
+            b.add(&x.min, &x.max);
+            let m = x.centroid();
+            c.add(&m, &m);
+        }
+        (b, c)
+    };
+    let (b, c) = in_chunks(boxes, pass, |(mut b, mut c), (b2, c2)| {
+        b.merge(&b2);
+        c.merge(&c2);
+        (b, c)
+    });
+    Extent {
+        bounds: b.bounds(),
+        centroids: c.bounds(),
+    }
+}
+
+/// The box of `boxes`, in a pass over them in their order.
+fn box_of(boxes: &[Bounds]) -> Bounds {
+    let pass = |boxes: &[Bounds]| {
+        let mut b = Bin::EMPTY;
+        for x in boxes {
+            b.add(&x.min, &x.max);
+        }
+        b
+    };
+    in_chunks(boxes, pass, |mut a, b| {
+        a.merge(&b);
+        a
+    })
+    .bounds()
 }
 
 /// A range of items while the hierarchy is built: where it starts in the
-/// final item order, its box, and the size of its first part when it is
-/// split (`None`: a leaf). It is a node of the binary tree the surface
-/// area heuristic makes, which the four-wide nodes are cut from.
+/// final item order, its box, and how it splits when it does (`None`: a
+/// leaf). It is a node of the binary tree the surface area heuristic
+/// makes, which the four-wide nodes are cut from.
 #[derive(Clone, Copy)]
 struct Part {
     offset: usize,
     len: usize,
     depth: usize,
+    /// Levels below the nearest part of more than `TOP_ITEMS` items; 0
+    /// for such a part itself (see `RECORDED_LEVELS`).
+    below_top: usize,
     bounds: Bounds,
-    split: Option<usize>,
+    split: Option<Split>,
 }
 
-/// Where the build finds an item's box.
-trait Boxes: Sync {
-    /// Whether the boxes are in a table (else they are worked out).
-    const TABLE: bool;
-    fn get(&self, h: u32) -> Bounds;
+/// How a part splits: the size of its first part, and the extents of
+/// both, found while partitioning.
+#[derive(Clone, Copy)]
+struct Split {
+    mid: usize,
+    halves: [Extent; 2],
 }
 
-/// Boxes worked out when asked for.
-struct Computed<F>(F);
-
-impl<F: Fn(u32) -> Bounds + Sync> Boxes for Computed<F> {
-    const TABLE: bool = false;
-    #[inline(always)]
-    fn get(&self, h: u32) -> Bounds {
-        (self.0)(h)
-    }
-}
-
-/// Boxes in a table, by handle.
-struct Table(Vec<Bounds>);
-
-impl Boxes for Table {
-    const TABLE: bool = true;
-    #[inline(always)]
-    fn get(&self, h: u32) -> Bounds {
-        self.0[h as usize]
-    }
-}
-
-/// The halves of the top parts (see `Bvh::build_with`), by the offset
-/// and size of the part split.
+/// The halves of the top parts and of those the nodes over them open
+/// (see `Bvh::build_with`), by the offset and size of the part split.
 type TopSplits = std::collections::HashMap<(usize, usize), (Part, Part)>;
 
-struct Builder<B> {
-    boxes: B,
+/// A part's items, and their boxes where the build holds them (in the
+/// same order: they are partitioned together).
+struct Items<'a> {
+    handles: &'a mut [u32],
+    boxes: Option<&'a mut [Bounds]>,
+}
+
+impl<'a> Items<'a> {
+    fn split_at(self, mid: usize) -> (Items<'a>, Items<'a>) {
+        let (lh, rh) = self.handles.split_at_mut(mid);
+        let (lb, rb) = match self.boxes {
+            Some(b) => {
+                let (l, r) = b.split_at_mut(mid);
+                (Some(l), Some(r))
+            }
+            None => (None, None),
+        };
+        (
+            Items {
+                handles: lh,
+                boxes: lb,
+            },
+            Items {
+                handles: rh,
+                boxes: rb,
+            },
+        )
+    }
+
+    fn reborrow(&mut self) -> Items<'_> {
+        Items {
+            handles: self.handles,
+            boxes: self.boxes.as_deref_mut(),
+        }
+    }
+}
+
+struct Builder {
     all_axes: bool,
     /// Splits already made.
     top: TopSplits,
 }
 
-impl<B: Boxes> Builder<B> {
-    #[inline(always)]
-    fn bounds_of(&self, h: u32) -> Bounds {
-        self.boxes.get(h)
-    }
-
-    /// `node`, from a table of the items' boxes where there are at most
-    /// `TOP_ITEMS` (see `build_with`).
-    fn subtree(&self, items: &mut [u32], p: Part, out: &mut Vec<Node>) {
-        if B::TABLE || items.len() > TOP_ITEMS {
-            return self.node(items, p, out);
-        }
-        // Built over the items' places, then the places turned back into
-        // items: the same partitions of the same boxes.
-        let table = Builder {
-            boxes: Table(items.iter().map(|&h| self.bounds_of(h)).collect()),
-            all_axes: self.all_axes,
-            top: TopSplits::new(),
-        };
-        let mut places: Vec<u32> = (0..items.len() as u32).collect();
-        table.node(&mut places, p, out);
-        drop(table);
-        let handles = items.to_vec();
-        for (item, &place) in items.iter_mut().zip(&places) {
-            *item = handles[place as usize];
-        }
-    }
-
-    /// Splits `p` and its parts while they have more than `TOP_ITEMS`
-    /// items, recording each split in `top`.
-    fn split_top(&self, items: &mut [u32], p: Part, top: &std::sync::Mutex<TopSplits>) {
-        if p.split.is_none() || p.len <= TOP_ITEMS {
-            return;
-        }
-        let (a, b) = self.halves(items, &p);
-        top.lock()
-            .expect("no thread panicked")
-            .insert((p.offset, p.len), (a, b));
-        let (l, r) = items.split_at_mut(a.len);
-        rayon::join(|| self.split_top(l, a, top), || self.split_top(r, b, top));
-    }
-
-    /// Finds the box of `items` (at `offset` in the final order) and how
-    /// they split, leaving them partitioned for it.
-    fn part(&self, items: &mut [u32], offset: usize, depth: usize) -> Part {
-        // The box of the items and the box of their centroids, in one pass.
-        let pass = |items: &[u32]| {
-            let (mut boxes, mut centres) = (Bin::EMPTY, Bin::EMPTY);
-            for &h in items {
-                let b = self.bounds_of(h);
-                boxes.add(&b.min, &b.max);
-                let c = b.centroid();
-                centres.add(&c, &c);
-            }
-            (boxes, centres)
-        };
-        let (boxes, centres) = in_chunks(items, pass, |(mut b, mut c), (b2, c2)| {
-            b.merge(&b2);
-            c.merge(&c2);
-            (b, c)
-        });
-        let (bounds, centroids) = (boxes.bounds(), centres.bounds());
-        let split = if items.len() <= MAX_LEAF {
+impl Builder {
+    /// The part over `boxes`, whose items are `handles` (at `offset` in
+    /// the final order), and how it splits, leaving them partitioned for
+    /// it.
+    fn part(
+        &self,
+        boxes: &mut [Bounds],
+        handles: &mut [u32],
+        offset: usize,
+        depth: usize,
+        below_top: usize,
+        ext: Extent,
+    ) -> Part {
+        let split = if boxes.len() <= MAX_LEAF {
             None
         } else {
-            self.choose_split(items, &bounds, &centroids, depth)
+            self.choose_split(boxes, handles, &ext, depth)
         };
         Part {
             offset,
-            len: items.len(),
+            len: boxes.len(),
             depth,
-            bounds,
+            below_top,
+            bounds: ext.bounds,
             split,
         }
     }
 
-    /// The two parts of split part `p`, whose items are `items`.
-    fn halves(&self, items: &mut [u32], p: &Part) -> (Part, Part) {
-        if let Some(&halves) = self.top.get(&(p.offset, p.len)) {
+    /// The two parts of split part `p`, whose boxes and items are `boxes`
+    /// and `handles`: the recorded ones, or made now.
+    fn halves(&self, boxes: &mut [Bounds], handles: &mut [u32], p: &Part) -> (Part, Part) {
+        if p.below_top <= RECORDED_LEVELS
+            && let Some(&halves) = self.top.get(&(p.offset, p.len))
+        {
             return halves;
         }
-        let mid = p.split.expect("only split parts are opened");
-        let (l, r) = items.split_at_mut(mid);
-        let (lo, ro, d) = (p.offset, p.offset + mid, p.depth + 1);
+        let s = p.split.expect("only split parts are opened");
+        let (lb, rb) = boxes.split_at_mut(s.mid);
+        let (lh, rh) = handles.split_at_mut(s.mid);
+        let (lo, ro, d) = (p.offset, p.offset + s.mid, p.depth + 1);
+        let below = |len: usize| {
+            if len > TOP_ITEMS { 0 } else { p.below_top + 1 }
+        };
+        let (bl, br) = (below(s.mid), below(p.len - s.mid));
+        let [le, re] = s.halves;
         if p.len > PARALLEL_ITEMS {
-            rayon::join(|| self.part(l, lo, d), || self.part(r, ro, d))
+            rayon::join(
+                || self.part(lb, lh, lo, d, bl, le),
+                || self.part(rb, rh, ro, d, br, re),
+            )
         } else {
-            (self.part(l, lo, d), self.part(r, ro, d))
+            (
+                self.part(lb, lh, lo, d, bl, le),
+                self.part(rb, rh, ro, d, br, re),
+            )
         }
     }
 
-    /// Appends the node of part `p` (whose items are `items`) to `out`, then
-    /// the nodes below it, depth first. A node's lanes are `p` opened
+    /// Splits `p` and its parts while they have more than `TOP_ITEMS`
+    /// items or are up to `RECORDED_LEVELS` below one, recording each
+    /// split in `top`.
+    fn split_top(
+        &self,
+        boxes: &mut [Bounds],
+        handles: &mut [u32],
+        p: &Part,
+        top: &std::sync::Mutex<TopSplits>,
+    ) {
+        let Some(s) = p.split else { return };
+        if p.below_top > RECORDED_LEVELS {
+            return;
+        }
+        let (a, b) = self.halves(boxes, handles, p);
+        top.lock()
+            .expect("no thread panicked")
+            .insert((p.offset, p.len), (a, b));
+        let (lb, rb) = boxes.split_at_mut(s.mid);
+        let (lh, rh) = handles.split_at_mut(s.mid);
+        rayon::join(
+            || self.split_top(lb, lh, &a, top),
+            || self.split_top(rb, rh, &b, top),
+        );
+    }
+
+    /// `node`, with an array of the items' boxes from `bounds_of` when the
+    /// build holds none and there are at most `TOP_ITEMS` (see
+    /// `Bvh::build_with`).
+    fn subtree<F>(&self, items: Items, p: &Part, out: &mut Vec<Node>, bounds_of: &F)
+    where
+        F: Fn(u32) -> Bounds + Sync,
+    {
+        if items.boxes.is_some() || p.len > TOP_ITEMS {
+            return self.node(items, p, out, bounds_of);
+        }
+        let mut boxes = gather(items.handles, bounds_of);
+        let items = Items {
+            handles: items.handles,
+            boxes: Some(&mut boxes),
+        };
+        self.node(items, p, out, bounds_of);
+    }
+
+    /// Appends the node of part `p` (whose items are `items`) to `out`,
+    /// then the nodes below it, depth first. A node's lanes are `p` opened
     /// (its largest split part replaced by its two halves) until four
     /// are used; a leaf root stays a single lane. Child node indices count
     /// from the start of `out`.
-    fn node(&self, items: &mut [u32], p: Part, out: &mut Vec<Node>) {
+    fn node<F>(&self, mut items: Items, p: &Part, out: &mut Vec<Node>, bounds_of: &F)
+    where
+        F: Fn(u32) -> Bounds + Sync,
+    {
         let base = p.offset;
-        let mut lanes = vec![p];
+        let mut lanes = vec![*p];
         while lanes.len() < WIDTH {
             // `max_by` keeps the last of equal areas.
             let widest = lanes
@@ -654,7 +768,15 @@ impl<B: Boxes> Builder<B> {
             let Some(i) = widest else { break };
             let l = lanes[i];
             let range = l.offset - base..l.offset - base + l.len;
-            let (a, b) = self.halves(&mut items[range], &l);
+            let (a, b) = match items.boxes.as_deref_mut() {
+                Some(boxes) => {
+                    self.halves(&mut boxes[range.clone()], &mut items.handles[range], &l)
+                }
+                None => *self
+                    .top
+                    .get(&(l.offset, l.len))
+                    .expect("the splits the top nodes open are recorded"),
+            };
             lanes[i] = a;
             lanes.insert(i + 1, b);
         }
@@ -665,7 +787,7 @@ impl<B: Boxes> Builder<B> {
         let mut rest = items;
         let mut jobs = Vec::new();
         for (lane, l) in lanes.iter().enumerate() {
-            let (mine, after) = rest.split_at_mut(l.len);
+            let (mine, after) = rest.split_at(l.len);
             rest = after;
             match l.split {
                 None => out[at].set_lane(lane, &l.bounds, l.offset as u32, l.len as u32),
@@ -678,8 +800,8 @@ impl<B: Boxes> Builder<B> {
             let subtrees: Vec<Vec<Node>> = jobs
                 .par_iter_mut()
                 .map(|(_, items, l)| {
-                    let mut v = Vec::with_capacity(items.len());
-                    self.subtree(items, *l, &mut v);
+                    let mut v = Vec::with_capacity(items.handles.len());
+                    self.subtree(items.reborrow(), l, &mut v, bounds_of);
                     v
                 })
                 .collect();
@@ -699,56 +821,52 @@ impl<B: Boxes> Builder<B> {
             for (lane, items, l) in jobs {
                 let first = out.len() as u32;
                 out[at].set_lane(lane, &l.bounds, first, 0);
-                self.subtree(items, l, out);
+                self.subtree(items, &l, out, bounds_of);
             }
         }
     }
 
-    /// Partitions `items` (whose box is `bounds`, their centroids' `cb`) for a
-    /// split and returns the size of the first part, or `None` when a leaf is
-    /// cheaper.
+    /// Chooses how the part over `boxes` (whose extent is `ext`) splits and
+    /// partitions them and their `handles` for it, or returns `None` when
+    /// a leaf is cheaper.
     fn choose_split(
         &self,
-        items: &mut [u32],
-        bounds: &Bounds,
-        cb: &Bounds,
+        boxes: &mut [Bounds],
+        handles: &mut [u32],
+        ext: &Extent,
         depth: usize,
-    ) -> Option<usize> {
+    ) -> Option<Split> {
         let all_axes = self.all_axes;
-        let centroid = |h: u32| self.bounds_of(h).centroid();
-        let ext = cb.max - cb.min;
-        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        let cb = &ext.centroids;
+        let spread = cb.max - cb.min;
+        let axis = if spread.x >= spread.y && spread.x >= spread.z {
             0
-        } else if ext.y >= ext.z {
+        } else if spread.y >= spread.z {
             1
         } else {
             2
         };
-        let median = |items: &mut [u32]| {
-            let mid = items.len() / 2;
-            if ext[axis] > 0.0 {
-                items.select_nth_unstable_by(mid, |&a, &b| {
-                    centroid(a)[axis].total_cmp(&centroid(b)[axis])
-                });
-            }
-            Some(mid)
-        };
-        if ext[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
+        if spread[axis] <= 0.0 || depth >= MEDIAN_DEPTH {
             // All centroids coincide, or SAH has produced a deep lopsided tree:
             // halve the list, which bounds the depth (and so the traversal
             // stack) by MEDIAN_DEPTH + log2(n).
-            return median(items);
+            return Some(median_split(boxes, handles, axis, spread[axis] > 0.0));
         }
         // Binned SAH on every axis along which the centroids spread (or the
         // widest only, see ALL_AXES_LIST), binned in one pass over the items;
         // the cheapest split wins.
-        let tried = |a: usize| ext[a] > 0.0 && (all_axes || a == axis);
-        let scale = [0, 1, 2].map(|a| if tried(a) { BINS as f64 / ext[a] } else { 0.0 });
+        let tried = |a: usize| spread[a] > 0.0 && (all_axes || a == axis);
+        let scale = [0, 1, 2].map(|a| {
+            if tried(a) {
+                BINS as f64 / spread[a]
+            } else {
+                0.0
+            }
+        });
         let bin_of = |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
-        let pass = |items: &[u32]| {
+        let pass = |boxes: &[Bounds]| {
             let mut bins = [[Bin::EMPTY; BINS]; 3];
-            for &h in items {
-                let b = self.bounds_of(h);
+            for b in boxes {
                 let c = b.centroid();
                 for a in (0..3).filter(|&a| tried(a)) {
                     bins[a][bin_of(c, a)].add(&b.min, &b.max);
@@ -756,7 +874,7 @@ impl<B: Boxes> Builder<B> {
             }
             bins
         };
-        let bins = in_chunks(items, pass, |mut bins, other| {
+        let bins = in_chunks(boxes, pass, |mut bins, other| {
             for (axis, o) in bins.iter_mut().zip(&other) {
                 for (b, o) in axis.iter_mut().zip(o) {
                     b.merge(o);
@@ -787,20 +905,79 @@ impl<B: Boxes> Builder<B> {
             }
         }
         if best.0.is_infinite() {
-            return median(items);
+            return Some(median_split(boxes, handles, axis, true));
         }
-        let leaf_cost = bounds.surface_area() * items.len() as f64;
-        if items.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost {
+        let leaf_cost = ext.bounds.surface_area() * boxes.len() as f64;
+        if boxes.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost {
             return None;
         }
-        let mut left = 0;
-        for i in 0..items.len() {
-            if bin_of(centroid(items[i]), best.1) <= best.2 {
-                items.swap(i, left);
-                left += 1;
-            }
+        Some(partition(boxes, handles, |c| bin_of(c, best.1) <= best.2))
+    }
+}
+
+/// Halves `boxes` and their `handles`, by the centroids along `axis`
+/// where `select` (otherwise as they are: all centroids coincide).
+fn median_split(boxes: &mut [Bounds], handles: &mut [u32], axis: usize, select: bool) -> Split {
+    let mid = boxes.len() / 2;
+    if select {
+        // The selection over the places, then applied to both: the same
+        // comparisons of the same keys in the same places as a selection
+        // over the handles makes, so the same order.
+        let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
+        order.select_nth_unstable_by(mid, |&a, &b| {
+            let key = |i: u32| boxes[i as usize].centroid()[axis];
+            key(a).total_cmp(&key(b))
+        });
+        let (old_boxes, old_handles) = (boxes.to_vec(), handles.to_vec());
+        for (k, &i) in order.iter().enumerate() {
+            boxes[k] = old_boxes[i as usize];
+            handles[k] = old_handles[i as usize];
         }
-        Some(left)
+    }
+    Split {
+        mid,
+        halves: [extent(&boxes[..mid]), extent(&boxes[mid..])],
+    }
+}
+
+/// Moves the items whose centroids `left` takes to the front, in their
+/// order, and returns the split with both parts' extents, found on the
+/// way. The rest keep the order the swaps leave them in, so their box is
+/// found again in that order when a coordinate is zero (see `Extent`).
+fn partition(boxes: &mut [Bounds], handles: &mut [u32], left: impl Fn(Vec3) -> bool) -> Split {
+    let (mut lb, mut lc, mut rb, mut rc) = (Bin::EMPTY, Bin::EMPTY, Bin::EMPTY, Bin::EMPTY);
+    let mut mid = 0;
+    for i in 0..boxes.len() {
+        let b = boxes[i];
+        let c = b.centroid();
+        if left(c) {
+            lb.add(&b.min, &b.max);
+            lc.add(&c, &c);
+            boxes.swap(i, mid);
+            handles.swap(i, mid);
+            mid += 1;
+        } else {
+            rb.add(&b.min, &b.max);
+            rc.add(&c, &c);
+        }
+    }
+    let right = if rb.touches_zero() {
+        box_of(&boxes[mid..])
+    } else {
+        rb.bounds()
+    };
+    Split {
+        mid,
+        halves: [
+            Extent {
+                bounds: lb.bounds(),
+                centroids: lc.bounds(),
+            },
+            Extent {
+                bounds: right,
+                centroids: rc.bounds(),
+            },
+        ],
     }
 }
 
