@@ -412,12 +412,11 @@ const TOP_ITEMS: usize = 1 << 16;
 /// are found with the top splits and recorded too.
 const RECORDED_LEVELS: usize = 2;
 
-/// Above this many items a node's lanes get their subtrees built on
-/// threads of their own, each in a list of its own then copied into
-/// place: the copies, not the work, are what cost below it.
-const PARALLEL_NODES: usize = 1 << 14;
-
-/// Below this many items a subtree is built on the current thread.
+/// Below this many items a part's halves are made on the current thread.
+/// The nodes are written on one thread, depth first, straight into the
+/// hierarchy's list: the work is in making the parts, which both threads
+/// share, and a subtree written apart would have to be copied into place
+/// (once per level above it) and would double the nodes' memory as it is.
 const PARALLEL_ITEMS: usize = 1024;
 
 /// Above this many items, a pass of the build over them is shared out.
@@ -625,13 +624,6 @@ impl<'a> Items<'a> {
             },
         )
     }
-
-    fn reborrow(&mut self) -> Items<'_> {
-        Items {
-            handles: self.handles,
-            boxes: self.boxes.as_deref_mut(),
-        }
-    }
 }
 
 struct Builder {
@@ -794,35 +786,10 @@ impl Builder {
                 Some(_) => jobs.push((lane, mine, *l)),
             }
         }
-        if p.len > PARALLEL_NODES && jobs.len() > 1 {
-            // Each lane's subtree on its own, then moved into place.
-            use rayon::prelude::*;
-            let subtrees: Vec<Vec<Node>> = jobs
-                .par_iter_mut()
-                .map(|(_, items, l)| {
-                    let mut v = Vec::with_capacity(items.handles.len());
-                    self.subtree(items.reborrow(), l, &mut v, bounds_of);
-                    v
-                })
-                .collect();
-            for ((lane, _, l), sub) in jobs.iter().zip(subtrees) {
-                let first = out.len() as u32;
-                out[at].set_lane(*lane, &l.bounds, first, 0);
-                out.extend(sub.into_iter().map(|mut n| {
-                    for k in 0..n.lanes as usize {
-                        if n.count[k] == 0 {
-                            n.child[k] += first;
-                        }
-                    }
-                    n
-                }));
-            }
-        } else {
-            for (lane, items, l) in jobs {
-                let first = out.len() as u32;
-                out[at].set_lane(lane, &l.bounds, first, 0);
-                self.subtree(items, &l, out, bounds_of);
-            }
+        for (lane, items, l) in jobs {
+            let first = out.len() as u32;
+            out[at].set_lane(lane, &l.bounds, first, 0);
+            self.subtree(items, &l, out, bounds_of);
         }
     }
 
@@ -863,29 +830,17 @@ impl Builder {
                 0.0
             }
         });
-        let bin_of = |c: Vec3, a: usize| (((c[a] - cb.min[a]) * scale[a]) as usize).min(BINS - 1);
-        let pass = |boxes: &[Bounds]| {
-            let mut bins = [[Bin::EMPTY; BINS]; 3];
-            for b in boxes {
-                let c = b.centroid();
-                for a in (0..3).filter(|&a| tried(a)) {
-                    bins[a][bin_of(c, a)].add(&b.min, &b.max);
-                }
-            }
-            bins
-        };
-        let bins = in_chunks(boxes, pass, |mut bins, other| {
-            for (axis, o) in bins.iter_mut().zip(&other) {
-                for (b, o) in axis.iter_mut().zip(o) {
-                    b.merge(o);
-                }
-            }
-            bins
-        });
+        let min = [cb.min.x, cb.min.y, cb.min.z];
+        let bin_of = |c: f64, a: usize| bin_index(c, min[a], scale[a]);
+        let mut axes = [0usize; 3];
+        let mut tried_count = 0;
+        for a in (0..3).filter(|&a| tried(a)) {
+            axes[tried_count] = a;
+            tried_count += 1;
+        }
         // (cost, axis, last bin of the left part)
         let mut best = (f64::INFINITY, axis, 0);
-        for a in (0..3).filter(|&a| tried(a)) {
-            let bins = &bins[a];
+        let mut price = |a: usize, bins: &[Bin; BINS]| {
             let mut right_area = [0.0; BINS];
             let mut right_count = [0usize; BINS];
             let mut acc = Bin::EMPTY;
@@ -903,6 +858,25 @@ impl Builder {
                     best = (cost, a, i);
                 }
             }
+        };
+        // Axes in order, as ties go to the first.
+        match tried_count {
+            1 => {
+                let [bins] = bin_boxes(boxes, [axes[0]], &min, &scale);
+                price(axes[0], &bins);
+            }
+            2 => {
+                let bins = bin_boxes(boxes, [axes[0], axes[1]], &min, &scale);
+                for (&a, bins) in axes.iter().zip(&bins) {
+                    price(a, bins);
+                }
+            }
+            _ => {
+                let bins = bin_boxes(boxes, axes, &min, &scale);
+                for (&a, bins) in axes.iter().zip(&bins) {
+                    price(a, bins);
+                }
+            }
         }
         if best.0.is_infinite() {
             return Some(median_split(boxes, handles, axis, true));
@@ -911,8 +885,53 @@ impl Builder {
         if boxes.len() <= 2 * MAX_LEAF && best.0 >= leaf_cost {
             return None;
         }
-        Some(partition(boxes, handles, |c| bin_of(c, best.1) <= best.2))
+        Some(partition(boxes, handles, |c| {
+            bin_of(c[best.1], best.1) <= best.2
+        }))
     }
+}
+
+/// The bins of `boxes` along each of `axes`, whose centroids start at
+/// `min` and span `BINS / scale`: one pass over them, shared out when
+/// there are many.
+fn bin_boxes<const N: usize>(
+    boxes: &[Bounds],
+    axes: [usize; N],
+    min: &[f64; 3],
+    scale: &[f64; 3],
+) -> [[Bin; BINS]; N] {
+    if boxes.len() > PARALLEL_PASS {
+        return in_chunks(
+            boxes,
+            |part| bin_boxes(part, axes, min, scale),
+            |mut bins, other| {
+                for (axis, o) in bins.iter_mut().zip(&other) {
+                    for (b, o) in axis.iter_mut().zip(o) {
+                        b.merge(o);
+                    }
+                }
+                bins
+            },
+        );
+    }
+    let mut bins = [[Bin::EMPTY; BINS]; N];
+    for b in boxes {
+        for (axis, &a) in bins.iter_mut().zip(&axes) {
+            let c = (b.min[a] + b.max[a]) * 0.5;
+            axis[bin_index(c, min[a], scale[a])].add(&b.min, &b.max);
+        }
+    }
+    bins
+}
+
+/// The bin of centroid coordinate `c` along an axis whose centroids start
+/// at `min` and span `BINS / scale`: `((c - min) * scale) as usize`,
+/// at most `BINS - 1`, with the bound taken before the conversion, which
+/// is then that of a small number. The same whole number for every `c`
+/// (the two saturate alike, NaN included).
+#[inline(always)]
+fn bin_index(c: f64, min: f64, scale: f64) -> usize {
+    ((c - min) * scale).max(0.0).min((BINS - 1) as f64) as i32 as usize
 }
 
 /// Halves `boxes` and their `handles`, by the centroids along `axis`
@@ -1418,6 +1437,18 @@ mod tests {
                 .collect(),
         );
         cases.push((0..300).map(|i| (i, unit_box_at(0.0))).collect());
+        // Boxes ever closer together: lopsided splits, deep enough for the
+        // median below MEDIAN_DEPTH, also under the top parts.
+        for n in [2000usize, 70_000] {
+            cases.push(
+                (0..n)
+                    .map(|i| {
+                        let x = 0.9f64.powi((i % 400) as i32) + (i / 400) as f64 * 3.0;
+                        (i, Bounds::new(vec3(x, 0.0, 0.0), vec3(x + 1e-3, r(), 1.0)))
+                    })
+                    .collect(),
+            );
+        }
         for entries in &cases {
             let new = Bvh::build(entries);
             let old = reference::Flat::build(entries);
