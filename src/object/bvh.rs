@@ -744,10 +744,11 @@ impl Builder {
         F: Fn(u32) -> Bounds + Sync,
     {
         let base = p.offset;
-        let mut lanes = vec![*p];
-        while lanes.len() < WIDTH {
+        let mut lanes = [*p; WIDTH];
+        let mut used = 1;
+        while used < WIDTH {
             // `max_by` keeps the last of equal areas.
-            let widest = lanes
+            let widest = lanes[..used]
                 .iter()
                 .enumerate()
                 .filter(|(_, l)| l.split.is_some())
@@ -769,27 +770,28 @@ impl Builder {
                     .get(&(l.offset, l.len))
                     .expect("the splits the top nodes open are recorded"),
             };
+            lanes.copy_within(i + 1..used, i + 2);
             lanes[i] = a;
-            lanes.insert(i + 1, b);
+            lanes[i + 1] = b;
+            used += 1;
         }
         let at = out.len();
         out.push(Node::EMPTY);
-        out[at].lanes = lanes.len() as u32;
-        // The lanes' items, in order, each lane's own slice.
+        out[at].lanes = used as u32;
+        // The lanes' items, in order, each lane's own slice; an interior
+        // lane's subtree follows the subtrees of the lanes before it.
         let mut rest = items;
-        let mut jobs = Vec::new();
-        for (lane, l) in lanes.iter().enumerate() {
+        for (lane, l) in lanes[..used].iter().enumerate() {
             let (mine, after) = rest.split_at(l.len);
             rest = after;
             match l.split {
                 None => out[at].set_lane(lane, &l.bounds, l.offset as u32, l.len as u32),
-                Some(_) => jobs.push((lane, mine, *l)),
+                Some(_) => {
+                    let first = out.len() as u32;
+                    out[at].set_lane(lane, &l.bounds, first, 0);
+                    self.subtree(mine, l, out, bounds_of);
+                }
             }
-        }
-        for (lane, items, l) in jobs {
-            let first = out.len() as u32;
-            out[at].set_lane(lane, &l.bounds, first, 0);
-            self.subtree(items, &l, out, bounds_of);
         }
     }
 
