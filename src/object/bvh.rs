@@ -1439,14 +1439,15 @@ mod tests {
                 .collect(),
         );
         cases.push((0..300).map(|i| (i, unit_box_at(0.0))).collect());
-        // Boxes ever closer together: lopsided splits, deep enough for the
-        // median below MEDIAN_DEPTH, also under the top parts.
-        for n in [2000usize, 70_000] {
+        // Groups of boxes ever farther apart: lopsided splits, deep enough
+        // for the median below MEDIAN_DEPTH, also under the top parts.
+        // Each bin split peels one box off (the next is 17 times nearer).
+        for n in [60usize, 72_000] {
             cases.push(
                 (0..n)
                     .map(|i| {
-                        let x = 0.9f64.powi((i % 400) as i32) + (i / 400) as f64 * 3.0;
-                        (i, Bounds::new(vec3(x, 0.0, 0.0), vec3(x + 1e-3, r(), 1.0)))
+                        let x = 17f64.powi((i % 60) as i32) + (i / 60) as f64 * 1e80;
+                        (i, Bounds::new(vec3(x, 0.0, 0.0), vec3(x + 1.0, r(), 1.0)))
                     })
                     .collect(),
             );
