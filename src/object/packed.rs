@@ -101,14 +101,38 @@ impl TriVerts {
 /// which compares against the list itself. A map from the coordinates to
 /// the number would hold each vertex a second time: for a million
 /// triangles' half a million vertices, 33 MB where this takes 4.
-#[derive(Debug, Default)]
+///
+/// In front of the table, a small direct-mapped cache of the numbers of
+/// recently seen vertices, checked against the list by bit pattern: a
+/// mesh writes each vertex in several triangles close together in the
+/// file, and once the table outgrows the processor's cache each look-up
+/// there costs a miss (two with the list). A cached number is only ever
+/// one the table gave for the same bit pattern, so the numbering is the
+/// table's alone.
+#[derive(Debug)]
 struct VertexIndex {
     /// Vertex numbers, `EMPTY_SLOT` where none; a power of two long.
     slots: Vec<u32>,
     len: usize,
+    /// `RECENT_LEN` vertex numbers, each at its hash, `EMPTY_SLOT` where none.
+    recent: Box<[u32]>,
 }
 
 const EMPTY_SLOT: u32 = u32::MAX;
+
+/// Entries of the cache of recent vertices: a few rows of a large mesh,
+/// small enough (64 KB) to stay in the processor's cache.
+const RECENT_LEN: usize = 1 << 14;
+
+impl Default for VertexIndex {
+    fn default() -> Self {
+        VertexIndex {
+            slots: Vec::new(),
+            len: 0,
+            recent: vec![EMPTY_SLOT; RECENT_LEN].into_boxed_slice(),
+        }
+    }
+}
 
 impl VertexIndex {
     fn key(p: &Vec3) -> [u64; 3] {
@@ -126,8 +150,14 @@ impl VertexIndex {
 
     /// The slot of `key`'s vertex, or the empty slot where it would go.
     fn find(&self, verts: &[Vec3], key: &[u64; 3]) -> usize {
+        self.find_hashed(verts, key, Self::hash(key))
+    }
+
+    /// `find` with `key`'s hash already worked out.
+    #[inline(always)]
+    fn find_hashed(&self, verts: &[Vec3], key: &[u64; 3], hash: usize) -> usize {
         let mask = self.slots.len() - 1;
-        let mut i = Self::hash(key) & mask;
+        let mut i = hash & mask;
         loop {
             let v = self.slots[i];
             if v == EMPTY_SLOT || Self::key(&verts[v as usize]) == *key {
@@ -151,16 +181,23 @@ impl VertexIndex {
 
     /// The number of vertex `p`, appended to `verts` if it is new there.
     fn vertex(&mut self, verts: &mut Vec<Vec3>, p: Vec3) -> u32 {
+        let key = Self::key(&p);
+        let hash = Self::hash(&key);
+        let r = hash & (RECENT_LEN - 1);
+        let cached = self.recent[r];
+        if cached != EMPTY_SLOT && Self::key(&verts[cached as usize]) == key {
+            return cached;
+        }
         if 2 * (self.len + 1) > self.slots.len() {
             self.reserve(verts, self.len + 1);
         }
-        let key = Self::key(&p);
-        let i = self.find(verts, &key);
+        let i = self.find_hashed(verts, &key, hash);
         if self.slots[i] == EMPTY_SLOT {
             self.slots[i] = verts.len() as u32;
             verts.push(p);
             self.len += 1;
         }
+        self.recent[r] = self.slots[i];
         self.slots[i]
     }
 }
@@ -525,64 +562,59 @@ impl Packed {
     /// memory. `items` (the hierarchy's, where handles from `first` on are
     /// this store's) is rewritten to match. The same primitives are tested
     /// in the same order, on the same numbers.
+    ///
+    /// Each list is gathered into a new one in the new order and the old
+    /// one freed: permuting in place follows each cycle one cache miss
+    /// after the other, where a gather's reads are independent (and
+    /// shared between threads). At most one list is held twice at a time.
     pub(crate) fn reorder_for(&mut self, items: &mut [u32], first: u32) {
-        let n = self.len();
-        let mut dest = vec![u32::MAX; n];
+        // Each kind's old indices in their new order.
+        let mut orders: [Vec<u32>; KINDS] = Kind::ALL.map(|k| Vec::with_capacity(self.len_of(k)));
         let mut handles = self.handles();
         for it in items.iter_mut().filter(|it| **it >= first) {
-            let h = *it - first;
-            let new = handles.next(self.slot(h).0);
-            dest[h as usize] = new;
-            *it = first + new;
+            let (kind, old) = self.slot(*it - first);
+            orders[kind as usize].push(old as u32);
+            *it = first + handles.next(kind);
         }
         // Every packed primitive has a finite box, so is in a leaf once.
-        debug_assert!(dest.iter().all(|&d| d != u32::MAX));
-        // Each kind's part of `dest`, made to count from 0.
-        let mut parts: Vec<&mut [u32]> = Vec::with_capacity(KINDS);
-        let mut rest = &mut dest[..];
-        let mut start = 0;
-        for k in Kind::ALL {
-            let (part, after) = rest.split_at_mut(self.len_of(k));
-            for d in part.iter_mut() {
-                *d -= start;
-            }
-            start += part.len() as u32;
-            parts.push(part);
-            rest = after;
-        }
-        let [flat, smooth, spheres, discs, cylinders]: [&mut [u32]; KINDS] =
-            parts.try_into().expect("a part per kind");
-        permute(flat, |i, j| self.flat.swap(i, j));
-        permute(smooth, |i, j| {
-            self.smooth_tris.swap(i, j);
-            self.smooth.swap(i, j);
-        });
-        permute(spheres, |i, j| {
-            self.spheres.swap(i, j);
-            self.sphere_surf.swap(i, j);
-        });
-        permute(discs, |i, j| {
-            self.discs.swap(i, j);
-            self.disc_surf.swap(i, j);
-        });
-        permute(cylinders, |i, j| {
-            self.cylinders.swap(i, j);
-            self.cylinder_surf.swap(i, j);
-        });
-        drop(dest);
-        let mut vdest = vec![u32::MAX; self.verts.len()];
-        let mut next = 0;
+        debug_assert!(
+            Kind::ALL
+                .iter()
+                .all(|&k| orders[k as usize].len() == self.len_of(k))
+        );
+        let [flat, smooth, spheres, discs, cylinders] = orders;
+        gather(&mut self.flat, &flat);
+        drop(flat);
+        gather(&mut self.smooth_tris, &smooth);
+        gather(&mut self.smooth, &smooth);
+        drop(smooth);
+        gather(&mut self.spheres, &spheres);
+        gather(&mut self.sphere_surf, &spheres);
+        drop(spheres);
+        gather(&mut self.discs, &discs);
+        gather(&mut self.disc_surf, &discs);
+        drop(discs);
+        gather(&mut self.cylinders, &cylinders);
+        gather(&mut self.cylinder_surf, &cylinders);
+        drop(cylinders);
+        // The vertices, numbered anew in the order the triangles first use
+        // them; `vorder` their old numbers in that order.
+        let mut vnew = vec![u32::MAX; self.verts.len()];
+        let mut vorder = Vec::with_capacity(self.verts.len());
         for t in self.flat.iter_mut().chain(self.smooth_tris.iter_mut()) {
             for v in &mut t.at.v {
-                let d = &mut vdest[*v as usize];
+                let d = &mut vnew[*v as usize];
                 if *d == u32::MAX {
-                    *d = next;
-                    next += 1;
+                    *d = vorder.len() as u32;
+                    vorder.push(*v);
                 }
                 *v = *d;
             }
         }
-        permute(&mut vdest, |i, j| self.verts.swap(i, j));
+        drop(vnew);
+        // Every stored vertex is some triangle's.
+        debug_assert_eq!(vorder.len(), self.verts.len());
+        gather(&mut self.verts, &vorder);
     }
 
     /// Whether any surface lets light through.
@@ -594,16 +626,18 @@ impl Packed {
     }
 }
 
-/// Moves each element `i` to `dest[i]` (a permutation) with the swaps
-/// `swap` makes, following its cycles; `dest` is left the identity.
-fn permute(dest: &mut [u32], mut swap: impl FnMut(usize, usize)) {
-    for i in 0..dest.len() {
-        while dest[i] as usize != i {
-            let j = dest[i] as usize;
-            swap(i, j);
-            dest.swap(i, j);
-        }
-    }
+/// Lists at least this long are gathered on every thread.
+const PARALLEL_GATHER: usize = 1 << 16;
+
+/// Replaces `list` by its elements at `order`'s indices, in that order.
+fn gather<T: Clone + Send + Sync>(list: &mut Vec<T>, order: &[u32]) {
+    let old = std::mem::take(list);
+    let at = |&i: &u32| old[i as usize].clone();
+    *list = if order.len() >= PARALLEL_GATHER {
+        order.par_iter().map(at).collect()
+    } else {
+        order.iter().map(at).collect()
+    };
 }
 
 /// A packed primitive: its store and handle.
@@ -757,15 +791,50 @@ mod tests {
         );
     }
 
+    /// With the cache of recent vertices in front of the table, a random
+    /// stream of vertices, repeated both soon after and long after (beyond
+    /// the cache's reach) gets the first-seen numbering a plain map of bit
+    /// patterns gives.
     #[test]
-    fn permute_moves_each_element_to_its_place() {
-        let mut v: Vec<u32> = (0..50).collect();
-        let mut dest: Vec<u32> = (0..50).map(|i| (i * 17 + 3) % 50).collect();
-        let want = dest.clone();
-        permute(&mut dest, |i, j| v.swap(i, j));
-        for (old, &d) in want.iter().enumerate() {
-            assert_eq!(v[d as usize], old as u32);
+    fn vertex_index_with_its_cache_numbers_as_first_seen_order() {
+        let mut rng = Drand48::new(19);
+        let mut index = VertexIndex::default();
+        let mut verts = Vec::new();
+        let mut want: std::collections::HashMap<[u64; 3], u32> = Default::default();
+        let mut stream: Vec<Vec3> = Vec::new();
+        for _ in 0..200_000 {
+            let r = rng.next_f64();
+            let p = if stream.is_empty() || r < 0.4 {
+                // A new point (or, rarely, one seen before by chance).
+                let q = |rng: &mut Drand48| (rng.next_f64() * 64.0).floor() * 0.5;
+                vec3(q(&mut rng), q(&mut rng), q(&mut rng))
+            } else {
+                let back = if r < 0.8 {
+                    1 + (rng.next_f64() * 64.0) as usize
+                } else {
+                    1 + (rng.next_f64() * stream.len() as f64) as usize
+                };
+                stream[stream.len() - back.min(stream.len())]
+            };
+            stream.push(p);
+            let next = want.len() as u32;
+            let expected = *want.entry(VertexIndex::key(&p)).or_insert(next);
+            assert_eq!(index.vertex(&mut verts, p), expected);
         }
-        assert!(dest.iter().enumerate().all(|(i, &d)| d as usize == i));
+        assert!(want.len() > 2 * RECENT_LEN, "the stream outgrows the cache");
+        assert_eq!(verts.len(), want.len());
+    }
+
+    #[test]
+    fn gather_puts_each_element_in_its_new_place() {
+        for n in [50u32, PARALLEL_GATHER as u32 + 7] {
+            let order: Vec<u32> = (0..n).map(|i| (i * 17 + 3) % n).collect();
+            let mut v: Vec<u64> = (0..n).map(|i| u64::from(i) * 3).collect();
+            gather(&mut v, &order);
+            assert_eq!(v.len(), order.len());
+            for (new, &old) in order.iter().enumerate() {
+                assert_eq!(v[new], u64::from(old) * 3);
+            }
+        }
     }
 }
