@@ -583,11 +583,19 @@ impl Packed {
                 .all(|&k| orders[k as usize].len() == self.len_of(k))
         );
         let [flat, smooth, spheres, discs, cylinders] = orders;
-        gather(&mut self.flat, &flat);
+        // Of the triangles only the vertices and meta are gathered, and
+        // the frames worked out again from them (by the same code, so to
+        // the same bits) where they are put: a second list of whole
+        // triangles would raise the process's peak by 56 bytes a triangle.
+        let flat_tris = self.take_tri_verts(Kind::Flat, &flat);
         drop(flat);
-        gather(&mut self.smooth_tris, &smooth);
+        self.flat = self.framed(&flat_tris, None);
+        drop(flat_tris);
         gather(&mut self.smooth, &smooth);
+        let smooth_tris = self.take_tri_verts(Kind::Smooth, &smooth);
         drop(smooth);
+        self.smooth_tris = self.framed(&smooth_tris, Some(&self.smooth));
+        drop(smooth_tris);
         gather(&mut self.spheres, &spheres);
         gather(&mut self.sphere_surf, &spheres);
         drop(spheres);
@@ -615,6 +623,21 @@ impl Packed {
         // Every stored vertex is some triangle's.
         debug_assert_eq!(vorder.len(), self.verts.len());
         gather(&mut self.verts, &vorder);
+    }
+
+    /// The vertices and meta of `kind`'s triangles at `order`'s indices,
+    /// in that order, their list of whole triangles freed.
+    fn take_tri_verts(&mut self, kind: Kind, order: &[u32]) -> Vec<TriVerts> {
+        let old = std::mem::take(match kind {
+            Kind::Flat => &mut self.flat,
+            _ => &mut self.smooth_tris,
+        });
+        let at = |&i: &u32| old[i as usize].at;
+        if order.len() >= PARALLEL_GATHER {
+            order.par_iter().map(at).collect()
+        } else {
+            order.iter().map(at).collect()
+        }
     }
 
     /// Whether any surface lets light through.
