@@ -218,6 +218,11 @@ pub(crate) struct Packed {
     cylinder_surf: Vec<u32>,
     /// The distinct surfaces (compared by address), `None` included.
     surfs: Vec<Option<Arc<Surface>>>,
+    /// The flat and the Phong triangles before their frames are worked
+    /// out (`frame`, or `reorder_for`, moves them to `flat` and
+    /// `smooth_tris`): while the hierarchy is built, a triangle takes 16
+    /// bytes rather than 56.
+    unframed: [Vec<TriVerts>; 2],
     /// One past the last handle of each kind, in `Kind` order.
     ends: [u32; KINDS],
 }
@@ -380,8 +385,8 @@ impl PackBuilder {
     }
 
     /// The store, its lists in the order the children were taken in
-    /// (`reversed`: taken from the last child to the first), with the
-    /// triangles' frames.
+    /// (`reversed`: taken from the last child to the first), its
+    /// triangles not yet framed (`Packed::frame`, `Packed::reorder_for`).
     pub(crate) fn finish(self, reversed: bool) -> Packed {
         let (mut p, mut flat, mut smooth_tris) = (self.packed, self.flat, self.smooth_tris);
         drop(self.vert_index);
@@ -405,10 +410,7 @@ impl PackBuilder {
         p.cylinders.shrink_to_fit();
         p.cylinder_surf.shrink_to_fit();
         p.surfs.shrink_to_fit();
-        p.flat = p.framed(&flat, None);
-        drop(flat);
-        p.smooth_tris = p.framed(&smooth_tris, Some(&p.smooth));
-        drop(smooth_tris);
+        p.unframed = [flat, smooth_tris];
         let mut end = 0;
         for k in Kind::ALL {
             end += p.len_of(k) as u32;
@@ -429,8 +431,8 @@ impl Packed {
 
     fn len_of(&self, kind: Kind) -> usize {
         match kind {
-            Kind::Flat => self.flat.len(),
-            Kind::Smooth => self.smooth_tris.len(),
+            Kind::Flat => self.flat.len() + self.unframed[0].len(),
+            Kind::Smooth => self.smooth_tris.len() + self.unframed[1].len(),
             Kind::Sphere => self.spheres.len(),
             Kind::Disc => self.discs.len(),
             Kind::Cylinder => self.cylinders.len(),
@@ -518,8 +520,8 @@ impl Packed {
     #[inline]
     pub(crate) fn bounds(&self, h: u32) -> Bounds {
         match self.slot(h) {
-            (Kind::Flat, i) => triangle::vertex_bounds(&self.vertices(&self.flat[i].at)),
-            (Kind::Smooth, i) => triangle::vertex_bounds(&self.vertices(&self.smooth_tris[i].at)),
+            (Kind::Flat, i) => triangle::vertex_bounds(&self.vertices(self.tri_verts(0, i))),
+            (Kind::Smooth, i) => triangle::vertex_bounds(&self.vertices(self.tri_verts(1, i))),
             (Kind::Sphere, i) => self.spheres[i].bounds(),
             (Kind::Disc, i) => self.discs[i].bounds(),
             (Kind::Cylinder, i) => self.cylinders[i].bounds(),
@@ -528,8 +530,8 @@ impl Packed {
 
     pub(crate) fn surf(&self, h: u32) -> Option<&Arc<Surface>> {
         let i = match self.slot(h) {
-            (Kind::Flat, i) => self.flat[i].at.surf(),
-            (Kind::Smooth, i) => self.smooth_tris[i].at.surf(),
+            (Kind::Flat, i) => self.tri_verts(0, i).surf(),
+            (Kind::Smooth, i) => self.tri_verts(1, i).surf(),
             (Kind::Sphere, i) => self.sphere_surf[i],
             (Kind::Disc, i) => self.disc_surf[i],
             (Kind::Cylinder, i) => self.cylinder_surf[i],
@@ -548,8 +550,8 @@ impl Packed {
             ))
         };
         match self.slot(h) {
-            (Kind::Flat, i) => tri(&self.flat[i].at, None),
-            (Kind::Smooth, i) => tri(&self.smooth_tris[i].at, Some(Arc::clone(&self.smooth[i]))),
+            (Kind::Flat, i) => tri(self.tri_verts(0, i), None),
+            (Kind::Smooth, i) => tri(self.tri_verts(1, i), Some(Arc::clone(&self.smooth[i]))),
             (Kind::Sphere, i) => Prim::Sphere(self.spheres[i].clone()),
             (Kind::Disc, i) => Prim::Disc(self.discs[i].clone()),
             (Kind::Cylinder, i) => Prim::Cylinder(Box::new(self.cylinders[i].clone())),
@@ -583,19 +585,17 @@ impl Packed {
                 .all(|&k| orders[k as usize].len() == self.len_of(k))
         );
         let [flat, smooth, spheres, discs, cylinders] = orders;
-        // Of the triangles only the vertices and meta are gathered, and
-        // the frames worked out again from them (by the same code, so to
-        // the same bits) where they are put: a second list of whole
-        // triangles would raise the process's peak by 56 bytes a triangle.
-        let flat_tris = self.take_tri_verts(Kind::Flat, &flat);
+        // The triangles are gathered before they are framed (in blocks,
+        // each freed when framed), so the whole triangles are never held
+        // twice, nor beside all their vertices and meta.
+        debug_assert!(self.flat.is_empty() && self.smooth_tris.is_empty());
+        let blocks = gather_blocks(&std::mem::take(&mut self.unframed[0]), &flat);
         drop(flat);
-        self.flat = self.framed(&flat_tris, None);
-        drop(flat_tris);
+        self.flat = self.framed_blocks(blocks, None);
         gather(&mut self.smooth, &smooth);
-        let smooth_tris = self.take_tri_verts(Kind::Smooth, &smooth);
+        let blocks = gather_blocks(&std::mem::take(&mut self.unframed[1]), &smooth);
         drop(smooth);
-        self.smooth_tris = self.framed(&smooth_tris, Some(&self.smooth));
-        drop(smooth_tris);
+        self.smooth_tris = self.framed_blocks(blocks, Some(&self.smooth));
         gather(&mut self.spheres, &spheres);
         gather(&mut self.sphere_surf, &spheres);
         drop(spheres);
@@ -625,18 +625,42 @@ impl Packed {
         gather(&mut self.verts, &vorder);
     }
 
-    /// The vertices and meta of `kind`'s triangles at `order`'s indices,
-    /// in that order, their list of whole triangles freed.
-    fn take_tri_verts(&mut self, kind: Kind, order: &[u32]) -> Vec<TriVerts> {
-        let old = std::mem::take(match kind {
-            Kind::Flat => &mut self.flat,
-            _ => &mut self.smooth_tris,
-        });
-        let at = |&i: &u32| old[i as usize].at;
-        if order.len() >= PARALLEL_GATHER {
-            order.par_iter().map(at).collect()
-        } else {
-            order.iter().map(at).collect()
+    /// Works out the triangles' frames, in the order they were taken.
+    #[cfg(test)]
+    pub(crate) fn frame(&mut self) {
+        let [flat, smooth_tris] = std::mem::take(&mut self.unframed);
+        self.flat.append(&mut self.framed(&flat, None));
+        drop(flat);
+        self.smooth_tris
+            .append(&mut self.framed(&smooth_tris, Some(&self.smooth)));
+    }
+
+    /// `blocks` of triangles framed, one after another, each freed once
+    /// framed; `smooth` the Phong triangles' data for all the blocks.
+    fn framed_blocks(
+        &self,
+        blocks: Vec<Vec<TriVerts>>,
+        smooth: Option<&[Arc<Smooth>]>,
+    ) -> Vec<PackedTri> {
+        let mut tris = Vec::with_capacity(blocks.iter().map(Vec::len).sum());
+        for block in blocks {
+            let s = smooth.map(|s| &s[tris.len()..tris.len() + block.len()]);
+            tris.append(&mut self.framed(&block, s));
+        }
+        tris
+    }
+
+    /// Triangle `i`'s vertices and meta, of the flat (`list` 0) or the
+    /// Phong ones (1), framed or not.
+    #[inline(always)]
+    fn tri_verts(&self, list: usize, i: usize) -> &TriVerts {
+        let (framed, unframed) = match list {
+            0 => (&self.flat, &self.unframed[0]),
+            _ => (&self.smooth_tris, &self.unframed[1]),
+        };
+        match framed.get(i) {
+            Some(t) => &t.at,
+            None => &unframed[i],
         }
     }
 
@@ -652,15 +676,36 @@ impl Packed {
 /// Lists at least this long are gathered on every thread.
 const PARALLEL_GATHER: usize = 1 << 16;
 
-/// Replaces `list` by its elements at `order`'s indices, in that order.
-fn gather<T: Clone + Send + Sync>(list: &mut Vec<T>, order: &[u32]) {
-    let old = std::mem::take(list);
-    let at = |&i: &u32| old[i as usize].clone();
-    *list = if order.len() >= PARALLEL_GATHER {
+/// Elements of `list` gathered in blocks: `order`'s indices, in that
+/// order, a block of them at a time.
+fn gather_blocks<T: Clone + Send + Sync>(list: &[T], order: &[u32]) -> Vec<Vec<T>> {
+    order
+        .chunks(GATHER_BLOCK)
+        .map(|part| {
+            let mut block = Vec::new();
+            gather_from(list, part, &mut block);
+            block
+        })
+        .collect()
+}
+
+/// Elements in a block of `gather_blocks`: a small part of the list.
+const GATHER_BLOCK: usize = 1 << 18;
+
+/// Sets `out` to `list`'s elements at `order`'s indices, in that order.
+fn gather_from<T: Clone + Send + Sync>(list: &[T], order: &[u32], out: &mut Vec<T>) {
+    let at = |&i: &u32| list[i as usize].clone();
+    *out = if order.len() >= PARALLEL_GATHER {
         order.par_iter().map(at).collect()
     } else {
         order.iter().map(at).collect()
     };
+}
+
+/// Replaces `list` by its elements at `order`'s indices, in that order.
+fn gather<T: Clone + Send + Sync>(list: &mut Vec<T>, order: &[u32]) {
+    let old = std::mem::take(list);
+    gather_from(&old, order, list);
 }
 
 /// A packed primitive: its store and handle.
@@ -740,7 +785,8 @@ mod tests {
             let taken = b.take(obj(p.clone())).expect("plain primitives are taken");
             order.push(taken);
         }
-        let packed = b.finish(false);
+        let mut packed = b.finish(false);
+        packed.frame();
         assert!(packed.verts.len() < 3 * (packed.flat.len() + packed.smooth_tris.len()));
         // Handles in the order of the store: flat, smooth, spheres.
         let mut by_kind: Vec<(Taken, &Prim)> = order.iter().copied().zip(&prims).collect();
