@@ -10,9 +10,10 @@
 //! constant, scale) beside it; each sphere, disc and cylinder as it is,
 //! with its surface index.
 //!
-//! The frames are worked out when the store is finished, from the stored
-//! vertices, by the triangle's own code: while a scene is parsed, and its
-//! text held, a triangle takes 16 bytes rather than 56.
+//! The frames are worked out once the hierarchy is built, when the store
+//! is put in its order (`Packed::reorder_for`), from the stored vertices,
+//! by the triangle's own code: while a scene is parsed, and its hierarchy
+//! built, a triangle takes 16 bytes rather than 56.
 //!
 //! Every test is the primitive's own (`geom::triangle::hit`,
 //! `Sphere::intersect`...) on exactly the values the primitive would have
