@@ -597,14 +597,23 @@ impl Packed {
         let blocks = gather_blocks(&std::mem::take(&mut self.unframed[1]), &smooth);
         drop(smooth);
         self.smooth_tris = self.framed_blocks(blocks, Some(&self.smooth));
-        gather(&mut self.spheres, &spheres);
-        gather(&mut self.sphere_surf, &spheres);
+        // Spheres, discs and cylinders are moved in place: a gathered copy
+        // would be held beside the list, and for a list of spheres that
+        // copy (not the parse) would set the whole run's peak.
+        permute(&spheres, |i, j| {
+            self.spheres.swap(i, j);
+            self.sphere_surf.swap(i, j);
+        });
         drop(spheres);
-        gather(&mut self.discs, &discs);
-        gather(&mut self.disc_surf, &discs);
+        permute(&discs, |i, j| {
+            self.discs.swap(i, j);
+            self.disc_surf.swap(i, j);
+        });
         drop(discs);
-        gather(&mut self.cylinders, &cylinders);
-        gather(&mut self.cylinder_surf, &cylinders);
+        permute(&cylinders, |i, j| {
+            self.cylinders.swap(i, j);
+            self.cylinder_surf.swap(i, j);
+        });
         drop(cylinders);
         // The vertices, numbered anew in the order the triangles first use
         // them; `vorder` their old numbers in that order.
@@ -701,6 +710,24 @@ fn gather_from<T: Clone + Send + Sync>(list: &[T], order: &[u32], out: &mut Vec<
     } else {
         order.iter().map(at).collect()
     };
+}
+
+/// Puts a list's elements in `order` (its indices, in their new order)
+/// in place, `swap` exchanging two elements of the list (and of any list
+/// beside it): each cycle of the permutation is followed to its end.
+fn permute(order: &[u32], mut swap: impl FnMut(usize, usize)) {
+    // Where each element goes.
+    let mut dest = vec![0u32; order.len()];
+    for (new, &old) in order.iter().enumerate() {
+        dest[old as usize] = new as u32;
+    }
+    for i in 0..dest.len() {
+        while dest[i] as usize != i {
+            let j = dest[i] as usize;
+            swap(i, j);
+            dest.swap(i, j);
+        }
+    }
 }
 
 /// Replaces `list` by its elements at `order`'s indices, in that order.
@@ -893,6 +920,22 @@ mod tests {
         }
         assert!(want.len() > 2 * RECENT_LEN, "the stream outgrows the cache");
         assert_eq!(verts.len(), want.len());
+    }
+
+    #[test]
+    fn permute_puts_each_element_where_gather_does() {
+        let n = 50u32;
+        let order: Vec<u32> = (0..n).map(|i| (i * 17 + 3) % n).collect();
+        let mut gathered: Vec<u32> = (0..n).map(|i| i * 3).collect();
+        let mut moved = gathered.clone();
+        let mut beside: Vec<u32> = (0..n).collect();
+        gather(&mut gathered, &order);
+        permute(&order, |i, j| {
+            moved.swap(i, j);
+            beside.swap(i, j);
+        });
+        assert_eq!(moved, gathered);
+        assert_eq!(beside, order);
     }
 
     #[test]
