@@ -110,30 +110,22 @@ impl TriVerts {
 /// there costs a miss (two with the list). A cached number is only ever
 /// one the table gave for the same bit pattern, so the numbering is the
 /// table's alone.
-#[derive(Debug)]
+#[derive(Debug, Default)]
 struct VertexIndex {
     /// Vertex numbers, `EMPTY_SLOT` where none; a power of two long.
     slots: Vec<u32>,
     len: usize,
-    /// `RECENT_LEN` vertex numbers, each at its hash, `EMPTY_SLOT` where none.
-    recent: Box<[u32]>,
+    /// Vertex numbers, each at its hash, `EMPTY_SLOT` where none: as
+    /// long as the table up to `RECENT_LEN` (a power of two), so that the
+    /// many small lists of a scene do not each make 64 KB of it.
+    recent: Vec<u32>,
 }
 
 const EMPTY_SLOT: u32 = u32::MAX;
 
-/// Entries of the cache of recent vertices: a few rows of a large mesh,
-/// small enough (64 KB) to stay in the processor's cache.
+/// Entries of the cache of recent vertices at most: a few rows of a large
+/// mesh, small enough (64 KB) to stay in the processor's cache.
 const RECENT_LEN: usize = 1 << 14;
-
-impl Default for VertexIndex {
-    fn default() -> Self {
-        VertexIndex {
-            slots: Vec::new(),
-            len: 0,
-            recent: vec![EMPTY_SLOT; RECENT_LEN].into_boxed_slice(),
-        }
-    }
-}
 
 impl VertexIndex {
     fn key(p: &Vec3) -> [u64; 3] {
@@ -177,16 +169,27 @@ impl VertexIndex {
                 let i = self.find(verts, &Self::key(p));
                 self.slots[i] = k as u32;
             }
+            let recent = want.min(RECENT_LEN);
+            if recent > self.recent.len() {
+                // Where a number is cached depends on the length: start empty.
+                self.recent = vec![EMPTY_SLOT; recent];
+            }
         }
+    }
+
+    /// Where vertex `hash` is cached (past the end while there is no cache).
+    fn recent_slot(&self, hash: usize) -> usize {
+        hash & self.recent.len().wrapping_sub(1)
     }
 
     /// The number of vertex `p`, appended to `verts` if it is new there.
     fn vertex(&mut self, verts: &mut Vec<Vec3>, p: Vec3) -> u32 {
         let key = Self::key(&p);
         let hash = Self::hash(&key);
-        let r = hash & (RECENT_LEN - 1);
-        let cached = self.recent[r];
-        if cached != EMPTY_SLOT && Self::key(&verts[cached as usize]) == key {
+        if let Some(&cached) = self.recent.get(self.recent_slot(hash))
+            && cached != EMPTY_SLOT
+            && Self::key(&verts[cached as usize]) == key
+        {
             return cached;
         }
         if 2 * (self.len + 1) > self.slots.len() {
@@ -198,6 +201,7 @@ impl VertexIndex {
             verts.push(p);
             self.len += 1;
         }
+        let r = self.recent_slot(hash);
         self.recent[r] = self.slots[i];
         self.slots[i]
     }
