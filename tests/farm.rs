@@ -176,3 +176,104 @@ fn mistakes_are_found_before_anything_is_submitted() {
         stderr(&o)
     );
 }
+
+/// A stand-in for `sbatch` in `dir/bin`: its first `failures` calls print
+/// `error` and fail, the later ones print job numbers from 4242 on. Each
+/// call's arguments are appended to `dir/calls`.
+fn fake_sbatch(dir: &Path, failures: usize, error: &str) -> PathBuf {
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let script = bin.join("sbatch");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\n\
+             echo \"$*\" >> '{calls}'\n\
+             n=$(wc -l < '{calls}')\n\
+             if [ \"$n\" -le {failures} ]; then echo 'sbatch: error: {error}' >&2; exit 1; fi\n\
+             echo $((4241 + n - {failures}))\n",
+            calls = dir.join("calls").display(),
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    bin
+}
+
+fn farm_with_sbatch(dir: &Path, bin: &Path, args: &[&str]) -> Output {
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_rayshade-farm"))
+        .current_dir(dir)
+        .env("PATH", path)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    o
+}
+
+#[test]
+fn a_controller_out_of_reach_is_tried_again_and_other_refusals_are_not() {
+    let args = ["slurm", "flight.ray", "--tiles", "2", "--out", "o"];
+    let calls = |dir: &Path| std::fs::read_to_string(dir.join("calls")).unwrap();
+
+    // Twice out of reach, then the render job and its merge job go in.
+    let dir = scratch("unreachable");
+    let bin = fake_sbatch(
+        &dir,
+        2,
+        "Batch job submission failed: Unable to contact slurm controller (connect failure)",
+    );
+    let o = farm_with_sbatch(&dir, &bin, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o)
+            .matches("rayshade-farm: sbatch could not reach the Slurm controller; trying again in ")
+            .count(),
+        2,
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        stdout(&o).contains("submitted flight as job 4242 "),
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        stdout(&o).contains("submitted flight-merge as job 4243,"),
+        "{}",
+        stdout(&o)
+    );
+    let calls_made = calls(&dir);
+    assert_eq!(calls_made.lines().count(), 4, "{calls_made}");
+    assert!(
+        calls_made
+            .lines()
+            .nth(3)
+            .unwrap()
+            .contains("--dependency=afterok:4242")
+    );
+
+    // A refusal by a controller that was reached is final: one call, and
+    // its message passed on.
+    let dir = scratch("refused");
+    let bin = fake_sbatch(
+        &dir,
+        1,
+        "Batch job submission failed: Invalid partition name specified",
+    );
+    let o = farm_with_sbatch(&dir, &bin, &args);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("Invalid partition name specified"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains("trying again"), "{}", stderr(&o));
+    assert_eq!(calls(&dir).lines().count(), 1);
+}

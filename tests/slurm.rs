@@ -121,6 +121,17 @@ impl Cluster {
 
 impl Drop for Cluster {
     fn drop(&mut self) {
+        if std::thread::panicking() {
+            // The daemons' own account of a failure, shown with the test's.
+            for log in ["munge/munged.log", "slurmctld.log", "slurmd.log"] {
+                let text = std::fs::read_to_string(self.dir.join(log)).unwrap_or_default();
+                let lines: Vec<&str> = text.lines().collect();
+                eprintln!("--- {} (last 40 lines):", self.dir.join(log).display());
+                for line in &lines[lines.len().saturating_sub(40)..] {
+                    eprintln!("{line}");
+                }
+            }
+        }
         let _ = Command::new("bash")
             .arg(script())
             .arg("stop")

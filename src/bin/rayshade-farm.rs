@@ -470,29 +470,48 @@ exec {merge} --threads "${{SLURM_CPUS_PER_TASK:-1}}" -O {picture} {tiles}
     )
 }
 
-/// Runs `sbatch --parsable ARGS`, giving the job's number.
+/// What sbatch says when it never reached the controller: nothing was
+/// submitted, so the same submission may be tried again.
+const CONTROLLER_UNREACHABLE: &str = "Unable to contact slurm controller";
+
+/// Seconds to wait before each new try of a submission that could not reach
+/// the controller (one restarting or overloaded), after sbatch's own tries.
+const RETRY_WAITS: [u64; 5] = [1, 2, 4, 8, 15];
+
+/// Runs `sbatch --parsable ARGS`, giving the job's number. A controller that
+/// cannot be reached is tried again, a few times, before giving up.
 fn sbatch(args: &[String]) -> Result<String, Failure> {
-    let o = Command::new("sbatch")
-        .arg("--parsable")
-        .args(args)
-        .output()
-        .map_err(|e| Failure {
-            message: format!("cannot run sbatch: {e} (is Slurm installed here?)"),
-            code: EXIT_USAGE,
-        })?;
-    if !o.status.success() {
-        return Err(Failure {
-            message: format!(
-                "sbatch {} failed: {}",
-                args.join(" "),
-                String::from_utf8_lossy(&o.stderr).trim()
-            ),
-            code: EXIT_USAGE,
-        });
+    let mut waits = RETRY_WAITS.iter();
+    loop {
+        let o = Command::new("sbatch")
+            .arg("--parsable")
+            .args(args)
+            .output()
+            .map_err(|e| Failure {
+                message: format!("cannot run sbatch: {e} (is Slurm installed here?)"),
+                code: EXIT_USAGE,
+            })?;
+        if o.status.success() {
+            let out = String::from_utf8_lossy(&o.stdout);
+            // `--parsable` prints `JOB` or `JOB;CLUSTER`.
+            return Ok(out.trim().split(';').next().unwrap_or("").to_string());
+        }
+        let said = String::from_utf8_lossy(&o.stderr);
+        match waits.next() {
+            Some(&wait) if said.contains(CONTROLLER_UNREACHABLE) => {
+                eprintln!(
+                    "rayshade-farm: sbatch could not reach the Slurm controller; trying again in {wait} s"
+                );
+                std::thread::sleep(std::time::Duration::from_secs(wait));
+            }
+            _ => {
+                return Err(Failure {
+                    message: format!("sbatch {} failed: {}", args.join(" "), said.trim()),
+                    code: EXIT_USAGE,
+                });
+            }
+        }
     }
-    let out = String::from_utf8_lossy(&o.stdout);
-    // `--parsable` prints `JOB` or `JOB;CLUSTER`.
-    Ok(out.trim().split(';').next().unwrap_or("").to_string())
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), Failure> {

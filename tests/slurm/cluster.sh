@@ -35,10 +35,14 @@ for prog in munged slurmctld slurmd sinfo scontrol; do
 done
 export PATH="$PATH:/usr/sbin"
 
-# A TCP port nothing listens on.
+# A TCP port nothing listens on, below the kernel's range of ports for
+# outgoing connections, so no client's socket can take it before its daemon
+# binds it.
 free_port() {
-    local p
-    for p in $(shuf -i 20000-60000 -n 50); do
+    local p low=32768
+    read -r low _ </proc/sys/net/ipv4/ip_local_port_range 2>/dev/null || true
+    [ "$low" -gt 11000 ] || low=32768
+    for p in $(shuf -i 10000-$((low - 1)) -n 50); do
         if ! (exec 3<>"/dev/tcp/127.0.0.1/$p") 2>/dev/null; then
             echo "$p"
             return 0
