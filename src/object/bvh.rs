@@ -57,6 +57,18 @@ impl Node {
         self.child[lane] = child;
         self.count[lane] = count;
     }
+
+    /// The node with its interior lanes' node indices `by` higher: a
+    /// subtree's node copied to where its list starts at `by`.
+    fn moved_by(&self, by: u32) -> Node {
+        let mut n = *self;
+        for lane in 0..self.lanes as usize {
+            if n.count[lane] == 0 {
+                n.child[lane] += by;
+            }
+        }
+        n
+    }
 }
 
 #[derive(Clone, Debug, Default)]
@@ -194,9 +206,14 @@ struct Pending {
 impl Bvh {
     /// Builds over `(child index, bounds)` pairs.
     pub fn build(entries: &[(usize, Bounds)]) -> Bvh {
-        let mut bvh = Bvh::build_with((0..entries.len() as u32).collect(), |h| {
-            entries[h as usize].1
-        });
+        Bvh::build_in_windows(entries, WINDOW_ITEMS)
+    }
+
+    /// `build`, the subtrees below a large hierarchy's top nodes made
+    /// `window` items at a time (see `Builder::top`).
+    fn build_in_windows(entries: &[(usize, Bounds)], window: usize) -> Bvh {
+        let handles = (0..entries.len() as u32).collect();
+        let mut bvh = Bvh::build_with_window(handles, |h| entries[h as usize].1, window);
         for item in &mut bvh.items {
             *item = entries[*item as usize].0 as u32;
         }
@@ -220,7 +237,14 @@ impl Bvh {
     /// the nodes then reach gets an array of its own items' boxes while
     /// its subtree is built. The tree is the same either way, as the boxes
     /// and the order of the work on each part are.
-    pub fn build_with<F>(mut handles: Vec<u32>, bounds_of: F) -> Bvh
+    pub fn build_with<F>(handles: Vec<u32>, bounds_of: F) -> Bvh
+    where
+        F: Fn(u32) -> Bounds + Sync,
+    {
+        Bvh::build_with_window(handles, bounds_of, WINDOW_ITEMS)
+    }
+
+    fn build_with_window<F>(mut handles: Vec<u32>, bounds_of: F, window: usize) -> Bvh
     where
         F: Fn(u32) -> Bounds + Sync,
     {
@@ -242,6 +266,7 @@ impl Bvh {
             let mut boxes = gather(&handles, &bounds_of);
             let mut b = Builder {
                 all_axes,
+                window,
                 top: TopSplits::new(),
             };
             let whole = extent(&boxes);
@@ -250,16 +275,13 @@ impl Bvh {
             b.split_top(&mut boxes, &mut handles, &root, &top);
             drop(boxes);
             b.top = top.into_inner().expect("no thread panicked");
-            let items = Items {
-                handles: &mut handles,
-                boxes: None,
-            };
-            b.node(items, &root, &mut nodes, &bounds_of);
+            b.top(&mut handles, &root, &mut nodes, &bounds_of);
             root.bounds
         } else {
             let mut boxes = gather(&handles, &bounds_of);
             let b = Builder {
                 all_axes,
+                window,
                 top: TopSplits::new(),
             };
             let whole = extent(&boxes);
@@ -268,7 +290,7 @@ impl Bvh {
                 handles: &mut handles,
                 boxes: Some(&mut boxes),
             };
-            b.node(items, &root, &mut nodes, &bounds_of);
+            b.node(items, &root, &mut nodes);
             root.bounds
         };
         if nodes.capacity() * std::mem::size_of::<Node>() < SMALL_RESERVATION {
@@ -413,11 +435,18 @@ const TOP_ITEMS: usize = 1 << 16;
 const RECORDED_LEVELS: usize = 2;
 
 /// Below this many items a part's halves are made on the current thread.
-/// The nodes are written on one thread, depth first, straight into the
-/// hierarchy's list: the work is in making the parts, which both threads
-/// share, and a subtree written apart would have to be copied into place
-/// (once per level above it) and would double the nodes' memory as it is.
+/// Within a subtree the nodes are written on one thread, depth first,
+/// straight into its list; the halves made on the other thread are the
+/// only work shared there, and little of it is: a thread woken for a
+/// part of a few thousand items comes too late for most of them. Large
+/// hierarchies share out whole subtrees instead (`Builder::top`).
 const PARALLEL_ITEMS: usize = 1024;
+
+/// Subtrees of this many items or so are built at a time below a large
+/// hierarchy's top nodes, each on a thread, into lists of their own
+/// (about 17 MB of nodes at most) before they are copied into place: a
+/// subtree is copied once, and the window bounds the extra memory.
+const WINDOW_ITEMS: usize = 1 << 19;
 
 /// Above this many items, a pass of the build over them is shared out.
 const PARALLEL_PASS: usize = 1 << 15;
@@ -626,8 +655,25 @@ impl<'a> Items<'a> {
     }
 }
 
+/// A piece of a large hierarchy's node list, in order (see
+/// `Builder::top`): a node over parts of more than `TOP_ITEMS` items, or
+/// the subtree of a part of at most that many; and which earlier step's
+/// node (and lane) leads to it.
+struct Step {
+    parent: Option<(usize, usize)>,
+    what: StepKind,
+}
+
+enum StepKind {
+    /// The node, its interior lanes' children still to be set.
+    Top(Node),
+    Subtree(Part),
+}
+
 struct Builder {
     all_axes: bool,
+    /// Subtree items built at a time below the top nodes (`Builder::top`).
+    window: usize,
     /// Splits already made.
     top: TopSplits,
 }
@@ -716,33 +762,26 @@ impl Builder {
         );
     }
 
-    /// `node`, with an array of the items' boxes from `bounds_of` when the
-    /// build holds none and there are at most `TOP_ITEMS` (see
-    /// `Bvh::build_with`).
-    fn subtree<F>(&self, items: Items, p: &Part, out: &mut Vec<Node>, bounds_of: &F)
+    /// The subtree of part `p` (of at most `TOP_ITEMS` items, `handles`)
+    /// written to `out`, as `node` writes it, with an array of its items'
+    /// boxes from `bounds_of` while it is built (see `Bvh::build_with`).
+    fn subtree<F>(&self, handles: &mut [u32], p: &Part, out: &mut Vec<Node>, bounds_of: &F)
     where
         F: Fn(u32) -> Bounds + Sync,
     {
-        if items.boxes.is_some() || p.len > TOP_ITEMS {
-            return self.node(items, p, out, bounds_of);
-        }
-        let mut boxes = gather(items.handles, bounds_of);
+        let mut boxes = gather(handles, bounds_of);
         let items = Items {
-            handles: items.handles,
+            handles,
             boxes: Some(&mut boxes),
         };
-        self.node(items, p, out, bounds_of);
+        self.node(items, p, out);
     }
 
-    /// Appends the node of part `p` (whose items are `items`) to `out`,
-    /// then the nodes below it, depth first. A node's lanes are `p` opened
-    /// (its largest split part replaced by its two halves) until four
-    /// are used; a leaf root stays a single lane. Child node indices count
-    /// from the start of `out`.
-    fn node<F>(&self, mut items: Items, p: &Part, out: &mut Vec<Node>, bounds_of: &F)
-    where
-        F: Fn(u32) -> Bounds + Sync,
-    {
+    /// The lanes of the node of part `p` (whose items are `items`): `p`
+    /// opened (its largest split part replaced by its two halves) until
+    /// four are used, and how many are; a leaf part stays a single lane.
+    /// Without the items' boxes, the halves are the recorded top splits.
+    fn lanes(&self, items: &mut Items, p: &Part) -> ([Part; WIDTH], usize) {
         let base = p.offset;
         let mut lanes = [*p; WIDTH];
         let mut used = 1;
@@ -775,6 +814,14 @@ impl Builder {
             lanes[i + 1] = b;
             used += 1;
         }
+        (lanes, used)
+    }
+
+    /// Appends the node of part `p` (whose items and their boxes are
+    /// `items`) to `out`, then the nodes below it, depth first. Child node
+    /// indices count from the start of `out`.
+    fn node(&self, mut items: Items, p: &Part, out: &mut Vec<Node>) {
+        let (lanes, used) = self.lanes(&mut items, p);
         let at = out.len();
         out.push(Node::EMPTY);
         out[at].lanes = used as u32;
@@ -789,9 +836,105 @@ impl Builder {
                 Some(_) => {
                     let first = out.len() as u32;
                     out[at].set_lane(lane, &l.bounds, first, 0);
-                    self.subtree(mine, l, out, bounds_of);
+                    self.node(mine, l, out);
                 }
             }
+        }
+    }
+
+    /// The nodes over the parts of more than `TOP_ITEMS` items, made from
+    /// the recorded top splits, and the subtrees below them (`Step`s), in
+    /// the order `node` writes them: depth first from part `p`, whose
+    /// node is the lane `parent` of an earlier step's node.
+    fn top_steps(&self, p: &Part, parent: Option<(usize, usize)>, steps: &mut Vec<Step>) {
+        let mut items = Items {
+            handles: &mut [],
+            boxes: None,
+        };
+        let (lanes, used) = self.lanes(&mut items, p);
+        let me = steps.len();
+        let mut node = Node::EMPTY;
+        node.lanes = used as u32;
+        for (lane, l) in lanes[..used].iter().enumerate() {
+            match l.split {
+                None => node.set_lane(lane, &l.bounds, l.offset as u32, l.len as u32),
+                // The child is set when its step is written.
+                Some(_) => node.set_lane(lane, &l.bounds, 0, 0),
+            }
+        }
+        steps.push(Step {
+            parent,
+            what: StepKind::Top(node),
+        });
+        for (lane, l) in lanes[..used].iter().enumerate() {
+            if l.split.is_none() {
+                continue;
+            }
+            if l.len > TOP_ITEMS {
+                self.top_steps(l, Some((me, lane)), steps);
+            } else {
+                steps.push(Step {
+                    parent: Some((me, lane)),
+                    what: StepKind::Subtree(*l),
+                });
+            }
+        }
+    }
+
+    /// Writes the hierarchy of part `p` (of more than `TOP_ITEMS` items,
+    /// its splits at the top recorded) to `out`: the nodes `node` would
+    /// write, in the same places. The subtrees below the top nodes are
+    /// built on all threads, a window of them at a time (`window` items),
+    /// each into a list of its own that is then copied into place with
+    /// its node indices moved.
+    fn top<F>(&self, handles: &mut [u32], p: &Part, out: &mut Vec<Node>, bounds_of: &F)
+    where
+        F: Fn(u32) -> Bounds + Sync,
+    {
+        use rayon::prelude::*;
+        let mut steps = Vec::new();
+        self.top_steps(p, None, &mut steps);
+        // Where each step's first node is written.
+        let mut start = vec![0u32; steps.len()];
+        // The subtrees' items, cut off in order.
+        let mut rest = handles;
+        let mut taken = p.offset;
+        let mut i = 0;
+        while i < steps.len() {
+            // The window: steps up to `window` subtree items on.
+            let mut j = i;
+            let mut items = 0;
+            let mut jobs = Vec::new();
+            while j < steps.len() && items < self.window {
+                if let StepKind::Subtree(part) = steps[j].what {
+                    let skip = part.offset - taken;
+                    let (mine, after) = std::mem::take(&mut rest)[skip..].split_at_mut(part.len);
+                    rest = after;
+                    taken = part.offset + part.len;
+                    items += part.len;
+                    jobs.push((part, mine, Vec::new()));
+                }
+                j += 1;
+            }
+            jobs.par_iter_mut()
+                .with_max_len(1)
+                .for_each(|(part, handles, nodes)| self.subtree(handles, part, nodes, bounds_of));
+            let mut built = jobs.into_iter();
+            for (k, step) in steps[i..j].iter().enumerate() {
+                let at = out.len() as u32;
+                start[i + k] = at;
+                if let Some((parent, lane)) = step.parent {
+                    out[start[parent] as usize].child[lane] = at;
+                }
+                match &step.what {
+                    StepKind::Top(node) => out.push(*node),
+                    StepKind::Subtree(_) => {
+                        let (_, _, nodes) = built.next().expect("a subtree built for each step");
+                        out.extend(nodes.iter().map(|n| n.moved_by(at)));
+                    }
+                }
+            }
+            i = j;
         }
     }
 
@@ -1409,7 +1552,8 @@ mod tests {
     /// The four-wide build makes the nodes and item order the binary
     /// build collapsed to four made, bit for bit: over random boxes
     /// (enough for the parallel paths), boxes sharing centroids, and tiny
-    /// lists.
+    /// lists; the large ones with the subtrees below their top nodes made
+    /// in windows of every size (one subtree at a time, several, all).
     #[test]
     fn four_wide_build_matches_the_collapsed_binary_tree() {
         let mut rng = crate::random::Drand48::new(3);
@@ -1453,20 +1597,29 @@ mod tests {
             );
         }
         for entries in &cases {
-            let new = Bvh::build(entries);
             let old = reference::Flat::build(entries);
-            assert_eq!(new.items, old.items, "{} items", entries.len());
-            assert_eq!(new.nodes.len(), old.nodes.len());
-            for (a, b) in new.nodes.iter().zip(&old.nodes) {
-                let bits = |n: &Node| {
-                    let mut v: Vec<u64> = Vec::new();
-                    for ax in 0..3 {
-                        v.extend(n.lo[ax].map(f64::to_bits));
-                        v.extend(n.hi[ax].map(f64::to_bits));
-                    }
-                    (v, n.child, n.count, n.lanes)
-                };
-                assert_eq!(bits(a), bits(b));
+            // Windows matter only where there are top nodes.
+            let windows: &[usize] = if entries.len() > TOP_ITEMS {
+                &[WINDOW_ITEMS, 1, 100_000]
+            } else {
+                &[WINDOW_ITEMS]
+            };
+            for &window in windows {
+                let new = Bvh::build_in_windows(entries, window);
+                let what = format!("{} items, window {window}", entries.len());
+                assert_eq!(new.items, old.items, "{what}");
+                assert_eq!(new.nodes.len(), old.nodes.len(), "{what}");
+                for (a, b) in new.nodes.iter().zip(&old.nodes) {
+                    let bits = |n: &Node| {
+                        let mut v: Vec<u64> = Vec::new();
+                        for ax in 0..3 {
+                            v.extend(n.lo[ax].map(f64::to_bits));
+                            v.extend(n.hi[ax].map(f64::to_bits));
+                        }
+                        (v, n.child, n.count, n.lanes)
+                    };
+                    assert_eq!(bits(a), bits(b), "{what}");
+                }
             }
         }
     }

@@ -455,7 +455,23 @@ impl Packed {
 
     /// `tris` (Phong triangles with their `smooth` data) with their
     /// frames, as the triangles themselves work them out.
+    #[cfg(test)]
     fn framed(&self, tris: &[TriVerts], smooth: Option<&[Arc<Smooth>]>) -> Vec<PackedTri> {
+        let mut out = Vec::new();
+        self.frame_onto(tris, smooth, &mut out);
+        out
+    }
+
+    /// Appends `tris` (Phong triangles with their `smooth` data) with their
+    /// frames, as the triangles themselves work them out, to `out`: on
+    /// every thread for many, each writing its share in place (so the
+    /// new pages are touched on every thread too, not copied into on one).
+    fn frame_onto(
+        &self,
+        tris: &[TriVerts],
+        smooth: Option<&[Arc<Smooth>]>,
+        out: &mut Vec<PackedTri>,
+    ) {
         let frame = |i: usize| {
             let t = tris[i];
             let s = smooth.map(|s| Arc::clone(&s[i]));
@@ -463,9 +479,9 @@ impl Packed {
             PackedTri { frame, at: t }
         };
         if tris.len() >= PARALLEL_FRAMES {
-            (0..tris.len()).into_par_iter().map(frame).collect()
+            out.par_extend((0..tris.len()).into_par_iter().map(frame));
         } else {
-            (0..tris.len()).map(frame).collect()
+            out.extend((0..tris.len()).map(frame));
         }
     }
 
@@ -575,21 +591,7 @@ impl Packed {
     /// after the other, where a gather's reads are independent (and
     /// shared between threads). At most one list is held twice at a time.
     pub(crate) fn reorder_for(&mut self, items: &mut [u32], first: u32) {
-        // Each kind's old indices in their new order.
-        let mut orders: [Vec<u32>; KINDS] = Kind::ALL.map(|k| Vec::with_capacity(self.len_of(k)));
-        let mut handles = self.handles();
-        for it in items.iter_mut().filter(|it| **it >= first) {
-            let (kind, old) = self.slot(*it - first);
-            orders[kind as usize].push(old as u32);
-            *it = first + handles.next(kind);
-        }
-        // Every packed primitive has a finite box, so is in a leaf once.
-        debug_assert!(
-            Kind::ALL
-                .iter()
-                .all(|&k| orders[k as usize].len() == self.len_of(k))
-        );
-        let [flat, smooth, spheres, discs, cylinders] = orders;
+        let [flat, smooth, spheres, discs, cylinders] = self.new_orders(items, first);
         // The triangles are gathered before they are framed (in blocks,
         // each freed when framed), so the whole triangles are never held
         // twice, nor beside all their vertices and meta.
@@ -639,6 +641,60 @@ impl Packed {
         gather(&mut self.verts, &vorder);
     }
 
+    /// Each kind's old indices in the order `items` (the hierarchy's
+    /// leaves' items, this store's handles from `first` on) reach them,
+    /// and `items` renumbered to match: a kind's handles counted on in
+    /// that order. Many items are shared out in chunks, each chunk's
+    /// entries written where the chunks before it end, which is where
+    /// one pass in order puts them.
+    fn new_orders(&self, items: &mut [u32], first: u32) -> [Vec<u32>; KINDS] {
+        // Every packed primitive has a finite box, so is in a leaf once:
+        // each kind has as many entries as primitives.
+        let mut orders: [Vec<u32>; KINDS] = Kind::ALL.map(|k| vec![0; self.len_of(k)]);
+        let counts: Vec<[usize; KINDS]> = items
+            .par_chunks(ORDER_CHUNK)
+            .map(|chunk| {
+                let mut n = [0; KINDS];
+                for &it in chunk.iter().filter(|&&it| it >= first) {
+                    n[self.slot(it - first).0 as usize] += 1;
+                }
+                n
+            })
+            .collect();
+        // Each chunk's share of each kind's entries, and its first handle
+        // of each kind.
+        let mut rest = orders.each_mut().map(|o| &mut o[..]);
+        let mut next = self.handles().next;
+        let mut shares = Vec::with_capacity(counts.len());
+        for n in &counts {
+            let mine: [&mut [u32]; KINDS] = std::array::from_fn(|k| {
+                let (mine, after) = std::mem::take(&mut rest[k]).split_at_mut(n[k]);
+                rest[k] = after;
+                mine
+            });
+            shares.push((mine, next));
+            for k in 0..KINDS {
+                next[k] += n[k] as u32;
+            }
+        }
+        debug_assert!(rest.iter().all(|r| r.is_empty()));
+        items
+            .par_chunks_mut(ORDER_CHUNK)
+            .zip(shares)
+            .for_each(|(chunk, (out, mut next))| {
+                let mut at = [0; KINDS];
+                for it in chunk.iter_mut().filter(|it| **it >= first) {
+                    let (kind, old) = self.slot(*it - first);
+                    let k = kind as usize;
+                    out[k][at[k]] = old as u32;
+                    at[k] += 1;
+                    *it = first + next[k];
+                    next[k] += 1;
+                }
+            });
+        orders
+    }
+
     /// Works out the triangles' frames, in the order they were taken.
     #[cfg(test)]
     pub(crate) fn frame(&mut self) {
@@ -659,7 +715,7 @@ impl Packed {
         let mut tris = Vec::with_capacity(blocks.iter().map(Vec::len).sum());
         for block in blocks {
             let s = smooth.map(|s| &s[tris.len()..tris.len() + block.len()]);
-            tris.append(&mut self.framed(&block, s));
+            self.frame_onto(&block, s, &mut tris);
         }
         tris
     }
@@ -686,6 +742,9 @@ impl Packed {
             .any(|s| s.transp >= crate::math::EPSILON)
     }
 }
+
+/// Items a chunk of `Packed::new_orders` renumbers.
+const ORDER_CHUNK: usize = 1 << 16;
 
 /// Lists at least this long are gathered on every thread.
 const PARALLEL_GATHER: usize = 1 << 16;
