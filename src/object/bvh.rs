@@ -919,19 +919,52 @@ impl Builder {
             jobs.par_iter_mut()
                 .with_max_len(1)
                 .for_each(|(part, handles, nodes)| self.subtree(handles, part, nodes, bounds_of));
-            let mut built = jobs.into_iter();
+            // Each step's nodes, where they start, and their place in the
+            // list's spare room, filled on all threads (the new pages are
+            // touched there too).
+            let built: Vec<Vec<Node>> = jobs.into_iter().map(|(_, _, nodes)| nodes).collect();
+            let mut built_at = built.iter();
+            let base = out.len();
+            let mut len = 0;
+            let mut pieces = Vec::with_capacity(j - i);
             for (k, step) in steps[i..j].iter().enumerate() {
-                let at = out.len() as u32;
-                start[i + k] = at;
-                if let Some((parent, lane)) = step.parent {
-                    out[start[parent] as usize].child[lane] = at;
-                }
-                match &step.what {
-                    StepKind::Top(node) => out.push(*node),
-                    StepKind::Subtree(_) => {
-                        let (_, _, nodes) = built.next().expect("a subtree built for each step");
-                        out.extend(nodes.iter().map(|n| n.moved_by(at)));
+                start[i + k] = (base + len) as u32;
+                // A subtree's node indices count from its start; a top
+                // node's children are set below.
+                let (nodes, by) = match &step.what {
+                    StepKind::Top(node) => (std::slice::from_ref(node), 0),
+                    StepKind::Subtree(_) => (
+                        &built_at.next().expect("a subtree built for each step")[..],
+                        start[i + k],
+                    ),
+                };
+                pieces.push((by, nodes));
+                len += nodes.len();
+            }
+            out.reserve(len);
+            let mut room = &mut out.spare_capacity_mut()[..len];
+            let mut places = Vec::with_capacity(pieces.len());
+            for &(by, nodes) in &pieces {
+                let (place, after) = std::mem::take(&mut room).split_at_mut(nodes.len());
+                room = after;
+                places.push((place, by, nodes));
+            }
+            places
+                .par_iter_mut()
+                .with_max_len(1)
+                .for_each(|(place, by, nodes)| {
+                    for (slot, n) in place.iter_mut().zip(nodes.iter()) {
+                        slot.write(n.moved_by(*by));
                     }
+                });
+            drop(places);
+            // SAFETY: the `len` nodes after the list's end were all written
+            // just now: each piece's place is as long as its nodes.
+            unsafe { out.set_len(base + len) };
+            // The top nodes' interior lanes lead to the steps written now.
+            for (k, step) in steps[i..j].iter().enumerate() {
+                if let Some((parent, lane)) = step.parent {
+                    out[start[parent] as usize].child[lane] = start[i + k];
                 }
             }
             i = j;

@@ -605,22 +605,24 @@ impl Packed {
         self.smooth_tris = self.framed_blocks(blocks, Some(&self.smooth));
         // Spheres, discs and cylinders are moved in place: a gathered copy
         // would be held beside the list, and for a list of spheres that
-        // copy (not the parse) would set the whole run's peak.
-        permute(&spheres, |i, j| {
-            self.spheres.swap(i, j);
-            self.sphere_surf.swap(i, j);
-        });
-        drop(spheres);
-        permute(&discs, |i, j| {
-            self.discs.swap(i, j);
-            self.disc_surf.swap(i, j);
-        });
-        drop(discs);
-        permute(&cylinders, |i, j| {
-            self.cylinders.swap(i, j);
-            self.cylinder_surf.swap(i, j);
-        });
-        drop(cylinders);
+        // copy (not the parse) would set the whole run's peak. Following
+        // a permutation's cycles is one thread's work, but the three lists
+        // share nothing, so many are moved on threads of their own.
+        let many = spheres.len() + discs.len() + cylinders.len() >= PARALLEL_GATHER;
+        let (s, s_surf) = (&mut self.spheres, &mut self.sphere_surf);
+        let (d, d_surf) = (&mut self.discs, &mut self.disc_surf);
+        let (c, c_surf) = (&mut self.cylinders, &mut self.cylinder_surf);
+        // Each order freed once its list is moved.
+        let mut move_spheres = move || permute_with(&spheres, s, s_surf);
+        let mut move_discs = move || permute_with(&discs, d, d_surf);
+        let mut move_cylinders = move || permute_with(&cylinders, c, c_surf);
+        if many {
+            rayon::join(move_spheres, || rayon::join(move_discs, move_cylinders));
+        } else {
+            move_spheres();
+            move_discs();
+            move_cylinders();
+        }
         // The vertices, numbered anew in the order the triangles first use
         // them; `vorder` their old numbers in that order.
         let mut vnew = vec![u32::MAX; self.verts.len()];
@@ -791,6 +793,14 @@ fn permute(order: &[u32], mut swap: impl FnMut(usize, usize)) {
             dest.swap(i, j);
         }
     }
+}
+
+/// Puts `list` and `beside` (as long) in `order`, in place (`permute`).
+fn permute_with<T, U>(order: &[u32], list: &mut [T], beside: &mut [U]) {
+    permute(order, |i, j| {
+        list.swap(i, j);
+        beside.swap(i, j);
+    });
 }
 
 /// Replaces `list` by its elements at `order`'s indices, in that order.
