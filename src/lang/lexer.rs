@@ -163,6 +163,10 @@ pub struct Lexer<'a> {
     /// position, characters) so that tokens along a long line are counted
     /// once, not from the line's start each time.
     columns: std::cell::Cell<(usize, usize, u32)>,
+    /// Where the last two tokens read started (the older first): the
+    /// parser, two tokens ahead, finds its current token's byte offset
+    /// there (`Lexer::second_last_start`).
+    starts: [usize; 2],
 }
 
 /// Characters in UTF-8 bytes (which may start or end inside one): the
@@ -183,7 +187,30 @@ impl<'a> Lexer<'a> {
             mantissa_digits: 0,
             columns: std::cell::Cell::new((0, 0, 0)),
             map,
+            starts: [0; 2],
         }
+    }
+
+    /// The text being lexed.
+    pub fn text(&self) -> &'a str {
+        self.text
+    }
+
+    /// The byte offset where the token before the last one read started
+    /// (a token read without error: `next_token` returned it).
+    pub fn second_last_start(&self) -> usize {
+        self.starts[0]
+    }
+
+    /// Goes on from byte `offset` of the text, which is on line `line`
+    /// (1-based), as if the text before had been read.
+    pub fn seek(&mut self, offset: usize, line: u32) {
+        let line_start = memchr::memrchr(b'\n', &self.src[..offset]).map_or(0, |n| n + 1);
+        self.i = offset;
+        self.line = line;
+        self.line_start = line_start;
+        self.ascii_line = self.src[line_start..offset].is_ascii();
+        self.columns.set((0, 0, 0));
     }
 
     fn peek(&self, k: usize) -> u8 {
@@ -294,6 +321,7 @@ impl<'a> Lexer<'a> {
         let start = self.i;
         let (line, ls) = (self.line, self.line_start);
         if self.i >= self.src.len() {
+            self.starts = [self.starts[1], start];
             return Ok(Token {
                 tok: Tok::Eof,
                 pos: self.pos_at(start, line, ls),
@@ -327,6 +355,7 @@ impl<'a> Lexer<'a> {
                 self.pos_at(start, line, ls),
             ));
         };
+        self.starts = [self.starts[1], start];
         Ok(Token {
             tok,
             pos: self.pos_at(start, line, ls),

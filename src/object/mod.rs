@@ -28,8 +28,9 @@ use crate::model::xform::Xform;
 use crate::texture::TextureInstance;
 use bvh::Bvh;
 use csg::Csg;
+use packed::Packed;
 pub use packed::PackedRef;
-use packed::{PackBuilder, Packed, Taken};
+pub(crate) use packed::{PackBuilder, Taken};
 
 /// Deepest object nesting rayshade allows (MAXMODELDEPTH).
 pub const MAX_MODEL_DEPTH: usize = 32;
@@ -364,6 +365,28 @@ impl ChildList {
                 self.objects.push(o);
             }
         }
+    }
+
+    /// Whether the children pushed from now on are packed as they come.
+    pub fn is_packing(&self) -> bool {
+        !self.taken.is_empty()
+    }
+
+    /// Pushes, in order, plain primitives a `PackBuilder` of their own
+    /// took (`taken` says as what, one entry each): the list is then what
+    /// pushing the objects one by one would have made. The list must be
+    /// packing (`is_packing`); the builder is given back, with nothing
+    /// pushed, when this list's store could run out of room for it.
+    pub(crate) fn append_packed(
+        &mut self,
+        builder: PackBuilder,
+        taken: &[Taken],
+    ) -> Result<(), PackBuilder> {
+        debug_assert!(self.is_packing());
+        debug_assert!(taken.iter().all(|t| *t != Taken::Kept));
+        self.builder.append(builder)?;
+        self.taken.extend_from_slice(taken);
+        Ok(())
     }
 
     /// How many children have been pushed.

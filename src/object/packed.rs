@@ -389,6 +389,51 @@ impl PackBuilder {
         self.vert_index.vertex(&mut self.packed.verts, p)
     }
 
+    /// Takes over what `other` stored, as if its primitives had been
+    /// taken here after those taken so far, in their order: its surfaces
+    /// and vertices get the numbers taking them here one by one would
+    /// have given (both tables number in first-seen order, and `other`'s
+    /// lists are in its first-seen order). `other` must have been filled
+    /// with `take` only (not `reserve_for`), and given back, untouched,
+    /// when this store could run out of room on the way, which `take`
+    /// would have found object by object.
+    pub(crate) fn append(&mut self, other: PackBuilder) -> Result<(), PackBuilder> {
+        let (surfs, verts) = (other.packed.surfs.len(), other.packed.verts.len());
+        // `has_room` before each of `other`'s objects: surfaces and
+        // vertices only grow, so room for all of them at the end is room
+        // all the way.
+        if self.packed.surfs.len() + surfs >= SURF_MASK as usize
+            || self.packed.verts.len() + verts >= u32::MAX as usize - 6
+        {
+            return Err(other);
+        }
+        let PackBuilder {
+            packed: o,
+            flat,
+            smooth_tris,
+            ..
+        } = other;
+        let surf_at: Vec<u32> = o.surfs.into_iter().map(|s| self.surface(s)).collect();
+        let vert_at: Vec<u32> = o.verts.into_iter().map(|v| self.vertex(v)).collect();
+        let moved = |t: &TriVerts| TriVerts {
+            v: t.v.map(|i| vert_at[i as usize]),
+            meta: (t.meta & !SURF_MASK) | surf_at[t.surf() as usize],
+        };
+        self.flat.extend(flat.iter().map(moved));
+        self.smooth_tris.extend(smooth_tris.iter().map(moved));
+        let p = &mut self.packed;
+        p.smooth.extend(o.smooth);
+        p.spheres.extend(o.spheres);
+        p.discs.extend(o.discs);
+        p.cylinders.extend(o.cylinders);
+        let surf = |i: u32| surf_at[i as usize];
+        p.sphere_surf.extend(o.sphere_surf.into_iter().map(surf));
+        p.disc_surf.extend(o.disc_surf.into_iter().map(surf));
+        p.cylinder_surf
+            .extend(o.cylinder_surf.into_iter().map(surf));
+        Ok(())
+    }
+
     /// The store, its lists in the order the children were taken in
     /// (`reversed`: taken from the last child to the first), its
     /// triangles not yet framed (`Packed::frame`, `Packed::reorder_for`).

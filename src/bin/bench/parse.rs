@@ -227,6 +227,23 @@ fn thread_cpu() -> Option<f64> {
     Some(ns as f64 / 1e9)
 }
 
+/// One timed load of `case` on `pool`: the seconds from reading the file
+/// to its objects, the hierarchy's build left out (as `text_to_objects`).
+fn measure_wall(case: &Case, pool: &rayon::ThreadPool) -> Result<f64, String> {
+    let name = case.path.to_string_lossy().into_owned();
+    let start = Instant::now();
+    let bytes = rayshade::fileio::read_bounded(&case.path, 4 << 30)
+        .map_err(|e| format!("cannot read {name}: {e}"))?;
+    let (text, _) = cpp::decode_lossy_owned(&name, bytes);
+    let parsed = pool.install(|| load_scene(&name, &text, &LoadOptions::default()));
+    let wall = secs(start.elapsed());
+    let parsed = parsed.map_err(|d| d.to_string())?;
+    if parsed.scene.world.prim_count() != case.prims {
+        return Err(format!("{}: not the primitives expected", case.label));
+    }
+    Ok(wall - secs(parsed.build_time))
+}
+
 /// One timed run of every measurement of `case`.
 fn measure(case: &Case, pool: &rayon::ThreadPool) -> Result<Times, String> {
     let name = case.path.to_string_lossy().into_owned();
@@ -302,20 +319,26 @@ fn mbps(bytes: usize, s: f64) -> f64 {
 pub fn run(out: &Path, repeat: u32, atoms: usize) -> Result<(), String> {
     let dir = out.join("parse");
     let cases = write_cases(&dir, atoms)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .map_err(|e| format!("cannot start a thread: {e}"))?;
+    let pool_of = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| format!("cannot start a thread: {e}"))
+    };
+    let (pool, pool2) = (pool_of(1)?, pool_of(2)?);
     println!(
-        "parse: {} runs each, interleaved, one thread; texts in {}",
+        "parse: {} runs each, interleaved, one thread (and two, below); texts in {}",
         repeat,
         dir.display()
     );
     let mut best: Vec<Option<Times>> = vec![None; cases.len()];
+    let mut best2: Vec<Option<f64>> = vec![None; cases.len()];
     for _ in 0..repeat {
-        for (case, b) in cases.iter().zip(&mut best) {
+        for ((case, b), b2) in cases.iter().zip(&mut best).zip(&mut best2) {
             let t = measure(case, &pool)?;
             *b = Some(b.map_or(t, |b| b.min(t)));
+            let t2 = measure_wall(case, &pool2)?;
+            *b2 = Some(b2.map_or(t2, |b| b.min(t2)));
         }
     }
     println!(
@@ -349,6 +372,19 @@ pub fn run(out: &Path, repeat: u32, atoms: usize) -> Result<(), String> {
             t.load_cpu,
             mbps(case.bytes, t.text_to_objects()),
             mbps(case.bytes, t.read + t.load),
+        );
+    }
+    println!(
+        "on a pool of two threads (wall clock; a long run of plain primitives is parsed in chunks on both):"
+    );
+    for ((case, t), t2) in cases.iter().zip(&best).zip(&best2) {
+        let (t, t2) = (t.expect("every case ran"), t2.expect("every case ran"));
+        println!(
+            "{:<16} text to objects {:>6.3} s, {:>6.1} MB/s ({:.2}x one thread)",
+            case.label,
+            t2,
+            mbps(case.bytes, t2),
+            t.text_to_objects() / t2
         );
     }
     for pair in cases.chunks(2).zip(best.chunks(2)) {

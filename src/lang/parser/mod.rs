@@ -29,6 +29,7 @@ use crate::scene::{Scene, SceneError, SceneParts};
 use crate::texture::ImageCache;
 
 mod args;
+mod chunks;
 mod expr;
 mod lights;
 mod objects;
@@ -83,6 +84,7 @@ pub struct Unbuilt {
 /// `parse`, all but the World's hierarchy.
 pub fn parse_unbuilt(text: &str, map: &dyn SourceMap, opts: &ParseOptions) -> PResult<Unbuilt> {
     let mut p = Parser::new(Lexer::new(text, map), map, opts.clone());
+    p.parallel = chunks::Tuning::for_pool();
     let result = p.items();
     if p.interrupted {
         return Err(Diagnostic::error(crate::cancel::INTERRUPTED, None));
@@ -162,6 +164,12 @@ struct Parser<'a> {
     /// Reused for the arguments of every primitive and texture.
     args: Args,
     build_time: std::time::Duration,
+    /// Where warnings go instead of `warnings`, with their positions
+    /// only, in a parser of a chunk (`chunks`).
+    warn_log: Option<Vec<(Pos, Warning)>>,
+    /// Whether and how runs of plain primitives are parsed on several
+    /// threads (`chunks`).
+    parallel: chunks::Tuning,
 }
 
 #[allow(clippy::approx_constant)]
@@ -227,6 +235,8 @@ impl<'a> Parser<'a> {
             images: ImageCache::default(),
             args: Args::default(),
             build_time: std::time::Duration::ZERO,
+            warn_log: None,
+            parallel: chunks::Tuning::SEQUENTIAL,
         };
         p.fill_lookahead();
         p
@@ -373,6 +383,10 @@ impl<'a> Parser<'a> {
         Diagnostic::error(msg, Some(self.loc(pos)))
     }
     fn warn_at(&mut self, pos: Pos, w: Warning) {
+        if let Some(log) = &mut self.warn_log {
+            log.push((pos, w));
+            return;
+        }
         let map = self.map;
         self.warnings.add(w, || map.location(pos));
     }

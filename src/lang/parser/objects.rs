@@ -269,6 +269,9 @@ impl Parser<'_> {
                     };
                     self.agg_item(kk, false)?;
                 }
+                Tok::Kw(kk) if is_list && self.starts_parallel_run(&list, kk) => {
+                    self.parallel_run(&mut list);
+                }
                 Tok::Kw(kk) if Self::starts_object(kk) => {
                     if let Some(o) = self.trans_text_obj()? {
                         if is_list {

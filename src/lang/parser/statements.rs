@@ -19,6 +19,11 @@ impl Parser<'_> {
             let t = *self.peek();
             match t {
                 Tok::Eof => return Ok(()),
+                Tok::Kw(k) if self.starts_parallel_run(&self.world, k) => {
+                    let mut world = std::mem::take(&mut self.world);
+                    self.parallel_run(&mut world);
+                    self.world = world;
+                }
                 Tok::Kw(k) => {
                     if !self.top_item(k)? && !self.agg_item(k, true)? {
                         return Err(self

@@ -27,6 +27,11 @@ const SURFACE_WORDS: usize = 23;
 const MAX_SHARED_SURFACES: usize = 4096;
 
 impl SharedSurfaces {
+    /// Whether no surface has been written yet.
+    pub(super) fn is_empty(&self) -> bool {
+        self.known.is_empty()
+    }
+
     /// `s`, or a surface identical to it made before.
     pub(super) fn share(&mut self, s: Surface) -> Arc<Surface> {
         let key = Self::key(&s);
