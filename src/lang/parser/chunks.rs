@@ -94,7 +94,7 @@ const CUT_SEARCH_BYTES: usize = 1 << 18;
 /// threads and double, so that a run that soon stops (a short list, a
 /// statement a chunk does not take) wastes little; the next round is
 /// parsed while the last one is appended.
-const MAX_ROUND_CHUNKS: usize = 64;
+const MAX_ROUND_CHUNKS: usize = 16;
 
 /// The keywords of the primitives a chunk takes.
 fn chunk_keyword(k: K) -> bool {
