@@ -375,18 +375,17 @@ impl ChildList {
     /// Pushes, in order, plain primitives a `PackBuilder` of their own
     /// took (`taken` says as what, one entry each): the list is then what
     /// pushing the objects one by one would have made. The list must be
-    /// packing (`is_packing`); the builder is given back, with nothing
-    /// pushed, when this list's store could run out of room for it.
-    pub(crate) fn append_packed(
-        &mut self,
-        builder: PackBuilder,
-        taken: &[Taken],
-    ) -> Result<(), PackBuilder> {
+    /// packing (`is_packing`). Returns false, with nothing pushed, when
+    /// this list's store could run out of room for them.
+    #[must_use]
+    pub(crate) fn append_packed(&mut self, builder: PackBuilder, taken: &[Taken]) -> bool {
         debug_assert!(self.is_packing());
         debug_assert!(taken.iter().all(|t| *t != Taken::Kept));
-        self.builder.append(builder)?;
+        if !self.builder.append(builder) {
+            return false;
+        }
         self.taken.extend_from_slice(taken);
-        Ok(())
+        true
     }
 
     /// How many children have been pushed.

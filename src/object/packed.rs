@@ -394,10 +394,11 @@ impl PackBuilder {
     /// and vertices get the numbers taking them here one by one would
     /// have given (both tables number in first-seen order, and `other`'s
     /// lists are in its first-seen order). `other` must have been filled
-    /// with `take` only (not `reserve_for`), and given back, untouched,
-    /// when this store could run out of room on the way, which `take`
-    /// would have found object by object.
-    pub(crate) fn append(&mut self, other: PackBuilder) -> Result<(), PackBuilder> {
+    /// with `take` only (not `reserve_for`). Returns false, with nothing
+    /// taken, when this store could run out of room on the way, which
+    /// `take` would have found object by object.
+    #[must_use]
+    pub(crate) fn append(&mut self, other: PackBuilder) -> bool {
         let (surfs, verts) = (other.packed.surfs.len(), other.packed.verts.len());
         // `has_room` before each of `other`'s objects: surfaces and
         // vertices only grow, so room for all of them at the end is room
@@ -405,7 +406,7 @@ impl PackBuilder {
         if self.packed.surfs.len() + surfs >= SURF_MASK as usize
             || self.packed.verts.len() + verts >= u32::MAX as usize - 6
         {
-            return Err(other);
+            return false;
         }
         let PackBuilder {
             packed: o,
@@ -431,7 +432,7 @@ impl PackBuilder {
         p.disc_surf.extend(o.disc_surf.into_iter().map(surf));
         p.cylinder_surf
             .extend(o.cylinder_surf.into_iter().map(surf));
-        Ok(())
+        true
     }
 
     /// The store, its lists in the order the children were taken in

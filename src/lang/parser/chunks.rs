@@ -288,7 +288,7 @@ impl Round {
     ) -> Option<(usize, u32)> {
         for (range, chunk) in self.chunks.into_iter().zip(self.parsed) {
             let base = *line;
-            if list.append_packed(chunk.builder, &chunk.taken).is_err() {
+            if !list.append_packed(chunk.builder, &chunk.taken) {
                 // No room for all of it: objects one by one decide.
                 return Some((range.start, base));
             }
