@@ -211,9 +211,12 @@ fn load_ray(name: &str, text: Cow<'_, str>, opts: &LoadOptions) -> Result<Parsed
         drop(text);
         return unbuilt.build();
     }
-    let (mut pre, mut warnings) = match &opts.preprocessor {
-        Preprocessor::Builtin(c) => cpp::preprocess(name, &text, c)?,
-        Preprocessor::External(prog, c) => {
+    // The text is dropped once preprocessed; an owned one is kept by the
+    // preprocessor, for its messages, without a copy.
+    let (mut pre, mut warnings) = match (&opts.preprocessor, text) {
+        (Preprocessor::Builtin(c), Cow::Owned(text)) => cpp::preprocess_owned(name, text, c)?,
+        (Preprocessor::Builtin(c), Cow::Borrowed(text)) => cpp::preprocess(name, text, c)?,
+        (Preprocessor::External(prog, c), _) => {
             if name == "-" {
                 return Err(Diagnostic::error(
                     "an external preprocessor needs the scene in a file, not on standard input",
@@ -225,9 +228,8 @@ fn load_ray(name: &str, text: Cow<'_, str>, opts: &LoadOptions) -> Result<Parsed
                 Vec::new(),
             )
         }
-        Preprocessor::Off => unreachable!("plain text is parsed above"),
+        (Preprocessor::Off, _) => unreachable!("plain text is parsed above"),
     };
-    drop(text);
     let unbuilt = parser::parse_unbuilt(&pre.text, &pre, &opts.parse)?;
     let includes = std::mem::take(&mut pre.includes);
     drop(pre);

@@ -202,7 +202,7 @@ pub(super) fn from_marked(
             return v.clone();
         }
         let src = read(n)
-            .map(|b| table.add_source(String::from_utf8_lossy(&b).into_owned()))
+            .map(|b| table.add_source(Arc::new(String::from_utf8_lossy(&b).into_owned())))
             .unwrap_or(NO_SOURCE);
         let v: (Arc<str>, u32) = (n.into(), src);
         names.insert(n.to_string(), v.clone());

@@ -176,6 +176,21 @@ impl Macro {
             })
     }
 
+    /// Whether this is a function-like macro, of a fixed number of
+    /// parameters, whose body is tokens and parameters only (no `#`, no
+    /// `##`) and names no macro: called with arguments that name none
+    /// either, its expansion is its body with the arguments put in, and
+    /// rescanning that expands nothing.
+    pub fn direct(&self, macros: &Macros) -> bool {
+        matches!(self.kind, MacroKind::Function { params, variadic: false } if params > 0)
+            && !self.has_paste
+            && self.body.iter().all(|b| match b {
+                Body::Tok(t) => t.kind != Kind::Ident || !macros.contains_key(&*t.text),
+                Body::Param(..) => true,
+                _ => false,
+            })
+    }
+
     /// The tokens of a body made of tokens only (`verbatim`).
     pub fn body_tokens(&self) -> impl Iterator<Item = &Tok> {
         self.body.iter().filter_map(|b| match b {

@@ -95,7 +95,7 @@ impl Preprocessed {
         let name: Arc<str> = name.into();
         let mut lines = LineTable::default();
         let n = source::line_starts(&text).len() as u32;
-        let src = lines.add_source(text.clone());
+        let src = lines.add_source(Arc::new(text.clone()));
         for i in 1..=n {
             lines.push(&name, i, src, i);
         }
@@ -281,6 +281,16 @@ pub fn preprocess(
     text: &str,
     opts: &CppOptions,
 ) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
+    preprocess_owned(name, text.to_string(), opts)
+}
+
+/// `preprocess` of a text it keeps (for the messages that show a line of
+/// it) without a copy.
+pub fn preprocess_owned(
+    name: &str,
+    text: String,
+    opts: &CppOptions,
+) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
     run_engine(
         name,
         text,
@@ -299,12 +309,12 @@ fn preprocess_without_shortcuts(
 ) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
     let mut e = engine::Engine::new(opts.include_dirs.clone());
     e.without_shortcuts();
-    run_engine(name, text, opts, e)
+    run_engine(name, text.to_string(), opts, e)
 }
 
 fn run_engine(
     name: &str,
-    text: &str,
+    text: String,
     opts: &CppOptions,
     mut e: engine::Engine,
 ) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
@@ -318,7 +328,7 @@ fn run_engine(
             .map(Path::to_path_buf)
             .unwrap_or_default()
     };
-    e.run_main(name, dir, text.to_string())?;
+    e.run_main(name, dir, text)?;
     let (text, lines, warnings, includes) = e.finish();
     let pre = Preprocessed {
         text,

@@ -20,11 +20,17 @@ pub(super) enum Join {
     Comment,
 }
 
-/// A file with its comments blanked.
-pub(super) struct Cleaned {
-    pub text: String,
-    /// Byte offset of each physical line's start in `text`.
-    pub starts: Vec<usize>,
+/// A file with its comments blanked: the file's own text, and apart
+/// the lines that blanking changed (those that hold a comment), so that
+/// a large file costs no second copy of itself.
+pub(super) struct Cleaned<'a> {
+    raw: &'a str,
+    /// Byte offset of each physical line's start in `raw`.
+    starts: Vec<usize>,
+    /// The lines that differ from `raw`'s, in order: line (0-based) and
+    /// the range of its blanked text in `patch_text`.
+    patches: Vec<(u32, usize, usize)>,
+    patch_text: String,
     pub joins: Vec<Join>,
 }
 
@@ -34,19 +40,31 @@ pub(super) struct OpenComment {
     pub col: u32,
 }
 
-impl Cleaned {
+impl Cleaned<'_> {
     pub fn lines(&self) -> usize {
         self.starts.len()
     }
 
     /// Physical line `i` (0-based) without its newline.
     pub fn line(&self, i: usize) -> &str {
+        if !self.patches.is_empty() {
+            if let Ok(k) = self.patches.binary_search_by_key(&i, |p| p.0 as usize) {
+                let (_, start, end) = self.patches[k];
+                return &self.patch_text[start..end];
+            }
+        }
         let start = self.starts[i];
-        let end = self.starts.get(i + 1).copied().unwrap_or(self.text.len());
-        self.text[start..end]
-            .strip_suffix('\n')
-            .unwrap_or(&self.text[start..end])
+        let end = self.starts.get(i + 1).copied().unwrap_or(self.raw.len());
+        raw_line(&self.raw[start..end])
     }
+}
+
+/// A line of a file with its line ending, as blanking writes it when it
+/// holds no comment: without the ending (`\n` or `\r\n`).
+fn raw_line(s: &str) -> &str {
+    s.strip_suffix("\r\n")
+        .or_else(|| s.strip_suffix('\n'))
+        .unwrap_or(s)
 }
 
 /// Byte offsets of line starts; a final line without newline counts, an
@@ -132,9 +150,21 @@ fn newline_at(b: &[u8], i: usize) -> Option<usize> {
 
 /// Blank out comments. `\r\n` becomes `\n`. Errors with the place where an
 /// unterminated block comment began.
-pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
+pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
     let b = raw.as_bytes();
-    let mut out = String::with_capacity(raw.len());
+    // The blanked text of the line at hand, kept only when it differs
+    // from the line as written.
+    let mut out = String::new();
+    let mut line_start = 0;
+    let mut patches = Vec::new();
+    let mut patch_text = String::new();
+    let mut keep_if_changed = |out: &mut String, line: u32, written: &str| {
+        if out != written {
+            patches.push((line, patch_text.len(), patch_text.len() + out.len()));
+            patch_text.push_str(out);
+        }
+        out.clear();
+    };
     let mut joins = Vec::new();
     let mut join = Join::None;
     let mut state = State::Code;
@@ -163,8 +193,9 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
             continue;
         }
         if let Some(n) = newline_at(b, i) {
-            out.push('\n');
+            keep_if_changed(&mut out, line, &raw[line_start..i]);
             i += n;
+            line_start = i;
             match state {
                 State::Block => join = Join::Comment,
                 // A spliced `//` comment runs on; otherwise it ends here.
@@ -242,12 +273,15 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
     if state == State::Block {
         return Err(open);
     }
+    keep_if_changed(&mut out, line, &raw[line_start..]);
     joins.push(join);
-    let starts = line_starts(&out);
+    let starts = line_starts(raw);
     joins.resize(starts.len(), Join::None);
     Ok(Cleaned {
-        text: out,
+        raw,
         starts,
+        patches,
+        patch_text,
         joins,
     })
 }
@@ -273,50 +307,45 @@ impl Logical<'_> {
     }
 }
 
-/// Group the physical lines of `c` into logical lines.
-pub(super) fn logical_lines(c: &Cleaned) -> Vec<Logical<'_>> {
+/// The logical line that starts at physical line `i` of `c` (made as
+/// the lines are read, not kept for the whole file: a list of them cost
+/// 56 bytes a line).
+pub(super) fn logical_at<'c>(c: &'c Cleaned<'_>, i: usize) -> Logical<'c> {
     let n = c.lines();
-    let mut out = Vec::with_capacity(n);
-    let mut i = 0;
-    while i < n {
-        if c.joins[i] == Join::None || i + 1 == n {
-            let mut text = c.line(i);
-            if c.joins[i] == Join::Splice {
-                text = &text[..text.len() - 1];
-            }
-            out.push(Logical {
-                first: i as u32,
-                last: i as u32,
-                text: Cow::Borrowed(text),
-                segs: Vec::new(),
-            });
-            i += 1;
-            continue;
+    if c.joins[i] == Join::None || i + 1 == n {
+        let mut text = c.line(i);
+        if c.joins[i] == Join::Splice {
+            text = &text[..text.len() - 1];
         }
-        let first = i;
-        let mut text = String::new();
-        let mut segs = Vec::new();
-        loop {
-            let mut piece = c.line(i);
-            if c.joins[i] == Join::Splice {
-                piece = &piece[..piece.len() - 1];
-            }
-            segs.push((text.len(), i as u32, 0));
-            text.push_str(piece);
-            if c.joins[i] == Join::None || i + 1 == n {
-                break;
-            }
-            i += 1;
-        }
-        out.push(Logical {
-            first: first as u32,
+        return Logical {
+            first: i as u32,
             last: i as u32,
-            text: Cow::Owned(text),
-            segs,
-        });
+            text: Cow::Borrowed(text),
+            segs: Vec::new(),
+        };
+    }
+    let first = i;
+    let mut i = i;
+    let mut text = String::new();
+    let mut segs = Vec::new();
+    loop {
+        let mut piece = c.line(i);
+        if c.joins[i] == Join::Splice {
+            piece = &piece[..piece.len() - 1];
+        }
+        segs.push((text.len(), i as u32, 0));
+        text.push_str(piece);
+        if c.joins[i] == Join::None || i + 1 == n {
+            break;
+        }
         i += 1;
     }
-    out
+    Logical {
+        first: first as u32,
+        last: i as u32,
+        text: Cow::Owned(text),
+        segs,
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]

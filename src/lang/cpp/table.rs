@@ -11,7 +11,8 @@ pub(super) const NO_SOURCE: u32 = u32::MAX;
 /// The text of one input file, kept to show the culprit line of a message.
 #[derive(Clone, Debug)]
 struct SourceText {
-    text: String,
+    /// Shared with the preprocessor while it reads the file.
+    text: Arc<String>,
     /// Where its lines start: found for the first message that shows one
     /// (a large file's table is a pass over it and 8 bytes a line).
     starts: std::sync::OnceLock<Vec<usize>>,
@@ -38,7 +39,7 @@ pub(super) struct LineTable {
 
 impl LineTable {
     /// Keep a file's text; the index names it in `push`.
-    pub fn add_source(&mut self, text: String) -> u32 {
+    pub fn add_source(&mut self, text: Arc<String>) -> u32 {
         self.sources.push(SourceText {
             text,
             starts: std::sync::OnceLock::new(),

@@ -11,10 +11,11 @@ use std::sync::Arc;
 
 use super::super::diag::{Diagnostic, Location};
 use super::macros::{
-    Expander, Feed, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem, Tok, parse_define,
+    Body, Expander, Feed, MAX_ARG_NESTING, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos,
+    Problem, Tok, parse_define,
 };
 use super::source::{
-    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, lex_into, logical_lines,
+    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, lex_into, logical_at,
     token_at,
 };
 use super::table::LineTable;
@@ -36,7 +37,7 @@ struct File<'a> {
     /// Canonical path, for `#pragma once`.
     path: Option<PathBuf>,
     src: u32,
-    clean: &'a Cleaned,
+    clean: &'a Cleaned<'a>,
     /// Presumed line = physical (1-based) line + delta.
     delta: i64,
     /// Physical lines that already have an output line.
@@ -123,7 +124,7 @@ impl Places {
     }
 
     /// The position of `s`, the token after the one asked for last.
-    fn of(&mut self, line: &Logical, s: &Span, clean: &Cleaned) -> Pos {
+    fn of(&mut self, line: &Logical, s: &Span, clean: &Cleaned<'_>) -> Pos {
         let (pl, off) = line.place(s.start);
         if pl != self.line || off < self.off {
             self.line = pl;
@@ -143,7 +144,7 @@ impl Places {
 }
 
 /// Tokens of a logical line, with their source positions.
-fn to_toks(line: &Logical, spans: &[Span], clean: &Cleaned) -> Vec<Tok> {
+fn to_toks(line: &Logical, spans: &[Span], clean: &Cleaned<'_>) -> Vec<Tok> {
     let mut places = Places::new();
     spans
         .iter()
@@ -158,29 +159,30 @@ fn to_toks(line: &Logical, spans: &[Span], clean: &Cleaned) -> Vec<Tok> {
 }
 
 /// Lines after a text line, for a macro invocation that runs on.
-struct LineFeed<'l, 'a> {
-    lines: &'l [Logical<'a>],
+struct LineFeed<'a> {
+    /// The physical line where the next logical line starts.
     next: usize,
-    clean: &'a Cleaned,
+    clean: &'a Cleaned<'a>,
     /// Unterminated literals met (with their quote), to warn about.
     open: Vec<(Pos, char)>,
 }
 
-impl Feed for LineFeed<'_, '_> {
+impl Feed for LineFeed<'_> {
     fn more(&mut self, need_paren: bool) -> Option<Vec<Tok>> {
         let mut j = self.next;
-        while let Some(line) = self.lines.get(j) {
+        while j < self.clean.lines() {
+            let line = logical_at(self.clean, j);
             let spans = lex(&line.text);
             let Some(first) = spans.first() else {
-                j += 1;
+                j = line.last as usize + 1;
                 continue;
             };
             let start = &line.text[first.start..first.end];
             if first.kind == Kind::Punct && start == "#" || (need_paren && start != "(") {
                 return None;
             }
-            self.next = j + 1;
-            let mut toks = to_toks(line, &spans, self.clean);
+            self.next = line.last as usize + 1;
+            let mut toks = to_toks(&line, &spans, self.clean);
             toks[0].space = true;
             for (s, t) in spans.iter().zip(&toks).filter(|(s, _)| s.open) {
                 if let Some(p) = t.pos {
@@ -192,6 +194,106 @@ impl Feed for LineFeed<'_, '_> {
         }
         None
     }
+}
+
+/// The call of function-like macro `m` (`Macro::direct`) whose name is
+/// `spans[name]` and whose `(` follows it, when the call ends on the line
+/// and its arguments name no macro (so that their full expansion is
+/// themselves) and are as many as its parameters: the index of its `)`,
+/// with `args` holding each argument's tokens (a range of `spans`). None
+/// for any other call: the general expansion then says what is wrong, or
+/// reads the lines after.
+fn direct_call(
+    text: &str,
+    spans: &[Span],
+    name: usize,
+    m: &Macro,
+    macros: &Macros,
+    args: &mut Vec<std::ops::Range<usize>>,
+) -> Option<usize> {
+    let MacroKind::Function { params, .. } = m.kind else {
+        return None;
+    };
+    args.clear();
+    let mut depth = 0usize;
+    let mut start = name + 2;
+    for (j, s) in spans.iter().enumerate().skip(name + 2) {
+        let t = &text[s.start..s.end];
+        match s.kind {
+            Kind::Punct if t == ")" => {
+                if depth == 0 {
+                    args.push(start..j);
+                    return (args.len() == params).then_some(j);
+                }
+                depth -= 1;
+            }
+            Kind::Punct if t == "(" => {
+                depth += 1;
+                if depth > MAX_ARG_NESTING as usize {
+                    return None;
+                }
+            }
+            Kind::Punct if t == "," && depth == 0 => {
+                args.push(start..j);
+                start = j + 1;
+            }
+            Kind::Ident if macros.contains_key(t) => return None,
+            _ => {}
+        }
+    }
+    None
+}
+
+/// The tokens the general expansion counts for a call of `m` with `args`
+/// (each body token, and each argument's tokens where its parameter
+/// stands).
+fn call_work(m: &Macro, args: &[std::ops::Range<usize>]) -> u64 {
+    m.body
+        .iter()
+        .map(|b| match b {
+            Body::Param(p, _) => args[*p].len() as u64,
+            _ => 1,
+        })
+        .sum()
+}
+
+/// Writes the expansion of a call that `direct_call` accepted, as
+/// `Expander::expand` writes it: the body's tokens and the arguments'
+/// where their parameters stand (the first of an argument with the
+/// spacing of its parameter), none with a place in the source but the
+/// first, which stands at the name's (`space`, `pos`).
+#[allow(clippy::too_many_arguments)]
+fn write_call(
+    out: &mut Out,
+    f: &mut File,
+    text: &str,
+    spans: &[Span],
+    m: &Macro,
+    args: &[std::ops::Range<usize>],
+    space: bool,
+    pos: Pos,
+) -> Result<(), super::macros::Problem> {
+    let mut at_name = Some(pos);
+    let mut put = |out: &mut Out, t: &str, sp: bool| match at_name.take() {
+        Some(p) => out.put_text(f, t, space, Some(p)),
+        None => out.put_text(f, t, sp, None),
+    };
+    for b in &m.body {
+        match b {
+            Body::Tok(t) => put(out, &t.text, t.space)?,
+            Body::Param(p, sp) => {
+                for (j, s) in spans[args[*p].clone()].iter().enumerate() {
+                    put(
+                        out,
+                        &text[s.start..s.end],
+                        if j == 0 { *sp } else { s.space },
+                    )?;
+                }
+            }
+            _ => unreachable!("a direct macro's body is tokens and parameters"),
+        }
+    }
+    Ok(())
 }
 
 pub(super) struct Engine {
@@ -212,6 +314,9 @@ pub(super) struct Engine {
     /// output (`expand_verbatim`); off only to test that against the
     /// general expansion.
     shortcuts: bool,
+    /// The arguments of a call expanded straight (`direct_call`), kept
+    /// from line to line.
+    call_args: Vec<std::ops::Range<usize>>,
 }
 
 impl Engine {
@@ -238,6 +343,7 @@ impl Engine {
             includes_done: 0,
             cancel: crate::cancel::Cancel::default(),
             shortcuts: true,
+            call_args: Vec::new(),
         }
     }
 
@@ -353,11 +459,12 @@ impl Engine {
         if known.is_none() {
             self.out.limit = self.out.limit.saturating_add(text.len().saturating_mul(4));
         }
-        let cleaned = clean(&text);
+        // The text is read where the line table keeps it, not copied.
+        let text = Arc::new(text);
         let src = match known {
             Some(id) => id,
             None => {
-                let id = self.out.table.add_source(text);
+                let id = self.out.table.add_source(text.clone());
                 if let Some(p) = &path {
                     self.source_ids.insert(p.clone(), id);
                     self.included.push(p.clone());
@@ -365,7 +472,7 @@ impl Engine {
                 id
             }
         };
-        let cleaned = match cleaned {
+        let cleaned = match clean(&text) {
             Ok(c) => c,
             Err(open) => {
                 let text = self.out.table.source_text(src, open.line + 1);
@@ -379,7 +486,6 @@ impl Engine {
                 return Err(Diagnostic::error("unterminated comment", Some(loc)));
             }
         };
-        let lines = logical_lines(&cleaned);
         let mut f = File {
             name,
             dir,
@@ -392,9 +498,11 @@ impl Engine {
         let mut conds: Vec<Cond> = Vec::new();
         // The tokens of the line at hand, in one buffer for all lines.
         let mut spans = Vec::new();
+        // The physical line where the next logical line starts.
         let mut i = 0;
-        while let Some(line) = lines.get(i) {
-            i += 1;
+        while i < cleaned.lines() {
+            let line = &logical_at(&cleaned, i);
+            i = line.last as usize + 1;
             // An include bomb or a huge file is all lines: checking each
             // ends the work within moments of an interrupt.
             if self.cancel.is_set() {
@@ -431,7 +539,7 @@ impl Engine {
                 self.out.goto(&mut f, line.last);
                 self.directive(&mut f, line, &spans, &mut conds, depth)?;
             } else if conds.last().is_none_or(|c| c.active) {
-                self.text_line(&mut f, &lines, &mut i, &spans)?;
+                self.text_line(&mut f, line, &mut i, &spans)?;
             }
         }
         if let Some(c) = conds.last() {
@@ -451,11 +559,10 @@ impl Engine {
     fn text_line(
         &mut self,
         f: &mut File,
-        lines: &[Logical],
+        line: &Logical,
         i: &mut usize,
         spans: &[Span],
     ) -> Result<(), Diagnostic> {
-        let line = &lines[*i - 1];
         let text = &*line.text;
         for s in spans.iter().filter(|s| s.open) {
             let q = if s.kind == Kind::Str { '"' } else { '\'' };
@@ -483,7 +590,6 @@ impl Engine {
         }
         let toks = to_toks(line, spans, f.clean);
         let mut feed = LineFeed {
-            lines,
             next: *i,
             clean: f.clean,
             open: Vec::new(),
@@ -514,10 +620,12 @@ impl Engine {
     }
 
     /// A line whose macros are all object-like ones that expand to their
-    /// bodies as written (`Macro::verbatim`), expanded straight to the
-    /// output: what `Expander::expand` would write, token for token, but
-    /// without making a token of each word. Returns false, having done
-    /// nothing, for any other line.
+    /// bodies as written (`Macro::verbatim`) or calls, whole on the line,
+    /// of function-like ones whose expansion is their body with the
+    /// arguments put in (`Macro::direct`, `direct_call`), expanded
+    /// straight to the output: what `Expander::expand` would write, token
+    /// for token, but without making a token of each word. Returns false,
+    /// having done nothing, for any other line.
     fn expand_verbatim(
         &mut self,
         f: &mut File,
@@ -530,24 +638,65 @@ impl Engine {
             Kind::Ident => macros.get(&text[s.start..s.end]),
             _ => None,
         };
+        let mut args = std::mem::take(&mut self.call_args);
+        // The substituted tokens the general expansion would count, and
+        // the first token after the last expansion.
         let mut work = 0u64;
-        let mut last_macro = 0;
-        for (k, s) in spans.iter().enumerate() {
-            if let Some(m) = macro_at(s) {
-                if !m.verbatim(macros) {
-                    return Ok(false);
-                }
+        let mut after_last = 0;
+        let mut k = 0;
+        while let Some(s) = spans.get(k) {
+            k += 1;
+            let Some(m) = macro_at(s) else {
+                continue;
+            };
+            if m.verbatim(macros) {
                 work += m.body.len() as u64;
-                last_macro = k;
+                after_last = k;
+                continue;
             }
+            if !m.direct(macros) {
+                return Ok(false);
+            }
+            match spans.get(k) {
+                // The name alone: the general expansion looks for a `(`
+                // on the lines after.
+                None => return Ok(false),
+                // Not a call: the name stays as it is.
+                Some(n) if !(n.kind == Kind::Punct && &text[n.start..n.end] == "(") => continue,
+                Some(_) => {}
+            }
+            let Some(close) = direct_call(text, spans, k - 1, m, macros, &mut args) else {
+                return Ok(false);
+            };
+            work += call_work(m, &args);
+            k = close + 1;
+            after_last = k;
         }
         if work > MAX_EXPANSION_TOKENS {
             return Ok(false);
         }
+        let r = self.write_direct(f, line, spans, after_last, &mut args);
+        self.call_args = args;
+        r.map(|()| true)
+    }
+
+    /// Writes the line `expand_verbatim` has found it can, `after_last`
+    /// being the first token after its last expansion.
+    fn write_direct(
+        &mut self,
+        f: &mut File,
+        line: &Logical,
+        spans: &[Span],
+        after_last: usize,
+        args: &mut Vec<std::ops::Range<usize>>,
+    ) -> Result<(), Diagnostic> {
+        let text = &*line.text;
+        let macros = &self.macros;
         let mut places = Places::new();
-        for (k, s) in spans.iter().enumerate() {
+        let mut k = 0;
+        while let Some(s) = spans.get(k) {
             let pos = places.of(line, s, f.clean);
-            if k == last_macro + 1 {
+            if k == after_last {
                 // The first token after the last macro.
                 self.out
                     .put_text(f, &text[s.start..s.end], s.space, Some(pos))
@@ -557,15 +706,21 @@ impl Engine {
                     self.out
                         .check()
                         .map_err(|p| self.problem(f, line, None, p))?;
-                    return Ok(true);
+                    return Ok(());
                 }
+                k += 1;
                 continue;
             }
-            let r = match macro_at(s) {
+            k += 1;
+            let m = match s.kind {
+                Kind::Ident => macros.get(&text[s.start..s.end]),
+                _ => None,
+            };
+            let r = match m {
                 // The expansion stands where the macro's name stood.
                 // The first token at the name's place, then the rest as
                 // written once for every use.
-                Some(m) => match m.body_tokens().next() {
+                Some(m) if m.kind == MacroKind::Object => match m.body_tokens().next() {
                     Some(t) => self
                         .out
                         .put_text(f, &t.text, s.space, Some(pos))
@@ -577,13 +732,20 @@ impl Engine {
                         }),
                     None => Ok(()),
                 },
-                None => self
+                Some(m) if spans.get(k).is_some_and(|n| &text[n.start..n.end] == "(") => {
+                    let close = direct_call(text, spans, k - 1, m, macros, args)
+                        .expect("a call expand_verbatim has checked");
+                    k = close + 1;
+                    write_call(&mut self.out, f, text, spans, m, args, s.space, pos)
+                }
+                // A function-like macro's name not called, or a word.
+                _ => self
                     .out
                     .put_text(f, &text[s.start..s.end], s.space, Some(pos)),
             };
             r.map_err(|p| self.problem(f, line, None, p))?;
         }
-        Ok(true)
+        Ok(())
     }
 
     /// Expand the tokens of a directive's operand (for `#if`, `#line`,
