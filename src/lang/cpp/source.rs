@@ -148,22 +148,51 @@ fn newline_at(b: &[u8], i: usize) -> Option<usize> {
     }
 }
 
+/// The blanked text of a line that a comment changes.
+#[derive(Default)]
+struct BlankedLine {
+    text: String,
+    /// `text` holds the line (up to where `clean` is): false while the
+    /// line is as written.
+    changed: bool,
+}
+
+impl BlankedLine {
+    /// Bytes copied as they are written.
+    fn copy(&mut self, s: &str) {
+        if self.changed {
+            self.text.push_str(s);
+        }
+    }
+
+    /// The line from here on differs from what is written: `written` is
+    /// it up to here.
+    fn change(&mut self, written: &str) -> &mut String {
+        if !self.changed {
+            self.text.push_str(written);
+            self.changed = true;
+        }
+        &mut self.text
+    }
+}
+
 /// Blank out comments. `\r\n` becomes `\n`. Errors with the place where an
 /// unterminated block comment began.
 pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
     let b = raw.as_bytes();
-    // The blanked text of the line at hand, kept only when it differs
-    // from the line as written.
-    let mut out = String::new();
+    // The line at hand is its text as written until a comment changes
+    // it; only then is it written out, from the line's start.
+    let mut out = BlankedLine::default();
     let mut line_start = 0;
     let mut patches = Vec::new();
     let mut patch_text = String::new();
-    let mut keep_if_changed = |out: &mut String, line: u32, written: &str| {
-        if out != written {
-            patches.push((line, patch_text.len(), patch_text.len() + out.len()));
-            patch_text.push_str(out);
+    let mut end_line = |out: &mut BlankedLine, line: u32| {
+        if out.changed {
+            patches.push((line, patch_text.len(), patch_text.len() + out.text.len()));
+            patch_text.push_str(&out.text);
+            out.text.clear();
+            out.changed = false;
         }
-        out.clear();
     };
     let mut joins = Vec::new();
     let mut join = Join::None;
@@ -183,9 +212,10 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
                 run.chars().count()
             };
             match state {
-                State::Code | State::Literal(_) => out.push_str(run),
+                State::Code | State::Literal(_) => out.copy(run),
                 State::Block | State::LineComment => {
-                    out.extend(std::iter::repeat_n(' ', chars));
+                    out.change(&raw[line_start..i])
+                        .extend(std::iter::repeat_n(' ', chars));
                 }
             }
             col += chars as u32;
@@ -193,7 +223,7 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
             continue;
         }
         if let Some(n) = newline_at(b, i) {
-            keep_if_changed(&mut out, line, &raw[line_start..i]);
+            end_line(&mut out, line);
             i += n;
             line_start = i;
             match state {
@@ -216,14 +246,14 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
         match state {
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'*') => {
                 open = OpenComment { line, col };
-                out.push_str("  ");
+                out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Block;
                 i += 2;
                 col += 2;
                 continue;
             }
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'/') => {
-                out.push_str("  ");
+                out.change(&raw[line_start..i]).push_str("  ");
                 state = State::LineComment;
                 i += 2;
                 col += 2;
@@ -238,22 +268,21 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
                     state = State::Code;
                 } else if c == b'\\' && matches!(state, State::Literal(_)) {
                     // An escaped character never ends the literal.
-                    if let Some(&n) = b.get(i + 1).filter(|&&n| n.is_ascii() && n != b'\r') {
-                        out.push('\\');
-                        out.push(n as char);
+                    if b.get(i + 1).is_some_and(|&n| n.is_ascii() && n != b'\r') {
+                        out.copy(&raw[i..i + 2]);
                         i += 2;
                         col += 2;
                         continue;
                     }
                 }
                 let ch = raw[i..].chars().next().unwrap_or(' ');
-                out.push(ch);
+                out.copy(&raw[i..i + ch.len_utf8()]);
                 i += ch.len_utf8();
                 col += 1;
                 continue;
             }
             State::Block if c == b'*' && b.get(i + 1) == Some(&b'/') => {
-                out.push_str("  ");
+                out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Code;
                 i += 2;
                 col += 2;
@@ -263,7 +292,7 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
                 if spliced && state == State::LineComment {
                     join = Join::Comment;
                 }
-                out.push(' ');
+                out.change(&raw[line_start..i]).push(' ');
                 let ch = raw[i..].chars().next().unwrap_or(' ');
                 i += ch.len_utf8();
                 col += 1;
@@ -273,7 +302,7 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
     if state == State::Block {
         return Err(open);
     }
-    keep_if_changed(&mut out, line, &raw[line_start..]);
+    end_line(&mut out, line);
     joins.push(join);
     let starts = line_starts(raw);
     joins.resize(starts.len(), Join::None);
@@ -536,6 +565,165 @@ mod tests {
             return p.len();
         }
         usize::from(b"[](){}.&*+-~!/%<>^|?:;=,#".contains(&c))
+    }
+
+    /// The whole file blanked into a copy, as `clean` did before it kept
+    /// only the lines that change: the reference it is checked against.
+    fn clean_by_copy(raw: &str) -> Result<(String, Vec<Join>), OpenComment> {
+        let b = raw.as_bytes();
+        let mut out = String::with_capacity(raw.len());
+        let mut joins = Vec::new();
+        let mut join = Join::None;
+        let mut state = State::Code;
+        let (mut line, mut col) = (0u32, 1u32);
+        let mut open = OpenComment { line: 0, col: 0 };
+        let mut i = 0;
+        while i < b.len() {
+            // A run of bytes that need nothing but copying (or blanking), in
+            // one step: most of a file is such runs.
+            let end = run_end(b, i, &STOPS[state.stops()]);
+            if end > i {
+                let run = &raw[i..end];
+                let chars = if run.is_ascii() {
+                    run.len()
+                } else {
+                    run.chars().count()
+                };
+                match state {
+                    State::Code | State::Literal(_) => out.push_str(run),
+                    State::Block | State::LineComment => {
+                        out.extend(std::iter::repeat_n(' ', chars));
+                    }
+                }
+                col += chars as u32;
+                i = end;
+                continue;
+            }
+            if let Some(n) = newline_at(b, i) {
+                out.push('\n');
+                i += n;
+                match state {
+                    State::Block => join = Join::Comment,
+                    // A spliced `//` comment runs on; otherwise it ends here.
+                    State::LineComment if join == Join::Comment => {}
+                    _ if join == Join::Splice => {}
+                    // An unterminated literal ends with its line; the lexer
+                    // reports it.
+                    _ => state = State::Code,
+                }
+                joins.push(join);
+                join = Join::None;
+                line += 1;
+                col = 1;
+                continue;
+            }
+            let c = b[i];
+            let spliced = c == b'\\' && newline_at(b, i + 1).is_some();
+            match state {
+                State::Code if c == b'/' && b.get(i + 1) == Some(&b'*') => {
+                    open = OpenComment { line, col };
+                    out.push_str("  ");
+                    state = State::Block;
+                    i += 2;
+                    col += 2;
+                    continue;
+                }
+                State::Code if c == b'/' && b.get(i + 1) == Some(&b'/') => {
+                    out.push_str("  ");
+                    state = State::LineComment;
+                    i += 2;
+                    col += 2;
+                    continue;
+                }
+                State::Code | State::Literal(_) => {
+                    if spliced {
+                        join = Join::Splice;
+                    } else if state == State::Code && (c == b'"' || c == b'\'') {
+                        state = State::Literal(c);
+                    } else if state == State::Literal(c) {
+                        state = State::Code;
+                    } else if c == b'\\' && matches!(state, State::Literal(_)) {
+                        // An escaped character never ends the literal.
+                        if let Some(&n) = b.get(i + 1).filter(|&&n| n.is_ascii() && n != b'\r') {
+                            out.push('\\');
+                            out.push(n as char);
+                            i += 2;
+                            col += 2;
+                            continue;
+                        }
+                    }
+                    let ch = raw[i..].chars().next().unwrap_or(' ');
+                    out.push(ch);
+                    i += ch.len_utf8();
+                    col += 1;
+                    continue;
+                }
+                State::Block if c == b'*' && b.get(i + 1) == Some(&b'/') => {
+                    out.push_str("  ");
+                    state = State::Code;
+                    i += 2;
+                    col += 2;
+                    continue;
+                }
+                State::Block | State::LineComment => {
+                    if spliced && state == State::LineComment {
+                        join = Join::Comment;
+                    }
+                    out.push(' ');
+                    let ch = raw[i..].chars().next().unwrap_or(' ');
+                    i += ch.len_utf8();
+                    col += 1;
+                }
+            }
+        }
+        if state == State::Block {
+            return Err(open);
+        }
+        joins.push(join);
+        let starts = line_starts(&out);
+        joins.resize(starts.len(), Join::None);
+        Ok((out, joins))
+    }
+
+    /// Over random texts of comments, literals, escapes, splices, line
+    /// ends and non-ASCII: the same lines, joins and errors either way.
+    #[test]
+    fn blanked_lines_are_those_of_a_blanked_copy() {
+        let pieces = [
+            "a", " ", "/*", "*/", "//", "\"", "'", "\\", "\n", "\r\n", "\r", "\\\n", "é", "*", "/",
+            "x y", "\t",
+        ];
+        let mut x: u64 = 11;
+        for _ in 0..30_000 {
+            let mut text = String::new();
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            for _ in 0..(x >> 60) as usize * 2 {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                text.push_str(pieces[(x >> 33) as usize % pieces.len()]);
+            }
+            match (clean(&text), clean_by_copy(&text)) {
+                (Ok(c), Ok((copy, joins))) => {
+                    let lines: Vec<&str> = (0..c.lines()).map(|i| c.line(i)).collect();
+                    let starts = line_starts(&copy);
+                    let copied: Vec<&str> = (0..starts.len())
+                        .map(|i| {
+                            let end = starts.get(i + 1).copied().unwrap_or(copy.len());
+                            copy[starts[i]..end]
+                                .strip_suffix('\n')
+                                .unwrap_or(&copy[starts[i]..end])
+                        })
+                        .collect();
+                    assert_eq!(lines, copied, "{text:?}");
+                    assert_eq!(c.joins, joins, "{text:?}");
+                }
+                (Err(a), Err(b)) => assert_eq!((a.line, a.col), (b.line, b.col), "{text:?}"),
+                (a, b) => panic!("{text:?}: {} vs {}", a.is_ok(), b.is_ok()),
+            }
+        }
     }
 
     /// Every string of up to three bytes from the punctuators' bytes and
