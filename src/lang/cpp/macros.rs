@@ -152,6 +152,19 @@ pub(super) struct Macro {
     /// it or where it would run on into the one before), and the length
     /// of its last token: made once, at its first use, by the engine.
     pub written_rest: std::cell::OnceCell<(String, usize)>,
+    /// `shortcut`'s answer and the count of changes to the macro table
+    /// it was worked out at.
+    shortcut_memo: std::cell::Cell<Option<(u64, Shortcut)>>,
+}
+
+/// How a line may expand a macro without the general expansion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Shortcut {
+    /// `Macro::verbatim`.
+    Verbatim,
+    /// `Macro::direct`.
+    Direct,
+    None,
 }
 
 impl Macro {
@@ -162,6 +175,7 @@ impl Macro {
             body: Vec::new(),
             has_paste: false,
             written_rest: std::cell::OnceCell::new(),
+            shortcut_memo: std::cell::Cell::new(None),
         }
     }
     /// Whether this is an object-like macro whose expansion is its body
@@ -189,6 +203,26 @@ impl Macro {
                 Body::Param(..) => true,
                 _ => false,
             })
+    }
+
+    /// `verbatim` or `direct`, worked out again only when the macro table
+    /// has changed (`changes` counts its changes): every use of a macro
+    /// asks, and the answer looks up each name of its body.
+    pub fn shortcut(&self, macros: &Macros, changes: u64) -> Shortcut {
+        if let Some((at, s)) = self.shortcut_memo.get() {
+            if at == changes {
+                return s;
+            }
+        }
+        let s = if self.verbatim(macros) {
+            Shortcut::Verbatim
+        } else if self.direct(macros) {
+            Shortcut::Direct
+        } else {
+            Shortcut::None
+        };
+        self.shortcut_memo.set(Some((changes, s)));
+        s
     }
 
     /// The tokens of a body made of tokens only (`verbatim`).
@@ -353,6 +387,7 @@ pub(super) fn parse_define(toks: &[Tok]) -> Result<(Rc<str>, Macro, bool), (Stri
         body,
         has_paste,
         written_rest: std::cell::OnceCell::new(),
+        shortcut_memo: std::cell::Cell::new(None),
     };
     Ok((name.text.clone(), m, no_space))
 }

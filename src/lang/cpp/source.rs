@@ -517,8 +517,55 @@ pub(super) fn lex(s: &str) -> Vec<Span> {
 /// rather than allocating one per line.
 pub(super) fn lex_into(s: &str, out: &mut Vec<Span>) {
     out.clear();
+    lex_rest(s, 0, out);
+}
+
+/// Whether byte `b` can stand in a run of text that holds no name and
+/// no literal whatever is around it: digits, spaces and the ASCII
+/// punctuation that starts neither a name nor a literal nor a splice.
+fn is_plain(b: u8) -> bool {
+    (b.is_ascii_graphic() || b == b' ')
+        && !(b.is_ascii_alphabetic() || matches!(b, b'_' | b'$' | b'"' | b'\'' | b'\\'))
+}
+
+/// `lex_into`, but stopping at the run of `is_plain` bytes that ends the
+/// line (the numbers after a macro, say) once one token past the last
+/// other byte is read: the rest can hold no name and no literal. Returns
+/// where the tokens read end when text follows them unread.
+pub(super) fn lex_head(s: &str, out: &mut Vec<Span>) -> Option<usize> {
     let b = s.as_bytes();
+    let plain_from = b.iter().rposition(|&c| !is_plain(c)).map_or(0, |p| p + 1);
+    out.clear();
     let mut i = 0;
+    let mut space = false;
+    while i < b.len() {
+        if is_space(b[i]) {
+            space = true;
+            i += 1;
+            continue;
+        }
+        if let Some(t) = out.last().filter(|t| t.start >= plain_from) {
+            return Some(t.end);
+        }
+        let (kind, end, open) = token_at(s, i);
+        out.push(Span {
+            kind,
+            start: i,
+            end,
+            space,
+            open,
+        });
+        space = false;
+        i = end;
+    }
+    None
+}
+
+/// Lexes the rest of a line `lex_head` stopped in, from `from`, onto
+/// `out`.
+pub(super) fn lex_rest(s: &str, from: usize, out: &mut Vec<Span>) {
+    let b = s.as_bytes();
+    let mut i = from;
     let mut space = false;
     while i < b.len() {
         if is_space(b[i]) {

@@ -963,7 +963,8 @@ fn untouched_lines_are_copied_as_written() {
 fn verbatim_expansions_are_the_general_ones() {
     let defines = "#define TRI triangle rock\n#define E\n#define ONE 1\n#define SELF SELF x\n\
         #define F(a) a + a\n#define G F\n#define P a ## b\n#define N ONE\n#define S \"s\" 'c'\n\
-        #define LONG a b c d e f g h\n#define A_WIDE_NAME y\n";
+        #define LONG a b c d e f g h\n#define A_WIDE_NAME y\n#define H(a, b) sphere a b\n\
+        #define J(a) (a) -a\n#define K(a, b) a ## b\n#define V(...) __VA_ARGS__\n";
     let words = [
         "TRI",
         "E",
@@ -1003,6 +1004,23 @@ fn verbatim_expansions_are_the_general_ones() {
         "..",
         ".5",
         "1e3",
+        "H(1, -2)",
+        "H((1, 2), 3)",
+        "H(ONE, 2)",
+        "H(,)",
+        "H(1)",
+        "H(1, 2, 3)",
+        "H",
+        "H(",
+        "J(-1.5)",
+        "J(TRI)",
+        "J(J(1))",
+        "K(1, 2)",
+        "V(1)",
+        "@",
+        "1.5e-3",
+        "-0.25",
+        "1..5",
     ];
     let gaps = [" ", "", "  ", "\t", " \t "];
     let mut x: u64 = 7;
@@ -1012,7 +1030,7 @@ fn verbatim_expansions_are_the_general_ones() {
             .wrapping_add(1442695040888963407);
         (x >> 33) as usize % n
     };
-    for _ in 0..3000 {
+    for _ in 0..6000 {
         let mut text = String::from(defines);
         for _ in 0..1 + next(12) {
             text.push_str(gaps[next(gaps.len())]);

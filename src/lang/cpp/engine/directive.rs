@@ -121,6 +121,7 @@ impl Engine {
                     ));
                 }
                 self.macros.remove(name);
+                self.macros_changed += 1;
             }
             "include" => self.include(f, line, d, args, depth)?,
             "line" => self.line_directive(f, line, args, d, "#line")?,
@@ -224,6 +225,7 @@ impl Engine {
             }
         }
         self.macros.insert(name, m);
+        self.macros_changed += 1;
         Ok(())
     }
 

@@ -12,11 +12,11 @@ use std::sync::Arc;
 use super::super::diag::{Diagnostic, Location};
 use super::macros::{
     Body, Expander, Feed, MAX_ARG_NESTING, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos,
-    Problem, Tok, parse_define,
+    Problem, Shortcut, Tok, parse_define,
 };
 use super::source::{
-    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, lex_into, logical_at,
-    token_at,
+    Cleaned, Join, Kind, Logical, Span, clean, column, is_space, lex, lex_head, lex_into, lex_rest,
+    logical_at, token_at,
 };
 use super::table::LineTable;
 use output::{Out, OutSink};
@@ -317,6 +317,9 @@ pub(super) struct Engine {
     /// The arguments of a call expanded straight (`direct_call`), kept
     /// from line to line.
     call_args: Vec<std::ops::Range<usize>>,
+    /// Definitions and removals of macros so far: what a macro's
+    /// `Shortcut` was worked out at (`Macro::shortcut`).
+    macros_changed: u64,
 }
 
 impl Engine {
@@ -332,6 +335,7 @@ impl Engine {
                 col: 1,
                 cur: (u32::MAX, 0),
                 prev: 0..0,
+                prev_in: None,
                 scratch: String::new(),
                 limit: BASE_OUTPUT_LIMIT,
             },
@@ -344,6 +348,7 @@ impl Engine {
             cancel: crate::cancel::Cancel::default(),
             shortcuts: true,
             call_args: Vec::new(),
+            macros_changed: 0,
         }
     }
 
@@ -378,6 +383,7 @@ impl Engine {
             match parse_define(&toks) {
                 Ok((n, m, _)) => {
                     self.macros.insert(n, m);
+                    self.macros_changed += 1;
                 }
                 Err((msg, _)) => {
                     return Err(Diagnostic::error(format!("-D{name}={value}: {msg}"), None));
@@ -386,6 +392,7 @@ impl Engine {
         }
         for name in &opts.undefines {
             self.macros.remove(name.as_str());
+            self.macros_changed += 1;
         }
         Ok(())
     }
@@ -512,7 +519,8 @@ impl Engine {
             // (or skipped text): told apart without cutting them into
             // tokens first.
             let active = conds.last().is_none_or(|c| c.active);
-            if !line.text.trim_start_matches(is_space_char).starts_with('#') {
+            let text_line = !line.text.trim_start_matches(is_space_char).starts_with('#');
+            if text_line {
                 if !active {
                     continue;
                 }
@@ -531,7 +539,14 @@ impl Engine {
                     }
                 }
             }
-            lex_into(&line.text, &mut spans);
+            // A text line's plain end (the numbers after a macro) is
+            // lexed only if it must be.
+            let unread = if text_line && self.shortcuts && line.first == line.last {
+                lex_head(&line.text, &mut spans)
+            } else {
+                lex_into(&line.text, &mut spans);
+                None
+            };
             let Some(first) = spans.first() else {
                 continue;
             };
@@ -539,7 +554,7 @@ impl Engine {
                 self.out.goto(&mut f, line.last);
                 self.directive(&mut f, line, &spans, &mut conds, depth)?;
             } else if conds.last().is_none_or(|c| c.active) {
-                self.text_line(&mut f, line, &mut i, &spans)?;
+                self.text_line(&mut f, line, &mut i, &mut spans, unread)?;
             }
         }
         if let Some(c) = conds.last() {
@@ -561,7 +576,8 @@ impl Engine {
         f: &mut File,
         line: &Logical,
         i: &mut usize,
-        spans: &[Span],
+        spans: &mut Vec<Span>,
+        mut unread: Option<usize>,
     ) -> Result<(), Diagnostic> {
         let text = &*line.text;
         for s in spans.iter().filter(|s| s.open) {
@@ -585,8 +601,11 @@ impl Engine {
             }
             return self.out.check().map_err(|p| self.problem(f, line, None, p));
         }
-        if self.shortcuts && !spliced && self.expand_verbatim(f, line, spans)? {
+        if self.shortcuts && !spliced && self.expand_verbatim(f, line, spans, &mut unread)? {
             return Ok(());
+        }
+        if let Some(from) = unread {
+            lex_rest(text, from, spans);
         }
         let toks = to_toks(line, spans, f.clean);
         let mut feed = LineFeed {
@@ -630,7 +649,8 @@ impl Engine {
         &mut self,
         f: &mut File,
         line: &Logical,
-        spans: &[Span],
+        spans: &mut Vec<Span>,
+        unread: &mut Option<usize>,
     ) -> Result<bool, Diagnostic> {
         let text = &*line.text;
         let macros = &self.macros;
@@ -649,13 +669,18 @@ impl Engine {
             let Some(m) = macro_at(s) else {
                 continue;
             };
-            if m.verbatim(macros) {
-                work += m.body.len() as u64;
-                after_last = k;
-                continue;
+            match m.shortcut(macros, self.macros_changed) {
+                Shortcut::Verbatim => {
+                    work += m.body.len() as u64;
+                    after_last = k;
+                    continue;
+                }
+                Shortcut::Direct => {}
+                Shortcut::None => return Ok(false),
             }
-            if !m.direct(macros) {
-                return Ok(false);
+            // The call's arguments may run into the plain end.
+            if let Some(from) = unread.take() {
+                lex_rest(text, from, spans);
             }
             match spans.get(k) {
                 // The name alone: the general expansion looks for a `(`
@@ -675,7 +700,7 @@ impl Engine {
         if work > MAX_EXPANSION_TOKENS {
             return Ok(false);
         }
-        let r = self.write_direct(f, line, spans, after_last, &mut args);
+        let r = self.write_direct(f, line, spans, after_last, &mut args, unread);
         self.call_args = args;
         r.map(|()| true)
     }
@@ -686,15 +711,17 @@ impl Engine {
         &mut self,
         f: &mut File,
         line: &Logical,
-        spans: &[Span],
+        spans: &mut Vec<Span>,
         after_last: usize,
         args: &mut Vec<std::ops::Range<usize>>,
+        unread: &mut Option<usize>,
     ) -> Result<(), Diagnostic> {
         let text = &*line.text;
         let macros = &self.macros;
         let mut places = Places::new();
         let mut k = 0;
-        while let Some(s) = spans.get(k) {
+        while let Some(&s) = spans.get(k) {
+            let s = &s;
             let pos = places.of(line, s, f.clean);
             if k == after_last {
                 // The first token after the last macro.
@@ -702,11 +729,17 @@ impl Engine {
                     .put_text(f, &text[s.start..s.end], s.space, Some(pos))
                     .map_err(|p| self.problem(f, line, None, p))?;
                 let one_line = line.first == line.last;
-                if self.out.copy_tail(text, one_line, &spans[k..], pos) {
+                if self
+                    .out
+                    .copy_tail(text, one_line, &spans[k..], pos, *unread)
+                {
                     self.out
                         .check()
                         .map_err(|p| self.problem(f, line, None, p))?;
                     return Ok(());
+                }
+                if let Some(from) = unread.take() {
+                    lex_rest(text, from, spans);
                 }
                 k += 1;
                 continue;

@@ -19,6 +19,9 @@ pub(super) struct Out {
     /// (empty for none), to avoid gluing the next one onto it. The text
     /// only grows, so the range holds that token until the next.
     pub(super) prev: std::ops::Range<usize>,
+    /// When set, `prev` is not yet known but is the last token of this
+    /// range of `text` (which starts where a token does).
+    pub(super) prev_in: Option<std::ops::Range<usize>>,
     pub(super) scratch: String,
     pub(super) limit: usize,
 }
@@ -42,6 +45,7 @@ impl Out {
         self.col = 1;
         self.cur = (src, phys);
         self.prev = 0..0;
+        self.prev_in = None;
     }
 
     /// Give output lines to the file's physical lines up to `phys0`.
@@ -72,8 +76,28 @@ impl Out {
     /// Would `next` written right after the previous token read as
     /// something else?
     pub(super) fn glues(&mut self, next: &str) -> bool {
+        if let Some(r) = self.prev_in.take() {
+            self.prev = last_token(&self.text, r);
+        }
         runs_on(&self.text[self.prev.clone()], next, &mut self.scratch)
     }
+}
+
+/// The last token of `text[range]`, whose start is a token's.
+fn last_token(text: &str, range: std::ops::Range<usize>) -> std::ops::Range<usize> {
+    let s = &text[..range.end];
+    let mut i = range.start;
+    let mut last = range.end..range.end;
+    while i < s.len() {
+        if is_space(s.as_bytes()[i]) {
+            i += 1;
+            continue;
+        }
+        let end = token_at(s, i).1;
+        last = i..end;
+        i = end;
+    }
+    last
 }
 
 /// Would `next` written right after `prev` read as something else?
@@ -151,6 +175,7 @@ impl Out {
         let start = self.text.len();
         self.push(text);
         self.prev = start..self.text.len();
+        self.prev_in = None;
         self.check()
     }
 }
@@ -220,6 +245,7 @@ impl Out {
         }
         self.push(rest);
         self.prev = self.text.len() - last..self.text.len();
+        self.prev_in = None;
         self.check()
     }
 
@@ -233,20 +259,29 @@ impl Out {
     /// one before it without one (two tokens the source holds side by
     /// side do not run together). Returns false, having written nothing,
     /// otherwise.
+    ///
+    /// `unread`, when `lex_head` left the end of the line unread, is
+    /// where that starts: `tail` then ends there, and the last token,
+    /// known only to be in the plain text after it, is found if the next
+    /// token written on the line needs it (`Out::glues`).
     pub(super) fn copy_tail(
         &mut self,
         text: &str,
         one_line: bool,
         tail: &[Span],
         first: Pos,
+        unread: Option<usize>,
     ) -> bool {
-        let (Some(head), Some(last)) = (tail.first(), tail.last()) else {
+        let Some(head) = tail.first() else {
             return true;
         };
-        if tail.len() == 1 {
-            return true;
-        }
-        let rest = &text[head.end..last.end];
+        let last_end = match (unread, tail.last()) {
+            // The unread text is plain: its only blanks are spaces.
+            (Some(_), _) => text.trim_end_matches(' ').len(),
+            (None, Some(last)) if tail.len() > 1 => last.end,
+            (None, _) => return true,
+        };
+        let rest = &text[head.end..last_end];
         let ahead = self.col >= first.col + (head.end - head.start) as u32;
         if !ahead || !one_line || !text.is_ascii() {
             return false;
@@ -254,9 +289,14 @@ impl Out {
         if !single_spaced(rest.as_bytes()) {
             return false;
         }
-        let start = self.text.len() + (last.start - head.end);
+        let start = self.text.len();
         self.push(rest);
-        self.prev = start..self.text.len();
+        match (unread, tail.last()) {
+            (None, Some(last)) => {
+                self.prev = start + (last.start - head.end)..self.text.len();
+            }
+            _ => self.prev_in = Some(start..self.text.len()),
+        }
         true
     }
 }
