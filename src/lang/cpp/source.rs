@@ -133,8 +133,33 @@ static STOPS: [[bool; 256]; 3] = {
 
 /// Where the run of bytes from `i` that `stops` does not stop ends.
 fn run_end(b: &[u8], mut i: usize, stops: &[bool; 256]) -> usize {
+    if std::ptr::eq(stops, &STOPS[0]) {
+        i = code_run_end_by_words(b, i);
+    }
     while i < b.len() && !stops[b[i] as usize] {
         i += 1;
+    }
+    i
+}
+
+/// In code, past the whole eight-byte words from `i` that hold none of
+/// the bytes that stop a run there (`STOPS[0]`): where `run_end` goes on
+/// byte by byte. Most of a file is such runs.
+fn code_run_end_by_words(b: &[u8], mut i: usize) -> usize {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    const HIGHS: u64 = 0x8080_8080_8080_8080;
+    // The high bit of a byte of `w` that is zero (and, above the first,
+    // perhaps of others: the first is exact).
+    let zero = |w: u64| w.wrapping_sub(ONES) & !w & HIGHS;
+    while let Some(chunk) = b.get(i..i + 8) {
+        let w = u64::from_le_bytes(chunk.try_into().expect("eight bytes"));
+        let hit = [b'\n', b'\r', b'/', b'"', b'\'', b'\\']
+            .iter()
+            .fold(0, |m, &c| m | zero(w ^ (ONES * u64::from(c))));
+        if hit != 0 {
+            return i + (hit.trailing_zeros() / 8) as usize;
+        }
+        i += 8;
     }
     i
 }
@@ -523,10 +548,25 @@ pub(super) fn lex_into(s: &str, out: &mut Vec<Span>) {
 /// Whether byte `b` can stand in a run of text that holds no name and
 /// no literal whatever is around it: digits, spaces and the ASCII
 /// punctuation that starts neither a name nor a literal nor a splice.
+#[cfg(test)]
 fn is_plain(b: u8) -> bool {
     (b.is_ascii_graphic() || b == b' ')
         && !(b.is_ascii_alphabetic() || matches!(b, b'_' | b'$' | b'"' | b'\'' | b'\\'))
 }
+
+/// `is_plain` of each byte, looked up: `lex_head` asks it of most bytes
+/// of a line.
+static PLAIN: [bool; 256] = {
+    let mut t = [false; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        t[b] = (c.is_ascii_graphic() || c == b' ')
+            && !(c.is_ascii_alphabetic() || matches!(c, b'_' | b'$' | b'"' | b'\'' | b'\\'));
+        b += 1;
+    }
+    t
+};
 
 /// `lex_into`, but stopping at the run of `is_plain` bytes that ends the
 /// line (the numbers after a macro, say) once one token past the last
@@ -534,7 +574,10 @@ fn is_plain(b: u8) -> bool {
 /// where the tokens read end when text follows them unread.
 pub(super) fn lex_head(s: &str, out: &mut Vec<Span>) -> Option<usize> {
     let b = s.as_bytes();
-    let plain_from = b.iter().rposition(|&c| !is_plain(c)).map_or(0, |p| p + 1);
+    let plain_from = b
+        .iter()
+        .rposition(|&c| !PLAIN[c as usize])
+        .map_or(0, |p| p + 1);
     out.clear();
     let mut i = 0;
     let mut space = false;
@@ -770,6 +813,46 @@ mod tests {
                 (Err(a), Err(b)) => assert_eq!((a.line, a.col), (b.line, b.col), "{text:?}"),
                 (a, b) => panic!("{text:?}: {} vs {}", a.is_ok(), b.is_ok()),
             }
+        }
+    }
+
+    /// Word by word, runs in code end where byte by byte they do: over
+    /// random bytes, rich in the ones that stop them, from every start.
+    #[test]
+    fn code_runs_end_where_bytes_say() {
+        let alphabet = b"ab \n\r/\"'\\*\x00\x80\xff.";
+        let mut x: u64 = 5;
+        for _ in 0..20_000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let len = (x >> 58) as usize;
+            let b: Vec<u8> = (0..len)
+                .map(|k| {
+                    let r = x.rotate_left(5 * k as u32) ^ (k as u64).wrapping_mul(0x9E37_79B9);
+                    if (r >> 20) % 4 == 0 {
+                        alphabet[(r >> 3) as usize % alphabet.len()]
+                    } else {
+                        b'a'
+                    }
+                })
+                .collect();
+            for i in 0..=b.len() {
+                let mut j = i;
+                while j < b.len() && !STOPS[0][b[j] as usize] {
+                    j += 1;
+                }
+                assert_eq!(run_end(&b, i, &STOPS[0]), j, "{b:?} from {i}");
+                assert!(code_run_end_by_words(&b, i) <= j, "{b:?} from {i}");
+            }
+        }
+    }
+
+    /// The table says what the function says, of every byte.
+    #[test]
+    fn plain_table_is_the_rule() {
+        for b in 0..=255u8 {
+            assert_eq!(PLAIN[b as usize], is_plain(b), "{b}");
         }
     }
 
