@@ -209,10 +209,10 @@ impl Macro {
     /// has changed (`changes` counts its changes): every use of a macro
     /// asks, and the answer looks up each name of its body.
     pub fn shortcut(&self, macros: &Macros, changes: u64) -> Shortcut {
-        if let Some((at, s)) = self.shortcut_memo.get() {
-            if at == changes {
-                return s;
-            }
+        if let Some((at, s)) = self.shortcut_memo.get()
+            && at == changes
+        {
+            return s;
         }
         let s = if self.verbatim(macros) {
             Shortcut::Verbatim

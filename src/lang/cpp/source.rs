@@ -47,11 +47,11 @@ impl Cleaned<'_> {
 
     /// Physical line `i` (0-based) without its newline.
     pub fn line(&self, i: usize) -> &str {
-        if !self.patches.is_empty() {
-            if let Ok(k) = self.patches.binary_search_by_key(&i, |p| p.0 as usize) {
-                let (_, start, end) = self.patches[k];
-                return &self.patch_text[start..end];
-            }
+        if !self.patches.is_empty()
+            && let Ok(k) = self.patches.binary_search_by_key(&i, |p| p.0 as usize)
+        {
+            let (_, start, end) = self.patches[k];
+            return &self.patch_text[start..end];
         }
         let start = self.starts[i];
         let end = self.starts.get(i + 1).copied().unwrap_or(self.raw.len());
@@ -830,7 +830,7 @@ mod tests {
             let b: Vec<u8> = (0..len)
                 .map(|k| {
                     let r = x.rotate_left(5 * k as u32) ^ (k as u64).wrapping_mul(0x9E37_79B9);
-                    if (r >> 20) % 4 == 0 {
+                    if (r >> 20).is_multiple_of(4) {
                         alphabet[(r >> 3) as usize % alphabet.len()]
                     } else {
                         b'a'
