@@ -20,11 +20,17 @@ pub(super) enum Join {
     Comment,
 }
 
-/// A file with its comments blanked.
-pub(super) struct Cleaned {
-    pub text: String,
-    /// Byte offset of each physical line's start in `text`.
-    pub starts: Vec<usize>,
+/// A file with its comments blanked: the file's own text, and apart
+/// the lines that blanking changed (those that hold a comment), so that
+/// a large file costs no second copy of itself.
+pub(super) struct Cleaned<'a> {
+    raw: &'a str,
+    /// Byte offset of each physical line's start in `raw`.
+    starts: Vec<usize>,
+    /// The lines that differ from `raw`'s, in order: line (0-based) and
+    /// the range of its blanked text in `patch_text`.
+    patches: Vec<(u32, usize, usize)>,
+    patch_text: String,
     pub joins: Vec<Join>,
 }
 
@@ -34,19 +40,31 @@ pub(super) struct OpenComment {
     pub col: u32,
 }
 
-impl Cleaned {
+impl Cleaned<'_> {
     pub fn lines(&self) -> usize {
         self.starts.len()
     }
 
     /// Physical line `i` (0-based) without its newline.
     pub fn line(&self, i: usize) -> &str {
+        if !self.patches.is_empty()
+            && let Ok(k) = self.patches.binary_search_by_key(&i, |p| p.0 as usize)
+        {
+            let (_, start, end) = self.patches[k];
+            return &self.patch_text[start..end];
+        }
         let start = self.starts[i];
-        let end = self.starts.get(i + 1).copied().unwrap_or(self.text.len());
-        self.text[start..end]
-            .strip_suffix('\n')
-            .unwrap_or(&self.text[start..end])
+        let end = self.starts.get(i + 1).copied().unwrap_or(self.raw.len());
+        raw_line(&self.raw[start..end])
     }
+}
+
+/// A line of a file with its line ending, as blanking writes it when it
+/// holds no comment: without the ending (`\n` or `\r\n`).
+fn raw_line(s: &str) -> &str {
+    s.strip_suffix("\r\n")
+        .or_else(|| s.strip_suffix('\n'))
+        .unwrap_or(s)
 }
 
 /// Byte offsets of line starts; a final line without newline counts, an
@@ -115,8 +133,33 @@ static STOPS: [[bool; 256]; 3] = {
 
 /// Where the run of bytes from `i` that `stops` does not stop ends.
 fn run_end(b: &[u8], mut i: usize, stops: &[bool; 256]) -> usize {
+    if std::ptr::eq(stops, &STOPS[0]) {
+        i = code_run_end_by_words(b, i);
+    }
     while i < b.len() && !stops[b[i] as usize] {
         i += 1;
+    }
+    i
+}
+
+/// In code, past the whole eight-byte words from `i` that hold none of
+/// the bytes that stop a run there (`STOPS[0]`): where `run_end` goes on
+/// byte by byte. Most of a file is such runs.
+fn code_run_end_by_words(b: &[u8], mut i: usize) -> usize {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    const HIGHS: u64 = 0x8080_8080_8080_8080;
+    // The high bit of a byte of `w` that is zero (and, above the first,
+    // perhaps of others: the first is exact).
+    let zero = |w: u64| w.wrapping_sub(ONES) & !w & HIGHS;
+    while let Some(chunk) = b.get(i..i + 8) {
+        let w = u64::from_le_bytes(chunk.try_into().expect("eight bytes"));
+        let hit = [b'\n', b'\r', b'/', b'"', b'\'', b'\\']
+            .iter()
+            .fold(0, |m, &c| m | zero(w ^ (ONES * u64::from(c))));
+        if hit != 0 {
+            return i + (hit.trailing_zeros() / 8) as usize;
+        }
+        i += 8;
     }
     i
 }
@@ -130,11 +173,52 @@ fn newline_at(b: &[u8], i: usize) -> Option<usize> {
     }
 }
 
+/// The blanked text of a line that a comment changes.
+#[derive(Default)]
+struct BlankedLine {
+    text: String,
+    /// `text` holds the line (up to where `clean` is): false while the
+    /// line is as written.
+    changed: bool,
+}
+
+impl BlankedLine {
+    /// Bytes copied as they are written.
+    fn copy(&mut self, s: &str) {
+        if self.changed {
+            self.text.push_str(s);
+        }
+    }
+
+    /// The line from here on differs from what is written: `written` is
+    /// it up to here.
+    fn change(&mut self, written: &str) -> &mut String {
+        if !self.changed {
+            self.text.push_str(written);
+            self.changed = true;
+        }
+        &mut self.text
+    }
+}
+
 /// Blank out comments. `\r\n` becomes `\n`. Errors with the place where an
 /// unterminated block comment began.
-pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
+pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
     let b = raw.as_bytes();
-    let mut out = String::with_capacity(raw.len());
+    // The line at hand is its text as written until a comment changes
+    // it; only then is it written out, from the line's start.
+    let mut out = BlankedLine::default();
+    let mut line_start = 0;
+    let mut patches = Vec::new();
+    let mut patch_text = String::new();
+    let mut end_line = |out: &mut BlankedLine, line: u32| {
+        if out.changed {
+            patches.push((line, patch_text.len(), patch_text.len() + out.text.len()));
+            patch_text.push_str(&out.text);
+            out.text.clear();
+            out.changed = false;
+        }
+    };
     let mut joins = Vec::new();
     let mut join = Join::None;
     let mut state = State::Code;
@@ -153,9 +237,10 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
                 run.chars().count()
             };
             match state {
-                State::Code | State::Literal(_) => out.push_str(run),
+                State::Code | State::Literal(_) => out.copy(run),
                 State::Block | State::LineComment => {
-                    out.extend(std::iter::repeat_n(' ', chars));
+                    out.change(&raw[line_start..i])
+                        .extend(std::iter::repeat_n(' ', chars));
                 }
             }
             col += chars as u32;
@@ -163,8 +248,9 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
             continue;
         }
         if let Some(n) = newline_at(b, i) {
-            out.push('\n');
+            end_line(&mut out, line);
             i += n;
+            line_start = i;
             match state {
                 State::Block => join = Join::Comment,
                 // A spliced `//` comment runs on; otherwise it ends here.
@@ -185,14 +271,14 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
         match state {
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'*') => {
                 open = OpenComment { line, col };
-                out.push_str("  ");
+                out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Block;
                 i += 2;
                 col += 2;
                 continue;
             }
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'/') => {
-                out.push_str("  ");
+                out.change(&raw[line_start..i]).push_str("  ");
                 state = State::LineComment;
                 i += 2;
                 col += 2;
@@ -207,22 +293,21 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
                     state = State::Code;
                 } else if c == b'\\' && matches!(state, State::Literal(_)) {
                     // An escaped character never ends the literal.
-                    if let Some(&n) = b.get(i + 1).filter(|&&n| n.is_ascii() && n != b'\r') {
-                        out.push('\\');
-                        out.push(n as char);
+                    if b.get(i + 1).is_some_and(|&n| n.is_ascii() && n != b'\r') {
+                        out.copy(&raw[i..i + 2]);
                         i += 2;
                         col += 2;
                         continue;
                     }
                 }
                 let ch = raw[i..].chars().next().unwrap_or(' ');
-                out.push(ch);
+                out.copy(&raw[i..i + ch.len_utf8()]);
                 i += ch.len_utf8();
                 col += 1;
                 continue;
             }
             State::Block if c == b'*' && b.get(i + 1) == Some(&b'/') => {
-                out.push_str("  ");
+                out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Code;
                 i += 2;
                 col += 2;
@@ -232,7 +317,7 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
                 if spliced && state == State::LineComment {
                     join = Join::Comment;
                 }
-                out.push(' ');
+                out.change(&raw[line_start..i]).push(' ');
                 let ch = raw[i..].chars().next().unwrap_or(' ');
                 i += ch.len_utf8();
                 col += 1;
@@ -242,12 +327,15 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned, OpenComment> {
     if state == State::Block {
         return Err(open);
     }
+    end_line(&mut out, line);
     joins.push(join);
-    let starts = line_starts(&out);
+    let starts = line_starts(raw);
     joins.resize(starts.len(), Join::None);
     Ok(Cleaned {
-        text: out,
+        raw,
         starts,
+        patches,
+        patch_text,
         joins,
     })
 }
@@ -273,50 +361,45 @@ impl Logical<'_> {
     }
 }
 
-/// Group the physical lines of `c` into logical lines.
-pub(super) fn logical_lines(c: &Cleaned) -> Vec<Logical<'_>> {
+/// The logical line that starts at physical line `i` of `c` (made as
+/// the lines are read, not kept for the whole file: a list of them cost
+/// 56 bytes a line).
+pub(super) fn logical_at<'c>(c: &'c Cleaned<'_>, i: usize) -> Logical<'c> {
     let n = c.lines();
-    let mut out = Vec::with_capacity(n);
-    let mut i = 0;
-    while i < n {
-        if c.joins[i] == Join::None || i + 1 == n {
-            let mut text = c.line(i);
-            if c.joins[i] == Join::Splice {
-                text = &text[..text.len() - 1];
-            }
-            out.push(Logical {
-                first: i as u32,
-                last: i as u32,
-                text: Cow::Borrowed(text),
-                segs: Vec::new(),
-            });
-            i += 1;
-            continue;
+    if c.joins[i] == Join::None || i + 1 == n {
+        let mut text = c.line(i);
+        if c.joins[i] == Join::Splice {
+            text = &text[..text.len() - 1];
         }
-        let first = i;
-        let mut text = String::new();
-        let mut segs = Vec::new();
-        loop {
-            let mut piece = c.line(i);
-            if c.joins[i] == Join::Splice {
-                piece = &piece[..piece.len() - 1];
-            }
-            segs.push((text.len(), i as u32, 0));
-            text.push_str(piece);
-            if c.joins[i] == Join::None || i + 1 == n {
-                break;
-            }
-            i += 1;
-        }
-        out.push(Logical {
-            first: first as u32,
+        return Logical {
+            first: i as u32,
             last: i as u32,
-            text: Cow::Owned(text),
-            segs,
-        });
+            text: Cow::Borrowed(text),
+            segs: Vec::new(),
+        };
+    }
+    let first = i;
+    let mut i = i;
+    let mut text = String::new();
+    let mut segs = Vec::new();
+    loop {
+        let mut piece = c.line(i);
+        if c.joins[i] == Join::Splice {
+            piece = &piece[..piece.len() - 1];
+        }
+        segs.push((text.len(), i as u32, 0));
+        text.push_str(piece);
+        if c.joins[i] == Join::None || i + 1 == n {
+            break;
+        }
         i += 1;
     }
-    out
+    Logical {
+        first: first as u32,
+        last: i as u32,
+        text: Cow::Owned(text),
+        segs,
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -459,8 +542,73 @@ pub(super) fn lex(s: &str) -> Vec<Span> {
 /// rather than allocating one per line.
 pub(super) fn lex_into(s: &str, out: &mut Vec<Span>) {
     out.clear();
+    lex_rest(s, 0, out);
+}
+
+/// Whether byte `b` can stand in a run of text that holds no name and
+/// no literal whatever is around it: digits, spaces and the ASCII
+/// punctuation that starts neither a name nor a literal nor a splice.
+#[cfg(test)]
+fn is_plain(b: u8) -> bool {
+    (b.is_ascii_graphic() || b == b' ')
+        && !(b.is_ascii_alphabetic() || matches!(b, b'_' | b'$' | b'"' | b'\'' | b'\\'))
+}
+
+/// `is_plain` of each byte, looked up: `lex_head` asks it of most bytes
+/// of a line.
+static PLAIN: [bool; 256] = {
+    let mut t = [false; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        t[b] = (c.is_ascii_graphic() || c == b' ')
+            && !(c.is_ascii_alphabetic() || matches!(c, b'_' | b'$' | b'"' | b'\'' | b'\\'));
+        b += 1;
+    }
+    t
+};
+
+/// `lex_into`, but stopping at the run of `is_plain` bytes that ends the
+/// line (the numbers after a macro, say) once one token past the last
+/// other byte is read: the rest can hold no name and no literal. Returns
+/// where the tokens read end when text follows them unread.
+pub(super) fn lex_head(s: &str, out: &mut Vec<Span>) -> Option<usize> {
     let b = s.as_bytes();
+    let plain_from = b
+        .iter()
+        .rposition(|&c| !PLAIN[c as usize])
+        .map_or(0, |p| p + 1);
+    out.clear();
     let mut i = 0;
+    let mut space = false;
+    while i < b.len() {
+        if is_space(b[i]) {
+            space = true;
+            i += 1;
+            continue;
+        }
+        if let Some(t) = out.last().filter(|t| t.start >= plain_from) {
+            return Some(t.end);
+        }
+        let (kind, end, open) = token_at(s, i);
+        out.push(Span {
+            kind,
+            start: i,
+            end,
+            space,
+            open,
+        });
+        space = false;
+        i = end;
+    }
+    None
+}
+
+/// Lexes the rest of a line `lex_head` stopped in, from `from`, onto
+/// `out`.
+pub(super) fn lex_rest(s: &str, from: usize, out: &mut Vec<Span>) {
+    let b = s.as_bytes();
+    let mut i = from;
     let mut space = false;
     while i < b.len() {
         if is_space(b[i]) {
@@ -507,6 +655,205 @@ mod tests {
             return p.len();
         }
         usize::from(b"[](){}.&*+-~!/%<>^|?:;=,#".contains(&c))
+    }
+
+    /// The whole file blanked into a copy, as `clean` did before it kept
+    /// only the lines that change: the reference it is checked against.
+    fn clean_by_copy(raw: &str) -> Result<(String, Vec<Join>), OpenComment> {
+        let b = raw.as_bytes();
+        let mut out = String::with_capacity(raw.len());
+        let mut joins = Vec::new();
+        let mut join = Join::None;
+        let mut state = State::Code;
+        let (mut line, mut col) = (0u32, 1u32);
+        let mut open = OpenComment { line: 0, col: 0 };
+        let mut i = 0;
+        while i < b.len() {
+            // A run of bytes that need nothing but copying (or blanking), in
+            // one step: most of a file is such runs.
+            let end = run_end(b, i, &STOPS[state.stops()]);
+            if end > i {
+                let run = &raw[i..end];
+                let chars = if run.is_ascii() {
+                    run.len()
+                } else {
+                    run.chars().count()
+                };
+                match state {
+                    State::Code | State::Literal(_) => out.push_str(run),
+                    State::Block | State::LineComment => {
+                        out.extend(std::iter::repeat_n(' ', chars));
+                    }
+                }
+                col += chars as u32;
+                i = end;
+                continue;
+            }
+            if let Some(n) = newline_at(b, i) {
+                out.push('\n');
+                i += n;
+                match state {
+                    State::Block => join = Join::Comment,
+                    // A spliced `//` comment runs on; otherwise it ends here.
+                    State::LineComment if join == Join::Comment => {}
+                    _ if join == Join::Splice => {}
+                    // An unterminated literal ends with its line; the lexer
+                    // reports it.
+                    _ => state = State::Code,
+                }
+                joins.push(join);
+                join = Join::None;
+                line += 1;
+                col = 1;
+                continue;
+            }
+            let c = b[i];
+            let spliced = c == b'\\' && newline_at(b, i + 1).is_some();
+            match state {
+                State::Code if c == b'/' && b.get(i + 1) == Some(&b'*') => {
+                    open = OpenComment { line, col };
+                    out.push_str("  ");
+                    state = State::Block;
+                    i += 2;
+                    col += 2;
+                    continue;
+                }
+                State::Code if c == b'/' && b.get(i + 1) == Some(&b'/') => {
+                    out.push_str("  ");
+                    state = State::LineComment;
+                    i += 2;
+                    col += 2;
+                    continue;
+                }
+                State::Code | State::Literal(_) => {
+                    if spliced {
+                        join = Join::Splice;
+                    } else if state == State::Code && (c == b'"' || c == b'\'') {
+                        state = State::Literal(c);
+                    } else if state == State::Literal(c) {
+                        state = State::Code;
+                    } else if c == b'\\' && matches!(state, State::Literal(_)) {
+                        // An escaped character never ends the literal.
+                        if let Some(&n) = b.get(i + 1).filter(|&&n| n.is_ascii() && n != b'\r') {
+                            out.push('\\');
+                            out.push(n as char);
+                            i += 2;
+                            col += 2;
+                            continue;
+                        }
+                    }
+                    let ch = raw[i..].chars().next().unwrap_or(' ');
+                    out.push(ch);
+                    i += ch.len_utf8();
+                    col += 1;
+                    continue;
+                }
+                State::Block if c == b'*' && b.get(i + 1) == Some(&b'/') => {
+                    out.push_str("  ");
+                    state = State::Code;
+                    i += 2;
+                    col += 2;
+                    continue;
+                }
+                State::Block | State::LineComment => {
+                    if spliced && state == State::LineComment {
+                        join = Join::Comment;
+                    }
+                    out.push(' ');
+                    let ch = raw[i..].chars().next().unwrap_or(' ');
+                    i += ch.len_utf8();
+                    col += 1;
+                }
+            }
+        }
+        if state == State::Block {
+            return Err(open);
+        }
+        joins.push(join);
+        let starts = line_starts(&out);
+        joins.resize(starts.len(), Join::None);
+        Ok((out, joins))
+    }
+
+    /// Over random texts of comments, literals, escapes, splices, line
+    /// ends and non-ASCII: the same lines, joins and errors either way.
+    #[test]
+    fn blanked_lines_are_those_of_a_blanked_copy() {
+        let pieces = [
+            "a", " ", "/*", "*/", "//", "\"", "'", "\\", "\n", "\r\n", "\r", "\\\n", "é", "*", "/",
+            "x y", "\t",
+        ];
+        let mut x: u64 = 11;
+        for _ in 0..30_000 {
+            let mut text = String::new();
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            for _ in 0..(x >> 60) as usize * 2 {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                text.push_str(pieces[(x >> 33) as usize % pieces.len()]);
+            }
+            match (clean(&text), clean_by_copy(&text)) {
+                (Ok(c), Ok((copy, joins))) => {
+                    let lines: Vec<&str> = (0..c.lines()).map(|i| c.line(i)).collect();
+                    let starts = line_starts(&copy);
+                    let copied: Vec<&str> = (0..starts.len())
+                        .map(|i| {
+                            let end = starts.get(i + 1).copied().unwrap_or(copy.len());
+                            copy[starts[i]..end]
+                                .strip_suffix('\n')
+                                .unwrap_or(&copy[starts[i]..end])
+                        })
+                        .collect();
+                    assert_eq!(lines, copied, "{text:?}");
+                    assert_eq!(c.joins, joins, "{text:?}");
+                }
+                (Err(a), Err(b)) => assert_eq!((a.line, a.col), (b.line, b.col), "{text:?}"),
+                (a, b) => panic!("{text:?}: {} vs {}", a.is_ok(), b.is_ok()),
+            }
+        }
+    }
+
+    /// Word by word, runs in code end where byte by byte they do: over
+    /// random bytes, rich in the ones that stop them, from every start.
+    #[test]
+    fn code_runs_end_where_bytes_say() {
+        let alphabet = b"ab \n\r/\"'\\*\x00\x80\xff.";
+        let mut x: u64 = 5;
+        for _ in 0..20_000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let len = (x >> 58) as usize;
+            let b: Vec<u8> = (0..len)
+                .map(|k| {
+                    let r = x.rotate_left(5 * k as u32) ^ (k as u64).wrapping_mul(0x9E37_79B9);
+                    if (r >> 20).is_multiple_of(4) {
+                        alphabet[(r >> 3) as usize % alphabet.len()]
+                    } else {
+                        b'a'
+                    }
+                })
+                .collect();
+            for i in 0..=b.len() {
+                let mut j = i;
+                while j < b.len() && !STOPS[0][b[j] as usize] {
+                    j += 1;
+                }
+                assert_eq!(run_end(&b, i, &STOPS[0]), j, "{b:?} from {i}");
+                assert!(code_run_end_by_words(&b, i) <= j, "{b:?} from {i}");
+            }
+        }
+    }
+
+    /// The table says what the function says, of every byte.
+    #[test]
+    fn plain_table_is_the_rule() {
+        for b in 0..=255u8 {
+            assert_eq!(PLAIN[b as usize], is_plain(b), "{b}");
+        }
     }
 
     /// Every string of up to three bytes from the punctuators' bytes and
