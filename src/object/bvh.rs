@@ -444,9 +444,12 @@ const PARALLEL_ITEMS: usize = 1024;
 
 /// Subtrees of this many items or so are built at a time below a large
 /// hierarchy's top nodes, each on a thread, into lists of their own
-/// (about 17 MB of nodes at most) before they are copied into place: a
-/// subtree is copied once, and the window bounds the extra memory.
-const WINDOW_ITEMS: usize = 1 << 19;
+/// (about 4 MB of nodes at most) before they are copied into place: a
+/// subtree is copied once, and the window bounds the extra memory. For a
+/// list of a million spheres, whose peak is its build, a window of half a
+/// million items raised the peak from 100 to 112 MB; this one keeps it at
+/// 102 MB, and builds ten million triangles within 2-4% of that one's time.
+const WINDOW_ITEMS: usize = 1 << 17;
 
 /// Above this many items, a pass of the build over them is shared out.
 const PARALLEL_PASS: usize = 1 << 15;
