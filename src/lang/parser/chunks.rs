@@ -411,15 +411,13 @@ mod tests {
         }
     }
 
-    /// A small random number generator (xorshift), for reproducible texts.
-    struct Rng(u64);
+    /// The project's generator, drawn from as whole numbers, for
+    /// reproducible texts.
+    struct Rng(crate::random::Drand48);
 
     impl Rng {
         fn below(&mut self, n: usize) -> usize {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 % n as u64) as usize
+            (self.0.next_f64() * n as f64) as usize
         }
         fn pick<'s>(&mut self, of: &[&'s str]) -> &'s str {
             of[self.below(of.len())]
@@ -517,7 +515,7 @@ mod tests {
 
     #[test]
     fn chunks_parse_as_the_sequential_parser_does() {
-        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut rng = Rng(crate::random::Drand48::new(0x7f4a_7c15));
         let mut runs = 0;
         for case in 0..300 {
             let lines = 50 + rng.below(400);
@@ -545,9 +543,6 @@ mod tests {
                 );
             }
             runs += usize::from(!sequential.starts_with("error"));
-            if std::env::var_os("CHUNKS_SHOW_ERRORS").is_some() && sequential.starts_with("error") {
-                eprintln!("{}", &sequential[..sequential.len().min(300)]);
-            }
         }
         // Most texts parse, in chunks: the comparison is not of errors
         // or of the sequential parse alone.
