@@ -227,30 +227,43 @@ fn thread_cpu() -> Option<f64> {
     Some(ns as f64 / 1e9)
 }
 
-/// One timed load of `case` on `pool`: the seconds from reading the file
-/// to its objects, the hierarchy's build left out (as `text_to_objects`).
-fn measure_wall(case: &Case, pool: &rayon::ThreadPool) -> Result<f64, String> {
+/// `case`'s file name and text, read and decoded as the command does.
+fn read_case(case: &Case) -> Result<(String, String), String> {
     let name = case.path.to_string_lossy().into_owned();
-    let start = Instant::now();
     let bytes = rayshade::fileio::read_bounded(&case.path, 4 << 30)
         .map_err(|e| format!("cannot read {name}: {e}"))?;
     let (text, _) = cpp::decode_lossy_owned(&name, bytes);
+    Ok((name, text))
+}
+
+/// Whether `case` loaded (`parsed`) into the primitives it was written with.
+fn check_prims(case: &Case, parsed: &rayshade::lang::parser::Parsed) -> Result<(), String> {
+    let prims = parsed.scene.world.prim_count();
+    if prims != case.prims {
+        return Err(format!(
+            "{}: {prims} primitives, {} expected",
+            case.label, case.prims
+        ));
+    }
+    Ok(())
+}
+
+/// One timed load of `case` on `pool`: the seconds from reading the file
+/// to its objects, the hierarchy's build left out (as `text_to_objects`).
+fn measure_wall(case: &Case, pool: &rayon::ThreadPool) -> Result<f64, String> {
+    let start = Instant::now();
+    let (name, text) = read_case(case)?;
     let parsed = pool.install(|| load_scene(&name, &text, &LoadOptions::default()));
     let wall = secs(start.elapsed());
     let parsed = parsed.map_err(|d| d.to_string())?;
-    if parsed.scene.world.prim_count() != case.prims {
-        return Err(format!("{}: not the primitives expected", case.label));
-    }
+    check_prims(case, &parsed)?;
     Ok(wall - secs(parsed.build_time))
 }
 
 /// One timed run of every measurement of `case`.
 fn measure(case: &Case, pool: &rayon::ThreadPool) -> Result<Times, String> {
-    let name = case.path.to_string_lossy().into_owned();
     let start = Instant::now();
-    let bytes = rayshade::fileio::read_bounded(&case.path, 4 << 30)
-        .map_err(|e| format!("cannot read {name}: {e}"))?;
-    let (text, _) = cpp::decode_lossy_owned(&name, bytes);
+    let (name, text) = read_case(case)?;
     let read = secs(start.elapsed());
 
     let (parsed, load, load_cpu) = pool.install(|| {
@@ -266,13 +279,7 @@ fn measure(case: &Case, pool: &rayon::ThreadPool) -> Result<Times, String> {
     });
     let parsed = parsed.map_err(|d| d.to_string())?;
     let build = secs(parsed.build_time);
-    let prims = parsed.scene.world.prim_count();
-    if prims != case.prims {
-        return Err(format!(
-            "{}: {prims} primitives, {} expected",
-            case.label, case.prims
-        ));
-    }
+    check_prims(case, &parsed)?;
     // Freed outside the clock, as the command never frees it.
     drop(parsed);
 
