@@ -573,13 +573,27 @@ static PLAIN: [bool; 256] = {
 /// other byte is read: the rest can hold no name and no literal. Returns
 /// where the tokens read end when text follows them unread.
 pub(super) fn lex_head(s: &str, out: &mut Vec<Span>) -> Option<usize> {
-    let b = s.as_bytes();
-    let plain_from = b
+    let plain_from = s
+        .as_bytes()
         .iter()
         .rposition(|&c| !PLAIN[c as usize])
         .map_or(0, |p| p + 1);
     out.clear();
-    let mut i = 0;
+    lex_until(s, 0, out, plain_from)
+}
+
+/// Lexes the rest of a line `lex_head` stopped in, from `from`, onto
+/// `out`.
+pub(super) fn lex_rest(s: &str, from: usize, out: &mut Vec<Span>) {
+    lex_until(s, from, out, usize::MAX);
+}
+
+/// Lexes `s` from `from` onto `out`, stopping before the next token once
+/// the last one pushed starts at `stop_from` or later; returns where that
+/// one ends when it stopped so with text left.
+fn lex_until(s: &str, from: usize, out: &mut Vec<Span>, stop_from: usize) -> Option<usize> {
+    let b = s.as_bytes();
+    let mut i = from;
     let mut space = false;
     while i < b.len() {
         if is_space(b[i]) {
@@ -587,7 +601,7 @@ pub(super) fn lex_head(s: &str, out: &mut Vec<Span>) -> Option<usize> {
             i += 1;
             continue;
         }
-        if let Some(t) = out.last().filter(|t| t.start >= plain_from) {
+        if let Some(t) = out.last().filter(|t| t.start >= stop_from) {
             return Some(t.end);
         }
         let (kind, end, open) = token_at(s, i);
@@ -602,31 +616,6 @@ pub(super) fn lex_head(s: &str, out: &mut Vec<Span>) -> Option<usize> {
         i = end;
     }
     None
-}
-
-/// Lexes the rest of a line `lex_head` stopped in, from `from`, onto
-/// `out`.
-pub(super) fn lex_rest(s: &str, from: usize, out: &mut Vec<Span>) {
-    let b = s.as_bytes();
-    let mut i = from;
-    let mut space = false;
-    while i < b.len() {
-        if is_space(b[i]) {
-            space = true;
-            i += 1;
-            continue;
-        }
-        let (kind, end, open) = token_at(s, i);
-        out.push(Span {
-            kind,
-            start: i,
-            end,
-            space,
-            open,
-        });
-        space = false;
-        i = end;
-    }
 }
 
 /// Number of characters in `s[..byte]`, plus one: a 1-based column.
