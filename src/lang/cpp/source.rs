@@ -542,7 +542,7 @@ pub(super) fn lex(s: &str) -> Vec<Span> {
 /// rather than allocating one per line.
 pub(super) fn lex_into(s: &str, out: &mut Vec<Span>) {
     out.clear();
-    lex_rest(s, 0, out);
+    lex_until(s, 0, out, usize::MAX);
 }
 
 /// Whether byte `b` can stand in a run of text that holds no name and
@@ -582,10 +582,12 @@ pub(super) fn lex_head(s: &str, out: &mut Vec<Span>) -> Option<usize> {
     lex_until(s, 0, out, plain_from)
 }
 
-/// Lexes the rest of a line `lex_head` stopped in, from `from`, onto
-/// `out`.
-pub(super) fn lex_rest(s: &str, from: usize, out: &mut Vec<Span>) {
-    lex_until(s, from, out, usize::MAX);
+/// Lexes the rest of line `s` onto `out` if `lex_head` left some unread
+/// (`unread`, which is then taken).
+pub(super) fn lex_rest(s: &str, unread: &mut Option<usize>, out: &mut Vec<Span>) {
+    if let Some(from) = unread.take() {
+        lex_until(s, from, out, usize::MAX);
+    }
 }
 
 /// Lexes `s` from `from` onto `out`, stopping before the next token once

@@ -604,9 +604,7 @@ impl Engine {
         if self.shortcuts && !spliced && self.expand_verbatim(f, line, spans, &mut unread)? {
             return Ok(());
         }
-        if let Some(from) = unread {
-            lex_rest(text, from, spans);
-        }
+        lex_rest(text, &mut unread, spans);
         let toks = to_toks(line, spans, f.clean);
         let mut feed = LineFeed {
             next: *i,
@@ -679,9 +677,7 @@ impl Engine {
                 Shortcut::None => return Ok(false),
             }
             // The call's arguments may run into the plain end.
-            if let Some(from) = unread.take() {
-                lex_rest(text, from, spans);
-            }
+            lex_rest(text, unread, spans);
             match spans.get(k) {
                 // The name alone: the general expansion looks for a `(`
                 // on the lines after.
@@ -738,9 +734,7 @@ impl Engine {
                         .map_err(|p| self.problem(f, line, None, p))?;
                     return Ok(());
                 }
-                if let Some(from) = unread.take() {
-                    lex_rest(text, from, spans);
-                }
+                lex_rest(text, unread, spans);
                 k += 1;
                 continue;
             }
