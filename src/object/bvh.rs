@@ -11,9 +11,6 @@
 
 use std::mem::MaybeUninit;
 
-mod shadow;
-use shadow::{BoxRay32, Node32};
-
 use super::TraceStats;
 use crate::math::{Bounds, Ray, Vec3, vec3};
 
@@ -80,9 +77,6 @@ pub struct Bvh {
     /// Child indices, leaves refer to ranges of this.
     items: Vec<u32>,
     bounds: Option<Bounds>,
-    /// `nodes` with their boxes rounded outward to f32, for shadow rays
-    /// (`shadow`); empty if a leaf is too large for them.
-    shadow_nodes: Vec<Node32>,
 }
 
 /// A ray set up for box tests: near and far planes chosen by the signs of
@@ -302,12 +296,10 @@ impl Bvh {
         if nodes.capacity() * std::mem::size_of::<Node>() < SMALL_RESERVATION {
             nodes.shrink_to_fit();
         }
-        let shadow_nodes = shadow_copy(&nodes);
         Bvh {
             nodes,
             items: handles,
             bounds: Some(bounds),
-            shadow_nodes,
         }
     }
 
@@ -424,14 +416,13 @@ impl Bvh {
 
 impl Bvh {
     /// Whether any child whose box the ray crosses reports a hit
-    /// (`test(item, stats)`), in whatever order is quickest: for shadow
-    /// rays whose answer does not depend on which occluder is found first
-    /// (see `object::occluded_any_order`). The boxes are the f32 copy of
-    /// the nodes (`shadow`), whose test enters every box the f64 one of
-    /// `traverse` enters, and lanes are not culled against `maxdist`, so
-    /// every item `traverse` could test is tested, unless a hit ends the
-    /// walk first. Nearer boxes are still visited first, by the f32 entry
-    /// distances: an occluder is usually found sooner that way.
+    /// (`test(item, stats)`), in no particular order: for shadow rays whose
+    /// answer does not depend on which occluder is found first (see
+    /// `object::occluded_any_order`). The boxes are those `traverse` tests,
+    /// with the same f64 arithmetic, but entered lanes are neither sorted
+    /// nor culled against `maxdist` (a superset of what `traverse` visits,
+    /// so of the items it could report), leaves' items are tested as soon
+    /// as their box is entered, and only nodes wait on the stack.
     pub fn traverse_any_order(
         &self,
         ray: &Ray,
@@ -446,106 +437,40 @@ impl Bvh {
         if self.nodes.is_empty() || !ray.is_finite() {
             return false;
         }
-        // The f32 nodes where there are some and the ray's numbers suit
-        // their bound (nearly always), else the f64 ones. Both ways go
-        // through one loop, so that `test` is called (and inlined) once.
-        let br32 = if self.shadow_nodes.is_empty() {
-            None
-        } else {
-            BoxRay32::new(ray, inv)
-        };
-        let br = br32.is_none().then(|| BoxRay::new(ray, inv));
-        let (tmin, tmax) = shadow::interval32(mindist, maxdist);
-        // Children still to visit (node index or first item, and item
-        // count), farthest at the bottom.
-        let mut stack = [MaybeUninit::<(u32, u32)>::uninit(); STACK_SIZE];
+        let br = BoxRay::new(ray, inv);
+        // Nodes still to visit. A visit pops one and pushes at most WIDTH,
+        // so at most WIDTH - 1 wait per level of the tree, as in `traverse`.
+        let mut stack = [MaybeUninit::<u32>::uninit(); STACK_SIZE];
         let mut sp = 0usize;
         let mut node = 0usize;
         loop {
-            let (entered, t, child, count) = match (&br32, &br) {
-                (Some(br32), _) => {
-                    let n = &self.shadow_nodes[node];
-                    stats.bv_tests += n.lanes as u64;
-                    let (mask, t) = br32.enter(n, tmin, tmax);
-                    (mask, t, n.child, n.count.map(u32::from))
-                }
-                (None, None) => unreachable!("one of the box rays is made"),
-                (None, Some(br)) => {
-                    let n = &self.nodes[node];
-                    stats.bv_tests += n.lanes as u64;
-                    let t = br.enter(n, mindist, maxdist);
-                    let mut mask = 0;
-                    for (l, t) in t.iter().enumerate() {
-                        if *t < f64::INFINITY {
-                            mask |= 1 << l;
+            let n = &self.nodes[node];
+            stats.bv_tests += n.lanes as u64;
+            let t = br.enter(n, mindist, maxdist);
+            for l in 0..WIDTH {
+                if t[l] < f64::INFINITY {
+                    let (child, count) = (n.child[l], n.count[l] as usize);
+                    if count == 0 {
+                        stack[sp] = MaybeUninit::new(child);
+                        sp += 1;
+                    } else {
+                        let s = child as usize;
+                        for &item in &self.items[s..s + count] {
+                            if test(item as usize, stats) {
+                                return true;
+                            }
                         }
                     }
-                    (mask, t.map(|t| t as f32), n.child, n.count)
-                }
-            };
-            // The lanes entered, nearest last.
-            let mut order = [0usize; WIDTH];
-            let mut k = 0;
-            let mut m = entered;
-            while m != 0 {
-                let l = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let mut j = k;
-                while j > 0 && t[order[j - 1]] < t[l] {
-                    order[j] = order[j - 1];
-                    j -= 1;
-                }
-                order[j] = l;
-                k += 1;
-            }
-            // The nearest child, when it is a node, is visited next without
-            // a trip through the stack.
-            let direct = k > 0 && count[order[k - 1]] == 0;
-            let pushed = if direct { k - 1 } else { k };
-            for &l in &order[..pushed] {
-                stack[sp] = MaybeUninit::new((child[l], count[l]));
-                sp += 1;
-            }
-            if direct {
-                node = child[order[k - 1]] as usize;
-                continue;
-            }
-            // Pop, testing leaves' items, until a node is to be visited.
-            loop {
-                if sp == 0 {
-                    return false;
-                }
-                sp -= 1;
-                // SAFETY: entries below `sp` were written before being pushed.
-                let (c, n) = unsafe { stack[sp].assume_init() };
-                if n == 0 {
-                    node = c as usize;
-                    break;
-                }
-                let s = c as usize;
-                for &item in &self.items[s..s + n as usize] {
-                    if test(item as usize, stats) {
-                        return true;
-                    }
                 }
             }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            // SAFETY: entries below `sp` were written before being pushed.
+            node = unsafe { stack[sp].assume_init() } as usize;
         }
     }
-}
-
-/// The nodes rounded outward to f32 (`shadow`), on all threads for a large
-/// hierarchy; none if some leaf holds too many items for them.
-fn shadow_copy(nodes: &[Node]) -> Vec<Node32> {
-    use rayon::prelude::*;
-    let copy: Option<Vec<Node32>> = if nodes.len() > PARALLEL_PASS {
-        nodes.par_iter().map(Node32::from_node).collect()
-    } else {
-        nodes.iter().map(Node32::from_node).collect()
-    };
-    if std::env::var_os("RAY5_F64").is_some() {
-        return Vec::new();
-    }
-    copy.unwrap_or_default()
 }
 
 /// Splits are sought along all three axes in hierarchies over at most this
