@@ -414,6 +414,65 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// Whether any child whose box the ray crosses reports a hit
+    /// (`test(item, stats)`), in no particular order: for shadow rays whose
+    /// answer does not depend on which occluder is found first (see
+    /// `object::occluded_any_order`). The boxes are those `traverse` tests,
+    /// with the same f64 arithmetic, but entered lanes are neither sorted
+    /// nor culled against `maxdist` (a superset of what `traverse` visits,
+    /// so of the items it could report), leaves' items are tested as soon
+    /// as their box is entered, and only nodes wait on the stack.
+    pub fn traverse_any_order(
+        &self,
+        ray: &Ray,
+        inv: [f64; 3],
+        mindist: f64,
+        maxdist: f64,
+        stats: &mut TraceStats,
+        mut test: impl FnMut(usize, &mut TraceStats) -> bool,
+    ) -> bool {
+        // As in `traverse`: a ray with a NaN or infinite part meets nothing
+        // (and must not reach the unused lanes, whose child is the root).
+        if self.nodes.is_empty() || !ray.is_finite() {
+            return false;
+        }
+        let br = BoxRay::new(ray, inv);
+        // Nodes still to visit. A visit pops one and pushes at most WIDTH,
+        // so at most WIDTH - 1 wait per level of the tree, as in `traverse`.
+        let mut stack = [MaybeUninit::<u32>::uninit(); STACK_SIZE];
+        let mut sp = 0usize;
+        let mut node = 0usize;
+        loop {
+            let n = &self.nodes[node];
+            stats.bv_tests += n.lanes as u64;
+            let t = br.enter(n, mindist, maxdist);
+            for l in 0..WIDTH {
+                if t[l] < f64::INFINITY {
+                    let (child, count) = (n.child[l], n.count[l] as usize);
+                    if count == 0 {
+                        stack[sp] = MaybeUninit::new(child);
+                        sp += 1;
+                    } else {
+                        let s = child as usize;
+                        for &item in &self.items[s..s + count] {
+                            if test(item as usize, stats) {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            // SAFETY: entries below `sp` were written before being pushed.
+            node = unsafe { stack[sp].assume_init() } as usize;
+        }
+    }
+}
+
 /// Splits are sought along all three axes in hierarchies over at most this
 /// many items, along the widest one only beyond: the three-axis search
 /// renders 3-8% faster but builds a million-triangle list 25% slower and
@@ -1552,6 +1611,161 @@ mod tests {
             }
         }
         assert!(checked > 10_000);
+    }
+
+    /// Boxes for the shadow-walk tests: random ones, flat ones (a triangle
+    /// in a coordinate plane), needles, huge and tiny ones, and boxes on a
+    /// grid of small integers sharing faces and edges, which rays from grid
+    /// points graze.
+    fn awkward_boxes(rng: &mut crate::random::Drand48) -> Vec<(usize, Bounds)> {
+        let mut r = || rng.next_f64();
+        let mut boxes = Vec::new();
+        for i in 0..400 {
+            let c = vec3(r() * 20.0 - 10.0, r() * 20.0 - 10.0, r() * 20.0 - 10.0);
+            let mut e = vec3(r(), r(), r()) * 1.5;
+            match i % 8 {
+                0 => e.z = 0.0,
+                1 => e = vec3(0.0, e.y, 0.0),
+                2 => e = e * 1e-7,
+                3 => e = e * 1e12,
+                _ => {}
+            }
+            boxes.push(Bounds::new(c - e, c + e));
+        }
+        for x in -3..3 {
+            for y in -3..3 {
+                let lo = vec3(x as f64, y as f64, 0.0);
+                boxes.push(Bounds::new(
+                    lo,
+                    lo + vec3(1.0, 1.0, (x + y).rem_euclid(2) as f64),
+                ));
+            }
+        }
+        boxes.into_iter().enumerate().collect()
+    }
+
+    /// Rays from grid points along axes and diagonals (which run along
+    /// faces and through edges and corners), random rays, and rays with
+    /// NaN or infinite parts.
+    fn awkward_rays(rng: &mut crate::random::Drand48) -> Vec<Ray> {
+        let mut rays = Vec::new();
+        let steps = [-1.0, 0.0, 1.0];
+        for x in -3..=3 {
+            for y in -3..=3 {
+                for z in [-1.0, 0.0, 0.5, 1.0, 2.0] {
+                    for dx in steps {
+                        for dy in steps {
+                            for dz in steps {
+                                let d = vec3(dx, dy, dz);
+                                if d != Vec3::ZERO {
+                                    rays.push(Ray::new(vec3(x as f64, y as f64, z), d, 0.0));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut r = || rng.next_f64() * 2.0 - 1.0;
+        for _ in 0..3000 {
+            let o = vec3(r(), r(), r()) * 15.0;
+            rays.push(Ray::new(o, vec3(r(), r(), r()), 0.0));
+        }
+        let (nan, inf) = (f64::NAN, f64::INFINITY);
+        for (o, d) in [
+            (vec3(nan, 0.0, 0.0), vec3(1.0, 0.0, 0.0)),
+            (vec3(0.0, 0.0, 0.0), vec3(nan, 1.0, 0.0)),
+            (vec3(inf, 0.0, 0.0), vec3(-1.0, 0.0, 0.0)),
+            (vec3(0.0, 0.0, 0.0), vec3(inf, 0.0, 1.0)),
+            (vec3(0.0, -inf, 0.0), vec3(0.0, 1.0, 0.0)),
+        ] {
+            rays.push(Ray::new(o, d, 0.0));
+        }
+        rays
+    }
+
+    /// The any-order walk visits every item the nearest-first walk does (and
+    /// each once), and with a test that hits an item when the ray crosses
+    /// its box between the distances, both give the same answer: the
+    /// shadow walk's boolean. NaN and infinite rays meet nothing either way.
+    #[test]
+    fn any_order_walk_answers_as_the_nearest_first_walk() {
+        let mut rng = crate::random::Drand48::new(11);
+        let entries = awkward_boxes(&mut rng);
+        let rays = awkward_rays(&mut rng);
+        let bvh = Bvh::build(&entries);
+        let (mut hits, mut misses) = (0, 0);
+        for ray in &rays {
+            let inv = ray.inv_dir();
+            for (mindist, maxdist) in [(0.0, f64::INFINITY), (1e-3, 4.0), (2.5, 3.0), (0.5, 0.5)] {
+                // What an item's own test would say; nothing for a ray that
+                // is not finite, which the walks leave at the top.
+                let crosses = |i: usize| {
+                    ray.is_finite() && entries[i].1.ray_interval(ray, mindist, maxdist).is_some()
+                };
+                let mut ordered = vec![0u32; entries.len()];
+                let mut m = maxdist;
+                bvh.traverse::<true>(
+                    ray,
+                    inv,
+                    mindist,
+                    &mut m,
+                    &mut TraceStats::default(),
+                    |i, _, _| {
+                        ordered[i] += 1;
+                        false
+                    },
+                );
+                let mut any = vec![0u32; entries.len()];
+                let found = bvh.traverse_any_order(
+                    ray,
+                    inv,
+                    mindist,
+                    maxdist,
+                    &mut TraceStats::default(),
+                    |i, _| {
+                        any[i] += 1;
+                        false
+                    },
+                );
+                assert!(!found);
+                for i in 0..entries.len() {
+                    assert!(any[i] <= 1, "{ray:?}: item {i} tested twice");
+                    assert!(
+                        ordered[i] <= any[i],
+                        "{ray:?}: item {i} not tested in any order"
+                    );
+                    if crosses(i) {
+                        assert_eq!(ordered[i], 1, "{ray:?}: a crossed box {i} was not visited");
+                    }
+                }
+                let mut m = maxdist;
+                let nearest_first = bvh.traverse::<true>(
+                    ray,
+                    inv,
+                    mindist,
+                    &mut m,
+                    &mut TraceStats::default(),
+                    |i, _, _| crosses(i),
+                );
+                let any_order = bvh.traverse_any_order(
+                    ray,
+                    inv,
+                    mindist,
+                    maxdist,
+                    &mut TraceStats::default(),
+                    |i, _| crosses(i),
+                );
+                assert_eq!(nearest_first, any_order, "{ray:?} {mindist} {maxdist}");
+                assert_eq!(any_order, (0..entries.len()).any(crosses), "{ray:?}");
+                if any_order {
+                    hits += 1;
+                } else {
+                    misses += 1;
+                }
+            }
+        }
+        assert!(hits > 5000 && misses > 5000, "{hits} hits, {misses} misses");
     }
 
     #[test]

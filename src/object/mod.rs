@@ -278,7 +278,10 @@ impl Aggregate {
         hit
     }
 
-    fn occluded<'a>(
+    /// Whether anything of the aggregate blocks the ray. `ANY_ORDER`: the
+    /// children in whatever order is quickest (`occluded_any_order`);
+    /// otherwise nearest boxes first, as `traverse` visits them.
+    fn occluded<'a, const ANY_ORDER: bool>(
         &'a self,
         ray: &Ray,
         hits: &mut HitList<'a>,
@@ -287,7 +290,7 @@ impl Aggregate {
         stats: &mut TraceStats,
     ) -> bool {
         for &i in &self.parts.unbounded {
-            if occluded(
+            if occluded_in::<ANY_ORDER>(
                 &self.children[i as usize],
                 ray,
                 hits,
@@ -298,26 +301,33 @@ impl Aggregate {
                 return true;
             }
         }
-        let mut m = maxdist;
         let children = &self.children;
         let nobj = children.len();
         let packed = &self.parts.packed;
         let inv = ray.inv_dir();
-        self.parts
-            .bvh
-            .traverse::<true>(ray, inv, mindist, &mut m, stats, |h, maxdist, stats| {
-                if h >= nobj {
-                    let h = (h - nobj) as u32;
-                    return packed_hit(packed, h, ray, &inv, mindist, *maxdist, hits, stats)
-                        .is_some();
+        let mut test = |h: usize, stats: &mut TraceStats| {
+            if h >= nobj {
+                let h = (h - nobj) as u32;
+                return packed_hit(packed, h, ray, &inv, mindist, maxdist, hits, stats).is_some();
+            }
+            let child = &children[h];
+            match plain_prim(child, ray, &inv, mindist, maxdist, hits, stats) {
+                PlainPrim::Miss => false,
+                PlainPrim::Hit(_) => true,
+                PlainPrim::Other => {
+                    occluded_in::<ANY_ORDER>(child, ray, hits, mindist, maxdist, stats)
                 }
-                let child = &children[h];
-                match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
-                    PlainPrim::Miss => false,
-                    PlainPrim::Hit(_) => true,
-                    PlainPrim::Other => occluded(child, ray, hits, mindist, *maxdist, stats),
-                }
+            }
+        };
+        let bvh = &self.parts.bvh;
+        if ANY_ORDER {
+            bvh.traverse_any_order(ray, inv, mindist, maxdist, stats, test)
+        } else {
+            let mut m = maxdist;
+            bvh.traverse::<true>(ray, inv, mindist, &mut m, stats, |h, _, stats| {
+                test(h, stats)
             })
+        }
     }
 }
 
@@ -931,8 +941,38 @@ impl Object {
 /// Whether anything of `obj` lies on `ray` strictly between `mindist` and
 /// `maxdist` (in the parent's space). Stops at the first hit found, which
 /// is all an opaque shadow needs; `hits` then holds the path to it (its
-/// distances are not the nearest).
+/// distances are not the nearest). The hierarchies are walked nearest
+/// boxes first, so the occluder found is the one that order meets first.
 pub fn occluded<'a>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    maxdist: f64,
+    stats: &mut TraceStats,
+) -> bool {
+    occluded_in::<false>(obj, ray, hits, mindist, maxdist, stats)
+}
+
+/// `occluded` with the hierarchies walked in whatever order is quickest
+/// (`Bvh::traverse_any_order`). The answer is the same: every box either
+/// walk tests is tested with the same arithmetic, and each child's own
+/// test is the same, so it is true exactly when some child the walks
+/// reach is hit. Which occluder is found first, and so what `hits` holds,
+/// may differ; a caller uses this only where that cannot change what it
+/// computes (see `Shader::shadowed`).
+pub fn occluded_any_order<'a>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    maxdist: f64,
+    stats: &mut TraceStats,
+) -> bool {
+    occluded_in::<true>(obj, ray, hits, mindist, maxdist, stats)
+}
+
+fn occluded_in<'a, const ANY_ORDER: bool>(
     obj: &'a Object,
     ray: &Ray,
     hits: &mut HitList<'a>,
@@ -951,15 +991,33 @@ pub fn occluded<'a>(
     };
     let hit = match &obj.kind {
         ObjKind::Prim(p) => prim_hit(p, &newray, nmin, nmax, hits, stats).is_some(),
-        ObjKind::Aggregate(a) => a.occluded(&newray, hits, nmin, nmax, stats),
+        ObjKind::Aggregate(a) => a.occluded::<ANY_ORDER>(&newray, hits, nmin, nmax, stats),
         // Whether a CSG solid is there takes its full classification.
         ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
-        ObjKind::Instance(o) => occluded(o, &newray, hits, nmin, nmax, stats),
+        ObjKind::Instance(o) => occluded_in::<ANY_ORDER>(o, &newray, hits, nmin, nmax, stats),
     };
     if hit {
         hits.push(obj);
     }
     hit
+}
+
+/// Whether any object of the tree has a transformation (packed primitives
+/// never do). Without one, an occluder's shadow-cache test is its own test
+/// on the very ray the walk gives it (see `shade::cache`).
+pub fn any_transformed(obj: &Object) -> bool {
+    fn walk(o: &Object, seen: &mut std::collections::HashSet<*const Object>) -> bool {
+        if o.xform.is_some() {
+            return true;
+        }
+        match &o.kind {
+            ObjKind::Prim(_) => false,
+            ObjKind::Aggregate(a) => a.children.iter().any(|c| walk(c, seen)),
+            ObjKind::Csg(c) => walk(&c.a, seen) || walk(&c.b, seen),
+            ObjKind::Instance(inner) => seen.insert(Arc::as_ptr(inner)) && walk(inner, seen),
+        }
+    }
+    walk(obj, &mut std::collections::HashSet::new())
 }
 
 /// Whether any object of the tree has a surface that lets light through

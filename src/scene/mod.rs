@@ -90,6 +90,9 @@ pub struct Scene {
     /// No object's surface is transparent, so shadow rays can stop at the
     /// first hit.
     pub all_opaque: bool,
+    /// No object of the World has a transformation, so a cached shadow
+    /// occluder is tested exactly as the walk through the hierarchy tests it.
+    pub untransformed: bool,
 }
 
 /// What a scene file gives besides its objects, as written.
@@ -192,6 +195,7 @@ impl Scene {
             background: parts.background,
             atmosphere: parts.atmosphere,
             all_opaque: !crate::object::any_transparent(&world),
+            untransformed: !crate::object::any_transformed(&world),
             world,
         })
     }

@@ -17,7 +17,7 @@ use crate::light::{Light, LightKind};
 use crate::math::coord_sys;
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
 use crate::model::surface::Surface;
-use crate::object::{HitList, TraceStats, intersect, occluded};
+use crate::object::{HitList, TraceStats, intersect, occluded, occluded_any_order};
 use crate::random::Drand48;
 use crate::scene::Scene;
 use crate::texture::SampleIndex;
@@ -375,7 +375,25 @@ impl<'s> Shader<'s> {
         // does not get past it. Only a hit on an object that lets light
         // through (when opacity counts) needs the hits walked in order.
         let mut first = HitList::new();
-        if !occluded(
+        let may_walk = self.opts.shadowtransp && !self.scene.all_opaque;
+        let find = if may_walk || !self.scene.untransformed {
+            occluded
+        } else {
+            // Which occluder is found first then changes nothing. Not
+            // whether the hits are walked: they never are. Nor the
+            // answer for a later ray R of this light and depth, tested
+            // against the cached occluder O first: that answer is "O
+            // blocks R, or the walk finds something on R". Without
+            // transformations, O's cached test is O's own test on R with
+            // the distances the walk would give it, so when O blocks R,
+            // the walk reaches O (the hierarchy's padded boxes enclose what
+            // their items' tests hit, which is what lets it give the hits
+            // a plain list gives) and finds something too: the answer is
+            // the walk's, whatever O is. `tests/shadow_walks.rs` renders
+            // scenes both ways.
+            occluded_any_order
+        };
+        if !find(
             &self.scene.world,
             ray,
             &mut first,
@@ -385,9 +403,7 @@ impl<'s> Shader<'s> {
         ) {
             return Some(color);
         }
-        let walk = self.opts.shadowtransp
-            && !self.scene.all_opaque
-            && shading_surface(&first).transp >= EPSILON;
+        let walk = may_walk && shading_surface(&first).transp >= EPSILON;
         if !walk {
             ctx.stats.shadow_hits += 1;
             ctx.cache
