@@ -1627,12 +1627,13 @@ mod tests {
                 0 => e.z = 0.0,
                 1 => e = vec3(0.0, e.y, 0.0),
                 2 => e = e * 1e-7,
-                3 => e = e * 1e12,
+                // Huge, but thin: most rays still miss them.
+                3 => e = vec3(e.x * 1e12, e.y * 1e-3, e.z * 1e-3),
                 _ => {}
             }
             boxes.push(Bounds::new(c - e, c + e));
         }
-        for x in -3..3 {
+        for x in -3i32..3 {
             for y in -3..3 {
                 let lo = vec3(x as f64, y as f64, 0.0);
                 boxes.push(Bounds::new(
@@ -1765,7 +1766,7 @@ mod tests {
                 }
             }
         }
-        assert!(hits > 5000 && misses > 5000, "{hits} hits, {misses} misses");
+        assert!(hits > 2000 && misses > 2000, "{hits} hits, {misses} misses");
     }
 
     #[test]

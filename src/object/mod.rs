@@ -955,10 +955,12 @@ pub fn occluded<'a>(
 }
 
 /// `occluded` with the hierarchies walked in whatever order is quickest
-/// (`Bvh::traverse_any_order`). The answer is the same: every box either
-/// walk tests is tested with the same arithmetic, and each child's own
-/// test is the same, so it is true exactly when some child the walks
-/// reach is hit. Which occluder is found first, and so what `hits` holds,
+/// (`Bvh::traverse_any_order`). The answer is the nearest-first walk's:
+/// the boxes are tested with the same arithmetic and each child's own test
+/// is the same, and the only boxes this walk enters that the other may
+/// skip are ones found to begin beyond `maxdist` (within the boxes'
+/// padding), whose children's tests hit nothing within `maxdist` unless
+/// by rounding. Which occluder is found first, and so what `hits` holds,
 /// may differ; a caller uses this only where that cannot change what it
 /// computes (see `Shader::shadowed`).
 pub fn occluded_any_order<'a>(
