@@ -447,6 +447,7 @@ impl Bvh {
             let n = &self.nodes[node];
             stats.bv_tests += n.lanes as u64;
             let t = br.enter(n, mindist, maxdist);
+            #[allow(clippy::needless_range_loop)] // the lane indexes three arrays
             for l in 0..WIDTH {
                 if t[l] < f64::INFINITY {
                     let (child, count) = (n.child[l], n.count[l] as usize);
@@ -1626,7 +1627,7 @@ mod tests {
             match i % 8 {
                 0 => e.z = 0.0,
                 1 => e = vec3(0.0, e.y, 0.0),
-                2 => e = e * 1e-7,
+                2 => e *= 1e-7,
                 // Huge, but thin: most rays still miss them.
                 3 => e = vec3(e.x * 1e12, e.y * 1e-3, e.z * 1e-3),
                 _ => {}
