@@ -9,7 +9,9 @@ use std::time::Instant;
 use rayshade::geom::{Aabox, Prim, Sphere, Triangle};
 use rayshade::math::{Bounds, EPSILON, FAR_AWAY, Ray, Vec3, vec3};
 use rayshade::object::bvh::Bvh;
-use rayshade::object::{Aggregate, HitList, ObjKind, Object, TraceStats, intersect, occluded};
+use rayshade::object::{
+    Aggregate, HitList, ObjKind, Object, TraceStats, intersect, occluded, occluded_any_order,
+};
 use rayshade::random::Drand48;
 
 /// Size of the primitive and ray sets of the primitive kernels: small
@@ -251,6 +253,26 @@ pub fn run(millions: f64) -> Vec<MicroResult> {
             let maxdist = shadow[k % shadow.len()].1;
             k += 1;
             occluded(
+                &world,
+                r,
+                &mut rayshade::object::HitList::new(),
+                EPSILON,
+                maxdist,
+                &mut stats,
+            )
+        },
+    ));
+    // The same rays walked in any order, as the renderer walks shadow rays
+    // in scenes without transparent shadows or transformations.
+    let mut k = 0;
+    out.push(queries(
+        "world occluded, any order (shadow)",
+        &shadow_rays,
+        query_count,
+        |r| {
+            let maxdist = shadow[k % shadow.len()].1;
+            k += 1;
+            occluded_any_order(
                 &world,
                 r,
                 &mut rayshade::object::HitList::new(),
