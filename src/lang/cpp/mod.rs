@@ -17,6 +17,7 @@
 //! Input that is not UTF-8 is read lossily: invalid bytes become U+FFFD
 //! and a warning names the first line holding one (see `decode_lossy`).
 
+mod blocks;
 mod engine;
 mod expr;
 mod external;

@@ -620,6 +620,37 @@ fn lex_until(s: &str, from: usize, out: &mut Vec<Span>, stop_from: usize) -> Opt
     None
 }
 
+/// The tokens of `s` from byte `from` on, handed to `each` in order
+/// (the first counts as spaced when blanks come between `from` and it),
+/// until `each` fails.
+pub(super) fn lex_from<E>(
+    s: &str,
+    from: usize,
+    mut each: impl FnMut(&Span) -> Result<(), E>,
+) -> Result<(), E> {
+    let b = s.as_bytes();
+    let mut i = from;
+    let mut space = false;
+    while i < b.len() {
+        if is_space(b[i]) {
+            space = true;
+            i += 1;
+            continue;
+        }
+        let (kind, end, open) = token_at(s, i);
+        each(&Span {
+            kind,
+            start: i,
+            end,
+            space,
+            open,
+        })?;
+        space = false;
+        i = end;
+    }
+    Ok(())
+}
+
 /// Number of characters in `s[..byte]`, plus one: a 1-based column.
 pub(super) fn column(s: &str, byte: usize) -> u32 {
     let head = &s.as_bytes()[..byte.min(s.len())];

@@ -224,8 +224,7 @@ impl Engine {
                 self.warnings.push(Diagnostic::warning(msg, Some(loc)));
             }
         }
-        self.macros.insert(name, m);
-        self.macros_changed += 1;
+        self.define_macro(name, m);
         Ok(())
     }
 

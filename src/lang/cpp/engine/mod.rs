@@ -2,6 +2,7 @@
 //! and the state shared by the directives.
 
 mod directive;
+mod fast;
 mod output;
 
 use std::collections::HashSet;
@@ -19,6 +20,7 @@ use super::source::{
     logical_at, token_at,
 };
 use super::table::LineTable;
+use fast::{NameFilter, Simple};
 use output::{Out, OutSink};
 
 /// Deepest nesting of `#include` (a file including itself ends here).
@@ -320,15 +322,14 @@ pub(super) struct Engine {
     /// Definitions and removals of macros so far: what a macro's
     /// `Shortcut` was worked out at (`Macro::shortcut`).
     macros_changed: u64,
+    /// The names ever defined, for lines read without tokens (`fast`).
+    names: NameFilter,
 }
 
 impl Engine {
     pub fn new(include_dirs: Vec<PathBuf>) -> Engine {
-        let mut macros = Macros::default();
-        macros.insert("__FILE__".into(), Macro::builtin(MacroKind::File));
-        macros.insert("__LINE__".into(), Macro::builtin(MacroKind::Line));
-        Engine {
-            macros,
+        let mut e = Engine {
+            macros: Macros::default(),
             out: Out {
                 text: String::new(),
                 table: LineTable::default(),
@@ -349,7 +350,18 @@ impl Engine {
             shortcuts: true,
             call_args: Vec::new(),
             macros_changed: 0,
-        }
+            names: NameFilter::default(),
+        };
+        e.define_macro("__FILE__".into(), Macro::builtin(MacroKind::File));
+        e.define_macro("__LINE__".into(), Macro::builtin(MacroKind::Line));
+        e
+    }
+
+    /// Enters (or replaces) macro `name`.
+    fn define_macro(&mut self, name: Rc<str>, m: Macro) {
+        self.names.add(&name);
+        self.macros.insert(name, m);
+        self.macros_changed += 1;
     }
 
     /// Every line through the general expansion.
@@ -381,10 +393,7 @@ impl Engine {
                 })
                 .collect();
             match parse_define(&toks) {
-                Ok((n, m, _)) => {
-                    self.macros.insert(n, m);
-                    self.macros_changed += 1;
-                }
+                Ok((n, m, _)) => self.define_macro(n, m),
                 Err((msg, _)) => {
                     return Err(Diagnostic::error(format!("-D{name}={value}: {msg}"), None));
                 }
@@ -525,6 +534,43 @@ impl Engine {
                     continue;
                 }
                 if line.first == line.last {
+                    // One pass over the bytes first; what it leaves is
+                    // read by tokens.
+                    match fast::scan(&line.text, &self.names, &self.macros) {
+                        Simple::Empty => continue,
+                        Simple::Untouched => {
+                            self.out.goto(&mut f, line.first);
+                            self.out.push(f.clean.line(line.first as usize).trim_end());
+                            self.out
+                                .check()
+                                .map_err(|p| self.problem(&f, line, None, p))?;
+                            continue;
+                        }
+                        Simple::Leading {
+                            lead,
+                            name_end,
+                            single,
+                        } if self.shortcuts => {
+                            let m = &self.macros[&line.text[lead..name_end]];
+                            if m.shortcut(&self.macros, self.macros_changed) == Shortcut::Verbatim
+                                && fast::writes_leading(m)
+                            {
+                                fast::write_leading(
+                                    &mut self.out,
+                                    &mut f,
+                                    &line.text,
+                                    line.first,
+                                    lead,
+                                    name_end,
+                                    single,
+                                    m,
+                                )
+                                .map_err(|p| self.problem(&f, line, None, p))?;
+                                continue;
+                            }
+                        }
+                        _ => {}
+                    }
                     match scan_text_line(&line.text, &self.macros) {
                         TextLine::Empty => continue,
                         TextLine::Untouched => {

@@ -196,7 +196,7 @@ fn spaces(w: u64) -> u64 {
 
 /// Whether ASCII `b` has no two spaces in a row and no control byte
 /// (tabs and other blanks among them), eight bytes at a time.
-fn single_spaced(b: &[u8]) -> bool {
+pub(super) fn single_spaced(b: &[u8]) -> bool {
     let mut chunks = b.chunks_exact(8);
     // Whether the byte before the chunk was a space.
     let mut carry = 0u64;

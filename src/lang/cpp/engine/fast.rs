@@ -1,0 +1,199 @@
+//! Text lines read from their bytes rather than their tokens.
+//!
+//! Most lines of a large scene name no macro at all (a cylinder of a
+//! molecule, a generated triangle) or open with an object-like macro and
+//! hold only numbers after it (`TRI -10 -10 0 ...`). One pass over a
+//! line's bytes tells those apart from the rest, looking a word up in the
+//! macro table only when its first byte and length are those of some
+//! macro's name; such lines are then written without being cut into
+//! tokens. Every other line goes the general way, so each test here may
+//! err only towards "not a simple line".
+
+use super::File;
+use super::output::{Out, single_spaced};
+use crate::lang::cpp::blocks::{BLOCK, masks};
+use crate::lang::cpp::macros::{MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem};
+use crate::lang::cpp::source::{is_space, lex_from, token_at};
+
+/// The names of the macros ever defined, by first byte and length: a word
+/// whose pair is not marked names no macro, without a look-up. Names are
+/// only added (a removed macro's mark stays, which costs a look-up).
+pub(super) struct NameFilter {
+    /// Bit `len.min(63)` of entry `first byte` (names start with ASCII).
+    marks: [u64; 128],
+}
+
+impl Default for NameFilter {
+    fn default() -> NameFilter {
+        NameFilter { marks: [0; 128] }
+    }
+}
+
+impl NameFilter {
+    pub fn add(&mut self, name: &str) {
+        if let Some(&b) = name.as_bytes().first() {
+            self.marks[usize::from(b & 0x7f)] |= 1 << name.len().min(63);
+        }
+    }
+
+    /// Whether `name` (non-empty) may be a macro's name.
+    fn may_hold(&self, name: &[u8]) -> bool {
+        self.marks[usize::from(name[0] & 0x7f)] & (1 << name.len().min(63)) != 0
+    }
+}
+
+/// What `scan` found in a text line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Simple {
+    /// Blanks only.
+    Empty,
+    /// No macro's name and no literal: copied as it stands.
+    Untouched,
+    /// A macro's name opens the line (after `lead` bytes of blanks) and
+    /// ends at `name_end`; after it the line holds no macro's name, no
+    /// literal, and only ASCII without control bytes; `single` says it
+    /// holds no two spaces in a row either.
+    Leading {
+        lead: usize,
+        name_end: usize,
+        single: bool,
+    },
+    /// Anything else.
+    No,
+}
+
+/// Reads the bytes of one text line (not a directive) once, sixteen at a
+/// time. A word is looked up where a letter or `_` follows neither a
+/// letter, a digit nor `_`: every name starts so (a name or a number
+/// takes all such bytes that follow it), and the other places (after the
+/// `.` of `1.e5`, say) only cost a look-up, whose answer then sends the
+/// line the general way.
+pub(super) fn scan(text: &str, names: &NameFilter, macros: &Macros) -> Simple {
+    let b = text.as_bytes();
+    let mut lead = 0;
+    while lead < b.len() && is_space(b[lead]) {
+        lead += 1;
+    }
+    if lead == b.len() {
+        return Simple::Empty;
+    }
+    let mut leading = None;
+    // Control bytes or non-ASCII met; two spaces in a row met.
+    let (mut rare, mut pairs) = (false, false);
+    // Bit 0: the byte before the block is a word's, a space.
+    let (mut word_before, mut space_before) = (0, 0);
+    let mut at = lead;
+    while at < b.len() {
+        let n = (b.len() - at).min(BLOCK);
+        let m = match b[at..].first_chunk::<BLOCK>() {
+            Some(block) => masks(block),
+            None => {
+                // The line's end, made a block by bytes of no class.
+                let mut block = [b'!'; BLOCK];
+                block[..n].copy_from_slice(&b[at..]);
+                masks(&block)
+            }
+        };
+        let valid = if n == BLOCK { u32::MAX } else { (1 << n) - 1 };
+        if m.odd & valid != 0 {
+            return Simple::No;
+        }
+        rare |= m.rare & valid != 0;
+        pairs |= m.space & ((m.space << 1) | space_before) & valid != 0;
+        let mut starts = m.name & !((m.word << 1) | word_before) & valid;
+        while starts != 0 {
+            let start = at + starts.trailing_zeros() as usize;
+            starts &= starts - 1;
+            let mut end = start + 1;
+            while end < b.len() && (b[end].is_ascii_alphanumeric() || b[end] == b'_') {
+                end += 1;
+            }
+            if names.may_hold(&b[start..end]) && macros.contains_key(&text[start..end]) {
+                if start != lead {
+                    return Simple::No;
+                }
+                leading = Some(end);
+            }
+        }
+        word_before = (m.word >> (BLOCK - 1)) & 1;
+        space_before = (m.space >> (BLOCK - 1)) & 1;
+        at += BLOCK;
+    }
+    match leading {
+        None => Simple::Untouched,
+        Some(name_end) if !rare => Simple::Leading {
+            lead,
+            name_end,
+            single: !pairs,
+        },
+        Some(_) => Simple::No,
+    }
+}
+
+/// Whether `m` is written by `write_leading`: an object-like macro that
+/// expands to its body as written (`Macro::verbatim`, which the caller
+/// has checked), with a body, of no more tokens than a line may make.
+pub(super) fn writes_leading(m: &Macro) -> bool {
+    m.kind == MacroKind::Object
+        && m.body_tokens().next().is_some()
+        && m.body.len() as u64 <= MAX_EXPANSION_TOKENS
+}
+
+/// Writes text line `text` (physical line `line` of `f`), which `scan`
+/// found `Leading` with a macro `m` that `writes_leading`, as
+/// `Engine::write_direct` writes it: the body's first token at the
+/// name's place and its rest as made once for the macro, the first token
+/// after the name at its place, and what follows copied as it stands
+/// when that is what writing it token by token would give
+/// (`Out::copy_tail`), else token by token. `single` says, as `scan`
+/// does, that the line holds no two spaces in a row.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn write_leading(
+    out: &mut Out,
+    f: &mut File,
+    text: &str,
+    line: u32,
+    lead: usize,
+    name_end: usize,
+    single: bool,
+    m: &Macro,
+) -> Result<(), Problem> {
+    let at = |off: usize| Pos {
+        line,
+        off: off as u32,
+        col: off as u32 + 1,
+    };
+    let first = m.body_tokens().next().expect("a body (writes_leading)");
+    out.put_text(f, &first.text, lead > 0, Some(at(lead)))?;
+    let rest = m
+        .written_rest
+        .get_or_init(|| super::output::written_rest(&m.body_tokens().collect::<Vec<_>>()));
+    out.put_rest(rest)?;
+    let b = text.as_bytes();
+    let mut start = name_end;
+    while start < b.len() && is_space(b[start]) {
+        start += 1;
+    }
+    if start == b.len() {
+        return Ok(());
+    }
+    let end = token_at(text, start).1;
+    let pos = at(start);
+    out.put_text(f, &text[start..end], start > name_end, Some(pos))?;
+    // The line holds no blank but spaces (`scan`).
+    let last_end = text.trim_end_matches(' ').len();
+    if end == last_end {
+        return Ok(());
+    }
+    let tail = &text[end..last_end];
+    let ahead = out.col >= pos.col + (end - start) as u32;
+    if ahead && (single || single_spaced(tail.as_bytes())) {
+        let from = out.text.len();
+        out.push(tail);
+        out.prev_in = Some(from..out.text.len());
+        return out.check();
+    }
+    lex_from(text, end, |s| {
+        out.put_text(f, &text[s.start..s.end], s.space, Some(at(s.start)))
+    })
+}
