@@ -1,5 +1,6 @@
 //! Sixteen bytes of text classified at once, as bit masks: what a line
-//! read without tokens (`engine::fast`) needs to know of each byte.
+//! read without tokens (`engine::fast`) needs to know of each byte, and
+//! where blanking comments (`source::clean`) must stop in code.
 //!
 //! On x86-64 the masks come from SSE2 (part of every such processor),
 //! elsewhere from a loop over the bytes; a test holds the two to the same
@@ -102,6 +103,44 @@ fn masks_sse2(block: &[u8; BLOCK]) -> Masks {
     }
 }
 
+/// Bit k: byte k of `block` is one where blanking comments must look
+/// closer in code: a line end (`\n`, `\r`), `/`, a quote or a backslash.
+pub(super) fn code_stops(block: &[u8; BLOCK]) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        code_stops_sse2(block)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        code_stops_by_byte(block)
+    }
+}
+
+/// `code_stops`, one byte at a time: the rule itself.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+fn code_stops_by_byte(block: &[u8; BLOCK]) -> u32 {
+    block
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| matches!(c, b'\n' | b'\r' | b'/' | b'"' | b'\'' | b'\\'))
+        .fold(0, |m, (k, _)| m | 1 << k)
+}
+
+#[cfg(target_arch = "x86_64")]
+fn code_stops_sse2(block: &[u8; BLOCK]) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is part of x86-64; the one load reads the sixteen
+    // bytes of `block`.
+    unsafe {
+        let v = _mm_loadu_si128(block.as_ptr().cast());
+        let is = |c: u8| _mm_cmpeq_epi8(v, _mm_set1_epi8(c as i8));
+        let ends = _mm_or_si128(is(b'\n'), is(b'\r'));
+        let quotes = _mm_or_si128(is(b'"'), is(b'\''));
+        let others = _mm_or_si128(is(b'/'), is(b'\\'));
+        _mm_movemask_epi8(_mm_or_si128(_mm_or_si128(ends, quotes), others)) as u32
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -115,6 +154,7 @@ mod tests {
                 let mut block = [b'a'; BLOCK];
                 block[k] = c;
                 assert_eq!(masks(&block), masks_by_byte(&block), "{c} at {k}");
+                assert_eq!(code_stops(&block), code_stops_by_byte(&block), "{c} at {k}");
             }
         }
         let mut x: u64 = 9;
@@ -127,6 +167,7 @@ mod tests {
                 *b = (x >> 56) as u8;
             }
             assert_eq!(masks(&block), masks_by_byte(&block), "{block:?}");
+            assert_eq!(code_stops(&block), code_stops_by_byte(&block), "{block:?}");
         }
     }
 }

@@ -142,10 +142,18 @@ fn run_end(b: &[u8], mut i: usize, stops: &[bool; 256]) -> usize {
     i
 }
 
-/// In code, past the whole eight-byte words from `i` that hold none of
-/// the bytes that stop a run there (`STOPS[0]`): where `run_end` goes on
-/// byte by byte. Most of a file is such runs.
+/// In code, past the whole sixteen-byte blocks, then eight-byte words,
+/// from `i` that hold none of the bytes that stop a run there
+/// (`STOPS[0]`): where `run_end` goes on byte by byte. Most of a file is
+/// such runs.
 fn code_run_end_by_words(b: &[u8], mut i: usize) -> usize {
+    while let Some(block) = b[i..].first_chunk() {
+        let stops = super::blocks::code_stops(block);
+        if stops != 0 {
+            return i + stops.trailing_zeros() as usize;
+        }
+        i += super::blocks::BLOCK;
+    }
     const ONES: u64 = 0x0101_0101_0101_0101;
     const HIGHS: u64 = 0x8080_8080_8080_8080;
     // The high bit of a byte of `w` that is zero (and, above the first,
@@ -221,6 +229,12 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
     };
     let mut joins = Vec::new();
     let mut join = Join::None;
+    // Where lines start, as `line_starts` finds them: every `\n` is a
+    // line end met here.
+    let mut starts = Vec::new();
+    if !raw.is_empty() {
+        starts.push(0);
+    }
     let mut state = State::Code;
     let (mut line, mut col) = (0u32, 1u32);
     let mut open = OpenComment { line: 0, col: 0 };
@@ -250,6 +264,9 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
         if let Some(n) = newline_at(b, i) {
             end_line(&mut out, line);
             i += n;
+            if i < b.len() {
+                starts.push(i);
+            }
             line_start = i;
             match state {
                 State::Block => join = Join::Comment,
@@ -329,7 +346,7 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
     }
     end_line(&mut out, line);
     joins.push(join);
-    let starts = line_starts(raw);
+    debug_assert_eq!(starts, line_starts(raw));
     joins.resize(starts.len(), Join::None);
     Ok(Cleaned {
         raw,
@@ -830,6 +847,7 @@ mod tests {
                         })
                         .collect();
                     assert_eq!(lines, copied, "{text:?}");
+                    assert_eq!(c.starts, line_starts(&text), "{text:?}");
                     assert_eq!(c.joins, joins, "{text:?}");
                 }
                 (Err(a), Err(b)) => assert_eq!((a.line, a.col), (b.line, b.col), "{text:?}"),

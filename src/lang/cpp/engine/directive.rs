@@ -205,11 +205,14 @@ impl Engine {
                 return Err(Diagnostic::error(msg, Some(loc)));
             }
         };
-        let loc = self.span_loc(f, line, &args[0]);
+        // The place is made only for a warning: it shows the line, whose
+        // finding is a pass over the file the first time.
+        let loc = |e: &Engine| e.span_loc(f, line, &args[0]);
         if no_space {
+            let loc = loc(self);
             self.warnings.push(Diagnostic::warning(
                 "missing whitespace after the macro name",
-                Some(loc.clone()),
+                Some(loc),
             ));
         }
         if let Some(old) = self.macros.get(&name) {
@@ -221,6 +224,7 @@ impl Engine {
                 _ => None,
             };
             if let Some(msg) = msg {
+                let loc = loc(self);
                 self.warnings.push(Diagnostic::warning(msg, Some(loc)));
             }
         }
@@ -436,9 +440,11 @@ impl Engine {
         depth: u32,
     ) -> Result<(), Diagnostic> {
         let (name, angle) = self.include_name(f, line, d, args)?;
-        let here = self.span_loc(f, line, d);
+        // The place is made only for an error: it shows the line, whose
+        // finding is a pass over the file the first time.
+        let here = |e: &Engine| Some(e.span_loc(f, line, d));
         if name.is_empty() {
-            return Err(Diagnostic::error("empty filename in #include", Some(here)));
+            return Err(Diagnostic::error("empty filename in #include", here(self)));
         }
         if depth + 1 > MAX_INCLUDE_DEPTH {
             return Err(Diagnostic::error(
@@ -446,7 +452,7 @@ impl Engine {
                     "#include nested too deeply (more than {MAX_INCLUDE_DEPTH} levels) \
                      while including \"{name}\"; does a file include itself?"
                 ),
-                Some(here),
+                here(self),
             ));
         }
         let mut dirs: Vec<PathBuf> = Vec::new();
@@ -479,7 +485,7 @@ impl Engine {
             };
             return Err(Diagnostic::error(
                 format!("cannot find include file \"{name}\" ({searched})"),
-                Some(here),
+                here(self),
             ));
         };
         let canon = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
@@ -493,7 +499,7 @@ impl Engine {
                     "more than {MAX_INCLUDES} #include directives carried out; \
                      do files include each other over and over?"
                 ),
-                Some(here),
+                here(self),
             ));
         }
         let bytes = match std::fs::read(&path) {
@@ -501,7 +507,7 @@ impl Engine {
             Err(e) => {
                 return Err(Diagnostic::error(
                     format!("cannot read include file \"{}\": {e}", path.display()),
-                    Some(here),
+                    here(self),
                 ));
             }
         };

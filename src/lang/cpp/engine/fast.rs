@@ -11,7 +11,7 @@
 
 use super::File;
 use super::output::{Out, single_spaced};
-use crate::lang::cpp::blocks::{BLOCK, masks};
+use crate::lang::cpp::blocks::{BLOCK, Masks, masks};
 use crate::lang::cpp::macros::{MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem};
 use crate::lang::cpp::source::{is_space, lex_from, token_at};
 
@@ -43,13 +43,13 @@ impl NameFilter {
 }
 
 /// What `scan` found in a text line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Simple {
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Simple<'m> {
     /// Blanks only.
     Empty,
     /// No macro's name and no literal: copied as it stands.
     Untouched,
-    /// A macro's name opens the line (after `lead` bytes of blanks) and
+    /// Macro `m`'s name opens the line (after `lead` bytes of blanks) and
     /// ends at `name_end`; after it the line holds no macro's name, no
     /// literal, and only ASCII without control bytes; `single` says it
     /// holds no two spaces in a row either.
@@ -57,6 +57,7 @@ pub(super) enum Simple {
         lead: usize,
         name_end: usize,
         single: bool,
+        m: &'m Macro,
     },
     /// Anything else.
     No,
@@ -68,7 +69,7 @@ pub(super) enum Simple {
 /// takes all such bytes that follow it), and the other places (after the
 /// `.` of `1.e5`, say) only cost a look-up, whose answer then sends the
 /// line the general way.
-pub(super) fn scan(text: &str, names: &NameFilter, macros: &Macros) -> Simple {
+pub(super) fn scan<'m>(text: &str, names: &NameFilter, macros: &'m Macros) -> Simple<'m> {
     let b = text.as_bytes();
     let mut lead = 0;
     while lead < b.len() && is_space(b[lead]) {
@@ -87,8 +88,21 @@ pub(super) fn scan(text: &str, names: &NameFilter, macros: &Macros) -> Simple {
         let n = (b.len() - at).min(BLOCK);
         let m = match b[at..].first_chunk::<BLOCK>() {
             Some(block) => masks(block),
+            // The line's last bytes: the block that ends with them, its
+            // bytes read already shifted out.
+            None if b.len() >= BLOCK => {
+                let m = masks(b[b.len() - BLOCK..].first_chunk().expect("a block"));
+                let shift = BLOCK - n;
+                Masks {
+                    name: m.name >> shift,
+                    word: m.word >> shift,
+                    odd: m.odd >> shift,
+                    rare: m.rare >> shift,
+                    space: m.space >> shift,
+                }
+            }
             None => {
-                // The line's end, made a block by bytes of no class.
+                // A short line, made a block by bytes of no class.
                 let mut block = [b'!'; BLOCK];
                 block[..n].copy_from_slice(&b[at..]);
                 masks(&block)
@@ -108,11 +122,13 @@ pub(super) fn scan(text: &str, names: &NameFilter, macros: &Macros) -> Simple {
             while end < b.len() && (b[end].is_ascii_alphanumeric() || b[end] == b'_') {
                 end += 1;
             }
-            if names.may_hold(&b[start..end]) && macros.contains_key(&text[start..end]) {
+            if names.may_hold(&b[start..end])
+                && let Some(m) = macros.get(&text[start..end])
+            {
                 if start != lead {
                     return Simple::No;
                 }
-                leading = Some(end);
+                leading = Some((end, m));
             }
         }
         word_before = (m.word >> (BLOCK - 1)) & 1;
@@ -121,10 +137,11 @@ pub(super) fn scan(text: &str, names: &NameFilter, macros: &Macros) -> Simple {
     }
     match leading {
         None => Simple::Untouched,
-        Some(name_end) if !rare => Simple::Leading {
+        Some((name_end, m)) if !rare => Simple::Leading {
             lead,
             name_end,
             single: !pairs,
+            m,
         },
         Some(_) => Simple::No,
     }

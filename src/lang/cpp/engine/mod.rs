@@ -550,8 +550,8 @@ impl Engine {
                             lead,
                             name_end,
                             single,
+                            m,
                         } if self.shortcuts => {
-                            let m = &self.macros[&line.text[lead..name_end]];
                             if m.shortcut(&self.macros, self.macros_changed) == Shortcut::Verbatim
                                 && fast::writes_leading(m)
                             {
