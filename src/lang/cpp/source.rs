@@ -47,7 +47,9 @@ impl Cleaned<'_> {
 
     /// Physical line `i` (0-based) without its newline.
     pub fn line(&self, i: usize) -> &str {
-        if !self.patches.is_empty()
+        // Lines past the last comment (most, in a large file) need no
+        // search.
+        if self.patches.last().is_some_and(|p| i <= p.0 as usize)
             && let Ok(k) = self.patches.binary_search_by_key(&i, |p| p.0 as usize)
         {
             let (_, start, end) = self.patches[k];

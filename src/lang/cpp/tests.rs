@@ -1054,3 +1054,142 @@ fn verbatim_expansions_are_the_general_ones() {
         }
     }
 }
+
+/// Lines read from their bytes (`engine::fast`): lines opening with an
+/// object-like or a function-like macro, or naming none, with random
+/// rests (numbers, odd spacing, tabs, punctuators that may run on into a
+/// body's last token, other macros, literals, comments, splices, `\r\n`,
+/// non-ASCII), between `#if` blocks, redefinitions and errors: the text,
+/// its line table, the warnings and the errors are those of the general
+/// expansion.
+#[test]
+fn lines_read_from_bytes_are_expanded_as_by_tokens() {
+    let defines = [
+        "#define TRI triangle rock\n",
+        "#define E\n",
+        "#define ONE 1\n",
+        "#define SLASH a /\n",
+        "#define DOT x .\n",
+        "#define MINUS -\n",
+        "#define LONG_NAME_HERE y\n",
+        "#define SURF_0 applysurf diffuse 0.65 0.00 0.00 specpow 40.00\n",
+        "#define ATOM(r, x, y, z) sphere r x y z\n",
+        "#define H(a, b) sphere a b\n",
+        "#define W(a) a w\n",
+        "#define M(a, b) a-b\n",
+        "#define G(a) /a\n",
+        "#define N(a) ONE a\n",
+        "#undef ONE\n",
+        "#define TRI tri\n",
+    ];
+    let heads = [
+        "TRI",
+        "E",
+        "ONE",
+        "SLASH",
+        "DOT",
+        "MINUS",
+        "LONG_NAME_HERE",
+        "SURF_0",
+        "ATOM(1, 2, 3, 4)",
+        "ATOM(0.5,-1,  -2 ,\t3)",
+        "ATOM(1, 2, 3)",
+        "ATOM(",
+        "ATOM",
+        "H((1, 2), -3)",
+        "H(,)",
+        "W(-1)",
+        "W()",
+        "M(1, 2)",
+        "M(-, -)",
+        "G(/)",
+        "G(*)",
+        "N(2)",
+        "cylinder",
+        "disc",
+        "x",
+    ];
+    let words = [
+        "-10",
+        "0",
+        "-9.971751",
+        "1e-5",
+        "1.e5",
+        ".5",
+        "/",
+        "*",
+        "=",
+        "-",
+        "(",
+        ")",
+        ",",
+        "TRI",
+        "ONE",
+        "H(1, 2)",
+        "x",
+        "é",
+        "\"s\"",
+        "'c",
+        "/* c */",
+        "// c",
+        "\\\n",
+        "__LINE__",
+        "#",
+        "a.b",
+        "..",
+        "0.00specpow",
+        "$",
+    ];
+    let gaps = [" ", " ", " ", "", "  ", "\t", " \r"];
+    let mut x: u64 = 13;
+    let mut next = |n: usize| {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 33) as usize % n
+    };
+    for _ in 0..8000 {
+        let mut text = String::new();
+        for _ in 0..1 + next(14) {
+            match next(12) {
+                0 => text.push_str(defines[next(defines.len())]),
+                1 => text.push_str("#if 0\nTRI 1 2 /* x\n#endif\n"),
+                2 => text.push_str("#if 1\n"),
+                3 => text.push_str("#endif\n"),
+                _ => {
+                    if next(4) == 0 {
+                        text.push_str(gaps[next(gaps.len())]);
+                    }
+                    text.push_str(heads[next(heads.len())]);
+                    for _ in 0..next(10) {
+                        text.push_str(gaps[next(gaps.len())]);
+                        text.push_str(words[next(words.len())]);
+                    }
+                    if next(6) == 0 {
+                        text.push_str(gaps[next(gaps.len())]);
+                    }
+                    text.push_str(if next(5) == 0 { "\r\n" } else { "\n" });
+                }
+            }
+            if next(3) == 0 {
+                text.insert_str(0, defines[next(defines.len())]);
+            }
+        }
+        let opts = CppOptions::default();
+        let general = preprocess_without_shortcuts("t.ray", &text, &opts);
+        let fast = preprocess("t.ray", &text, &opts);
+        match (general, fast) {
+            (Ok((g, gw)), Ok((f, fw))) => {
+                assert_eq!(g.text, f.text, "{text:?}");
+                assert_eq!(
+                    format!("{:?}", g.lines),
+                    format!("{:?}", f.lines),
+                    "{text:?}"
+                );
+                assert_eq!(format!("{gw:?}"), format!("{fw:?}"), "{text:?}");
+            }
+            (Err(g), Err(f)) => assert_eq!(format!("{g:?}"), format!("{f:?}"), "{text:?}"),
+            (g, f) => panic!("{text:?}: {g:?} vs {f:?}"),
+        }
+    }
+}

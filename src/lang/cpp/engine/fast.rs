@@ -12,8 +12,10 @@
 use super::File;
 use super::output::{Out, single_spaced};
 use crate::lang::cpp::blocks::{BLOCK, Masks, masks};
-use crate::lang::cpp::macros::{MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem};
-use crate::lang::cpp::source::{is_space, lex_from, token_at};
+use crate::lang::cpp::macros::{
+    Body, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem,
+};
+use crate::lang::cpp::source::{Span, is_space, lex_from, lex_into, token_at};
 
 /// The names of the macros ever defined, by first byte and length: a word
 /// whose pair is not marked names no macro, without a look-up. Names are
@@ -213,4 +215,193 @@ pub(super) fn write_leading(
     lex_from(text, end, |s| {
         out.put_text(f, &text[s.start..s.end], s.space, Some(at(s.start)))
     })
+}
+
+/// Writes text line `text` (physical line `line` of `f`), which `scan`
+/// found `Leading` with a function-like macro `m` whose expansion is its
+/// body with the arguments put in (`Macro::direct`), if the line is the
+/// macro's call, whole on the line, with as many arguments as it has
+/// parameters, and what follows: as `Engine::write_direct` writes it
+/// (`write_call`, then the rest of the line as `write_leading` writes
+/// it), each argument written in one piece when its blanks are single
+/// spaces. `spans` and `args` are buffers. Returns false, having written
+/// nothing, for any other line.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn write_leading_call(
+    out: &mut Out,
+    f: &mut File,
+    text: &str,
+    line: u32,
+    m: &Macro,
+    macros: &Macros,
+    spans: &mut Vec<Span>,
+    args: &mut Vec<std::ops::Range<usize>>,
+) -> Result<bool, Problem> {
+    lex_into(text, spans);
+    if !spans.get(1).is_some_and(|s| &text[s.start..s.end] == "(") {
+        return Ok(false);
+    }
+    let Some(close) = super::direct_call(text, spans, 0, m, macros, args) else {
+        return Ok(false);
+    };
+    if super::call_work(m, args) > MAX_EXPANSION_TOKENS {
+        return Ok(false);
+    }
+    let at = |off: usize| Pos {
+        line,
+        off: off as u32,
+        col: off as u32 + 1,
+    };
+    // The first token written stands at the name's place.
+    let mut at_name = Some((spans[0].space, at(spans[0].start)));
+    for b in &m.body {
+        match b {
+            Body::Tok(t) => match at_name.take() {
+                Some((space, pos)) => out.put_text(f, &t.text, space, Some(pos))?,
+                None => out.put_text(f, &t.text, t.space, None)?,
+            },
+            Body::Param(p, sp) => {
+                let arg = &spans[args[*p].clone()];
+                let (Some(a), Some(z)) = (arg.first(), arg.last()) else {
+                    continue;
+                };
+                let written = &text[a.start..z.end];
+                if at_name.is_none() && single_spaced(written.as_bytes()) {
+                    // Token by token, each would follow the one before as
+                    // in the source: after a space where one stands there
+                    // (two tokens side by side in the source never run
+                    // together), and the first after a space where its
+                    // parameter has one or where it would run on.
+                    if out.col > 1 && (*sp || out.glues(&text[a.start..a.end])) {
+                        out.push(" ");
+                    }
+                    let from = out.text.len();
+                    out.push(written);
+                    out.prev_in = Some(from..out.text.len());
+                    continue;
+                }
+                for (j, s) in arg.iter().enumerate() {
+                    let space = if j == 0 { *sp } else { s.space };
+                    match at_name.take() {
+                        Some((_, pos)) => {
+                            out.put_text(f, &text[s.start..s.end], spans[0].space, Some(pos))?
+                        }
+                        None => out.put_text(f, &text[s.start..s.end], space, None)?,
+                    }
+                }
+            }
+            _ => unreachable!("a direct macro's body is tokens and parameters"),
+        }
+    }
+    out.check()?;
+    let Some(next) = spans.get(close + 1) else {
+        return Ok(true);
+    };
+    let pos = at(next.start);
+    out.put_text(f, &text[next.start..next.end], next.space, Some(pos))?;
+    let tail = &spans[close + 1..];
+    if out.copy_tail(text, true, tail, pos, None) {
+        out.check()?;
+        return Ok(true);
+    }
+    for s in &tail[1..] {
+        out.put_text(f, &text[s.start..s.end], s.space, Some(at(s.start)))?;
+    }
+    Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{TextLine, scan_text_line};
+    use super::*;
+    use crate::lang::cpp::source::Kind;
+
+    /// Over random lines of names (macros among them), numbers, literals,
+    /// blanks, non-ASCII and odd bytes, at every length around a block's:
+    /// a line `scan` finds empty or untouched is so token by token, one it
+    /// finds opening with a macro does, and holds no other macro's name.
+    #[test]
+    fn scan_errs_only_towards_the_general_way() {
+        let mut macros = Macros::default();
+        let mut names = NameFilter::default();
+        for n in ["TRI", "A", "e5", "x_1", "SURF_0", "LONG_NAME_OF_A_MACRO"] {
+            names.add(n);
+            macros.insert(n.into(), Macro::builtin(MacroKind::Object));
+        }
+        let words = [
+            "TRI",
+            "A",
+            "e5",
+            "x_1",
+            "SURF_0",
+            "LONG_NAME_OF_A_MACRO",
+            "TRIX",
+            "a",
+            "x_",
+            "1e5",
+            "1.e5",
+            "-0.25",
+            ".5",
+            "0x1F",
+            "1e+A",
+            "(",
+            ")",
+            ",",
+            "'c'",
+            "\"s\"",
+            "$",
+            "a$",
+            "é",
+            "\t",
+            "\r",
+            "\x01",
+            "/",
+            "\\",
+            "#",
+            "...",
+            "L'x'",
+            "u8\"s\"",
+            "0.00specpow",
+        ];
+        let gaps = ["", " ", "  ", "\t"];
+        let mut x: u64 = 21;
+        let mut next = |n: usize| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 33) as usize % n
+        };
+        for _ in 0..100_000 {
+            let mut line = String::from(gaps[next(gaps.len())]);
+            for _ in 0..next(14) {
+                line.push_str(words[next(words.len())]);
+                line.push_str(gaps[next(gaps.len())]);
+            }
+            let exact = scan_text_line(&line, &macros);
+            match scan(&line, &names, &macros) {
+                Simple::Empty => assert!(matches!(exact, TextLine::Empty), "{line:?}"),
+                Simple::Untouched => assert!(matches!(exact, TextLine::Untouched), "{line:?}"),
+                Simple::Leading {
+                    lead,
+                    name_end,
+                    single,
+                    ..
+                } => {
+                    let spans = crate::lang::cpp::source::lex(&line);
+                    let first = &spans[0];
+                    assert_eq!((first.start, first.end), (lead, name_end), "{line:?}");
+                    assert!(macros.contains_key(&line[lead..name_end]), "{line:?}");
+                    for s in &spans[1..] {
+                        let t = &line[s.start..s.end];
+                        assert!(!macros.contains_key(t), "{line:?}");
+                        assert!(!matches!(s.kind, Kind::Str | Kind::Char), "{line:?}");
+                    }
+                    let rest = &line.as_bytes()[lead..];
+                    assert!(rest.iter().all(|&c| (0x20..0x80).contains(&c)), "{line:?}");
+                    assert_eq!(single, !line[lead..].contains("  "), "{line:?}");
+                }
+                Simple::No => {}
+            }
+        }
+    }
 }

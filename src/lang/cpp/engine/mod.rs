@@ -552,21 +552,38 @@ impl Engine {
                             single,
                             m,
                         } if self.shortcuts => {
-                            if m.shortcut(&self.macros, self.macros_changed) == Shortcut::Verbatim
-                                && fast::writes_leading(m)
-                            {
-                                fast::write_leading(
-                                    &mut self.out,
-                                    &mut f,
-                                    &line.text,
-                                    line.first,
-                                    lead,
-                                    name_end,
-                                    single,
-                                    m,
-                                )
-                                .map_err(|p| self.problem(&f, line, None, p))?;
-                                continue;
+                            match m.shortcut(&self.macros, self.macros_changed) {
+                                Shortcut::Verbatim if fast::writes_leading(m) => {
+                                    fast::write_leading(
+                                        &mut self.out,
+                                        &mut f,
+                                        &line.text,
+                                        line.first,
+                                        lead,
+                                        name_end,
+                                        single,
+                                        m,
+                                    )
+                                    .map_err(|p| self.problem(&f, line, None, p))?;
+                                    continue;
+                                }
+                                Shortcut::Direct => {
+                                    let written = fast::write_leading_call(
+                                        &mut self.out,
+                                        &mut f,
+                                        &line.text,
+                                        line.first,
+                                        m,
+                                        &self.macros,
+                                        &mut spans,
+                                        &mut self.call_args,
+                                    )
+                                    .map_err(|p| self.problem(&f, line, None, p))?;
+                                    if written {
+                                        continue;
+                                    }
+                                }
+                                _ => {}
                             }
                         }
                         _ => {}

@@ -112,7 +112,34 @@ fn runs_on(prev: &str, next: &str, scratch: &mut String) -> bool {
     // A punctuator (as `-` before a number) never runs on into a name
     // or a number: no punctuator holds a letter or digit, and only `.`
     // starts a number.
-    let is_punct = |b: u8| b"[](){}&*+-~!/%<>^|?:;=,#".contains(&b);
+    let is_punct = |b: u8| {
+        matches!(
+            b,
+            b'[' | b']'
+                | b'('
+                | b')'
+                | b'{'
+                | b'}'
+                | b'&'
+                | b'*'
+                | b'+'
+                | b'-'
+                | b'~'
+                | b'!'
+                | b'/'
+                | b'%'
+                | b'<'
+                | b'>'
+                | b'^'
+                | b'|'
+                | b'?'
+                | b':'
+                | b';'
+                | b'='
+                | b','
+                | b'#'
+        )
+    };
     let (first, last) = (prev.as_bytes()[0], prev.as_bytes()[prev.len() - 1]);
     let word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b == b'$';
     if is_punct(first) && is_punct(last) && word(next.as_bytes()[0]) {
