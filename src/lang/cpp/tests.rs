@@ -1056,9 +1056,9 @@ fn verbatim_expansions_are_the_general_ones() {
 }
 
 /// Lines read from their bytes (`engine::fast`): lines opening with an
-/// object-like or a function-like macro, or naming none, with random
-/// rests (numbers, odd spacing, tabs, punctuators that may run on into a
-/// body's last token, other macros, literals, comments, splices, `\r\n`,
+/// object-like macro or a call of a function-like one (of random
+/// arguments), or naming none, with random rests (numbers, odd spacing,
+/// tabs, punctuators that may run on into a body's last token, other macros, literals, comments, splices, `\r\n`,
 /// non-ASCII), between `#if` blocks, redefinitions and errors: the text,
 /// its line table, the warnings and the errors are those of the general
 /// expansion.
@@ -1148,7 +1148,7 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
             .wrapping_add(1442695040888963407);
         (x >> 33) as usize % n
     };
-    for _ in 0..8000 {
+    for _ in 0..12_000 {
         let mut text = String::new();
         for _ in 0..1 + next(14) {
             match next(12) {
@@ -1160,7 +1160,26 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
                     if next(4) == 0 {
                         text.push_str(gaps[next(gaps.len())]);
                     }
-                    text.push_str(heads[next(heads.len())]);
+                    if next(3) == 0 {
+                        // A call of random arguments.
+                        text.push_str(["ATOM(", "H(", "W(", "M(", "G(", "N("][next(6)]);
+                        for k in 0..next(6) {
+                            if k > 0 {
+                                text.push_str([",", ", ", " , ", ",\t"][next(4)]);
+                            }
+                            for j in 0..next(4) {
+                                if j > 0 {
+                                    text.push_str(gaps[next(gaps.len())]);
+                                }
+                                text.push_str(words[next(words.len())]);
+                            }
+                        }
+                        if next(8) > 0 {
+                            text.push(')');
+                        }
+                    } else {
+                        text.push_str(heads[next(heads.len())]);
+                    }
                     for _ in 0..next(10) {
                         text.push_str(gaps[next(gaps.len())]);
                         text.push_str(words[next(words.len())]);
