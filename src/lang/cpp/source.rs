@@ -238,8 +238,11 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
         starts.push(0);
     }
     let mut state = State::Code;
-    let (mut line, mut col) = (0u32, 1u32);
-    let mut open = OpenComment { line: 0, col: 0 };
+    let mut line = 0u32;
+    // Where the last block comment opened: its line, and the line's
+    // start and its own in bytes (the column is counted only if it is
+    // never closed).
+    let mut open = (0u32, 0usize, 0usize);
     let mut i = 0;
     while i < b.len() {
         // A run of bytes that need nothing but copying (or blanking), in
@@ -247,19 +250,18 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
         let end = run_end(b, i, &STOPS[state.stops()]);
         if end > i {
             let run = &raw[i..end];
-            let chars = if run.is_ascii() {
-                run.len()
-            } else {
-                run.chars().count()
-            };
             match state {
                 State::Code | State::Literal(_) => out.copy(run),
                 State::Block | State::LineComment => {
+                    let chars = if run.is_ascii() {
+                        run.len()
+                    } else {
+                        run.chars().count()
+                    };
                     out.change(&raw[line_start..i])
                         .extend(std::iter::repeat_n(' ', chars));
                 }
             }
-            col += chars as u32;
             i = end;
             continue;
         }
@@ -282,25 +284,22 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
             joins.push(join);
             join = Join::None;
             line += 1;
-            col = 1;
             continue;
         }
         let c = b[i];
         let spliced = c == b'\\' && newline_at(b, i + 1).is_some();
         match state {
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'*') => {
-                open = OpenComment { line, col };
+                open = (line, line_start, i);
                 out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Block;
                 i += 2;
-                col += 2;
                 continue;
             }
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'/') => {
                 out.change(&raw[line_start..i]).push_str("  ");
                 state = State::LineComment;
                 i += 2;
-                col += 2;
                 continue;
             }
             State::Code | State::Literal(_) => {
@@ -315,21 +314,18 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
                     if b.get(i + 1).is_some_and(|&n| n.is_ascii() && n != b'\r') {
                         out.copy(&raw[i..i + 2]);
                         i += 2;
-                        col += 2;
                         continue;
                     }
                 }
                 let ch = raw[i..].chars().next().unwrap_or(' ');
                 out.copy(&raw[i..i + ch.len_utf8()]);
                 i += ch.len_utf8();
-                col += 1;
                 continue;
             }
             State::Block if c == b'*' && b.get(i + 1) == Some(&b'/') => {
                 out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Code;
                 i += 2;
-                col += 2;
                 continue;
             }
             State::Block | State::LineComment => {
@@ -339,12 +335,13 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
                 out.change(&raw[line_start..i]).push(' ');
                 let ch = raw[i..].chars().next().unwrap_or(' ');
                 i += ch.len_utf8();
-                col += 1;
             }
         }
     }
     if state == State::Block {
-        return Err(open);
+        let (line, start, at) = open;
+        let col = raw[start..at].chars().count() as u32 + 1;
+        return Err(OpenComment { line, col });
     }
     end_line(&mut out, line);
     joins.push(join);
