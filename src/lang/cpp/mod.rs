@@ -22,6 +22,7 @@ mod engine;
 mod expr;
 mod external;
 mod macros;
+mod room;
 mod source;
 mod table;
 #[cfg(test)]
@@ -282,7 +283,9 @@ pub fn preprocess(
     text: &str,
     opts: &CppOptions,
 ) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
-    preprocess_owned(name, text.to_string(), opts)
+    let mut own = room::with_room(text.len());
+    own.push_str(text);
+    preprocess_owned(name, own, opts)
 }
 
 /// `preprocess` of a text it keeps (for the messages that show a line of

@@ -339,6 +339,7 @@ impl Engine {
                 prev_in: None,
                 scratch: String::new(),
                 limit: BASE_OUTPUT_LIMIT,
+                offered: 0,
             },
             warnings: Vec::new(),
             include_dirs,

@@ -24,6 +24,8 @@ pub(super) struct Out {
     pub(super) prev_in: Option<std::ops::Range<usize>>,
     pub(super) scratch: String,
     pub(super) limit: usize,
+    /// The capacity of `text` last offered huge pages (`room`).
+    pub(super) offered: usize,
 }
 
 fn output_too_large(limit: usize) -> Problem {
@@ -40,6 +42,11 @@ impl Out {
     pub(super) fn new_line(&mut self, name: &Arc<str>, line: u32, src: u32, phys: u32) {
         if self.table.count() > 0 {
             self.text.push('\n');
+        }
+        // Text that outgrew its room has moved into more.
+        if self.text.capacity() != self.offered {
+            self.offered = self.text.capacity();
+            crate::lang::cpp::room::offer_huge_pages(&self.text);
         }
         self.table.push(name, line, src, phys);
         self.col = 1;
