@@ -238,7 +238,7 @@ pub(super) fn write_leading_call(
     args: &mut Vec<std::ops::Range<usize>>,
 ) -> Result<bool, Problem> {
     lex_into(text, spans);
-    if !spans.get(1).is_some_and(|s| &text[s.start..s.end] == "(") {
+    if spans.get(1).is_none_or(|s| &text[s.start..s.end] != "(") {
         return Ok(false);
     }
     let Some(close) = super::direct_call(text, spans, 0, m, macros, args) else {
