@@ -47,7 +47,9 @@ impl Cleaned<'_> {
 
     /// Physical line `i` (0-based) without its newline.
     pub fn line(&self, i: usize) -> &str {
-        if !self.patches.is_empty()
+        // Lines past the last comment (most, in a large file) need no
+        // search.
+        if self.patches.last().is_some_and(|p| i <= p.0 as usize)
             && let Ok(k) = self.patches.binary_search_by_key(&i, |p| p.0 as usize)
         {
             let (_, start, end) = self.patches[k];
@@ -142,10 +144,18 @@ fn run_end(b: &[u8], mut i: usize, stops: &[bool; 256]) -> usize {
     i
 }
 
-/// In code, past the whole eight-byte words from `i` that hold none of
-/// the bytes that stop a run there (`STOPS[0]`): where `run_end` goes on
-/// byte by byte. Most of a file is such runs.
+/// In code, past the whole sixteen-byte blocks, then eight-byte words,
+/// from `i` that hold none of the bytes that stop a run there
+/// (`STOPS[0]`): where `run_end` goes on byte by byte. Most of a file is
+/// such runs.
 fn code_run_end_by_words(b: &[u8], mut i: usize) -> usize {
+    while let Some(block) = b[i..].first_chunk() {
+        let stops = super::blocks::code_stops(block);
+        if stops != 0 {
+            return i + stops.trailing_zeros() as usize;
+        }
+        i += super::blocks::BLOCK;
+    }
     const ONES: u64 = 0x0101_0101_0101_0101;
     const HIGHS: u64 = 0x8080_8080_8080_8080;
     // The high bit of a byte of `w` that is zero (and, above the first,
@@ -221,9 +231,18 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
     };
     let mut joins = Vec::new();
     let mut join = Join::None;
+    // Where lines start, as `line_starts` finds them: every `\n` is a
+    // line end met here.
+    let mut starts = Vec::new();
+    if !raw.is_empty() {
+        starts.push(0);
+    }
     let mut state = State::Code;
-    let (mut line, mut col) = (0u32, 1u32);
-    let mut open = OpenComment { line: 0, col: 0 };
+    let mut line = 0u32;
+    // Where the last block comment opened: its line, and the line's
+    // start and its own in bytes (the column is counted only if it is
+    // never closed).
+    let mut open = (0u32, 0usize, 0usize);
     let mut i = 0;
     while i < b.len() {
         // A run of bytes that need nothing but copying (or blanking), in
@@ -231,25 +250,27 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
         let end = run_end(b, i, &STOPS[state.stops()]);
         if end > i {
             let run = &raw[i..end];
-            let chars = if run.is_ascii() {
-                run.len()
-            } else {
-                run.chars().count()
-            };
             match state {
                 State::Code | State::Literal(_) => out.copy(run),
                 State::Block | State::LineComment => {
+                    let chars = if run.is_ascii() {
+                        run.len()
+                    } else {
+                        run.chars().count()
+                    };
                     out.change(&raw[line_start..i])
                         .extend(std::iter::repeat_n(' ', chars));
                 }
             }
-            col += chars as u32;
             i = end;
             continue;
         }
         if let Some(n) = newline_at(b, i) {
             end_line(&mut out, line);
             i += n;
+            if i < b.len() {
+                starts.push(i);
+            }
             line_start = i;
             match state {
                 State::Block => join = Join::Comment,
@@ -263,25 +284,22 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
             joins.push(join);
             join = Join::None;
             line += 1;
-            col = 1;
             continue;
         }
         let c = b[i];
         let spliced = c == b'\\' && newline_at(b, i + 1).is_some();
         match state {
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'*') => {
-                open = OpenComment { line, col };
+                open = (line, line_start, i);
                 out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Block;
                 i += 2;
-                col += 2;
                 continue;
             }
             State::Code if c == b'/' && b.get(i + 1) == Some(&b'/') => {
                 out.change(&raw[line_start..i]).push_str("  ");
                 state = State::LineComment;
                 i += 2;
-                col += 2;
                 continue;
             }
             State::Code | State::Literal(_) => {
@@ -296,21 +314,18 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
                     if b.get(i + 1).is_some_and(|&n| n.is_ascii() && n != b'\r') {
                         out.copy(&raw[i..i + 2]);
                         i += 2;
-                        col += 2;
                         continue;
                     }
                 }
                 let ch = raw[i..].chars().next().unwrap_or(' ');
                 out.copy(&raw[i..i + ch.len_utf8()]);
                 i += ch.len_utf8();
-                col += 1;
                 continue;
             }
             State::Block if c == b'*' && b.get(i + 1) == Some(&b'/') => {
                 out.change(&raw[line_start..i]).push_str("  ");
                 state = State::Code;
                 i += 2;
-                col += 2;
                 continue;
             }
             State::Block | State::LineComment => {
@@ -320,16 +335,17 @@ pub(super) fn clean(raw: &str) -> Result<Cleaned<'_>, OpenComment> {
                 out.change(&raw[line_start..i]).push(' ');
                 let ch = raw[i..].chars().next().unwrap_or(' ');
                 i += ch.len_utf8();
-                col += 1;
             }
         }
     }
     if state == State::Block {
-        return Err(open);
+        let (line, start, at) = open;
+        let col = raw[start..at].chars().count() as u32 + 1;
+        return Err(OpenComment { line, col });
     }
     end_line(&mut out, line);
     joins.push(join);
-    let starts = line_starts(raw);
+    debug_assert_eq!(starts, line_starts(raw));
     joins.resize(starts.len(), Join::None);
     Ok(Cleaned {
         raw,
@@ -620,6 +636,37 @@ fn lex_until(s: &str, from: usize, out: &mut Vec<Span>, stop_from: usize) -> Opt
     None
 }
 
+/// The tokens of `s` from byte `from` on, handed to `each` in order
+/// (the first counts as spaced when blanks come between `from` and it),
+/// until `each` fails.
+pub(super) fn lex_from<E>(
+    s: &str,
+    from: usize,
+    mut each: impl FnMut(&Span) -> Result<(), E>,
+) -> Result<(), E> {
+    let b = s.as_bytes();
+    let mut i = from;
+    let mut space = false;
+    while i < b.len() {
+        if is_space(b[i]) {
+            space = true;
+            i += 1;
+            continue;
+        }
+        let (kind, end, open) = token_at(s, i);
+        each(&Span {
+            kind,
+            start: i,
+            end,
+            space,
+            open,
+        })?;
+        space = false;
+        i = end;
+    }
+    Ok(())
+}
+
 /// Number of characters in `s[..byte]`, plus one: a 1-based column.
 pub(super) fn column(s: &str, byte: usize) -> u32 {
     let head = &s.as_bytes()[..byte.min(s.len())];
@@ -799,6 +846,7 @@ mod tests {
                         })
                         .collect();
                     assert_eq!(lines, copied, "{text:?}");
+                    assert_eq!(c.starts, line_starts(&text), "{text:?}");
                     assert_eq!(c.joins, joins, "{text:?}");
                 }
                 (Err(a), Err(b)) => assert_eq!((a.line, a.col), (b.line, b.col), "{text:?}"),

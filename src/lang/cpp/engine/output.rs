@@ -24,6 +24,8 @@ pub(super) struct Out {
     pub(super) prev_in: Option<std::ops::Range<usize>>,
     pub(super) scratch: String,
     pub(super) limit: usize,
+    /// The capacity of `text` last offered huge pages (`room`).
+    pub(super) offered: usize,
 }
 
 fn output_too_large(limit: usize) -> Problem {
@@ -40,6 +42,11 @@ impl Out {
     pub(super) fn new_line(&mut self, name: &Arc<str>, line: u32, src: u32, phys: u32) {
         if self.table.count() > 0 {
             self.text.push('\n');
+        }
+        // Text that outgrew its room has moved into more.
+        if self.text.capacity() != self.offered {
+            self.offered = self.text.capacity();
+            crate::lang::cpp::room::offer_huge_pages(&self.text);
         }
         self.table.push(name, line, src, phys);
         self.col = 1;
@@ -112,7 +119,34 @@ fn runs_on(prev: &str, next: &str, scratch: &mut String) -> bool {
     // A punctuator (as `-` before a number) never runs on into a name
     // or a number: no punctuator holds a letter or digit, and only `.`
     // starts a number.
-    let is_punct = |b: u8| b"[](){}&*+-~!/%<>^|?:;=,#".contains(&b);
+    let is_punct = |b: u8| {
+        matches!(
+            b,
+            b'[' | b']'
+                | b'('
+                | b')'
+                | b'{'
+                | b'}'
+                | b'&'
+                | b'*'
+                | b'+'
+                | b'-'
+                | b'~'
+                | b'!'
+                | b'/'
+                | b'%'
+                | b'<'
+                | b'>'
+                | b'^'
+                | b'|'
+                | b'?'
+                | b':'
+                | b';'
+                | b'='
+                | b','
+                | b'#'
+        )
+    };
     let (first, last) = (prev.as_bytes()[0], prev.as_bytes()[prev.len() - 1]);
     let word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b == b'$';
     if is_punct(first) && is_punct(last) && word(next.as_bytes()[0]) {
@@ -196,7 +230,7 @@ fn spaces(w: u64) -> u64 {
 
 /// Whether ASCII `b` has no two spaces in a row and no control byte
 /// (tabs and other blanks among them), eight bytes at a time.
-fn single_spaced(b: &[u8]) -> bool {
+pub(super) fn single_spaced(b: &[u8]) -> bool {
     let mut chunks = b.chunks_exact(8);
     // Whether the byte before the chunk was a space.
     let mut carry = 0u64;

@@ -1,0 +1,407 @@
+//! Text lines read from their bytes rather than their tokens.
+//!
+//! Most lines of a large scene name no macro at all (a cylinder of a
+//! molecule, a generated triangle) or open with an object-like macro and
+//! hold only numbers after it (`TRI -10 -10 0 ...`). One pass over a
+//! line's bytes tells those apart from the rest, looking a word up in the
+//! macro table only when its first byte and length are those of some
+//! macro's name; such lines are then written without being cut into
+//! tokens. Every other line goes the general way, so each test here may
+//! err only towards "not a simple line".
+
+use super::File;
+use super::output::{Out, single_spaced};
+use crate::lang::cpp::blocks::{BLOCK, Masks, masks};
+use crate::lang::cpp::macros::{
+    Body, MAX_EXPANSION_TOKENS, Macro, MacroKind, Macros, Pos, Problem,
+};
+use crate::lang::cpp::source::{Span, is_space, lex_from, lex_into, token_at};
+
+/// The names of the macros ever defined, by first byte and length: a word
+/// whose pair is not marked names no macro, without a look-up. Names are
+/// only added (a removed macro's mark stays, which costs a look-up).
+pub(super) struct NameFilter {
+    /// Bit `len.min(63)` of entry `first byte` (names start with ASCII).
+    marks: [u64; 128],
+}
+
+impl Default for NameFilter {
+    fn default() -> NameFilter {
+        NameFilter { marks: [0; 128] }
+    }
+}
+
+impl NameFilter {
+    pub fn add(&mut self, name: &str) {
+        if let Some(&b) = name.as_bytes().first() {
+            self.marks[usize::from(b & 0x7f)] |= 1 << name.len().min(63);
+        }
+    }
+
+    /// Whether `name` (non-empty) may be a macro's name.
+    fn may_hold(&self, name: &[u8]) -> bool {
+        self.marks[usize::from(name[0] & 0x7f)] & (1 << name.len().min(63)) != 0
+    }
+}
+
+/// What `scan` found in a text line.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Simple<'m> {
+    /// Blanks only.
+    Empty,
+    /// No macro's name and no literal: copied as it stands.
+    Untouched,
+    /// Macro `m`'s name opens the line (after `lead` bytes of blanks) and
+    /// ends at `name_end`; after it the line holds no macro's name, no
+    /// literal, and only ASCII without control bytes; `single` says it
+    /// holds no two spaces in a row either.
+    Leading {
+        lead: usize,
+        name_end: usize,
+        single: bool,
+        m: &'m Macro,
+    },
+    /// Anything else.
+    No,
+}
+
+/// Reads the bytes of one text line (not a directive) once, sixteen at a
+/// time. A word is looked up where a letter or `_` follows neither a
+/// letter, a digit nor `_`: every name starts so (a name or a number
+/// takes all such bytes that follow it), and the other places (after the
+/// `.` of `1.e5`, say) only cost a look-up, whose answer then sends the
+/// line the general way.
+pub(super) fn scan<'m>(text: &str, names: &NameFilter, macros: &'m Macros) -> Simple<'m> {
+    let b = text.as_bytes();
+    let mut lead = 0;
+    while lead < b.len() && is_space(b[lead]) {
+        lead += 1;
+    }
+    if lead == b.len() {
+        return Simple::Empty;
+    }
+    let mut leading = None;
+    // Control bytes or non-ASCII met; two spaces in a row met.
+    let (mut rare, mut pairs) = (false, false);
+    // Bit 0: the byte before the block is a word's, a space.
+    let (mut word_before, mut space_before) = (0, 0);
+    let mut at = lead;
+    while at < b.len() {
+        let n = (b.len() - at).min(BLOCK);
+        let m = match b[at..].first_chunk::<BLOCK>() {
+            Some(block) => masks(block),
+            // The line's last bytes: the block that ends with them, its
+            // bytes read already shifted out.
+            None if b.len() >= BLOCK => {
+                let m = masks(b[b.len() - BLOCK..].first_chunk().expect("a block"));
+                let shift = BLOCK - n;
+                Masks {
+                    name: m.name >> shift,
+                    word: m.word >> shift,
+                    odd: m.odd >> shift,
+                    rare: m.rare >> shift,
+                    space: m.space >> shift,
+                }
+            }
+            None => {
+                // A short line, made a block by bytes of no class.
+                let mut block = [b'!'; BLOCK];
+                block[..n].copy_from_slice(&b[at..]);
+                masks(&block)
+            }
+        };
+        let valid = if n == BLOCK { u32::MAX } else { (1 << n) - 1 };
+        if m.odd & valid != 0 {
+            return Simple::No;
+        }
+        rare |= m.rare & valid != 0;
+        pairs |= m.space & ((m.space << 1) | space_before) & valid != 0;
+        let mut starts = m.name & !((m.word << 1) | word_before) & valid;
+        while starts != 0 {
+            let start = at + starts.trailing_zeros() as usize;
+            starts &= starts - 1;
+            let mut end = start + 1;
+            while end < b.len() && (b[end].is_ascii_alphanumeric() || b[end] == b'_') {
+                end += 1;
+            }
+            if names.may_hold(&b[start..end])
+                && let Some(m) = macros.get(&text[start..end])
+            {
+                if start != lead {
+                    return Simple::No;
+                }
+                leading = Some((end, m));
+            }
+        }
+        word_before = (m.word >> (BLOCK - 1)) & 1;
+        space_before = (m.space >> (BLOCK - 1)) & 1;
+        at += BLOCK;
+    }
+    match leading {
+        None => Simple::Untouched,
+        Some((name_end, m)) if !rare => Simple::Leading {
+            lead,
+            name_end,
+            single: !pairs,
+            m,
+        },
+        Some(_) => Simple::No,
+    }
+}
+
+/// Whether `m` is written by `write_leading`: an object-like macro that
+/// expands to its body as written (`Macro::verbatim`, which the caller
+/// has checked), with a body, of no more tokens than a line may make.
+pub(super) fn writes_leading(m: &Macro) -> bool {
+    m.kind == MacroKind::Object
+        && m.body_tokens().next().is_some()
+        && m.body.len() as u64 <= MAX_EXPANSION_TOKENS
+}
+
+/// Writes text line `text` (physical line `line` of `f`), which `scan`
+/// found `Leading` with a macro `m` that `writes_leading`, as
+/// `Engine::write_direct` writes it: the body's first token at the
+/// name's place and its rest as made once for the macro, the first token
+/// after the name at its place, and what follows copied as it stands
+/// when that is what writing it token by token would give
+/// (`Out::copy_tail`), else token by token. `single` says, as `scan`
+/// does, that the line holds no two spaces in a row.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn write_leading(
+    out: &mut Out,
+    f: &mut File,
+    text: &str,
+    line: u32,
+    lead: usize,
+    name_end: usize,
+    single: bool,
+    m: &Macro,
+) -> Result<(), Problem> {
+    let at = |off: usize| Pos {
+        line,
+        off: off as u32,
+        col: off as u32 + 1,
+    };
+    let first = m.body_tokens().next().expect("a body (writes_leading)");
+    out.put_text(f, &first.text, lead > 0, Some(at(lead)))?;
+    let rest = m
+        .written_rest
+        .get_or_init(|| super::output::written_rest(&m.body_tokens().collect::<Vec<_>>()));
+    out.put_rest(rest)?;
+    let b = text.as_bytes();
+    let mut start = name_end;
+    while start < b.len() && is_space(b[start]) {
+        start += 1;
+    }
+    if start == b.len() {
+        return Ok(());
+    }
+    let end = token_at(text, start).1;
+    let pos = at(start);
+    out.put_text(f, &text[start..end], start > name_end, Some(pos))?;
+    // The line holds no blank but spaces (`scan`).
+    let last_end = text.trim_end_matches(' ').len();
+    if end == last_end {
+        return Ok(());
+    }
+    let tail = &text[end..last_end];
+    let ahead = out.col >= pos.col + (end - start) as u32;
+    if ahead && (single || single_spaced(tail.as_bytes())) {
+        let from = out.text.len();
+        out.push(tail);
+        out.prev_in = Some(from..out.text.len());
+        return out.check();
+    }
+    lex_from(text, end, |s| {
+        out.put_text(f, &text[s.start..s.end], s.space, Some(at(s.start)))
+    })
+}
+
+/// Writes text line `text` (physical line `line` of `f`), which `scan`
+/// found `Leading` with a function-like macro `m` whose expansion is its
+/// body with the arguments put in (`Macro::direct`), if the line is the
+/// macro's call, whole on the line, with as many arguments as it has
+/// parameters, and what follows: as `Engine::write_direct` writes it
+/// (`write_call`, then the rest of the line as `write_leading` writes
+/// it), each argument written in one piece when its blanks are single
+/// spaces. `spans` and `args` are buffers. Returns false, having written
+/// nothing, for any other line.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn write_leading_call(
+    out: &mut Out,
+    f: &mut File,
+    text: &str,
+    line: u32,
+    m: &Macro,
+    macros: &Macros,
+    spans: &mut Vec<Span>,
+    args: &mut Vec<std::ops::Range<usize>>,
+) -> Result<bool, Problem> {
+    lex_into(text, spans);
+    if spans.get(1).is_none_or(|s| &text[s.start..s.end] != "(") {
+        return Ok(false);
+    }
+    let Some(close) = super::direct_call(text, spans, 0, m, macros, args) else {
+        return Ok(false);
+    };
+    if super::call_work(m, args) > MAX_EXPANSION_TOKENS {
+        return Ok(false);
+    }
+    let at = |off: usize| Pos {
+        line,
+        off: off as u32,
+        col: off as u32 + 1,
+    };
+    // The first token written stands at the name's place.
+    let mut at_name = Some((spans[0].space, at(spans[0].start)));
+    for b in &m.body {
+        match b {
+            Body::Tok(t) => match at_name.take() {
+                Some((space, pos)) => out.put_text(f, &t.text, space, Some(pos))?,
+                None => out.put_text(f, &t.text, t.space, None)?,
+            },
+            Body::Param(p, sp) => {
+                let arg = &spans[args[*p].clone()];
+                let (Some(a), Some(z)) = (arg.first(), arg.last()) else {
+                    continue;
+                };
+                let written = &text[a.start..z.end];
+                if at_name.is_none() && single_spaced(written.as_bytes()) {
+                    // Token by token, each would follow the one before as
+                    // in the source: after a space where one stands there
+                    // (two tokens side by side in the source never run
+                    // together), and the first after a space where its
+                    // parameter has one or where it would run on.
+                    if out.col > 1 && (*sp || out.glues(&text[a.start..a.end])) {
+                        out.push(" ");
+                    }
+                    let from = out.text.len();
+                    out.push(written);
+                    out.prev_in = Some(from..out.text.len());
+                    continue;
+                }
+                for (j, s) in arg.iter().enumerate() {
+                    let space = if j == 0 { *sp } else { s.space };
+                    match at_name.take() {
+                        Some((_, pos)) => {
+                            out.put_text(f, &text[s.start..s.end], spans[0].space, Some(pos))?
+                        }
+                        None => out.put_text(f, &text[s.start..s.end], space, None)?,
+                    }
+                }
+            }
+            _ => unreachable!("a direct macro's body is tokens and parameters"),
+        }
+    }
+    out.check()?;
+    let Some(next) = spans.get(close + 1) else {
+        return Ok(true);
+    };
+    let pos = at(next.start);
+    out.put_text(f, &text[next.start..next.end], next.space, Some(pos))?;
+    let tail = &spans[close + 1..];
+    if out.copy_tail(text, true, tail, pos, None) {
+        out.check()?;
+        return Ok(true);
+    }
+    for s in &tail[1..] {
+        out.put_text(f, &text[s.start..s.end], s.space, Some(at(s.start)))?;
+    }
+    Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{TextLine, scan_text_line};
+    use super::*;
+    use crate::lang::cpp::source::Kind;
+
+    /// Over random lines of names (macros among them), numbers, literals,
+    /// blanks, non-ASCII and odd bytes, at every length around a block's:
+    /// a line `scan` finds empty or untouched is so token by token, one it
+    /// finds opening with a macro does, and holds no other macro's name.
+    #[test]
+    fn scan_errs_only_towards_the_general_way() {
+        let mut macros = Macros::default();
+        let mut names = NameFilter::default();
+        for n in ["TRI", "A", "e5", "x_1", "SURF_0", "LONG_NAME_OF_A_MACRO"] {
+            names.add(n);
+            macros.insert(n.into(), Macro::builtin(MacroKind::Object));
+        }
+        let words = [
+            "TRI",
+            "A",
+            "e5",
+            "x_1",
+            "SURF_0",
+            "LONG_NAME_OF_A_MACRO",
+            "TRIX",
+            "a",
+            "x_",
+            "1e5",
+            "1.e5",
+            "-0.25",
+            ".5",
+            "0x1F",
+            "1e+A",
+            "(",
+            ")",
+            ",",
+            "'c'",
+            "\"s\"",
+            "$",
+            "a$",
+            "é",
+            "\t",
+            "\r",
+            "\x01",
+            "/",
+            "\\",
+            "#",
+            "...",
+            "L'x'",
+            "u8\"s\"",
+            "0.00specpow",
+        ];
+        let gaps = ["", " ", "  ", "\t"];
+        let mut x: u64 = 21;
+        let mut next = |n: usize| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 33) as usize % n
+        };
+        for _ in 0..100_000 {
+            let mut line = String::from(gaps[next(gaps.len())]);
+            for _ in 0..next(14) {
+                line.push_str(words[next(words.len())]);
+                line.push_str(gaps[next(gaps.len())]);
+            }
+            let exact = scan_text_line(&line, &macros);
+            match scan(&line, &names, &macros) {
+                Simple::Empty => assert!(matches!(exact, TextLine::Empty), "{line:?}"),
+                Simple::Untouched => assert!(matches!(exact, TextLine::Untouched), "{line:?}"),
+                Simple::Leading {
+                    lead,
+                    name_end,
+                    single,
+                    ..
+                } => {
+                    let spans = crate::lang::cpp::source::lex(&line);
+                    let first = &spans[0];
+                    assert_eq!((first.start, first.end), (lead, name_end), "{line:?}");
+                    assert!(macros.contains_key(&line[lead..name_end]), "{line:?}");
+                    for s in &spans[1..] {
+                        let t = &line[s.start..s.end];
+                        assert!(!macros.contains_key(t), "{line:?}");
+                        assert!(!matches!(s.kind, Kind::Str | Kind::Char), "{line:?}");
+                    }
+                    let rest = &line.as_bytes()[lead..];
+                    assert!(rest.iter().all(|&c| (0x20..0x80).contains(&c)), "{line:?}");
+                    assert_eq!(single, !line[lead..].contains("  "), "{line:?}");
+                }
+                Simple::No => {}
+            }
+        }
+    }
+}
