@@ -63,6 +63,47 @@ const POW10: [f64; 23] = [
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
+/// Powers of ten as integers, up to the eight digits `digits_value` reads.
+const POW10_INT: [u64; 9] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
+
+/// How many of the eight bytes of `w` (the first in its lowest byte)
+/// are digits before the first that is not, 8 if all are. A byte below
+/// `0` borrows in the subtraction and one above `9` carries in the
+/// addition, each setting its top bit; what a borrow or carry does to
+/// the bytes after the first non-digit does not matter, and the digits
+/// before it neither borrow nor carry.
+#[inline(always)]
+fn leading_digits(w: u64) -> usize {
+    let below = w.wrapping_sub(0x3030_3030_3030_3030);
+    let above = w.wrapping_add(0x4646_4646_4646_4646);
+    ((below | above) & 0x8080_8080_8080_8080).trailing_zeros() as usize / 8
+}
+
+/// The value of the first `n` (1 to 8) bytes of `w`, digits, as a
+/// decimal integer: the digits are moved to the top of the word (zeros
+/// before them), then pairs, fours and the eight are combined by
+/// multiplications.
+#[inline(always)]
+fn digits_value(w: u64, n: usize) -> u64 {
+    debug_assert!((1..=8).contains(&n));
+    let d = w.wrapping_sub(0x3030_3030_3030_3030) << (8 * (8 - n));
+    let pairs = d.wrapping_mul(10).wrapping_add(d >> 8);
+    let fours = 0x0000_00FF_0000_00FF;
+    (((pairs & fours).wrapping_mul(100 + (1_000_000 << 32)))
+        .wrapping_add(((pairs >> 16) & fours).wrapping_mul(1 + (10_000 << 32)))
+        >> 32) as u32 as u64
+}
+
 /// Integers up to this are exact doubles.
 const EXACT_INT: u64 = 1 << 53;
 
@@ -145,6 +186,8 @@ fn is(c: u8, class: u8) -> bool {
     CLASS[c as usize] & class != 0
 }
 
+/// Cloned to go back to where it was (`Parser::plain_primitive`).
+#[derive(Clone)]
 pub struct Lexer<'a> {
     text: &'a str,
     src: &'a [u8],
@@ -200,6 +243,12 @@ impl<'a> Lexer<'a> {
     /// (a token read without error: `next_token` returned it).
     pub fn second_last_start(&self) -> usize {
         self.starts[0]
+    }
+
+    /// The byte offset where the last token read started (a token read
+    /// without error).
+    pub fn last_start(&self) -> usize {
+        self.starts[1]
     }
 
     /// Goes on from byte `offset` of the text, which is on line `line`
@@ -364,16 +413,36 @@ impl<'a> Lexer<'a> {
 
     /// Digits from `self.i` on, accumulated into `mantissa`; `exact`
     /// is cleared when the digits so far may not fit in it. Returns how
-    /// many there were.
+    /// many there were. Eight bytes are looked at at once where eight are
+    /// left (`leading_digits`, `digits_value`), the text's last few one
+    /// by one; `mantissa` ends the same either way (both wrap alike).
+    #[inline(always)]
     fn digits(&mut self, mantissa: &mut u64, exact: &mut bool) -> usize {
         let start = self.i;
         let mut m = *mantissa;
-        while let Some(&c) = self.src.get(self.i) {
-            if !is(c, DIGIT) {
+        let mut whole_words = true;
+        while let Some(word) = self.src.get(self.i..self.i + 8) {
+            let w = u64::from_le_bytes(word.try_into().expect("eight bytes"));
+            let n = leading_digits(w);
+            if n > 0 {
+                m = m
+                    .wrapping_mul(POW10_INT[n])
+                    .wrapping_add(digits_value(w, n));
+                self.i += n;
+            }
+            if n < 8 {
+                whole_words = false;
                 break;
             }
-            m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-            self.i += 1;
+        }
+        if whole_words {
+            while let Some(&c) = self.src.get(self.i) {
+                if !is(c, DIGIT) {
+                    break;
+                }
+                m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+                self.i += 1;
+            }
         }
         let n = self.i - start;
         // Nineteen digits always fit in 64 bits; past that the count of
@@ -831,6 +900,72 @@ mod number_tests {
                 if v < 1e15 {
                     check(&format!("{v:.6}"));
                 }
+            }
+        }
+    }
+
+    /// Eight bytes at a time: the count of leading digits and their value
+    /// are the byte-by-byte ones for every byte that can end the digits,
+    /// at every place, with anything after it.
+    #[test]
+    fn words_of_digits_read_as_bytes_of_digits() {
+        let mut rng = crate::random::Drand48::new(8);
+        let mut byte = || (rng.next_f64() * 256.0) as u8;
+        for n in 0..=8 {
+            for stop in 0..=255u8 {
+                if stop.is_ascii_digit() {
+                    continue;
+                }
+                for _ in 0..8 {
+                    let mut b = [0u8; 8];
+                    for (k, x) in b.iter_mut().enumerate() {
+                        *x = match k.cmp(&n) {
+                            std::cmp::Ordering::Less => b'0' + byte() % 10,
+                            std::cmp::Ordering::Equal => stop,
+                            std::cmp::Ordering::Greater => byte(),
+                        };
+                    }
+                    let w = u64::from_le_bytes(b);
+                    assert_eq!(leading_digits(w), n, "{b:?}");
+                    if n > 0 {
+                        let want = b[..n]
+                            .iter()
+                            .fold(0u64, |m, &c| m * 10 + u64::from(c - b'0'));
+                        assert_eq!(digits_value(w, n), want, "{b:?}");
+                    }
+                }
+            }
+        }
+        assert_eq!(leading_digits(u64::from_le_bytes(*b"99999999")), 8);
+        assert_eq!(
+            digits_value(u64::from_le_bytes(*b"99999999"), 8),
+            99_999_999
+        );
+        assert_eq!(digits_value(u64::from_le_bytes(*b"00000001"), 8), 1);
+    }
+
+    /// Numbers at the text's end (fewer than eight bytes left) and
+    /// across it read as elsewhere.
+    #[test]
+    fn numbers_read_alike_near_the_end_of_the_text() {
+        for s in [
+            "1",
+            "12345678",
+            "123456789",
+            "1234567.5",
+            "0.1234567",
+            "9.99999999",
+            "1e5",
+            "123456789012345678901",
+            "1.000000000000000000001",
+        ] {
+            for pad in ["", " ", "        ", "\n1 2 3 4 5 6 7 8"] {
+                let text = format!("{s}{pad}");
+                let mut lx = Lexer::new(&text, &NoMap);
+                let Tok::Num(v) = lx.next_token().unwrap().tok else {
+                    panic!("{text:?} starts with a number")
+                };
+                assert_eq!(v.to_bits(), s.parse::<f64>().unwrap().to_bits(), "{text:?}");
             }
         }
     }
