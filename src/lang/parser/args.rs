@@ -4,6 +4,7 @@
 
 use std::sync::OnceLock;
 
+use super::plain::{PlainShape, plain_shape};
 use super::{PResult, Parser, starts_expr};
 use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::{Pos, Tok};
@@ -14,6 +15,8 @@ use crate::model::syntax::{Args, MappingSpec, Param, Value, check_octaves};
 /// strings.
 struct Vocabulary {
     prims: Vec<Option<&'static crate::geom::Syntax>>,
+    /// The primitives that can be written plainly, with how.
+    plain: Vec<Option<(&'static crate::geom::Syntax, PlainShape)>>,
     textures: Vec<Option<&'static crate::texture::Syntax>>,
     lights: Vec<Option<&'static crate::light::syntax::Syntax>>,
     effects: Vec<Option<&'static crate::scene::atmosphere::Syntax>>,
@@ -24,6 +27,7 @@ fn vocabulary() -> &'static Vocabulary {
     V.get_or_init(|| {
         let mut v = Vocabulary {
             prims: vec![None; K::ALL.len()],
+            plain: vec![None; K::ALL.len()],
             textures: vec![None; K::ALL.len()],
             lights: vec![None; K::ALL.len()],
             effects: vec![None; K::ALL.len()],
@@ -31,6 +35,7 @@ fn vocabulary() -> &'static Vocabulary {
         for s in crate::geom::syntax() {
             let k = K::from_text(s.keyword).expect("every primitive keyword is a keyword");
             v.prims[k as usize] = Some(s);
+            v.plain[k as usize] = plain_shape(s).map(|shape| (s, shape));
         }
         for s in crate::texture::SYNTAX {
             let k = K::from_text(s.keyword).expect("every texture keyword is a keyword");
@@ -51,6 +56,12 @@ fn vocabulary() -> &'static Vocabulary {
 /// The description of the primitive `k` makes, if it makes one.
 pub(super) fn primitive(k: K) -> Option<&'static crate::geom::Syntax> {
     vocabulary().prims[k as usize]
+}
+
+/// The description of the primitive `k` makes and how it is written
+/// plainly, if it makes one that can be.
+pub(super) fn plain_primitive(k: K) -> Option<(&'static crate::geom::Syntax, PlainShape)> {
+    vocabulary().plain[k as usize]
 }
 
 /// The description of the texture `k` names, if it names one.

@@ -33,6 +33,7 @@ mod chunks;
 mod expr;
 mod lights;
 mod objects;
+mod plain;
 mod statements;
 mod surface;
 #[cfg(test)]
@@ -152,6 +153,8 @@ struct Parser<'a> {
     objects: HashMap<String, Arc<Object>>,
     /// Surfaces written out, shared between identical ones.
     written_surfaces: surface::SharedSurfaces,
+    /// `applysurf` lines read before, with their surfaces.
+    applied_lines: surface::AppliedLines,
     /// The surface `applysurf` made current, one entry per open aggregate.
     cursurf: Vec<Option<Arc<Surface>>>,
     /// The camera, settings, lights and atmosphere as written so far.
@@ -227,6 +230,7 @@ impl<'a> Parser<'a> {
             last_surface: None,
             objects: HashMap::new(),
             written_surfaces: surface::SharedSurfaces::default(),
+            applied_lines: surface::AppliedLines::default(),
             cursurf: vec![None],
             parts: SceneParts::default(),
             world: ChildList::new(),

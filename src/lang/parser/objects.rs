@@ -18,6 +18,9 @@ impl Parser<'_> {
     /// `Object Transforms Textures`. `None` when the object was dropped
     /// (degenerate, empty aggregate), with a warning already issued.
     pub(super) fn trans_text_obj(&mut self) -> PResult<Option<Object>> {
+        if let Some(made) = self.plain_primitive() {
+            return made;
+        }
         let start = self.pos();
         let obj = self.object()?;
         let xform = self.transforms()?;

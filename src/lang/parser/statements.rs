@@ -239,13 +239,7 @@ impl Parser<'_> {
                 self.surfaces.insert(name, Arc::new(s));
                 self.last_surface = None;
             }
-            K::Applysurf => {
-                self.bump();
-                let s = self.surface(ctx)?;
-                if let Some(top) = self.cursurf.last_mut() {
-                    *top = Some(s);
-                }
-            }
+            K::Applysurf => self.applysurf()?,
             K::Name => {
                 self.bump();
                 let name = self.name(ctx)?;

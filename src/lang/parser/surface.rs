@@ -45,6 +45,14 @@ impl SharedSurfaces {
         s
     }
 
+    /// Whether `s` is the surface kept for its values, which `share`
+    /// gives for every surface identical to it.
+    pub(super) fn is_kept(&self, s: &Arc<Surface>) -> bool {
+        self.known
+            .get(&Self::key(s))
+            .is_some_and(|k| Arc::ptr_eq(k, s))
+    }
+
     fn key(s: &Surface) -> [u64; SURFACE_WORDS] {
         // Destructured, so that a field added to `Surface` cannot be left
         // out of the comparison.
@@ -84,7 +92,107 @@ impl SharedSurfaces {
     }
 }
 
+/// The `applysurf` lines read so far that wrote a surface out on one
+/// line, by the text of their components, with the surface each made: a
+/// molecule from VMD writes one before each of its objects, mostly the
+/// same few. The same text makes the same surface (its values are plain
+/// numbers or constant expressions, and a symbol cannot be defined
+/// again), so a line read before is not read again (`applied_again`).
+#[derive(Default)]
+pub(super) struct AppliedLines {
+    known: FastMap<Box<[u8]>, Arc<Surface>>,
+}
+
+/// The most lines `AppliedLines` remembers.
+const MAX_APPLIED_LINES: usize = 4096;
+
 impl<'a> Parser<'a> {
+    /// `applysurf SURFACE`, at its keyword.
+    pub(super) fn applysurf(&mut self) -> PResult<()> {
+        let s = match self.applied_again() {
+            Some(s) => s,
+            None => {
+                let line = self.components_line();
+                self.bump();
+                let s = self.surface("applysurf")?;
+                // Remembered when it ended with its line (the next token,
+                // after blanks only, is on a line after it) and others
+                // identical to it get it too. A comment could go on past
+                // the line: such lines are read each time.
+                let text = self.lexer.text().as_bytes();
+                let next = self.lexer.second_last_start();
+                if let Some(range) = line
+                    && next >= range.end
+                    && text[range.end..next].iter().all(u8::is_ascii_whitespace)
+                    && !text[range.clone()].contains(&b'/')
+                    && self.lex_error.is_none()
+                    && !self.interrupted
+                    && self.applied_lines.known.len() < MAX_APPLIED_LINES
+                    && self.written_surfaces.is_kept(&s)
+                {
+                    self.applied_lines
+                        .known
+                        .insert(text[range].into(), s.clone());
+                }
+                s
+            }
+        };
+        if let Some(top) = self.cursurf.last_mut() {
+            *top = Some(s);
+        }
+        Ok(())
+    }
+
+    /// The text of the line after `applysurf` (the current token), from
+    /// the next token to the line's end included, when that token is a
+    /// surface's component.
+    fn components_line(&self) -> Option<std::ops::Range<usize>> {
+        if self.cur.tok != Tok::Kw(K::Applysurf)
+            || !is_surf_component(&self.next.tok)
+            || self.lex_error.is_some()
+        {
+            return None;
+        }
+        let start = self.lexer.last_start();
+        let text = self.lexer.text().as_bytes();
+        let end = start + memchr::memchr(b'\n', &text[start..])?;
+        Some(start..end + 1)
+    }
+
+    /// The surface of the `applysurf` line at the current token when the
+    /// same line was read before (`AppliedLines`), the parser then past
+    /// it as if it had read it; `None` with nothing read otherwise, or
+    /// when what follows the line goes on with the surface.
+    fn applied_again(&mut self) -> Option<Arc<Surface>> {
+        #[cfg(test)]
+        if super::plain::GENERAL_ONLY.get() {
+            return None;
+        }
+        if self.applied_lines.known.is_empty() {
+            return None;
+        }
+        let range = self.components_line()?;
+        let text = &self.lexer.text().as_bytes()[range.clone()];
+        let s = self.applied_lines.known.get(text)?.clone();
+        let (cur, next, lexer) = (self.cur, self.next, self.lexer.clone());
+        let (tokens_read, numbers_read) = (self.tokens_read, self.numbers_read);
+        self.lexer.seek(range.end, next.pos.line + 1);
+        // As many values as a line holds, for the cancel flag's checks.
+        self.numbers_read += 8;
+        self.fill_lookahead();
+        if is_surf_component(&self.cur.tok) || self.lex_error.is_some() || self.interrupted {
+            self.lexer = lexer;
+            (self.cur, self.next) = (cur, next);
+            (self.tokens_read, self.numbers_read) = (tokens_read, numbers_read);
+            self.lex_error = None;
+            self.interrupted = false;
+            return None;
+        }
+        #[cfg(test)]
+        super::plain::FAST_READS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Some(s)
+    }
+
     pub(super) fn current_surf(&self) -> Option<Arc<Surface>> {
         self.cursurf.last().cloned().flatten()
     }
