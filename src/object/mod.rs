@@ -336,7 +336,15 @@ pub struct ChildList {
     taken: Vec<Taken>,
     /// Plain primitives among `objects` before packing starts.
     plain: usize,
+    /// Once packing has started: children read but not yet taken, taken
+    /// `PACK_BATCH` at a time, so that the look-ups of their vertices are
+    /// started together (`PackBuilder::prefetch`) rather than each
+    /// waiting for memory in turn.
+    pending: Vec<Object>,
 }
+
+/// Children taken at once by a packing `ChildList`.
+const PACK_BATCH: usize = 16;
 
 impl ChildList {
     pub fn new() -> ChildList {
@@ -344,17 +352,33 @@ impl ChildList {
     }
 
     pub fn push(&mut self, obj: Object) {
-        if self.taken.is_empty() {
-            self.plain += usize::from(PackBuilder::accepts(&obj));
-            self.objects.push(obj);
-            if self.plain >= PACK_MIN {
-                for o in std::mem::take(&mut self.objects) {
-                    self.pack(o);
-                }
+        if self.is_packing() {
+            self.pending.push(obj);
+            if self.pending.len() >= PACK_BATCH {
+                self.take_pending();
             }
-        } else {
-            self.pack(obj);
+            return;
         }
+        self.plain += usize::from(PackBuilder::accepts(&obj));
+        self.objects.push(obj);
+        if self.plain >= PACK_MIN {
+            for o in std::mem::take(&mut self.objects) {
+                self.pack(o);
+            }
+        }
+    }
+
+    /// Takes the children read and not yet taken, in order.
+    fn take_pending(&mut self) {
+        let mut pending = std::mem::take(&mut self.pending);
+        for o in &pending {
+            self.builder.prefetch(o);
+        }
+        for o in pending.drain(..) {
+            self.pack(o);
+        }
+        // Its room is kept for the next batch.
+        self.pending = pending;
     }
 
     fn pack(&mut self, obj: Object) {
@@ -381,6 +405,7 @@ impl ChildList {
     pub(crate) fn append_packed(&mut self, builder: PackBuilder, taken: &[Taken]) -> bool {
         debug_assert!(self.is_packing());
         debug_assert!(taken.iter().all(|t| *t != Taken::Kept));
+        self.take_pending();
         if !self.builder.append(builder) {
             return false;
         }
@@ -393,7 +418,7 @@ impl ChildList {
         if self.taken.is_empty() {
             self.objects.len()
         } else {
-            self.taken.len()
+            self.taken.len() + self.pending.len()
         }
     }
 
@@ -401,7 +426,8 @@ impl ChildList {
         self.len() == 0
     }
 
-    pub fn into_aggregate(self) -> Aggregate {
+    pub fn into_aggregate(mut self) -> Aggregate {
+        self.take_pending();
         let mut taken = self.taken;
         taken.shrink_to_fit();
         Aggregate::assemble(self.objects, self.builder.finish(false), taken)

@@ -98,62 +98,96 @@ impl TriVerts {
 }
 
 /// Where each distinct vertex is in a vertex list, found by its bit
-/// pattern: an open-addressing table of the vertices' numbers alone,
-/// which compares against the list itself. A map from the coordinates to
+/// pattern: an open-addressing table of the vertices' numbers, with
+/// beside it a byte of each one's hash. A probe compares the byte and
+/// reads the vertex in the list only when they agree, so that a look-up
+/// costs the two cache lines of its slot (asked for together) rather
+/// than one more per vertex probed past. A map from the coordinates to
 /// the number would hold each vertex a second time: for a million
-/// triangles' half a million vertices, 33 MB where this takes 4.
+/// triangles' half a million vertices, 33 MB where this takes 5.
 ///
 /// In front of the table, a small direct-mapped cache of the numbers of
 /// recently seen vertices, checked against the list by bit pattern: a
 /// mesh writes each vertex in several triangles close together in the
 /// file, and once the table outgrows the processor's cache each look-up
-/// there costs a miss (two with the list). A cached number is only ever
-/// one the table gave for the same bit pattern, so the numbering is the
-/// table's alone.
+/// there costs a miss. A cached number is only ever one the table gave
+/// for the same bit pattern, so the numbering is the table's alone.
 #[derive(Debug, Default)]
 struct VertexIndex {
-    /// Vertex numbers, `EMPTY_SLOT` where none; a power of two long.
+    /// Vertex numbers, each at its hash or past it, `NO_VERTEX` where
+    /// none; a power of two long.
     slots: Vec<u32>,
+    /// Beside each slot, a byte of its vertex's hash (`Hash::tag`).
+    tags: Vec<u8>,
     len: usize,
-    /// Vertex numbers, each at its hash, `EMPTY_SLOT` where none: as
+    /// Vertex numbers, each at its hash, `NO_VERTEX` where none: as
     /// long as the table up to `RECENT_LEN` (a power of two), so that the
     /// many small lists of a scene do not each make 64 KB of it.
     recent: Vec<u32>,
 }
 
-const EMPTY_SLOT: u32 = u32::MAX;
+/// No vertex number is this (`PackBuilder::has_room`): it marks empty
+/// slots.
+const NO_VERTEX: u32 = u32::MAX;
+
+/// A vertex's hash: where its slot is looked for from, and the byte kept
+/// beside it.
+#[derive(Clone, Copy)]
+struct Hash {
+    at: u32,
+    tag: u8,
+}
 
 /// Entries of the cache of recent vertices at most: a few rows of a large
 /// mesh, small enough (64 KB) to stay in the processor's cache.
 const RECENT_LEN: usize = 1 << 14;
+
+/// Asks the processor to start loading the cache line of `at`, which is
+/// read soon: the look-ups of a triangle's three vertices then wait for
+/// memory once, together, rather than one after the other.
+#[inline(always)]
+fn prefetch<T>(at: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing and cannot fault; SSE is part of
+    // x86-64.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            (at as *const T).cast::<i8>(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = at;
+}
 
 impl VertexIndex {
     fn key(p: &Vec3) -> [u64; 3] {
         [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
     }
 
-    fn hash(key: &[u64; 3]) -> usize {
+    fn hash(key: &[u64; 3]) -> Hash {
         let mut h = WordHasher::default();
         for &k in key {
             h.write_u64(k);
         }
-        // The multiply leaves its best bits at the top.
-        (h.finish() >> 32) as usize
+        // The multiply leaves its best bits at the top; the tag is from
+        // bits the place does not use.
+        let h = h.finish();
+        Hash {
+            at: (h >> 32) as u32,
+            tag: (h >> 24) as u8,
+        }
     }
 
-    /// The slot of `key`'s vertex, or the empty slot where it would go.
-    fn find(&self, verts: &[Vec3], key: &[u64; 3]) -> usize {
-        self.find_hashed(verts, key, Self::hash(key))
-    }
-
-    /// `find` with `key`'s hash already worked out.
+    /// The slot of the vertex `key` (hashed `hash`), or the empty slot
+    /// where it would go.
     #[inline(always)]
-    fn find_hashed(&self, verts: &[Vec3], key: &[u64; 3], hash: usize) -> usize {
+    fn find(&self, verts: &[Vec3], key: &[u64; 3], hash: Hash) -> usize {
         let mask = self.slots.len() - 1;
-        let mut i = hash & mask;
+        let mut i = hash.at as usize & mask;
         loop {
             let v = self.slots[i];
-            if v == EMPTY_SLOT || Self::key(&verts[v as usize]) == *key {
+            if v == NO_VERTEX || (self.tags[i] == hash.tag && Self::key(&verts[v as usize]) == *key)
+            {
                 return i;
             }
             i = (i + 1) & mask;
@@ -164,46 +198,83 @@ impl VertexIndex {
     fn reserve(&mut self, verts: &[Vec3], n: usize) {
         let want = (2 * n).next_power_of_two().max(16);
         if want > self.slots.len() {
-            self.slots = vec![EMPTY_SLOT; want];
+            self.slots = vec![NO_VERTEX; want];
+            self.tags = vec![0; want];
             for (k, p) in verts.iter().enumerate().take(self.len) {
-                let i = self.find(verts, &Self::key(p));
+                let hash = Self::hash(&Self::key(p));
+                // The vertices are distinct: each goes to the first empty slot.
+                let mut i = hash.at as usize & (want - 1);
+                while self.slots[i] != NO_VERTEX {
+                    i = (i + 1) & (want - 1);
+                }
                 self.slots[i] = k as u32;
+                self.tags[i] = hash.tag;
             }
             let recent = want.min(RECENT_LEN);
             if recent > self.recent.len() {
                 // Where a number is cached depends on the length: start empty.
-                self.recent = vec![EMPTY_SLOT; recent];
+                self.recent = vec![NO_VERTEX; recent];
             }
         }
     }
 
     /// Where vertex `hash` is cached (past the end while there is no cache).
-    fn recent_slot(&self, hash: usize) -> usize {
-        hash & self.recent.len().wrapping_sub(1)
+    fn recent_slot(&self, hash: Hash) -> usize {
+        hash.at as usize & self.recent.len().wrapping_sub(1)
+    }
+
+    /// The number of the vertex `key` (hashed `hash`) if the cache of
+    /// recent vertices has it.
+    #[inline(always)]
+    fn cached(&self, verts: &[Vec3], key: &[u64; 3], hash: Hash) -> Option<u32> {
+        let &cached = self.recent.get(self.recent_slot(hash))?;
+        (cached != NO_VERTEX && Self::key(&verts[cached as usize]) == *key).then_some(cached)
+    }
+
+    /// Starts loading the cache line of vertex `p`'s slot in the table,
+    /// and of the vertex the cache of recent ones has at its place.
+    fn prefetch(&self, verts: &[Vec3], p: &Vec3) {
+        let hash = Self::hash(&Self::key(p));
+        if let Some(&cached) = self.recent.get(self.recent_slot(hash))
+            && let Some(v) = verts.get(cached as usize)
+        {
+            prefetch(v);
+        }
+        if !self.slots.is_empty() {
+            let i = hash.at as usize & (self.slots.len() - 1);
+            prefetch(&self.slots[i]);
+            prefetch(&self.tags[i]);
+        }
     }
 
     /// The number of vertex `p`, appended to `verts` if it is new there.
     fn vertex(&mut self, verts: &mut Vec<Vec3>, p: Vec3) -> u32 {
         let key = Self::key(&p);
         let hash = Self::hash(&key);
-        if let Some(&cached) = self.recent.get(self.recent_slot(hash))
-            && cached != EMPTY_SLOT
-            && Self::key(&verts[cached as usize]) == key
-        {
-            return cached;
+        match self.cached(verts, &key, hash) {
+            Some(n) => n,
+            None => self.look_up(verts, p, &key, hash),
         }
+    }
+
+    /// `vertex` past the cache: the table's number for `p`, given it if
+    /// it is new, and cached.
+    #[inline(always)]
+    fn look_up(&mut self, verts: &mut Vec<Vec3>, p: Vec3, key: &[u64; 3], hash: Hash) -> u32 {
         if 2 * (self.len + 1) > self.slots.len() {
             self.reserve(verts, self.len + 1);
         }
-        let i = self.find_hashed(verts, &key, hash);
-        if self.slots[i] == EMPTY_SLOT {
+        let i = self.find(verts, key, hash);
+        if self.slots[i] == NO_VERTEX {
             self.slots[i] = verts.len() as u32;
+            self.tags[i] = hash.tag;
             verts.push(p);
             self.len += 1;
         }
+        let n = self.slots[i];
         let r = self.recent_slot(hash);
-        self.recent[r] = self.slots[i];
-        self.slots[i]
+        self.recent[r] = n;
+        n
     }
 }
 
@@ -263,6 +334,9 @@ pub(crate) struct PackBuilder {
     smooth_tris: Vec<TriVerts>,
     vert_index: VertexIndex,
     surf_index: FastMap<usize, u32>,
+    /// The surface `surface` gave last (its key and number): objects in a
+    /// row mostly share one, found again without hashing.
+    last_surf: Option<(usize, u32)>,
 }
 
 /// The kind a plain primitive is stored as, if it is one that is.
@@ -369,6 +443,17 @@ impl PackBuilder {
         }))
     }
 
+    /// Starts loading what taking `obj` soon will look at (a triangle's
+    /// vertices in the index), so that several objects' look-ups wait
+    /// for memory together. Changes nothing.
+    pub(crate) fn prefetch(&self, obj: &Object) {
+        if let ObjKind::Prim(Prim::Triangle(t)) = &obj.kind {
+            for p in &t.p {
+                self.vert_index.prefetch(&self.packed.verts, p);
+            }
+        }
+    }
+
     /// Whether another surface still fits the index bits, and another
     /// triangle's vertices the vertex numbers.
     fn has_room(&self) -> bool {
@@ -378,11 +463,18 @@ impl PackBuilder {
 
     fn surface(&mut self, s: Option<Arc<Surface>>) -> u32 {
         let key = s.as_ref().map_or(0, |a| Arc::as_ptr(a) as usize);
+        if let Some((last, n)) = self.last_surf
+            && last == key
+        {
+            return n;
+        }
         let surfs = &mut self.packed.surfs;
-        *self.surf_index.entry(key).or_insert_with(|| {
+        let n = *self.surf_index.entry(key).or_insert_with(|| {
             surfs.push(s);
             (surfs.len() - 1) as u32
-        })
+        });
+        self.last_surf = Some((key, n));
+        n
     }
 
     fn vertex(&mut self, p: Vec3) -> u32 {
