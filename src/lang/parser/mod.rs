@@ -124,6 +124,15 @@ const MAX_ANIMATED_OPS: usize = 10_000;
 /// tokens apart.
 const CANCEL_CHECK_TOKENS: u32 = 4096;
 
+/// What `Parser::mark` keeps.
+struct ReadMark<'a> {
+    lexer: Lexer<'a>,
+    cur: Token<'a>,
+    next: Token<'a>,
+    tokens_read: u32,
+    numbers_read: u32,
+}
+
 struct Parser<'a> {
     /// Tokens are read as parsing goes, never all at once: generated scenes
     /// can hold tens of millions of them.
@@ -247,6 +256,29 @@ impl<'a> Parser<'a> {
     }
 
     // ---- token access and diagnostics ----
+
+    /// Where reading stands, for a fast path that reads ahead: `rewind`
+    /// puts it all back, so the general path reads the statement afresh
+    /// and its messages are its own. Taken only with no lexical error or
+    /// interrupt pending, which is what `rewind` leaves.
+    fn mark(&self) -> ReadMark<'a> {
+        debug_assert!(self.lex_error.is_none() && !self.interrupted);
+        ReadMark {
+            lexer: self.lexer.clone(),
+            cur: self.cur,
+            next: self.next,
+            tokens_read: self.tokens_read,
+            numbers_read: self.numbers_read,
+        }
+    }
+
+    fn rewind(&mut self, mark: ReadMark<'a>) {
+        self.lexer = mark.lexer;
+        (self.cur, self.next) = (mark.cur, mark.next);
+        (self.tokens_read, self.numbers_read) = (mark.tokens_read, mark.numbers_read);
+        self.lex_error = None;
+        self.interrupted = false;
+    }
 
     /// Both tokens of lookahead read afresh from the lexer (an Eof is
     /// not read past).

@@ -93,9 +93,8 @@ impl Parser<'_> {
         if self.lex_error.is_some() || self.interrupted {
             return None;
         }
-        let (kpos, cur, next) = (self.cur.pos, self.cur, self.next);
-        let (tokens_read, numbers_read) = (self.tokens_read, self.numbers_read);
-        let lexer = self.lexer.clone();
+        let (kpos, next) = (self.cur.pos, self.next);
+        let mark = self.mark();
         let mut values = [0.0; MAX_NUMBERS];
         let n = shape.numbers;
         // The surface's name, or the first number, is the token after
@@ -112,7 +111,7 @@ impl Parser<'_> {
             match self.lexer.plain_number() {
                 Some(x) => *v = x,
                 None => {
-                    self.lexer = lexer;
+                    self.rewind(mark);
                     return None;
                 }
             }
@@ -123,11 +122,7 @@ impl Parser<'_> {
             (shape.optional_tail && starts_expr(&self.cur.tok)) || starts_modifier(&self.cur.tok);
         if belongs || self.lex_error.is_some() || self.interrupted {
             // Read again by the general path, from the keyword.
-            self.lexer = lexer;
-            (self.cur, self.next) = (cur, next);
-            (self.tokens_read, self.numbers_read) = (tokens_read, numbers_read);
-            self.lex_error = None;
-            self.interrupted = false;
+            self.rewind(mark);
             return None;
         }
         #[cfg(test)]

@@ -168,24 +168,20 @@ impl<'a> Parser<'a> {
         if super::plain::GENERAL_ONLY.get() {
             return None;
         }
-        if self.applied_lines.known.is_empty() {
+        if self.applied_lines.known.is_empty() || self.interrupted {
             return None;
         }
         let range = self.components_line()?;
         let text = &self.lexer.text().as_bytes()[range.clone()];
         let s = self.applied_lines.known.get(text)?.clone();
-        let (cur, next, lexer) = (self.cur, self.next, self.lexer.clone());
-        let (tokens_read, numbers_read) = (self.tokens_read, self.numbers_read);
-        self.lexer.seek(range.end, next.pos.line + 1);
+        let line = self.next.pos.line;
+        let mark = self.mark();
+        self.lexer.seek(range.end, line + 1);
         // As many values as a line holds, for the cancel flag's checks.
         self.numbers_read += 8;
         self.fill_lookahead();
         if is_surf_component(&self.cur.tok) || self.lex_error.is_some() || self.interrupted {
-            self.lexer = lexer;
-            (self.cur, self.next) = (cur, next);
-            (self.tokens_read, self.numbers_read) = (tokens_read, numbers_read);
-            self.lex_error = None;
-            self.interrupted = false;
+            self.rewind(mark);
             return None;
         }
         #[cfg(test)]

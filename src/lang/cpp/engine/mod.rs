@@ -540,11 +540,7 @@ impl Engine {
                     match fast::scan(&line.text, &self.names, &self.macros) {
                         Simple::Empty => continue,
                         Simple::Untouched => {
-                            self.out.goto(&mut f, line.first);
-                            self.out.push(f.clean.line(line.first as usize).trim_end());
-                            self.out
-                                .check()
-                                .map_err(|p| self.problem(&f, line, None, p))?;
+                            self.copy_untouched(&mut f, line)?;
                             continue;
                         }
                         Simple::Leading {
@@ -592,11 +588,7 @@ impl Engine {
                     match scan_text_line(&line.text, &self.macros) {
                         TextLine::Empty => continue,
                         TextLine::Untouched => {
-                            self.out.goto(&mut f, line.first);
-                            self.out.push(f.clean.line(line.first as usize).trim_end());
-                            self.out
-                                .check()
-                                .map_err(|p| self.problem(&f, line, None, p))?;
+                            self.copy_untouched(&mut f, line)?;
                             continue;
                         }
                         TextLine::Other => {}
@@ -632,6 +624,14 @@ impl Engine {
             self.out.goto(&mut f, cleaned.lines() as u32 - 1);
         }
         Ok(())
+    }
+
+    /// A one-line text line that names no macro, written as it stands
+    /// (without its trailing blanks).
+    fn copy_untouched(&mut self, f: &mut File, line: &Logical) -> Result<(), Diagnostic> {
+        self.out.goto(f, line.first);
+        self.out.push(f.clean.line(line.first as usize).trim_end());
+        self.out.check().map_err(|p| self.problem(f, line, None, p))
     }
 
     /// Text outside directives, in a part being read.
