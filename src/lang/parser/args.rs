@@ -181,19 +181,7 @@ impl Parser<'_> {
                 j += 1;
             }
         }
-        let mut v = values.into_iter();
-        let mut next = || v.next().expect("a value per number");
-        for p in params {
-            args.push(match p {
-                Param::Number(_) => Value::Number(next()),
-                Param::Vector(_) => Value::Vector(vec3(next(), next(), next())),
-                Param::Color(_) => Value::Color(rgb(next(), next(), next())),
-                _ => Value::Uv(Vec2 {
-                    u: next(),
-                    v: next(),
-                }),
-            });
-        }
+        push_values(args, params, &values[..total]);
         Ok(())
     }
 
@@ -316,6 +304,25 @@ impl Parser<'_> {
             K::Cylindrical => MappingSpec::Cylindrical(axes(self, "cylindrical")?),
             _ => MappingSpec::Planar(axes(self, "planar")?),
         })
+    }
+}
+
+/// The values of the numbered parameters of `params` from `values`, in
+/// order, as the general reader pushes them.
+pub(super) fn push_values(args: &mut Args, params: &[Param], values: &[f64]) {
+    let mut v = values.iter().copied();
+    let mut next = || v.next().expect("a value per number");
+    for p in params {
+        args.push(match p {
+            Param::Number(_) => Value::Number(next()),
+            Param::Vector(_) => Value::Vector(vec3(next(), next(), next())),
+            Param::Color(_) => Value::Color(rgb(next(), next(), next())),
+            Param::Uv(_) => Value::Uv(Vec2 {
+                u: next(),
+                v: next(),
+            }),
+            _ => return,
+        });
     }
 }
 

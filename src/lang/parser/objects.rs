@@ -8,11 +8,13 @@ use crate::lang::lexer::{Pos, Tok};
 use crate::lang::warnings::Warning;
 use crate::math::vec3;
 use crate::model::expr::Expr;
-use crate::model::syntax::Param;
+use crate::model::surface::Surface;
+use crate::model::syntax::{Args, Param};
 use crate::model::xform::{Xform, XformStep};
 use crate::object::csg::{Csg, CsgOp};
 use crate::object::{Aggregate, ChildList, MAX_MODEL_DEPTH, ObjKind, Object};
 use crate::texture::TextureInstance;
+use std::sync::Arc;
 
 impl Parser<'_> {
     /// `Object Transforms Textures`. `None` when the object was dropped
@@ -172,7 +174,20 @@ impl Parser<'_> {
             Some(Param::File(_)) if !self.surface_before_file() => None,
             _ => self.opt_surface()?,
         };
-        let mut args = self.read_args(syntax.params, syntax.keyword, pos)?;
+        let args = self.read_args(syntax.params, syntax.keyword, pos)?;
+        self.build_primitive(syntax, args, pos, surf)
+    }
+
+    /// The primitive `syntax` makes of `args` (read from the statement at
+    /// `pos`), with `surf` or the current surface: `None` when it is
+    /// degenerate and so left out with a warning.
+    pub(super) fn build_primitive(
+        &mut self,
+        syntax: &'static Syntax,
+        mut args: Args,
+        pos: Pos,
+        surf: Option<Arc<Surface>>,
+    ) -> PResult<Option<Object>> {
         let flip = self.opts.flip_normals;
         let made = (syntax.build)(&mut args, BuildOptions { flip });
         let built = self.give_back(args, syntax.keyword, made);

@@ -13,13 +13,11 @@
 //! reader would give it.
 
 use super::{PResult, Parser, args, starts_expr};
-use crate::geom::{BuildError, BuildOptions, Syntax};
+use crate::geom::Syntax;
 use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::Tok;
-use crate::lang::warnings::Warning;
-use crate::math::{Vec2, rgb, vec3};
 use crate::model::syntax::{Args, Param, Value};
-use crate::object::{ObjKind, Object};
+use crate::object::Object;
 
 /// The most numbers a plain primitive has (a disc or cylinder has 7).
 const MAX_NUMBERS: usize = 16;
@@ -128,52 +126,11 @@ impl Parser<'_> {
         #[cfg(test)]
         FAST_READS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let mut args = Args::reuse(std::mem::take(&mut self.args));
-        push_values(&mut args, syntax.params, &values[..n]);
+        args::push_values(&mut args, syntax.params, &values[..n]);
         if shape.optional_tail {
             args.push(Value::Count(0));
         }
-        let made = (syntax.build)(
-            &mut args,
-            BuildOptions {
-                flip: self.opts.flip_normals,
-            },
-        );
-        let built = self.give_back(args, syntax.keyword, made);
-        let surf = surf.or_else(|| self.current_surf());
-        Some(match built {
-            Ok(prim) => {
-                if prim.normals_against_order() {
-                    self.warn_at(kpos, Warning::InconsistentNormals);
-                }
-                let mut o = Object::new(ObjKind::Prim(prim));
-                o.surf = surf;
-                Ok(Some(o))
-            }
-            Err(BuildError::Degenerate(msg)) => {
-                self.warn_at(kpos, Warning::Ignored(msg));
-                Ok(None)
-            }
-            Err(BuildError::Fatal(msg)) => Err(self.err_at(kpos, msg)),
-        })
-    }
-}
-
-/// The values of the numbered parameters of `params` from `values`, in
-/// order, as the general reader pushes them.
-fn push_values(args: &mut Args, params: &[Param], values: &[f64]) {
-    let mut v = values.iter().copied();
-    let mut next = || v.next().expect("a value per number");
-    for p in params {
-        args.push(match p {
-            Param::Number(_) => Value::Number(next()),
-            Param::Vector(_) => Value::Vector(vec3(next(), next(), next())),
-            Param::Color(_) => Value::Color(rgb(next(), next(), next())),
-            Param::Uv(_) => Value::Uv(Vec2 {
-                u: next(),
-                v: next(),
-            }),
-            _ => return,
-        });
+        Some(self.build_primitive(syntax, args, kpos, surf))
     }
 }
 
