@@ -1034,41 +1034,57 @@ fn occluded_in<'a, const ANY_ORDER: bool>(
 /// never do). Without one, an occluder's shadow-cache test is its own test
 /// on the very ray the walk gives it (see `shade::cache`).
 pub fn any_transformed(obj: &Object) -> bool {
-    fn walk(o: &Object, seen: &mut std::collections::HashSet<*const Object>) -> bool {
-        if o.xform.is_some() {
-            return true;
-        }
-        match &o.kind {
-            ObjKind::Prim(_) => false,
-            ObjKind::Aggregate(a) => a.children.iter().any(|c| walk(c, seen)),
-            ObjKind::Csg(c) => walk(&c.a, seen) || walk(&c.b, seen),
-            ObjKind::Instance(inner) => seen.insert(Arc::as_ptr(inner)) && walk(inner, seen),
-        }
-    }
-    walk(obj, &mut std::collections::HashSet::new())
+    any_in_tree(obj, &|o| o.xform.is_some(), &|_| false)
 }
 
 /// Whether any object of the tree has a surface that lets light through
 /// (checked before texturing, as rayshade's shadows do). When none does,
 /// shadow rays can stop at the first hit.
 pub fn any_transparent(obj: &Object) -> bool {
-    fn walk(o: &Object, seen: &mut std::collections::HashSet<*const Object>) -> bool {
-        if o.surf
-            .as_ref()
-            .is_some_and(|s| s.transp >= crate::math::EPSILON)
-        {
+    any_in_tree(
+        obj,
+        &|o| {
+            o.surf
+                .as_ref()
+                .is_some_and(|s| s.transp >= crate::math::EPSILON)
+        },
+        &Packed::any_transparent,
+    )
+}
+
+/// Whether `found` holds for any object of the tree, or `found_packed` for
+/// any aggregate's packed primitives; an object instanced many times is
+/// looked at once.
+fn any_in_tree(
+    obj: &Object,
+    found: &dyn Fn(&Object) -> bool,
+    found_packed: &dyn Fn(&Packed) -> bool,
+) -> bool {
+    fn walk(
+        o: &Object,
+        found: &dyn Fn(&Object) -> bool,
+        found_packed: &dyn Fn(&Packed) -> bool,
+        seen: &mut std::collections::HashSet<*const Object>,
+    ) -> bool {
+        if found(o) {
             return true;
         }
+        let below = |c: &Object, seen: &mut _| walk(c, found, found_packed, seen);
         match &o.kind {
             ObjKind::Prim(_) => false,
             ObjKind::Aggregate(a) => {
-                a.parts.packed.any_transparent() || a.children.iter().any(|c| walk(c, seen))
+                found_packed(&a.parts.packed) || a.children.iter().any(|c| below(c, seen))
             }
-            ObjKind::Csg(c) => walk(&c.a, seen) || walk(&c.b, seen),
-            ObjKind::Instance(inner) => seen.insert(Arc::as_ptr(inner)) && walk(inner, seen),
+            ObjKind::Csg(c) => below(&c.a, seen) || below(&c.b, seen),
+            ObjKind::Instance(inner) => seen.insert(Arc::as_ptr(inner)) && below(inner, seen),
         }
     }
-    walk(obj, &mut std::collections::HashSet::new())
+    walk(
+        obj,
+        found,
+        found_packed,
+        &mut std::collections::HashSet::new(),
+    )
 }
 
 /// Intersects `ray` (in the parent's space) with `obj`, like rayshade's
