@@ -136,7 +136,7 @@ static STOPS: [[bool; 256]; 3] = {
 /// Where the run of bytes from `i` that `stops` does not stop ends.
 fn run_end(b: &[u8], mut i: usize, stops: &[bool; 256]) -> usize {
     if std::ptr::eq(stops, &STOPS[0]) {
-        i = code_run_end_by_words(b, i);
+        i = code_run_end_by_blocks(b, i);
     }
     while i < b.len() && !stops[b[i] as usize] {
         i += 1;
@@ -144,32 +144,17 @@ fn run_end(b: &[u8], mut i: usize, stops: &[bool; 256]) -> usize {
     i
 }
 
-/// In code, past the whole sixteen-byte blocks, then eight-byte words,
-/// from `i` that hold none of the bytes that stop a run there
-/// (`STOPS[0]`): where `run_end` goes on byte by byte. Most of a file is
-/// such runs.
-fn code_run_end_by_words(b: &[u8], mut i: usize) -> usize {
+/// In code, past the whole sixteen-byte blocks from `i` that hold none of
+/// the bytes that stop a run there (`STOPS[0]`): where `run_end` goes on
+/// byte by byte (fewer than sixteen bytes are left for it only at the
+/// text's end). Most of a file is such runs.
+fn code_run_end_by_blocks(b: &[u8], mut i: usize) -> usize {
     while let Some(block) = b[i..].first_chunk() {
         let stops = super::blocks::code_stops(block);
         if stops != 0 {
             return i + stops.trailing_zeros() as usize;
         }
         i += super::blocks::BLOCK;
-    }
-    const ONES: u64 = 0x0101_0101_0101_0101;
-    const HIGHS: u64 = 0x8080_8080_8080_8080;
-    // The high bit of a byte of `w` that is zero (and, above the first,
-    // perhaps of others: the first is exact).
-    let zero = |w: u64| w.wrapping_sub(ONES) & !w & HIGHS;
-    while let Some(chunk) = b.get(i..i + 8) {
-        let w = u64::from_le_bytes(chunk.try_into().expect("eight bytes"));
-        let hit = [b'\n', b'\r', b'/', b'"', b'\'', b'\\']
-            .iter()
-            .fold(0, |m, &c| m | zero(w ^ (ONES * u64::from(c))));
-        if hit != 0 {
-            return i + (hit.trailing_zeros() / 8) as usize;
-        }
-        i += 8;
     }
     i
 }
@@ -882,7 +867,7 @@ mod tests {
                     j += 1;
                 }
                 assert_eq!(run_end(&b, i, &STOPS[0]), j, "{b:?} from {i}");
-                assert!(code_run_end_by_words(&b, i) <= j, "{b:?} from {i}");
+                assert!(code_run_end_by_blocks(&b, i) <= j, "{b:?} from {i}");
             }
         }
     }
