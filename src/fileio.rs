@@ -51,7 +51,7 @@ pub fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, ReadError> {
     if meta.is_file() && meta.len() > limit {
         return Err(ReadError::TooLarge { limit });
     }
-    let mut bytes = Vec::with_capacity(if meta.is_file() {
+    let mut bytes = crate::room::bytes_with_room(if meta.is_file() {
         meta.len() as usize
     } else {
         0

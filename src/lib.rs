@@ -22,6 +22,7 @@ pub mod model;
 pub mod object;
 pub mod random;
 pub mod render;
+mod room;
 pub mod scene;
 pub mod shade;
 pub mod texture;

@@ -22,7 +22,6 @@ mod engine;
 mod expr;
 mod external;
 mod macros;
-mod room;
 mod source;
 mod table;
 #[cfg(test)]
@@ -283,7 +282,7 @@ pub fn preprocess(
     text: &str,
     opts: &CppOptions,
 ) -> Result<(Preprocessed, Vec<Diagnostic>), Diagnostic> {
-    let mut own = room::with_room(text.len());
+    let mut own = crate::room::with_room(text.len());
     own.push_str(text);
     preprocess_owned(name, own, opts)
 }

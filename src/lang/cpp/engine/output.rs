@@ -46,7 +46,7 @@ impl Out {
         // Text that outgrew its room has moved into more.
         if self.text.capacity() != self.offered {
             self.offered = self.text.capacity();
-            crate::lang::cpp::room::offer_huge_pages(&self.text);
+            crate::room::offer_huge_pages(&self.text);
         }
         self.table.push(name, line, src, phys);
         self.col = 1;

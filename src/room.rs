@@ -1,5 +1,6 @@
-//! Room for a large text, made at once: the preprocessor's output (and
-//! its own copy of a borrowed input) is written once from end to end.
+//! Room for a large text, made at once: a scene file read whole, the
+//! preprocessor's output (and its own copy of a borrowed input), each
+//! written once from end to end.
 //!
 //! Fresh memory costs the system a fault for each page first written; a
 //! text of a hundred megabytes is 25,000 pages of 4 KiB, and the faults
@@ -12,26 +13,38 @@
 const WORTH_ASKING: usize = 8 << 20;
 
 /// An empty text with room for `bytes`.
-pub(super) fn with_room(bytes: usize) -> String {
+pub(crate) fn with_room(bytes: usize) -> String {
     let text = String::with_capacity(bytes);
     offer_huge_pages(&text);
     text
 }
 
+/// No bytes yet, with room for `bytes`.
+pub(crate) fn bytes_with_room(bytes: usize) -> Vec<u8> {
+    let room = Vec::with_capacity(bytes);
+    offer_room(room.as_ptr(), room.capacity());
+    room
+}
+
 /// Offers the room of `text` (its capacity, hence a `String`) for huge
 /// pages, if it is large.
-#[cfg(target_os = "linux")]
 #[allow(clippy::ptr_arg)]
-pub(super) fn offer_huge_pages(text: &String) {
+pub(crate) fn offer_huge_pages(text: &String) {
+    offer_room(text.as_ptr(), text.capacity());
+}
+
+/// Offers the room of a vector or text, `cap` bytes from `start`, for
+/// huge pages, if they are many.
+#[cfg(target_os = "linux")]
+fn offer_room(start: *const u8, cap: usize) {
     const PAGE: usize = 4096;
-    let cap = text.capacity();
     if cap < WORTH_ASKING {
         return;
     }
-    let start = text.as_ptr() as usize;
+    let start = start as usize;
     let from = start.next_multiple_of(PAGE);
     let to = (start + cap) / PAGE * PAGE;
-    // SAFETY: the range is whole pages of the text's own allocation;
+    // SAFETY: the range is whole pages of the caller's own allocation;
     // the advice changes how they are backed, never what they hold. A
     // refusal (an old kernel, huge pages off) changes nothing.
     unsafe {
@@ -40,8 +53,7 @@ pub(super) fn offer_huge_pages(text: &String) {
 }
 
 #[cfg(not(target_os = "linux"))]
-#[allow(clippy::ptr_arg)]
-pub(super) fn offer_huge_pages(_: &String) {}
+fn offer_room(_: *const u8, _: usize) {}
 
 #[cfg(test)]
 mod tests {
@@ -55,6 +67,10 @@ mod tests {
             assert!(t.is_empty() && t.capacity() >= bytes);
             t.push_str("abc");
             assert_eq!(t, "abc");
+            let mut b = bytes_with_room(bytes);
+            assert!(b.is_empty() && b.capacity() >= bytes);
+            b.extend_from_slice(b"abc");
+            assert_eq!(b, b"abc");
         }
     }
 }
