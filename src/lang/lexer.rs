@@ -461,6 +461,59 @@ impl<'a> Lexer<'a> {
     /// rounds correctly too.
     #[inline(always)]
     fn number(&mut self) -> Tok<'a> {
+        match self.short_number() {
+            Some(v) => Tok::Num(v),
+            None => self.any_number(),
+        }
+    }
+
+    /// A number of at most seven digits, perhaps a point and at most
+    /// seven digits more, with no exponent (`12`, `9.971751`, `.5`,
+    /// `3.`), as most numbers of generated scenes are: its value, as
+    /// `any_number` finds it (the digits' integer, exact, divided by the
+    /// power of ten of the digits after the point), from a word of eight
+    /// bytes on each side of the point. `None`, with nothing read, for
+    /// any other number, and within sixteen bytes of the text's end.
+    #[inline(always)]
+    fn short_number(&mut self) -> Option<f64> {
+        let word = |at: usize| {
+            self.src
+                .get(at..at + 8)
+                .map(|w| u64::from_le_bytes(w.try_into().expect("eight bytes")))
+        };
+        let value = |w: u64, n: usize| if n == 0 { 0 } else { digits_value(w, n) };
+        let w = word(self.i)?;
+        let whole = leading_digits(w);
+        if whole == 8 {
+            return None;
+        }
+        let mut mantissa = value(w, whole);
+        let mut end = self.i + whole;
+        let mut fraction = 0;
+        if self.src[end] == b'.' {
+            let w = word(end + 1)?;
+            fraction = leading_digits(w);
+            if fraction == 8 {
+                return None;
+            }
+            mantissa = mantissa * POW10_INT[fraction] + value(w, fraction);
+            end += 1 + fraction;
+        }
+        if whole + fraction == 0 || matches!(self.src.get(end), Some(b'e' | b'E')) {
+            return None;
+        }
+        self.i = end;
+        // Below 10^14: converted exactly, as a signed integer is at once.
+        let m = mantissa as i64 as f64;
+        Some(if fraction == 0 {
+            m
+        } else {
+            m / POW10[fraction]
+        })
+    }
+
+    /// `number` for any number, read as `number` describes.
+    fn any_number(&mut self) -> Tok<'a> {
         let start = self.i;
         let mut mantissa = 0u64;
         let mut exact = true;
@@ -513,7 +566,23 @@ impl<'a> Lexer<'a> {
     /// expression, a number that overflows): the tokens are then read
     /// one by one as usual. Generated scenes are mostly such numbers;
     /// reading them without making tokens is most of the parser's speed.
+    #[inline(always)]
     pub fn plain_number(&mut self) -> Option<f64> {
+        // Most often: one blank, perhaps a minus, a short number.
+        let at = self.i;
+        if self.peek(0) == b' ' {
+            let negative = self.peek(1) == b'-';
+            self.i = at + 1 + usize::from(negative);
+            if let Some(v) = self.short_number() {
+                return Some(if negative { -v } else { v });
+            }
+            self.i = at;
+        }
+        self.any_plain_number()
+    }
+
+    /// `plain_number` for any number written plainly.
+    fn any_plain_number(&mut self) -> Option<f64> {
         let saved = (self.i, self.line, self.line_start, self.ascii_line);
         self.skip_blank_lines();
         let negative = match self.peek(0) {
@@ -545,8 +614,11 @@ impl<'a> Lexer<'a> {
         if !(is(c, DIGIT) || (c == b'.' && is(self.peek(1), DIGIT))) {
             return None;
         }
+        if let Some(v) = self.short_number() {
+            return Some(v);
+        }
         let start = self.i;
-        match self.number() {
+        match self.any_number() {
             Tok::Num(v) if v.is_finite() => Some(v),
             _ => {
                 self.i = start;
@@ -968,6 +1040,69 @@ mod number_tests {
                 assert_eq!(v.to_bits(), s.parse::<f64>().unwrap().to_bits(), "{text:?}");
             }
         }
+    }
+
+    /// Short numbers read from words (`short_number`) read as any number
+    /// is read (`any_number`), to the same bits and the same end, at
+    /// every place in texts of digits, points, exponents and what may
+    /// follow a number, near their ends too; and many numbers of such
+    /// texts are short.
+    #[test]
+    fn short_numbers_read_as_any_number() {
+        const PIECES: &[&str] = &[
+            "0",
+            "1",
+            "9",
+            "12",
+            "0.5",
+            ".",
+            "..",
+            "e",
+            "E5",
+            "e-3",
+            "-",
+            "+",
+            " ",
+            "\n",
+            "x",
+            "1234567",
+            "12345678",
+            "0.032867",
+            "9.971751",
+            "99999999.9",
+            "/*",
+            "#",
+        ];
+        let mut rng = crate::random::Drand48::new(19);
+        let (mut short, mut numbers) = (0, 0);
+        for _ in 0..20_000 {
+            let n = 1 + (rng.next_f64() * 12.0) as usize;
+            let text: String = (0..n)
+                .map(|_| PIECES[(rng.next_f64() * PIECES.len() as f64) as usize])
+                .collect();
+            for at in 0..text.len() {
+                let c = text.as_bytes()[at];
+                let next = text.as_bytes().get(at + 1).copied().unwrap_or(0);
+                if !(c.is_ascii_digit() || (c == b'.' && next.is_ascii_digit())) {
+                    continue;
+                }
+                let mut fast = Lexer::new(&text, &NoMap);
+                fast.i = at;
+                let mut general = fast.clone();
+                let Tok::Num(want) = general.any_number() else {
+                    panic!("{text:?} at {at}: a number")
+                };
+                numbers += 1;
+                if let Some(got) = fast.short_number() {
+                    short += 1;
+                    assert_eq!(got.to_bits(), want.to_bits(), "{text:?} at {at}");
+                    assert_eq!(fast.i, general.i, "{text:?} at {at}");
+                } else {
+                    assert_eq!(fast.i, at, "{text:?} at {at}: nothing read");
+                }
+            }
+        }
+        assert!(short * 4 > numbers, "{short} short of {numbers}");
     }
 
     /// Plain decimals take the fast path, the rest the standard parser.
