@@ -18,6 +18,7 @@ pub const SYNTAX: Syntax = Syntax {
         Param::Vector("the opposite corner"),
     ],
     build: |a, _| Aabox::new(a.vector(), a.vector()).map(Prim::Box),
+    from_numbers: None,
 };
 
 impl Aabox {

@@ -88,6 +88,7 @@ pub const SYNTAX: Syntax = Syntax {
             .collect();
         Blob::new(threshold, &balls).map(|b| Prim::Blob(Box::new(b)))
     },
+    from_numbers: None,
 };
 
 impl Blob {

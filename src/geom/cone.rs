@@ -41,6 +41,7 @@ pub const SYNTAX: Syntax = Syntax {
             Cone::new(base_radius, base, apex_radius, apex).map(|c| Prim::Cone(Box::new(c)))
         }
     },
+    from_numbers: None,
 };
 
 impl Cone {

@@ -5,7 +5,7 @@
 
 use super::canon::Canon;
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, Prim, Syntax, UvInfo};
+use super::{BuildError, BuildOptions, Normal, Prim, Syntax, UvInfo, vector_at};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 use crate::model::syntax::Param;
 use std::f64::consts::TAU;
@@ -25,10 +25,14 @@ pub const SYNTAX: Syntax = Syntax {
         Param::Vector("the base"),
         Param::Vector("the apex"),
     ],
-    build: |a, _| {
-        Cylinder::new(a.number(), a.vector(), a.vector()).map(|c| Prim::Cylinder(Box::new(c)))
-    },
+    build: |a, opts| of_numbers(&a.numbers::<7>(), opts),
+    from_numbers: Some(of_numbers),
 };
+
+/// `cylinder r x y z x y z`.
+fn of_numbers(v: &[f64], _: BuildOptions) -> Result<Prim, BuildError> {
+    Cylinder::new(v[0], vector_at(v, 1), vector_at(v, 4)).map(|c| Prim::Cylinder(Box::new(c)))
+}
 
 impl Cylinder {
     pub fn new(radius: f64, base: Vec3, apex: Vec3) -> Result<Cylinder, BuildError> {

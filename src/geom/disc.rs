@@ -1,7 +1,7 @@
 //! Disc: radius, centre and normal.
 
 use super::util::enter_by_normal;
-use super::{BuildError, Normal, Prim, Syntax, UvInfo};
+use super::{BuildError, BuildOptions, Normal, Prim, Syntax, UvInfo, vector_at};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
 use crate::model::syntax::Param;
 use std::f64::consts::TAU;
@@ -24,8 +24,14 @@ pub const SYNTAX: Syntax = Syntax {
         Param::Vector("the center"),
         Param::Vector("the normal"),
     ],
-    build: |a, _| Disc::new(a.number(), a.vector(), a.vector()).map(Prim::Disc),
+    build: |a, opts| of_numbers(&a.numbers::<7>(), opts),
+    from_numbers: Some(of_numbers),
 };
+
+/// `disc r x y z nx ny nz`.
+fn of_numbers(v: &[f64], _: BuildOptions) -> Result<Prim, BuildError> {
+    Disc::new(v[0], vector_at(v, 1), vector_at(v, 4)).map(Prim::Disc)
+}
 
 impl Disc {
     pub fn new(radius: f64, pos: Vec3, norm: Vec3) -> Result<Disc, BuildError> {

@@ -104,6 +104,7 @@ pub const SYNTAX: Syntax = Syntax {
     keyword: "heightfield",
     params: &[Param::File("the height field file")],
     build: |a, _| HeightField::from_file(Path::new(&a.file())).map(Prim::HeightField),
+    from_numbers: None,
 };
 
 impl HeightField {

@@ -123,6 +123,20 @@ pub struct Syntax {
     pub keyword: &'static str,
     pub params: &'static [Param],
     pub build: fn(&mut Args, BuildOptions) -> Result<Prim, BuildError>,
+    /// For a description of numbers only (perhaps with an optional
+    /// group, left out): the primitive made of those numbers, given as
+    /// they are written (`Args::numbers`). `build` makes it through
+    /// this, and the parser's plain path (`parser::plain`) calls it
+    /// without making values of the numbers.
+    pub from_numbers: Option<FromNumbers>,
+}
+
+/// See `Syntax::from_numbers`.
+pub type FromNumbers = fn(&[f64], BuildOptions) -> Result<Prim, BuildError>;
+
+/// The vector of the three numbers of `v` from `at` on.
+pub(crate) fn vector_at(v: &[f64], at: usize) -> Vec3 {
+    vec3(v[at], v[at + 1], v[at + 2])
 }
 
 /// The table of primitive types. Each row gives the variant and its type,

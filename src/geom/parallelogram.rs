@@ -33,6 +33,7 @@ pub const SYNTAX: Syntax = Syntax {
         Parallelogram::new(a.vector(), a.vector(), a.vector())
             .map(|p| Prim::Parallelogram(Box::new(p)))
     },
+    from_numbers: None,
 };
 
 impl Parallelogram {

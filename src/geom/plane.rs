@@ -19,6 +19,7 @@ pub const SYNTAX: Syntax = Syntax {
     keyword: "plane",
     params: &[Param::Vector("a point"), Param::Vector("the normal")],
     build: |a, _| Plane::new(a.vector(), a.vector()).map(Prim::Plane),
+    from_numbers: None,
 };
 
 impl Plane {

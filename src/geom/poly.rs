@@ -169,6 +169,7 @@ pub const SYNTAX: Syntax = Syntax {
         let points: Vec<Vec3> = (0..a.count()).map(|_| a.vector()).collect();
         Polygon::new(&points, opts.flip).map(Prim::Polygon)
     },
+    from_numbers: None,
 };
 
 impl Polygon {

@@ -1,6 +1,6 @@
 //! Sphere: centre and radius.
 
-use super::{BuildError, Normal, Prim, Syntax, UvInfo};
+use super::{BuildError, BuildOptions, Normal, Prim, Syntax, UvInfo, vector_at};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 use crate::model::syntax::Param;
 use std::f64::consts::PI;
@@ -16,8 +16,14 @@ pub struct Sphere {
 pub const SYNTAX: Syntax = Syntax {
     keyword: "sphere",
     params: &[Param::Number("the radius"), Param::Vector("the center")],
-    build: |a, _| Sphere::new(a.number(), a.vector()).map(Prim::Sphere),
+    build: |a, opts| of_numbers(&a.numbers::<4>(), opts),
+    from_numbers: Some(of_numbers),
 };
+
+/// `sphere r x y z`.
+fn of_numbers(v: &[f64], _: BuildOptions) -> Result<Prim, BuildError> {
+    Sphere::new(v[0], vector_at(v, 1)).map(Prim::Sphere)
+}
 
 impl Sphere {
     pub fn new(radius: f64, center: Vec3) -> Result<Sphere, BuildError> {

@@ -36,6 +36,7 @@ pub const SYNTAX: Syntax = Syntax {
     build: |a, _| {
         Torus::new(a.number(), a.number(), a.vector(), a.vector()).map(|t| Prim::Torus(Box::new(t)))
     },
+    from_numbers: None,
 };
 
 impl Torus {

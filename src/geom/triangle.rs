@@ -23,7 +23,7 @@
 use std::sync::Arc;
 
 use super::util::{enter_by_normal, equal};
-use super::{BuildError, Normal, Prim, Syntax, UvInfo};
+use super::{BuildError, BuildOptions, Normal, Prim, Syntax, UvInfo, vector_at};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3};
 use crate::model::syntax::Param;
 
@@ -95,16 +95,22 @@ pub const SYNTAX: Syntax = Syntax {
         ]),
     ],
     build: |a, opts| {
-        let (p1, b, c) = (a.vector(), a.vector(), a.vector());
+        let first = a.numbers::<9>();
         if a.count() == 0 {
-            Triangle::flat(p1, b, c, opts.flip)
-        } else {
-            let (d, e, f) = (a.vector(), a.vector(), a.vector());
-            Triangle::phong([p1, c, e], [b, d, f], opts.flip)
+            return flat_of_numbers(&first, opts);
         }
-        .map(Prim::Triangle)
+        let [p1, b, c] = [0, 3, 6].map(|at| vector_at(&first, at));
+        let (d, e, f) = (a.vector(), a.vector(), a.vector());
+        Triangle::phong([p1, c, e], [b, d, f], opts.flip).map(Prim::Triangle)
     },
+    from_numbers: Some(flat_of_numbers),
 };
+
+/// `triangle x y z x y z x y z`, without normals.
+fn flat_of_numbers(v: &[f64], opts: BuildOptions) -> Result<Prim, BuildError> {
+    let [p1, p2, p3] = [0, 3, 6].map(|at| vector_at(v, at));
+    Triangle::flat(p1, p2, p3, opts.flip).map(Prim::Triangle)
+}
 
 /// `triangleuv [SURFACE] (P N UV) (P N UV) (P N UV)`.
 pub const UV_SYNTAX: Syntax = Syntax {
@@ -129,6 +135,7 @@ pub const UV_SYNTAX: Syntax = Syntax {
         }
         Triangle::phong_uv(p, n, uv, opts.flip).map(Prim::Triangle)
     },
+    from_numbers: None,
 };
 
 /// The cross product of the first two edges, before any turn: the

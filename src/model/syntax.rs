@@ -238,6 +238,27 @@ impl Args {
         }
     }
 
+    /// The next `N` numbers, those of numbers, vectors, colors and
+    /// (u, v) pairs in turn (a vector's three, x first): how a
+    /// description of numbers only is written plainly.
+    pub fn numbers<const N: usize>(&mut self) -> [f64; N] {
+        let mut out = [0.0; N];
+        let mut k = 0;
+        while k < N {
+            let v = self.take();
+            let xs: &[f64] = match &v {
+                Value::Number(x) => &[*x],
+                Value::Vector(p) => &[p.x, p.y, p.z],
+                Value::Color(c) => &[c.r, c.g, c.b],
+                Value::Uv(t) => &[t.u, t.v],
+                v => Self::wrong(v, "numbers"),
+            };
+            out[k..k + xs.len()].copy_from_slice(xs);
+            k += xs.len();
+        }
+        out
+    }
+
     /// Whether a `Flag`'s keyword was given.
     pub fn flag(&mut self) -> bool {
         match self.take() {

@@ -184,15 +184,35 @@ impl Parser<'_> {
     pub(super) fn build_primitive(
         &mut self,
         syntax: &'static Syntax,
-        mut args: Args,
+        args: Args,
         pos: Pos,
         surf: Option<Arc<Surface>>,
     ) -> PResult<Option<Object>> {
+        let made = self.build(syntax, args);
+        self.primitive_made(made, pos, surf)
+    }
+
+    /// What `syntax`'s builder makes of `args`, the buffer taken back.
+    pub(super) fn build(
+        &mut self,
+        syntax: &'static Syntax,
+        mut args: Args,
+    ) -> Result<Prim, BuildError> {
         let flip = self.opts.flip_normals;
         let made = (syntax.build)(&mut args, BuildOptions { flip });
-        let built = self.give_back(args, syntax.keyword, made);
+        self.give_back(args, syntax.keyword, made)
+    }
+
+    /// The object of the primitive `made` for the statement at `pos`,
+    /// with `surf` or the current surface, as `build_primitive` gives it.
+    pub(super) fn primitive_made(
+        &mut self,
+        made: Result<Prim, BuildError>,
+        pos: Pos,
+        surf: Option<Arc<Surface>>,
+    ) -> PResult<Option<Object>> {
         let surf = surf.or_else(|| self.current_surf());
-        match built {
+        match made {
             Ok(prim) => {
                 if prim.normals_against_order() {
                     self.warn_at(pos, Warning::InconsistentNormals);

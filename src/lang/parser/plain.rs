@@ -9,11 +9,12 @@
 //! At anything else it gives up with the parser as it found it, and the
 //! general path reads the statement, so that values, warnings, messages
 //! and their places are the general path's. What it makes is the same
-//! too: the primitive's own builder is given the values the general
-//! reader would give it.
+//! too: the primitive is made of its numbers as the general reader's
+//! values make it (`Syntax::from_numbers`), or its own builder is given
+//! the values the general reader would give it.
 
 use super::{PResult, Parser, args, starts_expr};
-use crate::geom::Syntax;
+use crate::geom::{BuildOptions, Syntax};
 use crate::lang::keywords::Keyword as K;
 use crate::lang::lexer::Tok;
 use crate::model::syntax::{Args, Param, Value};
@@ -125,12 +126,19 @@ impl Parser<'_> {
         }
         #[cfg(test)]
         FAST_READS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let mut args = Args::reuse(std::mem::take(&mut self.args));
-        args::push_values(&mut args, syntax.params, &values[..n]);
-        if shape.optional_tail {
-            args.push(Value::Count(0));
-        }
-        Some(self.build_primitive(syntax, args, kpos, surf))
+        let flip = self.opts.flip_normals;
+        let made = match syntax.from_numbers {
+            Some(of_numbers) => of_numbers(&values[..n], BuildOptions { flip }),
+            None => {
+                let mut args = Args::reuse(std::mem::take(&mut self.args));
+                args::push_values(&mut args, syntax.params, &values[..n]);
+                if shape.optional_tail {
+                    args.push(Value::Count(0));
+                }
+                self.build(syntax, args)
+            }
+        };
+        Some(self.primitive_made(made, kpos, surf))
     }
 }
 
