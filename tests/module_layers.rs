@@ -9,6 +9,7 @@ use std::path::Path;
 
 /// The layers, bottom first; modules of one layer may not use each other.
 const LAYERS: &[&[&str]] = &[
+    &["room"],
     &["math", "random", "fileio", "cancel", "fasthash", "memory"],
     &["model"],
     &["geom", "image", "light"],
