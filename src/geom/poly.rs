@@ -37,7 +37,9 @@ pub struct Polygon {
 const BANDED_VERTICES: usize = 16;
 
 /// Edges sorted into horizontal bands of the projected polygon, so the
-/// winding number around a point needs only the edges of its band.
+/// winding number around a point needs only the edges of its band; and
+/// each band cut into cells, where a cell that no edge comes near has
+/// the same answer everywhere, found once (see `Cell`).
 #[derive(Clone, Debug, PartialEq)]
 struct Bands {
     umin: f64,
@@ -46,10 +48,67 @@ struct Bands {
     vmax: f64,
     /// Bands per unit of v.
     scale: f64,
+    /// Cells per unit of u.
+    col_scale: f64,
+    cols: usize,
     /// For each band, the edges (index of their end vertex) whose v range
     /// overlaps it.
     edges: Vec<Vec<u32>>,
+    /// Band by band, `cols` cells each, four to a byte (`Cell::bits`).
+    cells: Box<[u8]>,
 }
+
+/// What the edge-crossing test answers in a cell of the grid.
+///
+/// The test counts, for the point (cu, cv), the edges whose v range
+/// [low, high) holds cv, with the sign of `left`, the cross product that
+/// says on which side of the edge the point is. The v comparisons are
+/// exact; only `left` is rounded. With A = eu - au, B = cv - av,
+/// C = cu - au, D = ev - av (as computed, exactly representable inputs),
+/// `left` is fl(fl(A B) - fl(C D)), whose sign is that of
+/// fl(A B) - fl(C D) = L + e with L = A B - C D the exact value and
+/// |e| <= 3u (|A B| + |C D|) + 2 eta (u = 2^-53 per operation, eta =
+/// 2^-1075 for a product that underflows; coordinates below 2^300 keep
+/// products from overflowing). For an edge the test counts, |B| <= |D| and
+/// L = D (ux - cu), ux being where the edge crosses v = cv; with the point
+/// and the vertices within the polygon's box of width W, |A|, |C| <= W,
+/// so the sign is L's once |ux - cu| > 6u W + 2 eta / |D|. `EDGE_PAD`
+/// and `TINY_PAD` give far more than that. So at any point whose distance
+/// along u to every edge exceeds this margin the test computes the exact
+/// crossing count, which is the winding number there: constant over a
+/// cell that no edge meets, and equal to the test's answer at the cell's
+/// centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Cell {
+    /// Near an edge: the band's edges are counted.
+    Edges,
+    Outside,
+    Inside,
+}
+
+impl Cell {
+    /// Two bits each; zero is `Edges`, so cells start unsettled.
+    fn bits(self) -> u8 {
+        self as u8
+    }
+
+    fn from_bits(bits: u8) -> Cell {
+        match bits & 3 {
+            1 => Cell::Outside,
+            2 => Cell::Inside,
+            _ => Cell::Edges,
+        }
+    }
+}
+
+/// Margins around a cell, relative to the polygon's width or height:
+/// they cover the rounding of which cell a point falls in, of the cell
+/// and edge positions computed here, and of the test's `left` (see `Cell`).
+const EDGE_PAD: f64 = 1.0 / (1u64 << 36) as f64;
+/// The underflow part of the margin: this over an edge's height.
+const TINY_PAD: f64 = 1e-300;
+/// Beyond this coordinates products might overflow: no cells are settled.
+const HUGE_COORD: f64 = 1e90;
 
 impl Bands {
     fn new(proj: &[(f64, f64)]) -> Option<Bands> {
@@ -69,37 +128,129 @@ impl Bands {
         if vmax <= vmin || umax < umin || vmax.is_nan() || umax.is_nan() {
             return None;
         }
-        let count = (proj.len() as f64).sqrt().ceil() as usize;
-        let scale = count as f64 / (vmax - vmin);
-        let band = |v: f64| (((v - vmin) * scale) as usize).min(count - 1);
-        let mut edges = vec![Vec::new(); count];
-        let mut last = proj[proj.len() - 1];
-        for (i, &cur) in proj.iter().enumerate() {
-            let (lo, hi) = (band(last.1.min(cur.1)), band(last.1.max(cur.1)));
-            for b in &mut edges[lo..=hi] {
-                b.push(i as u32);
-            }
-            last = cur;
-        }
-        Some(Bands {
+        // Bands, and cells across, twice the square root of the vertex
+        // count: a few edges per band, and cells small enough that most
+        // points are away from the edges.
+        let count = 4 * (proj.len() as f64).sqrt().ceil() as usize;
+        let mut bands = Bands {
             umin,
             umax,
             vmin,
             vmax,
-            scale,
-            edges,
-        })
+            scale: count as f64 / (vmax - vmin),
+            col_scale: count as f64 / (umax - umin),
+            cols: count,
+            edges: vec![Vec::new(); count],
+            cells: vec![0; (count * count).div_ceil(4)].into_boxed_slice(),
+        };
+        let mut last = proj[proj.len() - 1];
+        for (i, &cur) in proj.iter().enumerate() {
+            let (lo, hi) = (bands.band(last.1.min(cur.1)), bands.band(last.1.max(cur.1)));
+            for b in &mut bands.edges[lo..=hi] {
+                b.push(i as u32);
+            }
+            last = cur;
+        }
+        bands.settle_cells(proj);
+        Some(bands)
     }
 
-    /// Whether (cu, cv) is inside (non-zero winding), counting signed
-    /// crossings of the ray toward +u with the edges of its band.
+    /// Finds the cells no edge comes near and what the test answers there.
+    fn settle_cells(&mut self, proj: &[(f64, f64)]) {
+        let (width, height) = (self.umax - self.umin, self.vmax - self.vmin);
+        let sane = |x: f64| x.abs() < HUGE_COORD;
+        if !(width > 0.0 && proj.iter().all(|&(u, v)| sane(u) && sane(v))) {
+            return;
+        }
+        let (upad, vpad) = (width * EDGE_PAD, height * EDGE_PAD);
+        let (cell_w, cell_h) = (1.0 / self.col_scale, 1.0 / self.scale);
+        let mut near = vec![false; self.cols * self.edges.len()];
+        let mut last = proj[proj.len() - 1];
+        for &cur in proj {
+            // The edge relative to the box's corner, rounded by far less
+            // than the pads; its height as the test computes it.
+            let (au, av) = (last.0 - self.umin, last.1 - self.vmin);
+            let (eu, ev) = (cur.0 - self.umin, cur.1 - self.vmin);
+            let height = cur.1 - last.1;
+            let margin = upad
+                + if height == 0.0 {
+                    0.0
+                } else {
+                    TINY_PAD / height.abs()
+                };
+            let (vlo, vhi) = (av.min(ev) - vpad, av.max(ev) + vpad);
+            let last_band = self.edges.len() - 1;
+            let first = (vlo / cell_h).floor().max(0.0) as usize;
+            for band in first.min(last_band)..=((vhi / cell_h) as usize).min(last_band) {
+                // The part of the edge within the band (padded), and the u
+                // range it covers there.
+                let lo = (band as f64 * cell_h - vpad).max(vlo);
+                let hi = ((band + 1) as f64 * cell_h + vpad).min(vhi);
+                let (ulo, uhi) = if ev == av {
+                    (au.min(eu), au.max(eu))
+                } else {
+                    let at = |v: f64| au + (eu - au) * ((v - av) / (ev - av)).clamp(0.0, 1.0);
+                    let (x, y) = (at(lo), at(hi));
+                    (x.min(y), x.max(y))
+                };
+                let pad = margin + upad;
+                let last_col = self.cols - 1;
+                let first = ((ulo - pad) / cell_w).floor().max(0.0) as usize;
+                let end = (((uhi + pad) / cell_w).max(0.0) as usize).min(last_col);
+                for col in first.min(last_col)..=end {
+                    near[band * self.cols + col] = true;
+                }
+            }
+            last = cur;
+        }
+        for (i, near) in near.into_iter().enumerate() {
+            if near {
+                continue;
+            }
+            let (band, col) = (i / self.cols, i % self.cols);
+            let cu = self.umin + (col as f64 + 0.5) * cell_w;
+            let cv = self.vmin + (band as f64 + 0.5) * cell_h;
+            let cell = if self.crossings(proj, self.band(cv), cu, cv) {
+                Cell::Inside
+            } else {
+                Cell::Outside
+            };
+            self.cells[i / 4] |= cell.bits() << (2 * (i % 4));
+        }
+    }
+
+    /// Whether (cu, cv) is inside (non-zero winding).
     fn inside(&self, proj: &[(f64, f64)], cu: f64, cv: f64) -> bool {
-        if cu < self.umin || cu > self.umax || cv < self.vmin || cv > self.vmax {
+        // Written to fail for NaN too: the crossing count is 0 there.
+        if !(cu >= self.umin && cu <= self.umax && cv >= self.vmin && cv <= self.vmax) {
             return false;
         }
-        let b = (((cv - self.vmin) * self.scale) as usize).min(self.edges.len() - 1);
+        let band = self.band(cv);
+        let col = (((cu - self.umin) * self.col_scale) as usize).min(self.cols - 1);
+        match self.cell(band, col) {
+            Cell::Outside => false,
+            Cell::Inside => true,
+            Cell::Edges => self.crossings(proj, band, cu, cv),
+        }
+    }
+
+    #[inline(always)]
+    fn cell(&self, band: usize, col: usize) -> Cell {
+        let i = band * self.cols + col;
+        Cell::from_bits(self.cells[i / 4] >> (2 * (i % 4)))
+    }
+
+    /// The band of v, as the edges were sorted into bands.
+    #[inline(always)]
+    fn band(&self, v: f64) -> usize {
+        (((v - self.vmin) * self.scale) as usize).min(self.edges.len() - 1)
+    }
+
+    /// Whether the signed crossings of the ray from (cu, cv) toward +u
+    /// with the edges of `band` (which holds cv) add up to non-zero.
+    fn crossings(&self, proj: &[(f64, f64)], band: usize, cu: f64, cv: f64) -> bool {
         let mut winding = 0i32;
-        for &i in &self.edges[b] {
+        for &i in &self.edges[band] {
             let i = i as usize;
             let a = proj[if i == 0 { proj.len() - 1 } else { i - 1 }];
             let e = proj[i];
@@ -388,5 +539,139 @@ mod banded_tests {
             inside += a.is_some() as u32;
         }
         assert!(inside > 2000 && inside < 18000, "{inside}");
+    }
+}
+
+#[cfg(test)]
+mod cell_tests {
+    use super::*;
+    use crate::random::Drand48;
+
+    /// The same polygon with one band of every edge and no settled cell:
+    /// the plain crossing test over all edges.
+    fn unbanded(b: &Bands, n: usize) -> Bands {
+        Bands {
+            scale: 0.0,
+            col_scale: 0.0,
+            cols: 1,
+            edges: vec![(0..n as u32).collect()],
+            cells: vec![Cell::Edges.bits()].into_boxed_slice(),
+            ..b.clone()
+        }
+    }
+
+    /// A gear: `teeth` teeth, each four vertices, around (cx, cy).
+    fn gear(teeth: usize, cx: f64, cy: f64, scale: f64) -> Vec<(f64, f64)> {
+        (0..teeth * 4)
+            .map(|i| {
+                let a =
+                    (i as f64 + 0.5 * (i % 2) as f64) * std::f64::consts::TAU / (teeth * 4) as f64;
+                let r = if (i / 2) % 2 == 0 { 1.0 } else { 0.8 };
+                (cx + scale * r * a.cos(), cy + scale * r * a.sin())
+            })
+            .collect()
+    }
+
+    fn random_polygon(rng: &mut Drand48, n: usize) -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|_| {
+                // Some vertices on a coarse lattice: shared u or v values
+                // make horizontal and vertical edges.
+                let c = |r: &mut Drand48| {
+                    let x = r.next_f64();
+                    if x < 0.3 {
+                        (x * 10.0).floor() / 3.0
+                    } else {
+                        x * 3.0
+                    }
+                };
+                (c(rng), c(rng))
+            })
+            .collect()
+    }
+
+    fn nudge(x: f64, ulps: i64) -> f64 {
+        if x == 0.0 || !x.is_finite() {
+            return x + ulps as f64 * f64::MIN_POSITIVE;
+        }
+        f64::from_bits((x.to_bits() as i64 + ulps) as u64)
+    }
+
+    /// Points all over the box and beyond, and on, at and a few ulps off
+    /// the vertices and edges.
+    fn check(proj: &[(f64, f64)], rng: &mut Drand48) -> (u32, u32) {
+        let Some(b) = Bands::new(proj) else {
+            return (0, 0);
+        };
+        let reference = unbanded(&b, proj.len());
+        let (mut settled, mut inside) = (0, 0);
+        let mut probe = |cu: f64, cv: f64| {
+            let got = b.inside(proj, cu, cv);
+            assert_eq!(
+                got,
+                reference.inside(proj, cu, cv),
+                "at {cu:e}, {cv:e} of {proj:?}"
+            );
+            if cu >= b.umin && cu <= b.umax && cv >= b.vmin && cv <= b.vmax {
+                let band = b.band(cv);
+                let col = (((cu - b.umin) * b.col_scale) as usize).min(b.cols - 1);
+                settled += (b.cell(band, col) != Cell::Edges) as u32;
+            }
+            inside += got as u32;
+        };
+        let (w, h) = (b.umax - b.umin, b.vmax - b.vmin);
+        for _ in 0..2000 {
+            let cu = b.umin - 0.1 * w + 1.2 * w * rng.next_f64();
+            let cv = b.vmin - 0.1 * h + 1.2 * h * rng.next_f64();
+            probe(cu, cv);
+        }
+        let mut last = proj[proj.len() - 1];
+        for &cur in proj {
+            for k in 0..40 {
+                let t = if k == 0 { 0.0 } else { rng.next_f64() };
+                let (u, v) = (last.0 + t * (cur.0 - last.0), last.1 + t * (cur.1 - last.1));
+                for (du, dv) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (3, -2), (-40, 7)] {
+                    probe(nudge(u, du), nudge(v, dv));
+                }
+            }
+            last = cur;
+        }
+        probe(f64::NAN, b.vmin);
+        probe(b.umin, f64::NAN);
+        probe(f64::INFINITY, b.vmin);
+        (settled, inside)
+    }
+
+    #[test]
+    fn settled_cells_answer_as_the_crossing_test() {
+        let mut rng = Drand48::new(11);
+        let (mut settled, mut inside) = (0, 0);
+        let mut add = |(s, i): (u32, u32)| {
+            settled += s;
+            inside += i;
+        };
+        for scale in [1.0, 1e-200, 1e-300, 1e80, 1e95, 3.7e5] {
+            add(check(&gear(36, 0.3 * scale, -2.0 * scale, scale), &mut rng));
+            // Far from the origin relative to its size.
+            add(check(&gear(20, 1e6, 1e6, scale.min(1.0)), &mut rng));
+        }
+        for n in [17, 24, 60, 144] {
+            for _ in 0..20 {
+                add(check(&random_polygon(&mut rng, n), &mut rng));
+            }
+        }
+        // Nearly horizontal edges: heights of one ulp, and tiny ones.
+        let thin = [
+            (0.0, 0.0),
+            (1.0, f64::MIN_POSITIVE * 3.0),
+            (2.0, 0.0),
+            (2.0, 1.0),
+            (0.0, 1.0),
+        ];
+        let mut thin: Vec<_> = thin.into_iter().collect();
+        thin.extend((0..15).map(|i| (1.0 - i as f64 / 15.0, nudge(1.0, i % 3))));
+        add(check(&thin, &mut rng));
+        assert!(settled > 20_000, "{settled}");
+        assert!(inside > 50_000, "{inside}");
     }
 }
