@@ -51,9 +51,11 @@ struct Bands {
     /// Cells per unit of u.
     col_scale: f64,
     cols: usize,
-    /// For each band, the edges (index of their end vertex) whose v range
-    /// overlaps it.
-    edges: Vec<Vec<u32>>,
+    bands: usize,
+    /// The edges (index of their end vertex) whose v range overlaps each
+    /// band, band after band: band b's are `edges[starts[b]..starts[b + 1]]`.
+    starts: Box<[u32]>,
+    edges: Box<[u32]>,
     /// Band by band, `cols` cells each, four to a byte (`Cell::bits`).
     cells: Box<[u8]>,
 }
@@ -140,17 +142,27 @@ impl Bands {
             scale: count as f64 / (vmax - vmin),
             col_scale: count as f64 / (umax - umin),
             cols: count,
-            edges: vec![Vec::new(); count],
+            bands: count,
+            starts: Box::default(),
+            edges: Box::default(),
             cells: vec![0; (count * count).div_ceil(4)].into_boxed_slice(),
         };
+        let mut by_band = vec![Vec::new(); count];
         let mut last = proj[proj.len() - 1];
         for (i, &cur) in proj.iter().enumerate() {
             let (lo, hi) = (bands.band(last.1.min(cur.1)), bands.band(last.1.max(cur.1)));
-            for b in &mut bands.edges[lo..=hi] {
+            for b in &mut by_band[lo..=hi] {
                 b.push(i as u32);
             }
             last = cur;
         }
+        bands.starts = std::iter::once(0)
+            .chain(by_band.iter().scan(0, |end, b| {
+                *end += b.len() as u32;
+                Some(*end)
+            }))
+            .collect();
+        bands.edges = by_band.concat().into_boxed_slice();
         bands.settle_cells(proj);
         Some(bands)
     }
@@ -164,7 +176,7 @@ impl Bands {
         }
         let (upad, vpad) = (width * EDGE_PAD, height * EDGE_PAD);
         let (cell_w, cell_h) = (1.0 / self.col_scale, 1.0 / self.scale);
-        let mut near = vec![false; self.cols * self.edges.len()];
+        let mut near = vec![false; self.cols * self.bands];
         let mut last = proj[proj.len() - 1];
         for &cur in proj {
             // The edge relative to the box's corner, rounded by far less
@@ -179,7 +191,7 @@ impl Bands {
                     TINY_PAD / height.abs()
                 };
             let (vlo, vhi) = (av.min(ev) - vpad, av.max(ev) + vpad);
-            let last_band = self.edges.len() - 1;
+            let last_band = self.bands - 1;
             let first = (vlo / cell_h).floor().max(0.0) as usize;
             for band in first.min(last_band)..=((vhi / cell_h) as usize).min(last_band) {
                 // The part of the edge within the band (padded), and the u
@@ -243,14 +255,15 @@ impl Bands {
     /// The band of v, as the edges were sorted into bands.
     #[inline(always)]
     fn band(&self, v: f64) -> usize {
-        (((v - self.vmin) * self.scale) as usize).min(self.edges.len() - 1)
+        (((v - self.vmin) * self.scale) as usize).min(self.bands - 1)
     }
 
     /// Whether the signed crossings of the ray from (cu, cv) toward +u
     /// with the edges of `band` (which holds cv) add up to non-zero.
     fn crossings(&self, proj: &[(f64, f64)], band: usize, cu: f64, cv: f64) -> bool {
         let mut winding = 0i32;
-        for &i in &self.edges[band] {
+        let edges = &self.edges[self.starts[band] as usize..self.starts[band + 1] as usize];
+        for &i in edges {
             let i = i as usize;
             let a = proj[if i == 0 { proj.len() - 1 } else { i - 1 }];
             let e = proj[i];
@@ -554,7 +567,9 @@ mod cell_tests {
             scale: 0.0,
             col_scale: 0.0,
             cols: 1,
-            edges: vec![(0..n as u32).collect()],
+            bands: 1,
+            starts: vec![0, n as u32].into_boxed_slice(),
+            edges: (0..n as u32).collect(),
             cells: vec![Cell::Edges.bits()].into_boxed_slice(),
             ..b.clone()
         }
