@@ -459,14 +459,7 @@ fn packed_hit<'a>(
     hits: &mut HitList<'a>,
     stats: &mut TraceStats,
 ) -> Option<f64> {
-    if packed.box_test_first(h) {
-        stats.bv_tests += 1;
-        packed
-            .bounds(h)
-            .ray_interval_inv(ray, inv, mindist, maxdist)?;
-    }
-    stats.prim_tests += 1;
-    let d = packed.intersect(h, ray, mindist, maxdist)?;
+    let d = packed.hit(h, ray, inv, mindist, maxdist, stats)?;
     stats.prim_hits += 1;
     hits.start_at_packed(ray, mindist, d, PackedRef { packed, handle: h });
     Some(d)

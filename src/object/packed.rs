@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::{ObjKind, Object};
+use super::{ObjKind, Object, TraceStats};
 use crate::fasthash::{FastMap, WordHasher};
 use crate::geom::triangle::{self, Axis, Frame, Smooth};
 use crate::geom::{Cylinder, Disc, Prim, Sphere, Triangle};
@@ -48,11 +48,6 @@ pub(crate) enum Kind {
 }
 
 const KINDS: usize = 5;
-
-/// The kinds whose objects test their box before the primitive
-/// (`Prim::box_test_first`) come last in `Kind::ALL`, from this one on, so
-/// that one comparison tells a handle's.
-const BOX_TESTED_FROM: Kind = Kind::Cylinder;
 
 impl Kind {
     const ALL: [Kind; KINDS] = [
@@ -655,23 +650,36 @@ impl Packed {
         )
     }
 
-    /// Whether the primitive's object would test its box first
-    /// (`Prim::box_test_first`): then so must its packed form, for the
-    /// same hits.
+    /// The test an aggregate gives the primitive's object (`plain_prim`),
+    /// each part counted: its box first where the object tests it
+    /// (`Prim::box_test_first`: of the kinds stored here, cylinders only),
+    /// then the primitive's own test. The handle's kind is found once and
+    /// the kernel called directly. `inv` is `ray.inv_dir()`.
     #[inline(always)]
-    pub(crate) fn box_test_first(&self, h: u32) -> bool {
-        h >= self.ends[BOX_TESTED_FROM as usize - 1]
-    }
-
-    /// The primitive's own test.
-    #[inline(always)]
-    pub(crate) fn intersect(&self, h: u32, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-        match self.slot(h) {
-            (Kind::Flat, i) => self.tri_hit(&self.flat[i], ray, mindist, maxdist),
-            (Kind::Smooth, i) => self.tri_hit(&self.smooth_tris[i], ray, mindist, maxdist),
-            (Kind::Sphere, i) => self.spheres[i].intersect(ray, mindist, maxdist),
-            (Kind::Disc, i) => self.discs[i].intersect(ray, mindist, maxdist),
-            (Kind::Cylinder, i) => self.cylinders[i].intersect(ray, mindist, maxdist),
+    pub(crate) fn hit(
+        &self,
+        h: u32,
+        ray: &Ray,
+        inv: &[f64; 3],
+        mindist: f64,
+        maxdist: f64,
+        stats: &mut TraceStats,
+    ) -> Option<f64> {
+        let (kind, i) = self.slot(h);
+        if kind == Kind::Cylinder {
+            let c = &self.cylinders[i];
+            stats.bv_tests += 1;
+            c.bounds().ray_interval_inv(ray, inv, mindist, maxdist)?;
+            stats.prim_tests += 1;
+            return c.intersect(ray, mindist, maxdist);
+        }
+        stats.prim_tests += 1;
+        match kind {
+            Kind::Flat => self.tri_hit(&self.flat[i], ray, mindist, maxdist),
+            Kind::Smooth => self.tri_hit(&self.smooth_tris[i], ray, mindist, maxdist),
+            Kind::Sphere => self.spheres[i].intersect(ray, mindist, maxdist),
+            Kind::Disc => self.discs[i].intersect(ray, mindist, maxdist),
+            Kind::Cylinder => unreachable!("tested above"),
         }
     }
 
@@ -1038,7 +1046,6 @@ mod tests {
         for (h, (_, p)) in by_kind.iter().enumerate() {
             let h = h as u32;
             assert_eq!(packed.bounds(h), p.bounds());
-            assert_eq!(packed.box_test_first(h), p.box_test_first());
             let q = packed.prim(h);
             for _ in 0..40 {
                 let ray = Ray::new(
@@ -1046,11 +1053,23 @@ mod tests {
                     vec3(r(), r(), r()).normalized(),
                     0.0,
                 );
-                let want = p.intersect(&ray, EPSILON, 100.0);
-                assert_eq!(
-                    packed.intersect(h, &ray, EPSILON, 100.0).map(f64::to_bits),
-                    want.map(f64::to_bits)
-                );
+                // What the object's test in an aggregate finds and counts.
+                let mut want_stats = TraceStats::default();
+                let missed_box = p.box_test_first() && {
+                    want_stats.bv_tests += 1;
+                    let inv = ray.inv_dir();
+                    let b = p.bounds().ray_interval_inv(&ray, &inv, EPSILON, 100.0);
+                    b.is_none()
+                };
+                let want = (!missed_box).then(|| {
+                    want_stats.prim_tests += 1;
+                    p.intersect(&ray, EPSILON, 100.0)
+                });
+                let want = want.flatten();
+                let mut stats = TraceStats::default();
+                let got = packed.hit(h, &ray, &ray.inv_dir(), EPSILON, 100.0, &mut stats);
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
+                assert_eq!(stats, want_stats);
                 if let Some(t) = want {
                     let pos = ray.at(t);
                     assert_eq!(q.normal(pos), p.normal(pos));
