@@ -47,10 +47,15 @@ impl Canon {
     /// which distances grow doing so (rayshade's `RayTransform`).
     #[inline]
     pub fn ray_in(&self, ray: &Ray) -> (Vec3, Vec3, f64) {
-        let pos = self.itrans.point(ray.pos);
-        let mut dir = self.itrans.vector(ray.dir);
+        let (pos, mut dir) = self.ray_in_unscaled(ray);
         let f = dir.normalize();
         (pos, dir, f)
+    }
+
+    /// `ray_in` before the direction is normalized.
+    #[inline]
+    pub fn ray_in_unscaled(&self, ray: &Ray) -> (Vec3, Vec3) {
+        (self.itrans.point(ray.pos), self.itrans.vector(ray.dir))
     }
 
     #[inline]

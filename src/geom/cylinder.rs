@@ -46,39 +46,13 @@ impl Cylinder {
     }
 
     pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
-        let (p, d, f) = self.canon.ray_in(ray);
-        let nmin = mindist * f;
-        let a = d.x * d.x + d.y * d.y;
-        if a < EPSILON * EPSILON {
-            // Ray parallel to the axis.
+        let (p, raw) = self.canon.ray_in_unscaled(ray);
+        if surely_misses(p, raw) {
             return None;
         }
-        let b = d.x * p.x + d.y * p.y;
-        let c = p.x * p.x + p.y * p.y - 1.0;
-        let disc = b * b - a * c;
-        if disc < 0.0 {
-            return None;
-        }
-        let disc = disc.sqrt();
-        let t1 = (-b + disc) / a;
-        let t2 = (-b - disc) / a;
-        if t1 < nmin && t2 < nmin {
-            return None;
-        }
-        let z1 = p.z + t1 * d.z;
-        let z2 = p.z + t2 * d.z;
-        // Written as rayshade tests it: a NaN height is not rejected.
-        #[allow(clippy::manual_range_contains)]
-        let ok1 = !(t1 < nmin || z1 < 0.0 || z1 > 1.0);
-        #[allow(clippy::manual_range_contains)]
-        let ok2 = !(t2 < nmin || z2 < 0.0 || z2 > 1.0);
-        let t = match (ok1, ok2) {
-            (false, false) => return None,
-            (false, true) => t2 / f,
-            (true, false) => t1 / f,
-            (true, true) => t1.min(t2) / f,
-        };
-        (t < maxdist).then_some(t)
+        let mut d = raw;
+        let f = d.normalize();
+        hit_canonical(p, d, f, mindist, maxdist)
     }
 
     /// The radial direction in canonical space, taken back out.
@@ -117,9 +91,84 @@ impl Cylinder {
     }
 }
 
+/// Rayshade's test in canonical space: `p` and the unit `d` the ray
+/// there, `f` the factor distances grew by taking it there.
+#[inline(always)]
+fn hit_canonical(p: Vec3, d: Vec3, f: f64, mindist: f64, maxdist: f64) -> Option<f64> {
+    let nmin = mindist * f;
+    let a = d.x * d.x + d.y * d.y;
+    if a < EPSILON * EPSILON {
+        // Ray parallel to the axis.
+        return None;
+    }
+    let b = d.x * p.x + d.y * p.y;
+    let c = p.x * p.x + p.y * p.y - 1.0;
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let disc = disc.sqrt();
+    let t1 = (-b + disc) / a;
+    let t2 = (-b - disc) / a;
+    if t1 < nmin && t2 < nmin {
+        return None;
+    }
+    let z1 = p.z + t1 * d.z;
+    let z2 = p.z + t2 * d.z;
+    // Written as rayshade tests it: a NaN height is not rejected.
+    #[allow(clippy::manual_range_contains)]
+    let ok1 = !(t1 < nmin || z1 < 0.0 || z1 > 1.0);
+    #[allow(clippy::manual_range_contains)]
+    let ok2 = !(t2 < nmin || z2 < 0.0 || z2 > 1.0);
+    let t = match (ok1, ok2) {
+        (false, false) => return None,
+        (false, true) => t2 / f,
+        (true, false) => t1 / f,
+        (true, true) => t1.min(t2) / f,
+    };
+    (t < maxdist).then_some(t)
+}
+
+/// Relative margin of `surely_misses`, thousands of times the rounding
+/// error it has to cover (a few dozen units in the last place).
+const MISS_MARGIN: f64 = 1e-12;
+
+/// Whether `hit_canonical` on this ray, its direction `raw` once
+/// normalized, certainly finds the discriminant negative, so misses:
+/// decided from `raw` itself, without the square root and divisions that
+/// normalizing takes, which most rays the cylinder's box lets through
+/// would pay only to miss.
+///
+/// Normalizing scales the discriminant b^2 - ac by 1/|raw|^2, exactly; in
+/// floating point every one of its terms is off by a few units in the
+/// last place: |b - B/|raw|| <= 12u (|dx px| + |dy py|)/|raw| with B and
+/// the sum computed here (the normalized components are each within 4u,
+/// the sums within 2u), and a within 15u of A/|raw|^2; c is the same
+/// value in both. So b^2 < ac, which makes the computed discriminant
+/// negative, holds whenever (|B| + MISS_MARGIN (|dx px| + |dy py|))^2
+/// (1 + MISS_MARGIN) < A c. The ranges checked first keep every value of
+/// both computations far from overflow, and far enough above underflow
+/// that what it loses is below the margin too; outside them the full
+/// test decides.
+#[inline(always)]
+fn surely_misses(p: Vec3, raw: Vec3) -> bool {
+    let a = raw.x * raw.x + raw.y * raw.y;
+    let len2 = a + raw.z * raw.z;
+    let c = p.x * p.x + p.y * p.y - 1.0;
+    let (bx, by) = (raw.x * p.x, raw.y * p.y);
+    let spread = bx.abs() + by.abs();
+    let q = (bx + by).abs() + MISS_MARGIN * spread;
+    (1e-8..=1e100).contains(&len2)
+        && (1e-100..=1e200).contains(&c)
+        && a >= 1e-100
+        && spread >= 1e-100
+        && q * q * (1.0 + MISS_MARGIN) < a * c
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::FAR_AWAY;
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-9
@@ -184,6 +233,47 @@ mod tests {
         let r = Ray::new(vec3(-10.0, 0.0, 3.0), vec3(1.0, 0.0, 0.0), 0.0);
         assert!(c.enter(&r, EPSILON, 8.0));
         assert!(!c.enter(&r, EPSILON, 12.0));
+    }
+
+    /// A ray `surely_misses` lets go is one the full test misses, on
+    /// random rays and on rays passing the unit circle within a few units
+    /// in the last place (where a margin too small shows), of directions
+    /// and distances of many magnitudes; and it lets go of nearly all the
+    /// random rays that miss, but for the shortest directions.
+    #[test]
+    fn sure_misses_are_misses() {
+        let mut rng = crate::random::Drand48::new(19);
+        let mut r = move || rng.next_f64() * 2.0 - 1.0;
+        let (mut misses, mut sure) = (0, 0);
+        for i in 0..400_000 {
+            let scale = 10f64.powi(i % 13 - 6);
+            let raw = vec3(r(), r(), r()) * scale;
+            let across = vec3(-raw.y, raw.x, 0.0).normalized();
+            let p = if i % 2 == 0 {
+                vec3(r(), r(), r()) * 3.0
+            } else {
+                // Off the axis by 1 + e, e down to a few ulps either way.
+                let e = r() * 10f64.powi(-(i / 2 % 16));
+                across * (1.0 + e) + raw * r()
+            };
+            let mut d = raw;
+            let f = d.normalize();
+            let full = hit_canonical(p, d, f, EPSILON, FAR_AWAY);
+            let c = p.x * p.x + p.y * p.y - 1.0;
+            let (a, b) = (d.x * d.x + d.y * d.y, d.x * p.x + d.y * p.y);
+            let counted = i % 2 == 0 && scale >= 1e-3;
+            if counted && b * b - a * c < 0.0 {
+                misses += 1;
+            }
+            if surely_misses(p, raw) {
+                sure += usize::from(counted);
+                assert!(
+                    b * b - a * c < 0.0 && full.is_none(),
+                    "{p:?} {raw:?}: {full:?}"
+                );
+            }
+        }
+        assert!(sure * 100 > misses * 99, "{sure} of {misses}");
     }
 
     #[test]
