@@ -202,6 +202,17 @@ macro_rules! primitives {
                 match self { $($(#[cfg($cfg)])? Prim::$variant(p) => p.bounds(),)* }
             }
 
+            /// The box a ray is tested against before `intersect`, for the
+            /// types that test it first (`box_test_first`): found in the
+            /// one dispatch, where asking `box_test_first` and then
+            /// `bounds` takes two (those types' boxes are stored).
+            #[inline]
+            pub fn box_first_bounds(&self) -> Option<Bounds> {
+                match self {
+                    $($(#[cfg($cfg)])? Prim::$variant(p) => ($box_first && $bounded).then(|| p.bounds()),)*
+                }
+            }
+
             pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
                 match self {
                     $($(#[cfg($cfg)])? Prim::$variant(p) => p.enter(ray, mindist, hitdist),)*
@@ -369,6 +380,17 @@ mod tests {
         assert!(t.enter(&r, EPSILON, 1.0));
         // Prims without an inverse mapping give rayshade's default.
         assert_eq!(b.uv(Vec3::ZERO, Vec3::ZERO), UvInfo::default());
+        let ends = |r| vec![N(1.0), V(Vec3::ZERO), N(r), V(vec3(0.0, 0.0, 2.0))];
+        let (cone, cylinder) = (build("cone", ends(0.5)), build("cone", ends(1.0)));
+        for p in [plane, b, t, torus, cone.unwrap(), cylinder.unwrap()] {
+            let first = p.box_test_first() && !p.is_unbounded();
+            assert_eq!(
+                p.box_first_bounds(),
+                first.then(|| p.bounds()),
+                "{}",
+                p.name()
+            );
+        }
     }
 
     #[test]

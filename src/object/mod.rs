@@ -492,12 +492,9 @@ fn plain_prim<'a>(
     let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
         return PlainPrim::Other;
     };
-    if p.box_test_first() && !p.is_unbounded() {
+    if let Some(b) = p.box_first_bounds() {
         stats.bv_tests += 1;
-        if p.bounds()
-            .ray_interval_inv(ray, inv, mindist, maxdist)
-            .is_none()
-        {
+        if b.ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
             return PlainPrim::Miss;
         }
     }
