@@ -492,7 +492,11 @@ fn plain_prim<'a>(
     let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
         return PlainPrim::Other;
     };
-    if let Some(b) = p.box_first_bounds() {
+    // Asked first, so that the many primitives that test no box first
+    // skip the box's dispatch.
+    if p.box_test_first()
+        && let Some(b) = p.box_first_bounds()
+    {
         stats.bv_tests += 1;
         if b.ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
             return PlainPrim::Miss;
