@@ -459,14 +459,7 @@ fn packed_hit<'a>(
     hits: &mut HitList<'a>,
     stats: &mut TraceStats,
 ) -> Option<f64> {
-    if packed.box_test_first(h) {
-        stats.bv_tests += 1;
-        packed
-            .bounds(h)
-            .ray_interval_inv(ray, inv, mindist, maxdist)?;
-    }
-    stats.prim_tests += 1;
-    let d = packed.intersect(h, ray, mindist, maxdist)?;
+    let d = packed.hit(h, ray, inv, mindist, maxdist, stats)?;
     stats.prim_hits += 1;
     hits.start_at_packed(ray, mindist, d, PackedRef { packed, handle: h });
     Some(d)
@@ -499,12 +492,13 @@ fn plain_prim<'a>(
     let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
         return PlainPrim::Other;
     };
-    if p.box_test_first() && !p.is_unbounded() {
+    // Asked first, so that the many primitives that test no box first
+    // skip the box's dispatch.
+    if p.box_test_first()
+        && let Some(b) = p.box_first_bounds()
+    {
         stats.bv_tests += 1;
-        if p.bounds()
-            .ray_interval_inv(ray, inv, mindist, maxdist)
-            .is_none()
-        {
+        if b.ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
             return PlainPrim::Miss;
         }
     }
