@@ -130,7 +130,7 @@ impl Bands {
         if vmax <= vmin || umax < umin || vmax.is_nan() || umax.is_nan() {
             return None;
         }
-        // Bands, and cells across, twice the square root of the vertex
+        // Bands, and cells across, four times the square root of the vertex
         // count: a few edges per band, and cells small enough that most
         // points are away from the edges.
         let count = 4 * (proj.len() as f64).sqrt().ceil() as usize;
