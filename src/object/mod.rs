@@ -492,8 +492,9 @@ fn plain_prim<'a>(
     let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
         return PlainPrim::Other;
     };
-    // Asked first, so that the many primitives that test no box first
-    // skip the box's dispatch.
+    // `box_test_first` asked first: for the many primitives that test no
+    // box first, its flag is cheaper to return than an empty box (SPD
+    // mount: 0.4% fewer instructions than asking `box_first_bounds` alone).
     if p.box_test_first()
         && let Some(b) = p.box_first_bounds()
     {

@@ -667,11 +667,9 @@ impl Packed {
     ) -> Option<f64> {
         let (kind, i) = self.slot(h);
         if kind == Kind::Cylinder {
-            let c = &self.cylinders[i];
             stats.bv_tests += 1;
-            c.bounds().ray_interval_inv(ray, inv, mindist, maxdist)?;
-            stats.prim_tests += 1;
-            return c.intersect(ray, mindist, maxdist);
+            let b = self.cylinders[i].bounds();
+            b.ray_interval_inv(ray, inv, mindist, maxdist)?;
         }
         stats.prim_tests += 1;
         match kind {
@@ -679,7 +677,7 @@ impl Packed {
             Kind::Smooth => self.tri_hit(&self.smooth_tris[i], ray, mindist, maxdist),
             Kind::Sphere => self.spheres[i].intersect(ray, mindist, maxdist),
             Kind::Disc => self.discs[i].intersect(ray, mindist, maxdist),
-            Kind::Cylinder => unreachable!("tested above"),
+            Kind::Cylinder => self.cylinders[i].intersect(ray, mindist, maxdist),
         }
     }
 
