@@ -109,6 +109,18 @@ pub enum BuildError {
     Fatal(String),
 }
 
+/// What `Prim::intersect_box_first` found, and which tests it made (for
+/// the statistics).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxFirst {
+    /// The primitive's box was tested first.
+    pub box_tested: bool,
+    /// The primitive itself was tested: its box was not, or was entered.
+    pub prim_tested: bool,
+    /// Where the primitive was hit.
+    pub dist: Option<f64>,
+}
+
 /// What a keyword's description builds with: rayshade's `-f` option.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct BuildOptions {
@@ -216,14 +228,30 @@ macro_rules! primitives {
                 match self { $($(#[cfg($cfg)])? Prim::$variant(p) => p.bounds(),)* }
             }
 
-            /// The box a ray is tested against before `intersect`, for the
-            /// types that test it first (`box_test_first`): found in the
-            /// one dispatch, where asking `box_test_first` and then
-            /// `bounds` takes two (those types' boxes are stored).
-            #[inline]
-            pub fn box_first_bounds(&self) -> Option<Bounds> {
+            /// The box test first where the type makes it
+            /// (`box_test_first`), then `intersect`, in one dispatch:
+            /// an aggregate's leaves test every plain primitive this way,
+            /// and asking the type once rather than for each step was 3% of
+            /// SPD mount's instructions. `inv` is `ray.inv_dir()`.
+            #[inline(always)]
+            pub fn intersect_box_first(
+                &self,
+                ray: &Ray,
+                inv: &[f64; 3],
+                mindist: f64,
+                maxdist: f64,
+            ) -> BoxFirst {
                 match self {
-                    $($(#[cfg($cfg)])? Prim::$variant(p) => ($box_first && $bounded).then(|| p.bounds()),)*
+                    $($(#[cfg($cfg)])? Prim::$variant(p) => {
+                        let box_tested = $box_first && $bounded;
+                        if box_tested
+                            && p.bounds().ray_interval_inv(ray, inv, mindist, maxdist).is_none()
+                        {
+                            return BoxFirst { box_tested, prim_tested: false, dist: None };
+                        }
+                        let dist = p.intersect(ray, mindist, maxdist);
+                        BoxFirst { box_tested, prim_tested: true, dist }
+                    })*
                 }
             }
 
@@ -396,15 +424,51 @@ mod tests {
         assert_eq!(b.uv(Vec3::ZERO, Vec3::ZERO), UvInfo::default());
         let ends = |r| vec![N(1.0), V(Vec3::ZERO), N(r), V(vec3(0.0, 0.0, 2.0))];
         let (cone, cylinder) = (build("cone", ends(0.5)), build("cone", ends(1.0)));
-        for p in [plane, b, t, torus, cone.unwrap(), cylinder.unwrap()] {
-            let first = p.box_test_first() && !p.is_unbounded();
-            assert_eq!(
-                p.box_first_bounds(),
-                first.then(|| p.bounds()),
-                "{}",
-                p.name()
-            );
+        let prims = [plane, b, t, torus, cone.unwrap(), cylinder.unwrap()];
+        // The one-dispatch test is the box test (where the type makes it
+        // first) and then `intersect`, step by step, on random rays from
+        // around and inside the shapes, some grazing their boxes.
+        let mut rng = crate::random::Drand48::new(11);
+        let mut r = move |scale: f64| (rng.next_f64() * 2.0 - 1.0) * scale;
+        let mut boxes_missed = 0;
+        for _ in 0..4000 {
+            let pos = vec3(r(3.0), r(3.0), r(3.0));
+            let aim = vec3(r(1.2), r(1.2), r(1.2) + 0.5);
+            let dir = (aim - pos).normalized();
+            if (dir.length() - 1.0).abs() > 1e-9 {
+                continue;
+            }
+            let ray = Ray::new(pos, dir, 0.0);
+            let inv = ray.inv_dir();
+            let (mindist, maxdist) = (EPSILON, r(6.0).abs() + 1.0);
+            for p in &prims {
+                let box_tested = p.box_test_first() && !p.is_unbounded();
+                let missed_box = box_tested
+                    && p.bounds()
+                        .ray_interval_inv(&ray, &inv, mindist, maxdist)
+                        .is_none();
+                boxes_missed += usize::from(missed_box);
+                let expected = BoxFirst {
+                    box_tested,
+                    prim_tested: !missed_box,
+                    dist: (!missed_box)
+                        .then(|| p.intersect(&ray, mindist, maxdist))
+                        .flatten(),
+                };
+                let got = p.intersect_box_first(&ray, &inv, mindist, maxdist);
+                assert_eq!(
+                    (got.box_tested, got.prim_tested, got.dist.map(f64::to_bits)),
+                    (
+                        expected.box_tested,
+                        expected.prim_tested,
+                        expected.dist.map(f64::to_bits)
+                    ),
+                    "{} {ray:?}",
+                    p.name()
+                );
+            }
         }
+        assert!(boxes_missed > 100, "{boxes_missed}");
     }
 
     #[test]

@@ -492,20 +492,14 @@ fn plain_prim<'a>(
     let (None, ObjKind::Prim(p)) = (&child.xform, &child.kind) else {
         return PlainPrim::Other;
     };
-    // `box_test_first` asked first: for the many primitives that test no
-    // box first, its flag is cheaper to return than an empty box (SPD
-    // mount: 0.4% fewer instructions than asking `box_first_bounds` alone).
-    if p.box_test_first()
-        && let Some(b) = p.box_first_bounds()
-    {
-        stats.bv_tests += 1;
-        if b.ray_interval_inv(ray, inv, mindist, maxdist).is_none() {
-            return PlainPrim::Miss;
-        }
-    }
-    let Some(d) = prim_hit(p, ray, mindist, maxdist, hits, stats) else {
+    let found = p.intersect_box_first(ray, inv, mindist, maxdist);
+    stats.bv_tests += u64::from(found.box_tested);
+    stats.prim_tests += u64::from(found.prim_tested);
+    let Some(d) = found.dist else {
         return PlainPrim::Miss;
     };
+    stats.prim_hits += 1;
+    hits.start_at_prim(ray, mindist, d);
     hits.push(child);
     PlainPrim::Hit(d)
 }
@@ -634,11 +628,13 @@ impl std::ops::Deref for PrimView<'_> {
 
 /// The path from the primitive hit (index 0) up to the outermost object
 /// tested, plus the primitive-space ray and distance.
+///
+/// Laid out in the written order, the path last: with the path between
+/// fields that start at zero, the compiler made them and the path one
+/// 280-byte `memset` for every ray (2% of SPD tetra's time).
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub struct HitList<'a> {
-    /// Entries `..len` are initialized. Left uninitialized beyond, since a
-    /// hit list is made for every ray and rarely holds more than a few.
-    path: [MaybeUninit<&'a Object>; MAX_MODEL_DEPTH + 1],
     len: usize,
     /// A packed primitive below `path`, which is then the path above it.
     packed: Option<PackedRef<'a>>,
@@ -648,6 +644,9 @@ pub struct HitList<'a> {
     /// Distance to the hit in primitive space.
     pub dist: f64,
     pub enter: Enter,
+    /// Entries `..len` are initialized. Left uninitialized beyond, since a
+    /// hit list is made for every ray and rarely holds more than a few.
+    path: [MaybeUninit<&'a Object>; MAX_MODEL_DEPTH + 1],
 }
 
 impl<'a> HitList<'a> {
