@@ -30,8 +30,10 @@ const STACK_SIZE: usize = (WIDTH - 1) * MAX_DEPTH + 1;
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node {
-    lo: [[f64; WIDTH]; 3],
-    hi: [[f64; WIDTH]; 3],
+    /// The boxes' planes: `slabs[0]` the low ones, `slabs[1]` the high,
+    /// each per axis and lane. A ray picks its near and far sides by
+    /// index (see `BoxRay`), without a branch or a choice per node.
+    slabs: [[[f64; WIDTH]; 3]; 2],
     /// A leaf lane: first entry in `items`. An interior lane: node index.
     child: [u32; WIDTH],
     /// Items in a leaf lane; 0 for an interior lane.
@@ -42,8 +44,7 @@ struct Node {
 
 impl Node {
     const EMPTY: Node = Node {
-        lo: [[f64::INFINITY; WIDTH]; 3],
-        hi: [[f64::NEG_INFINITY; WIDTH]; 3],
+        slabs: [[[f64::INFINITY; WIDTH]; 3], [[f64::NEG_INFINITY; WIDTH]; 3]],
         child: [0; WIDTH],
         count: [0; WIDTH],
         lanes: 0,
@@ -51,8 +52,8 @@ impl Node {
 
     fn set_lane(&mut self, lane: usize, b: &Bounds, child: u32, count: u32) {
         for a in 0..3 {
-            self.lo[a][lane] = b.min[a];
-            self.hi[a][lane] = b.max[a];
+            self.slabs[0][a][lane] = b.min[a];
+            self.slabs[1][a][lane] = b.max[a];
         }
         self.child[lane] = child;
         self.count[lane] = count;
@@ -84,6 +85,9 @@ pub struct Bvh {
 struct BoxRay {
     org: [f64; 3],
     inv: [f64; 3],
+    /// Per axis, whether the direction is negative: then the high planes
+    /// are the near ones. As an index (0 or 1) into `Node::slabs`, which
+    /// the compiler knows to be in range.
     neg: [bool; 3],
 }
 
@@ -94,6 +98,16 @@ impl BoxRay {
             neg: inv.map(|i| i < 0.0),
             inv,
         }
+    }
+
+    /// The near and far planes of a node's boxes on axis `a`.
+    #[inline(always)]
+    fn planes<'n>(&self, n: &'n Node, a: usize) -> (&'n [f64; WIDTH], &'n [f64; WIDTH]) {
+        let neg = self.neg[a];
+        (
+            &n.slabs[usize::from(neg)][a],
+            &n.slabs[usize::from(!neg)][a],
+        )
     }
 
     /// Entry distance into each lane's box within [tmin, tmax], or
@@ -125,11 +139,7 @@ impl BoxRay {
             let (mut t0a, mut t0b) = (_mm_set1_pd(tmin), _mm_set1_pd(tmin));
             let (mut t1a, mut t1b) = (_mm_set1_pd(tmax), _mm_set1_pd(tmax));
             for a in 0..3 {
-                let (near, far) = if self.neg[a] {
-                    (&n.hi[a], &n.lo[a])
-                } else {
-                    (&n.lo[a], &n.hi[a])
-                };
+                let (near, far) = self.planes(n, a);
                 let o = _mm_set1_pd(self.org[a]);
                 let iv = _mm_set1_pd(self.inv[a]);
                 let tna = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr()), o), iv);
@@ -167,11 +177,7 @@ impl BoxRay {
         let mut t0 = [tmin; WIDTH];
         let mut t1 = [tmax; WIDTH];
         for a in 0..3 {
-            let (near, far) = if self.neg[a] {
-                (&n.hi[a], &n.lo[a])
-            } else {
-                (&n.lo[a], &n.hi[a])
-            };
+            let (near, far) = self.planes(n, a);
             for l in 0..WIDTH {
                 let tn = (near[l] - self.org[a]) * self.inv[a];
                 let tf = (far[l] - self.org[a]) * self.inv[a];
@@ -351,7 +357,9 @@ impl Bvh {
             stats.bv_tests += n.lanes as u64;
             let t = br.enter(n, mindist, *maxdist);
             // The lanes entered, nearest last, pushed so that the nearest is
-            // popped first.
+            // popped first. Lanes read back from `order` are taken modulo
+            // WIDTH, which leaves them as they are (all are below it) but
+            // lets the compiler drop a bounds check at each use.
             let mut order = [0usize; WIDTH];
             let mut k = 0;
             // Unused lanes' empty boxes are missed by every finite ray (see
@@ -360,7 +368,7 @@ impl Bvh {
             for l in 0..WIDTH {
                 if t[l] < f64::INFINITY {
                     let mut j = k;
-                    while j > 0 && t[order[j - 1]] < t[l] {
+                    while j > 0 && t[order[j - 1] % WIDTH] < t[l] {
                         order[j] = order[j - 1];
                         j -= 1;
                     }
@@ -370,9 +378,11 @@ impl Bvh {
             }
             // The nearest child, when it is a node, is visited next without
             // a trip through the stack.
-            let direct = k > 0 && n.count[order[k - 1]] == 0;
+            let nearest = order[k.saturating_sub(1)] % WIDTH;
+            let direct = k > 0 && n.count[nearest] == 0;
             let pushed = if direct { k - 1 } else { k };
             for &l in &order[..pushed] {
+                let l = l % WIDTH;
                 stack[sp] = MaybeUninit::new(Pending {
                     child: n.child[l],
                     count: n.count[l],
@@ -381,7 +391,7 @@ impl Bvh {
                 sp += 1;
             }
             if direct {
-                node = n.child[order[k - 1]] as usize;
+                node = n.child[nearest] as usize;
                 continue;
             }
             // Pop, skipping children that now start beyond the closest hit
@@ -1865,8 +1875,8 @@ mod tests {
                     let bits = |n: &Node| {
                         let mut v: Vec<u64> = Vec::new();
                         for ax in 0..3 {
-                            v.extend(n.lo[ax].map(f64::to_bits));
-                            v.extend(n.hi[ax].map(f64::to_bits));
+                            v.extend(n.slabs[0][ax].map(f64::to_bits));
+                            v.extend(n.slabs[1][ax].map(f64::to_bits));
                         }
                         (v, n.child, n.count, n.lanes)
                     };

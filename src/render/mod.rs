@@ -814,7 +814,13 @@ impl<'s> Renderer<'s> {
                 y as u64,
             )
         };
-        let slot = ((draw * sm.total as f64) as usize).min(sm.total - 1);
+        // With one slot, the draw (still taken with jitter, for the
+        // pixel's stream) can pick only slot 0: spared the conversion.
+        let slot = if sm.total == 1 {
+            0
+        } else {
+            ((draw * sm.total as f64) as usize).min(sm.total - 1)
+        };
         // Spares the division of the common one-sample grid.
         let (us, vs) = if sm.side == 1 {
             (0, 0)
