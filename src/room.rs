@@ -1,6 +1,7 @@
 //! Room for a large text, made at once: a scene file read whole, the
 //! preprocessor's output (and its own copy of a borrowed input), each
-//! written once from end to end.
+//! written once from end to end; and a frame's pixels, each written by
+//! the thread that renders it.
 //!
 //! Fresh memory costs the system a fault for each page first written; a
 //! text of a hundred megabytes is 25,000 pages of 4 KiB, and the faults
@@ -31,6 +32,13 @@ pub(crate) fn bytes_with_room(bytes: usize) -> Vec<u8> {
 #[allow(clippy::ptr_arg)]
 pub(crate) fn offer_huge_pages(text: &String) {
     offer_room(text.as_ptr(), text.capacity());
+}
+
+/// Offers the memory of `items`, not yet touched, for huge pages, if it
+/// is large. For a 512 x 512 frame's pixels, 2,048 faults of 4 KiB pages
+/// were two thirds of the render's page faults.
+pub(crate) fn offer_huge_pages_for<T>(items: &[T]) {
+    offer_room(items.as_ptr().cast(), std::mem::size_of_val(items));
 }
 
 /// Offers the room of a vector or text, `cap` bytes from `start`, for

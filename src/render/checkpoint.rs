@@ -68,7 +68,9 @@ impl Checkpoint {
 
 /// `n` default (black, transparent) pixels, from memory the system hands
 /// over already zeroed: the pages are then first touched by the threads
-/// that render into them, in parallel, rather than filled here on one.
+/// that render into them, in parallel, rather than filled here on one
+/// (and are offered for huge pages, so that they are touched in few
+/// faults).
 pub(crate) fn black_pixels(n: usize) -> Vec<Pixel> {
     const { assert!(std::mem::size_of::<Pixel>() == 4 * std::mem::size_of::<f64>()) };
     let Ok(layout) = std::alloc::Layout::array::<Pixel>(n) else {
@@ -86,7 +88,9 @@ pub(crate) fn black_pixels(n: usize) -> Vec<Pixel> {
         if p.is_null() {
             std::alloc::handle_alloc_error(layout);
         }
-        Vec::from_raw_parts(p, n, n)
+        let pixels = Vec::from_raw_parts(p, n, n);
+        crate::room::offer_huge_pages_for(&pixels);
+        pixels
     }
 }
 
@@ -107,7 +111,9 @@ pub(crate) fn black_rgba(n: usize) -> Vec<[f64; 4]> {
         if p.is_null() {
             std::alloc::handle_alloc_error(layout);
         }
-        Vec::from_raw_parts(p, n, n)
+        let pixels = Vec::from_raw_parts(p, n, n);
+        crate::room::offer_huge_pages_for(&pixels);
+        pixels
     }
 }
 
