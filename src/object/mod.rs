@@ -17,11 +17,12 @@ pub mod bvh;
 pub mod csg;
 mod packed;
 
+use std::cell::OnceCell;
 use std::mem::MaybeUninit;
 use std::sync::Arc;
 
-use crate::geom::Prim;
-use crate::math::{Bounds, Ray, Transform};
+use crate::geom::{Cylinder, Normal, Prim};
+use crate::math::{Bounds, Ray, Transform, Vec3};
 use crate::model::expr::Instant;
 use crate::model::surface::Surface;
 use crate::model::xform::Xform;
@@ -614,6 +615,44 @@ impl<'a> HitNode<'a> {
 pub enum PrimView<'a> {
     Borrowed(&'a Prim),
     Owned(Prim),
+    /// A packed cylinder, read in place for its normal and side. As a
+    /// `Prim` (which textures ask for) it is reassembled on first use,
+    /// boxing a copy: done for every shaded hit, that was 1.3% of SPD
+    /// rings' instructions.
+    Cylinder {
+        at: PackedRef<'a>,
+        cylinder: &'a Cylinder,
+        whole: OnceCell<Prim>,
+    },
+}
+
+impl<'a> PrimView<'a> {
+    fn packed(at: PackedRef<'a>) -> PrimView<'a> {
+        match at.cylinder() {
+            Some(cylinder) => PrimView::Cylinder {
+                at,
+                cylinder,
+                whole: OnceCell::new(),
+            },
+            None => PrimView::Owned(at.prim()),
+        }
+    }
+
+    /// `Prim::normal`, without reassembling a packed cylinder.
+    pub fn normal(&self, pos: Vec3) -> Normal {
+        match self {
+            PrimView::Cylinder { cylinder, .. } => cylinder.normal(pos),
+            _ => (**self).normal(pos),
+        }
+    }
+
+    /// `Prim::enter`, without reassembling a packed cylinder.
+    pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
+        match self {
+            PrimView::Cylinder { cylinder, .. } => cylinder.enter(ray, mindist, hitdist),
+            _ => (**self).enter(ray, mindist, hitdist),
+        }
+    }
 }
 
 impl std::ops::Deref for PrimView<'_> {
@@ -622,6 +661,7 @@ impl std::ops::Deref for PrimView<'_> {
         match self {
             PrimView::Borrowed(p) => p,
             PrimView::Owned(p) => p,
+            PrimView::Cylinder { at, whole, .. } => whole.get_or_init(|| at.prim()),
         }
     }
 }
@@ -687,7 +727,7 @@ impl<'a> HitList<'a> {
     }
     pub fn prim(&self) -> PrimView<'a> {
         match self.node(0) {
-            HitNode::Packed(p) => PrimView::Owned(p.prim()),
+            HitNode::Packed(p) => PrimView::packed(p),
             HitNode::Object(Object {
                 kind: ObjKind::Prim(p),
                 ..

@@ -704,6 +704,14 @@ impl Packed {
         self.surfs[i as usize].as_ref()
     }
 
+    /// The stored cylinder `h` is, if it is one.
+    pub(crate) fn cylinder(&self, h: u32) -> Option<&Cylinder> {
+        match self.slot(h) {
+            (Kind::Cylinder, i) => Some(&self.cylinders[i]),
+            _ => None,
+        }
+    }
+
     /// The primitive itself, reassembled.
     pub(crate) fn prim(&self, h: u32) -> Prim {
         let tri = |t: &TriVerts, smooth: Option<Arc<Smooth>>| {
@@ -967,12 +975,16 @@ impl<'a> PackedRef<'a> {
     pub fn prim(&self) -> Prim {
         self.packed.prim(self.handle)
     }
+    pub fn cylinder(&self) -> Option<&'a Cylinder> {
+        self.packed.cylinder(self.handle)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::math::{EPSILON, vec3};
+    use crate::object::PrimView;
     use crate::random::Drand48;
 
     fn obj(p: Prim) -> Object {
@@ -1071,6 +1083,20 @@ mod tests {
                 if let Some(t) = want {
                     let pos = ray.at(t);
                     assert_eq!(q.normal(pos), p.normal(pos));
+                    // What shading reads through the hit path, a packed
+                    // cylinder in place, and reassembled when asked.
+                    let view = PrimView::packed(PackedRef {
+                        packed: &packed,
+                        handle: h,
+                    });
+                    assert_eq!(
+                        matches!(view, PrimView::Cylinder { .. }),
+                        matches!(p, Prim::Cylinder(_))
+                    );
+                    assert_eq!(view.normal(pos), p.normal(pos));
+                    assert_eq!(view.enter(&ray, EPSILON, t), p.enter(&ray, EPSILON, t));
+                    assert_eq!((*view).normal(pos), p.normal(pos));
+                    assert_eq!((*view).bounds(), p.bounds());
                     assert_eq!(
                         q.uv(pos, q.normal(pos).shading),
                         p.uv(pos, p.normal(pos).shading)
