@@ -920,6 +920,19 @@ impl Object {
         }
     }
 
+    /// Whether the ray misses the object's bounds within the range, where
+    /// the object tests them first (`check_bounds`).
+    #[inline(always)]
+    fn misses_bounds(&self, ray: &Ray, mindist: f64, maxdist: f64, stats: &mut TraceStats) -> bool {
+        if self.check_bounds()
+            && let Some(b) = &self.bounds()
+        {
+            stats.bv_tests += 1;
+            return b.ray_interval(ray, mindist, maxdist).is_none();
+        }
+        false
+    }
+
     /// The ray and distance range carried into this object's space, or
     /// `None` when the ray misses the object's bounds (tested first where
     /// that pays) or the transformation collapses it.
@@ -931,11 +944,8 @@ impl Object {
         maxdist: f64,
         stats: &mut TraceStats,
     ) -> Option<Local> {
-        if self.check_bounds()
-            && let Some(b) = &self.bounds()
-        {
-            stats.bv_tests += 1;
-            b.ray_interval(ray, mindist, maxdist)?;
+        if self.misses_bounds(ray, mindist, maxdist, stats) {
+            return None;
         }
         let Some(t) = self.transform_at(ray) else {
             return Some(Local {
@@ -1133,6 +1143,22 @@ pub fn intersect<'a>(
     maxdist: &mut f64,
     stats: &mut TraceStats,
 ) -> bool {
+    if obj.xform.is_none() {
+        // The object's space is the parent's: the ray and distances are
+        // used as they are, where `local_ray` would copy the ray and the
+        // distance found be divided by a factor of 1 (which leaves it as
+        // it is), a division every eye ray waited for.
+        if obj.misses_bounds(ray, mindist, *maxdist, stats) {
+            return false;
+        }
+        let mut nmax = *maxdist;
+        if !intersect_kind(obj, ray, hits, mindist, &mut nmax, stats) {
+            return false;
+        }
+        hits.push(obj);
+        *maxdist = nmax;
+        return true;
+    }
     let Some(Local {
         ray: newray,
         mindist: nmin,
@@ -1142,24 +1168,38 @@ pub fn intersect<'a>(
     else {
         return false;
     };
-    let hit = match &obj.kind {
-        ObjKind::Prim(p) => match prim_hit(p, &newray, nmin, nmax, hits, stats) {
-            Some(d) => {
-                nmax = d;
-                true
-            }
-            None => false,
-        },
-        ObjKind::Aggregate(a) => a.intersect(&newray, hits, nmin, &mut nmax, stats),
-        ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
-        ObjKind::Instance(o) => intersect(o, &newray, hits, nmin, &mut nmax, stats),
-    };
-    if !hit {
+    if !intersect_kind(obj, &newray, hits, nmin, &mut nmax, stats) {
         return false;
     }
     hits.push(obj);
     *maxdist = nmax / distfact;
     true
+}
+
+/// `intersect` on what `obj` holds, with the ray in the object's space:
+/// on a hit closer than `*maxdist`, records the path below `obj`, sets
+/// `*maxdist` to the hit's distance in that space and returns true.
+#[inline(always)]
+fn intersect_kind<'a>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    maxdist: &mut f64,
+    stats: &mut TraceStats,
+) -> bool {
+    match &obj.kind {
+        ObjKind::Prim(p) => match prim_hit(p, ray, mindist, *maxdist, hits, stats) {
+            Some(d) => {
+                *maxdist = d;
+                true
+            }
+            None => false,
+        },
+        ObjKind::Aggregate(a) => a.intersect(ray, hits, mindist, maxdist, stats),
+        ObjKind::Csg(c) => c.intersect(ray, hits, mindist, maxdist, stats),
+        ObjKind::Instance(o) => intersect(o, ray, hits, mindist, maxdist, stats),
+    }
 }
 
 #[cfg(test)]
@@ -1225,6 +1265,67 @@ mod tests {
     /// An object is what a parsed scene holds per primitive until its
     /// aggregate packs them: its size sets the parse's share of the peak
     /// memory of a large mesh.
+    /// Untransformed objects are intersected without `local_ray`: they
+    /// find what its general path finds, bit for bit, with the same path
+    /// and counts, and leave `maxdist` alone when they miss.
+    #[test]
+    fn untransformed_objects_intersect_as_the_general_path_does() {
+        let general = |obj: &Object, ray: &Ray, maxdist: &mut f64, stats: &mut TraceStats| {
+            let mut hits = HitList::new();
+            let Some(l) = obj.local_ray(ray, EPSILON, *maxdist, stats) else {
+                return (false, 0);
+            };
+            let mut nmax = l.maxdist;
+            if !intersect_kind(obj, &l.ray, &mut hits, l.mindist, &mut nmax, stats) {
+                return (false, 0);
+            }
+            hits.push(obj);
+            *maxdist = nmax / l.distfact;
+            (true, hits.len())
+        };
+        let mut rng = crate::random::Drand48::new(5);
+        let mut r = move || rng.next_f64() * 4.0 - 2.0;
+        let mut prims = Vec::new();
+        for _ in 0..60 {
+            let c = vec3(r(), r(), r());
+            prims.push(Prim::Sphere(Sphere::new(0.2 + r().abs() * 0.2, c).unwrap()));
+            let cyl = crate::geom::Cylinder::new(0.1 + r().abs() * 0.1, c, vec3(r(), r(), r()));
+            prims.extend(cyl.ok().map(|c| Prim::Cylinder(Box::new(c))));
+        }
+        let objects = || prims.iter().map(|p| Object::new(ObjKind::Prim(p.clone())));
+        let mut tested: Vec<Object> = objects().take(10).collect();
+        tested.push(Object::new(ObjKind::Aggregate(Aggregate::new(
+            objects().collect(),
+        ))));
+        let (mut hits_seen, mut misses_seen) = (0, 0);
+        for _ in 0..3000 {
+            let pos = vec3(r(), r(), r()) * 2.0;
+            let ray = Ray::new(pos, (vec3(r(), r(), r()) * 0.5 - pos).normalized(), 0.0);
+            let far = r().abs() * 4.0 + 0.5;
+            for obj in &tested {
+                let (mut want_max, mut got_max) = (far, far);
+                let (mut want_stats, mut got_stats) =
+                    (TraceStats::default(), TraceStats::default());
+                let want = general(obj, &ray, &mut want_max, &mut want_stats);
+                let mut hits = HitList::new();
+                let got = intersect(obj, &ray, &mut hits, EPSILON, &mut got_max, &mut got_stats);
+                let got = (got, if got { hits.len() } else { 0 });
+                assert_eq!(got, want, "{ray:?}");
+                assert_eq!(got_max.to_bits(), want_max.to_bits(), "{ray:?}");
+                assert_eq!(got_stats, want_stats, "{ray:?}");
+                if got.0 {
+                    hits_seen += 1;
+                } else {
+                    misses_seen += 1;
+                }
+            }
+        }
+        assert!(
+            hits_seen > 1000 && misses_seen > 1000,
+            "{hits_seen} {misses_seen}"
+        );
+    }
+
     #[test]
     fn objects_stay_small() {
         use std::mem::size_of;
