@@ -231,16 +231,18 @@ impl Aggregate {
         mindist: f64,
         maxdist: &mut f64,
         stats: &mut TraceStats,
+        first: &mut impl FirstHit<'a>,
     ) -> bool {
         let mut hit = false;
         for &i in &self.parts.unbounded {
-            hit |= intersect(
+            hit |= intersect_in(
                 &self.children[i as usize],
                 ray,
                 hits,
                 mindist,
                 maxdist,
                 stats,
+                first,
             );
         }
         let children = &self.children;
@@ -258,6 +260,7 @@ impl Aggregate {
                     let h = (h - nobj) as u32;
                     return match packed_hit(packed, h, ray, &inv, mindist, *maxdist, hits, stats) {
                         Some(d) => {
+                            first.note_leaf(hits);
                             *maxdist = d;
                             true
                         }
@@ -268,10 +271,13 @@ impl Aggregate {
                 match plain_prim(child, ray, &inv, mindist, *maxdist, hits, stats) {
                     PlainPrim::Miss => false,
                     PlainPrim::Hit(d) => {
+                        first.note_leaf(hits);
                         *maxdist = d;
                         true
                     }
-                    PlainPrim::Other => intersect(child, ray, hits, mindist, maxdist, stats),
+                    PlainPrim::Other => {
+                        intersect_in(child, ray, hits, mindist, maxdist, stats, first)
+                    }
                 }
             },
         );
@@ -1094,6 +1100,89 @@ pub fn intersect<'a>(
     maxdist: &mut f64,
     stats: &mut TraceStats,
 ) -> bool {
+    intersect_in(obj, ray, hits, mindist, maxdist, stats, &mut NoFirstHit)
+}
+
+/// `intersect`, also giving the first hit it found on the way to the
+/// nearest (`None` when it found none).
+///
+/// That first hit is the one `occluded` finds, with the same path: both
+/// walk the tree in the same order (nearest boxes first), with the same
+/// tests on the same distances until a primitive, a packed primitive or a
+/// CSG object first reports a hit (only then does `intersect` lower its
+/// `maxdist`), and the hit path is then that leaf's, with the objects the
+/// walk is inside of above it. A shadow ray that must know whether what
+/// `occluded` finds lets light through, and then needs the nearest hit,
+/// gets both from one walk.
+pub fn intersect_noting_first<'a>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    maxdist: &mut f64,
+    stats: &mut TraceStats,
+) -> Option<HitList<'a>> {
+    let mut first = FirstHitList(None);
+    intersect_in(obj, ray, hits, mindist, maxdist, stats, &mut first);
+    first.0
+}
+
+/// What `intersect_in` tells of the first hit it finds.
+trait FirstHit<'a> {
+    /// Whether a first hit is still to be noted.
+    fn is_open(&self) -> bool;
+    /// A leaf's hit, its path from the leaf up in `hits`: noted if it is
+    /// the first.
+    fn note_leaf(&mut self, hits: &HitList<'a>);
+    /// An object above the first hit's leaf, on the way up.
+    fn push(&mut self, obj: &'a Object);
+}
+
+/// For the plain walk: nothing noted (compiled away).
+struct NoFirstHit;
+
+impl<'a> FirstHit<'a> for NoFirstHit {
+    #[inline(always)]
+    fn is_open(&self) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn note_leaf(&mut self, _: &HitList<'a>) {}
+    #[inline(always)]
+    fn push(&mut self, _: &'a Object) {}
+}
+
+/// The first hit's path.
+struct FirstHitList<'a>(Option<HitList<'a>>);
+
+impl<'a> FirstHit<'a> for FirstHitList<'a> {
+    fn is_open(&self) -> bool {
+        self.0.is_none()
+    }
+    fn note_leaf(&mut self, hits: &HitList<'a>) {
+        if self.0.is_none() {
+            self.0 = Some(*hits);
+        }
+    }
+    fn push(&mut self, obj: &'a Object) {
+        if let Some(h) = &mut self.0 {
+            h.push(obj);
+        }
+    }
+}
+
+fn intersect_in<'a>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    maxdist: &mut f64,
+    stats: &mut TraceStats,
+    first: &mut impl FirstHit<'a>,
+) -> bool {
+    // Whether the first hit is noted below this object, which is then on
+    // its path.
+    let open = first.is_open();
     let Some(Local {
         ray: newray,
         mindist: nmin,
@@ -1106,19 +1195,29 @@ pub fn intersect<'a>(
     let hit = match &obj.kind {
         ObjKind::Prim(p) => match prim_hit(p, &newray, nmin, nmax, hits, stats) {
             Some(d) => {
+                first.note_leaf(hits);
                 nmax = d;
                 true
             }
             None => false,
         },
-        ObjKind::Aggregate(a) => a.intersect(&newray, hits, nmin, &mut nmax, stats),
-        ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
-        ObjKind::Instance(o) => intersect(o, &newray, hits, nmin, &mut nmax, stats),
+        ObjKind::Aggregate(a) => a.intersect(&newray, hits, nmin, &mut nmax, stats, first),
+        ObjKind::Csg(c) => {
+            let hit = c.intersect(&newray, hits, nmin, &mut nmax, stats);
+            if hit {
+                first.note_leaf(hits);
+            }
+            hit
+        }
+        ObjKind::Instance(o) => intersect_in(o, &newray, hits, nmin, &mut nmax, stats, first),
     };
     if !hit {
         return false;
     }
     hits.push(obj);
+    if open && !first.is_open() {
+        first.push(obj);
+    }
     *maxdist = nmax / distfact;
     true
 }
@@ -1301,6 +1400,147 @@ mod tests {
             assert_eq!(results[0], results[1], "{ray:?}");
         }
         assert!(hits_seen > 1000);
+    }
+
+    /// Everything a hit path records, for comparing two bit for bit: each
+    /// level's object (by address) or packed primitive, and the
+    /// primitive-space ray, distances and CSG's enter/exit decision.
+    fn path_key(h: &HitList) -> Vec<[u64; 2]> {
+        let mut key: Vec<[u64; 2]> = h
+            .nodes()
+            .map(|n| match n {
+                HitNode::Object(o) => [0, o as *const Object as u64],
+                HitNode::Packed(p) => [p.packed as *const Packed as u64, u64::from(p.handle)],
+            })
+            .collect();
+        let r = &h.ray;
+        for v in [
+            r.pos.x, r.pos.y, r.pos.z, r.dir.x, r.dir.y, r.dir.z, h.mindist, h.dist,
+        ] {
+            key.push([1, v.to_bits()]);
+        }
+        key.push([2, h.enter as u64]);
+        key
+    }
+
+    /// The first hit `intersect_noting_first` notes is the very hit
+    /// `occluded` finds, path and all, and its nearest hit is
+    /// `intersect`'s, over a world of packed primitives, nested lists,
+    /// transformed objects, CSG, instances and a plane (unbounded), for
+    /// rays from many places, short and long.
+    #[test]
+    fn first_hit_noted_is_the_occluded_hit() {
+        use crate::geom::{Plane, Triangle};
+        use crate::model::expr::Expr;
+        use crate::model::xform::XformStep;
+        use csg::{Csg, CsgOp};
+        let mut rng = crate::random::Drand48::new(7);
+        let mut r = move || rng.next_f64() * 2.0 - 1.0;
+        let sphere = |rad: f64, c: Vec3| {
+            Object::new(ObjKind::Prim(Prim::Sphere(Sphere::new(rad, c).unwrap())))
+        };
+        let moved = |mut o: Object, step: XformStep| {
+            o.xform = Some(Box::new(Xform::new(vec![step]).unwrap()));
+            o.update_bounds();
+            o
+        };
+        let num3 = |v: [f64; 3]| v.map(Expr::Num);
+        let mut world = Vec::new();
+        // Packed: enough plain spheres and triangles.
+        for k in 0..120 {
+            let c = vec3(r() * 5.0, r() * 5.0, r() * 2.0);
+            world.push(if k % 2 == 0 {
+                sphere(0.2 + 0.3 * r().abs(), c)
+            } else {
+                let t = Triangle::flat(c, c + vec3(0.8, r(), 0.2), c + vec3(r(), 0.8, -0.3), false);
+                Object::new(ObjKind::Prim(Prim::Triangle(t.unwrap())))
+            });
+        }
+        // A small nested list, kept as objects.
+        let nested: Vec<Object> = (0..6)
+            .map(|i| sphere(0.4, vec3(i as f64 - 3.0, 0.0, 1.5)))
+            .collect();
+        world.push(Object::new(ObjKind::Aggregate(Aggregate::new(nested))));
+        // Transformed spheres and a scaled list.
+        for i in 0..5 {
+            let s = sphere(0.5, vec3(0.0, 0.0, 0.0));
+            world.push(moved(
+                s,
+                XformStep::Translate(num3([i as f64 - 2.0, 2.0, -1.0])),
+            ));
+        }
+        let list: Vec<Object> = (0..20)
+            .map(|i| sphere(0.2, vec3(i as f64 * 0.2 - 2.0, -1.0, 0.0)))
+            .collect();
+        let list = Object::new(ObjKind::Aggregate(Aggregate::new(list)));
+        world.push(moved(list, XformStep::Scale(num3([1.5, 0.7, 1.2]))));
+        // CSG: a sphere with a bite out of it, and a union.
+        for (op, x) in [
+            (CsgOp::Difference, -3.0),
+            (CsgOp::Union, 3.0),
+            (CsgOp::Intersect, 0.0),
+        ] {
+            let c = Csg::new(
+                op,
+                sphere(1.0, vec3(x, -3.0, 0.5)),
+                sphere(0.8, vec3(x + 0.6, -3.0, 0.9)),
+            );
+            world.push(Object::new(ObjKind::Csg(Box::new(c))));
+        }
+        // Two instances of one named list, one of them moved.
+        let named: Vec<Object> = (0..3)
+            .map(|i| sphere(0.3, vec3(0.0, i as f64 * 0.5, 0.0)))
+            .collect();
+        let named = Arc::new(Object::new(ObjKind::Aggregate(Aggregate::new(named))));
+        world.push(Object::new(ObjKind::Instance(Arc::clone(&named))));
+        let inst = Object::new(ObjKind::Instance(named));
+        world.push(moved(inst, XformStep::Translate(num3([3.5, 3.5, 0.0]))));
+        let plane = Plane::new(vec3(0.0, 0.0, -2.0), vec3(0.0, 0.0, 1.0)).unwrap();
+        world.push(Object::new(ObjKind::Prim(Prim::Plane(plane))));
+        let world = Object::new(ObjKind::Aggregate(Aggregate::new(world)));
+        let mut stats = TraceStats::default();
+        let (mut hits_seen, mut differ) = (0, 0);
+        for k in 0..6000 {
+            let from = vec3(r() * 7.0, r() * 7.0, r() * 4.0);
+            let dir = vec3(r(), r(), r() * 0.6).normalized();
+            let ray = Ray::new(from, dir, 0.0);
+            let maxdist = if k % 3 == 0 {
+                FAR_AWAY
+            } else {
+                2.0 + 10.0 * r().abs()
+            };
+            let mut shadow = HitList::new();
+            let blocked = occluded(&world, &ray, &mut shadow, EPSILON, maxdist, &mut stats);
+            let mut hits = HitList::new();
+            let mut nearest = maxdist;
+            let first =
+                intersect_noting_first(&world, &ray, &mut hits, EPSILON, &mut nearest, &mut stats);
+            assert_eq!(first.is_some(), blocked, "{ray:?}");
+            let mut plain = HitList::new();
+            let mut plain_dist = maxdist;
+            let hit = intersect(
+                &world,
+                &ray,
+                &mut plain,
+                EPSILON,
+                &mut plain_dist,
+                &mut stats,
+            );
+            assert_eq!(hit, blocked, "{ray:?}");
+            assert_eq!(nearest.to_bits(), plain_dist.to_bits(), "{ray:?}");
+            if let Some(first) = first {
+                hits_seen += 1;
+                assert_eq!(path_key(&first), path_key(&shadow), "{ray:?}");
+                assert_eq!(path_key(&hits), path_key(&plain), "{ray:?}");
+                differ += usize::from(path_key(&first) != path_key(&hits));
+            }
+        }
+        // Many rays meet something, and for some the first hit found is
+        // not the nearest, so the two paths are told apart.
+        assert!(
+            hits_seen > 2000 && differ > 100,
+            "{hits_seen} hits, {differ} first not nearest"
+        );
     }
 
     /// Children pushed one by one into a `ChildList` make the aggregate

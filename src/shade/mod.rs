@@ -17,7 +17,9 @@ use crate::light::{Light, LightKind};
 use crate::math::coord_sys;
 use crate::math::{Color, EPSILON, FAR_AWAY, Ray, Vec3};
 use crate::model::surface::Surface;
-use crate::object::{HitList, TraceStats, intersect, occluded, occluded_any_order};
+use crate::object::{
+    HitList, TraceStats, intersect, intersect_noting_first, occluded, occluded_any_order,
+};
 use crate::random::Drand48;
 use crate::scene::Scene;
 use crate::texture::SampleIndex;
@@ -370,20 +372,18 @@ impl<'s> Shader<'s> {
             ctx.stats.cache_misses += 1;
             ctx.cache.set(which.index, which.depth, None);
         }
+        if self.opts.shadowtransp && !self.scene.all_opaque {
+            return self.shadowed_through(which, color, ray, dist, sample, ctx);
+        }
         // Any hit settles the ray: with nothing on the way the light arrives
         // whole, and whatever lies in front of an opaque object, the light
-        // does not get past it. Only a hit on an object that lets light
-        // through (when opacity counts) needs the hits walked in order.
+        // does not get past it.
         let mut first = HitList::new();
-        let may_walk = self.opts.shadowtransp && !self.scene.all_opaque;
-        let find = if may_walk || !self.scene.untransformed {
-            occluded
-        } else {
-            // Which occluder is found first then changes nothing. Not
-            // whether the hits are walked: they never are. Nor the
+        let find = if self.scene.untransformed {
+            // Which occluder is found first then changes nothing: not the
             // answer for a later ray R of this light and depth, tested
-            // against the cached occluder O first: that answer is "O
-            // blocks R, or the walk finds something on R". Without
+            // against the cached occluder O first, which is "O blocks R,
+            // or the walk finds something on R". Without
             // transformations, O's cached test is O's own test on R with
             // the distances the walk would give it, so when O blocks R,
             // the walk reaches O (the hierarchy's padded boxes enclose what
@@ -392,6 +392,8 @@ impl<'s> Shader<'s> {
             // the walk's, whatever O is. `tests/shadow_walks.rs` renders
             // scenes both ways.
             occluded_any_order
+        } else {
+            occluded
         };
         if !find(
             &self.scene.world,
@@ -403,18 +405,46 @@ impl<'s> Shader<'s> {
         ) {
             return Some(color);
         }
-        let walk = may_walk && shading_surface(&first).transp >= EPSILON;
-        if !walk {
-            ctx.stats.shadow_hits += 1;
+        ctx.stats.shadow_hits += 1;
+        ctx.cache
+            .set(which.index, which.depth, Occluder::from_hits(&first));
+        None
+    }
+
+    /// `shadowed` when objects may let light through: the first hit
+    /// `occluded` finds (nearest boxes first) decides whether the light is
+    /// blocked there (an opaque object) or the hits are walked in order
+    /// (one that lets light through), as they are in rayshade from the
+    /// nearest on. The nearest-hit walk finds that first hit on its way
+    /// (`intersect_noting_first`), so one walk gives both.
+    fn shadowed_through(
+        &self,
+        which: LightRef,
+        color: Color,
+        ray: &Ray,
+        dist: f64,
+        sample: i32,
+        ctx: &mut ShadeCtx<'_, 's>,
+    ) -> Option<Color> {
+        let mut hits = HitList::new();
+        let mut s = dist;
+        let Some(first) = intersect_noting_first(
+            &self.scene.world,
+            ray,
+            &mut hits,
+            SHADOW_EPSILON,
+            &mut s,
+            &mut ctx.stats.trace,
+        ) else {
+            return Some(color);
+        };
+        ctx.stats.shadow_hits += 1;
+        let lets_light_through = shading_surface(&first).transp >= EPSILON;
+        if !lets_light_through {
             ctx.cache
                 .set(which.index, which.depth, Occluder::from_hits(&first));
             return None;
         }
-        let mut hits = HitList::new();
-        let Some(mut s) = self.trace(ray, SHADOW_EPSILON, dist, ctx.stats, &mut hits) else {
-            return Some(color);
-        };
-        ctx.stats.shadow_hits += 1;
         let mut totaldist = 0.0;
         let mut prev_statten: Option<f64> = None;
         let mut res = color;
