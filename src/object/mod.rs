@@ -720,6 +720,18 @@ impl<'a> HitList<'a> {
         self.packed = Some(p);
     }
 
+    /// Makes this list `from`'s: only the levels in use are copied, where
+    /// a plain copy would copy the whole path.
+    fn assign(&mut self, from: &HitList<'a>) {
+        self.path[..from.len].copy_from_slice(&from.path[..from.len]);
+        self.len = from.len;
+        self.packed = from.packed;
+        self.ray = from.ray;
+        self.mindist = from.mindist;
+        self.dist = from.dist;
+        self.enter = from.enter;
+    }
+
     fn push(&mut self, obj: &'a Object) {
         // Nesting depth is checked when the scene is built, so this only
         // guards against a logic error.
@@ -1118,13 +1130,16 @@ pub fn intersect_noting_first<'a>(
     obj: &'a Object,
     ray: &Ray,
     hits: &mut HitList<'a>,
+    first: &mut HitList<'a>,
     mindist: f64,
     maxdist: &mut f64,
     stats: &mut TraceStats,
-) -> Option<HitList<'a>> {
-    let mut first = FirstHitList(None);
-    intersect_in(obj, ray, hits, mindist, maxdist, stats, &mut first);
-    first.0
+) -> bool {
+    let mut noting = FirstHitList {
+        hits: first,
+        noted: false,
+    };
+    intersect_in(obj, ray, hits, mindist, maxdist, stats, &mut noting)
 }
 
 /// What `intersect_in` tells of the first hit it finds.
@@ -1152,21 +1167,25 @@ impl<'a> FirstHit<'a> for NoFirstHit {
     fn push(&mut self, _: &'a Object) {}
 }
 
-/// The first hit's path.
-struct FirstHitList<'a>(Option<HitList<'a>>);
+/// The first hit's path, once `noted`.
+struct FirstHitList<'b, 'a> {
+    hits: &'b mut HitList<'a>,
+    noted: bool,
+}
 
-impl<'a> FirstHit<'a> for FirstHitList<'a> {
+impl<'a> FirstHit<'a> for FirstHitList<'_, 'a> {
     fn is_open(&self) -> bool {
-        self.0.is_none()
+        !self.noted
     }
     fn note_leaf(&mut self, hits: &HitList<'a>) {
-        if self.0.is_none() {
-            self.0 = Some(*hits);
+        if !self.noted {
+            self.hits.assign(hits);
+            self.noted = true;
         }
     }
     fn push(&mut self, obj: &'a Object) {
-        if let Some(h) = &mut self.0 {
-            h.push(obj);
+        if self.noted {
+            self.hits.push(obj);
         }
     }
 }
@@ -1500,6 +1519,7 @@ mod tests {
         let world = Object::new(ObjKind::Aggregate(Aggregate::new(world)));
         let mut stats = TraceStats::default();
         let (mut hits_seen, mut differ) = (0, 0);
+        let mut first = HitList::new();
         for k in 0..6000 {
             let from = vec3(r() * 7.0, r() * 7.0, r() * 4.0);
             let dir = vec3(r(), r(), r() * 0.6).normalized();
@@ -1513,9 +1533,18 @@ mod tests {
             let blocked = occluded(&world, &ray, &mut shadow, EPSILON, maxdist, &mut stats);
             let mut hits = HitList::new();
             let mut nearest = maxdist;
-            let first =
-                intersect_noting_first(&world, &ray, &mut hits, EPSILON, &mut nearest, &mut stats);
-            assert_eq!(first.is_some(), blocked, "{ray:?}");
+            // `first` keeps the last ray's path until a first hit is
+            // noted, which must replace all of it.
+            let noted = intersect_noting_first(
+                &world,
+                &ray,
+                &mut hits,
+                &mut first,
+                EPSILON,
+                &mut nearest,
+                &mut stats,
+            );
+            assert_eq!(noted, blocked, "{ray:?}");
             let mut plain = HitList::new();
             let mut plain_dist = maxdist;
             let hit = intersect(
@@ -1528,7 +1557,7 @@ mod tests {
             );
             assert_eq!(hit, blocked, "{ray:?}");
             assert_eq!(nearest.to_bits(), plain_dist.to_bits(), "{ray:?}");
-            if let Some(first) = first {
+            if noted {
                 hits_seen += 1;
                 assert_eq!(path_key(&first), path_key(&shadow), "{ray:?}");
                 assert_eq!(path_key(&hits), path_key(&plain), "{ray:?}");

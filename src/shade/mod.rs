@@ -427,17 +427,19 @@ impl<'s> Shader<'s> {
         ctx: &mut ShadeCtx<'_, 's>,
     ) -> Option<Color> {
         let mut hits = HitList::new();
+        let mut first = HitList::new();
         let mut s = dist;
-        let Some(first) = intersect_noting_first(
+        if !intersect_noting_first(
             &self.scene.world,
             ray,
             &mut hits,
+            &mut first,
             SHADOW_EPSILON,
             &mut s,
             &mut ctx.stats.trace,
-        ) else {
+        ) {
             return Some(color);
-        };
+        }
         ctx.stats.shadow_hits += 1;
         let lets_light_through = shading_surface(&first).transp >= EPSILON;
         if !lets_light_through {
