@@ -2,7 +2,8 @@
 //! from which the vertices run counter-clockwise.
 //!
 //! The inside test is a winding number computed by quadrants, in the
-//! plane of the normal's dominant axis.
+//! plane of the normal's dominant axis; triangles and quadrilaterals try
+//! a cheaper test first that gives the same answer wherever it answers.
 
 use super::util::enter_by_normal;
 use super::{BuildError, Normal, Prim, Syntax, UvInfo};
@@ -22,6 +23,8 @@ pub struct Polygon {
     pub norm: Vec3,
     d: f64,
     axis: Axis,
+    /// Beside `axis`, in what would be padding.
+    shortcut: Shortcut,
     /// Boxed slices rather than vectors: small enough to stay inline in
     /// the primitive enum, and so in the object, without a pointer more.
     points: Box<[Vec3]>,
@@ -321,6 +324,146 @@ fn winding_number(proj: &[(f64, f64)], cu: f64, cv: f64) -> i32 {
     winding
 }
 
+/// Which exact shortcut the inside test of a small polygon may take
+/// before the quadrant walk (see `edge_test`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Shortcut {
+    /// More than four vertices, or one not finite (then the box is not
+    /// a box of every vertex: `f64::min` skips NaN).
+    None,
+    /// Inside when certainly on the same side of every edge.
+    SameSide,
+    /// Convex too (every triangle; a quadrilateral whose corners all
+    /// certainly turn the same way): certainly on both sides of edges
+    /// means outside.
+    Convex,
+}
+
+impl Shortcut {
+    fn of(proj: &[(f64, f64)]) -> Shortcut {
+        if proj.len() > 4 || !proj.iter().all(|&(u, v)| u.is_finite() && v.is_finite()) {
+            return Shortcut::None;
+        }
+        if proj.len() == 3 {
+            return Shortcut::Convex;
+        }
+        // Four corners that each certainly turn the same way (four
+        // exterior angles in (0, pi) adding up to a multiple of 2 pi)
+        // make a simple convex quadrilateral.
+        let n = proj.len();
+        let turn = |i: usize| certain_turn(proj[(i + n - 1) % n], proj[i], proj[(i + 1) % n]);
+        let first = turn(0);
+        if first.is_some() && (1..n).all(|i| turn(i) == first) {
+            Shortcut::Convex
+        } else {
+            Shortcut::SameSide
+        }
+    }
+}
+
+/// Whether the path a, b, c certainly turns left (Some(true)) or right at
+/// b, or None when rounding could hide a straight line: Shewchuk's bound
+/// on `orient2d` is 3.3e-16 times the sum of the products' magnitudes,
+/// here three times over and with room for products that underflow.
+fn certain_turn(a: (f64, f64), b: (f64, f64), c: (f64, f64)) -> Option<bool> {
+    let (l, r) = ((b.0 - a.0) * (c.1 - a.1), (b.1 - a.1) * (c.0 - a.0));
+    let det = l - r;
+    (det.abs() > (l.abs() + r.abs()) * 1e-15 + 1e-300).then_some(det > 0.0)
+}
+
+/// Relative margin of `edge_test`: 2^-46 in all, with the factor 16 it
+/// is applied with (which keeps products from overflowing, see there);
+/// ten times the bound proven there.
+const SIDE_MARGIN: f64 = 1.0 / (1u64 << 50) as f64;
+/// Absolute margin of `edge_test`, for products that underflow: 2^-1000
+/// (biased exponent 1023 - 1000).
+const SIDE_FLOOR: f64 = f64::from_bits(23 << 52);
+
+/// The quadrant walk's answer (`winding_number(..) != 0`) for most points,
+/// from the side of each edge the point is on; None near an edge's line.
+///
+/// Outside the polygon's box the walk answers 0 with no arithmetic at
+/// all: every vertex lands in the same two quadrants (as for a NaN
+/// coordinate). Inside the box, of width W and height H, take the edge
+/// from a to e and the exact A = eu - au, B = cv - av, C = cu - au,
+/// D = ev - av: |A|, |C| <= W and |B|, |D| <= H. With u = 2^-53 the
+/// rounding of one operation, g(k) = k u / (1 - k u), and eta = 2^-1075
+/// the error of a product that underflows, the computed `side` is
+/// fl(fl(fl(A) fl(B)) minus fl(fl(C) fl(D))) = L + e, where L = A B - C D
+/// is the exact cross product and |e| <= g(4) 2 W H + 2.01 eta.
+/// The walk decides a diagonal step over the same edge by comparing
+/// fl(fl(fl(-D) fl(C)) + fl(av fl(-A))) with fl(fl(-A) cv): their exact
+/// difference is L too, computed with an error of at most
+/// g(4) (W H + 2 V W) + 3.01 eta, V being the box's largest |v|.
+/// So |side| > 3 g(4) (W H + V W) + 5.1 eta, which `margin` is over ten
+/// times, gives L the sign of `side`, makes L non-zero (the point is on no
+/// edge) and the walk's step right. Then the walk counts the exact winding
+/// number. Certainly on the left of every edge (or on the right of every
+/// one), the point sees every edge turn the same way around it, by less
+/// than half a turn: the winding number is not zero. Certainly on both
+/// sides of edges of a convex polygon, it is outside.
+///
+/// The rest: a NaN `side` (from an infinite product: the vertices are
+/// finite) is never certain. An infinite `margin` certifies nothing; the
+/// factor 16 applied before the scale makes a finite one mean that every
+/// product above is at most a sixteenth of the largest float. A
+/// zero-length edge (a repeated vertex) has `side` 0: every point of its
+/// polygon's box goes to the walk.
+#[inline(always)]
+fn edge_test<const N: usize>(
+    proj: &[(f64, f64); N],
+    convex: bool,
+    cu: f64,
+    cv: f64,
+) -> Option<bool> {
+    edge_test_with(proj, convex, cu, cv, SIDE_MARGIN, SIDE_FLOOR)
+}
+
+/// `edge_test` with its margin's factors as arguments, so that the tests
+/// can show what a smaller one gets wrong.
+#[inline(always)]
+fn edge_test_with<const N: usize>(
+    proj: &[(f64, f64); N],
+    convex: bool,
+    cu: f64,
+    cv: f64,
+    scale: f64,
+    floor: f64,
+) -> Option<bool> {
+    let (mut umin, mut umax, mut vmin, mut vmax) = (proj[0].0, proj[0].0, proj[0].1, proj[0].1);
+    for &(u, v) in &proj[1..] {
+        // The vertices are finite: plain comparisons do.
+        umin = if u < umin { u } else { umin };
+        umax = if u > umax { u } else { umax };
+        vmin = if v < vmin { v } else { vmin };
+        vmax = if v > vmax { v } else { vmax };
+    }
+    // `&` rather than `&&`: one branch. Written to fail for NaN too.
+    if !((cu >= umin) & (cu <= umax) & (cv >= vmin) & (cv <= vmax)) {
+        return Some(false);
+    }
+    let (w, h) = (umax - umin, vmax - vmin);
+    let vmag = if -vmin > vmax { -vmin } else { vmax };
+    let margin = (w * h + vmag * w) * 16.0 * scale + floor;
+    let (mut certain, mut left, mut right) = (true, true, true);
+    let mut a = proj[N - 1];
+    for &e in proj {
+        // As the banded crossing test computes it.
+        let side = (e.0 - a.0) * (cv - a.1) - (cu - a.0) * (e.1 - a.1);
+        certain &= side.abs() > margin;
+        left &= side > 0.0;
+        right &= side < 0.0;
+        a = e;
+    }
+    if !certain {
+        None
+    } else if left | right {
+        Some(true)
+    } else {
+        convex.then_some(false)
+    }
+}
+
 /// `poly [SURFACE] POINT...`.
 pub const SYNTAX: Syntax = Syntax {
     keyword: "poly",
@@ -374,6 +517,7 @@ impl Polygon {
             Axis::Z => (p.x, p.y),
         };
         let proj: Vec<(f64, f64)> = points.iter().map(|&p| project(p)).collect();
+        let shortcut = Shortcut::of(&proj);
         let bands = (proj.len() > BANDED_VERTICES)
             .then(|| Bands::new(&proj).map(Box::new))
             .flatten();
@@ -381,6 +525,7 @@ impl Polygon {
             norm: n,
             d: n.dot(points[0]),
             axis,
+            shortcut,
             points: points.into(),
             proj: proj.into_boxed_slice(),
             bands,
@@ -397,6 +542,9 @@ impl Polygon {
             return None;
         }
         let dist = (self.d - self.norm.dot(ray.pos)) / k;
+        // Branches here, on the distance and the axis, rather than masks:
+        // they are mostly well predicted, and a branch predicted lets the
+        // processor start the inside test before the division is done.
         if dist < mindist || dist > maxdist {
             return None;
         }
@@ -406,16 +554,26 @@ impl Polygon {
             Axis::Y => (p.x + dist * d.x, p.z + dist * d.z),
             Axis::Z => (p.x + dist * d.x, p.y + dist * d.y),
         };
-        if let Some(b) = &self.bands {
-            return b.inside(&self.proj, cu, cv).then_some(dist);
-        }
-        let winding = match &*self.proj {
-            // Meshes are mostly triangles: a known length lets the compiler
-            // unroll the walk (the same operations in the same order).
-            &[a, b, c] => winding_number(&[a, b, c], cu, cv),
-            proj => winding_number(proj, cu, cv),
+        // Meshes are mostly triangles and quadrilaterals: a known length
+        // lets the compiler unroll the tests (the same operations in the
+        // same order).
+        let quick = match (&*self.proj, self.shortcut) {
+            (&[a, b, c], Shortcut::Convex) => edge_test(&[a, b, c], true, cu, cv),
+            (&[a, b, c, d], shortcut @ (Shortcut::Convex | Shortcut::SameSide)) => {
+                edge_test(&[a, b, c, d], shortcut == Shortcut::Convex, cu, cv)
+            }
+            _ => None,
         };
-        (winding != 0).then_some(dist)
+        if let Some(inside) = quick {
+            return inside.then_some(dist);
+        }
+        let inside = match (&self.bands, &*self.proj) {
+            (Some(b), proj) => b.inside(proj, cu, cv),
+            (None, &[a, b, c]) => winding_number(&[a, b, c], cu, cv) != 0,
+            (None, &[a, b, c, d]) => winding_number(&[a, b, c, d], cu, cv) != 0,
+            (None, proj) => winding_number(proj, cu, cv) != 0,
+        };
+        inside.then_some(dist)
     }
 
     pub fn normal(&self, _pos: Vec3) -> Normal {
@@ -689,5 +847,227 @@ mod cell_tests {
         add(check(&thin, &mut rng));
         assert!(settled > 20_000, "{settled}");
         assert!(inside > 50_000, "{inside}");
+    }
+}
+
+#[cfg(test)]
+mod edge_test_tests {
+    use super::*;
+    use crate::random::Drand48;
+
+    /// `edge_test_with` on a triangle or quadrilateral of any length.
+    fn quick(
+        proj: &[(f64, f64)],
+        convex: bool,
+        cu: f64,
+        cv: f64,
+        margin: (f64, f64),
+    ) -> Option<bool> {
+        let (scale, floor) = margin;
+        match *proj {
+            [a, b, c] => edge_test_with(&[a, b, c], convex, cu, cv, scale, floor),
+            [a, b, c, d] => edge_test_with(&[a, b, c, d], convex, cu, cv, scale, floor),
+            _ => unreachable!(),
+        }
+    }
+
+    fn nudge(x: f64, ulps: i64) -> f64 {
+        if x == 0.0 {
+            return ulps as f64 * f64::from_bits(1);
+        }
+        f64::from_bits((x.to_bits() as i64 + ulps) as u64)
+    }
+
+    /// Small polygons of every kind the shortcut sees: triangles, convex
+    /// and concave quadrilaterals, bow ties, repeated and collinear
+    /// vertices, vertices on a lattice (shared u or v), thin slivers.
+    fn random_shape(rng: &mut Drand48) -> Vec<(f64, f64)> {
+        let n = if rng.next_f64() < 0.5 { 3 } else { 4 };
+        let lattice = rng.next_f64() < 0.3;
+        let mut pts: Vec<(f64, f64)> = (0..n)
+            .map(|_| {
+                let mut c = || {
+                    let x = rng.next_f64();
+                    if lattice { (x * 4.0).floor() / 3.0 } else { x }
+                };
+                (c(), c())
+            })
+            .collect();
+        match (rng.next_f64() * 8.0) as u32 {
+            0 => pts[1] = pts[0],
+            1 => {
+                let t = rng.next_f64();
+                pts[2] = (
+                    pts[0].0 + t * (pts[1].0 - pts[0].0),
+                    pts[0].1 + t * (pts[1].1 - pts[0].1),
+                );
+            }
+            2 => pts[2] = (nudge(pts[1].0, 1), nudge(pts[1].1, -2)),
+            _ => {}
+        }
+        pts
+    }
+
+    /// Moves a unit-sized shape to `scale`, at `offset` sizes from the
+    /// origin.
+    fn place(shape: &[(f64, f64)], scale: f64, offset: f64) -> Vec<(f64, f64)> {
+        shape
+            .iter()
+            .map(|&(u, v)| ((u + offset) * scale, (v - 0.7 * offset) * scale))
+            .collect()
+    }
+
+    /// Probes all over the box and beyond, and on, at and a few ulps off
+    /// the vertices and edges; returns (answered, disagreed) over them for
+    /// the given margin.
+    fn probe(proj: &[(f64, f64)], rng: &mut Drand48, margin: (f64, f64)) -> (u32, u32) {
+        let shortcut = Shortcut::of(proj);
+        if shortcut == Shortcut::None {
+            return (0, 0);
+        }
+        let convex = shortcut == Shortcut::Convex;
+        let (mut answered, mut disagreed) = (0, 0);
+        let mut check = |cu: f64, cv: f64| {
+            if let Some(inside) = quick(proj, convex, cu, cv, margin) {
+                answered += 1;
+                disagreed += (inside != (winding_number(proj, cu, cv) != 0)) as u32;
+            }
+        };
+        let fold = |f: fn(f64, f64) -> f64, i: usize| {
+            proj.iter()
+                .map(|p| if i == 0 { p.0 } else { p.1 })
+                .reduce(f)
+                .unwrap()
+        };
+        let (umin, umax) = (fold(f64::min, 0), fold(f64::max, 0));
+        let (vmin, vmax) = (fold(f64::min, 1), fold(f64::max, 1));
+        let (w, h) = (umax - umin, vmax - vmin);
+        for _ in 0..200 {
+            check(
+                umin - 0.1 * w + 1.2 * w * rng.next_f64(),
+                vmin - 0.1 * h + 1.2 * h * rng.next_f64(),
+            );
+        }
+        let mut last = proj[proj.len() - 1];
+        for &cur in proj {
+            for k in 0..20 {
+                let t = if k == 0 { 0.0 } else { rng.next_f64() };
+                let (u, v) = (last.0 + t * (cur.0 - last.0), last.1 + t * (cur.1 - last.1));
+                for (du, dv) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (3, -2), (-40, 7)] {
+                    check(nudge(u, du), nudge(v, dv));
+                }
+            }
+            last = cur;
+        }
+        for (cu, cv) in [
+            (f64::NAN, vmin),
+            (umin, f64::NAN),
+            (f64::INFINITY, vmin),
+            (umin, f64::NEG_INFINITY),
+            (umax, vmax),
+            (umin, vmin),
+        ] {
+            check(cu, cv);
+        }
+        (answered, disagreed)
+    }
+
+    /// Every answer of the shortcut is the walk's; it answers most
+    /// points; and with no margin it gets some wrong (so that this test
+    /// would catch a margin too small).
+    #[test]
+    fn edge_test_answers_as_the_quadrant_walk() {
+        let mut rng = Drand48::new(19);
+        let (mut answered, mut unsafe_wrong) = (0, 0);
+        for scale in [1.0, 1e-200, 1e-300, 1e-310, 1e80, 1e150, 1e300, 3.7e5] {
+            for offset in [0.0, 1.0, 1e3, 1e7, 1e12] {
+                for _ in 0..60 {
+                    let proj = place(&random_shape(&mut rng), scale, offset);
+                    let (a, wrong) = probe(&proj, &mut rng, (SIDE_MARGIN, SIDE_FLOOR));
+                    assert_eq!(wrong, 0, "{proj:?}");
+                    answered += a;
+                    unsafe_wrong += probe(&proj, &mut rng, (0.0, 0.0)).1;
+                }
+            }
+        }
+        assert!(answered > 250_000, "{answered}");
+        assert!(unsafe_wrong > 0, "{unsafe_wrong}");
+    }
+
+    #[test]
+    fn shortcuts_by_shape() {
+        let of = |p: &[(f64, f64)]| Shortcut::of(p);
+        let square = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+        assert_eq!(of(&square[..3]), Shortcut::Convex);
+        assert_eq!(of(&square), Shortcut::Convex);
+        let clockwise: Vec<_> = square.iter().rev().copied().collect();
+        assert_eq!(of(&clockwise), Shortcut::Convex);
+        // A dart, a bow tie, a repeated vertex: on both sides of edges
+        // may still be inside, or the shape is not convex for certain.
+        assert_eq!(
+            of(&[(0.0, 0.0), (2.0, 1.0), (0.0, 2.0), (0.5, 1.0)]),
+            Shortcut::SameSide
+        );
+        assert_eq!(
+            of(&[(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)]),
+            Shortcut::SameSide
+        );
+        assert_eq!(
+            of(&[(0.0, 0.0), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]),
+            Shortcut::SameSide
+        );
+        assert_eq!(
+            of(&[(0.0, 0.0), (f64::NAN, 0.0), (0.0, 1.0)]),
+            Shortcut::None
+        );
+        assert_eq!(
+            of(&[(0.0, 0.0), (f64::INFINITY, 0.0), (0.0, 1.0)]),
+            Shortcut::None
+        );
+        let pentagon = [(0.0, 0.0), (1.0, 0.0), (1.5, 1.0), (0.5, 2.0), (-0.5, 1.0)];
+        assert_eq!(of(&pentagon), Shortcut::None);
+    }
+
+    /// Whole intersections, with and without the shortcut: the same hit
+    /// or miss and distance, bit for bit, for rays at random and aimed at
+    /// the vertices and edges.
+    #[test]
+    fn intersections_match_the_walk() {
+        let mut rng = Drand48::new(7);
+        let mut hits = 0;
+        for i in 0..400 {
+            let mut r = |s: f64| (rng.next_f64() - 0.5) * s;
+            let n = 3 + i % 2;
+            let offset = vec3(r(10.0), r(10.0), r(10.0)) * if i % 3 == 0 { 1e6 } else { 1.0 };
+            let pts: Vec<Vec3> = (0..n)
+                .map(|_| offset + vec3(r(2.0), r(2.0), r(2.0)))
+                .collect();
+            let Ok(fast) = Polygon::new(&pts, false) else {
+                continue;
+            };
+            let plain = Polygon {
+                shortcut: Shortcut::None,
+                ..fast.clone()
+            };
+            for k in 0..300 {
+                let target = if k % 2 == 0 {
+                    offset + vec3(r(2.5), r(2.5), r(2.5))
+                } else {
+                    let (a, b) = (pts[k % n], pts[(k + 1) % n]);
+                    a + (b - a) * r(2.0).abs().min(1.0)
+                };
+                let from = target + vec3(r(8.0), r(8.0), r(8.0));
+                let ray = Ray::new(from, target - from, 0.0);
+                let got = fast.intersect(&ray, EPSILON, f64::INFINITY);
+                let want = plain.intersect(&ray, EPSILON, f64::INFINITY);
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "{ray:?} {pts:?}"
+                );
+                hits += got.is_some() as u32;
+            }
+        }
+        assert!(hits > 10_000, "{hits}");
     }
 }
