@@ -104,7 +104,9 @@ fn a_dry_run_prints_the_array_and_merge_scripts_and_writes_nothing() {
         text.contains(&format!(" flight.ray -O {}/o/anim.exr \\", dir.display())),
         "{text}"
     );
-    assert!(!text.contains("merge"), "{text}");
+    // (Not "merge" alone: the checkout's own path may hold the word.)
+    assert!(!text.contains(".merge.sbatch"), "{text}");
+    assert!(!text.contains("-merge\n"), "{text}");
 }
 
 #[test]
