@@ -1070,26 +1070,50 @@ fn occluded_in<'a, const ANY_ORDER: bool>(
     maxdist: f64,
     stats: &mut TraceStats,
 ) -> bool {
-    let Some(Local {
-        ray: newray,
-        mindist: nmin,
-        maxdist: mut nmax,
-        ..
-    }) = obj.local_ray(ray, mindist, maxdist, stats)
-    else {
-        return false;
-    };
-    let hit = match &obj.kind {
-        ObjKind::Prim(p) => prim_hit(p, &newray, nmin, nmax, hits, stats).is_some(),
-        ObjKind::Aggregate(a) => a.occluded::<ANY_ORDER>(&newray, hits, nmin, nmax, stats),
-        // Whether a CSG solid is there takes its full classification.
-        ObjKind::Csg(c) => c.intersect(&newray, hits, nmin, &mut nmax, stats),
-        ObjKind::Instance(o) => occluded_in::<ANY_ORDER>(o, &newray, hits, nmin, nmax, stats),
+    let hit = if obj.xform.is_none() {
+        // The object's space is the parent's: the ray and distances are
+        // used as they are, where `local_ray` would copy the ray (as
+        // `intersect_in` does for the nearest hit).
+        if obj.misses_bounds(ray, mindist, maxdist, stats) {
+            return false;
+        }
+        occluded_kind::<ANY_ORDER>(obj, ray, hits, mindist, maxdist, stats)
+    } else {
+        let Some(Local {
+            ray: newray,
+            mindist: nmin,
+            maxdist: nmax,
+            ..
+        }) = obj.local_ray(ray, mindist, maxdist, stats)
+        else {
+            return false;
+        };
+        occluded_kind::<ANY_ORDER>(obj, &newray, hits, nmin, nmax, stats)
     };
     if hit {
         hits.push(obj);
     }
     hit
+}
+
+/// `occluded` on what `obj` holds, with the ray and distances in the
+/// object's space: on a hit, records the path below `obj`.
+#[inline(always)]
+fn occluded_kind<'a, const ANY_ORDER: bool>(
+    obj: &'a Object,
+    ray: &Ray,
+    hits: &mut HitList<'a>,
+    mindist: f64,
+    mut maxdist: f64,
+    stats: &mut TraceStats,
+) -> bool {
+    match &obj.kind {
+        ObjKind::Prim(p) => prim_hit(p, ray, mindist, maxdist, hits, stats).is_some(),
+        ObjKind::Aggregate(a) => a.occluded::<ANY_ORDER>(ray, hits, mindist, maxdist, stats),
+        // Whether a CSG solid is there takes its full classification.
+        ObjKind::Csg(c) => c.intersect(ray, hits, mindist, &mut maxdist, stats),
+        ObjKind::Instance(o) => occluded_in::<ANY_ORDER>(o, ray, hits, mindist, maxdist, stats),
+    }
 }
 
 /// Whether any object of the tree has a transformation (packed primitives
@@ -1446,6 +1470,86 @@ mod tests {
                     hits_seen += 1;
                 } else {
                     misses_seen += 1;
+                }
+            }
+        }
+        assert!(
+            hits_seen > 1000 && misses_seen > 1000,
+            "{hits_seen} {misses_seen}"
+        );
+    }
+
+    /// Untransformed objects are tested for shadows without `local_ray`:
+    /// both walk orders answer as its general path does, with the same
+    /// path (bit for bit) and counts.
+    #[test]
+    fn untransformed_objects_occlude_as_the_general_path_does() {
+        fn general<'a, const ANY_ORDER: bool>(
+            obj: &'a Object,
+            ray: &Ray,
+            hits: &mut HitList<'a>,
+            maxdist: f64,
+            stats: &mut TraceStats,
+        ) -> bool {
+            let Some(l) = obj.local_ray(ray, EPSILON, maxdist, stats) else {
+                return false;
+            };
+            let hit = occluded_kind::<ANY_ORDER>(obj, &l.ray, hits, l.mindist, l.maxdist, stats);
+            if hit {
+                hits.push(obj);
+            }
+            hit
+        }
+        let mut rng = crate::random::Drand48::new(7);
+        let mut r = move || rng.next_f64() * 4.0 - 2.0;
+        let mut prims = Vec::new();
+        for _ in 0..60 {
+            let c = vec3(r(), r(), r());
+            prims.push(Prim::Sphere(Sphere::new(0.2 + r().abs() * 0.2, c).unwrap()));
+            let cyl = crate::geom::Cylinder::new(0.1 + r().abs() * 0.1, c, vec3(r(), r(), r()));
+            prims.extend(cyl.ok().map(|c| Prim::Cylinder(Box::new(c))));
+        }
+        let objects = || prims.iter().map(|p| Object::new(ObjKind::Prim(p.clone())));
+        let mut tested: Vec<Object> = objects().take(10).collect();
+        tested.push(Object::new(ObjKind::Aggregate(Aggregate::new(
+            objects().collect(),
+        ))));
+        let (mut hits_seen, mut misses_seen) = (0, 0);
+        for _ in 0..3000 {
+            let pos = vec3(r(), r(), r()) * 2.0;
+            let ray = Ray::new(pos, (vec3(r(), r(), r()) * 0.5 - pos).normalized(), 0.0);
+            let far = r().abs() * 4.0 + 0.5;
+            for obj in &tested {
+                for any_order in [false, true] {
+                    let (mut want_stats, mut got_stats) =
+                        (TraceStats::default(), TraceStats::default());
+                    let (mut want_hits, mut got_hits) = (HitList::new(), HitList::new());
+                    let (want, got) = if any_order {
+                        (
+                            general::<true>(obj, &ray, &mut want_hits, far, &mut want_stats),
+                            occluded_any_order(
+                                obj,
+                                &ray,
+                                &mut got_hits,
+                                EPSILON,
+                                far,
+                                &mut got_stats,
+                            ),
+                        )
+                    } else {
+                        (
+                            general::<false>(obj, &ray, &mut want_hits, far, &mut want_stats),
+                            occluded(obj, &ray, &mut got_hits, EPSILON, far, &mut got_stats),
+                        )
+                    };
+                    assert_eq!(got, want, "{ray:?}");
+                    assert_eq!(got_stats, want_stats, "{ray:?}");
+                    if got {
+                        assert_eq!(path_key(&got_hits), path_key(&want_hits), "{ray:?}");
+                        hits_seen += 1;
+                    } else {
+                        misses_seen += 1;
+                    }
                 }
             }
         }

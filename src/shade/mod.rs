@@ -174,17 +174,19 @@ impl<'s> Shader<'s> {
             return color;
         };
         let base = shading_surface(hits);
-        let mut surf = base.clone();
+        let mut textured = None;
         let sp = compute_surf_props(
             hits,
             ray,
             dist,
-            &mut surf,
+            base,
+            &mut textured,
             ctx.rng,
             self.sample_index(info.sample),
         );
+        let surf = textured.as_ref().unwrap_or(base);
         ctx.stats.hit_rays += 1;
-        let mut color = self.shade(&sp, ray, info, &surf, contrib, ctx);
+        let mut color = self.shade(&sp, ray, info, surf, contrib, ctx);
         if info.media.is_none() {
             scene.atmosphere.apply(ray, sp.pos, dist, &mut color);
         }
@@ -463,9 +465,17 @@ impl<'s> Shader<'s> {
             {
                 res = res.scale(statten.powf(s - totaldist));
             }
-            let mut surf = base.clone();
-            let sp =
-                compute_surf_props(&hits, ray, s, &mut surf, ctx.rng, self.sample_index(sample));
+            let mut textured = None;
+            let sp = compute_surf_props(
+                &hits,
+                ray,
+                s,
+                base,
+                &mut textured,
+                ctx.rng,
+                self.sample_index(sample),
+            );
+            let surf = textured.as_ref().unwrap_or(base);
             prev_statten = sp.entering.then_some(surf.statten);
             res = res.scale(surf.transp) * surf.body;
             if res.r < EPSILON && res.g < EPSILON && res.b < EPSILON {

@@ -44,13 +44,17 @@ fn normal_through(n: Vec3, m: &Matrix) -> Vec3 {
     m.transpose_vector(n).normalized()
 }
 
-/// Computes the hit point and normals and applies the textures on the hit
-/// path to `surf`. `ray` and `dist` are the world-space ray and distance.
+/// Computes the hit point and normals. When the hit path has textures,
+/// `base` with them applied is put in `textured`, which is otherwise left
+/// alone: most paths have none, and the caller then shades with `base`
+/// itself rather than a copy (a surface is large to copy). `ray` and
+/// `dist` are the world-space ray and distance.
 pub fn compute_surf_props(
     hits: &HitList,
     ray: &Ray,
     dist: f64,
-    surf: &mut Surface,
+    base: &Surface,
+    textured: &mut Option<Surface>,
     rng: &mut Drand48,
     sample: SampleIndex,
 ) -> SurfPoint {
@@ -110,6 +114,7 @@ pub fn compute_surf_props(
     let mut world2model = prim2world.map_or(Transform::IDENTITY, |p| p.inverted());
     let mut prim2model = Transform::IDENTITY;
     let mut model_ray = hits.ray;
+    let mut surf = base.clone();
     for obj in hits.nodes().take(levels) {
         if let Some(t) = &obj.transform_at(ray) {
             norm = normal_through(norm, &t.inv);
@@ -128,7 +133,7 @@ pub fn compute_surf_props(
                 pos,
                 norm,
                 gnorm,
-                surf: surf.clone(),
+                surf,
                 prim2model,
                 world2model,
                 now: Instant {
@@ -140,18 +145,105 @@ pub fn compute_surf_props(
             texture::apply_sampled(obj.textures(), &mut pt, sample);
             norm = pt.norm;
             gnorm = pt.gnorm;
-            *surf = pt.surf;
+            surf = pt.surf;
         }
     }
     // Rayshade transforms the geometric normal by what is left of
     // world-to-model after the walk, which is the identity once every level
     // has been composed: the geometric normal stays as the primitive gave it.
     gnorm = normal_through(gnorm, &world2model.fwd);
+    *textured = Some(surf);
     SurfPoint {
         pos,
         norm,
         gnorm,
         smooth,
         entering,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Prim;
+    use crate::geom::sphere::Sphere;
+    use crate::math::{EPSILON, FAR_AWAY, rgb, vec3};
+    use crate::object::{Aggregate, ObjKind, Object, TraceStats, intersect};
+    use crate::texture::{Checker, Texture, TextureInstance};
+    use std::sync::Arc;
+
+    /// A path without textures leaves `textured` alone, so the hit is
+    /// shaded with the base surface itself; one with textures gets its own
+    /// textured copy. Both give the same point and shading normal where the
+    /// textures do not bend it (a checker).
+    #[test]
+    fn only_textured_paths_copy_the_surface() {
+        let base = Surface {
+            diff: rgb(0.1, 0.2, 0.3),
+            ..Surface::default()
+        };
+        let checked = Surface {
+            diff: rgb(0.9, 0.8, 0.7),
+            ..Surface::default()
+        };
+        let sphere = |textures: Vec<TextureInstance>| {
+            let mut o = Object::new(ObjKind::Prim(Prim::Sphere(
+                Sphere::new(1.5, vec3(0.0, 0.0, 0.0)).unwrap(),
+            )));
+            o.surf = Some(Arc::new(base.clone()));
+            o.add_textures(textures);
+            Object::new(ObjKind::Aggregate(Aggregate::new(vec![o])))
+        };
+        let plain = sphere(Vec::new());
+        let textured_world = sphere(vec![TextureInstance {
+            texture: Texture::Checker(Checker::new(checked.clone())),
+            xform: None,
+        }]);
+        let mut rng = Drand48::new(3);
+        let mut stats = TraceStats::default();
+        let (mut base_seen, mut checked_seen) = (0, 0);
+        for _ in 0..500 {
+            let mut r = || rng.next_f64() * 2.0 - 1.0;
+            let from = vec3(r() * 4.0, r() * 4.0, 6.0);
+            let ray = Ray::new(from, (vec3(r(), r(), r()) - from).normalized(), 0.0);
+            let mut points = Vec::new();
+            for world in [&plain, &textured_world] {
+                let mut hits = HitList::new();
+                let mut dist = FAR_AWAY;
+                if !intersect(world, &ray, &mut hits, EPSILON, &mut dist, &mut stats) {
+                    continue;
+                }
+                let surf = shading_surface(&hits);
+                let mut textured = None;
+                let sp = compute_surf_props(
+                    &hits,
+                    &ray,
+                    dist,
+                    surf,
+                    &mut textured,
+                    &mut rng,
+                    SampleIndex::NONE,
+                );
+                if std::ptr::eq(world, &plain) {
+                    assert!(textured.is_none());
+                } else {
+                    let t = textured.expect("the textured path gets a copy");
+                    if t.diff == base.diff {
+                        base_seen += 1;
+                    } else {
+                        assert_eq!(t.diff, checked.diff);
+                        checked_seen += 1;
+                    }
+                }
+                points.push([sp.pos, sp.norm].map(|v| [v.x, v.y, v.z].map(f64::to_bits)));
+            }
+            if let [a, b] = &points[..] {
+                assert_eq!(a, b, "{ray:?}");
+            }
+        }
+        assert!(
+            base_seen > 50 && checked_seen > 50,
+            "{base_seen} {checked_seen}"
+        );
     }
 }
