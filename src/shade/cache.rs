@@ -103,16 +103,21 @@ impl<'s> ShadowCache<'s> {
         }
     }
 
-    fn slot(&mut self, light: usize, depth: i32) -> Option<&mut Option<Occluder<'s>>> {
-        if !self.enabled {
-            return None;
-        }
-        self.slots
-            .get_mut(light * self.depths + (depth.max(0) as usize).min(self.depths - 1))
+    fn index(&self, light: usize, depth: i32) -> Option<usize> {
+        self.enabled
+            .then(|| light * self.depths + (depth.max(0) as usize).min(self.depths - 1))
     }
 
-    pub fn get(&mut self, light: usize, depth: i32) -> Option<Occluder<'s>> {
-        self.slot(light, depth).and_then(|s| *s)
+    fn slot(&mut self, light: usize, depth: i32) -> Option<&mut Option<Occluder<'s>>> {
+        let i = self.index(light, depth)?;
+        self.slots.get_mut(i)
+    }
+
+    /// The slot's occluder, borrowed: an occluder with a transformation is
+    /// large, and every shadow ray asks.
+    pub fn get(&self, light: usize, depth: i32) -> Option<&Occluder<'s>> {
+        let i = self.index(light, depth)?;
+        self.slots.get(i)?.as_ref()
     }
 
     /// Forgets every occluder.
