@@ -346,20 +346,27 @@ impl Bvh {
             return false;
         }
         let br = BoxRay::new(ray, inv);
+        // The root is tested before anything else is set up: most rays of
+        // a scene with sky around it miss every box of the root, and end
+        // the walk there (as the loop would, with nothing to push or pop).
+        let mut n = &self.nodes[0];
+        stats.bv_tests += n.lanes as u64;
+        let mut t = br.enter(n, mindist, *maxdist);
+        if !t.iter().any(|&tl| tl < f64::INFINITY) {
+            return false;
+        }
         // Children still to visit, farthest at the bottom; left
         // uninitialized, as zeroing would cost more than a short traversal.
         let mut stack = [MaybeUninit::<Pending>::uninit(); STACK_SIZE];
         let mut sp = 0usize;
         let mut hit = false;
-        let mut node = 0usize;
         loop {
-            let n = &self.nodes[node];
-            stats.bv_tests += n.lanes as u64;
-            let t = br.enter(n, mindist, *maxdist);
-            // The lanes entered, nearest last, pushed so that the nearest is
-            // popped first. Lanes read back from `order` are taken modulo
-            // WIDTH, which leaves them as they are (all are below it) but
-            // lets the compiler drop a bounds check at each use.
+            // `t` holds the entry distances into the boxes of node `n`, the
+            // one just tested. The lanes entered, nearest last, are pushed
+            // so that the nearest is popped first. Lanes read back from
+            // `order` are taken modulo WIDTH, which leaves them as they are
+            // (all are below it) but lets the compiler drop a bounds check
+            // at each use.
             let mut order = [0usize; WIDTH];
             let mut k = 0;
             // Unused lanes' empty boxes are missed by every finite ray (see
@@ -390,36 +397,41 @@ impl Bvh {
                 });
                 sp += 1;
             }
-            if direct {
-                node = n.child[nearest] as usize;
-                continue;
-            }
-            // Pop, skipping children that now start beyond the closest hit
-            // and testing leaves' items, until a node is to be visited.
-            loop {
-                if sp == 0 {
-                    return hit;
-                }
-                sp -= 1;
-                // SAFETY: entries below `sp` were written before being pushed.
-                let p = unsafe { stack[sp].assume_init() };
-                if p.tnear > *maxdist {
-                    continue;
-                }
-                if p.count == 0 {
-                    node = p.child as usize;
-                    break;
-                }
-                let s = p.child as usize;
-                for &item in &self.items[s..s + p.count as usize] {
-                    if test(item as usize, maxdist, stats) {
-                        if ANY {
-                            return true;
+            let node = if direct {
+                n.child[nearest] as usize
+            } else {
+                // Otherwise pop, skipping children that now start beyond the
+                // closest hit and testing leaves' items, until a node is to be
+                // visited.
+                loop {
+                    if sp == 0 {
+                        return hit;
+                    }
+                    sp -= 1;
+                    // SAFETY: entries below `sp` were written before being pushed.
+                    let p = unsafe { stack[sp].assume_init() };
+                    if p.tnear > *maxdist {
+                        continue;
+                    }
+                    if p.count == 0 {
+                        break p.child as usize;
+                    }
+                    let s = p.child as usize;
+                    for &item in &self.items[s..s + p.count as usize] {
+                        if test(item as usize, maxdist, stats) {
+                            if ANY {
+                                return true;
+                            }
+                            hit = true;
                         }
-                        hit = true;
                     }
                 }
-            }
+            };
+            // The next node's test, at the end of the visit so that the
+            // root's can come before the set-up above.
+            n = &self.nodes[node];
+            stats.bv_tests += n.lanes as u64;
+            t = br.enter(n, mindist, *maxdist);
         }
     }
 }
@@ -1778,6 +1790,68 @@ mod tests {
             }
         }
         assert!(hits > 2000 && misses > 2000, "{hits} hits, {misses} misses");
+    }
+
+    /// The root's test, made before the walk is set up, ends the walk of a
+    /// ray that misses all the root's boxes with the counts the loop would
+    /// give (the root's lanes as B.V. tests, nothing else), and leaves the
+    /// walk of the others to the loop, which counts every node it visits
+    /// (a node's lanes for each): the counter equals the lanes of the nodes
+    /// whose boxes, tested by a plain walk here, let the ray in.
+    #[test]
+    fn the_root_test_counts_as_the_walk_did() {
+        let mut rng = crate::random::Drand48::new(5);
+        let entries = awkward_boxes(&mut rng);
+        let rays = awkward_rays(&mut rng);
+        let bvh = Bvh::build(&entries);
+        assert!(bvh.nodes.len() > 1);
+        let (mut stopped, mut walked) = (0, 0);
+        for ray in &rays {
+            let inv = ray.inv_dir();
+            // No far limit: no entered box is then passed over for lying
+            // beyond it, and the plain walk below needs no such rule.
+            let maxdist = f64::INFINITY;
+            for mindist in [0.0, 1e-3, 2.5] {
+                let mut stats = TraceStats::default();
+                let mut m = maxdist;
+                let mut tested = 0;
+                // A test that never hits: the walk visits every node whose
+                // box the ray enters, so the lanes it counts are known.
+                let hit =
+                    bvh.traverse::<false>(ray, inv, mindist, &mut m, &mut stats, |_, _, _| {
+                        tested += 1;
+                        false
+                    });
+                assert!(!hit);
+                if !ray.is_finite() {
+                    assert_eq!((stats.bv_tests, tested), (0, 0), "{ray:?}");
+                    continue;
+                }
+                let br = BoxRay::new(ray, inv);
+                let mut expected = 0;
+                let mut nodes = vec![0usize];
+                while let Some(i) = nodes.pop() {
+                    let n = &bvh.nodes[i];
+                    expected += n.lanes as u64;
+                    let t = br.enter_scalar(n, mindist, maxdist);
+                    for (l, tl) in t.iter().enumerate().take(n.lanes as usize) {
+                        if *tl < f64::INFINITY && n.count[l] == 0 {
+                            nodes.push(n.child[l] as usize);
+                        }
+                    }
+                }
+                assert_eq!(stats.bv_tests, expected, "{ray:?} {mindist}");
+                if expected == bvh.nodes[0].lanes as u64 && tested == 0 {
+                    stopped += 1;
+                } else {
+                    walked += 1;
+                }
+            }
+        }
+        assert!(
+            stopped > 1000 && walked > 1000,
+            "{stopped} stopped, {walked} walked"
+        );
     }
 
     #[test]
