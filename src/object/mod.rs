@@ -1410,6 +1410,34 @@ mod tests {
         }
     }
 
+    /// Ten spheres and cylinders, none transformed, alone and all of them
+    /// (120) in an aggregate; and 3,000 rays among them, each with a far
+    /// limit. Drawn from `seed`.
+    fn untransformed_objects_and_rays(seed: u32) -> (Vec<Object>, Vec<(Ray, f64)>) {
+        let mut rng = crate::random::Drand48::new(seed);
+        let mut r = move || rng.next_f64() * 4.0 - 2.0;
+        let mut prims = Vec::new();
+        for _ in 0..60 {
+            let c = vec3(r(), r(), r());
+            prims.push(Prim::Sphere(Sphere::new(0.2 + r().abs() * 0.2, c).unwrap()));
+            let cyl = crate::geom::Cylinder::new(0.1 + r().abs() * 0.1, c, vec3(r(), r(), r()));
+            prims.extend(cyl.ok().map(|c| Prim::Cylinder(Box::new(c))));
+        }
+        let objects = || prims.iter().map(|p| Object::new(ObjKind::Prim(p.clone())));
+        let mut tested: Vec<Object> = objects().take(10).collect();
+        tested.push(Object::new(ObjKind::Aggregate(Aggregate::new(
+            objects().collect(),
+        ))));
+        let rays = (0..3000)
+            .map(|_| {
+                let pos = vec3(r(), r(), r()) * 2.0;
+                let ray = Ray::new(pos, (vec3(r(), r(), r()) * 0.5 - pos).normalized(), 0.0);
+                (ray, r().abs() * 4.0 + 0.5)
+            })
+            .collect();
+        (tested, rays)
+    }
+
     /// Untransformed objects are intersected without `local_ray`: they
     /// find what its general path finds, bit for bit, with the same path
     /// and counts, and leave `maxdist` alone when they miss.
@@ -1436,25 +1464,9 @@ mod tests {
             *maxdist = nmax / l.distfact;
             (true, hits.len())
         };
-        let mut rng = crate::random::Drand48::new(5);
-        let mut r = move || rng.next_f64() * 4.0 - 2.0;
-        let mut prims = Vec::new();
-        for _ in 0..60 {
-            let c = vec3(r(), r(), r());
-            prims.push(Prim::Sphere(Sphere::new(0.2 + r().abs() * 0.2, c).unwrap()));
-            let cyl = crate::geom::Cylinder::new(0.1 + r().abs() * 0.1, c, vec3(r(), r(), r()));
-            prims.extend(cyl.ok().map(|c| Prim::Cylinder(Box::new(c))));
-        }
-        let objects = || prims.iter().map(|p| Object::new(ObjKind::Prim(p.clone())));
-        let mut tested: Vec<Object> = objects().take(10).collect();
-        tested.push(Object::new(ObjKind::Aggregate(Aggregate::new(
-            objects().collect(),
-        ))));
+        let (tested, rays) = untransformed_objects_and_rays(5);
         let (mut hits_seen, mut misses_seen) = (0, 0);
-        for _ in 0..3000 {
-            let pos = vec3(r(), r(), r()) * 2.0;
-            let ray = Ray::new(pos, (vec3(r(), r(), r()) * 0.5 - pos).normalized(), 0.0);
-            let far = r().abs() * 4.0 + 0.5;
+        for (ray, far) in rays {
             for obj in &tested {
                 let (mut want_max, mut got_max) = (far, far);
                 let (mut want_stats, mut got_stats) =
@@ -1500,25 +1512,9 @@ mod tests {
             }
             hit
         }
-        let mut rng = crate::random::Drand48::new(7);
-        let mut r = move || rng.next_f64() * 4.0 - 2.0;
-        let mut prims = Vec::new();
-        for _ in 0..60 {
-            let c = vec3(r(), r(), r());
-            prims.push(Prim::Sphere(Sphere::new(0.2 + r().abs() * 0.2, c).unwrap()));
-            let cyl = crate::geom::Cylinder::new(0.1 + r().abs() * 0.1, c, vec3(r(), r(), r()));
-            prims.extend(cyl.ok().map(|c| Prim::Cylinder(Box::new(c))));
-        }
-        let objects = || prims.iter().map(|p| Object::new(ObjKind::Prim(p.clone())));
-        let mut tested: Vec<Object> = objects().take(10).collect();
-        tested.push(Object::new(ObjKind::Aggregate(Aggregate::new(
-            objects().collect(),
-        ))));
+        let (tested, rays) = untransformed_objects_and_rays(7);
         let (mut hits_seen, mut misses_seen) = (0, 0);
-        for _ in 0..3000 {
-            let pos = vec3(r(), r(), r()) * 2.0;
-            let ray = Ray::new(pos, (vec3(r(), r(), r()) * 0.5 - pos).normalized(), 0.0);
-            let far = r().abs() * 4.0 + 0.5;
+        for (ray, far) in rays {
             for obj in &tested {
                 for any_order in [false, true] {
                     let (mut want_stats, mut got_stats) =
