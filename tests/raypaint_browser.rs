@@ -396,7 +396,10 @@ fn a_touch_held_still_then_dragged_draws_the_rectangle() {
     }
     let dir = scratch("touch");
     std::fs::write(dir.join("goblet.ray"), include_str!("scenes/goblet.ray")).unwrap();
-    let rp = Raypaint::start(&dir, &["-q", "-S", "8", "-O", "out.png", "goblet.ray"]);
+    // Large enough that refinement is still going when the gesture ends
+    // (about a second after the first pass) on a fast machine too.
+    let args = ["-q", "-R", "1080", "720", "-S", "8", "-O", "out.png"];
+    let rp = Raypaint::start(&dir, &[&args[..], &["goblet.ray"]].concat());
     let d = Driver::start(&dir.join("profile"));
     d.go(&rp.url);
     // The render says how it stands with a rectangle while it refines.
@@ -421,9 +424,14 @@ fn a_touch_held_still_then_dragged_draws_the_rectangle() {
                 {"type": "pointerUp", "button": 0}]}
         ]})),
     );
-    d.wait("the rectangle", |s| {
-        s["region"]["rect"] == json!([20, 30, 61, 51])
+    let rect = json!([20, 30, 61, 51]);
+    let shown = d.wait("the rectangle", |s| {
+        s["region"]["rect"] == rect || s["state"] == "done"
     });
+    assert_eq!(
+        shown["region"]["rect"], rect,
+        "the render ended first: {shown}"
+    );
     drop(d);
     drop(rp);
     let _ = std::fs::remove_dir_all(&dir);
