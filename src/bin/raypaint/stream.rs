@@ -177,6 +177,7 @@ impl Live {
     pub fn pixels(&self, first: usize, pixels: &[Pixel]) {
         let mut guard = self.state();
         let s = &mut *guard;
+        self.send_region_change(s);
         let end = first + pixels.len();
         if end * 3 > s.rgb.len() {
             return;
@@ -248,27 +249,29 @@ impl Live {
     /// Sends what changed since the last tick to every page.
     pub fn flush(&self) {
         let mut s = self.state();
-        // Read before the pixels are taken: the render tells the pixels
-        // of a rectangle before it says it has settled it, so a page told
-        // so has them all.
-        let region = self.steering.region_work();
-        if region != s.status.region {
-            s.status.region = region;
-            s.status_changed = true;
-        }
-        if !s.dirty.is_empty() {
-            let runs = merge(std::mem::take(&mut s.dirty));
-            let m = pixels_event(&s.rgb, &runs);
-            broadcast(&mut s, m);
-        }
+        self.send_region_change(&mut s);
+        send_pixels(&mut s);
         if s.status.state == "rendering" {
             // The clock moves even when no pixel comes.
             s.status_changed = true;
         }
         if s.status_changed {
-            s.status_changed = false;
-            let m = event("status", &status_json(&s.status));
-            broadcast(&mut s, m);
+            send_status(&mut s);
+        }
+    }
+
+    /// When the render's stand with the rectangle has changed: the pixels
+    /// given before the change, then the status, at once. The render
+    /// gives every pixel of a rectangle before it says it has settled it,
+    /// and refines elsewhere only after, so a page told it is settled has
+    /// all of its pixels and none finished since (waiting for the tick
+    /// would send those with them, ahead of the status).
+    fn send_region_change(&self, s: &mut State) {
+        let region = self.steering.region_work();
+        if region != s.status.region {
+            send_pixels(s);
+            s.status.region = region;
+            send_status(s);
         }
     }
 
@@ -291,6 +294,21 @@ impl Live {
             }
         }
     }
+}
+
+/// The pixels changed since they were last sent, to every page.
+fn send_pixels(s: &mut State) {
+    if !s.dirty.is_empty() {
+        let runs = merge(std::mem::take(&mut s.dirty));
+        let m = pixels_event(&s.rgb, &runs);
+        broadcast(s, m);
+    }
+}
+
+fn send_status(s: &mut State) {
+    s.status_changed = false;
+    let m = event("status", &status_json(&s.status));
+    broadcast(s, m);
 }
 
 /// Sends to every page; a page that has gone or fallen too far behind is
