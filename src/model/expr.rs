@@ -11,6 +11,16 @@ pub struct Instant {
     pub frame: f64,
 }
 
+impl Instant {
+    /// The instant a ray samples.
+    pub fn of(ray: &crate::math::Ray) -> Instant {
+        Instant {
+            time: ray.time,
+            frame: ray.frame,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BinOp {
     Add,

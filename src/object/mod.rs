@@ -951,12 +951,15 @@ impl Object {
         false
     }
 
-    /// The ray and distance range carried into this object's space, or
-    /// `None` when the ray misses the object's bounds (tested first where
-    /// that pays) or the transformation collapses it.
+    /// The ray and distance range carried into the space of this object,
+    /// transformed by `xform`, or `None` when the ray misses the object's
+    /// bounds (tested first where that pays) or the transformation
+    /// collapses it. (An untransformed object's space is its parent's: the
+    /// walks use the parent's ray as it is, with no copy.)
     #[inline(always)]
     fn local_ray(
         &self,
+        xform: &Xform,
         ray: &Ray,
         mindist: f64,
         maxdist: f64,
@@ -965,14 +968,7 @@ impl Object {
         if self.misses_bounds(ray, mindist, maxdist, stats) {
             return None;
         }
-        let Some(t) = self.transform_at(ray) else {
-            return Some(Local {
-                ray: *ray,
-                mindist,
-                maxdist,
-                distfact: 1.0,
-            });
-        };
+        let t = xform.at(Instant::of(ray));
         // The direction is renormalized, so distances scale by its length.
         let mut r = t.ray_to_object(ray);
         let distfact = r.dir.normalize();
@@ -986,12 +982,7 @@ impl Object {
 
     /// The transformation at the ray's instant, if any.
     pub fn transform_at(&self, ray: &Ray) -> Option<Transform> {
-        self.xform.as_ref().map(|x| {
-            x.at(Instant {
-                time: ray.time,
-                frame: ray.frame,
-            })
-        })
+        self.xform.as_ref().map(|x| x.at(Instant::of(ray)))
     }
 
     /// Number of primitives below this object (instances count their
@@ -1070,25 +1061,27 @@ fn occluded_in<'a, const ANY_ORDER: bool>(
     maxdist: f64,
     stats: &mut TraceStats,
 ) -> bool {
-    let hit = if obj.xform.is_none() {
+    let hit = match &obj.xform {
         // The object's space is the parent's: the ray and distances are
-        // used as they are, where `local_ray` would copy the ray (as
-        // `intersect_in` does for the nearest hit).
-        if obj.misses_bounds(ray, mindist, maxdist, stats) {
-            return false;
+        // used as they are (as in `intersect_in`).
+        None => {
+            if obj.misses_bounds(ray, mindist, maxdist, stats) {
+                return false;
+            }
+            occluded_kind::<ANY_ORDER>(obj, ray, hits, mindist, maxdist, stats)
         }
-        occluded_kind::<ANY_ORDER>(obj, ray, hits, mindist, maxdist, stats)
-    } else {
-        let Some(Local {
-            ray: newray,
-            mindist: nmin,
-            maxdist: nmax,
-            ..
-        }) = obj.local_ray(ray, mindist, maxdist, stats)
-        else {
-            return false;
-        };
-        occluded_kind::<ANY_ORDER>(obj, &newray, hits, nmin, nmax, stats)
+        Some(xform) => {
+            let Some(Local {
+                ray: newray,
+                mindist: nmin,
+                maxdist: nmax,
+                ..
+            }) = obj.local_ray(xform, ray, mindist, maxdist, stats)
+            else {
+                return false;
+            };
+            occluded_kind::<ANY_ORDER>(obj, &newray, hits, nmin, nmax, stats)
+        }
     };
     if hit {
         hits.push(obj);
@@ -1275,35 +1268,41 @@ fn intersect_in<'a>(
     // Whether the first hit is noted below this object, which is then on
     // its path.
     let open = first.is_open();
-    let hit = if obj.xform.is_none() {
+    let hit = match &obj.xform {
         // The object's space is the parent's: the ray and distances are
-        // used as they are, where `local_ray` would copy the ray and the
-        // distance found be divided by a factor of 1 (which leaves it as
-        // it is), a division every eye ray waited for.
-        if obj.misses_bounds(ray, mindist, *maxdist, stats) {
-            return false;
+        // used as they are, with no copy of the ray and no division of the
+        // distance found by a factor of 1 (a division every eye ray would
+        // wait for). Deciding this before the bounds test also lets the
+        // compiler carry what that test learnt of the object's kind into
+        // `intersect_kind`'s dispatch: one `local_ray` for both cases
+        // measured 0.4% more instructions on tetra.
+        None => {
+            if obj.misses_bounds(ray, mindist, *maxdist, stats) {
+                return false;
+            }
+            let mut nmax = *maxdist;
+            let hit = intersect_kind(obj, ray, hits, mindist, &mut nmax, stats, first);
+            if hit {
+                *maxdist = nmax;
+            }
+            hit
         }
-        let mut nmax = *maxdist;
-        let hit = intersect_kind(obj, ray, hits, mindist, &mut nmax, stats, first);
-        if hit {
-            *maxdist = nmax;
+        Some(xform) => {
+            let Some(Local {
+                ray: newray,
+                mindist: nmin,
+                maxdist: mut nmax,
+                distfact,
+            }) = obj.local_ray(xform, ray, mindist, *maxdist, stats)
+            else {
+                return false;
+            };
+            let hit = intersect_kind(obj, &newray, hits, nmin, &mut nmax, stats, first);
+            if hit {
+                *maxdist = nmax / distfact;
+            }
+            hit
         }
-        hit
-    } else {
-        let Some(Local {
-            ray: newray,
-            mindist: nmin,
-            maxdist: mut nmax,
-            distfact,
-        }) = obj.local_ray(ray, mindist, *maxdist, stats)
-        else {
-            return false;
-        };
-        let hit = intersect_kind(obj, &newray, hits, nmin, &mut nmax, stats, first);
-        if hit {
-            *maxdist = nmax / distfact;
-        }
-        hit
     };
     if !hit {
         return false;
@@ -1438,22 +1437,24 @@ mod tests {
         (tested, rays)
     }
 
-    /// Untransformed objects are intersected without `local_ray`: they
-    /// find what its general path finds, bit for bit, with the same path
-    /// and counts, and leave `maxdist` alone when they miss.
+    /// Untransformed objects are intersected with the parent's ray as it
+    /// is: they find what the general path (a copy of the ray, the
+    /// distance divided by a factor of 1) finds, bit for bit, with the same
+    /// path and counts, and leave `maxdist` alone when they miss.
     #[test]
     fn untransformed_objects_intersect_as_the_general_path_does() {
         let general = |obj: &Object, ray: &Ray, maxdist: &mut f64, stats: &mut TraceStats| {
             let mut hits = HitList::new();
-            let Some(l) = obj.local_ray(ray, EPSILON, *maxdist, stats) else {
+            if obj.misses_bounds(ray, EPSILON, *maxdist, stats) {
                 return (false, 0);
-            };
-            let mut nmax = l.maxdist;
+            }
+            let (copy, distfact) = (*ray, 1.0);
+            let mut nmax = *maxdist;
             if !intersect_kind(
                 obj,
-                &l.ray,
+                &copy,
                 &mut hits,
-                l.mindist,
+                EPSILON,
                 &mut nmax,
                 stats,
                 &mut NoFirstHit,
@@ -1461,7 +1462,7 @@ mod tests {
                 return (false, 0);
             }
             hits.push(obj);
-            *maxdist = nmax / l.distfact;
+            *maxdist = nmax / distfact;
             (true, hits.len())
         };
         let (tested, rays) = untransformed_objects_and_rays(5);
@@ -1491,9 +1492,9 @@ mod tests {
         );
     }
 
-    /// Untransformed objects are tested for shadows without `local_ray`:
-    /// both walk orders answer as its general path does, with the same
-    /// path (bit for bit) and counts.
+    /// Untransformed objects are tested for shadows with the parent's ray
+    /// as it is: both walk orders answer as the general path (a copy of
+    /// the ray) does, with the same path (bit for bit) and counts.
     #[test]
     fn untransformed_objects_occlude_as_the_general_path_does() {
         fn general<'a, const ANY_ORDER: bool>(
@@ -1503,10 +1504,11 @@ mod tests {
             maxdist: f64,
             stats: &mut TraceStats,
         ) -> bool {
-            let Some(l) = obj.local_ray(ray, EPSILON, maxdist, stats) else {
+            if obj.misses_bounds(ray, EPSILON, maxdist, stats) {
                 return false;
-            };
-            let hit = occluded_kind::<ANY_ORDER>(obj, &l.ray, hits, l.mindist, l.maxdist, stats);
+            }
+            let copy = *ray;
+            let hit = occluded_kind::<ANY_ORDER>(obj, &copy, hits, EPSILON, maxdist, stats);
             if hit {
                 hits.push(obj);
             }

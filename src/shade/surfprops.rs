@@ -136,10 +136,7 @@ pub fn compute_surf_props(
                 surf,
                 prim2model,
                 world2model,
-                now: Instant {
-                    time: ray.time,
-                    frame: ray.frame,
-                },
+                now: Instant::of(ray),
                 rng,
             };
             texture::apply_sampled(obj.textures(), &mut pt, sample);
