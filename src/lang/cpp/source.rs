@@ -469,8 +469,50 @@ fn is_ident_start(b: u8) -> bool {
     b.is_ascii_alphabetic() || b == b'_' || b == b'$'
 }
 
+/// `CLASS` bit of the bytes that go on a name: letters, digits, `_`, `$`.
+const IDENT_CHAR: u8 = 1;
+/// `CLASS` bit of the bytes that go on a number whatever comes before
+/// them: letters, digits, `_`, `.` (a sign goes on only after an
+/// exponent's letter).
+const NUMBER_CHAR: u8 = 2;
+
+/// The classes of each byte, looked up: the loops that find where a
+/// name or a number ends ask them of every byte of every token.
+static CLASS: [u8; 256] = {
+    let mut t = [0; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        if c.is_ascii_alphanumeric() || c == b'_' {
+            t[b] = IDENT_CHAR | NUMBER_CHAR;
+        } else if c == b'$' {
+            t[b] = IDENT_CHAR;
+        } else if c == b'.' {
+            t[b] = NUMBER_CHAR;
+        }
+        b += 1;
+    }
+    t
+};
+
 fn is_ident_char(b: u8) -> bool {
-    b.is_ascii_alphanumeric() || b == b'_' || b == b'$'
+    CLASS[b as usize] & IDENT_CHAR != 0
+}
+
+/// The end of the number that starts at byte `i` of `b` (a digit, or a
+/// `.` before one): as far as its bytes (`NUMBER_CHAR`) and the signs
+/// of its exponents go.
+fn number_end(b: &[u8], i: usize) -> usize {
+    let mut j = i + 1;
+    while let Some(&d) = b.get(j) {
+        let goes_on = CLASS[d as usize] & NUMBER_CHAR != 0
+            || (matches!(d, b'+' | b'-') && matches!(b[j - 1], b'e' | b'E' | b'p' | b'P'));
+        if !goes_on {
+            break;
+        }
+        j += 1;
+    }
+    j
 }
 
 /// End of a literal whose opening quote is at `i`; the flag says it was
@@ -495,16 +537,7 @@ pub(super) fn token_at(s: &str, i: usize) -> (Kind, usize, bool) {
     let b = s.as_bytes();
     let c = b[i];
     if c.is_ascii_digit() || (c == b'.' && b.get(i + 1).is_some_and(u8::is_ascii_digit)) {
-        let mut j = i + 1;
-        while j < b.len() {
-            let d = b[j];
-            let sign = matches!(d, b'+' | b'-') && matches!(b[j - 1], b'e' | b'E' | b'p' | b'P');
-            if !(sign || d.is_ascii_alphanumeric() || d == b'_' || d == b'.') {
-                break;
-            }
-            j += 1;
-        }
-        return (Kind::Number, j, false);
+        return (Kind::Number, number_end(b, i), false);
     }
     if is_ident_start(c) {
         let mut j = i + 1;
@@ -868,6 +901,51 @@ mod tests {
                 }
                 assert_eq!(run_end(&b, i, &STOPS[0]), j, "{b:?} from {i}");
                 assert!(code_run_end_by_blocks(&b, i) <= j, "{b:?} from {i}");
+            }
+        }
+    }
+
+    /// The classes looked up are the rules written out, of every byte.
+    #[test]
+    fn class_table_is_the_rule() {
+        for b in 0..=255u8 {
+            let ident = b.is_ascii_alphanumeric() || b == b'_' || b == b'$';
+            let number = b.is_ascii_alphanumeric() || b == b'_' || b == b'.';
+            assert_eq!(is_ident_char(b), ident, "{b}");
+            assert_eq!(CLASS[b as usize] & NUMBER_CHAR != 0, number, "{b}");
+        }
+    }
+
+    /// Where a number ends, by the table, is where the byte-by-byte rule
+    /// ends it, on random strings of the bytes that matter around numbers.
+    #[test]
+    fn numbers_end_where_the_rule_ends_them() {
+        fn by_rule(b: &[u8], i: usize) -> usize {
+            let mut j = i + 1;
+            while j < b.len() {
+                let d = b[j];
+                let sign =
+                    matches!(d, b'+' | b'-') && matches!(b[j - 1], b'e' | b'E' | b'p' | b'P');
+                if !(sign || d.is_ascii_alphanumeric() || d == b'_' || d == b'.') {
+                    break;
+                }
+                j += 1;
+            }
+            j
+        }
+        let alphabet = b"0123456789.eEpPxX+-_$a, ()\t\xc3";
+        let mut x: u64 = 11;
+        for _ in 0..50_000 {
+            let b: Vec<u8> = (0..12)
+                .map(|_| {
+                    x = x
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    alphabet[(x >> 33) as usize % alphabet.len()]
+                })
+                .collect();
+            for i in 0..b.len() {
+                assert_eq!(number_end(&b, i), by_rule(&b, i), "{b:?} from {i}");
             }
         }
     }

@@ -118,11 +118,18 @@ pub(super) fn scan<'m>(text: &str, names: &NameFilter, macros: &'m Macros) -> Si
         pairs |= m.space & ((m.space << 1) | space_before) & valid != 0;
         let mut starts = m.name & !((m.word << 1) | word_before) & valid;
         while starts != 0 {
-            let start = at + starts.trailing_zeros() as usize;
+            let rel = starts.trailing_zeros();
             starts &= starts - 1;
-            let mut end = start + 1;
-            while end < b.len() && (b[end].is_ascii_alphanumeric() || b[end] == b'_') {
-                end += 1;
+            let start = at + rel as usize;
+            // The word's bytes in this block are the run of word bits from
+            // its start; only a word that runs to the block's end is
+            // followed further byte by byte.
+            let run = (!(m.word >> rel)).trailing_zeros() as usize;
+            let mut end = start + run;
+            if rel as usize + run == BLOCK {
+                while end < b.len() && (b[end].is_ascii_alphanumeric() || b[end] == b'_') {
+                    end += 1;
+                }
             }
             if names.may_hold(&b[start..end])
                 && let Some(m) = macros.get(&text[start..end])
