@@ -32,7 +32,7 @@ const STACK_SIZE: usize = (WIDTH - 1) * MAX_DEPTH + 1;
 struct Node {
     /// The boxes' planes: `slabs[0]` the low ones, `slabs[1]` the high,
     /// each per axis and lane. A ray picks its near and far sides by
-    /// index (see `BoxRay`), without a branch or a choice per node.
+    /// their place (see `BoxRay`), without a branch or a choice per node.
     slabs: [[[f64; WIDTH]; 3]; 2],
     /// A leaf lane: first entry in `items`. An interior lane: node index.
     child: [u32; WIDTH],
@@ -85,29 +85,56 @@ pub struct Bvh {
 struct BoxRay {
     org: [f64; 3],
     inv: [f64; 3],
-    /// Per axis, whether the direction is negative: then the high planes
-    /// are the near ones. As an index (0 or 1) into `Node::slabs`, which
-    /// the compiler knows to be in range.
-    neg: [bool; 3],
+    /// Per axis, where in a node its near planes and its far ones are, in
+    /// bytes from the node's start: the low planes, or the high ones where
+    /// the direction is negative. Worked out once per ray, as picking them
+    /// by the direction's sign at each visit took two instructions a plane.
+    near: [usize; 3],
+    far: [usize; 3],
+    /// `org` and `inv` per axis in both halves of a vector, made once per
+    /// ray rather than at each node visit (SSE2 has no broadcast load).
+    #[cfg(target_arch = "x86_64")]
+    wide: [[std::arch::x86_64::__m128d; 2]; 3],
 }
 
 impl BoxRay {
     fn new(ray: &Ray, inv: [f64; 3]) -> BoxRay {
+        let org = [ray.pos.x, ray.pos.y, ray.pos.z];
+        let planes = |side: usize, a: usize| {
+            std::mem::offset_of!(Node, slabs)
+                + side * std::mem::size_of::<[[f64; WIDTH]; 3]>()
+                + a * std::mem::size_of::<[f64; WIDTH]>()
+        };
+        let neg = inv.map(|i| usize::from(i < 0.0));
         BoxRay {
-            org: [ray.pos.x, ray.pos.y, ray.pos.z],
-            neg: inv.map(|i| i < 0.0),
+            org,
+            near: std::array::from_fn(|a| planes(neg[a], a)),
+            far: std::array::from_fn(|a| planes(1 - neg[a], a)),
             inv,
+            // SAFETY: SSE2 is part of x86-64.
+            #[cfg(target_arch = "x86_64")]
+            wide: std::array::from_fn(|a| unsafe {
+                use std::arch::x86_64::_mm_set1_pd;
+                [_mm_set1_pd(org[a]), _mm_set1_pd(inv[a])]
+            }),
         }
     }
 
     /// The near and far planes of a node's boxes on axis `a`.
     #[inline(always)]
     fn planes<'n>(&self, n: &'n Node, a: usize) -> (&'n [f64; WIDTH], &'n [f64; WIDTH]) {
-        let neg = self.neg[a];
-        (
-            &n.slabs[usize::from(neg)][a],
-            &n.slabs[usize::from(!neg)][a],
-        )
+        let at = |offset: usize| {
+            // SAFETY: `new` made the offset that of one of the node's
+            // `[f64; WIDTH]` plane arrays (`Node::slabs`), so the reference
+            // is to an aligned, initialized array within `*n`.
+            unsafe {
+                &*(n as *const Node)
+                    .cast::<u8>()
+                    .add(offset)
+                    .cast::<[f64; WIDTH]>()
+            }
+        };
+        (at(self.near[a]), at(self.far[a]))
     }
 
     /// Entry distance into each lane's box within [tmin, tmax], or
@@ -140,8 +167,7 @@ impl BoxRay {
             let (mut t1a, mut t1b) = (_mm_set1_pd(tmax), _mm_set1_pd(tmax));
             for a in 0..3 {
                 let (near, far) = self.planes(n, a);
-                let o = _mm_set1_pd(self.org[a]);
-                let iv = _mm_set1_pd(self.inv[a]);
+                let [o, iv] = self.wide[a];
                 let tna = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr()), o), iv);
                 let tnb = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr().add(2)), o), iv);
                 let tfa = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(far.as_ptr()), o), iv);
@@ -1517,6 +1543,44 @@ mod tests {
 
     fn unit_box_at(x: f64) -> Bounds {
         Bounds::new(vec3(x - 0.5, -0.5, -0.5), vec3(x + 0.5, 0.5, 0.5))
+    }
+
+    /// The planes a ray reads through its offsets are the node's arrays
+    /// picked by the signs of its direction (`slabs[neg]` near, the other
+    /// side far), for every sign on every axis, -0 and infinite inverses
+    /// included: so a wrong offset fails here rather than only as a walk
+    /// that visits the wrong boxes.
+    #[test]
+    fn plane_offsets_pick_the_sides_the_signs_choose() {
+        let mut node = Node::EMPTY;
+        let mut v = 0.0;
+        for side in &mut node.slabs {
+            for axis in side.iter_mut() {
+                for p in axis.iter_mut() {
+                    v += 1.0;
+                    *p = v;
+                }
+            }
+        }
+        let components = [-2.0, -0.0, 0.0, 0.5, -1e-300, 3.0];
+        let mut checked = 0;
+        for &x in &components {
+            for &y in &components {
+                for &z in &components {
+                    let ray = Ray::new(vec3(0.1, 0.2, 0.3), vec3(x, y, z), 0.0);
+                    let inv = ray.inv_dir();
+                    let br = BoxRay::new(&ray, inv);
+                    for (a, i) in inv.iter().enumerate() {
+                        let neg = usize::from(*i < 0.0);
+                        let (near, far) = br.planes(&node, a);
+                        assert_eq!(near, &node.slabs[neg][a], "{ray:?} axis {a}");
+                        assert_eq!(far, &node.slabs[1 - neg][a], "{ray:?} axis {a}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 3 * components.len().pow(3));
     }
 
     /// Brute force over the same boxes gives the same nearest hit.
