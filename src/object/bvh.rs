@@ -386,6 +386,21 @@ impl Bvh {
         let mut stack = [MaybeUninit::<Pending>::uninit(); STACK_SIZE];
         let mut sp = 0usize;
         let mut hit = false;
+        // Tests the `count` items of a leaf from `first` on, in order, and
+        // returns whether any hit; with `ANY`, stops at the first that does.
+        let mut leaf = |first: u32, count: u32, maxdist: &mut f64, stats: &mut TraceStats| {
+            let mut found = false;
+            let s = first as usize;
+            for &item in &self.items[s..s + count as usize] {
+                if test(item as usize, maxdist, stats) {
+                    found = true;
+                    if ANY {
+                        break;
+                    }
+                }
+            }
+            found
+        };
         loop {
             // `t` holds the entry distances into the boxes of node `n`, the
             // one just tested. The lanes entered, nearest last, are pushed
@@ -409,12 +424,11 @@ impl Bvh {
                     k += 1;
                 }
             }
-            // The nearest child, when it is a node, is visited next without
-            // a trip through the stack.
+            // The nearest child is taken without a trip through the stack:
+            // a node is visited next, a leaf's items are tested now (unless
+            // it starts beyond the closest hit, as when popped).
             let nearest = order[k.saturating_sub(1)] % WIDTH;
-            let direct = k > 0 && n.count[nearest] == 0;
-            let pushed = if direct { k - 1 } else { k };
-            for &l in &order[..pushed] {
+            for &l in &order[..k.saturating_sub(1)] {
                 let l = l % WIDTH;
                 stack[sp] = MaybeUninit::new(Pending {
                     child: n.child[l],
@@ -423,12 +437,22 @@ impl Bvh {
                 });
                 sp += 1;
             }
-            let node = if direct {
-                n.child[nearest] as usize
-            } else {
-                // Otherwise pop, skipping children that now start beyond the
-                // closest hit and testing leaves' items, until a node is to be
-                // visited.
+            let node = 'next: {
+                if k > 0 {
+                    let (child, count) = (n.child[nearest], n.count[nearest]);
+                    if count == 0 {
+                        break 'next child as usize;
+                    }
+                    if t[nearest] <= *maxdist && leaf(child, count, maxdist, stats) {
+                        if ANY {
+                            return true;
+                        }
+                        hit = true;
+                    }
+                }
+                // Then pop, skipping children that now start beyond the
+                // closest hit and testing leaves' items, until a node is to
+                // be visited.
                 loop {
                     if sp == 0 {
                         return hit;
@@ -442,14 +466,11 @@ impl Bvh {
                     if p.count == 0 {
                         break p.child as usize;
                     }
-                    let s = p.child as usize;
-                    for &item in &self.items[s..s + p.count as usize] {
-                        if test(item as usize, maxdist, stats) {
-                            if ANY {
-                                return true;
-                            }
-                            hit = true;
+                    if leaf(p.child, p.count, maxdist, stats) {
+                        if ANY {
+                            return true;
                         }
+                        hit = true;
                     }
                 }
             };
@@ -1854,6 +1875,148 @@ mod tests {
             }
         }
         assert!(hits > 2000 && misses > 2000, "{hits} hits, {misses} misses");
+    }
+
+    /// The nearest-first walk written plainly: every entered child, the
+    /// nearest too, goes through the stack, and a child is skipped when
+    /// popped if it starts beyond the closest hit, but for a node that was
+    /// its parent's nearest child, which is visited in any case (as
+    /// `traverse` takes it next). `traverse` must make the very same calls
+    /// to `test`, with the same `maxdist`, in the same order.
+    fn plain_walk<const ANY: bool>(
+        bvh: &Bvh,
+        ray: &Ray,
+        mindist: f64,
+        maxdist: &mut f64,
+        stats: &mut TraceStats,
+        mut test: impl FnMut(usize, &mut f64, &mut TraceStats) -> bool,
+    ) -> bool {
+        if bvh.nodes.is_empty() || !ray.is_finite() {
+            return false;
+        }
+        let br = BoxRay::new(ray, ray.inv_dir());
+        // Children to visit, and whether each is skipped when it starts
+        // beyond the closest hit.
+        let root = Pending {
+            child: 0,
+            count: 0,
+            tnear: mindist,
+        };
+        let mut stack = vec![(root, false)];
+        let mut hit = false;
+        while let Some((p, cull)) = stack.pop() {
+            if cull && p.tnear > *maxdist {
+                continue;
+            }
+            if p.count == 0 {
+                let n = &bvh.nodes[p.child as usize];
+                stats.bv_tests += n.lanes as u64;
+                let t = br.enter_scalar(n, mindist, *maxdist);
+                let mut entered: Vec<usize> =
+                    (0..WIDTH).filter(|&l| t[l] < f64::INFINITY).collect();
+                // Farthest first; of equal distances, the later lane nearer.
+                entered.sort_by(|&a, &b| t[b].total_cmp(&t[a]).then(a.cmp(&b)));
+                let nearest = entered.last().copied();
+                for l in entered {
+                    let child = Pending {
+                        child: n.child[l],
+                        count: n.count[l],
+                        tnear: t[l],
+                    };
+                    stack.push((child, !(Some(l) == nearest && child.count == 0)));
+                }
+                continue;
+            }
+            let s = p.child as usize;
+            for &item in &bvh.items[s..s + p.count as usize] {
+                if test(item as usize, maxdist, stats) {
+                    if ANY {
+                        return true;
+                    }
+                    hit = true;
+                }
+            }
+        }
+        hit
+    }
+
+    /// `traverse`, which tests the nearest entered leaf without a trip
+    /// through the stack and the root before its set-up, makes the calls
+    /// the plain walk makes: the same items, in the same order, with the
+    /// same `maxdist`, and the same answer and counts. The items' test
+    /// hits at a distance drawn at random inside their box (or not at
+    /// all), so that `maxdist` shrinks and culls as in a render, and
+    /// leaves start beyond it by less than the boxes' padding.
+    #[test]
+    fn walk_tests_items_as_the_plain_walk_does() {
+        let mut rng = crate::random::Drand48::new(23);
+        let mut entries = awkward_boxes(&mut rng);
+        // Boxes sharing a face with others, entered at equal distances.
+        let first = entries.len();
+        entries.extend((0..40).map(|i| (first + i, unit_box_at((i / 2) as f64))));
+        let rays = awkward_rays(&mut rng);
+        let bvh = Bvh::build(&entries);
+        let draws: Vec<f64> = (0..entries.len()).map(|_| rng.next_f64()).collect();
+        let (mut calls, mut hits) = (0usize, 0usize);
+        for ray in &rays {
+            // Far limits just short of faces on the grid: boxes entered there
+            // start beyond the limit by less than their padding.
+            let short = 1.0 - 1e-15;
+            for (mindist, maxdist) in [
+                (0.0, f64::INFINITY),
+                (1e-3, 4.0),
+                (2.5, 3.0),
+                (0.5, 0.5),
+                (0.0, 2.0 * short),
+                (0.0, 3.0 * short),
+            ] {
+                // A hit at a fixed place inside the item's box along the
+                // ray, for two items in three.
+                let hit_at = |i: usize, maxd: f64| {
+                    let (t0, t1) = entries[i].1.ray_interval(ray, mindist, maxd)?;
+                    let d = t0 + (t1 - t0) * draws[i];
+                    (draws[i] < 0.67 && d < maxd).then_some(d)
+                };
+                for any in [false, true] {
+                    let mut walks: [_; 2] = std::array::from_fn(|_| (Vec::new(), false, 0.0, 0u64));
+                    for (w, walk) in walks.iter_mut().enumerate() {
+                        let mut m = maxdist;
+                        let mut stats = TraceStats::default();
+                        let log = &mut walk.0;
+                        let test = |i: usize, maxd: &mut f64, _: &mut TraceStats| {
+                            log.push((i, maxd.to_bits()));
+                            hit_at(i, *maxd).map(|d| *maxd = d).is_some()
+                        };
+                        let inv = ray.inv_dir();
+                        walk.1 =
+                            match (w, any) {
+                                (0, false) => bvh
+                                    .traverse::<false>(ray, inv, mindist, &mut m, &mut stats, test),
+                                (0, true) => bvh
+                                    .traverse::<true>(ray, inv, mindist, &mut m, &mut stats, test),
+                                (_, false) => plain_walk::<false>(
+                                    &bvh, ray, mindist, &mut m, &mut stats, test,
+                                ),
+                                (_, true) => {
+                                    plain_walk::<true>(&bvh, ray, mindist, &mut m, &mut stats, test)
+                                }
+                            };
+                        walk.2 = m;
+                        walk.3 = stats.bv_tests;
+                    }
+                    let [fast, plain] = &walks;
+                    assert_eq!(fast.0, plain.0, "{ray:?} {mindist} {maxdist} {any}");
+                    assert_eq!(
+                        (fast.1, fast.2.to_bits(), fast.3),
+                        (plain.1, plain.2.to_bits(), plain.3),
+                        "{ray:?} {mindist} {maxdist} {any}"
+                    );
+                    calls += fast.0.len();
+                    hits += usize::from(fast.1);
+                }
+            }
+        }
+        assert!(calls > 20_000 && hits > 2000, "{calls} calls, {hits} hits");
     }
 
     /// The root's test, made before the walk is set up, ends the walk of a
