@@ -32,7 +32,7 @@ const STACK_SIZE: usize = (WIDTH - 1) * MAX_DEPTH + 1;
 struct Node {
     /// The boxes' planes: `slabs[0]` the low ones, `slabs[1]` the high,
     /// each per axis and lane. A ray picks its near and far sides by
-    /// index (see `BoxRay`), without a branch or a choice per node.
+    /// their place (see `BoxRay`), without a branch or a choice per node.
     slabs: [[[f64; WIDTH]; 3]; 2],
     /// A leaf lane: first entry in `items`. An interior lane: node index.
     child: [u32; WIDTH],
@@ -85,29 +85,56 @@ pub struct Bvh {
 struct BoxRay {
     org: [f64; 3],
     inv: [f64; 3],
-    /// Per axis, whether the direction is negative: then the high planes
-    /// are the near ones. As an index (0 or 1) into `Node::slabs`, which
-    /// the compiler knows to be in range.
-    neg: [bool; 3],
+    /// Per axis, where in a node its near planes and its far ones are, in
+    /// bytes from the node's start: the low planes, or the high ones where
+    /// the direction is negative. Worked out once per ray, as picking them
+    /// by the direction's sign at each visit took two instructions a plane.
+    near: [usize; 3],
+    far: [usize; 3],
+    /// `org` and `inv` per axis in both halves of a vector, made once per
+    /// ray rather than at each node visit (SSE2 has no broadcast load).
+    #[cfg(target_arch = "x86_64")]
+    wide: [[std::arch::x86_64::__m128d; 2]; 3],
 }
 
 impl BoxRay {
     fn new(ray: &Ray, inv: [f64; 3]) -> BoxRay {
+        let org = [ray.pos.x, ray.pos.y, ray.pos.z];
+        let planes = |side: usize, a: usize| {
+            std::mem::offset_of!(Node, slabs)
+                + side * std::mem::size_of::<[[f64; WIDTH]; 3]>()
+                + a * std::mem::size_of::<[f64; WIDTH]>()
+        };
+        let neg = inv.map(|i| usize::from(i < 0.0));
         BoxRay {
-            org: [ray.pos.x, ray.pos.y, ray.pos.z],
-            neg: inv.map(|i| i < 0.0),
+            org,
+            near: std::array::from_fn(|a| planes(neg[a], a)),
+            far: std::array::from_fn(|a| planes(1 - neg[a], a)),
             inv,
+            // SAFETY: SSE2 is part of x86-64.
+            #[cfg(target_arch = "x86_64")]
+            wide: std::array::from_fn(|a| unsafe {
+                use std::arch::x86_64::_mm_set1_pd;
+                [_mm_set1_pd(org[a]), _mm_set1_pd(inv[a])]
+            }),
         }
     }
 
     /// The near and far planes of a node's boxes on axis `a`.
     #[inline(always)]
     fn planes<'n>(&self, n: &'n Node, a: usize) -> (&'n [f64; WIDTH], &'n [f64; WIDTH]) {
-        let neg = self.neg[a];
-        (
-            &n.slabs[usize::from(neg)][a],
-            &n.slabs[usize::from(!neg)][a],
-        )
+        let at = |offset: usize| {
+            // SAFETY: `new` made the offset that of one of the node's
+            // `[f64; WIDTH]` plane arrays (`Node::slabs`), so the reference
+            // is to an aligned, initialized array within `*n`.
+            unsafe {
+                &*(n as *const Node)
+                    .cast::<u8>()
+                    .add(offset)
+                    .cast::<[f64; WIDTH]>()
+            }
+        };
+        (at(self.near[a]), at(self.far[a]))
     }
 
     /// Entry distance into each lane's box within [tmin, tmax], or
@@ -140,8 +167,7 @@ impl BoxRay {
             let (mut t1a, mut t1b) = (_mm_set1_pd(tmax), _mm_set1_pd(tmax));
             for a in 0..3 {
                 let (near, far) = self.planes(n, a);
-                let o = _mm_set1_pd(self.org[a]);
-                let iv = _mm_set1_pd(self.inv[a]);
+                let [o, iv] = self.wide[a];
                 let tna = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr()), o), iv);
                 let tnb = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(near.as_ptr().add(2)), o), iv);
                 let tfa = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(far.as_ptr()), o), iv);
@@ -360,6 +386,21 @@ impl Bvh {
         let mut stack = [MaybeUninit::<Pending>::uninit(); STACK_SIZE];
         let mut sp = 0usize;
         let mut hit = false;
+        // Tests the `count` items of a leaf from `first` on, in order, and
+        // returns whether any hit; with `ANY`, stops at the first that does.
+        let mut leaf = |first: u32, count: u32, maxdist: &mut f64, stats: &mut TraceStats| {
+            let mut found = false;
+            let s = first as usize;
+            for &item in &self.items[s..s + count as usize] {
+                if test(item as usize, maxdist, stats) {
+                    found = true;
+                    if ANY {
+                        break;
+                    }
+                }
+            }
+            found
+        };
         loop {
             // `t` holds the entry distances into the boxes of node `n`, the
             // one just tested. The lanes entered, nearest last, are pushed
@@ -383,12 +424,11 @@ impl Bvh {
                     k += 1;
                 }
             }
-            // The nearest child, when it is a node, is visited next without
-            // a trip through the stack.
+            // The nearest child is taken without a trip through the stack:
+            // a node is visited next, a leaf's items are tested now (unless
+            // it starts beyond the closest hit, as when popped).
             let nearest = order[k.saturating_sub(1)] % WIDTH;
-            let direct = k > 0 && n.count[nearest] == 0;
-            let pushed = if direct { k - 1 } else { k };
-            for &l in &order[..pushed] {
+            for &l in &order[..k.saturating_sub(1)] {
                 let l = l % WIDTH;
                 stack[sp] = MaybeUninit::new(Pending {
                     child: n.child[l],
@@ -397,12 +437,22 @@ impl Bvh {
                 });
                 sp += 1;
             }
-            let node = if direct {
-                n.child[nearest] as usize
-            } else {
-                // Otherwise pop, skipping children that now start beyond the
-                // closest hit and testing leaves' items, until a node is to be
-                // visited.
+            let node = 'next: {
+                if k > 0 {
+                    let (child, count) = (n.child[nearest], n.count[nearest]);
+                    if count == 0 {
+                        break 'next child as usize;
+                    }
+                    if t[nearest] <= *maxdist && leaf(child, count, maxdist, stats) {
+                        if ANY {
+                            return true;
+                        }
+                        hit = true;
+                    }
+                }
+                // Then pop, skipping children that now start beyond the
+                // closest hit and testing leaves' items, until a node is to
+                // be visited.
                 loop {
                     if sp == 0 {
                         return hit;
@@ -416,14 +466,11 @@ impl Bvh {
                     if p.count == 0 {
                         break p.child as usize;
                     }
-                    let s = p.child as usize;
-                    for &item in &self.items[s..s + p.count as usize] {
-                        if test(item as usize, maxdist, stats) {
-                            if ANY {
-                                return true;
-                            }
-                            hit = true;
+                    if leaf(p.child, p.count, maxdist, stats) {
+                        if ANY {
+                            return true;
                         }
+                        hit = true;
                     }
                 }
             };
@@ -1519,6 +1566,44 @@ mod tests {
         Bounds::new(vec3(x - 0.5, -0.5, -0.5), vec3(x + 0.5, 0.5, 0.5))
     }
 
+    /// The planes a ray reads through its offsets are the node's arrays
+    /// picked by the signs of its direction (`slabs[neg]` near, the other
+    /// side far), for every sign on every axis, -0 and infinite inverses
+    /// included: so a wrong offset fails here rather than only as a walk
+    /// that visits the wrong boxes.
+    #[test]
+    fn plane_offsets_pick_the_sides_the_signs_choose() {
+        let mut node = Node::EMPTY;
+        let mut v = 0.0;
+        for side in &mut node.slabs {
+            for axis in side.iter_mut() {
+                for p in axis.iter_mut() {
+                    v += 1.0;
+                    *p = v;
+                }
+            }
+        }
+        let components = [-2.0, -0.0, 0.0, 0.5, -1e-300, 3.0];
+        let mut checked = 0;
+        for &x in &components {
+            for &y in &components {
+                for &z in &components {
+                    let ray = Ray::new(vec3(0.1, 0.2, 0.3), vec3(x, y, z), 0.0);
+                    let inv = ray.inv_dir();
+                    let br = BoxRay::new(&ray, inv);
+                    for (a, i) in inv.iter().enumerate() {
+                        let neg = usize::from(*i < 0.0);
+                        let (near, far) = br.planes(&node, a);
+                        assert_eq!(near, &node.slabs[neg][a], "{ray:?} axis {a}");
+                        assert_eq!(far, &node.slabs[1 - neg][a], "{ray:?} axis {a}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 3 * components.len().pow(3));
+    }
+
     /// Brute force over the same boxes gives the same nearest hit.
     #[test]
     fn finds_nearest_box_like_brute_force() {
@@ -1790,6 +1875,148 @@ mod tests {
             }
         }
         assert!(hits > 2000 && misses > 2000, "{hits} hits, {misses} misses");
+    }
+
+    /// The nearest-first walk written plainly: every entered child, the
+    /// nearest too, goes through the stack, and a child is skipped when
+    /// popped if it starts beyond the closest hit, but for a node that was
+    /// its parent's nearest child, which is visited in any case (as
+    /// `traverse` takes it next). `traverse` must make the very same calls
+    /// to `test`, with the same `maxdist`, in the same order.
+    fn plain_walk<const ANY: bool>(
+        bvh: &Bvh,
+        ray: &Ray,
+        mindist: f64,
+        maxdist: &mut f64,
+        stats: &mut TraceStats,
+        mut test: impl FnMut(usize, &mut f64, &mut TraceStats) -> bool,
+    ) -> bool {
+        if bvh.nodes.is_empty() || !ray.is_finite() {
+            return false;
+        }
+        let br = BoxRay::new(ray, ray.inv_dir());
+        // Children to visit, and whether each is skipped when it starts
+        // beyond the closest hit.
+        let root = Pending {
+            child: 0,
+            count: 0,
+            tnear: mindist,
+        };
+        let mut stack = vec![(root, false)];
+        let mut hit = false;
+        while let Some((p, cull)) = stack.pop() {
+            if cull && p.tnear > *maxdist {
+                continue;
+            }
+            if p.count == 0 {
+                let n = &bvh.nodes[p.child as usize];
+                stats.bv_tests += n.lanes as u64;
+                let t = br.enter_scalar(n, mindist, *maxdist);
+                let mut entered: Vec<usize> =
+                    (0..WIDTH).filter(|&l| t[l] < f64::INFINITY).collect();
+                // Farthest first; of equal distances, the later lane nearer.
+                entered.sort_by(|&a, &b| t[b].total_cmp(&t[a]).then(a.cmp(&b)));
+                let nearest = entered.last().copied();
+                for l in entered {
+                    let child = Pending {
+                        child: n.child[l],
+                        count: n.count[l],
+                        tnear: t[l],
+                    };
+                    stack.push((child, !(Some(l) == nearest && child.count == 0)));
+                }
+                continue;
+            }
+            let s = p.child as usize;
+            for &item in &bvh.items[s..s + p.count as usize] {
+                if test(item as usize, maxdist, stats) {
+                    if ANY {
+                        return true;
+                    }
+                    hit = true;
+                }
+            }
+        }
+        hit
+    }
+
+    /// `traverse`, which tests the nearest entered leaf without a trip
+    /// through the stack and the root before its set-up, makes the calls
+    /// the plain walk makes: the same items, in the same order, with the
+    /// same `maxdist`, and the same answer and counts. The items' test
+    /// hits at a distance drawn at random inside their box (or not at
+    /// all), so that `maxdist` shrinks and culls as in a render, and
+    /// leaves start beyond it by less than the boxes' padding.
+    #[test]
+    fn walk_tests_items_as_the_plain_walk_does() {
+        let mut rng = crate::random::Drand48::new(23);
+        let mut entries = awkward_boxes(&mut rng);
+        // Boxes sharing a face with others, entered at equal distances.
+        let first = entries.len();
+        entries.extend((0..40).map(|i| (first + i, unit_box_at((i / 2) as f64))));
+        let rays = awkward_rays(&mut rng);
+        let bvh = Bvh::build(&entries);
+        let draws: Vec<f64> = (0..entries.len()).map(|_| rng.next_f64()).collect();
+        let (mut calls, mut hits) = (0usize, 0usize);
+        for ray in &rays {
+            // Far limits just short of faces on the grid: boxes entered there
+            // start beyond the limit by less than their padding.
+            let short = 1.0 - 1e-15;
+            for (mindist, maxdist) in [
+                (0.0, f64::INFINITY),
+                (1e-3, 4.0),
+                (2.5, 3.0),
+                (0.5, 0.5),
+                (0.0, 2.0 * short),
+                (0.0, 3.0 * short),
+            ] {
+                // A hit at a fixed place inside the item's box along the
+                // ray, for two items in three.
+                let hit_at = |i: usize, maxd: f64| {
+                    let (t0, t1) = entries[i].1.ray_interval(ray, mindist, maxd)?;
+                    let d = t0 + (t1 - t0) * draws[i];
+                    (draws[i] < 0.67 && d < maxd).then_some(d)
+                };
+                for any in [false, true] {
+                    let mut walks: [_; 2] = std::array::from_fn(|_| (Vec::new(), false, 0.0, 0u64));
+                    for (w, walk) in walks.iter_mut().enumerate() {
+                        let mut m = maxdist;
+                        let mut stats = TraceStats::default();
+                        let log = &mut walk.0;
+                        let test = |i: usize, maxd: &mut f64, _: &mut TraceStats| {
+                            log.push((i, maxd.to_bits()));
+                            hit_at(i, *maxd).map(|d| *maxd = d).is_some()
+                        };
+                        let inv = ray.inv_dir();
+                        walk.1 =
+                            match (w, any) {
+                                (0, false) => bvh
+                                    .traverse::<false>(ray, inv, mindist, &mut m, &mut stats, test),
+                                (0, true) => bvh
+                                    .traverse::<true>(ray, inv, mindist, &mut m, &mut stats, test),
+                                (_, false) => plain_walk::<false>(
+                                    &bvh, ray, mindist, &mut m, &mut stats, test,
+                                ),
+                                (_, true) => {
+                                    plain_walk::<true>(&bvh, ray, mindist, &mut m, &mut stats, test)
+                                }
+                            };
+                        walk.2 = m;
+                        walk.3 = stats.bv_tests;
+                    }
+                    let [fast, plain] = &walks;
+                    assert_eq!(fast.0, plain.0, "{ray:?} {mindist} {maxdist} {any}");
+                    assert_eq!(
+                        (fast.1, fast.2.to_bits(), fast.3),
+                        (plain.1, plain.2.to_bits(), plain.3),
+                        "{ray:?} {mindist} {maxdist} {any}"
+                    );
+                    calls += fast.0.len();
+                    hits += usize::from(fast.1);
+                }
+            }
+        }
+        assert!(calls > 20_000 && hits > 2000, "{calls} calls, {hits} hits");
     }
 
     /// The root's test, made before the walk is set up, ends the walk of a
