@@ -598,7 +598,9 @@ impl<'s> Renderer<'s> {
                     .filter(|&x| states[x] == PixState::Todo)
                     .map(|x| self.first_ray(timing, x, y)),
             );
-            for first in batch.drain(..) {
+            // Each ray is read where it was made: moving it out of the
+            // batch would copy the whole record once more per pixel.
+            for first in &batch {
                 if cancel.load(Ordering::Relaxed) {
                     for st in states.iter_mut().filter(|st| **st != PixState::Todo) {
                         *st = PixState::Todo;
@@ -620,19 +622,20 @@ impl<'s> Renderer<'s> {
         &self,
         shader: &Shader<'s>,
         timing: &FrameTiming,
-        first: FirstRay,
+        first: &FirstRay,
         y: usize,
         wk: &mut Worker<'s, '_>,
     ) -> (Pixel, PixState) {
         let (w, h) = (self.settings.width(), self.settings.height());
-        let FirstRay {
-            x,
-            mut rng,
-            slot,
-            ray,
-            number,
-        } = first;
-        let p = self.shade_eye(shader, &ray, number, &mut rng, &mut wk.cache, &mut wk.stats);
+        let (x, slot, mut rng) = (first.x, first.slot, first.rng.clone());
+        let p = self.shade_eye(
+            shader,
+            &first.ray,
+            first.number,
+            &mut rng,
+            &mut wk.cache,
+            &mut wk.stats,
+        );
         let st = PixState::Single(slot as u8);
         if !(x == 0 || y == 0 || x + 1 == w || y + 1 == h) {
             return (p, st);
