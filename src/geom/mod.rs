@@ -55,7 +55,7 @@ pub use cylinder::Cylinder;
 pub use disc::Disc;
 pub use hf::HeightField;
 pub use plane::Plane;
-pub use poly::Polygon;
+pub use poly::{PolyView, Polygon};
 pub use sphere::Sphere;
 pub use torus::Torus;
 pub use triangle::Triangle;

@@ -5,26 +5,19 @@
 //! plane of the normal's dominant axis; triangles and quadrilaterals try
 //! a cheaper test first that gives the same answer wherever it answers.
 
+use super::triangle::Axis;
 use super::util::enter_by_normal;
 use super::{BuildError, Normal, Prim, Syntax, UvInfo};
 use crate::math::{Bounds, EPSILON, Ray, Vec2, Vec3, vec3};
 use crate::model::syntax::Param;
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Axis {
-    X,
-    Y,
-    Z,
-}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Polygon {
     /// Unit normal.
     pub norm: Vec3,
     d: f64,
-    axis: Axis,
-    /// Beside `axis`, in what would be padding.
-    shortcut: Shortcut,
+    /// Beside `d`, in what would be padding.
+    test: InsideTest,
     /// Boxed slices rather than vectors: small enough to stay inline in
     /// the primitive enum, and so in the object, without a pointer more.
     points: Box<[Vec3]>,
@@ -524,18 +517,133 @@ impl Polygon {
         Ok(Polygon {
             norm: n,
             d: n.dot(points[0]),
-            axis,
-            shortcut,
+            test: InsideTest { axis, shortcut },
             points: points.into(),
             proj: proj.into_boxed_slice(),
             bands,
         })
     }
 
+    /// The polygon of `view` (of a polygon with no edge index) and its
+    /// vertices `points`, as `Polygon::new` made it.
+    pub(crate) fn from_view(view: PolyView<'_>, points: &[Vec3]) -> Polygon {
+        debug_assert!(view.bands.is_none() && points.len() <= BANDED_VERTICES);
+        Polygon {
+            norm: *view.norm,
+            d: view.d,
+            test: view.test,
+            points: points.into(),
+            proj: view.proj.into(),
+            bands: None,
+        }
+    }
+
     pub fn points(&self) -> &[Vec3] {
         &self.points
     }
 
+    /// What the polygon's test reads.
+    #[inline(always)]
+    pub fn view(&self) -> PolyView<'_> {
+        PolyView {
+            norm: &self.norm,
+            d: self.d,
+            test: self.test,
+            proj: &self.proj,
+            bands: self.bands.as_deref(),
+        }
+    }
+
+    pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
+        self.view().intersect(ray, mindist, maxdist)
+    }
+
+    pub fn normal(&self, _pos: Vec3) -> Normal {
+        self.view().normal()
+    }
+
+    /// Rayshade simply uses x and y as u and v.
+    pub fn uv(&self, pos: Vec3, _norm: Vec3) -> UvInfo {
+        UvInfo {
+            uv: Vec2 { u: pos.x, v: pos.y },
+            dpdu: vec3(1.0, 0.0, 0.0),
+            dpdv: vec3(0.0, 1.0, 0.0),
+        }
+    }
+
+    pub fn bounds(&self) -> Bounds {
+        vertex_bounds(&self.points)
+    }
+
+    pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
+        self.view().enter(ray, mindist, hitdist)
+    }
+}
+
+/// The bounding box of a polygon with vertices `points`, as
+/// `Polygon::bounds` makes it.
+pub(crate) fn vertex_bounds(points: &[Vec3]) -> Bounds {
+    let mut b = Bounds::new(points[0], points[0]);
+    for &p in &points[1..] {
+        b.include(p);
+    }
+    b
+}
+
+/// How a polygon's inside test goes: the plane it projects on, and the
+/// shortcut it may take.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct InsideTest {
+    axis: Axis,
+    shortcut: Shortcut,
+}
+
+/// What a polygon's test reads, borrowed: a `Polygon`'s own fields
+/// (`Polygon::view`), or a store's copy of them kept inline (`small`).
+/// The one test of both.
+#[derive(Clone, Copy, Debug)]
+pub struct PolyView<'a> {
+    norm: &'a Vec3,
+    d: f64,
+    test: InsideTest,
+    proj: &'a [(f64, f64)],
+    bands: Option<&'a Bands>,
+}
+
+impl<'a> PolyView<'a> {
+    /// The view of a polygon with no edge index (at most
+    /// `BANDED_VERTICES` vertices), from its parts as `Polygon::view`
+    /// gives them.
+    #[inline(always)]
+    pub(crate) fn small(
+        norm: &'a Vec3,
+        d: f64,
+        test: InsideTest,
+        proj: &'a [(f64, f64)],
+    ) -> PolyView<'a> {
+        PolyView {
+            norm,
+            d,
+            test,
+            proj,
+            bands: None,
+        }
+    }
+
+    pub(crate) fn norm(&self) -> &'a Vec3 {
+        self.norm
+    }
+    pub(crate) fn d(&self) -> f64 {
+        self.d
+    }
+    pub(crate) fn test(&self) -> InsideTest {
+        self.test
+    }
+    pub(crate) fn proj(&self) -> &'a [(f64, f64)] {
+        self.proj
+    }
+
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
         let k = self.norm.dot(ray.dir);
         if k.abs() < EPSILON {
@@ -549,7 +657,7 @@ impl Polygon {
             return None;
         }
         let (p, d) = (ray.pos, ray.dir);
-        let (cu, cv) = match self.axis {
+        let (cu, cv) = match self.test.axis {
             Axis::X => (p.y + dist * d.y, p.z + dist * d.z),
             Axis::Y => (p.x + dist * d.x, p.z + dist * d.z),
             Axis::Z => (p.x + dist * d.x, p.y + dist * d.y),
@@ -557,7 +665,7 @@ impl Polygon {
         // Meshes are mostly triangles and quadrilaterals: a known length
         // lets the compiler unroll the tests (the same operations in the
         // same order).
-        let quick = match (&*self.proj, self.shortcut) {
+        let quick = match (self.proj, self.test.shortcut) {
             (&[a, b, c], Shortcut::Convex) => edge_test(&[a, b, c], true, cu, cv),
             (&[a, b, c, d], shortcut @ (Shortcut::Convex | Shortcut::SameSide)) => {
                 edge_test(&[a, b, c, d], shortcut == Shortcut::Convex, cu, cv)
@@ -567,7 +675,7 @@ impl Polygon {
         if let Some(inside) = quick {
             return inside.then_some(dist);
         }
-        let inside = match (&self.bands, &*self.proj) {
+        let inside = match (self.bands, self.proj) {
             (Some(b), proj) => b.inside(proj, cu, cv),
             (None, &[a, b, c]) => winding_number(&[a, b, c], cu, cv) != 0,
             (None, &[a, b, c, d]) => winding_number(&[a, b, c, d], cu, cv) != 0,
@@ -576,29 +684,12 @@ impl Polygon {
         inside.then_some(dist)
     }
 
-    pub fn normal(&self, _pos: Vec3) -> Normal {
-        Normal::flat(self.norm)
-    }
-
-    /// Rayshade simply uses x and y as u and v.
-    pub fn uv(&self, pos: Vec3, _norm: Vec3) -> UvInfo {
-        UvInfo {
-            uv: Vec2 { u: pos.x, v: pos.y },
-            dpdu: vec3(1.0, 0.0, 0.0),
-            dpdv: vec3(0.0, 1.0, 0.0),
-        }
-    }
-
-    pub fn bounds(&self) -> Bounds {
-        let mut b = Bounds::new(self.points[0], self.points[0]);
-        for &p in &self.points[1..] {
-            b.include(p);
-        }
-        b
+    pub fn normal(&self) -> Normal {
+        Normal::flat(*self.norm)
     }
 
     pub fn enter(&self, ray: &Ray, _mindist: f64, hitdist: f64) -> bool {
-        enter_by_normal(ray, hitdist, |p| self.normal(p))
+        enter_by_normal(ray, hitdist, |_| self.normal())
     }
 }
 
@@ -1046,7 +1137,10 @@ mod edge_test_tests {
                 continue;
             };
             let plain = Polygon {
-                shortcut: Shortcut::None,
+                test: InsideTest {
+                    shortcut: Shortcut::None,
+                    ..fast.test
+                },
                 ..fast.clone()
             };
             for k in 0..300 {

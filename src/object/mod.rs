@@ -21,7 +21,7 @@ use std::cell::OnceCell;
 use std::mem::MaybeUninit;
 use std::sync::Arc;
 
-use crate::geom::{Cylinder, Normal, Prim};
+use crate::geom::{Normal, Prim};
 use crate::math::{Bounds, Ray, Transform, Vec3};
 use crate::model::expr::Instant;
 use crate::model::surface::Surface;
@@ -30,7 +30,7 @@ use crate::texture::TextureInstance;
 use bvh::Bvh;
 use csg::Csg;
 use packed::Packed;
-pub use packed::PackedRef;
+pub use packed::{InPlace, PackedRef};
 pub(crate) use packed::{PackBuilder, Taken};
 
 /// Deepest object nesting rayshade allows (MAXMODELDEPTH).
@@ -621,41 +621,47 @@ impl<'a> HitNode<'a> {
 pub enum PrimView<'a> {
     Borrowed(&'a Prim),
     Owned(Prim),
-    /// A packed cylinder, read in place for its normal and side. As a
-    /// `Prim` (which textures ask for) it is reassembled on first use,
-    /// boxing a copy: done for every shaded hit, that was 1.3% of SPD
-    /// rings' instructions.
-    Cylinder {
+    /// A packed cylinder or polygon, read in place for its normal and
+    /// side. As a `Prim` (which textures ask for) it is reassembled on
+    /// first use, boxing a copy: done for every shaded hit, that was 1.3%
+    /// of SPD rings' instructions (and a polygon's two heap blocks).
+    InPlace {
         at: PackedRef<'a>,
-        cylinder: &'a Cylinder,
+        shape: InPlace<'a>,
         whole: OnceCell<Prim>,
     },
 }
 
 impl<'a> PrimView<'a> {
     fn packed(at: PackedRef<'a>) -> PrimView<'a> {
-        match at.cylinder() {
-            Some(cylinder) => PrimView::Cylinder {
+        match at.in_place() {
+            Some(shape) => PrimView::InPlace {
                 at,
-                cylinder,
+                shape,
                 whole: OnceCell::new(),
             },
             None => PrimView::Owned(at.prim()),
         }
     }
 
-    /// `Prim::normal`, without reassembling a packed cylinder.
+    /// `Prim::normal`, without reassembling a packed cylinder or polygon.
     pub fn normal(&self, pos: Vec3) -> Normal {
         match self {
-            PrimView::Cylinder { cylinder, .. } => cylinder.normal(pos),
+            PrimView::InPlace { shape, .. } => match shape {
+                InPlace::Cylinder(c) => c.normal(pos),
+                InPlace::Polygon(p) => p.normal(),
+            },
             _ => (**self).normal(pos),
         }
     }
 
-    /// `Prim::enter`, without reassembling a packed cylinder.
+    /// `Prim::enter`, without reassembling a packed cylinder or polygon.
     pub fn enter(&self, ray: &Ray, mindist: f64, hitdist: f64) -> bool {
         match self {
-            PrimView::Cylinder { cylinder, .. } => cylinder.enter(ray, mindist, hitdist),
+            PrimView::InPlace { shape, .. } => match shape {
+                InPlace::Cylinder(c) => c.enter(ray, mindist, hitdist),
+                InPlace::Polygon(p) => p.enter(ray, mindist, hitdist),
+            },
             _ => (**self).enter(ray, mindist, hitdist),
         }
     }
@@ -667,7 +673,7 @@ impl std::ops::Deref for PrimView<'_> {
         match self {
             PrimView::Borrowed(p) => p,
             PrimView::Owned(p) => p,
-            PrimView::Cylinder { at, whole, .. } => whole.get_or_init(|| at.prim()),
+            PrimView::InPlace { at, whole, .. } => whole.get_or_init(|| at.prim()),
         }
     }
 }
@@ -1570,11 +1576,12 @@ mod tests {
     /// A packed aggregate finds what the same children kept as objects
     /// find, bit for bit: distances, the surface and normal shaded, the
     /// path's length, and shadow tests, over spheres, flat and Phong
-    /// triangles with repeated vertices and several surfaces, mixed with
-    /// objects that stay objects (transformed, a plane).
+    /// triangles and polygons of three and four vertices with repeated
+    /// vertices and several surfaces, mixed with objects that stay objects
+    /// (transformed, a plane).
     #[test]
     fn packed_aggregate_matches_objects() {
-        use crate::geom::{Plane, Triangle};
+        use crate::geom::{Plane, Polygon, Triangle};
         use crate::math::Vec3;
         use crate::model::xform::XformStep;
         let mut rng = crate::random::Drand48::new(11);
@@ -1602,6 +1609,11 @@ mod tests {
                     1 => Prim::Triangle(
                         Triangle::phong([a, b, c], [vec3(q.x, q.y, 1.0); 3], false).unwrap(),
                     ),
+                    2 => Prim::Polygon(Polygon::new(&[a, b, c], k % 7 == 0).unwrap()),
+                    3 => {
+                        let d = vec3(b.x, c.y, (a.z + b.z + c.z) / 3.0);
+                        Prim::Polygon(Polygon::new(&[a, b, d, c], k % 7 == 0).unwrap())
+                    }
                     _ => Prim::Triangle(Triangle::flat(a, b, c, k % 7 == 0).unwrap()),
                 };
                 let mut o = Object::new(ObjKind::Prim(prim));

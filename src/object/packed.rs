@@ -8,7 +8,9 @@
 //! repeats is stored once, with its surface as an index into a table of
 //! the distinct surfaces, and the frame its test reads (normal, plane
 //! constant, scale) beside it; each sphere, disc and cylinder as it is,
-//! with its surface index.
+//! with its surface index; each polygon of three or four vertices (SPD's
+//! meshes) as what its test reads (plane, inside test, projected
+//! vertices) inline, with its vertices' indices into the same table.
 //!
 //! The frames are worked out once the hierarchy is built, when the store
 //! is put in its order (`Packed::reorder_for`), from the stored vertices,
@@ -16,7 +18,7 @@
 //! built, a triangle takes 16 bytes rather than 56.
 //!
 //! Every test is the primitive's own (`geom::triangle::hit`,
-//! `Sphere::intersect`...) on exactly the values the primitive would have
+//! `Sphere::intersect`, `PolyView::intersect`...) on exactly the values the primitive would have
 //! used, after the box test where the primitive's object would have made
 //! one (`Prim::box_test_first`), so hits are bit for bit those of the
 //! objects. Shading asks for the primitive as a `Prim`, which
@@ -29,25 +31,31 @@ use rayon::prelude::*;
 
 use super::{ObjKind, Object, TraceStats};
 use crate::fasthash::{FastMap, WordHasher};
+use crate::geom::poly::{self, InsideTest};
 use crate::geom::triangle::{self, Axis, Frame, Smooth};
-use crate::geom::{Cylinder, Disc, Prim, Sphere, Triangle};
+use crate::geom::{Cylinder, Disc, PolyView, Polygon, Prim, Sphere, Triangle};
 use crate::math::{Bounds, Ray, Vec3};
 use crate::model::surface::Surface;
 
 /// The kinds of primitive a store holds, in the order its handles count
 /// through them (flat triangles first, from 0): the one place that order
 /// is decided.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) enum Kind {
+    #[default]
     Flat,
     /// Phong triangles, with their vertex data in `Packed::smooth`.
     Smooth,
     Sphere,
     Disc,
     Cylinder,
+    /// Polygons of three vertices, then of four (after the kinds stored
+    /// before them, whose handles are found as quickly as before).
+    Poly3,
+    Poly4,
 }
 
-const KINDS: usize = 5;
+const KINDS: usize = 7;
 
 impl Kind {
     const ALL: [Kind; KINDS] = [
@@ -56,6 +64,8 @@ impl Kind {
         Kind::Sphere,
         Kind::Disc,
         Kind::Cylinder,
+        Kind::Poly3,
+        Kind::Poly4,
     ];
 }
 
@@ -78,6 +88,29 @@ struct PackedTri {
 
 const SURF_BITS: u32 = 29;
 const SURF_MASK: u32 = (1 << SURF_BITS) - 1;
+
+/// A stored polygon of `N` vertices: what its test reads (`PolyView`),
+/// inline, then its vertices' indices into `Packed::verts` and its surface
+/// index. 104 bytes for a triangle, 120 for a quadrilateral, where as an
+/// object it took the object and its two heap blocks. (The inside test
+/// kept in spare bits of the surface index instead saved a triangle 8
+/// bytes, but decoding it cost about 4 instructions a test.)
+#[derive(Clone, Copy, Debug)]
+struct PackedPoly<const N: usize> {
+    norm: Vec3,
+    d: f64,
+    proj: [(f64, f64); N],
+    v: [u32; N],
+    surf: u32,
+    test: InsideTest,
+}
+
+impl<const N: usize> PackedPoly<N> {
+    #[inline(always)]
+    fn view(&self) -> PolyView<'_> {
+        PolyView::small(&self.norm, self.d, self.test, &self.proj)
+    }
+}
 
 impl TriVerts {
     #[inline(always)]
@@ -287,6 +320,8 @@ pub(crate) struct Packed {
     disc_surf: Vec<u32>,
     cylinders: Vec<Cylinder>,
     cylinder_surf: Vec<u32>,
+    poly3: Vec<PackedPoly<3>>,
+    poly4: Vec<PackedPoly<4>>,
     /// The distinct surfaces (compared by address), `None` included.
     surfs: Vec<Option<Arc<Surface>>>,
     /// The flat and the Phong triangles before their frames are worked
@@ -296,6 +331,11 @@ pub(crate) struct Packed {
     unframed: [Vec<TriVerts>; 2],
     /// One past the last handle of each kind, in `Kind` order.
     ends: [u32; KINDS],
+    /// The kinds the store holds (those not empty), in `Kind` order, each
+    /// with one past its last handle; then `u32::MAX` ends. `slot` looks
+    /// at these only: a polygon's kind, sixth in that order, was found
+    /// after five comparisons, 14 instructions a test.
+    held: [(u32, Kind); KINDS],
 }
 
 /// What a child became when an aggregate was packed.
@@ -342,13 +382,16 @@ fn kind_of(p: &Prim) -> Option<Kind> {
         Prim::Sphere(_) => Kind::Sphere,
         Prim::Disc(_) => Kind::Disc,
         Prim::Cylinder(_) => Kind::Cylinder,
+        Prim::Polygon(p) if p.points().len() == 3 => Kind::Poly3,
+        Prim::Polygon(p) if p.points().len() == 4 => Kind::Poly4,
         _ => return None,
     })
 }
 
 impl PackBuilder {
     /// Whether `obj` can be stored packed: an untransformed, untextured,
-    /// unnamed sphere, triangle, disc or cylinder with a finite box.
+    /// unnamed sphere, triangle, disc, cylinder or polygon of three or four
+    /// vertices with a finite box.
     pub(crate) fn accepts(obj: &Object) -> bool {
         obj.xform.is_none()
             && obj.name.is_none()
@@ -374,7 +417,7 @@ impl PackBuilder {
                 count[k as usize] += 1;
             }
         }
-        let [flat, smooth, spheres, discs, cylinders] = count;
+        let [flat, smooth, spheres, discs, cylinders, poly3, poly4] = count;
         self.flat.reserve_exact(flat);
         self.smooth_tris.reserve_exact(smooth);
         let p = &mut self.packed;
@@ -385,9 +428,12 @@ impl PackBuilder {
         p.disc_surf.reserve_exact(discs);
         p.cylinders.reserve_exact(cylinders);
         p.cylinder_surf.reserve_exact(cylinders);
-        p.verts.reserve_exact(3 * (flat + smooth));
+        p.poly3.reserve_exact(poly3);
+        p.poly4.reserve_exact(poly4);
+        p.verts
+            .reserve_exact(3 * (flat + smooth + poly3) + 4 * poly4);
         self.vert_index
-            .reserve(&self.packed.verts, (flat + smooth) / 2);
+            .reserve(&self.packed.verts, (flat + smooth + poly3 + poly4) / 2);
     }
 
     /// Stores `obj` if it is accepted and the store has room for it, else
@@ -417,6 +463,16 @@ impl PackBuilder {
                 p.cylinder_surf.push(surf);
                 Kind::Cylinder
             }
+            Prim::Polygon(poly) if poly.points().len() == 3 => {
+                let stored = self.small_polygon(&poly, surf);
+                self.packed.poly3.push(stored);
+                Kind::Poly3
+            }
+            Prim::Polygon(poly) => {
+                let stored = self.small_polygon(&poly, surf);
+                self.packed.poly4.push(stored);
+                Kind::Poly4
+            }
             Prim::Triangle(t) => {
                 let v = t.p.map(|p| self.vertex(p));
                 let meta =
@@ -438,14 +494,32 @@ impl PackBuilder {
         }))
     }
 
+    /// `poly`, of `N` vertices and surface `surf`, as stored: its
+    /// vertices numbered in the vertex table.
+    fn small_polygon<const N: usize>(&mut self, poly: &Polygon, surf: u32) -> PackedPoly<N> {
+        let view = poly.view();
+        let points: &[Vec3; N] = poly.points().try_into().expect("a polygon of N vertices");
+        PackedPoly {
+            norm: *view.norm(),
+            d: view.d(),
+            proj: view.proj().try_into().expect("a vertex's projection each"),
+            v: points.map(|p| self.vertex(p)),
+            surf,
+            test: view.test(),
+        }
+    }
+
     /// Starts loading what taking `obj` soon will look at (a triangle's
-    /// vertices in the index), so that several objects' look-ups wait
-    /// for memory together. Changes nothing.
+    /// or polygon's vertices in the index), so that several objects'
+    /// look-ups wait for memory together. Changes nothing.
     pub(crate) fn prefetch(&self, obj: &Object) {
-        if let ObjKind::Prim(Prim::Triangle(t)) = &obj.kind {
-            for p in &t.p {
-                self.vert_index.prefetch(&self.packed.verts, p);
-            }
+        let points: &[Vec3] = match &obj.kind {
+            ObjKind::Prim(Prim::Triangle(t)) => &t.p,
+            ObjKind::Prim(Prim::Polygon(p)) => p.points(),
+            _ => return,
+        };
+        for p in points {
+            self.vert_index.prefetch(&self.packed.verts, p);
         }
     }
 
@@ -509,7 +583,22 @@ impl PackBuilder {
         };
         self.flat.extend(flat.iter().map(moved));
         self.smooth_tris.extend(smooth_tris.iter().map(moved));
+        fn moved_poly<const N: usize>(
+            q: &PackedPoly<N>,
+            vert_at: &[u32],
+            surf_at: &[u32],
+        ) -> PackedPoly<N> {
+            PackedPoly {
+                v: q.v.map(|i| vert_at[i as usize]),
+                surf: surf_at[q.surf as usize],
+                ..*q
+            }
+        }
         let p = &mut self.packed;
+        p.poly3
+            .extend(o.poly3.iter().map(|q| moved_poly(q, &vert_at, &surf_at)));
+        p.poly4
+            .extend(o.poly4.iter().map(|q| moved_poly(q, &vert_at, &surf_at)));
         p.smooth.extend(o.smooth);
         p.spheres.extend(o.spheres);
         p.discs.extend(o.discs);
@@ -538,6 +627,8 @@ impl PackBuilder {
             p.disc_surf.reverse();
             p.cylinders.reverse();
             p.cylinder_surf.reverse();
+            p.poly3.reverse();
+            p.poly4.reverse();
         }
         p.verts.shrink_to_fit();
         p.smooth.shrink_to_fit();
@@ -547,12 +638,21 @@ impl PackBuilder {
         p.disc_surf.shrink_to_fit();
         p.cylinders.shrink_to_fit();
         p.cylinder_surf.shrink_to_fit();
+        p.poly3.shrink_to_fit();
+        p.poly4.shrink_to_fit();
         p.surfs.shrink_to_fit();
         p.unframed = [flat, smooth_tris];
         let mut end = 0;
+        let mut held = 0;
+        p.held = [(u32::MAX, Kind::Flat); KINDS];
         for k in Kind::ALL {
-            end += p.len_of(k) as u32;
+            let len = p.len_of(k) as u32;
+            end += len;
             p.ends[k as usize] = end;
+            if len > 0 {
+                p.held[held] = (end, k);
+                held += 1;
+            }
         }
         p
     }
@@ -574,6 +674,8 @@ impl Packed {
             Kind::Sphere => self.spheres.len(),
             Kind::Disc => self.discs.len(),
             Kind::Cylinder => self.cylinders.len(),
+            Kind::Poly3 => self.poly3.len(),
+            Kind::Poly4 => self.poly4.len(),
         }
     }
 
@@ -621,20 +723,29 @@ impl Packed {
     /// The kind of handle `h` and its index among that kind's.
     #[inline(always)]
     fn slot(&self, h: u32) -> (Kind, usize) {
+        debug_assert!((h as usize) < self.len(), "handle {h} is beyond the store");
         let mut start = 0;
-        for k in Kind::ALL {
-            let end = self.ends[k as usize];
+        for &(end, k) in &self.held {
             if h < end {
                 return (k, (h - start) as usize);
             }
             start = end;
         }
-        unreachable!("handle {h} is beyond the store's {start}")
+        unreachable!("the last end is u32::MAX, beyond every handle")
     }
 
     #[inline(always)]
     fn vertices(&self, t: &TriVerts) -> [Vec3; 3] {
         t.v.map(|i| self.verts[i as usize])
+    }
+
+    fn poly_vertices<const N: usize>(&self, q: &PackedPoly<N>) -> [Vec3; N] {
+        q.v.map(|i| self.verts[i as usize])
+    }
+
+    /// The polygon `q` stands for, reassembled.
+    fn polygon<const N: usize>(&self, q: &PackedPoly<N>) -> Prim {
+        Prim::Polygon(Polygon::from_view(q.view(), &self.poly_vertices(q)))
     }
 
     #[inline(always)]
@@ -678,6 +789,8 @@ impl Packed {
             Kind::Sphere => self.spheres[i].intersect(ray, mindist, maxdist),
             Kind::Disc => self.discs[i].intersect(ray, mindist, maxdist),
             Kind::Cylinder => self.cylinders[i].intersect(ray, mindist, maxdist),
+            Kind::Poly3 => self.poly3[i].view().intersect(ray, mindist, maxdist),
+            Kind::Poly4 => self.poly4[i].view().intersect(ray, mindist, maxdist),
         }
     }
 
@@ -690,6 +803,8 @@ impl Packed {
             (Kind::Sphere, i) => self.spheres[i].bounds(),
             (Kind::Disc, i) => self.discs[i].bounds(),
             (Kind::Cylinder, i) => self.cylinders[i].bounds(),
+            (Kind::Poly3, i) => poly::vertex_bounds(&self.poly_vertices(&self.poly3[i])),
+            (Kind::Poly4, i) => poly::vertex_bounds(&self.poly_vertices(&self.poly4[i])),
         }
     }
 
@@ -700,14 +815,19 @@ impl Packed {
             (Kind::Sphere, i) => self.sphere_surf[i],
             (Kind::Disc, i) => self.disc_surf[i],
             (Kind::Cylinder, i) => self.cylinder_surf[i],
+            (Kind::Poly3, i) => self.poly3[i].surf,
+            (Kind::Poly4, i) => self.poly4[i].surf,
         };
         self.surfs[i as usize].as_ref()
     }
 
-    /// The stored cylinder `h` is, if it is one.
-    pub(crate) fn cylinder(&self, h: u32) -> Option<&Cylinder> {
+    /// The stored cylinder or polygon `h` is, if it is one, as shading
+    /// reads it in place.
+    pub(crate) fn in_place(&self, h: u32) -> Option<InPlace<'_>> {
         match self.slot(h) {
-            (Kind::Cylinder, i) => Some(&self.cylinders[i]),
+            (Kind::Cylinder, i) => Some(InPlace::Cylinder(&self.cylinders[i])),
+            (Kind::Poly3, i) => Some(InPlace::Polygon(self.poly3[i].view())),
+            (Kind::Poly4, i) => Some(InPlace::Polygon(self.poly4[i].view())),
             _ => None,
         }
     }
@@ -728,6 +848,8 @@ impl Packed {
             (Kind::Sphere, i) => Prim::Sphere(self.spheres[i].clone()),
             (Kind::Disc, i) => Prim::Disc(self.discs[i].clone()),
             (Kind::Cylinder, i) => Prim::Cylinder(Box::new(self.cylinders[i].clone())),
+            (Kind::Poly3, i) => self.polygon(&self.poly3[i]),
+            (Kind::Poly4, i) => self.polygon(&self.poly4[i]),
         }
     }
 
@@ -743,7 +865,7 @@ impl Packed {
     /// after the other, where a gather's reads are independent (and
     /// shared between threads). At most one list is held twice at a time.
     pub(crate) fn reorder_for(&mut self, items: &mut [u32], first: u32) {
-        let [flat, smooth, spheres, discs, cylinders] = self.new_orders(items, first);
+        let [flat, smooth, spheres, discs, cylinders, poly3, poly4] = self.new_orders(items, first);
         // The triangles are gathered before they are framed (in blocks,
         // each freed when framed), so the whole triangles are never held
         // twice, nor beside all their vertices and meta.
@@ -755,42 +877,53 @@ impl Packed {
         let blocks = gather_blocks(&std::mem::take(&mut self.unframed[1]), &smooth);
         drop(smooth);
         self.smooth_tris = self.framed_blocks(blocks, Some(&self.smooth));
-        // Spheres, discs and cylinders are moved in place: a gathered copy
-        // would be held beside the list, and for a list of spheres that
-        // copy (not the parse) would set the whole run's peak. Following
-        // a permutation's cycles is one thread's work, but the three lists
-        // share nothing, so many are moved on threads of their own.
-        let many = spheres.len() + discs.len() + cylinders.len() >= PARALLEL_GATHER;
+        // Spheres, discs, cylinders and polygons are moved in place: a
+        // gathered copy would be held beside the list, and for a list of
+        // spheres that copy (not the parse) would set the whole run's
+        // peak. Following a permutation's cycles is one thread's work, but
+        // the lists share nothing, so many are moved on threads of their
+        // own.
+        let many = [&spheres, &discs, &cylinders, &poly3, &poly4]
+            .iter()
+            .map(|o| o.len())
+            .sum::<usize>()
+            >= PARALLEL_GATHER;
         let (s, s_surf) = (&mut self.spheres, &mut self.sphere_surf);
         let (d, d_surf) = (&mut self.discs, &mut self.disc_surf);
         let (c, c_surf) = (&mut self.cylinders, &mut self.cylinder_surf);
+        let (p3, p4) = (&mut self.poly3, &mut self.poly4);
         // Each order freed once its list is moved.
-        let mut move_spheres = move || permute_with(&spheres, s, s_surf);
-        let mut move_discs = move || permute_with(&discs, d, d_surf);
-        let mut move_cylinders = move || permute_with(&cylinders, c, c_surf);
+        let moves: [Box<dyn FnOnce() + Send + '_>; 5] = [
+            Box::new(move || permute_with(&spheres, s, s_surf)),
+            Box::new(move || permute_with(&discs, d, d_surf)),
+            Box::new(move || permute_with(&cylinders, c, c_surf)),
+            Box::new(move || permute(&poly3, |i, j| p3.swap(i, j))),
+            Box::new(move || permute(&poly4, |i, j| p4.swap(i, j))),
+        ];
         if many {
-            rayon::join(move_spheres, || rayon::join(move_discs, move_cylinders));
+            moves.into_par_iter().for_each(|m| m());
         } else {
-            move_spheres();
-            move_discs();
-            move_cylinders();
+            moves.into_iter().for_each(|m| m());
         }
-        // The vertices, numbered anew in the order the triangles first use
-        // them; `vorder` their old numbers in that order.
+        // The vertices, numbered anew in the order the triangles, then the
+        // polygons, first use them; `vorder` their old numbers in that
+        // order.
         let mut vnew = vec![u32::MAX; self.verts.len()];
         let mut vorder = Vec::with_capacity(self.verts.len());
-        for t in self.flat.iter_mut().chain(self.smooth_tris.iter_mut()) {
-            for v in &mut t.at.v {
-                let d = &mut vnew[*v as usize];
-                if *d == u32::MAX {
-                    *d = vorder.len() as u32;
-                    vorder.push(*v);
-                }
-                *v = *d;
+        let tri_verts = (self.flat.iter_mut().chain(self.smooth_tris.iter_mut()))
+            .flat_map(|t| t.at.v.iter_mut());
+        let poly_verts = (self.poly3.iter_mut().flat_map(|q| q.v.iter_mut()))
+            .chain(self.poly4.iter_mut().flat_map(|q| q.v.iter_mut()));
+        for v in tri_verts.chain(poly_verts) {
+            let d = &mut vnew[*v as usize];
+            if *d == u32::MAX {
+                *d = vorder.len() as u32;
+                vorder.push(*v);
             }
+            *v = *d;
         }
         drop(vnew);
-        // Every stored vertex is some triangle's.
+        // Every stored vertex is some triangle's or polygon's.
         debug_assert_eq!(vorder.len(), self.verts.len());
         gather(&mut self.verts, &vorder);
     }
@@ -975,9 +1108,17 @@ impl<'a> PackedRef<'a> {
     pub fn prim(&self) -> Prim {
         self.packed.prim(self.handle)
     }
-    pub fn cylinder(&self) -> Option<&'a Cylinder> {
-        self.packed.cylinder(self.handle)
+    pub fn in_place(&self) -> Option<InPlace<'a>> {
+        self.packed.in_place(self.handle)
     }
+}
+
+/// A packed primitive shading reads in place for its normal and side,
+/// rather than reassembled (`PrimView::InPlace`).
+#[derive(Clone, Copy, Debug)]
+pub enum InPlace<'a> {
+    Cylinder(&'a Cylinder),
+    Polygon(PolyView<'a>),
 }
 
 #[cfg(test)]
@@ -991,10 +1132,80 @@ mod tests {
         Object::new(ObjKind::Prim(p))
     }
 
-    /// Packed triangles, spheres, discs and cylinders give the primitives'
-    /// own hits, boxes and (reassembled) normals, bit for bit, on random
-    /// rays, and are box-tested first where their objects are; shared
-    /// vertices are stored once.
+    /// Polygons of three and four vertices for `packed_primitives_match_their_objects`:
+    /// random ones, concave and bow-tie quadrilaterals, thin slivers,
+    /// repeated and nearly collinear vertices, either orientation, with
+    /// and without -f; those the polygon refuses as degenerate are left
+    /// out.
+    fn random_polygons(r: &mut impl FnMut() -> f64, count: usize) -> Vec<Polygon> {
+        let mut out = Vec::new();
+        for i in 0..count {
+            let n = 3 + i % 2;
+            let offset = vec3(r(), r(), r()) * if i % 5 == 0 { 1e5 } else { 1.0 };
+            let mut pts: Vec<Vec3> = (0..n).map(|_| offset + vec3(r(), r(), r())).collect();
+            match i % 7 {
+                // A repeated vertex.
+                0 => pts[1] = pts[0],
+                // A vertex on the line of two others, nudged or not.
+                1 => {
+                    let t = r().abs() * 0.5;
+                    pts[2] = pts[0] + (pts[1] - pts[0]) * t;
+                    if i % 2 == 0 {
+                        pts[2].z = f64::from_bits(pts[2].z.to_bits() + 1);
+                    }
+                }
+                // Flat in a coordinate plane: projections of exact values.
+                2 => pts.iter_mut().for_each(|p| p.z = offset.z),
+                // A thin sliver.
+                3 => pts[2] = pts[1] + vec3(1e-9, -2e-9, 3e-9),
+                _ => {}
+            }
+            if i % 3 == 0 {
+                pts.reverse();
+            }
+            out.extend(Polygon::new(&pts, i % 4 == 1).ok());
+        }
+        out
+    }
+
+    /// Rays for `p`: at random, and for a polygon aimed at its vertices,
+    /// along its edges and a few ulps off them, and at points around it.
+    fn rays_for(p: &Prim, r: &mut impl FnMut() -> f64) -> Vec<Ray> {
+        let mut rays: Vec<Ray> = (0..40)
+            .map(|_| {
+                let dir = vec3(r(), r(), r()).normalized();
+                Ray::new(vec3(r(), r(), r()) * 3.0, dir, 0.0)
+            })
+            .collect();
+        let Prim::Polygon(poly) = p else {
+            return rays;
+        };
+        let pts = poly.points();
+        let nudge = |x: f64, ulps: i64| f64::from_bits((x.to_bits() as i64 + ulps) as u64);
+        for k in 0..120 {
+            let (a, b) = (pts[k % pts.len()], pts[(k + 1) % pts.len()]);
+            let target = match k % 4 {
+                0 => a,
+                1 => a + (b - a) * r().abs().min(1.0),
+                2 => {
+                    let on = a + (b - a) * r().abs().min(1.0);
+                    let ulps = (r() * 4.0) as i64;
+                    vec3(nudge(on.x, ulps), nudge(on.y, -ulps), on.z)
+                }
+                _ => a + (b - a) * r() + (pts[(k + 2) % pts.len()] - a) * r(),
+            };
+            let from = target + vec3(r(), r(), r()) * 4.0;
+            rays.push(Ray::new(from, (target - from).normalized(), 0.0));
+        }
+        rays
+    }
+
+    /// Packed triangles, spheres, discs, cylinders and polygons give the
+    /// primitives' own hits, boxes and (reassembled, or read in place)
+    /// normals, bit for bit, on random rays and rays aimed at polygons'
+    /// edges, and are box-tested first where their objects are; shared
+    /// vertices are stored once. Checked with every kind stored, and with
+    /// some kinds missing.
     #[test]
     fn packed_primitives_match_their_objects() {
         let mut rng = Drand48::new(7);
@@ -1036,33 +1247,55 @@ mod tests {
                 prims.extend(c.ok().map(|c| Prim::Cylinder(Box::new(c))));
             }
         }
+        let polygons = random_polygons(&mut r, 300);
+        prims.extend(polygons.into_iter().map(Prim::Polygon));
+        let polygon_hits = check_packed_matches(&prims, &mut r);
+        assert!(polygon_hits > 4_000, "{polygon_hits}");
+        // Kinds missing before, between and after the ones stored.
+        let some: Vec<Prim> = prims
+            .iter()
+            .filter(|p| matches!(p, Prim::Sphere(_) | Prim::Polygon(_)))
+            .filter(|p| !matches!(p, Prim::Polygon(q) if q.points().len() == 3))
+            .cloned()
+            .collect();
+        let some_hits = check_packed_matches(&some, &mut r);
+        assert!(some_hits > 1_500, "{some_hits}");
+    }
+
+    /// `packed_primitives_match_their_objects` for `prims`, all stored
+    /// packed; returns how many polygon hits it compared.
+    fn check_packed_matches(prims: &[Prim], r: &mut impl FnMut() -> f64) -> usize {
         let mut b = PackBuilder::default();
         let mut order = Vec::new();
-        for p in &prims {
+        for p in prims {
             let taken = b.take(obj(p.clone())).expect("plain primitives are taken");
             order.push(taken);
         }
         let mut packed = b.finish(false);
         packed.frame();
-        assert!(packed.verts.len() < 3 * (packed.flat.len() + packed.smooth_tris.len()));
-        // Handles in the order of the store: flat, smooth, spheres.
-        let mut by_kind: Vec<(Taken, &Prim)> = order.iter().copied().zip(&prims).collect();
+        let shared_vertices = 3
+            * (packed.flat.len() + packed.smooth_tris.len() + packed.poly3.len())
+            + 4 * packed.poly4.len();
+        assert!(packed.verts.len() < shared_vertices);
+        // Handles in the order of the store: flat, smooth, spheres...
+        let mut by_kind: Vec<(Taken, &Prim)> = order.iter().copied().zip(prims).collect();
         by_kind.sort_by_key(|(t, _)| match t {
             Taken::Packed(k) => *k as usize,
             Taken::Kept => unreachable!("all are taken"),
         });
         assert_eq!(packed.len(), prims.len());
-        assert!(Kind::ALL.iter().all(|&k| packed.len_of(k) > 20));
+        let all_kinds = Kind::ALL.iter().all(|&k| packed.len_of(k) > 20);
+        let no_flat = packed.len_of(Kind::Flat) == 0 && packed.len_of(Kind::Poly3) == 0;
+        assert!(all_kinds || no_flat);
+        let mut polygon_hits = 0;
         for (h, (_, p)) in by_kind.iter().enumerate() {
             let h = h as u32;
             assert_eq!(packed.bounds(h), p.bounds());
             let q = packed.prim(h);
-            for _ in 0..40 {
-                let ray = Ray::new(
-                    vec3(r(), r(), r()) * 3.0,
-                    vec3(r(), r(), r()).normalized(),
-                    0.0,
-                );
+            if let (Prim::Polygon(q), Prim::Polygon(p)) = (&q, p) {
+                assert_eq!(q, p);
+            }
+            for ray in rays_for(p, r) {
                 // What the object's test in an aggregate finds and counts.
                 let mut want_stats = TraceStats::default();
                 let missed_box = p.box_test_first() && {
@@ -1078,20 +1311,26 @@ mod tests {
                 let want = want.flatten();
                 let mut stats = TraceStats::default();
                 let got = packed.hit(h, &ray, &ray.inv_dir(), EPSILON, 100.0, &mut stats);
-                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "{p:?} {ray:?}"
+                );
                 assert_eq!(stats, want_stats);
                 if let Some(t) = want {
+                    polygon_hits += usize::from(matches!(p, Prim::Polygon(_)));
                     let pos = ray.at(t);
                     assert_eq!(q.normal(pos), p.normal(pos));
                     // What shading reads through the hit path, a packed
-                    // cylinder in place, and reassembled when asked.
+                    // cylinder or polygon in place, and reassembled when
+                    // asked.
                     let view = PrimView::packed(PackedRef {
                         packed: &packed,
                         handle: h,
                     });
                     assert_eq!(
-                        matches!(view, PrimView::Cylinder { .. }),
-                        matches!(p, Prim::Cylinder(_))
+                        matches!(view, PrimView::InPlace { .. }),
+                        matches!(p, Prim::Cylinder(_) | Prim::Polygon(_))
                     );
                     assert_eq!(view.normal(pos), p.normal(pos));
                     assert_eq!(view.enter(&ray, EPSILON, t), p.enter(&ray, EPSILON, t));
@@ -1105,6 +1344,7 @@ mod tests {
                 }
             }
         }
+        polygon_hits
     }
 
     #[test]
@@ -1117,6 +1357,12 @@ mod tests {
         let far = Prim::Sphere(Sphere::new(1.0, vec3(f64::INFINITY, 0.0, 0.0)).unwrap());
         assert!(b.take(obj(far)).is_err());
         assert_eq!(b.take(obj(s())).ok(), Some(Taken::Packed(Kind::Sphere)));
+        // Polygons of more than four vertices stay objects.
+        let pentagon: Vec<Vec3> = (0..5)
+            .map(|i| vec3(f64::from(i).cos(), f64::from(i).sin(), 0.0))
+            .collect();
+        let pentagon = Prim::Polygon(Polygon::new(&pentagon, false).unwrap());
+        assert!(b.take(obj(pentagon)).is_err());
     }
 
     /// The vertex index numbers each distinct bit pattern once, in first
