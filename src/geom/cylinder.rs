@@ -51,7 +51,7 @@ impl Cylinder {
 
     pub fn intersect(&self, ray: &Ray, mindist: f64, maxdist: f64) -> Option<f64> {
         let (p, raw) = self.canon.ray_in_unscaled(ray);
-        if surely_misses(p, raw) {
+        if surely_misses(p, raw, mindist) {
             return None;
         }
         let mut d = raw;
@@ -138,10 +138,12 @@ fn hit_canonical(p: Vec3, d: Vec3, f: f64, mindist: f64, maxdist: f64) -> Option
 const MISS_MARGIN: f64 = 1e-12;
 
 /// Whether `hit_canonical` on this ray, its direction `raw` once
-/// normalized, certainly finds the discriminant negative, so misses:
-/// decided from `raw` itself, without the square root and divisions that
-/// normalizing takes, which most rays the cylinder's box lets through
-/// would pay only to miss.
+/// normalized, certainly misses: decided from `raw` itself, without the
+/// square root and divisions that normalizing takes, which most rays the
+/// cylinder's box lets through would pay only to miss. Two kinds of ray
+/// are let go: those whose discriminant is certainly negative, and those
+/// that start outside the infinite cylinder and move away from its axis
+/// (both roots behind them), as most shadow rays leaving a neighbour do.
 ///
 /// Normalizing scales the discriminant b^2 - ac by 1/|raw|^2, exactly; in
 /// floating point every one of its terms is off by a few units in the
@@ -150,23 +152,41 @@ const MISS_MARGIN: f64 = 1e-12;
 /// the sums within 2u), and a within 15u of A/|raw|^2; c is the same
 /// value in both. So b^2 < ac, which makes the computed discriminant
 /// negative, holds whenever (|B| + MISS_MARGIN (|dx px| + |dy py|))^2
-/// (1 + MISS_MARGIN) < A c. The ranges checked first keep every value of
-/// both computations far from overflow, and far enough above underflow
-/// that what it loses is below the margin too; outside them the full
-/// test decides.
+/// (1 + MISS_MARGIN) < A c.
+///
+/// A ray moving away: B > MISS_MARGIN (|dx px| + |dy py|) makes the
+/// computed b positive, by the bound above, and c > 0 makes the computed
+/// ac non-negative, so the computed discriminant is at most the computed
+/// b^2, and its square root at most b (the square root of a square
+/// rounded to nearest is the number itself, in binary floating point
+/// without underflow, which B > 1e-30 keeps far off). Then -b + sqrt(disc)
+/// is at most 0, so are both roots, and with mindist > 0 (1e-100 or more,
+/// so that mindist times the scale factor cannot underflow to 0) both are
+/// below the nearest distance allowed: no hit.
+///
+/// The ranges checked first keep every value of both computations far
+/// from overflow, and far enough above underflow that what it loses is
+/// below the margin too; outside them the full test decides.
 #[inline(always)]
-fn surely_misses(p: Vec3, raw: Vec3) -> bool {
+fn surely_misses(p: Vec3, raw: Vec3, mindist: f64) -> bool {
     let a = raw.x * raw.x + raw.y * raw.y;
     let len2 = a + raw.z * raw.z;
     let c = p.x * p.x + p.y * p.y - 1.0;
     let (bx, by) = (raw.x * p.x, raw.y * p.y);
     let spread = bx.abs() + by.abs();
-    let q = (bx + by).abs() + MISS_MARGIN * spread;
-    (1e-8..=1e100).contains(&len2)
+    let b = bx + by;
+    let q = b.abs() + MISS_MARGIN * spread;
+    if !((1e-8..=1e100).contains(&len2)
         && (1e-100..=1e200).contains(&c)
         && a >= 1e-100
-        && spread >= 1e-100
-        && q * q * (1.0 + MISS_MARGIN) < a * c
+        && spread >= 1e-100)
+    {
+        return false;
+    }
+    if q * q * (1.0 + MISS_MARGIN) < a * c {
+        return true;
+    }
+    b > MISS_MARGIN * spread && b > 1e-30 && mindist >= 1e-100
 }
 
 #[cfg(test)]
@@ -269,7 +289,8 @@ mod tests {
             if counted && b * b - a * c < 0.0 {
                 misses += 1;
             }
-            if surely_misses(p, raw) {
+            // No nearest distance: only the discriminant's part decides.
+            if surely_misses(p, raw, 0.0) {
                 sure += usize::from(counted);
                 assert!(
                     b * b - a * c < 0.0 && full.is_none(),
@@ -278,6 +299,115 @@ mod tests {
             }
         }
         assert!(sure * 100 > misses * 99, "{sure} of {misses}");
+    }
+
+    /// A ray `surely_misses` lets go as moving away is one the full test
+    /// misses: rays from points just outside the unit circle (down to a
+    /// few ulps off it) or farther, and a few inside, whose directions
+    /// point outward by amounts down to rounding level, of many
+    /// magnitudes, with nearest distances from 0 to 1e-3. And it lets go
+    /// of nearly all that clearly move away from outside.
+    #[test]
+    fn rays_moving_away_are_misses() {
+        let mut rng = crate::random::Drand48::new(23);
+        let mut r = move || rng.next_f64() * 2.0 - 1.0;
+        let mindists = [EPSILON, 4.0 * EPSILON, 1e-3, 1e-100, 1e-300, 0.0];
+        let (mut clear, mut clear_let_go) = (0, 0);
+        for i in 0..400_000 {
+            let angle = r() * std::f64::consts::PI;
+            let radial = vec3(angle.cos(), angle.sin(), 0.0);
+            let off = match i % 4 {
+                0 => r() * 10f64.powi(-(i / 4 % 17)),
+                1 => r().abs() * 3.0,
+                _ => r().abs() * 10f64.powi(-(i / 4 % 17)),
+            };
+            let p = radial * (1.0 + off) + vec3(0.0, 0.0, r() * 2.0);
+            let tangent = vec3(-radial.y, radial.x, 0.0);
+            let out = r() * 10f64.powi(-(i / 3 % 15));
+            let scale = 10f64.powi(i % 13 - 6);
+            let raw = (radial * out + tangent * r() + vec3(0.0, 0.0, r())) * scale;
+            let mindist = mindists[i as usize % mindists.len()];
+            let mut d = raw;
+            let f = d.normalize();
+            let full = hit_canonical(p, d, f, mindist, FAR_AWAY);
+            let let_go = surely_misses(p, raw, mindist);
+            if let_go {
+                assert!(full.is_none(), "{p:?} {raw:?} {mindist}: {full:?}");
+            }
+            let c = p.x * p.x + p.y * p.y - 1.0;
+            let b = d.x * p.x + d.y * p.y;
+            if c > 1e-6 && b > 1e-6 && mindist >= EPSILON && scale >= 1e-3 {
+                clear += 1;
+                clear_let_go += usize::from(let_go);
+            }
+        }
+        assert!(
+            clear > 10_000 && clear_let_go * 100 > clear * 99,
+            "{clear_let_go} of {clear}"
+        );
+    }
+
+    /// The fact the moving-away case rests on: the square root of a
+    /// square rounded to nearest is the number again, over the magnitudes
+    /// that case allows and at the ends of each binade.
+    #[test]
+    fn square_root_of_a_rounded_square() {
+        let mut rng = crate::random::Drand48::new(31);
+        for i in 0..1_000_000 {
+            let m = 1.0 + rng.next_f64();
+            let b = match i % 3 {
+                0 => m,
+                1 => f64::from_bits(2f64.to_bits() - 1 - (i as u64 / 3 % 1000)),
+                _ => f64::from_bits(1f64.to_bits() + (i as u64 / 3 % 1000)),
+            } * 2f64.powi(i % 400 - 200);
+            assert_eq!((b * b).sqrt(), b, "{b:e}");
+        }
+    }
+
+    /// With `surely_misses` in front, `intersect` gives bit for bit what
+    /// the full test gives on every ray: random rays at random cylinders,
+    /// rays from points on and near their surfaces (as shadow rays start)
+    /// in all directions, at the nearest distances renders use and others.
+    #[test]
+    fn intersect_is_the_full_test() {
+        let mut rng = crate::random::Drand48::new(29);
+        let mut r = move || rng.next_f64() * 2.0 - 1.0;
+        let mindists = [EPSILON, 4.0 * EPSILON, 1e-3, 1e-100, 0.0];
+        let (mut hits, mut let_go) = (0, 0);
+        for _ in 0..4_000 {
+            let base = vec3(r(), r(), r()) * 5.0;
+            let axis = vec3(r(), r(), r()) * 3.0;
+            let radius = 0.01 + r().abs();
+            let Ok(cyl) = Cylinder::new(radius, base, base + axis) else {
+                continue;
+            };
+            for j in 0..100 {
+                let origin = if j % 2 == 0 {
+                    vec3(r(), r(), r()) * 10.0
+                } else {
+                    // On the surface, within rounding, or just off it.
+                    let along = axis * (r() * 0.7 + 0.5);
+                    let mut side = axis.cross(vec3(r(), r(), r()));
+                    side.normalize();
+                    let off = 1.0 + r() * 10f64.powi(-(j / 2 % 16));
+                    base + along + side * (radius * off)
+                };
+                let dir = vec3(r(), r(), r()).normalized();
+                let ray = Ray::new(origin, dir, 0.0);
+                let mindist = mindists[j as usize % mindists.len()];
+                let got = cyl.intersect(&ray, mindist, FAR_AWAY);
+                let (p, mut d) = cyl.canon.ray_in_unscaled(&ray);
+                let_go += usize::from(surely_misses(p, d, mindist));
+                let f = d.normalize();
+                let want = hit_canonical(p, d, f, mindist, FAR_AWAY);
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{ray:?}");
+                hits += usize::from(want.is_some());
+            }
+        }
+        assert!(
+            hits > 20_000 && let_go > 100_000,
+            "{hits} hits, {let_go} let go"
+        );
     }
 
     #[test]
