@@ -1057,9 +1057,10 @@ fn verbatim_expansions_are_the_general_ones() {
 
 /// Lines read from their bytes (`engine::fast`): lines opening with an
 /// object-like macro or a call of a function-like one (of random
-/// arguments), or naming none, with random rests (numbers, odd spacing,
-/// tabs, punctuators that may run on into a body's last token, other macros, literals, comments, splices, `\r\n`,
-/// non-ASCII), between `#if` blocks, redefinitions and errors: the text,
+/// arguments, often numbers of every form only), or naming none, with
+/// random rests (numbers, odd spacing, tabs, punctuators that may run on
+/// into a body's last token, other macros, literals, comments, splices,
+/// `\r\n`, non-ASCII), between `#if` blocks, redefinitions and errors: the text,
 /// its line table, the warnings and the errors are those of the general
 /// expansion.
 #[test]
@@ -1079,6 +1080,8 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
         "#define M(a, b) a-b\n",
         "#define G(a) /a\n",
         "#define N(a) ONE a\n",
+        "#define Q(a, b) a b\n",
+        "#define T(a, b, c) tri c-b+a\n",
         "#undef ONE\n",
         "#define TRI tri\n",
     ];
@@ -1093,6 +1096,12 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
         "SURF_0",
         "ATOM(1, 2, 3, 4)",
         "ATOM(0.5,-1,  -2 ,\t3)",
+        "ATOM (1E+5, .5, -.5, +2)",
+        "ATOM(1.5e-3,2e,1..5 ,--1 )",
+        "ATOM( 1 , - 2,3 ,4)  ",
+        "Q(1, 2)",
+        "T(1,2,3)",
+        "T(-1, +1, 1e)",
         "ATOM(1, 2, 3)",
         "ATOM(",
         "ATOM",
@@ -1139,6 +1148,32 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
         "..",
         "0.00specpow",
         "$",
+        "+3",
+        "1E+5",
+        "-.5",
+        "0x1F",
+        "2e",
+        "e5",
+        ".e5",
+        "1.5e-3",
+        "--1",
+        "5.",
+    ];
+    let numbers = [
+        "-10",
+        "0",
+        "-9.971751",
+        "1e-5",
+        "1.e5",
+        ".5",
+        "-",
+        "+3",
+        "1E+5",
+        "-.5",
+        "2e",
+        "1.5e-3",
+        "--1",
+        "5.",
     ];
     let gaps = [" ", " ", " ", "", "  ", "\t", " \r"];
     let mut x: u64 = 13;
@@ -1150,6 +1185,14 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
     };
     for _ in 0..12_000 {
         let mut text = String::new();
+        if next(2) == 0 {
+            for d in defines
+                .iter()
+                .filter(|d| d.starts_with("#define ATOM(") || d.starts_with("#define T("))
+            {
+                text.push_str(d);
+            }
+        }
         for _ in 0..1 + next(14) {
             match next(12) {
                 0 => text.push_str(defines[next(defines.len())]),
@@ -1160,18 +1203,42 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
                     if next(4) == 0 {
                         text.push_str(gaps[next(gaps.len())]);
                     }
+                    // Often a call of numbers only, alone on its line,
+                    // as read from its bytes.
+                    let plain = next(2) == 0;
                     if next(3) == 0 {
                         // A call of random arguments.
-                        text.push_str(["ATOM(", "H(", "W(", "M(", "G(", "N("][next(6)]);
-                        for k in 0..next(6) {
+                        let calls = [
+                            ("ATOM(", 4),
+                            ("ATOM (", 4),
+                            ("H(", 2),
+                            ("W(", 1),
+                            ("M(", 2),
+                            ("G(", 1),
+                            ("N(", 1),
+                            ("Q(", 2),
+                            ("T(", 3),
+                        ];
+                        let (call, params) = calls[next(calls.len())];
+                        text.push_str(call);
+                        let count = match next(4) {
+                            0 => next(6),
+                            _ if plain => params,
+                            _ => next(6),
+                        };
+                        for k in 0..count {
                             if k > 0 {
-                                text.push_str([",", ", ", " , ", ",\t"][next(4)]);
+                                text.push_str([",", ", ", " , ", ",\t"][next(4 - plain as usize)]);
                             }
                             for j in 0..next(4) {
                                 if j > 0 {
-                                    text.push_str(gaps[next(gaps.len())]);
+                                    text.push_str(gaps[next(if plain { 5 } else { gaps.len() })]);
                                 }
-                                text.push_str(words[next(words.len())]);
+                                text.push_str(if plain {
+                                    numbers[next(numbers.len())]
+                                } else {
+                                    words[next(words.len())]
+                                });
                             }
                         }
                         if next(8) > 0 {
@@ -1180,7 +1247,7 @@ fn lines_read_from_bytes_are_expanded_as_by_tokens() {
                     } else {
                         text.push_str(heads[next(heads.len())]);
                     }
-                    for _ in 0..next(10) {
+                    for _ in 0..if plain { next(2) * next(10) } else { next(10) } {
                         text.push_str(gaps[next(gaps.len())]);
                         text.push_str(words[next(words.len())]);
                     }

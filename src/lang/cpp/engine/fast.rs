@@ -224,6 +224,134 @@ pub(super) fn write_leading(
     })
 }
 
+/// The arguments of the call of a function-like macro whose name ends at
+/// byte `name_end` of `text`, read from the bytes when the line is that
+/// call and blanks: `(` (after spaces or none), arguments of digits,
+/// `.`, `+`, `-` and single spaces, with `e` or `E` only right after a
+/// digit, split by `,` and closed by `)`, each holding some such byte.
+/// Such an argument holds no name: its first letter follows a digit,
+/// which starts a number that takes the letter in, and so do the letters
+/// after. Then `args` holds each argument from its first token's start
+/// to its last token's end, as `direct_call` finds them. Returns false
+/// for any other line (the tokens then tell), with `args` undefined.
+/// `scan` has found the line past the name free of blanks other than
+/// spaces.
+pub(super) fn plain_call_args(
+    text: &str,
+    name_end: usize,
+    args: &mut Vec<std::ops::Range<usize>>,
+) -> bool {
+    let b = text.as_bytes();
+    let skip_spaces = |mut i: usize| {
+        while b.get(i) == Some(&b' ') {
+            i += 1;
+        }
+        i
+    };
+    let mut i = skip_spaces(name_end);
+    if b.get(i) != Some(&b'(') {
+        return false;
+    }
+    args.clear();
+    loop {
+        let start = skip_spaces(i + 1);
+        // Past the argument's last byte that is not a space; the byte
+        // before `i`.
+        let (mut end, mut prev) = (start, b'(');
+        i = start;
+        let stop = loop {
+            let Some(&c) = b.get(i) else {
+                return false;
+            };
+            match c {
+                b'0'..=b'9' | b'.' | b'+' | b'-' => end = i + 1,
+                b'e' | b'E' if prev.is_ascii_digit() => end = i + 1,
+                b' ' if prev != b' ' => {}
+                b',' | b')' => break c,
+                _ => return false,
+            }
+            prev = c;
+            i += 1;
+        };
+        if end == start {
+            return false;
+        }
+        args.push(start..end);
+        if stop == b')' {
+            return skip_spaces(i + 1) == b.len();
+        }
+    }
+}
+
+/// Writes text line `text` (physical line `line` of `f`), which `scan`
+/// found `Leading` (after `lead` bytes of blanks) with a function-like
+/// macro `m` whose expansion is its body with the arguments put in
+/// (`Macro::direct`), when `plain_call_args` has read the line as its
+/// call into `args`, as many as its parameters, and its body opens with
+/// a token: as `write_leading_call` writes it, with each argument in one
+/// piece. Returns false, having written nothing, for any other macro or
+/// count of arguments.
+pub(super) fn write_plain_call(
+    out: &mut Out,
+    f: &mut File,
+    text: &str,
+    line: u32,
+    lead: usize,
+    m: &Macro,
+    args: &[std::ops::Range<usize>],
+) -> Result<bool, Problem> {
+    let (MacroKind::Function { params, .. }, Some(Body::Tok(first))) = (m.kind, m.body.first())
+    else {
+        return Ok(false);
+    };
+    if args.len() != params {
+        return Ok(false);
+    }
+    // No argument has more tokens than bytes.
+    let work = m
+        .body
+        .iter()
+        .map(|b| match b {
+            Body::Param(p, _) => args[*p].len() as u64,
+            _ => 1,
+        })
+        .sum::<u64>();
+    if work > MAX_EXPANSION_TOKENS {
+        return Ok(false);
+    }
+    let pos = Pos {
+        line,
+        off: lead as u32,
+        col: lead as u32 + 1,
+    };
+    out.put_text(f, &first.text, lead > 0, Some(pos))?;
+    for b in &m.body[1..] {
+        match b {
+            Body::Tok(t) => out.put_text(f, &t.text, t.space, None)?,
+            Body::Param(p, sp) => put_whole_arg(out, text, args[*p].clone(), *sp),
+            _ => unreachable!("a direct macro's body is tokens and parameters"),
+        }
+    }
+    out.check()?;
+    Ok(true)
+}
+
+/// Writes argument `text[arg]` (tokens, their blanks single spaces) for
+/// a parameter that `space` says is spaced in the body, after the first
+/// token written on the output line, in one piece: token by token, each
+/// would follow the one before as in the source (after a space where one
+/// stands there; two tokens side by side in the source never run
+/// together), and the first after a space where its parameter has one or
+/// where it would run on.
+fn put_whole_arg(out: &mut Out, text: &str, arg: std::ops::Range<usize>, space: bool) {
+    if out.col > 1 && (space || out.glues(&text[arg.start..token_at(text, arg.start).1])) {
+        out.push(" ");
+    }
+    let from = out.text.len();
+    out.push(&text[arg]);
+    out.prev_in = Some(from..out.text.len());
+}
+
 /// Writes text line `text` (physical line `line` of `f`), which `scan`
 /// found `Leading` with a function-like macro `m` whose expansion is its
 /// body with the arguments put in (`Macro::direct`), if the line is the
@@ -272,19 +400,8 @@ pub(super) fn write_leading_call(
                 let (Some(a), Some(z)) = (arg.first(), arg.last()) else {
                     continue;
                 };
-                let written = &text[a.start..z.end];
-                if at_name.is_none() && single_spaced(written.as_bytes()) {
-                    // Token by token, each would follow the one before as
-                    // in the source: after a space where one stands there
-                    // (two tokens side by side in the source never run
-                    // together), and the first after a space where its
-                    // parameter has one or where it would run on.
-                    if out.col > 1 && (*sp || out.glues(&text[a.start..a.end])) {
-                        out.push(" ");
-                    }
-                    let from = out.text.len();
-                    out.push(written);
-                    out.prev_in = Some(from..out.text.len());
+                if at_name.is_none() && single_spaced(&text.as_bytes()[a.start..z.end]) {
+                    put_whole_arg(out, text, a.start..z.end, *sp);
                     continue;
                 }
                 for (j, s) in arg.iter().enumerate() {
@@ -322,6 +439,74 @@ mod tests {
     use super::super::{TextLine, scan_text_line};
     use super::*;
     use crate::lang::cpp::source::Kind;
+
+    /// Over random call lines of numbers of every form, signs, names,
+    /// parentheses, literals and odd spacing: where `plain_call_args`
+    /// reads a call, the tokens are that call and nothing after it, with
+    /// the arguments `direct_call` finds, none a name or a literal, and
+    /// each single-spaced.
+    #[test]
+    fn plain_calls_are_read_as_by_tokens() {
+        // A name among the arguments would be a macro's.
+        let mut macros = Macros::default();
+        macros.insert("x".into(), Macro::builtin(MacroKind::Object));
+        // Those a plain call may hold first, then others.
+        let pieces = [
+            "0", "7", "-1", "+2", "0.5", ".5", "-.5", "5.", "1e5", "1E+5", "1.5e-3", "2e", "1.2.3",
+            "1..5", "--1", "+-", ".", "...", "e5", ".e5", "-e", "0x1F", "x", "(", ")", "()", ",",
+            "\"s\"", "'c'", "/", "*", "$", "_",
+        ];
+        let gaps = ["", "", " ", "  ", "\t"];
+        let mut x: u64 = 5;
+        let mut next = |n: usize| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 33) as usize % n
+        };
+        let (mut args, mut by_tokens, mut spans) = (Vec::new(), Vec::new(), Vec::new());
+        let mut read = 0;
+        for _ in 0..200_000 {
+            let mut line = String::from(["ATOM(", "ATOM (", "ATOM  ("][next(3)]);
+            for k in 0..next(6) {
+                if k > 0 {
+                    line.push(',');
+                }
+                for _ in 0..next(4) {
+                    line.push_str(gaps[next(gaps.len())]);
+                    let kinds = if next(2) == 0 { 18 } else { pieces.len() };
+                    line.push_str(pieces[next(kinds)]);
+                }
+                line.push_str(gaps[next(gaps.len())]);
+            }
+            line.push_str(["", ")", ") ", ")  ", ") 1", "))"][next(6)]);
+            if !plain_call_args(&line, 4, &mut args) {
+                continue;
+            }
+            read += 1;
+            lex_into(&line, &mut spans);
+            // `direct_call` counts the arguments against the parameters:
+            // ask with as many as were read.
+            let m = Macro::builtin(MacroKind::Function {
+                params: args.len(),
+                variadic: false,
+            });
+            let close = super::super::direct_call(&line, &spans, 0, &m, &macros, &mut by_tokens);
+            assert_eq!(close, Some(spans.len() - 1), "{line:?}");
+            let ranges: Vec<_> = by_tokens
+                .iter()
+                .map(|r| spans[r.start].start..spans[r.end - 1].end)
+                .collect();
+            assert_eq!(args, ranges, "{line:?}");
+            for a in &args {
+                assert!(single_spaced(line[a.clone()].as_bytes()), "{line:?}");
+            }
+            for s in &spans[2..spans.len() - 1] {
+                assert!(matches!(s.kind, Kind::Number | Kind::Punct), "{line:?}");
+            }
+        }
+        assert!(read > 2_000, "{read} calls read");
+    }
 
     /// Over random lines of names (macros among them), numbers, literals,
     /// blanks, non-ASCII and odd bytes, at every length around a block's:

@@ -565,17 +565,33 @@ impl Engine {
                                     continue;
                                 }
                                 Shortcut::Direct => {
-                                    let written = fast::write_leading_call(
+                                    // A call of numbers read from the
+                                    // bytes, else from the tokens.
+                                    let written = (fast::plain_call_args(
+                                        &line.text,
+                                        name_end,
+                                        &mut self.call_args,
+                                    ) && fast::write_plain_call(
                                         &mut self.out,
                                         &mut f,
                                         &line.text,
                                         line.first,
+                                        lead,
                                         m,
-                                        &self.macros,
-                                        &mut spans,
-                                        &mut self.call_args,
+                                        &self.call_args,
                                     )
-                                    .map_err(|p| self.problem(&f, line, None, p))?;
+                                    .map_err(|p| self.problem(&f, line, None, p))?)
+                                        || fast::write_leading_call(
+                                            &mut self.out,
+                                            &mut f,
+                                            &line.text,
+                                            line.first,
+                                            m,
+                                            &self.macros,
+                                            &mut spans,
+                                            &mut self.call_args,
+                                        )
+                                        .map_err(|p| self.problem(&f, line, None, p))?;
                                     if written {
                                         continue;
                                     }
