@@ -236,6 +236,9 @@ pub(super) fn write_leading(
 /// for any other line (the tokens then tell), with `args` undefined.
 /// `scan` has found the line past the name free of blanks other than
 /// spaces.
+// Kept out of the line loop, whose other lines it slowed when inlined
+// there (molecule-cpp 0.7% more instructions).
+#[inline(never)]
 pub(super) fn plain_call_args(
     text: &str,
     name_end: usize,
