@@ -109,7 +109,8 @@ struct AggregateParts {
     packed: Packed,
     /// Children with bounds, organized for fast traversal. Its handles
     /// below `children.len()` are children; the others, less that count,
-    /// are handles into `packed`.
+    /// are handles into `packed` (which hold their kind in their top
+    /// bits, so are not a range from 0).
     bvh: Bvh,
     /// Children without bounds, always tested.
     unbounded: Vec<u32>,
@@ -159,6 +160,17 @@ impl Aggregate {
     /// was packed), with its hierarchy.
     fn assemble(kept: Vec<Object>, packed: Packed, taken: Vec<Taken>) -> Aggregate {
         let nobj = kept.len() as u32;
+        // The items from `nobj` on are the store's handles, each with its
+        // kind in its top bits: the last must still fit 32 bits.
+        assert!(
+            u32::try_from(kept.len())
+                .ok()
+                .and_then(|n| n.checked_add(packed.handle_end()))
+                .is_some(),
+            "an aggregate of {} children kept as objects and {} packed has too many for its items",
+            kept.len(),
+            packed.len()
+        );
         let mut handles = Vec::with_capacity(kept.len() + packed.len());
         let mut unbounded = Vec::new();
         let mut next = packed.handles();

@@ -39,7 +39,9 @@ use crate::model::surface::Surface;
 
 /// The kinds of primitive a store holds, in the order its handles count
 /// through them (flat triangles first, from 0): the one place that order
-/// is decided.
+/// is decided. A handle is its kind's number in the top `KIND_BITS` bits
+/// and the primitive's index among that kind's below (`handle`), so that
+/// handles keep that order and the kind is read off with a shift.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) enum Kind {
     #[default]
@@ -49,8 +51,7 @@ pub(crate) enum Kind {
     Sphere,
     Disc,
     Cylinder,
-    /// Polygons of three vertices, then of four (after the kinds stored
-    /// before them, whose handles are found as quickly as before).
+    /// Polygons of three vertices, then of four.
     Poly3,
     Poly4,
 }
@@ -67,6 +68,41 @@ impl Kind {
         Kind::Poly3,
         Kind::Poly4,
     ];
+}
+
+/// The bits of a handle that hold its kind: enough for `KINDS`.
+const KIND_BITS: u32 = 3;
+const INDEX_BITS: u32 = 32 - KIND_BITS;
+const INDEX_MASK: u32 = (1 << INDEX_BITS) - 1;
+
+/// Primitives of one kind a store holds at most (2^29, 536,870,912), so
+/// that each index fits below its handle's kind; a store that is full for
+/// a kind leaves further primitives of that kind as objects.
+const MAX_PER_KIND: usize = 1 << INDEX_BITS;
+
+/// The handle of the `i`th primitive of `kind`.
+#[inline(always)]
+fn handle(kind: Kind, i: u32) -> u32 {
+    debug_assert!((i as usize) < MAX_PER_KIND);
+    (kind as u32) << INDEX_BITS | i
+}
+
+/// The kind and index `handle` was made of.
+#[inline(always)]
+fn kind_and_index(h: u32) -> (Kind, u32) {
+    // A match rather than a look-up in `Kind::ALL`: inlined, it folds into
+    // the caller's own match on the kind.
+    let kind = match h >> INDEX_BITS {
+        0 => Kind::Flat,
+        1 => Kind::Smooth,
+        2 => Kind::Sphere,
+        3 => Kind::Disc,
+        4 => Kind::Cylinder,
+        5 => Kind::Poly3,
+        6 => Kind::Poly4,
+        _ => unreachable!("no kind is numbered 7"),
+    };
+    (kind, h & INDEX_MASK)
 }
 
 /// A triangle's vertex indices into `Packed::verts`; `meta` holds the
@@ -329,13 +365,6 @@ pub(crate) struct Packed {
     /// `smooth_tris`): while the hierarchy is built, a triangle takes 16
     /// bytes rather than 56.
     unframed: [Vec<TriVerts>; 2],
-    /// One past the last handle of each kind, in `Kind` order.
-    ends: [u32; KINDS],
-    /// The kinds the store holds (those not empty), in `Kind` order, each
-    /// with one past its last handle; then `u32::MAX` ends. `slot` looks
-    /// at these only: a polygon's kind, sixth in that order, was found
-    /// after five comparisons, 14 instructions a test.
-    held: [(u32, Kind); KINDS],
 }
 
 /// What a child became when an aggregate was packed.
@@ -393,13 +422,18 @@ impl PackBuilder {
     /// unnamed sphere, triangle, disc, cylinder or polygon of three or four
     /// vertices with a finite box.
     pub(crate) fn accepts(obj: &Object) -> bool {
-        obj.xform.is_none()
-            && obj.name.is_none()
-            && obj.textures().is_empty()
-            && match &obj.kind {
-                ObjKind::Prim(p) => kind_of(p).is_some() && p.bounds().is_finite(),
-                _ => false,
-            }
+        Self::accepted_kind(obj).is_some()
+    }
+
+    /// The kind `obj` is stored as, if it is accepted.
+    fn accepted_kind(obj: &Object) -> Option<Kind> {
+        if obj.xform.is_some() || obj.name.is_some() || !obj.textures().is_empty() {
+            return None;
+        }
+        match &obj.kind {
+            ObjKind::Prim(p) => kind_of(p).filter(|_| p.bounds().is_finite()),
+            _ => None,
+        }
     }
 
     /// Reserves room for the accepted ones of `objs` at once: grown by
@@ -410,12 +444,8 @@ impl PackBuilder {
     /// triangles, each vertex shared by about six, have.
     pub(crate) fn reserve_for(&mut self, objs: &[Object]) {
         let mut count = [0usize; KINDS];
-        for o in objs.iter().filter(|o| Self::accepts(o)) {
-            if let ObjKind::Prim(p) = &o.kind
-                && let Some(k) = kind_of(p)
-            {
-                count[k as usize] += 1;
-            }
+        for k in objs.iter().filter_map(Self::accepted_kind) {
+            count[k as usize] += 1;
         }
         let [flat, smooth, spheres, discs, cylinders, poly3, poly4] = count;
         self.flat.reserve_exact(flat);
@@ -439,7 +469,8 @@ impl PackBuilder {
     /// Stores `obj` if it is accepted and the store has room for it, else
     /// gives it back.
     pub(crate) fn take(&mut self, obj: Object) -> Result<Taken, Object> {
-        if !Self::accepts(&obj) || !self.has_room() {
+        let fits = Self::accepted_kind(&obj).is_some_and(|k| self.kind_has_room(k, 1));
+        if !fits || !self.has_room() {
             return Err(obj);
         }
         let surf = self.surface(obj.surf);
@@ -530,6 +561,21 @@ impl PackBuilder {
             && self.packed.verts.len() < u32::MAX as usize - 3
     }
 
+    /// Whether `more` primitives of `kind` still fit their handles' index
+    /// bits (`MAX_PER_KIND`).
+    fn kind_has_room(&self, kind: Kind, more: usize) -> bool {
+        self.count(kind) + more <= MAX_PER_KIND
+    }
+
+    /// How many primitives of `kind` have been taken.
+    fn count(&self, kind: Kind) -> usize {
+        match kind {
+            Kind::Flat => self.flat.len(),
+            Kind::Smooth => self.smooth_tris.len(),
+            _ => self.packed.len_of(kind),
+        }
+    }
+
     fn surface(&mut self, s: Option<Arc<Surface>>) -> u32 {
         let key = s.as_ref().map_or(0, |a| Arc::as_ptr(a) as usize);
         if let Some((last, n)) = self.last_surf
@@ -561,11 +607,14 @@ impl PackBuilder {
     #[must_use]
     pub(crate) fn append(&mut self, other: PackBuilder) -> bool {
         let (surfs, verts) = (other.packed.surfs.len(), other.packed.verts.len());
-        // `has_room` before each of `other`'s objects: surfaces and
-        // vertices only grow, so room for all of them at the end is room
-        // all the way.
+        // `has_room` and `kind_has_room` before each of `other`'s objects:
+        // surfaces, vertices and each kind's count only grow, so room for
+        // all of them at the end is room all the way.
         if self.packed.surfs.len() + surfs >= SURF_MASK as usize
             || self.packed.verts.len() + verts >= u32::MAX as usize - 6
+            || !Kind::ALL
+                .iter()
+                .all(|&k| self.kind_has_room(k, other.count(k)))
         {
             return false;
         }
@@ -642,18 +691,6 @@ impl PackBuilder {
         p.poly4.shrink_to_fit();
         p.surfs.shrink_to_fit();
         p.unframed = [flat, smooth_tris];
-        let mut end = 0;
-        let mut held = 0;
-        p.held = [(u32::MAX, Kind::Flat); KINDS];
-        for k in Kind::ALL {
-            let len = p.len_of(k) as u32;
-            end += len;
-            p.ends[k as usize] = end;
-            if len > 0 {
-                p.held[held] = (end, k);
-                held += 1;
-            }
-        }
         p
     }
 }
@@ -664,7 +701,17 @@ const PARALLEL_FRAMES: usize = 1 << 14;
 
 impl Packed {
     pub(crate) fn len(&self) -> usize {
-        self.ends[KINDS - 1] as usize
+        Kind::ALL.iter().map(|&k| self.len_of(k)).sum()
+    }
+
+    /// One past the largest handle the store has given (0 when empty).
+    pub(crate) fn handle_end(&self) -> u32 {
+        Kind::ALL
+            .iter()
+            .filter(|&&k| self.len_of(k) > 0)
+            .map(|&k| handle(k, self.len_of(k) as u32 - 1) + 1)
+            .max()
+            .unwrap_or(0)
     }
 
     fn len_of(&self, kind: Kind) -> usize {
@@ -681,11 +728,9 @@ impl Packed {
 
     /// The first handle of each kind, counting on as handles are taken.
     pub(crate) fn handles(&self) -> Handles {
-        let mut next = [0; KINDS];
-        for k in Kind::ALL {
-            next[k as usize] = self.ends[k as usize] - self.len_of(k) as u32;
+        Handles {
+            next: Kind::ALL.map(|k| handle(k, 0)),
         }
-        Handles { next }
     }
 
     /// `tris` (Phong triangles with their `smooth` data) with their
@@ -723,15 +768,12 @@ impl Packed {
     /// The kind of handle `h` and its index among that kind's.
     #[inline(always)]
     fn slot(&self, h: u32) -> (Kind, usize) {
-        debug_assert!((h as usize) < self.len(), "handle {h} is beyond the store");
-        let mut start = 0;
-        for &(end, k) in &self.held {
-            if h < end {
-                return (k, (h - start) as usize);
-            }
-            start = end;
-        }
-        unreachable!("the last end is u32::MAX, beyond every handle")
+        let (kind, i) = kind_and_index(h);
+        debug_assert!(
+            (i as usize) < self.len_of(kind),
+            "handle {h} is beyond the store"
+        );
+        (kind, i as usize)
     }
 
     #[inline(always)]
@@ -1288,8 +1330,13 @@ mod tests {
         let no_flat = packed.len_of(Kind::Flat) == 0 && packed.len_of(Kind::Poly3) == 0;
         assert!(all_kinds || no_flat);
         let mut polygon_hits = 0;
-        for (h, (_, p)) in by_kind.iter().enumerate() {
-            let h = h as u32;
+        let mut handles = packed.handles();
+        for (t, p) in &by_kind {
+            let Taken::Packed(kind) = *t else {
+                unreachable!("all are taken")
+            };
+            let h = handles.next(kind);
+            assert_eq!(packed.slot(h).0, kind);
             assert_eq!(packed.bounds(h), p.bounds());
             let q = packed.prim(h);
             if let (Prim::Polygon(q), Prim::Polygon(p)) = (&q, p) {
@@ -1420,6 +1467,51 @@ mod tests {
         }
         assert!(want.len() > 2 * RECENT_LEN, "the stream outgrows the cache");
         assert_eq!(verts.len(), want.len());
+    }
+
+    /// A handle reads back as the kind and index it was made of up to the
+    /// last index a kind may have, handles keep `Kind` order (which the
+    /// hierarchy's items had when they were counted through), and a store
+    /// takes a kind's primitives up to `MAX_PER_KIND` and no more.
+    #[test]
+    fn handles_hold_kind_and_index_up_to_the_limit() {
+        let last = MAX_PER_KIND as u32 - 1;
+        let mut before = None;
+        for k in Kind::ALL {
+            for i in [0, 1, 2, last / 3, last - 1, last] {
+                let h = handle(k, i);
+                assert_eq!(kind_and_index(h), (k, i));
+                assert!(before < Some(h), "{k:?} {i}");
+                before = Some(h);
+            }
+        }
+        let (a, b, c) = (
+            vec3(0.0, 0.0, 0.0),
+            vec3(1.0, 0.0, 0.0),
+            vec3(0.0, 1.0, 0.0),
+        );
+        let d = vec3(1.0, 1.0, 0.0);
+        let one_of_each = [
+            Prim::Triangle(Triangle::flat(a, b, c, false).unwrap()),
+            Prim::Triangle(Triangle::phong([a, b, c], [vec3(0.0, 0.0, 1.0); 3], false).unwrap()),
+            Prim::Sphere(Sphere::new(1.0, a).unwrap()),
+            Prim::Disc(Disc::new(1.0, a, c).unwrap()),
+            Prim::Cylinder(Box::new(Cylinder::new(1.0, a, c).unwrap())),
+            Prim::Polygon(Polygon::new(&[a, b, c], false).unwrap()),
+            Prim::Polygon(Polygon::new(&[a, b, d, c], false).unwrap()),
+        ];
+        for (p, k) in one_of_each.into_iter().zip(Kind::ALL) {
+            let mut b = PackBuilder::default();
+            assert!(b.kind_has_room(k, MAX_PER_KIND));
+            assert_eq!(b.take(obj(p)).unwrap(), Taken::Packed(k));
+            assert!(b.kind_has_room(k, MAX_PER_KIND - 1), "{k:?}");
+            assert!(!b.kind_has_room(k, MAX_PER_KIND), "{k:?}");
+            let others = Kind::ALL.into_iter().filter(|&o| o != k);
+            assert!(others.clone().all(|o| b.kind_has_room(o, MAX_PER_KIND)));
+            let store = b.finish(false);
+            assert_eq!(store.handle_end(), handle(k, 1));
+        }
+        assert_eq!(Packed::default().handle_end(), 0);
     }
 
     #[test]
