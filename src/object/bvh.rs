@@ -354,6 +354,11 @@ impl Bvh {
     /// test reported a hit; with `ANY`, stops at the first one (shadow rays
     /// that only ask whether something is in the way). `inv` is
     /// `ray.inv_dir()`, which callers often need for their own tests too.
+    // Hinted: left to itself, LLVM kept the walk out of line once packed
+    // handles were decoded with a shift (a call per aggregate, 8M more
+    // instructions on SPD mount at 256x256); `inline(always)` cost more
+    // still.
+    #[inline]
     pub fn traverse<const ANY: bool>(
         &self,
         ray: &Ray,
