@@ -497,6 +497,8 @@ impl Bvh {
     /// nor culled against `maxdist` (a superset of what `traverse` visits,
     /// so of the items it could report), leaves' items are tested as soon
     /// as their box is entered, and only nodes wait on the stack.
+    // Hinted, as `traverse` is: left to itself, LLVM kept it out of line.
+    #[inline]
     pub fn traverse_any_order(
         &self,
         ray: &Ray,
